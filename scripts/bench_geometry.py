@@ -2,7 +2,8 @@
 
     python scripts/bench_geometry.py [--output out/bench_geometry.json] [--repeats 5]
 
-1. Points per second of ``yarn_fibers`` (3 plies x 90 fibers, along a 20 mm curved
+1. Points per second of ``yarn_bundles`` (cotton default, 3 plies x 90 fibers with loop
+   and hair flyaways, along a 20 mm curved
    path), median of the repeats.
 2. Time to build a Blender Curves object of ~1 million points from fiber bundles
    (``curves_from_fibers``: add_curves + foreach_set), median of the repeats.
@@ -27,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
-from fibercloth_addon.core.yarn import YarnSpec, yarn_fibers  # noqa: E402
+from fibercloth_addon.core.yarn import default_yarn, yarn_bundles  # noqa: E402
 
 
 def curved_path(length_m: float = 20e-3, samples: int = 200) -> np.ndarray:
@@ -52,12 +53,14 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=32)
     args = parser.parse_args()
     radius = FIBERS["silk"].radius_m
-    spec = YarnSpec()
-    bundle = yarn_fibers(curved_path(), spec, radius)
-    gen_s = median_time(lambda: yarn_fibers(curved_path(), spec, radius), args.repeats)
-    points_per_s = bundle.point_count / gen_s
-    print(f"yarn_fibers: {bundle.fiber_count} fibers x {bundle.points.shape[1]} points = "
-          f"{bundle.point_count:,d} points in {gen_s * 1e3:.1f} ms -> {points_per_s / 1e6:.2f} M points/s")
+    spec = default_yarn("cotton", fibers_per_ply=90)      # the hairiest default, 3 x 90
+    yarn = yarn_bundles(curved_path(), spec, radius)
+    yarn_points = sum(b.point_count for b in yarn)
+    yarn_fibers = sum(b.fiber_count for b in yarn)
+    gen_s = median_time(lambda: yarn_bundles(curved_path(), spec, radius), args.repeats)
+    points_per_s = yarn_points / gen_s
+    print(f"yarn_bundles: {yarn_fibers} fibers ({yarn[-1].fiber_count} hairs) = "
+          f"{yarn_points:,d} points in {gen_s * 1e3:.1f} ms -> {points_per_s / 1e6:.2f} M points/s")
 
     import bpy
 
@@ -67,25 +70,25 @@ def main() -> None:
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
-    copies = int(np.ceil(1_000_000 / bundle.point_count))
-    bundles = [bundle] * copies
-    million = copies * bundle.point_count
+    copies = int(np.ceil(1_000_000 / yarn_points))
+    bundles = yarn * copies
+    million = copies * yarn_points
 
     def build() -> None:
         obj = curves_from_fibers(bundles, "bench")
         data = obj.data
-        assert len(data.points) == million and len(data.curves) == copies * bundle.fiber_count
+        assert len(data.points) == million and len(data.curves) == copies * yarn_fibers
         bpy.data.objects.remove(obj)
         bpy.data.hair_curves.remove(data)
 
     build_s = median_time(build, args.repeats)
-    print(f"Curves object of {million:,d} points ({copies * bundle.fiber_count:,d} curves): "
+    print(f"Curves object of {million:,d} points ({copies * yarn_fibers:,d} curves): "
           f"{build_s:.2f} s")
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    yarn = YarnSpec(plies=3, fibers_per_ply=60)
-    weave = api.swatch_weave("silk", yarn, 5, 5, "twill_2_2")
-    objects = api.build_swatch("silk", "disperse_orange_3", 0.01, yarn, weave)
+    swatch_yarn = default_yarn("silk", plies=3, fibers_per_ply=60)     # the demo's
+    weave = api.swatch_weave("silk", swatch_yarn, 5, 5, "twill_2_2")
+    objects = api.build_swatch("silk", "disperse_orange_3", 0.01, swatch_yarn, weave)
     curves = sum(len(o.data.curves) for o in objects)
     points = sum(len(o.data.points) for o in objects)
     api.setup_render(objects, resolution=args.resolution, samples=args.samples)
@@ -99,7 +102,7 @@ def main() -> None:
 
     result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
                           "python": platform.python_version(), "blender": bpy.app.version_string},
-              "yarn_points": bundle.point_count, "yarn_seconds_median": gen_s,
+              "yarn_points": yarn_points, "yarn_fibers": yarn_fibers, "yarn_seconds_median": gen_s,
               "points_per_second": points_per_s, "curves_points": million,
               "curves_build_seconds_median": build_s,
               "swatch": {"curves": curves, "points": points, "render_seconds": render_s,

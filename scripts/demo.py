@@ -30,6 +30,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--fibers-per-ply", type=int, default=60)
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=32)
+    parser.add_argument("--zoom", type=float, default=1.0, help="> 1 for a close-up of the centre")
     return parser.parse_args(argv)
 
 
@@ -40,7 +41,7 @@ def main() -> None:
     import bpy
     import fibercloth_addon
     from fibercloth_addon.blender import api
-    from fibercloth_addon.core.yarn import YarnSpec
+    from fibercloth_addon.core.yarn import default_yarn
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
@@ -48,7 +49,7 @@ def main() -> None:
 
     t = time.perf_counter()
     dye = None if args.dye.lower() == "none" else args.dye
-    yarn = YarnSpec(plies=args.plies, fibers_per_ply=args.fibers_per_ply)
+    yarn = default_yarn(args.fiber, plies=args.plies, fibers_per_ply=args.fibers_per_ply)
     weave = api.swatch_weave(args.fiber, yarn, args.warps, args.warps, args.weave)
     objects = api.build_swatch(args.fiber, dye, args.depth_of_shade, yarn, weave)
     timings["build_geometry_s"] = time.perf_counter() - t
@@ -58,7 +59,7 @@ def main() -> None:
           f"dye {dye} at {args.depth_of_shade * 100:g} %  ({timings['build_geometry_s']:.2f} s)")
 
     t = time.perf_counter()
-    api.setup_render(objects, resolution=args.resolution, samples=args.samples)
+    api.setup_render(objects, resolution=args.resolution, samples=args.samples, zoom=args.zoom)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     api.render_png(str(args.output.resolve()))
     timings["render_s"] = time.perf_counter() - t

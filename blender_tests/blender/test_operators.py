@@ -11,6 +11,19 @@ def curves_objects(bpy):
     return [o for o in bpy.data.objects if o.type == "CURVES"]
 
 
+def curve_attribute(obj, name, dtype=np.int32):
+    values = np.zeros(len(obj.data.curves), dtype=dtype)
+    obj.data.attributes[name].data.foreach_get("value", values)
+    return values
+
+
+def regular_fiber_count(obj):
+    """Curves that are not hair flyaways (their number is random)."""
+    return int(np.sum(curve_attribute(obj, "fiber_flyaway") < 2))
+
+
+
+
 def test_generate_yarn_default_path(blender):
     bpy = blender
     s = bpy.context.scene.fibercloth
@@ -18,12 +31,12 @@ def test_generate_yarn_default_path(blender):
     assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
     (obj,) = curves_objects(bpy)
     curves = obj.data
-    assert len(curves.curves) == 14
+    assert regular_fiber_count(obj) == 14
+    assert np.sum(curve_attribute(obj, "fiber_flyaway") == 2) > 0     # wool is hairy
     radii = np.empty(len(curves.points), dtype=np.float32)
     curves.attributes["radius"].data.foreach_get("value", radii)
     np.testing.assert_allclose(radii, FIBERS["wool"].radius_m, rtol=1e-6)
-    ply = np.empty(len(curves.curves), dtype=np.int32)
-    curves.attributes["fiber_ply"].data.foreach_get("value", ply)
+    ply = curve_attribute(obj, "fiber_ply")[curve_attribute(obj, "fiber_flyaway") < 2]
     assert np.bincount(ply).tolist() == [7, 7]
     material = curves.materials[0]
     assert material.name == "FC wool disperse_orange_3 1.00%"
@@ -41,7 +54,7 @@ def test_generate_yarn_follows_selected_curve(blender):
     assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
     (obj,) = curves_objects(bpy)
     assert obj.name == f"{circle.name}_fibers"
-    assert len(obj.data.curves) == 15
+    assert regular_fiber_count(obj) == 15
     pos = np.empty(len(obj.data.points) * 3, dtype=np.float32)
     obj.data.position_data.foreach_get("vector", pos)
     pos = pos.reshape(-1, 3)
@@ -58,12 +71,33 @@ def test_generate_swatch_and_undo_safe_repeat(blender):
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     objs = curves_objects(bpy)
-    assert sorted(len(o.data.curves) for o in objs) == [16, 16, 24, 24]
+    assert sorted(regular_fiber_count(o) for o in objs) == [16, 16, 24, 24]
     # Both builds share one material per fiber/dye/shade: no ".001" copies.
     assert len(bpy.data.materials) == 1
     s.weave_pattern = "satin_5"
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     assert len(curves_objects(bpy)) == 6
+
+
+def test_swatch_failing_halfway_leaves_nothing(blender, monkeypatch):
+    """If the weft fails after the warp was generated, no object, curves data or
+    material is left behind."""
+    bpy = blender
+    from fibercloth_addon.blender import api
+    real = api.yarn_set_bundles
+    calls = []
+
+    def fail_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise ValueError("weft failed")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(api, "yarn_set_bundles", fail_second)
+    with pytest.raises(ValueError, match="weft failed"):
+        api.build_swatch("silk", yarn=YarnSpec(plies=1, fibers_per_ply=3))
+    assert curves_objects(bpy) == [] and len(bpy.data.hair_curves) == 0
+    assert len(bpy.data.materials) == 0
 
 
 def test_invalid_input_cancels_and_leaves_nothing(blender):

@@ -8,7 +8,7 @@ import pytest
 from fibercloth_addon.core.closure import physical_hair_params
 from fibercloth_addon.core.paths import as_polyline, rotation_minimizing_frames
 from fibercloth_addon.core.weave import WEAVE_LABELS, WEAVE_PATTERNS, Weave
-from fibercloth_addon.core.yarn import YarnSpec, yarn_fibers
+from fibercloth_addon.core.yarn import YarnSpec, default_yarn, yarn_bundles, yarn_fibers, yarn_hairs
 
 R_FIBER = 5e-6
 
@@ -230,3 +230,60 @@ def test_yarn_along_a_closed_loop_meets_itself():
     open_path = loop[:-5]
     b_open = yarn_fibers(open_path, spec, R_FIBER, seed=2)
     assert np.linalg.norm(b_open.points[:, -1] - b_open.points[:, 0], axis=1).min() > R_FIBER
+
+
+def hair_bundle(seed, length=50e-3, density=400.0):
+    spec = YarnSpec(plies=1, fibers_per_ply=10, hair_density_per_m=density, hair_reach=2.5,
+                    hair_start=0.9, loop_density_per_m=0.0)
+    return spec, yarn_hairs(straight(length), spec, R_FIBER, seed=seed)
+
+
+def test_hair_flyaway_count_per_length_within_poisson_error():
+    """Count, on the geometry, short curves rooted inside the ply whose tips stand out
+    beyond 2 ply radii; over 10 seeds the total is Poisson with mean 10 x 400/m x 50 mm."""
+    total = 0
+    for seed in range(10):
+        spec, hairs = hair_bundle(seed)
+        ply_r = spec.ply_radius_m(R_FIBER)
+        radial = np.hypot(hairs.points[..., 1], hairs.points[..., 2])
+        rooted = radial[:, 0] <= ply_r * (1 + 1e-5)
+        standing = radial[:, -1] >= 2.0 * ply_r
+        total += int(np.sum(rooted & standing))
+        assert np.all(np.diff(radial, axis=1) > 0)            # hairs leave the ply monotonically
+        assert np.all(hairs.flyaway == 2)
+    mean = 10 * 400.0 * 50e-3
+    assert abs(total - mean) <= 5 * math.sqrt(mean)
+
+
+def test_hairs_are_deterministic_and_follow_a_closed_loop():
+    _, a = hair_bundle(3)
+    _, b = hair_bundle(3)
+    assert np.array_equal(a.points, b.points)
+    t = np.linspace(0, 2 * np.pi, 300)
+    loop = np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=1) * 3e-3
+    loop[-1] = loop[0]
+    spec = YarnSpec(plies=2, fibers_per_ply=10, hair_density_per_m=300.0)
+    hairs = yarn_hairs(loop, spec, R_FIBER, seed=1)
+    assert hairs.fiber_count > 0 and np.all(np.isfinite(hairs.points))
+    # Every hair point stays within reach of the circle it grows from.
+    ring = np.abs(np.hypot(hairs.points[..., 0], hairs.points[..., 1]) - 3e-3)
+    dist = np.hypot(ring, hairs.points[..., 2])
+    reach = spec.ply_offset_m(R_FIBER) + 1.2 * spec.hair_reach * spec.ply_radius_m(R_FIBER)
+    assert dist.max() <= reach * 1.01
+
+
+def test_default_yarn_per_fiber_and_bundles():
+    from fibercloth_addon.core.fibers import FIBERS
+    for name in FIBERS:
+        spec = default_yarn(name)
+        assert spec.plies >= 1
+    assert (default_yarn("silk").plies, default_yarn("silk").fibers_per_ply) == (3, 90)  # [AL16]
+    assert default_yarn("wool").hair_density_per_m > default_yarn("silk").hair_density_per_m
+    with pytest.raises(ValueError, match="fiber_type"):
+        default_yarn("nylon")
+    with pytest.raises(ValueError, match="hair_reach"):
+        YarnSpec(hair_start=0.9, hair_reach=0.5)
+    bundles = yarn_bundles(straight(20e-3), default_yarn("cotton", fibers_per_ply=10), R_FIBER)
+    assert [int(b.flyaway.max()) for b in bundles] == [1, 2]
+    no_hair = yarn_bundles(straight(), YarnSpec(hair_density_per_m=0.0, fibers_per_ply=5), R_FIBER)
+    assert len(no_hair) == 1

@@ -15,12 +15,13 @@ from typing import Optional
 import bpy
 import numpy as np
 
-from ..core.closure import physical_hair_params
+from ..core.closure import HairClosureParams, physical_hair_params
 from ..core.dyes import Dye
 from ..core.fibers import FiberSpec, get_fiber
 from ..core.paths import as_polyline
+from ..core.validation import check_real
 from ..core.weave import Weave
-from ..core.yarn import YarnSpec, yarn_fibers
+from ..core.yarn import FiberBundle, YarnSpec, default_yarn, yarn_bundles
 from .curves import curves_from_fibers
 from .shading import hair_material
 
@@ -39,25 +40,37 @@ def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
                   dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
                   yarn: Optional[YarnSpec] = None, name: str = "FiberYarn", seed: int = 0,
                   progress: Progress = None) -> bpy.types.Object:
-    """One Curves object holding the fibers of a yarn along each polyline in ``paths`` (m).
+    """One Curves object holding the fibers (and hair flyaways) of a yarn along each
+    polyline in ``paths`` (m).
 
     All inputs are validated, and all fibers generated, before anything is added to
     the scene.
     """
     spec = get_fiber(fiber)
-    yarn = yarn or YarnSpec()
+    params = physical_hair_params(spec, dye, depth_of_shade)
+    bundles = yarn_set_bundles(paths, spec, yarn or default_yarn(spec.name), seed, progress)
+    return _yarn_object(bundles, name, material_name(spec, dye, depth_of_shade), params)
+
+
+def yarn_set_bundles(paths: Sequence[object], fiber: FiberSpec, yarn: YarnSpec, seed: int,
+                     progress: Progress = None) -> list[FiberBundle]:
+    """Fiber bundles of a yarn along each polyline (seed + i for the i-th); validates
+    every path first, naming the bad one."""
     polylines = [as_polyline(p, f"paths[{i}]") for i, p in enumerate(paths)]
     if not polylines:
         raise ValueError("paths is empty: give at least one polyline")
-    params = physical_hair_params(spec, dye, depth_of_shade)
     bundles = []
     for i, polyline in enumerate(polylines):
-        bundles.append(yarn_fibers(polyline, yarn, spec.radius_m, seed=seed + i))
+        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed=seed + i))
         if progress:
             progress((i + 1) / len(polylines))
-    material = hair_material(material_name(spec, dye, depth_of_shade), params)
+    return bundles
+
+
+def _yarn_object(bundles: Sequence[FiberBundle], name: str, material: str,
+                 params: HairClosureParams) -> bpy.types.Object:
     obj = curves_from_fibers(bundles, name)
-    obj.data.materials.append(material)
+    obj.data.materials.append(hair_material(material, params))
     return obj
 
 
@@ -80,18 +93,22 @@ def build_swatch(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | None" = "d
                  weave: Optional[Weave] = None, name: str = "FiberSwatch",
                  progress: Progress = None) -> list[bpy.types.Object]:
     """Warp and weft Curves objects of a woven swatch (plain weave unless ``weave``
-    says otherwise), sharing one material."""
-    yarn = yarn or YarnSpec()
-    weave = weave or swatch_weave(fiber, yarn)
+    says otherwise; the fiber's default yarn unless ``yarn`` is given), sharing one
+    material."""
+    spec = get_fiber(fiber)
+    yarn = yarn or default_yarn(spec.name)
+    weave = weave or swatch_weave(spec, yarn)
+    params = physical_hair_params(spec, dye, depth_of_shade)
 
     def half(fraction_offset: float) -> Progress:
         return (lambda f: progress(fraction_offset + 0.5 * f)) if progress else None
 
-    warp = generate_yarn(weave.warp_paths(), fiber, dye, depth_of_shade, yarn,
-                         f"{name}_warp", seed=0, progress=half(0.0))
-    weft = generate_yarn(weave.weft_paths(), fiber, dye, depth_of_shade, yarn,
-                         f"{name}_weft", seed=10_000, progress=half(0.5))
-    return [warp, weft]
+    # Both yarn sets are generated before either object exists: a failure leaves nothing.
+    warp = yarn_set_bundles(weave.warp_paths(), spec, yarn, seed=0, progress=half(0.0))
+    weft = yarn_set_bundles(weave.weft_paths(), spec, yarn, seed=10_000, progress=half(0.5))
+    material = material_name(spec, dye, depth_of_shade)
+    return [_yarn_object(warp, f"{name}_warp", material, params),
+            _yarn_object(weft, f"{name}_weft", material, params)]
 
 
 def objects_bounds(objects: Sequence[bpy.types.Object]) -> tuple[np.ndarray, np.ndarray]:
@@ -106,8 +123,10 @@ def _vec(corner: Sequence[float]):
 
 
 def setup_render(objects: Sequence[bpy.types.Object], resolution: int = 256, samples: int = 32,
-                 elevation_deg: float = 50.0, azimuth_deg: float = -35.0) -> bpy.types.Object:
-    """Camera, lights and Cycles CPU settings framing ``objects``; returns the camera.
+                 elevation_deg: float = 50.0, azimuth_deg: float = -35.0,
+                 zoom: float = 1.0) -> bpy.types.Object:
+    """Camera, lights and Cycles CPU settings framing ``objects`` (``zoom`` > 1 moves
+    the camera closer to their centre); returns the camera.
 
     Clipping is set from the scene size, so true-scale fibers (micrometres) render.
     """
@@ -128,7 +147,7 @@ def setup_render(objects: Sequence[bpy.types.Object], resolution: int = 256, sam
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     direction = Vector((math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)))
     # 50 mm lens on a 36 mm sensor: half field of view atan(18/50); fit the swatch.
-    distance = 0.62 * size / math.tan(math.atan(18.0 / 50.0))
+    distance = 0.62 * size / math.tan(math.atan(18.0 / 50.0)) / check_real("zoom", zoom, 0.0, 1e3, low_open=True)
     camera.location = Vector(center) + direction * distance
     camera.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
     scene.camera = camera

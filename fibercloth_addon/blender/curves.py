@@ -14,7 +14,7 @@ def curves_from_fibers(bundles: Sequence[FiberBundle], name: str,
                        collection: "bpy.types.Collection | None" = None) -> bpy.types.Object:
     """A Curves object holding one curve per fiber of every bundle, with per-point
     ``radius`` (m) and per-curve ``fiber_ply`` (int), ``fiber_random`` (float in
-    [0, 1)) and ``fiber_flyaway`` (int, 1 = loop flyaway) attributes. Bundles may
+    [0, 1)) and ``fiber_flyaway`` (int: 1 loop, 2 hair flyaway) attributes. Bundles may
     differ in points per fiber.
 
     Everything is written with ``foreach_set``; no per-point Python loop. On failure

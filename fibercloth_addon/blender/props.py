@@ -6,10 +6,10 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty
 from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
 from ..core.fibers import FIBER_LABELS, FIBERS
 from ..core.weave import WEAVE_LABELS
-from ..core.yarn import YarnSpec
+from ..core.yarn import YarnSpec, default_yarn
 
 NO_DYE = "NONE"
-_YARN_DEFAULTS = YarnSpec()
+_YARN_DEFAULTS = default_yarn("silk")
 
 FIBER_ITEMS = [(name, FIBER_LABELS[name], f"{FIBER_LABELS[name]}: {spec.diameter_um:g} um, "
                 f"{spec.density_g_cm3:g} g/cm3, IOR {spec.ior_parallel:g}/{spec.ior_perpendicular:g}, "
@@ -20,12 +20,20 @@ DYE_ITEMS = [(NO_DYE, "Undyed", "No dye: the fiber's own (negligible) absorption
      f"peak {dye.bands[0].peak_nm:g} nm") for name, dye in DYES.items()]
 
 
+def _apply_fiber_yarn(settings: "FiberClothSettings", _context: bpy.types.Context) -> None:
+    """On a new fiber type, load its typical yarn construction into the panel."""
+    yarn = default_yarn(settings.fiber_type)
+    settings.plies, settings.fibers_per_ply = yarn.plies, yarn.fibers_per_ply
+    settings.ply_pitch, settings.fiber_pitch = yarn.ply_pitch_m, yarn.fiber_pitch_m
+
+
 class FiberClothSettings(bpy.types.PropertyGroup):
     """What the next Generate builds: fiber, dye and yarn construction."""
 
-    fiber_type: EnumProperty(name="Fiber", items=FIBER_ITEMS, default="silk",
+    fiber_type: EnumProperty(name="Fiber", items=FIBER_ITEMS, default="silk", update=_apply_fiber_yarn,
                              description="Fiber type; its measured diameter, density, "
-                                         "refractive indices and roughness are used")
+                                         "refractive indices and roughness are used, and its "
+                                         "typical yarn construction is loaded below")
     dye: EnumProperty(name="Dye", items=DYE_ITEMS, default="disperse_orange_3",
                       description="Dye applied to the fiber")
     depth_of_shade: FloatProperty(
@@ -60,10 +68,11 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         return self.depth_of_shade / 100.0
 
     def yarn_spec(self) -> YarnSpec:
-        """The validated ``YarnSpec`` these settings describe."""
-        return YarnSpec(plies=self.plies, fibers_per_ply=self.fibers_per_ply,
-                        ply_pitch_m=self.ply_pitch, fiber_pitch_m=self.fiber_pitch,
-                        handedness=self.handedness)
+        """The validated ``YarnSpec`` these settings describe (the fiber type's
+        typical yarn for everything the panel does not show)."""
+        return default_yarn(self.fiber_type, plies=self.plies, fibers_per_ply=self.fibers_per_ply,
+                            ply_pitch_m=self.ply_pitch, fiber_pitch_m=self.fiber_pitch,
+                            handedness=self.handedness)
 
 
 CLASSES = (FiberClothSettings,)

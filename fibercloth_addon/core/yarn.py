@@ -12,7 +12,10 @@ yarn-radial direction). Ply radius follows from the fiber count and a packing
 fraction: R_ply = r_fiber * sqrt(n / packing). Loop flyaways [ZLB16]: per ply, a
 Poisson number of loops (``loop_density_per_m`` per metre of yarn) each lifts one
 random fiber to ``loop_reach`` ply radii over ``loop_length_m`` of yarn (a cos^2
-bump). Hair flyaways (loose fiber ends) are not generated yet.
+bump). Hair flyaways [ZLB16] (loose fiber ends): per ply a Poisson number
+(``hair_density_per_m`` per metre) of short extra fibers, each starting inside the ply
+surface and leaving it: its radius grows linearly from ``hair_start`` to ``hair_reach``
+ply radii and its angle advances by ``hair_turn_rad`` over ``hair_length_m`` of yarn.
 
 Defaults lie in the ranges [ZLB16] fitted on real yarns (eps 0-0.033, beta 0.2-0.46,
 s_i 1.1-1.9, rho_min 0.85-0.95, rho_max 1); the silk thread of [AL16] has 3 x 90 fibers.
@@ -54,6 +57,12 @@ class YarnSpec:
     loop_density_per_m: float = 200.0
     loop_reach: float = 1.4
     loop_length_m: float = 0.6e-3
+    hair_density_per_m: float = 100.0
+    hair_start: float = 0.9
+    hair_reach: float = 2.5
+    hair_length_m: float = 1.0e-3
+    hair_turn_rad: float = 1.0
+    hair_points: int = 8
 
     def __post_init__(self) -> None:
         check_int("plies", self.plies, 1, 16)
@@ -75,6 +84,12 @@ class YarnSpec:
         check_real("loop_density_per_m", self.loop_density_per_m, 0.0, 1e5)
         check_real("loop_reach", self.loop_reach, 1.0, 10.0)
         check_real("loop_length_m", self.loop_length_m, 0.0, 1.0, low_open=True)
+        check_real("hair_density_per_m", self.hair_density_per_m, 0.0, 1e5)
+        check_real("hair_start", self.hair_start, 0.0, 1.0)
+        check_real("hair_reach", self.hair_reach, self.hair_start, 20.0)
+        check_real("hair_length_m", self.hair_length_m, 0.0, 1.0, low_open=True)
+        check_real("hair_turn_rad", self.hair_turn_rad, -20.0, 20.0)
+        check_int("hair_points", self.hair_points, 2, 64)
 
     def radial_density(self, r: np.ndarray) -> np.ndarray:
         """p(R) of [ZLB16] for R in [0, 1] of the ply radius (density per unit area)."""
@@ -101,11 +116,45 @@ class YarnSpec:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+# Default yarn per fiber type. Counts, pitches and flyaway densities are chosen inside
+# the ranges [ZLB16] fitted on CT scans of real cotton, rayon, silk and polyester
+# yarns (3 plies x 33-75 fibers, eps 0-0.033, beta 0.2-0.46, rho_min 0.85-0.95); the
+# silk thread is the poster's 3 x 90 [AL16]. Filament yarns (silk, polyester) have
+# few flyaways; staple yarns (cotton, wool) are hairy; mercerizing under tension
+# smooths cotton (fewer hairs, flatter migration). These are typical values, not a
+# fit to one specific yarn.
+_FIBER_YARNS: dict[str, dict[str, float | int]] = {
+    "silk": dict(plies=3, fibers_per_ply=90, ply_pitch_m=2.5e-3, fiber_pitch_m=0.8e-3,
+                 density_epsilon=0.02, density_beta=0.3, migration_rho_min=0.9,
+                 loop_density_per_m=60.0, hair_density_per_m=20.0),
+    "polyester": dict(plies=3, fibers_per_ply=60, ply_pitch_m=3.0e-3, fiber_pitch_m=1.0e-3,
+                      density_epsilon=0.01, density_beta=0.25, migration_rho_min=0.95,
+                      loop_density_per_m=40.0, hair_density_per_m=10.0),
+    "cotton": dict(plies=3, fibers_per_ply=50, ply_pitch_m=2.0e-3, fiber_pitch_m=0.7e-3,
+                   density_epsilon=0.03, density_beta=0.4, migration_rho_min=0.85,
+                   loop_density_per_m=300.0, hair_density_per_m=300.0, hair_reach=3.0),
+    "cotton_mercerized": dict(plies=3, fibers_per_ply=50, ply_pitch_m=2.0e-3, fiber_pitch_m=0.7e-3,
+                              density_epsilon=0.02, density_beta=0.35, migration_rho_min=0.9,
+                              loop_density_per_m=150.0, hair_density_per_m=120.0),
+    "wool": dict(plies=2, fibers_per_ply=40, ply_pitch_m=3.0e-3, fiber_pitch_m=1.2e-3,
+                 density_epsilon=0.033, density_beta=0.46, migration_rho_min=0.85,
+                 loop_density_per_m=400.0, hair_density_per_m=500.0, hair_reach=3.5,
+                 hair_length_m=1.5e-3),
+}
+
+
+def default_yarn(fiber_name: str, **overrides: object) -> YarnSpec:
+    """The typical yarn for a fiber type (see ``_FIBER_YARNS``), with ``overrides``."""
+    if fiber_name not in _FIBER_YARNS:
+        raise ValueError(f"fiber_type must be one of {sorted(_FIBER_YARNS)}, got {fiber_name!r}")
+    return YarnSpec(**{**_FIBER_YARNS[fiber_name], **overrides})
+
+
 @dataclass(frozen=True)
 class FiberBundle:
     """Fiber centerlines: ``points`` (n_fibers, n_points, 3) float32 in m, ``radius_m``
     (n_fibers,) float32, ``ply`` (n_fibers,) int32, a per-fiber ``random`` in [0, 1)
-    and ``flyaway`` (n_fibers,) int32: 1 for fibers with a loop, else 0."""
+    and ``flyaway`` (n_fibers,) int32: 0 regular, 1 a fiber with a loop, 2 a hair."""
 
     points: np.ndarray
     radius_m: np.ndarray
@@ -122,16 +171,22 @@ class FiberBundle:
         return int(self.points.shape[0] * self.points.shape[1])
 
 
-def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> FiberBundle:
-    """Fibers of a plied yarn whose axis follows the polyline ``path`` (m).
+@dataclass(frozen=True)
+class _YarnAxis:
+    """The yarn axis resampled along arc length s (m) with its frames, and the spec
+    actually used (pitches rounded to whole turns on a closed path)."""
 
-    Ply j turns by phi_j(s) = 2 pi j / N + h * 2 pi s / ply_pitch about the yarn axis;
-    fiber i by theta_i(s) = theta_i0 + h * 2 pi s / fiber_pitch about its ply axis, at
-    the migrating radius r_i(theta) of [ZLB16]; h = +1 for S twist, -1 for Z, s arc
-    length. Deterministic for a given ``seed``.
-    """
+    points: np.ndarray
+    s: np.ndarray
+    normal: np.ndarray
+    binormal: np.ndarray
+    spec: YarnSpec
+    length: float
+    closed: bool
+
+
+def _yarn_axis(path: object, spec: YarnSpec) -> _YarnAxis:
     polyline = as_polyline(path)
-    radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
     length = float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum())
     pitch = min(spec.ply_pitch_m, spec.fiber_pitch_m)
     count = max(2, int(math.ceil(length / pitch * spec.samples_per_pitch)) + 1)
@@ -143,7 +198,36 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
         # migration periods, and the frame's holonomy spread evenly along the loop.
         spec = closed_loop_spec(spec, length)
         normal, binormal = _close_frames(tangent, normal, binormal, s / length)
+    return _YarnAxis(axis, s, normal, binormal, spec, length, closed)
 
+
+def _ply_angle(spec: YarnSpec, ply: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """phi_j(s) = 2 pi j / N + h 2 pi s / ply_pitch: angle of ply j's axis (rad)."""
+    h = 1.0 if spec.handedness == "S" else -1.0
+    return 2.0 * np.pi * ply / spec.plies + h * 2.0 * np.pi * s / spec.ply_pitch_m
+
+
+def _place(axis: np.ndarray, normal: np.ndarray, binormal: np.ndarray, phi: np.ndarray,
+           local_x: np.ndarray, local_y: np.ndarray, offset: float) -> np.ndarray:
+    """World points of fiber offsets (local_x, local_y) (m) in the frame of a ply whose
+    axis sits ``offset`` m from the yarn axis at angle ``phi``; x is yarn-radial."""
+    cos_p, sin_p = np.cos(phi), np.sin(phi)
+    u = (offset + local_x) * cos_p - local_y * sin_p
+    v = (offset + local_x) * sin_p + local_y * cos_p
+    return axis + u[..., None] * normal + v[..., None] * binormal
+
+
+def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> FiberBundle:
+    """Fibers of a plied yarn whose axis follows the polyline ``path`` (m), loop
+    flyaways included (hair flyaways: ``yarn_hairs``).
+
+    Ply j turns by phi_j(s) about the yarn axis; fiber i by theta_i(s) = theta_i0 +
+    h * 2 pi s / fiber_pitch about its ply axis, at the migrating radius r_i(theta) of
+    [ZLB16]; h = +1 for S twist, -1 for Z, s arc length. Deterministic for a ``seed``.
+    """
+    radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
+    yarn = _yarn_axis(path, spec)
+    spec, s, length = yarn.spec, yarn.s, yarn.length
     h = 1.0 if spec.handedness == "S" else -1.0
     n_ply, n_fib = spec.plies, spec.fibers_per_ply
     rng = np.random.default_rng(seed)
@@ -153,13 +237,12 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
     rest = _sample_rest_radii(spec, n, rng)                 # R_i in [0, 1]
     theta0 = rng.uniform(0.0, 2.0 * np.pi, n)
     s_i = rng.uniform(spec.migration_s_min, spec.migration_s_max, n)
-    if closed:  # whole migration periods per loop (closed_loop_spec made the pitch exact)
+    if yarn.closed:  # whole migration periods per loop (closed_loop_spec made the pitch exact)
         turns = round(length / spec.fiber_pitch_m)
         s_i = np.round(s_i * turns) / turns
     phase = rng.uniform(0.0, 2.0 * np.pi, n)
 
     ply = np.repeat(np.arange(n_ply), n_fib)
-    phi = 2.0 * np.pi * ply[:, None] / n_ply + h * 2.0 * np.pi * s[None] / spec.ply_pitch_m
     theta = theta0[:, None] + h * 2.0 * np.pi * s[None] / spec.fiber_pitch_m   # (n, n_s)
     span = spec.migration_rho_max - spec.migration_rho_min
     r = r_max * rest[:, None] * (spec.migration_rho_min
@@ -167,14 +250,10 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
     flyaway = _add_loops(spec, r, s, ply, ply_radius, length, rng)
     # Ply frame: x along the yarn-radial direction (compressed), y across it; the fiber
     # angle is measured in this frame, which turns with the ply [ZLB16].
-    local_x = spec.compression_radial * r * np.cos(theta)
-    local_y = spec.compression_tangential * r * np.sin(theta)
-    d = spec.ply_offset_m(radius)
-    cos_p, sin_p = np.cos(phi), np.sin(phi)
-    u = (d + local_x) * cos_p - local_y * sin_p
-    v = (d + local_x) * sin_p + local_y * cos_p
-    points = axis[None] + u[..., None] * normal[None] + v[..., None] * binormal[None]
-
+    points = _place(yarn.points[None], yarn.normal[None], yarn.binormal[None],
+                    _ply_angle(spec, ply[:, None], s[None]),
+                    spec.compression_radial * r * np.cos(theta),
+                    spec.compression_tangential * r * np.sin(theta), spec.ply_offset_m(radius))
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(n, radius, dtype=np.float32),
@@ -182,6 +261,64 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
         random=rng.random(n).astype(np.float32),
         flyaway=flyaway,
     )
+
+
+def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> FiberBundle:
+    """Hair flyaways of the yarn along ``path`` (m): short fibers (``flyaway`` = 2) of
+    ``spec.hair_points`` points each, rooted in the ply and leaving it [ZLB16].
+
+    Per ply, a Poisson number of hairs with mean ``hair_density_per_m`` x length; each
+    starts at a uniform arc length and angle, its radius growing linearly from
+    ``hair_start`` to ``hair_reach`` ply radii (reach jittered by +-20 %) while its
+    angle turns by ``hair_turn_rad`` over ``hair_length_m`` (jittered by +-50 %).
+    Deterministic for a ``seed``; the bundle may hold no fibers.
+    """
+    radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
+    yarn = _yarn_axis(path, spec)
+    spec, length = yarn.spec, yarn.length
+    rng = np.random.default_rng([seed, 1])
+    counts = rng.poisson(spec.hair_density_per_m * length, spec.plies)
+    ply = np.repeat(np.arange(spec.plies), counts)
+    n, m = len(ply), spec.hair_points
+    extent = spec.hair_length_m * rng.uniform(0.5, 1.5, n)
+    extent = np.minimum(extent, length)
+    start = rng.uniform(0.0, 1.0, n) * (length if yarn.closed else length - extent)
+    t = np.linspace(0.0, 1.0, m)
+    s = start[:, None] + extent[:, None] * t[None]                      # (n, m)
+    if yarn.closed:
+        s = np.mod(s, length)
+    ply_radius = spec.ply_radius_m(radius)
+    reach = spec.hair_reach * rng.uniform(0.8, 1.2, n)
+    r = ply_radius * (spec.hair_start + (reach - spec.hair_start)[:, None] * t[None])
+    theta = rng.uniform(0.0, 2.0 * np.pi, n)[:, None] + spec.hair_turn_rad * t[None]
+    axis, normal, binormal = (_interpolate_along(yarn.s, a, s) for a in (yarn.points, yarn.normal, yarn.binormal))
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    binormal -= np.sum(binormal * normal, axis=-1, keepdims=True) * normal
+    binormal /= np.linalg.norm(binormal, axis=-1, keepdims=True)
+    points = _place(axis, normal, binormal, _ply_angle(spec, ply[:, None], s),
+                    r * np.cos(theta), r * np.sin(theta), spec.ply_offset_m(radius))
+    return FiberBundle(
+        points=points.reshape(n, m, 3).astype(np.float32),
+        radius_m=np.full(n, radius, dtype=np.float32),
+        ply=ply.astype(np.int32),
+        random=rng.random(n).astype(np.float32),
+        flyaway=np.full(n, 2, dtype=np.int32),
+    )
+
+
+def yarn_bundles(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> list[FiberBundle]:
+    """The yarn's fibers and, when it has any, its hair flyaways."""
+    bundles = [yarn_fibers(path, spec, fiber_radius_m, seed)]
+    hairs = yarn_hairs(path, spec, fiber_radius_m, seed)
+    if hairs.fiber_count:
+        bundles.append(hairs)
+    return bundles
+
+
+def _interpolate_along(s: np.ndarray, values: np.ndarray, s_query: np.ndarray) -> np.ndarray:
+    """Per-component linear interpolation of (n_s, 3) ``values`` sampled at arc lengths
+    ``s`` to ``s_query`` (any shape) -> s_query.shape + (3,)."""
+    return np.stack([np.interp(s_query, s, values[:, k]) for k in range(3)], axis=-1)
 
 
 def closed_loop_spec(spec: YarnSpec, length_m: float) -> YarnSpec:

@@ -1,0 +1,217 @@
+"""Fibers -> a sparse voxel grid of extinction statistics (no bpy).
+
+Extinction of a bundle of fibers (cylinders of radius r) for light travelling along a
+unit direction w is their projected width per volume: a fiber piece of length L and
+unit tangent t inside a volume V adds sigma = 2 r L |w x t| / V (1/m). Per voxel of
+size h the grid stores, over its k^3 sub-voxels of size h/k:
+
+* ``sigma_mean``, ``sigma_var``: mean and variance of the sub-voxel extinction (1/m,
+  1/m^2) - the inputs of the gamma transmittance law (Aliaga et al. poster [AL16]).
+  With ``direction=None`` they are for light perpendicular to the fibers (|w x t| = 1);
+  with a direction they are exact for that direction.
+* ``orientation``: the length-weighted orientation tensor M = sum L t t^T / sum L
+  (Mxx, Myy, Mzz, Mxy, Mxz, Myz). The shader's directional factor is
+  s(w) = sqrt(1 - w^T M w): exact when the voxel's fibers are parallel, and by
+  Jensen's inequality an upper bound of the true mean |w x t| otherwise (+4 % for
+  isotropic fibers: sqrt(2/3) against pi/4). mean(w) = s sigma_mean, var(w) = s^2
+  sigma_var, so alpha = mean^2/var does not depend on w.
+* ``volume_fraction`` (fiber volume pi r^2 L / V) and, derived from M, the mean fiber
+  direction (its principal axis).
+
+The sub-voxel scale h/k sets what the variance sees: clumps of fibers larger than h/k
+count as structure; at scales near or below a fiber diameter the centreline model puts
+each fiber's whole width into one sub-voxel and the variance grows without limit, so
+``subvoxels`` is validated against the fiber diameter only by the caller's choice and
+``scripts/bench_volume.py`` tabulates the effect. Fibers are cut into pieces no longer
+than half a sub-voxel, each assigned to the sub-voxel holding its midpoint.
+Only occupied voxels are stored (``ijk`` and per-voxel values): empty space costs nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from .validation import check_int, check_real
+from .yarn import FiberBundle
+
+ORIENTATION_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Straight fiber pieces: ``start``, ``end`` (n, 3) float64 in m, ``radius`` (n,) m."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(len(self.radius))
+
+
+def fiber_segments(bundles: Sequence[FiberBundle]) -> Segments:
+    """All consecutive point pairs of every fiber of the bundles as segments."""
+    starts, ends, radii = [], [], []
+    for bundle in bundles:
+        pts = bundle.points.astype(np.float64)
+        starts.append(pts[:, :-1].reshape(-1, 3))
+        ends.append(pts[:, 1:].reshape(-1, 3))
+        radii.append(np.repeat(bundle.radius_m.astype(np.float64), pts.shape[1] - 1))
+    if not starts:
+        raise ValueError("bundles is empty: give at least one fiber bundle")
+    start, end = np.concatenate(starts), np.concatenate(ends)
+    keep = np.any(start != end, axis=1)
+    return Segments(start[keep], end[keep], np.concatenate(radii)[keep])
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """Sparse per-voxel extinction statistics. Voxel (i, j, k) spans
+    ``origin_m + [i, i+1] * voxel_size_m`` (and so on); values are per occupied voxel,
+    listed in ``ijk`` (n, 3) int32."""
+
+    origin_m: np.ndarray
+    voxel_size_m: float
+    shape: tuple[int, int, int]
+    subvoxels: int
+    ijk: np.ndarray
+    sigma_mean: np.ndarray
+    sigma_var: np.ndarray
+    volume_fraction: np.ndarray
+    orientation: np.ndarray
+    direction: Optional[tuple[float, float, float]] = None
+
+    @property
+    def occupied(self) -> int:
+        return int(len(self.ijk))
+
+    def dense(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
+        """Per-voxel ``values`` (n, ...) scattered into a dense (nx, ny, nz, ...) array."""
+        out = np.full(self.shape + values.shape[1:], fill, dtype=values.dtype)
+        out[tuple(self.ijk.T)] = values
+        return out
+
+    def directional_factor(self, direction: Sequence[float]) -> np.ndarray:
+        """s(w) = sqrt(1 - w^T M w) per voxel for a unit ``direction`` w."""
+        w = _unit(direction)
+        m = self.orientation.astype(np.float64)
+        quad = (m[:, 0] * w[0] ** 2 + m[:, 1] * w[1] ** 2 + m[:, 2] * w[2] ** 2
+                + 2.0 * (m[:, 3] * w[0] * w[1] + m[:, 4] * w[0] * w[2] + m[:, 5] * w[1] * w[2]))
+        return np.sqrt(np.clip(1.0 - quad, 0.0, 1.0))
+
+    def statistics_for(self, direction: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, variance) of extinction along ``direction`` from the stored
+        perpendicular values and the orientation tensor (the shader's approximation)."""
+        if self.direction is not None:
+            raise ValueError("this grid was voxelized for one direction; voxelize with direction=None")
+        s = self.directional_factor(direction)
+        return self.sigma_mean * s, self.sigma_var * s * s
+
+    def mean_direction(self) -> np.ndarray:
+        """Principal axis of each voxel's orientation tensor (n, 3), unit, sign arbitrary."""
+        m = self.orientation.astype(np.float64)
+        tensor = np.stack([np.stack([m[:, 0], m[:, 3], m[:, 4]], -1),
+                           np.stack([m[:, 3], m[:, 1], m[:, 5]], -1),
+                           np.stack([m[:, 4], m[:, 5], m[:, 2]], -1)], -2)
+        _, vectors = np.linalg.eigh(tensor)
+        return vectors[:, :, -1]
+
+    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) corners of the whole grid (m)."""
+        return self.origin_m, self.origin_m + np.array(self.shape) * self.voxel_size_m
+
+
+def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolution: Optional[int] = None,
+             subvoxels: int = 4, padding_voxels: int = 1,
+             direction: Optional[Sequence[float]] = None) -> VoxelGrid:
+    """Voxelize fiber segments (see the module docstring).
+
+    Give either ``voxel_size_m`` or ``resolution`` (voxels along the longest side of
+    the fibers' bounds). ``subvoxels`` k per axis sets the variance scale h/k;
+    ``padding_voxels`` empty voxels surround the fibers. Vectorized over pieces.
+    """
+    if segments.count == 0:
+        raise ValueError("segments is empty: nothing to voxelize")
+    for name, arr in (("segments.start", segments.start), ("segments.end", segments.end),
+                      ("segments.radius", segments.radius)):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} contains NaN or infinite values")
+    if np.any(segments.radius <= 0):
+        raise ValueError("segments.radius must be > 0 m")
+    k = check_int("subvoxels", subvoxels, 1, 64)
+    pad = check_int("padding_voxels", padding_voxels, 0, 64)
+    r_max = float(segments.radius.max())
+    low = np.minimum(segments.start.min(0), segments.end.min(0)) - r_max
+    high = np.maximum(segments.start.max(0), segments.end.max(0)) + r_max
+    if (voxel_size_m is None) == (resolution is None):
+        raise ValueError("give exactly one of voxel_size_m or resolution")
+    if resolution is not None:
+        check_int("resolution", resolution, 1, 4096)
+        h = float(np.max(high - low)) / resolution
+    else:
+        h = check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
+    shape = tuple(int(n) for n in np.maximum(1, np.ceil((high - low) / h - 1e-9)).astype(int) + 2 * pad)
+    if np.prod(np.array(shape, dtype=np.float64) * k) >= 2.0 ** 62:
+        raise ValueError(f"grid of {shape} voxels x {k}^3 sub-voxels is too large")
+    origin = low - pad * h
+    w = None if direction is None else _unit(direction)
+
+    h_sub = h / k
+    vec = segments.end - segments.start
+    length = np.linalg.norm(vec, axis=1)
+    tangent = vec / length[:, None]
+    pieces = np.maximum(1, np.ceil(length / (0.5 * h_sub))).astype(np.int64)
+    seg = np.repeat(np.arange(segments.count), pieces)
+    first = np.cumsum(pieces) - pieces
+    frac = (np.arange(len(seg)) - first[seg] + 0.5) / pieces[seg]
+    mid = segments.start[seg] + frac[:, None] * vec[seg]
+    piece_len = (length / pieces)[seg]
+    q = np.floor((mid - origin) / h_sub).astype(np.int64)
+    dims = np.array(shape, dtype=np.int64) * k
+    q = np.clip(q, 0, dims - 1)
+
+    width = 2.0 * segments.radius[seg] * piece_len                     # m^2 per piece
+    if w is not None:
+        width = width * np.linalg.norm(np.cross(tangent[seg], w), axis=1)
+    sub_key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
+    sigma_sub = np.bincount(piece_sub, width) / h_sub ** 3           # 1/m per occupied sub-voxel
+    sub_q = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1)
+    vox = sub_q // k
+    vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
+    vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
+    n_sub = float(k ** 3)
+    mean = np.bincount(sub_vox, sigma_sub) / n_sub
+    occupied_subs = np.bincount(sub_vox).astype(np.float64)
+    # Variance over all k^3 sub-voxels, empty ones (sigma = 0) included, without the
+    # cancellation of E[s^2] - E[s]^2.
+    var = (np.bincount(sub_vox, (sigma_sub - mean[sub_vox]) ** 2)
+           + (n_sub - occupied_subs) * mean ** 2) / n_sub
+
+    piece_vox = sub_vox[piece_sub]
+    volume = np.bincount(piece_vox, math.pi * segments.radius[seg] ** 2 * piece_len) / h ** 3
+    weight = np.bincount(piece_vox, piece_len)
+    t = tangent[seg]
+    pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+    orientation = np.stack([np.bincount(piece_vox, piece_len * t[:, a] * t[:, b]) for a, b in pairs], 1)
+    orientation /= weight[:, None]
+    ijk = np.stack(np.unravel_index(vox_ids, shape), axis=1).astype(np.int32)
+    return VoxelGrid(origin_m=origin, voxel_size_m=h, shape=shape, subvoxels=k, ijk=ijk,
+                     sigma_mean=mean.astype(np.float32), sigma_var=var.astype(np.float32),
+                     volume_fraction=volume.astype(np.float32),
+                     orientation=orientation.astype(np.float32),
+                     direction=None if w is None else tuple(float(x) for x in w))
+
+
+def _unit(direction: Sequence[float]) -> np.ndarray:
+    w = np.asarray(direction, dtype=np.float64)
+    norm = float(np.linalg.norm(w)) if w.shape == (3,) else 0.0
+    if not np.isfinite(norm) or norm == 0.0:
+        raise ValueError(f"direction must be a finite, non-zero 3-vector, got {direction!r}")
+    return w / norm
