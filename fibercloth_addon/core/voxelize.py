@@ -18,10 +18,11 @@ size h the grid stores, over its k^3 sub-voxels of size h/k:
 * ``volume_fraction`` (fiber volume pi r^2 L / V) and, derived from M, the mean fiber
   direction (its principal axis).
 
-The sub-voxel scale h/k sets what the variance sees: clumps of fibers larger than h/k
-count as structure; at scales near or below a fiber diameter the centreline model puts
-each fiber's whole width into one sub-voxel and the variance grows without limit, so
-``subvoxels`` is validated against the fiber diameter only by the caller's choice and
+The sub-voxel scale h/k sets what the variance sees. Below about a fiber diameter the
+centreline model puts a fiber's whole width into one sub-voxel and the variance grows
+without bound (too transparent); at k = 1 there is no variance (Beer-Lambert). At
+about one fiber diameter a sub-voxel holds a fiber or a gap, which is the structure
+the gamma law needs: ``subvoxels_for`` picks k = round(h / d) and
 ``scripts/bench_volume.py`` tabulates the effect. Fibers are cut into pieces no longer
 than half a sub-voxel, each assigned to the sub-voxel holding its midpoint.
 Only occupied voxels are stored (``ijk`` and per-voxel values): empty space costs nothing.
@@ -125,6 +126,13 @@ class VoxelGrid:
     def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(min, max) corners of the whole grid (m)."""
         return self.origin_m, self.origin_m + np.array(self.shape) * self.voxel_size_m
+
+
+def subvoxels_for(voxel_size_m: float, fiber_diameter_m: float) -> int:
+    """Sub-voxels per axis putting the sub-voxel scale at about one fiber diameter."""
+    h = check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
+    d = check_real("fiber_diameter_m", fiber_diameter_m, 0.0, 1.0, low_open=True)
+    return max(1, min(64, round(h / d)))
 
 
 def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolution: Optional[int] = None,
