@@ -117,3 +117,37 @@ def test_bake_rejects_bad_input(tmp_path):
         bake("silk", "disperse_red_1", float("nan"), quality="draft", cache_dir=tmp_path)
     with pytest.raises(ValueError, match="unknown cross_section"):
         bake("silk", cross_section="square", quality="draft", cache_dir=tmp_path)
+
+
+def synthetic_table(exit_phi_bin: int) -> Table:
+    """One incidence (theta_i = 0, psi = 0), all energy in one exit bin at theta_o ~ 0."""
+    n_t, n_p = 16, 32
+    values = np.zeros((1, 1, n_t, n_p, 3))
+    values[0, 0, n_t // 2, exit_phi_bin] = 1.0
+    return Table(theta_i=np.array([0.0]), psi=np.array([0.0]), values=values,
+                 orders=np.zeros((4,) + values.shape), stderr=np.zeros_like(values),
+                 albedo=np.full((1, 1, 3), 0.7), albedo_orders=np.zeros((4, 1, 1, 3)),
+                 width=np.ones((1, 1)), meta={})
+
+
+def test_volume_scattering_mean_cosine_and_albedo():
+    """Light from +x (phi_i = 0): exit straight through (phi_o ~ pi) is forward
+    scattering, g = cos of the bin centre's offset; exit back toward the light gives the
+    opposite. A smooth clear fiber's albedo is 1 (energy conservation)."""
+    n_t, n_p = 16, 32
+    forward = synthetic_table(n_p - 1)            # bin centre at phi = pi - pi/32
+    albedo, g = bcsdf.volume_scattering(forward)
+    theta_c = math.asin(1.0 / n_t)                # centre of the first bin above 0
+    assert g == pytest.approx(math.cos(theta_c) * math.cos(math.pi / n_p), rel=1e-9)
+    assert albedo == pytest.approx((0.7, 0.7, 0.7))
+    assert bcsdf.volume_scattering(synthetic_table(n_p // 2))[1] == pytest.approx(-g, rel=1e-9)
+    clear = trace_table(cross_sections()["polyester_round"], Optics(1.55, 1.55, 0.1, (0.0, 0.0, 0.0)),
+                        Quality(8, 16, 1, 20_000), seed=1, workers=1)
+    albedo, g = bcsdf.volume_scattering(clear)
+    np.testing.assert_allclose(albedo, 1.0, atol=1e-6)
+    assert 0.0 < g < 1.0                          # fibers scatter mostly forward (TT)
+
+
+def test_cached_table_never_traces(tmp_path):
+    assert bcsdf.cached_table("polyester", cache_dir=tmp_path, quality="draft") is None
+    assert list(tmp_path.iterdir()) == []

@@ -8,20 +8,26 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Optional
 
 import bpy
 import numpy as np
 
+from ..core.bcsdf import cached_table, default_cache_dir, volume_scattering
 from ..core.closure import HairClosureParams, physical_hair_params
-from ..core.dyes import Dye
+from ..core.dyes import Dye, absorption_coefficient
 from ..core.fibers import FiberSpec, get_fiber
 from ..core.paths import as_polyline
 from ..core.validation import check_real
+from ..core.voxelize import fiber_segments, subvoxels_for, voxelize
 from ..core.weave import Weave
 from ..core.yarn import FiberBundle, YarnSpec, default_yarn, yarn_bundles
+from . import volume
 from .curves import curves_from_fibers
 from .shading import hair_material
 
@@ -96,19 +102,101 @@ def build_swatch(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | None" = "d
     says otherwise; the fiber's default yarn unless ``yarn`` is given), sharing one
     material."""
     spec = get_fiber(fiber)
+    params = physical_hair_params(spec, dye, depth_of_shade)
+    warp, weft = swatch_bundles(spec, yarn, weave, progress)
+    material = material_name(spec, dye, depth_of_shade)
+    return [_yarn_object(warp, f"{name}_warp", material, params),
+            _yarn_object(weft, f"{name}_weft", material, params)]
+
+
+def swatch_bundles(fiber: "str | FiberSpec", yarn: Optional[YarnSpec] = None, weave: Optional[Weave] = None,
+                   progress: Progress = None) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles of a swatch, both generated before anything is built
+    (a failure leaves nothing); the same seeds for curves and volumes."""
+    spec = get_fiber(fiber)
     yarn = yarn or default_yarn(spec.name)
     weave = weave or swatch_weave(spec, yarn)
-    params = physical_hair_params(spec, dye, depth_of_shade)
 
     def half(fraction_offset: float) -> Progress:
         return (lambda f: progress(fraction_offset + 0.5 * f)) if progress else None
 
-    # Both yarn sets are generated before either object exists: a failure leaves nothing.
     warp = yarn_set_bundles(weave.warp_paths(), spec, yarn, seed=0, progress=half(0.0))
     weft = yarn_set_bundles(weave.weft_paths(), spec, yarn, seed=10_000, progress=half(0.5))
-    material = material_name(spec, dye, depth_of_shade)
-    return [_yarn_object(warp, f"{name}_warp", material, params),
-            _yarn_object(weft, f"{name}_weft", material, params)]
+    return warp, weft
+
+
+def volume_voxel_size(fiber: "str | FiberSpec", yarn: YarnSpec) -> float:
+    """Default voxel size (m): a quarter of the yarn radius, and at least three fiber
+    diameters so every voxel has sub-voxels for the variance (``subvoxels_for``)."""
+    spec = get_fiber(fiber)
+    return max(yarn.yarn_radius_m(spec.radius_m) / 4.0, 3.0 * 2.0 * spec.radius_m)
+
+
+def build_swatch_volume(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | None" = "disperse_orange_3",
+                        depth_of_shade: float = 0.01, yarn: Optional[YarnSpec] = None,
+                        weave: Optional[Weave] = None, law: str = "gamma", shading: str = "svm",
+                        directional: bool = True, voxel_size_m: Optional[float] = None,
+                        albedo: Optional[Sequence[float]] = None, anisotropy: Optional[float] = None,
+                        directory: "str | None" = None, name: str = "FiberSwatchVolume",
+                        progress: Progress = None) -> bpy.types.Object:
+    """The swatch of ``build_swatch`` as a structured volume: its fibers voxelized
+    (mean and variance of extinction at the fiber-diameter sub-voxel scale, orientation
+    tensor), written to a VDB and shaded with the gamma law (or Beer-Lambert).
+
+    The VDB is named by a content hash of its inputs and re-used when present
+    (``obj["fibercloth_cache"]`` says "hit" or "miss"). It goes to ``directory``,
+    else ``//fibercloth_volumes`` beside a saved .blend, else the cache folder.
+    Albedo and anisotropy come from the fiber's baked BCSDF table when one is cached
+    (``bcsdf.volume_scattering``), else from the arguments (default: the absorption
+    of the dye only, isotropic).
+    """
+    spec = get_fiber(fiber)
+    yarn = yarn or default_yarn(spec.name)
+    weave = weave or swatch_weave(spec, yarn)
+    h = check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True) if voxel_size_m else \
+        volume_voxel_size(spec, yarn)
+    k = subvoxels_for(h, 2.0 * spec.radius_m)
+    names = volume.grids_read(law, directional)
+    key = _content_key({"fiber": spec.name, "fiber_radius_m": spec.radius_m, "yarn": yarn.as_dict(),
+                        "weave": [weave.pattern, weave.warps, weave.wefts, weave.spacing_m, weave.crimp_m,
+                                  weave.samples_per_crossing],
+                        "voxel_size_m": h, "subvoxels": k, "grids": names, "v": 1})
+    folder = Path(bpy.path.abspath(directory)) if directory else (
+        Path(bpy.path.abspath("//fibercloth_volumes")) if bpy.data.filepath else default_cache_dir() / "volumes")
+    path = folder / f"{name}-{key}.vdb"
+    status = "hit" if path.exists() else "miss"
+    if status == "miss":
+        warp, weft = swatch_bundles(spec, yarn, weave, progress)
+        grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
+        volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
+    scatter_albedo, g = _volume_scattering(spec, dye, depth_of_shade, albedo, anisotropy)
+    material = volume.volume_material(f"FC volume {law} {shading} {spec.name}", h, law, directional,
+                                      scatter_albedo, g, shading)
+    obj = volume.volume_object(path, name)
+    obj.data.materials.append(material)
+    obj["fibercloth_cache"] = status
+    obj["fibercloth_voxel_size_m"] = h
+    obj["fibercloth_subvoxels"] = k
+    return obj
+
+
+def _volume_scattering(fiber: FiberSpec, dye, depth_of_shade: float, albedo, anisotropy):
+    """Albedo and g: given, else from a cached table, else the single-pass survival
+    exp(-mu_a chord) of the dye (1 undyed) and isotropic scattering."""
+    table = cached_table(fiber, dye, depth_of_shade)
+    if table is not None:
+        fallback = volume_scattering(table)
+    elif dye is None:
+        fallback = ((1.0, 1.0, 1.0), 0.0)
+    else:
+        a = absorption_coefficient(dye, depth_of_shade, fiber)
+        fallback = (tuple(float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m)), 0.0)
+    return (tuple(albedo) if albedo is not None else fallback[0],
+            float(anisotropy) if anisotropy is not None else fallback[1])
+
+
+def _content_key(payload: dict) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def objects_bounds(objects: Sequence[bpy.types.Object]) -> tuple[np.ndarray, np.ndarray]:
@@ -175,11 +263,111 @@ def setup_render(objects: Sequence[bpy.types.Object], resolution: int = 256, sam
     scene.cycles.use_denoising = False
     scene.cycles.seed = 0
     scene.cycles_curves.shape = "THICK"
+    _fast_volumes(scene)
     scene.render.resolution_x = resolution
     scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format = "PNG"
     return camera
+
+
+def setup_backlit(objects: Sequence[bpy.types.Object], resolution: int = 128, samples: int = 16,
+                  crop: float = 0.6) -> bpy.types.Object:
+    """A transmission set-up: orthographic camera looking down -z at the central
+    ``crop`` of the objects' extent, a uniform emitting plane (radiance 1) below them,
+    black world. Pixel values are then the transmitted fraction of light."""
+    scene = bpy.context.scene
+    low, high = objects_bounds(objects)
+    center = 0.5 * (low + high)
+    size = float(np.max((high - low)[:2]))
+    cam_data = bpy.data.cameras.get("FC Backlit Camera") or bpy.data.cameras.new("FC Backlit Camera")
+    cam_data.type = "ORTHO"
+    cam_data.ortho_scale = crop * size
+    cam_data.clip_start = 1e-6
+    cam_data.clip_end = 10.0 * size
+    camera = bpy.data.objects.get("FC Backlit Camera") or bpy.data.objects.new("FC Backlit Camera", cam_data)
+    if camera.name not in scene.collection.objects:
+        scene.collection.objects.link(camera)
+    camera.location = (center[0], center[1], high[2] + size)
+    camera.rotation_euler = (0.0, 0.0, 0.0)
+    scene.camera = camera
+    mesh = bpy.data.meshes.get("FC Backlight") or bpy.data.meshes.new("FC Backlight")
+    if not mesh.vertices:
+        mesh.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
+    plane = bpy.data.objects.get("FC Backlight") or bpy.data.objects.new("FC Backlight", mesh)
+    if plane.name not in scene.collection.objects:
+        scene.collection.objects.link(plane)
+    plane.location = (center[0], center[1], low[2] - 0.5 * size)
+    plane.scale = (2 * size, 2 * size, 1.0)
+    light = bpy.data.materials.get("FC Backlight") or bpy.data.materials.new("FC Backlight")
+    if not light.node_tree:
+        light.use_nodes = True
+    light.node_tree.nodes.clear()
+    emission = light.node_tree.nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 1.0
+    out = light.node_tree.nodes.new("ShaderNodeOutputMaterial")
+    light.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
+    mesh.materials.clear()
+    mesh.materials.append(light)
+    world = scene.world or bpy.data.worlds.new("FC World")
+    scene.world = world
+    if world.node_tree is None:
+        world.use_nodes = True
+    background = world.node_tree.nodes.get("Background")
+    if background:
+        background.inputs["Strength"].default_value = 0.0
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = samples
+    scene.cycles.use_denoising = False
+    scene.cycles.seed = 0
+    scene.cycles_curves.shape = "THICK"
+    _fast_volumes(scene)
+    scene.view_settings.view_transform = "Standard"
+    scene.render.resolution_x = scene.render.resolution_y = resolution
+    scene.render.resolution_percentage = 100
+    return camera
+
+
+def _fast_volumes(scene: bpy.types.Scene) -> None:
+    """Ray-marched (biased) volumes: on the fiber volumes (extinction ~1e5 /m) it gave
+    the same transmitted light as null scattering (0.2496 against 0.2495 on the backlit
+    swatch) in 1/20 of the time."""
+    scene.cycles.volume_biased = True
+
+
+def black_material() -> bpy.types.Material:
+    """A material that absorbs everything (black fibers for transmission tests)."""
+    material = bpy.data.materials.get("FC Black") or bpy.data.materials.new("FC Black")
+    if not material.node_tree:
+        material.use_nodes = True
+    material.node_tree.nodes.clear()
+    emission = material.node_tree.nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 0.0
+    out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
+    material.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
+    return material
+
+
+def render_pixels() -> np.ndarray:
+    """Render the scene camera and return the linear RGBA pixels (h, w, 4) float32."""
+    scene = bpy.context.scene
+    bpy.ops.render.render()
+    image = bpy.data.images["Render Result"]
+    path = str(Path(bpy.app.tempdir) / "fibercloth_render.exr")
+    settings = scene.render.image_settings
+    previous = settings.file_format
+    settings.file_format = "OPEN_EXR"
+    try:
+        image.save_render(path)
+    finally:
+        settings.file_format = previous
+    loaded = bpy.data.images.load(path)
+    pixels = np.empty(len(loaded.pixels), dtype=np.float32)
+    loaded.pixels.foreach_get(pixels)
+    shape = (loaded.size[1], loaded.size[0], 4)
+    bpy.data.images.remove(loaded)
+    return pixels.reshape(shape)
 
 
 def render_png(filepath: str) -> str:

@@ -359,6 +359,18 @@ def bake_key(section: CrossSection, optics: Optics, quality: Quality, seed: int)
     return hashlib.sha256(payload.encode()).hexdigest()[:32]
 
 
+def _table_location(fiber, dye, depth_of_shade, cross_section, quality, seed, cache_dir):
+    """Validated inputs of a bake and the cache file its table lives in."""
+    spec = get_fiber(fiber)
+    section = get_cross_section(cross_section or DEFAULT_SECTION[spec.name])
+    q = quality if isinstance(quality, Quality) else quality_for(quality, spec)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    optics = optics_for(spec, dye, depth_of_shade, section)
+    key = bake_key(section, optics, q, seed)
+    return spec, section, optics, q, key, Path(cache_dir or default_cache_dir()) / f"bcsdf-{key}.npz"
+
+
 def bake(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
          cross_section: "str | CrossSection | None" = None, quality: "str | Quality" = "default",
          seed: int = 0, cache_dir: "str | Path | None" = None, workers: Optional[int] = None,
@@ -369,14 +381,8 @@ def bake(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shad
     cross-section is the fiber's own (``crosssection.DEFAULT_SECTION``). A second call
     with the same inputs reads the cached file; ``table.meta["cache"]`` says which.
     """
-    spec = get_fiber(fiber)
-    section = get_cross_section(cross_section or DEFAULT_SECTION[spec.name])
-    q = quality if isinstance(quality, Quality) else quality_for(quality, spec)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    optics = optics_for(spec, dye, depth_of_shade, section)
-    key = bake_key(section, optics, q, seed)
-    path = Path(cache_dir or default_cache_dir()) / f"bcsdf-{key}.npz"
+    spec, section, optics, q, key, path = _table_location(fiber, dye, depth_of_shade, cross_section,
+                                                          quality, seed, cache_dir)
     if path.exists():
         table = Table.load(path)
         table.meta["cache"] = "hit"
@@ -388,3 +394,41 @@ def bake(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shad
     table.save(path)
     table.meta["cache"] = "miss"
     return table
+
+
+def cached_table(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
+                 cross_section: "str | CrossSection | None" = None, quality: "str | Quality" = "default",
+                 seed: int = 0, cache_dir: "str | Path | None" = None) -> Optional[Table]:
+    """The table ``bake`` would return if it is already in the cache, else None (never
+    traces)."""
+    path = _table_location(fiber, dye, depth_of_shade, cross_section, quality, seed, cache_dir)[-1]
+    if not path.exists():
+        return None
+    table = Table.load(path)
+    table.meta["cache"] = "hit"
+    return table
+
+
+def volume_scattering(table: Table) -> tuple[tuple[float, float, float], float]:
+    """Single-scattering albedo (RGB) and Henyey-Greenstein mean cosine g of a fiber
+    volume from a baked table.
+
+    Each incidence node is weighted by how often light meets a fiber from it: the
+    projected width (``table.width``) times cos(theta_i) (the |w x t| of the fiber's
+    extinction); nodes are uniform in sin(theta_i), i.e. uniform over the sphere. The
+    energy leaving through an exit bin is S cos(theta_o) dw; g is its mean of
+    cos(scattering angle) = -w_i . w_o (w_i points to the light, at phi_i = 0).
+    """
+    theta_o, phi_o = table.exit_bin_centres()
+    ct_i, st_i = np.cos(table.theta_i), np.sin(table.theta_i)
+    # -w_i . w_o for every (theta_i, theta_o, phi_o).
+    cos_scatter = -(ct_i[:, None, None] * np.cos(theta_o)[None, :, None] * np.cos(phi_o)[None, None, :]
+                    + st_i[:, None, None] * np.sin(theta_o)[None, :, None])
+    energy = table.values.astype(np.float64).mean(axis=-1) * np.cos(theta_o)[None, None, :, None]
+    weight = table.width * ct_i[:, None]                                    # (n_theta_i, n_psi)
+    total = energy.sum(axis=(2, 3))
+    forward = (energy * cos_scatter[:, None]).sum(axis=(2, 3))
+    g = float(np.sum(weight * forward) / max(np.sum(weight * total), 1e-300))
+    albedo = np.sum(weight[..., None] * table.albedo, axis=(0, 1)) / np.sum(weight)
+    albedo = np.clip(albedo, 0.0, 1.0)
+    return (float(albedo[0]), float(albedo[1]), float(albedo[2])), float(np.clip(g, -0.999, 0.999))

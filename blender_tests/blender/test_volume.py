@@ -1,0 +1,107 @@
+"""Structured volumes in Blender: VDB files, placement, shaders, and Cycles renders
+against the analytic laws and the explicit-curve reference."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.blender import api, volume
+from fibercloth_addon.core.transmittance import effective_extinction
+from fibercloth_addon.core.voxelize import VoxelGrid
+from fibercloth_addon.core.yarn import default_yarn
+
+N, H = 12, 2e-6
+
+
+def uniform_slab(mean, var, m_zz):
+    """A cube of N^3 voxels (one empty voxel around) of uniform statistics and an
+    orientation tensor with M_zz = m_zz (fibers partly along the view axis z)."""
+    inner = np.arange(1, N - 1)
+    ijk = np.stack(np.meshgrid(inner, inner, inner, indexing="ij"), -1).reshape(-1, 3).astype(np.int32)
+    n = len(ijk)
+    orient = np.zeros((n, 6), np.float32)
+    orient[:, 0], orient[:, 2] = 1.0 - m_zz, m_zz
+    return VoxelGrid(np.zeros(3), H, (N, N, N), 2, ijk, np.full(n, mean, np.float32),
+                     np.full(n, var, np.float32), np.zeros(n, np.float32), orient)
+
+
+def test_vdb_holds_only_the_grids_read_with_units_and_placement(blender, tmp_path):
+    bpy = blender
+    grid = uniform_slab(1e5, 1e11, 0.5)
+    path = volume.write_vdb(grid, tmp_path / "slab.vdb", volume.grids_read("beer_lambert", False))
+    obj = volume.volume_object(path, "Slab")
+    assert [g.name for g in obj.data.grids] == ["sigma_mean"]
+    import openvdb
+    (meta,) = openvdb.readAllGridMetadata(str(path))
+    assert meta.metadata["units"] == "1/m" and meta.metadata["voxel_size_m"] == pytest.approx(H)
+    assert meta.gridClass == openvdb.GridClass.FOG_VOLUME
+    bpy.context.view_layer.update()
+    low, _ = api.objects_bounds([obj])
+    np.testing.assert_allclose(low, grid.origin_m, atol=1e-3 * H)      # voxel (0,0,0) min corner
+    assert obj.data.render.space == "WORLD"
+    names = volume.grids_read("gamma", True)
+    assert names[:2] == ("sigma_mean", "sigma_var") and len(names) == 8
+    with pytest.raises(ValueError, match="law"):
+        volume.grids_read("beer", True)
+
+
+@pytest.mark.parametrize("shading", ["svm", "osl"])
+def test_uniform_slab_renders_the_gamma_law(blender, tmp_path, shading):
+    """An orthographic camera looks along z through a slab of thickness L = 10 h with
+    mean 1e5 /m, variance 1e11 /m^2 and M_zz = 0.5 (s = sqrt(0.5)): the transmitted
+    light must equal exp(-sigma_eff(s m, s^2 v, h) L) = 0.414, far from Beer-Lambert
+    (0.243). Tolerance: 4 standard errors of the image mean plus 1 % for the slab's
+    interpolated faces."""
+    bpy = blender
+    grid = uniform_slab(1e5, 1e11, 0.5)
+    path = volume.write_vdb(grid, tmp_path / "slab.vdb", volume.grids_read("gamma", True))
+    obj = volume.volume_object(path, "Slab")
+    bpy.context.view_layer.update()
+    api.setup_backlit([obj], resolution=16, samples=8, crop=0.3)
+    bpy.context.scene.cycles.shading_system = shading == "osl"
+    material = volume.volume_material("slab", H, "gamma", True, (0.0, 0.0, 0.0), 0.0, shading)
+    obj.data.materials.append(material)
+    if shading == "osl":
+        assert any(n.bl_idname == "ShaderNodeScript" and n.script.name == volume.SHADER_TEXT
+                   for n in material.node_tree.nodes)
+    pixels = api.render_pixels()[..., 0]
+    s = math.sqrt(0.5)
+    expected = math.exp(-float(effective_extinction(1e5 * s, 1e11 * s * s, H)) * (N - 2) * H)
+    beer = math.exp(-1e5 * s * (N - 2) * H)
+    tolerance = 4 * pixels.std() / math.sqrt(pixels.size) + 0.01
+    assert abs(pixels.mean() - expected) <= tolerance, (pixels.mean(), expected, beer)
+    assert abs(beer - expected) > 10 * tolerance
+
+
+def test_backlit_swatch_gamma_volume_halves_beer_lamberts_error(blender, tmp_path):
+    """Black silk fibers (the default silk yarn with 30 fibers per ply, 3 x 3 plain
+    weave) in front of a uniform light: explicit curves (reference), then Beer-Lambert
+    and gamma volumes of the same fibers (native nodes). The gamma volume's error in
+    mean transmitted light is at most half Beer-Lambert's; a second build re-uses the
+    VDB by its content hash."""
+    bpy = blender
+    yarn = default_yarn("silk", fibers_per_ply=30)
+    weave = api.swatch_weave("silk", yarn, 3, 3, "plain")
+    curves = api.build_swatch("silk", None, 0.0, yarn, weave)
+    for obj in curves:
+        obj.data.materials.clear()
+        obj.data.materials.append(api.black_material())
+    api.setup_backlit(curves, resolution=48, samples=32)
+    reference = api.render_pixels()[..., 0].mean()
+    for obj in curves:
+        obj.hide_render = True
+    means = {}
+    for law in ("beer_lambert", "gamma"):
+        vol = api.build_swatch_volume("silk", None, 0.0, yarn, weave, law=law, albedo=(0, 0, 0),
+                                      anisotropy=0.0, directory=str(tmp_path), name=f"V_{law}")
+        assert vol["fibercloth_cache"] == "miss"
+        means[law] = api.render_pixels()[..., 0].mean()
+        vol.hide_render = True
+    error = {law: abs(m - reference) for law, m in means.items()}
+    assert 0.05 < reference < 0.95
+    print(f"backlit swatch: reference {reference:.4f}, volumes {means}")
+    assert error["gamma"] <= 0.5 * error["beer_lambert"], (reference, means)
+    again = api.build_swatch_volume("silk", None, 0.0, yarn, weave, law="gamma", albedo=(0, 0, 0),
+                                    anisotropy=0.0, directory=str(tmp_path), name="V_gamma")
+    assert again["fibercloth_cache"] == "hit"

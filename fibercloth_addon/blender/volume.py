@@ -1,0 +1,284 @@
+"""Structured fiber volumes in Blender: OpenVDB grids, a Volume object, and gamma-law
+shading as an OSL script (internal text block) or as native nodes (SVM, GPU-ready)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
+
+MEAN, VAR = "sigma_mean", "sigma_var"
+ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)       # orient_xx ... orient_yz
+OSL_SOCKETS = {MEAN: "Mean", VAR: "Variance", **{g: f"M{g[-2:]}" for g in ORIENT}}
+SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "gamma_volume.osl"
+SHADER_TEXT = "fibercloth_gamma_volume.osl"
+LAWS = ("gamma", "beer_lambert")
+
+
+def grids_read(law: str, directional: bool) -> tuple[str, ...]:
+    """Names of the grids the shader reads for ``law`` (only these are written)."""
+    if law not in LAWS:
+        raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+    names = (MEAN, VAR) if law == "gamma" else (MEAN,)
+    return names + (ORIENT if directional else ())
+
+
+def _openvdb():
+    bpy.utils.expose_bundled_modules()
+    import openvdb
+    return openvdb
+
+
+def write_vdb(grid: VoxelGrid, filepath: "str | os.PathLike", names: Sequence[str],
+              metadata: "dict[str, object] | None" = None) -> Path:
+    """Write the named grids of ``grid`` to an OpenVDB file (atomically: a temporary
+    file renamed into place).
+
+    The grids are stored in voxel index space (unit transform); ``volume_object``
+    places them with an object transform (scale = voxel size, location = the centre
+    of voxel (0, 0, 0)). Cycles offsets the bounding mesh of a VDB volume by up to
+    0.1 / (grid dimension) in the grid's own space (``face_overlap_avoidance``): with
+    a metre-based transform and micrometre voxels that moves the mesh off the fibers
+    and the volume renders empty; in index space it is a fraction of a voxel.
+    Metadata names the units, the voxel size and origin and the voxelization.
+    """
+    vdb = _openvdb()
+    h = grid.voxel_size_m
+    arrays = {MEAN: (grid.sigma_mean, "1/m", "mean extinction perpendicular to the fibers"),
+              VAR: (grid.sigma_var, "1/m^2", "variance of the sub-voxel extinction"),
+              **{g: (grid.orientation[:, i], "1", f"orientation tensor M{c}")
+                 for i, (g, c) in enumerate(zip(ORIENT, ORIENTATION_COMPONENTS))}}
+    out = []
+    for name in names:
+        values, units, meaning = arrays[name]
+        dense = np.ascontiguousarray(grid.dense(values.astype(np.float32)))
+        vdb_grid = vdb.FloatGrid()
+        vdb_grid.copyFromArray(dense)
+        vdb_grid.name = name
+        vdb_grid.gridClass = vdb.GridClass.FOG_VOLUME
+        vdb_grid["units"] = units
+        vdb_grid["meaning"] = meaning
+        vdb_grid["voxel_size_m"] = float(h)
+        vdb_grid["origin_m"] = ",".join(f"{x:.9e}" for x in grid.origin_m)
+        vdb_grid["subvoxels"] = int(grid.subvoxels)
+        for key, value in (metadata or {}).items():
+            vdb_grid[key] = value
+        out.append(vdb_grid)
+    path = Path(filepath)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        vdb.write(str(tmp), grids=out)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def read_placement(filepath: "str | os.PathLike") -> tuple[np.ndarray, float]:
+    """(origin_m, voxel_size_m) recorded by ``write_vdb`` in the file's metadata."""
+    vdb = _openvdb()
+    grids = vdb.readAllGridMetadata(str(filepath))
+    if not grids or "voxel_size_m" not in grids[0].metadata:
+        raise ValueError(f"{filepath} was not written by FiberCloth (no voxel_size_m metadata)")
+    meta = grids[0].metadata
+    origin = np.array([float(x) for x in str(meta["origin_m"]).split(",")])
+    return origin, float(meta["voxel_size_m"])
+
+
+def volume_object(filepath: "str | os.PathLike", name: str,
+                  collection: "bpy.types.Collection | None" = None) -> bpy.types.Object:
+    """A Volume object reading ``filepath`` (written by ``write_vdb``), placed over the
+    fibers it came from by the file's own metadata; densities are per world metre
+    (render space WORLD). The path is made ``//``-relative when the .blend is saved.
+    Its grids are loaded to check the file; on failure nothing is left behind."""
+    origin, h = read_placement(filepath)
+    data = bpy.data.volumes.new(name)
+    path = str(filepath)
+    if bpy.data.filepath:
+        try:
+            path = bpy.path.relpath(path)
+        except ValueError:
+            pass
+    data.filepath = path
+    if not data.grids.load():
+        bpy.data.volumes.remove(data)
+        raise RuntimeError(f"Blender could not load the VDB grids of {filepath}")
+    data.render.space = "WORLD"
+    data.render.clipping = 0.0
+    obj = bpy.data.objects.new(name, data)
+    obj.location = tuple(float(x) for x in origin + 0.5 * h)
+    obj.scale = (h, h, h)
+    (collection or bpy.context.scene.collection).objects.link(obj)
+    return obj
+
+
+def shader_text() -> bpy.types.Text:
+    """The gamma-volume OSL source as an internal text block (created or refreshed)."""
+    source = SHADER_FILE.read_text(encoding="utf-8")
+    text = bpy.data.texts.get(SHADER_TEXT) or bpy.data.texts.new(SHADER_TEXT)
+    if text.as_string() != source:
+        text.clear()
+        text.write(source)
+    return text
+
+
+def _attribute(tree: bpy.types.NodeTree, grid_name: str, y: float) -> bpy.types.Node:
+    node = tree.nodes.new("ShaderNodeAttribute")
+    node.attribute_name = grid_name
+    node.attribute_type = "GEOMETRY"
+    node.label = grid_name
+    node.location = (-700, y)
+    return node
+
+
+def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directional: bool = True,
+                    albedo: Sequence[float] = (0.0, 0.0, 0.0), anisotropy: float = 0.0,
+                    shading: str = "svm") -> bpy.types.Material:
+    """A volume material applying ``law`` ('gamma' or 'beer_lambert') to the fiber
+    grids, as an OSL script node (``shading='osl'``) or native nodes ('svm'). Albedo
+    (RGB) and the Henyey-Greenstein anisotropy shape the scattering.
+
+    The material of that name is rebuilt if it exists.
+    """
+    if shading not in ("svm", "osl"):
+        raise ValueError(f"shading must be 'svm' or 'osl', got {shading!r}")
+    names = grids_read(law, directional)
+    material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    if not material.node_tree:
+        material.use_nodes = True
+    tree = material.node_tree
+    tree.nodes.clear()
+    attrs = {grid: _attribute(tree, grid, 300 - 150 * i) for i, grid in enumerate(names)}
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    output.location = (500, 0)
+    if shading == "osl":
+        node = tree.nodes.new("ShaderNodeScript")
+        node.mode = "INTERNAL"
+        node.script = shader_text()
+        _compile(node)
+        for grid, attr in attrs.items():
+            tree.links.new(attr.outputs["Fac"], node.inputs[OSL_SOCKETS[grid]])
+        node.inputs["VoxelSize"].default_value = voxel_size_m
+        node.inputs["UseGamma"].default_value = int(law == "gamma")
+        node.inputs["Directional"].default_value = int(directional)
+        node.inputs["Albedo"].default_value = (*albedo, 1.0)
+        node.inputs["Anisotropy"].default_value = anisotropy
+        tree.links.new(node.outputs["Volume"], output.inputs["Volume"])
+    else:
+        group = tree.nodes.new("ShaderNodeGroup")
+        group.node_tree = extinction_node_group(law, directional)
+        for grid, attr in attrs.items():
+            tree.links.new(attr.outputs["Fac"], group.inputs[grid])
+        group.inputs["voxel_size"].default_value = voxel_size_m
+        closure = _svm_closure(tree, group.outputs["extinction"], albedo, anisotropy)
+        tree.links.new(closure, output.inputs["Volume"])
+    material["fibercloth_volume"] = {"law": law, "directional": directional, "shading": shading,
+                                     "voxel_size_m": voxel_size_m, "grids": list(names)}
+    return material
+
+
+def _compile(node: bpy.types.Node) -> None:
+    """Compile an internal OSL script node now (headless too); errors raise."""
+    bpy.utils.expose_bundled_modules()          # oslquery, which gives the node its sockets
+    from cycles import osl
+
+    messages: list[str] = []
+
+    def report(kind: set[str], message: str) -> None:
+        if "ERROR" in kind:
+            messages.append(message)
+
+    osl.update_script_node(node, report)
+    if messages or "Volume" not in node.outputs:
+        raise RuntimeError("OSL compile of the gamma volume shader failed: " + "; ".join(messages))
+
+
+def _svm_closure(tree: bpy.types.NodeTree, extinction: bpy.types.NodeSocket,
+                 albedo: Sequence[float], anisotropy: float) -> bpy.types.NodeSocket:
+    """Absorption (sigma (1 - albedo)) plus Henyey-Greenstein scattering (sigma albedo)."""
+    colour = (*albedo, 1.0)
+    absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
+    absorb.inputs["Color"].default_value = colour        # absorbs density * (1 - color)
+    scatter = tree.nodes.new("ShaderNodeVolumeScatter")
+    scatter.inputs["Color"].default_value = colour       # scatters density * color
+    scatter.inputs["Anisotropy"].default_value = anisotropy
+    add = tree.nodes.new("ShaderNodeAddShader")
+    absorb.location, scatter.location, add.location = (100, 100), (100, -100), (300, 0)
+    tree.links.new(extinction, absorb.inputs["Density"])
+    tree.links.new(extinction, scatter.inputs["Density"])
+    tree.links.new(absorb.outputs[0], add.inputs[0])
+    tree.links.new(scatter.outputs[0], add.inputs[1])
+    return add.outputs[0]
+
+
+def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTree:
+    """Native-node equivalent of the OSL shader's extinction (see gamma_volume.osl):
+    inputs the grids and the voxel size, output ``extinction`` (1/m). Built once per
+    (law, directional) and reused."""
+    name = f"FC {law} extinction{' directional' if directional else ''}"
+    existing = bpy.data.node_groups.get(name)
+    if existing:
+        return existing
+    group = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    iface = group.interface
+    for grid in grids_read(law, directional):
+        iface.new_socket(grid, in_out="INPUT", socket_type="NodeSocketFloat")
+    iface.new_socket("voxel_size", in_out="INPUT", socket_type="NodeSocketFloat")
+    iface.new_socket("extinction", in_out="OUTPUT", socket_type="NodeSocketFloat")
+    nodes, links = group.nodes, group.links
+    inp = nodes.new("NodeGroupInput")
+    out = nodes.new("NodeGroupOutput")
+
+    def math(op: str, a, b=None, c=None) -> bpy.types.NodeSocket:
+        node = nodes.new("ShaderNodeMath")
+        node.operation = op
+        for i, value in enumerate((a, b, c)):
+            if value is None:
+                continue
+            if isinstance(value, (int, float)):
+                node.inputs[i].default_value = value
+            else:
+                links.new(value, node.inputs[i])
+        return node.outputs[0]
+
+    mean = inp.outputs[MEAN]
+    s = None
+    if directional:
+        sep = nodes.new("ShaderNodeSeparateXYZ")          # Incoming is a unit vector
+        links.new(nodes.new("ShaderNodeNewGeometry").outputs["Incoming"], sep.inputs[0])
+        x, y, z = sep.outputs
+        # q = w.M.w = sum_a w_a^2 M_aa + 2 sum_{a<b} w_a w_b M_ab
+        weights = {"xx": math("MULTIPLY", x, x), "yy": math("MULTIPLY", y, y), "zz": math("MULTIPLY", z, z),
+                   "xy": math("MULTIPLY", 2.0, math("MULTIPLY", x, y)),
+                   "xz": math("MULTIPLY", 2.0, math("MULTIPLY", x, z)),
+                   "yz": math("MULTIPLY", 2.0, math("MULTIPLY", y, z))}
+        quad = None
+        for component, weight in weights.items():
+            term = math("MULTIPLY", weight, inp.outputs[f"orient_{component}"])
+            quad = term if quad is None else math("ADD", quad, term)
+        s = math("SQRT", math("MAXIMUM", math("SUBTRACT", 1.0, quad), 0.0))
+        mean_w = math("MULTIPLY", math("MAXIMUM", mean, 0.0), s)
+    else:
+        mean_w = math("MAXIMUM", mean, 0.0)
+    sigma = mean_w
+    if law == "gamma":
+        # x = v s h / m (Math DIVIDE returns 0 for m = 0, so empty voxels give 0).
+        var_h = math("MULTIPLY", inp.outputs[VAR], inp.outputs["voxel_size"])
+        if s is not None:
+            var_h = math("MULTIPLY", var_h, s)
+        x = math("MAXIMUM", math("DIVIDE", var_h, mean), 0.0)
+        series = math("MULTIPLY_ADD", x, math("MULTIPLY_ADD", x, 1.0 / 3.0, -0.5), 1.0)  # 1 - x/2 + x^2/3
+        exact = math("DIVIDE", math("LOGARITHM", math("ADD", x, 1.0), 2.718281828459045), x)
+        small = math("LESS_THAN", x, 1e-3)
+        ratio = math("ADD", math("MULTIPLY", small, series),
+                     math("MULTIPLY", math("SUBTRACT", 1.0, small), exact))
+        sigma = math("MULTIPLY", mean_w, ratio)
+    links.new(sigma, out.inputs["extinction"])
+    return group
