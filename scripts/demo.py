@@ -31,6 +31,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--zoom", type=float, default=1.0, help="> 1 for a close-up of the centre")
+    parser.add_argument("--representation", choices=("curves", "volume"), default="curves",
+                        help="explicit fiber curves, or a structured (gamma) volume of them")
     return parser.parse_args(argv)
 
 
@@ -51,11 +53,18 @@ def main() -> None:
     dye = None if args.dye.lower() == "none" else args.dye
     yarn = default_yarn(args.fiber, plies=args.plies, fibers_per_ply=args.fibers_per_ply)
     weave = api.swatch_weave(args.fiber, yarn, args.warps, args.warps, args.weave)
-    objects = api.build_swatch(args.fiber, dye, args.depth_of_shade, yarn, weave)
+    if args.representation == "volume":
+        objects = [api.build_swatch_volume(args.fiber, dye, args.depth_of_shade, yarn, weave)]
+        fibers = points = 0
+        described = (f"gamma volume, {objects[0]['fibercloth_voxel_size_m'] * 1e6:.1f} um voxels, "
+                     f"VDB cache {objects[0]['fibercloth_cache']}")
+    else:
+        objects = api.build_swatch(args.fiber, dye, args.depth_of_shade, yarn, weave)
+        fibers = sum(len(o.data.curves) for o in objects)
+        points = sum(len(o.data.points) for o in objects)
+        described = f"{fibers} fibers, {points} points"
     timings["build_geometry_s"] = time.perf_counter() - t
-    fibers = sum(len(o.data.curves) for o in objects)
-    points = sum(len(o.data.points) for o in objects)
-    print(f"built {args.fiber} {args.weave} swatch: {fibers} fibers, {points} points, "
+    print(f"built {args.fiber} {args.weave} swatch: {described}, "
           f"dye {dye} at {args.depth_of_shade * 100:g} %  ({timings['build_geometry_s']:.2f} s)")
 
     t = time.perf_counter()

@@ -171,3 +171,20 @@ def test_reload_and_reregister_cleanly():
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip().splitlines()[-1] == "9"
+
+
+def test_generate_swatch_volume_operator(blender, tmp_path, monkeypatch):
+    """The volume operator writes a VDB (content-hashed cache) and a Volume object
+    with the gamma material; a second run hits the cache."""
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    s = bpy.context.scene.fibercloth
+    s.plies, s.fibers_per_ply, s.warps, s.wefts = 2, 6, 2, 2
+    assert bpy.ops.fibercloth.generate_swatch_volume() == {"FINISHED"}
+    (obj,) = [o for o in bpy.data.objects if o.type == "VOLUME"]
+    assert obj["fibercloth_cache"] == "miss"
+    assert {g.name for g in obj.data.grids} >= {"sigma_mean", "sigma_var"}
+    assert obj.data.materials[0]["fibercloth_volume"]["law"] == "gamma"
+    assert len(list((tmp_path / "volumes").glob("*.vdb"))) == 1
+    assert bpy.ops.fibercloth.generate_swatch_volume() == {"FINISHED"}
+    assert [o["fibercloth_cache"] for o in bpy.data.objects if o.type == "VOLUME"][-1] == "hit"

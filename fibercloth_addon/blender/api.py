@@ -201,6 +201,7 @@ def _content_key(payload: dict) -> str:
 
 def objects_bounds(objects: Sequence[bpy.types.Object]) -> tuple[np.ndarray, np.ndarray]:
     """World-space axis-aligned bounds (min, max) of the objects' bounding boxes (m)."""
+    bpy.context.view_layer.update()          # fresh matrix_world for new objects
     corners = np.array([tuple(obj.matrix_world @ _vec(c)) for obj in objects for c in obj.bound_box])
     return corners.min(axis=0), corners.max(axis=0)
 

@@ -80,6 +80,34 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (FIBERCLOTH_OT_generate_yarn, FIBERCLOTH_OT_generate_swatch)
+class FIBERCLOTH_OT_generate_swatch_volume(bpy.types.Operator):
+    """Build the woven swatch as a structured volume: its fibers voxelized into
+    mean/variance extinction grids (OpenVDB) shaded with the gamma law, for cloth seen
+    from a distance"""
+
+    bl_idname = "fibercloth.generate_swatch_volume"
+    bl_label = "Generate Swatch Volume"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        s = context.scene.fibercloth
+        try:
+            yarn = s.yarn_spec()
+            weave = api.swatch_weave(s.fiber_type, yarn, s.warps, s.wefts, s.weave_pattern)
+            with _ProgressReporter(context) as progress:
+                obj = api.build_swatch_volume(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
+                                              yarn, weave, law=s.volume_law, shading=s.volume_shading,
+                                              progress=progress)
+        except (ValueError, RuntimeError, OSError) as error:
+            self.report({"ERROR"}, f"Generate Swatch Volume: {error}")
+            return {"CANCELLED"}
+        if s.volume_shading == "osl":
+            context.scene.cycles.shading_system = True
+        self.report({"INFO"}, f"Generated {obj.name}: voxels {obj['fibercloth_voxel_size_m'] * 1e6:.1f} um, "
+                              f"VDB cache {obj['fibercloth_cache']}")
+        return {"FINISHED"}
+
+
+CLASSES = (FIBERCLOTH_OT_generate_yarn, FIBERCLOTH_OT_generate_swatch, FIBERCLOTH_OT_generate_swatch_volume)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

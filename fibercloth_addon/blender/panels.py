@@ -54,6 +54,10 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         row.prop(s, "warps")
         row.prop(s, "wefts")
         box.operator("fibercloth.generate_swatch", icon="TEXTURE")
+        row = box.row(align=True)
+        row.prop(s, "volume_law", text="")
+        row.prop(s, "volume_shading", text="")
+        box.operator("fibercloth.generate_swatch_volume", icon="VOLUME_DATA")
 
 
 CLASSES = (VIEW3D_PT_fibercloth,)

@@ -58,6 +58,15 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         items=[(name, label, f"{label} weave") for name, label in WEAVE_LABELS.items()])
     warps: IntProperty(name="Warp Yarns", default=4, min=1, max=64)
     wefts: IntProperty(name="Weft Yarns", default=4, min=1, max=64)
+    volume_law: EnumProperty(
+        name="Transmittance", default="gamma",
+        items=[("gamma", "Gamma (structured)", "Mean and variance of extinction per voxel: "
+                "fibers clump, so light passes gaps Beer-Lambert misses"),
+               ("beer_lambert", "Beer-Lambert", "Mean extinction only (too opaque for fibers)")])
+    volume_shading: EnumProperty(
+        name="Shader", default="svm",
+        items=[("svm", "Nodes", "Native shader nodes: fastest on CPU, runs on GPUs"),
+               ("osl", "OSL", "OSL script (CPU and OptiX; switches the scene to OSL)")])
 
     def dye_name(self) -> "str | None":
         """The dye registry name, or None when undyed."""

@@ -47,3 +47,27 @@ def write_png(path: "str | Path", rgb: np.ndarray) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(png)
     return path
+
+
+def line_chart(curves: "list[tuple[np.ndarray, np.ndarray, tuple[float, float, float]]]",
+               x_range: tuple[float, float], y_range: tuple[float, float] = (0.0, 1.0),
+               size: tuple[int, int] = (160, 220), background: float = 0.08) -> np.ndarray:
+    """Rasterize (x, y, rgb) polylines into an (h, w, 3) image with a frame and grid
+    lines at quarters; curves are drawn 2 px wide by dense sampling of each segment."""
+    h, w = size
+    image = np.full((h, w, 3), background)
+    for q in (0.25, 0.5, 0.75):
+        image[int((1 - q) * (h - 1)), :] = background + 0.1
+        image[:, int(q * (w - 1))] = background + 0.1
+    image[[0, -1], :] = image[:, [0, -1]] = 0.5
+    for x, y, colour in curves:
+        px = (np.asarray(x, float) - x_range[0]) / (x_range[1] - x_range[0]) * (w - 1)
+        py = (1.0 - (np.asarray(y, float) - y_range[0]) / (y_range[1] - y_range[0])) * (h - 1)
+        t = np.linspace(0.0, 1.0, 24)[None, :]
+        xs = (px[:-1, None] * (1 - t) + px[1:, None] * t).ravel()
+        ys = (py[:-1, None] * (1 - t) + py[1:, None] * t).ravel()
+        for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
+            cx = np.clip(np.round(xs).astype(int) + dx, 0, w - 1)
+            cy = np.clip(np.round(ys).astype(int) + dy, 0, h - 1)
+            image[cy, cx] = colour
+    return image

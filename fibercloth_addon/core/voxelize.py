@@ -24,7 +24,7 @@ without bound (too transparent); at k = 1 there is no variance (Beer-Lambert). A
 about one fiber diameter a sub-voxel holds a fiber or a gap, which is the structure
 the gamma law needs: ``subvoxels_for`` picks k = round(h / d) and
 ``scripts/bench_volume.py`` tabulates the effect. Fibers are cut into pieces no longer
-than half a sub-voxel, each assigned to the sub-voxel holding its midpoint.
+than a sub-voxel, each assigned to the sub-voxel holding its midpoint.
 Only occupied voxels are stored (``ijk`` and per-voxel values): empty space costs nothing.
 """
 
@@ -174,19 +174,28 @@ def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolutio
     vec = segments.end - segments.start
     length = np.linalg.norm(vec, axis=1)
     tangent = vec / length[:, None]
-    pieces = np.maximum(1, np.ceil(length / (0.5 * h_sub))).astype(np.int64)
-    seg = np.repeat(np.arange(segments.count), pieces)
-    first = np.cumsum(pieces) - pieces
-    frac = (np.arange(len(seg)) - first[seg] + 0.5) / pieces[seg]
-    mid = segments.start[seg] + frac[:, None] * vec[seg]
-    piece_len = (length / pieces)[seg]
-    q = np.floor((mid - origin) / h_sub).astype(np.int64)
+    # Pieces no longer than a sub-voxel, so each lies in at most two; everything per
+    # piece is a per-segment constant repeated (sequential, cheaper than gathers) and
+    # positions are float32 in sub-voxel units.
+    pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
+    total = int(pieces.sum())
+    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
+        pieces.astype(np.float32), pieces)
+    del first
+    start_q = ((segments.start - origin) / h_sub).astype(np.float32)
+    vec_q = (vec / h_sub).astype(np.float32)
     dims = np.array(shape, dtype=np.int64) * k
-    q = np.clip(q, 0, dims - 1)
-
-    width = 2.0 * segments.radius[seg] * piece_len                     # m^2 per piece
+    q = np.empty((total, 3), dtype=np.int64)
+    for axis in range(3):
+        coord = np.repeat(start_q[:, axis], pieces) + frac * np.repeat(vec_q[:, axis], pieces)
+        q[:, axis] = np.clip(np.floor(coord), 0, dims[axis] - 1)
+    del frac
+    piece_len = length / pieces                                         # m, per segment
+    width_seg = 2.0 * segments.radius * piece_len                       # m^2 per piece
     if w is not None:
-        width = width * np.linalg.norm(np.cross(tangent[seg], w), axis=1)
+        width_seg = width_seg * np.linalg.norm(np.cross(tangent, w), axis=1)
+    width = np.repeat(width_seg, pieces)
     sub_key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
     sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
     sigma_sub = np.bincount(piece_sub, width) / h_sub ** 3           # 1/m per occupied sub-voxel
@@ -203,11 +212,14 @@ def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolutio
            + (n_sub - occupied_subs) * mean ** 2) / n_sub
 
     piece_vox = sub_vox[piece_sub]
-    volume = np.bincount(piece_vox, math.pi * segments.radius[seg] ** 2 * piece_len) / h ** 3
-    weight = np.bincount(piece_vox, piece_len)
-    t = tangent[seg]
+
+    def per_voxel(per_segment: np.ndarray) -> np.ndarray:
+        return np.bincount(piece_vox, np.repeat(per_segment, pieces), minlength=len(vox_ids))
+
+    volume = per_voxel(math.pi * segments.radius ** 2 * piece_len) / h ** 3
+    weight = per_voxel(piece_len)
     pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-    orientation = np.stack([np.bincount(piece_vox, piece_len * t[:, a] * t[:, b]) for a, b in pairs], 1)
+    orientation = np.stack([per_voxel(piece_len * tangent[:, a] * tangent[:, b]) for a, b in pairs], 1)
     orientation /= weight[:, None]
     ijk = np.stack(np.unravel_index(vox_ids, shape), axis=1).astype(np.int32)
     return VoxelGrid(origin_m=origin, voxel_size_m=h, shape=shape, subvoxels=k, ijk=ijk,
