@@ -24,7 +24,7 @@ from ..core.dyes import Dye, absorption_coefficient
 from ..core.fibers import FiberSpec, get_fiber
 from ..core.paths import as_polyline
 from ..core.validation import check_real
-from ..core.voxelize import fiber_segments, subvoxels_for, voxelize
+from ..core.voxelize import VOXELIZER_VERSION, fiber_segments, subvoxels_for, voxelize
 from ..core.weave import Weave
 from ..core.yarn import FiberBundle, YarnSpec, default_yarn, yarn_bundles
 from . import volume
@@ -160,7 +160,8 @@ def build_swatch_volume(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | Non
     key = _content_key({"fiber": spec.name, "fiber_radius_m": spec.radius_m, "yarn": yarn.as_dict(),
                         "weave": [weave.pattern, weave.warps, weave.wefts, weave.spacing_m, weave.crimp_m,
                                   weave.samples_per_crossing],
-                        "voxel_size_m": h, "subvoxels": k, "grids": names, "v": 1})
+                        "voxel_size_m": h, "subvoxels": k, "grids": names,
+                        "voxelizer": VOXELIZER_VERSION})
     folder = Path(bpy.path.abspath(directory)) if directory else (
         Path(bpy.path.abspath("//fibercloth_volumes")) if bpy.data.filepath else default_cache_dir() / "volumes")
     path = folder / f"{name}-{key}.vdb"

@@ -41,6 +41,7 @@ from .validation import check_int, check_real
 from .yarn import FiberBundle
 
 ORIENTATION_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
+VOXELIZER_VERSION = 2      # part of cache keys: bump when the voxelization changes
 
 
 @dataclass(frozen=True)
