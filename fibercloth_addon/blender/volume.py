@@ -28,9 +28,20 @@ def grids_read(law: str, directional: bool) -> tuple[str, ...]:
     return names + (ORIENT if directional else ())
 
 
+def _expose_bundled_modules() -> None:
+    """Put Blender's bundled openvdb/oslquery on the path (the bpy module needs it;
+    a Blender binary without the function already has them)."""
+    expose = getattr(bpy.utils, "expose_bundled_modules", None)
+    if expose is not None:
+        expose()
+
+
 def _openvdb():
-    bpy.utils.expose_bundled_modules()
-    import openvdb
+    _expose_bundled_modules()
+    try:
+        import openvdb
+    except ImportError:          # Blender before 4.4 bundles it as pyopenvdb
+        import pyopenvdb as openvdb
     return openvdb
 
 
@@ -186,7 +197,7 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
 
 def _compile(node: bpy.types.Node) -> None:
     """Compile an internal OSL script node now (headless too); errors raise."""
-    bpy.utils.expose_bundled_modules()          # oslquery, which gives the node its sockets
+    _expose_bundled_modules()          # oslquery, which gives the node its sockets
     from cycles import osl
 
     messages: list[str] = []
