@@ -31,6 +31,9 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--zoom", type=float, default=1.0, help="> 1 for a close-up of the centre")
+    parser.add_argument("--closure", choices=("fitted", "physical"), default="fitted",
+                        help="Chiang closure fitted to the baked table, or the unfitted physical Huang")
+    parser.add_argument("--quality", default="draft", help="bake quality of the table: draft, default, high")
     parser.add_argument("--representation", choices=("curves", "volume"), default="curves",
                         help="explicit fiber curves, or a structured (gamma) volume of them")
     return parser.parse_args(argv)
@@ -59,10 +62,15 @@ def main() -> None:
         described = (f"gamma volume, {objects[0]['fibercloth_voxel_size_m'] * 1e6:.1f} um voxels, "
                      f"VDB cache {objects[0]['fibercloth_cache']}")
     else:
-        objects = api.build_swatch(args.fiber, dye, args.depth_of_shade, yarn, weave)
+        objects = api.build_swatch(args.fiber, dye, args.depth_of_shade, yarn, weave,
+                                   closure=args.closure, quality=args.quality)
         fibers = sum(len(o.data.curves) for o in objects)
         points = sum(len(o.data.points) for o in objects)
-        described = f"{fibers} fibers, {points} points"
+        material = objects[0].data.materials[0]
+        described = f"{fibers} fibers, {points} points, {material.name}"
+        if args.closure == "fitted":
+            described += (f" (fit error {material['fibercloth_fit_error']:.3f}, physical "
+                          f"{material['fibercloth_default_error']:.3f}; bake {material['fibercloth_bake_cache']})")
     timings["build_geometry_s"] = time.perf_counter() - t
     print(f"built {args.fiber} {args.weave} swatch: {described}, "
           f"dye {dye} at {args.depth_of_shade * 100:g} %  ({timings['build_geometry_s']:.2f} s)")

@@ -75,3 +75,16 @@ def test_azimuthally_symmetric_and_finite_everywhere():
     assert np.all(np.isfinite(extreme)) and np.all(extreme >= 0)
     with pytest.raises(ValueError, match="radial_roughness"):
         ChiangParams(0.3, 1.5, 0.0, 1.55, (0, 0, 0))
+
+
+def test_bin_mean_in_azimuth_is_the_average_of_fine_samples():
+    """phi_bin integrates the logistic exactly: equal to the mean of 400 samples across
+    the bin (midpoint rule, error far below 1e-4 relative), including a bin that
+    straddles phi = +-pi."""
+    params = ChiangParams(0.05, 0.05, 0.0, 1.55, (0.3, 0.3, 0.3))
+    width = 2 * math.pi / 48
+    for centre in (0.1, math.pi - 0.5 * width, 2.0):
+        fine = centre + (np.arange(400) + 0.5) / 400 * width - 0.5 * width
+        samples = far_field(params, 0.4, -0.4, fine, n_h=32)[..., 0].mean()
+        binned = far_field(params, 0.4, -0.4, centre, n_h=32, phi_bin=width)[..., 0]
+        assert binned == pytest.approx(samples, rel=1e-4)

@@ -18,8 +18,10 @@ from typing import Optional
 import bpy
 import numpy as np
 
-from ..core.bcsdf import cached_table, default_cache_dir, volume_scattering
-from ..core.closure import HairClosureParams, physical_hair_params
+from ..core import fit
+from ..core.bcsdf import bake, cached_table, default_cache_dir, volume_scattering
+from ..core.closure import physical_hair_params
+from ..core.crosssection import DEFAULT_SECTION, get_cross_section
 from ..core.dyes import Dye, absorption_coefficient
 from ..core.fibers import FiberSpec, get_fiber
 from ..core.paths import as_polyline
@@ -29,7 +31,7 @@ from ..core.weave import Weave
 from ..core.yarn import FiberBundle, YarnSpec, default_yarn, yarn_bundles
 from . import volume
 from .curves import curves_from_fibers
-from .shading import hair_material
+from .shading import fitted_material, hair_material
 
 Progress = Optional[Callable[[float], None]]
 
@@ -45,17 +47,46 @@ def material_name(fiber: FiberSpec, dye: "str | Dye | None", depth_of_shade: flo
 def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
                   dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
                   yarn: Optional[YarnSpec] = None, name: str = "FiberYarn", seed: int = 0,
-                  progress: Progress = None) -> bpy.types.Object:
+                  progress: Progress = None, closure: str = "physical",
+                  quality: str = "draft") -> bpy.types.Object:
     """One Curves object holding the fibers (and hair flyaways) of a yarn along each
-    polyline in ``paths`` (m).
+    polyline in ``paths`` (m), with the ``closure`` material (see ``fiber_material``).
 
     All inputs are validated, and all fibers generated, before anything is added to
     the scene.
     """
     spec = get_fiber(fiber)
-    params = physical_hair_params(spec, dye, depth_of_shade)
+    physical_hair_params(spec, dye, depth_of_shade)             # validates the dye inputs
     bundles = yarn_set_bundles(paths, spec, yarn or default_yarn(spec.name), seed, progress)
-    return _yarn_object(bundles, name, material_name(spec, dye, depth_of_shade), params)
+    material = fiber_material(spec, dye, depth_of_shade, closure, quality)
+    return _yarn_object(bundles, name, material)
+
+
+def fiber_material(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_shade: float,
+                   closure: str = "physical", quality: str = "draft",
+                   cross_section: Optional[str] = None) -> bpy.types.Material:
+    """The fibers' material. ``closure='physical'``: Principled Hair (Huang) from the
+    measured values. ``'fitted'``: the Chiang closure fitted to the fiber's baked
+    table (``quality`` of the bake; both the table and the fit are cached by their
+    inputs); the fit's and the physical default's errors are kept on the material."""
+    spec = get_fiber(fiber)
+    name = material_name(spec, dye, depth_of_shade)
+    physical = physical_hair_params(spec, dye, depth_of_shade)
+    if closure == "physical":
+        return hair_material(name, physical)
+    if closure != "fitted":
+        raise ValueError(f"closure must be 'physical' or 'fitted', got {closure!r}")
+    section = cross_section or DEFAULT_SECTION[spec.name]
+    table = bake(spec, dye, depth_of_shade, cross_section=section, quality=quality)
+    tilt = math.radians(get_cross_section(section).cuticle_tilt_deg)
+    default = fit.physical_default(table, physical.ior, physical.roughness, physical.absorption, tilt)
+    result = fit.fit_table(table, default)
+    material = fitted_material(f"{name} fitted", result.params)
+    material["fibercloth_fit_error"] = result.error
+    material["fibercloth_default_error"] = result.default_error
+    material["fibercloth_bake_cache"] = table.meta["cache"]
+    material["fibercloth_fit_cache"] = result.cache
+    return material
 
 
 def yarn_set_bundles(paths: Sequence[object], fiber: FiberSpec, yarn: YarnSpec, seed: int,
@@ -73,10 +104,9 @@ def yarn_set_bundles(paths: Sequence[object], fiber: FiberSpec, yarn: YarnSpec, 
     return bundles
 
 
-def _yarn_object(bundles: Sequence[FiberBundle], name: str, material: str,
-                 params: HairClosureParams) -> bpy.types.Object:
+def _yarn_object(bundles: Sequence[FiberBundle], name: str, material: bpy.types.Material) -> bpy.types.Object:
     obj = curves_from_fibers(bundles, name)
-    obj.data.materials.append(hair_material(material, params))
+    obj.data.materials.append(material)
     return obj
 
 
@@ -97,16 +127,17 @@ def swatch_weave(fiber: "str | FiberSpec", yarn: YarnSpec, warps: int = 4, wefts
 def build_swatch(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | None" = "disperse_orange_3",
                  depth_of_shade: float = 0.01, yarn: Optional[YarnSpec] = None,
                  weave: Optional[Weave] = None, name: str = "FiberSwatch",
-                 progress: Progress = None) -> list[bpy.types.Object]:
+                 progress: Progress = None, closure: str = "physical",
+                 quality: str = "draft") -> list[bpy.types.Object]:
     """Warp and weft Curves objects of a woven swatch (plain weave unless ``weave``
     says otherwise; the fiber's default yarn unless ``yarn`` is given), sharing one
-    material."""
+    material (``closure`` and ``quality``: see ``fiber_material``)."""
     spec = get_fiber(fiber)
-    params = physical_hair_params(spec, dye, depth_of_shade)
+    physical_hair_params(spec, dye, depth_of_shade)             # validates the dye inputs
     warp, weft = swatch_bundles(spec, yarn, weave, progress)
-    material = material_name(spec, dye, depth_of_shade)
-    return [_yarn_object(warp, f"{name}_warp", material, params),
-            _yarn_object(weft, f"{name}_weft", material, params)]
+    material = fiber_material(spec, dye, depth_of_shade, closure, quality)
+    return [_yarn_object(warp, f"{name}_warp", material),
+            _yarn_object(weft, f"{name}_weft", material)]
 
 
 def swatch_bundles(fiber: "str | FiberSpec", yarn: Optional[YarnSpec] = None, weave: Optional[Weave] = None,

@@ -1,23 +1,28 @@
-"""Materials for fiber curves."""
+"""Materials for fiber curves: the physical Principled Hair (Huang) material, and the
+Chiang closure fitted to a baked table."""
 
 from __future__ import annotations
 
 import bpy
 
+from ..core.chiang import ChiangParams
 from ..core.closure import HairClosureParams
 
 
-def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
-    """A Principled Hair BSDF (Huang, direct absorption) material with ``params``.
-
-    An existing material of that name is reused and its node tree rebuilt, so building
-    twice never piles up ``.001`` copies.
-    """
+def _fresh_material(name: str) -> tuple[bpy.types.Material, bpy.types.NodeTree]:
+    """The material called ``name`` (created if missing) with an empty node tree, so
+    building twice never piles up ``.001`` copies."""
     material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
     if not material.node_tree:
         material.use_nodes = True
     tree = material.node_tree
     tree.nodes.clear()
+    return material, tree
+
+
+def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
+    """A Principled Hair BSDF (Huang, direct absorption) material with ``params``."""
+    material, tree = _fresh_material(name)
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "HUANG"
     hair.parametrization = "ABSORPTION"
@@ -29,4 +34,49 @@ def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
     output.location = (300, 0)
     tree.links.new(hair.outputs["BSDF"], output.inputs["Surface"])
     material["fibercloth_params"] = params.as_dict()
+    return material
+
+
+def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0.1,
+                    ply_shade: float = 0.05) -> bpy.types.Material:
+    """The fitted Chiang closure (Principled Hair BSDF, model Chiang, native nodes: CPU
+    and GPU) with per-fiber variation from the curve attributes: both roughnesses x
+    (1 +- ``random_roughness``) by ``fiber_random`` (Cycles' Random Roughness), the
+    absorption x (1 +- ``ply_shade``) by ``fiber_ply`` (mod 3).
+
+    Cycles' Offset is the negative of the tilt in ``core.chiang`` (measured with the
+    goniometric renders in blender_tests/blender/test_closure_render.py).
+    """
+    material, tree = _fresh_material(name)
+    random = tree.nodes.new("ShaderNodeAttribute")
+    random.attribute_name, random.attribute_type, random.location = "fiber_random", "GEOMETRY", (-700, 100)
+    ply = tree.nodes.new("ShaderNodeAttribute")
+    ply.attribute_name, ply.attribute_type, ply.location = "fiber_ply", "GEOMETRY", (-700, -150)
+    hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
+    hair.model = "CHIANG"
+    hair.parametrization = "ABSORPTION"
+    for socket, value in (("Roughness", params.roughness), ("Radial Roughness", params.radial_roughness),
+                          ("Coat", 0.0), ("IOR", params.ior), ("Offset", -params.tilt_rad),
+                          ("Random Roughness", random_roughness)):
+        hair.inputs[socket].default_value = value
+    tree.links.new(random.outputs["Fac"], hair.inputs["Random"])
+    # absorption x (1 - ply_shade + ply_shade (ply mod 3))
+    wrap = tree.nodes.new("ShaderNodeMath")
+    wrap.operation = "WRAP"
+    wrap.inputs[1].default_value, wrap.inputs[2].default_value = 3.0, 0.0
+    tree.links.new(ply.outputs["Fac"], wrap.inputs[0])
+    scale = tree.nodes.new("ShaderNodeMath")
+    scale.operation = "MULTIPLY_ADD"
+    tree.links.new(wrap.outputs[0], scale.inputs[0])
+    scale.inputs[1].default_value = ply_shade
+    scale.inputs[2].default_value = 1.0 - ply_shade
+    tint = tree.nodes.new("ShaderNodeVectorMath")
+    tint.operation = "SCALE"
+    tint.inputs[0].default_value = params.absorption
+    tree.links.new(scale.outputs[0], tint.inputs["Scale"])
+    tree.links.new(tint.outputs["Vector"], hair.inputs["Absorption Coefficient"])
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    output.location = (400, 0)
+    tree.links.new(hair.outputs["BSDF"], output.inputs["Surface"])
+    material["fibercloth_fit"] = params.as_dict()
     return material

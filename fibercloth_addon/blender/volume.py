@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 
 from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
+from .osl import compile_script, expose_bundled_modules, shader_text
 
 MEAN, VAR = "sigma_mean", "sigma_var"
 ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)       # orient_xx ... orient_yz
@@ -28,16 +29,8 @@ def grids_read(law: str, directional: bool) -> tuple[str, ...]:
     return names + (ORIENT if directional else ())
 
 
-def _expose_bundled_modules() -> None:
-    """Put Blender's bundled openvdb/oslquery on the path (the bpy module needs it;
-    a Blender binary without the function already has them)."""
-    expose = getattr(bpy.utils, "expose_bundled_modules", None)
-    if expose is not None:
-        expose()
-
-
 def _openvdb():
-    _expose_bundled_modules()
+    expose_bundled_modules()
     try:
         import openvdb
     except ImportError:          # Blender before 4.4 bundles it as pyopenvdb
@@ -130,16 +123,6 @@ def volume_object(filepath: "str | os.PathLike", name: str,
     return obj
 
 
-def shader_text() -> bpy.types.Text:
-    """The gamma-volume OSL source as an internal text block (created or refreshed)."""
-    source = SHADER_FILE.read_text(encoding="utf-8")
-    text = bpy.data.texts.get(SHADER_TEXT) or bpy.data.texts.new(SHADER_TEXT)
-    if text.as_string() != source:
-        text.clear()
-        text.write(source)
-    return text
-
-
 def _attribute(tree: bpy.types.NodeTree, grid_name: str, y: float) -> bpy.types.Node:
     node = tree.nodes.new("ShaderNodeAttribute")
     node.attribute_name = grid_name
@@ -172,8 +155,8 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
     if shading == "osl":
         node = tree.nodes.new("ShaderNodeScript")
         node.mode = "INTERNAL"
-        node.script = shader_text()
-        _compile(node)
+        node.script = shader_text(SHADER_FILE, SHADER_TEXT)
+        compile_script(node, "Volume")
         for grid, attr in attrs.items():
             tree.links.new(attr.outputs["Fac"], node.inputs[OSL_SOCKETS[grid]])
         node.inputs["VoxelSize"].default_value = voxel_size_m
@@ -193,22 +176,6 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
     material["fibercloth_volume"] = {"law": law, "directional": directional, "shading": shading,
                                      "voxel_size_m": voxel_size_m, "grids": list(names)}
     return material
-
-
-def _compile(node: bpy.types.Node) -> None:
-    """Compile an internal OSL script node now (headless too); errors raise."""
-    _expose_bundled_modules()          # oslquery, which gives the node its sockets
-    from cycles import osl
-
-    messages: list[str] = []
-
-    def report(kind: set[str], message: str) -> None:
-        if "ERROR" in kind:
-            messages.append(message)
-
-    osl.update_script_node(node, report)
-    if messages or "Volume" not in node.outputs:
-        raise RuntimeError("OSL compile of the gamma volume shader failed: " + "; ".join(messages))
 
 
 def _svm_closure(tree: bpy.types.NodeTree, extinction: bpy.types.NodeSocket,

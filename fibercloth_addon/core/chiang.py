@@ -96,16 +96,28 @@ def _m_p(cos_i, cos_o, sin_i, sin_o, v: float) -> np.ndarray:
     return np.exp(_log_i0(a) - b + log_norm)
 
 
+def _logistic_cdf(y, s: float):
+    return 0.5 * (1.0 + np.tanh(0.5 * y / s))
+
+
 def _trimmed_logistic(x: np.ndarray, s: float) -> np.ndarray:
-    def logistic(y):
-        y = np.abs(y)
-        e = np.exp(-y / s)
-        return e / (s * (1.0 + e) ** 2)
+    """Logistic density of scale s trimmed to [-pi, pi] (x already wrapped there)."""
+    y = np.abs(x)
+    e = np.exp(-y / s)
+    return e / (s * (1.0 + e) ** 2) / (_logistic_cdf(math.pi, s) - _logistic_cdf(-math.pi, s))
 
-    def cdf(y):
-        return 1.0 / (1.0 + np.exp(-y / s))
 
-    return logistic(x) / (cdf(math.pi) - cdf(-math.pi))
+def _trimmed_logistic_bin(start: np.ndarray, width: float, s: float) -> np.ndarray:
+    """Mean of the trimmed logistic over [start, start + width] (start wrapped to
+    [-pi, pi), width < 2 pi), exactly, so lobes narrower than a bin are not aliased."""
+    norm = _logistic_cdf(math.pi, s) - _logistic_cdf(-math.pi, s)
+
+    def cdf(x):                          # cumulative from -pi, continued past pi by periodicity
+        wrapped = np.where(x > math.pi, x - 2.0 * math.pi, x)
+        base = (_logistic_cdf(wrapped, s) - _logistic_cdf(-math.pi, s)) / norm
+        return np.where(x > math.pi, 1.0 + base, base)
+
+    return (cdf(start + width) - cdf(start)) / width
 
 
 def _fresnel(cos_i: np.ndarray, eta: float) -> np.ndarray:
@@ -118,10 +130,12 @@ def _fresnel(cos_i: np.ndarray, eta: float) -> np.ndarray:
 
 
 def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
-              orders: tuple[int, ...] = (0, 1, 2, 3)) -> np.ndarray:
+              orders: tuple[int, ...] = (0, 1, 2, 3), phi_bin: float = 0.0) -> np.ndarray:
     """S(theta_i -> theta_o, phi_o) in 1/sr, RGB (shape (..., 3)), of the closure
     averaged over the fiber width (``n_h`` Gauss-Legendre nodes in h); ``orders``
-    selects lobes (0 R, 1 TT, 2 TRT, 3 the residual)."""
+    selects lobes (0 R, 1 TT, 2 TRT, 3 the residual). With ``phi_bin`` > 0 the value
+    is the mean over the azimuth bin of that width centred on ``phi_o``, integrated
+    exactly."""
     theta_i, theta_o, phi_o = np.broadcast_arrays(*(np.asarray(x, np.float64) for x in (theta_i, theta_o, phi_o)))
     nodes, weights = np.polynomial.legendre.leggauss(n_h)
     h = nodes.reshape((1,) * theta_i.ndim + (n_h,))
@@ -164,8 +178,13 @@ def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
             sin_op = sin_o * math.cos(tilts[p]) + cos_o * math.sin(tilts[p])
             cos_op = np.abs(cos_o * math.cos(tilts[p]) - sin_o * math.sin(tilts[p]))
             m = _m_p(cos_i, cos_op, sin_i, sin_op, variances[p])
-            dphi = np.mod(phi - (2 * p * gamma_t - 2 * gamma_o + p * math.pi) + math.pi, 2 * math.pi) - math.pi
-            total += m * a[p] * _trimmed_logistic(dphi, s)
+            centre = 2 * p * gamma_t - 2 * gamma_o + p * math.pi
+            if phi_bin > 0.0:
+                start = np.mod(phi - 0.5 * phi_bin - centre + math.pi, 2 * math.pi) - math.pi
+                azimuth = _trimmed_logistic_bin(start, phi_bin, s)
+            else:
+                azimuth = _trimmed_logistic(np.mod(phi - centre + math.pi, 2 * math.pi) - math.pi, s)
+            total += m * a[p] * azimuth
         if 3 in orders:
             total += _m_p(cos_i, cos_o, sin_i, sin_o, variances[3]) * residual / (2.0 * math.pi)
         out[..., channel] = np.sum(total * wh, axis=-1)

@@ -1,0 +1,109 @@
+"""The numpy Chiang evaluator against Cycles itself (goniometric renders), and the
+fitted fiber materials."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.blender import api
+from fibercloth_addon.blender.shading import fitted_material
+from fibercloth_addon.core.chiang import ChiangParams, far_field
+from fibercloth_addon.core.yarn import FiberBundle
+
+PARAMS = ChiangParams(0.35, 0.5, 0.0, 1.55, (0.2, 0.6, 1.5))
+TILTED = ChiangParams(0.2, 0.4, 0.06, 1.55, (0.1, 0.3, 0.9))      # wool-like cuticle tilt
+
+
+def direction(theta, phi):
+    """World direction for fiber-frame angles: the fiber lies along world x."""
+    return np.array([math.sin(theta), math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi)])
+
+
+def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samples=64):
+    """One thick straight fiber along x, a sun from (theta_i, 0), an orthographic camera
+    from (theta_o, phi_o); returns the mean radiance over the fiber's image, found as
+    the ratio to a render of the same fiber with a unit emission."""
+    from mathutils import Vector
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    pts = np.stack([np.linspace(-3, 3, 16), np.zeros(16), np.zeros(16)], 1)[None].astype(np.float32)
+    bundle = FiberBundle(pts, np.full(1, 0.1, np.float32), np.zeros(1, np.int32),
+                         np.full(1, 0.5, np.float32), np.zeros(1, np.int32))
+    from fibercloth_addon.blender.curves import curves_from_fibers
+    fiber = curves_from_fibers([bundle], "gonio")
+    sun_data = bpy.data.lights.new("sun", "SUN")
+    sun_data.energy, sun_data.angle = 1.0, math.radians(0.5)
+    sun = bpy.data.objects.new("sun", sun_data)
+    scene.collection.objects.link(sun)
+    sun.rotation_euler = Vector(direction(theta_i, 0.0)).to_track_quat("Z", "Y").to_euler()
+    cam_data = bpy.data.cameras.new("cam")
+    cam_data.type, cam_data.ortho_scale = "ORTHO", 0.8
+    camera = bpy.data.objects.new("cam", cam_data)
+    scene.collection.objects.link(camera)
+    view = Vector(direction(theta_o, phi_o))
+    camera.location = view * 5.0
+    camera.rotation_euler = view.to_track_quat("Z", "Y").to_euler()
+    scene.camera = camera
+    scene.world = bpy.data.worlds.new("black")
+    scene.world.color = (0.0, 0.0, 0.0)
+    if scene.world.node_tree:
+        scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.render.engine = "CYCLES"
+    scene.cycles.device, scene.cycles.samples, scene.cycles.use_denoising = "CPU", samples, False
+    scene.cycles.max_bounces = 0
+    scene.cycles_curves.shape = "THICK"
+    scene.view_settings.view_transform = "Standard"
+    scene.render.resolution_x = scene.render.resolution_y = resolution
+    unit = bpy.data.materials.new("unit")
+    unit.use_nodes = True
+    nodes = unit.node_tree.nodes
+    nodes.clear()
+    emission = nodes.new("ShaderNodeEmission")
+    out = nodes.new("ShaderNodeOutputMaterial")
+    unit.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
+    fiber.data.materials.append(unit)
+    coverage = api.render_pixels()[..., 0]
+    fiber.data.materials[0] = make_material()
+    lit = api.render_pixels()[..., :3]
+    return lit.sum(axis=(0, 1)) / coverage.sum(), lit, coverage
+
+
+@pytest.mark.parametrize("params, theta_i, theta_o, phi_o", [
+    (PARAMS, 0.3, -0.3, 0.4), (PARAMS, 0.5, -0.2, 2.5), (PARAMS, 0.0, 0.1, math.pi),
+    (TILTED, 0.4, -0.52, 0.3), (TILTED, 0.4, -0.28, 0.3)])
+def test_cycles_chiang_matches_the_numpy_evaluator(blender, params, theta_i, theta_o, phi_o):
+    """Mean radiance over the fiber = E cos(theta_i) S(theta_i -> theta_o, phi_o) for a
+    sun of irradiance E = 1. Tolerance: 5 standard errors of the render (from the
+    spread of per-column means) plus 3 % (the sun's 0.5-degree disc and the
+    evaluator's 24-point offset quadrature)."""
+    bpy = blender
+    measured, lit, coverage = gonio_scene(
+        bpy, theta_i, theta_o, phi_o,
+        lambda: fitted_material("gonio", params, random_roughness=0.0, ply_shade=0.0))
+    expected = math.cos(theta_i) * far_field(params, theta_i, theta_o, phi_o)
+    columns = lit.sum(axis=0) / np.maximum(coverage.sum(axis=0)[:, None], 1e-9)
+    valid = coverage.sum(axis=0) > 0.5 * coverage.sum(axis=0).max()
+    se = columns[valid].std(axis=0) / math.sqrt(valid.sum())
+    print(f"gonio {theta_i} {theta_o} {phi_o:.2f} tilt {params.tilt_rad}: Cycles {measured} numpy {expected}")
+    assert np.all(np.abs(measured - expected) <= 5 * se + 0.03 * expected), (measured, expected, se)
+
+
+def test_fitted_swatch_material_and_dye_saturation(blender, tmp_path, monkeypatch):
+    """A swatch built with closure='fitted' gets the fitted Chiang material (bake and
+    fit cached: a second build hits both); deeper shades absorb more blue."""
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    from fibercloth_addon.core.bcsdf import Quality
+    quality = Quality(8, 16, 1, 4000)
+    materials = [api.fiber_material("polyester", "disperse_orange_3", dos, "fitted", quality)
+                 for dos in (0.001, 0.04)]
+    for material in materials:
+        hair = material.node_tree.nodes["Principled Hair BSDF"]
+        assert hair.model == "CHIANG"
+        assert material["fibercloth_fit_error"] <= material["fibercloth_default_error"]
+    pale, deep = (np.array(m["fibercloth_fit"]["absorption"]) for m in materials)
+    assert deep[2] > 10 * pale[2] and deep[2] > deep[0]
+    again = api.fiber_material("polyester", "disperse_orange_3", 0.04, "fitted", quality)
+    assert again["fibercloth_bake_cache"] == "hit" and again["fibercloth_fit_cache"] == "hit"

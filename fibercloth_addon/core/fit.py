@@ -1,0 +1,195 @@
+"""Fit the Chiang closure to a baked BCSDF table (no bpy).
+
+Error: the relative L1 distance of the exit energy over the sphere,
+    E = sum |S_c - S_t| cos(theta_o) dw  /  sum S_t cos(theta_o) dw,
+summed over RGB, exit bins, the table's psi nodes and its theta_i nodes weighted by
+cos(theta_i) (the irradiance a fiber receives from there). The closure is averaged
+over each exit bin like the table: exactly in azimuth (the logistic's integral), at 3
+points uniform in sin theta_o, with 32 offsets h; the search runs on a coarser copy
+(12 offsets, 2 points, 6 incidences) and both the fit's and the default's errors are
+reported on the full one. Free: roughness, radial roughness, cuticle tilt and IOR; the absorption
+stays the dye's physical value (sigma = mu_a r). Optimizer: Nelder-Mead on bounded
+(logistic) coordinates, deterministic from the physical starting point. Results are
+cached as JSON by the table's key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .bcsdf import Table, default_cache_dir, sin_theta_centres
+from .chiang import ChiangParams, far_field
+
+FIT_VERSION = 2       # part of the cache key: bump when the fit changes
+# (name, low, high) of the free parameters.
+BOUNDS = (("roughness", 0.02, 0.9), ("radial_roughness", 0.02, 0.9),
+          ("tilt_rad", -0.2, 0.2), ("ior", 1.2, 2.0))
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Fitted closure, its error, and the physical default's error on the same table."""
+
+    params: ChiangParams
+    error: float
+    default: ChiangParams
+    default_error: float
+    evaluations: int
+    seconds: float
+    cache: str = "miss"
+
+
+class TableErrorModel:
+    """Precomputed evaluation grid of a table: the closure at sub-bin exit directions
+    for every theta_i node, against the table values over all psi nodes."""
+
+    def __init__(self, table: Table, n_h: int = 32, sub: int = 3, max_incidences: Optional[int] = None) -> None:
+        n_t, n_p = table.n_theta_o, table.n_phi_o
+        if max_incidences is not None and len(table.theta_i) > max_incidences:
+            keep = np.unique(np.linspace(0, len(table.theta_i) - 1, max_incidences).round().astype(int))
+            table = Table(theta_i=table.theta_i[keep], psi=table.psi, values=table.values[keep],
+                          orders=table.orders[:, keep], stderr=table.stderr[keep],
+                          albedo=table.albedo[keep], albedo_orders=table.albedo_orders[:, keep],
+                          width=table.width[keep], meta=table.meta)
+        offsets = (np.arange(sub) + 0.5) / sub
+        sin_edges = -1.0 + np.arange(n_t)[:, None] * 2.0 / n_t + offsets[None] * 2.0 / n_t
+        self.theta_o = np.arcsin(np.clip(sin_edges, -1, 1)).reshape(n_t, 1, sub, 1)
+        self.phi_bin = 2 * math.pi / n_p
+        self.phi_o = (-math.pi + (np.arange(n_p) + 0.5) * self.phi_bin).reshape(1, n_p, 1, 1)
+        self.sub = sub
+        self.n_h = n_h
+        self.theta_i = table.theta_i
+        cos_o = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
+        w_inc = np.cos(table.theta_i)[:, None, None, None, None]
+        self.weight = w_inc * cos_o                                    # (n_ti, 1, n_t, 1, 1)
+        self.values = table.values.astype(np.float64)                   # (n_ti, n_psi, n_t, n_p, 3)
+        self.total = float(np.sum(self.values * self.weight))
+
+    def closure(self, params: ChiangParams) -> np.ndarray:
+        """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3)."""
+        out = []
+        for theta_i in self.theta_i:
+            s = far_field(params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin)
+            out.append(s.mean(axis=(2, 3)))
+        return np.stack(out)[:, None]
+
+    def error(self, params: ChiangParams) -> float:
+        diff = np.abs(self.closure(params) - self.values)
+        return float(np.sum(diff * self.weight) / self.total)
+
+
+def physical_default(table: Table, ior: float, roughness: float,
+                     absorption: tuple[float, float, float], tilt_rad: float = 0.0) -> ChiangParams:
+    """What an artist gets from the fiber's physical values: roughness tan(beta) for
+    both directions, the mean IOR, the dye's sigma, the cuticle tilt."""
+    r = float(np.clip(roughness, 0.0, 1.0))
+    return ChiangParams(r, r, float(tilt_rad), float(ior), tuple(float(a) for a in absorption))
+
+
+def _to_params(x: np.ndarray, absorption) -> ChiangParams:
+    values = {}
+    for xi, (name, lo, hi) in zip(x, BOUNDS):
+        values[name] = lo + (hi - lo) / (1.0 + math.exp(-float(xi)))
+    return ChiangParams(absorption=absorption, **values)
+
+
+def _to_x(params: ChiangParams) -> np.ndarray:
+    out = []
+    for name, lo, hi in BOUNDS:
+        f = (min(max(getattr(params, name), lo), hi) - lo) / (hi - lo)
+        f = min(max(f, 1e-4), 1 - 1e-4)
+        out.append(math.log(f / (1 - f)))
+    return np.array(out)
+
+
+def nelder_mead(fn: Callable[[np.ndarray], float], x0: np.ndarray, step: float = 0.6,
+                max_evaluations: int = 160, tolerance: float = 1e-4) -> tuple[np.ndarray, float, int]:
+    """Minimize ``fn`` from ``x0`` (standard reflection/expansion/contraction/shrink);
+    returns (x, f(x), evaluations)."""
+    n = len(x0)
+    simplex = [x0] + [x0 + step * np.eye(n)[i] for i in range(n)]
+    values = [fn(x) for x in simplex]
+    evaluations = n + 1
+    while evaluations < max_evaluations:
+        order = np.argsort(values)
+        simplex = [simplex[i] for i in order]
+        values = [values[i] for i in order]
+        if values[-1] - values[0] < tolerance:
+            break
+        centroid = np.mean(simplex[:-1], axis=0)
+        reflected = centroid + (centroid - simplex[-1])
+        f_r = fn(reflected)
+        evaluations += 1
+        if f_r < values[0]:
+            expanded = centroid + 2.0 * (centroid - simplex[-1])
+            f_e = fn(expanded)
+            evaluations += 1
+            simplex[-1], values[-1] = (expanded, f_e) if f_e < f_r else (reflected, f_r)
+        elif f_r < values[-2]:
+            simplex[-1], values[-1] = reflected, f_r
+        else:
+            contracted = centroid + 0.5 * (simplex[-1] - centroid)
+            f_c = fn(contracted)
+            evaluations += 1
+            if f_c < values[-1]:
+                simplex[-1], values[-1] = contracted, f_c
+            else:
+                simplex = [simplex[0] + 0.5 * (x - simplex[0]) for x in simplex]
+                values = [values[0]] + [fn(x) for x in simplex[1:]]
+                evaluations += n
+    best = int(np.argmin(values))
+    return simplex[best], values[best], evaluations
+
+
+def fit_table(table: Table, default: ChiangParams, cache_dir: "str | Path | None" = None,
+              max_evaluations: int = 160) -> FitResult:
+    """Fit the closure to ``table`` starting from ``default`` (see the module
+    docstring); cached by the table's key and the default."""
+    payload = json.dumps({"v": FIT_VERSION, "table": table.meta.get("key"), "default": default.as_dict(),
+                          "max_evaluations": max_evaluations}, sort_keys=True)
+    key = "fit-" + hashlib.sha256(payload.encode()).hexdigest()[:24]
+    path = Path(cache_dir or default_cache_dir()) / f"{key}.json"
+    if path.exists():
+        data = json.loads(path.read_text())
+        return FitResult(params=ChiangParams(**{**data["params"], "absorption": tuple(data["params"]["absorption"])}),
+                         error=data["error"], default=default, default_error=data["default_error"],
+                         evaluations=data["evaluations"], seconds=data["seconds"], cache="hit")
+    start = time.perf_counter()
+    # Search on a coarser model; report both errors on the full one.
+    coarse = TableErrorModel(table, n_h=12, sub=2, max_incidences=6)
+    absorption = default.absorption
+    x, _, evaluations = nelder_mead(lambda x: coarse.error(_to_params(x, absorption)), _to_x(default),
+                                    max_evaluations=max_evaluations)
+    params = _to_params(x, absorption)
+    model = TableErrorModel(table)
+    default_error, error = model.error(default), model.error(params)
+    if default_error < error:                   # never return something worse than the start
+        params, error = default, default_error
+    seconds = time.perf_counter() - start
+    result = FitResult(params, error, default, default_error, evaluations, seconds)
+    _write_json(path, {"params": params.as_dict(), "error": error, "default_error": default_error,
+                       "evaluations": evaluations, "seconds": seconds, "table_key": table.meta.get("key")})
+    return result
+
+
+def _write_json(path: Path, payload: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(payload, handle, indent=1)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)

@@ -1,0 +1,91 @@
+"""Fit benchmark: the Chiang closure fitted to each fiber's baked table, against the
+physical default, with the time per material.
+
+    python scripts/bench_fit.py [--output out/bench_fit.json] [--quality default]
+
+For every fiber type and cross-section variant (dyed: Disperse Orange 3 on polyester
+and silk, Reactive Blue 19 on the cottons and wool, 1 %), bakes (or loads) the table,
+fits (``core.fit.fit_table``), and reports the relative L1 energy error of the fit and
+of the physical default (roughness tan(beta) both ways, mean IOR, the dye's sigma,
+the cuticle tilt). Writes out/fit_<section>.png: table | fit | default, theta_i = 45
+deg, psi = 0, log false colour (phi_o across, sin theta_o down).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from fibercloth_addon.core import bcsdf, fit  # noqa: E402
+from fibercloth_addon.core.chiang import far_field  # noqa: E402
+from fibercloth_addon.core.closure import physical_hair_params  # noqa: E402
+from fibercloth_addon.core.crosssection import get_cross_section  # noqa: E402
+from fibercloth_addon.core.image import false_colour, log_normalize, write_png  # noqa: E402
+
+CASES = [("polyester", "polyester_round", "disperse_orange_3"),
+         ("polyester", "polyester_trilobal", "disperse_orange_3"),
+         ("silk", "silk_triangular", "disperse_orange_3"), ("silk", "silk_flat", "disperse_orange_3"),
+         ("cotton", "cotton_bean", "reactive_blue_19"),
+         ("cotton_mercerized", "cotton_mercerized", "reactive_blue_19"), ("wool", "wool", "reactive_blue_19")]
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def slice_picture(table, params_list, path: Path) -> None:
+    theta_o, phi_o = table.exit_bin_centres()
+    t, p = np.meshgrid(theta_o[::-1], phi_o, indexing="ij")
+    theta_i = math.radians(45.0)
+    panels = [table.eval(theta_i, 0.0, t, p) @ LUMINANCE]
+    panels += [far_field(params, theta_i, t, p) @ LUMINANCE for params in params_list]
+    top = max(float(np.max(x)) for x in panels)
+    images = [np.repeat(np.repeat(false_colour(log_normalize(np.append(x.ravel(), top))[:-1].reshape(x.shape)),
+                                  6, 0), 6, 1) for x in panels]
+    gap = np.zeros((images[0].shape[0], 4, 3))
+    write_png(path, np.concatenate([images[0], gap, images[1], gap, images[2]], axis=1))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_fit.json")
+    parser.add_argument("--quality", default="default")
+    args = parser.parse_args()
+    rows = []
+    for fiber, section, dye in CASES:
+        start = time.perf_counter()
+        table = bcsdf.bake(fiber, dye, 0.01, cross_section=section, quality=args.quality)
+        bake_s = time.perf_counter() - start
+        physical = physical_hair_params(fiber, dye, 0.01)
+        tilt = math.radians(get_cross_section(section).cuticle_tilt_deg)
+        default = fit.physical_default(table, physical.ior, physical.roughness, physical.absorption, tilt)
+        result = fit.fit_table(table, default)
+        slice_picture(table, [result.params, default], args.output.parent / f"fit_{section}.png")
+        row = {"fiber": fiber, "section": section, "dye": dye, "bake_seconds": bake_s,
+               "bake_cache": table.meta["cache"], "fit_error": result.error,
+               "default_error": result.default_error, "ratio": result.error / result.default_error,
+               "fit_seconds": result.seconds, "evaluations": result.evaluations,
+               "fit_cache": result.cache, "params": result.params.as_dict()}
+        rows.append(row)
+        p = result.params
+        print(f"{section:20s} fit {result.error:.3f}  default {result.default_error:.3f}  "
+              f"ratio {row['ratio']:.2f}  ({result.seconds:.1f} s, {result.evaluations} evals, "
+              f"bake {bake_s:.1f} s {table.meta['cache']})  b_m {p.roughness:.3f} b_n {p.radial_roughness:.3f} "
+              f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f}")
+    result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                          "python": platform.python_version()}, "quality": args.quality, "rows": rows}
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(result, indent=1))
+    print(f"wrote {args.output}")
+
+
+if __name__ == "__main__":
+    main()
