@@ -122,9 +122,7 @@ def voxelization_benchmark(out_dir: Path) -> dict:
               "voxel_size_um": grid.voxel_size_m * 1e6, "subvoxels": k,
               "voxelize_seconds_median": statistics.median(times)}
     try:
-        import bpy  # noqa: F401
-
-        from fibercloth_addon.blender import volume
+        from fibercloth_addon.blender import volume      # needs bpy
         start = time.perf_counter()
         path = volume.write_vdb(grid, out_dir / "bench_volume.vdb", volume.grids_read("gamma", True))
         result["vdb_write_seconds"] = time.perf_counter() - start

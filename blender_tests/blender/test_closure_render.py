@@ -90,10 +90,10 @@ def test_cycles_chiang_matches_the_numpy_evaluator(blender, params, theta_i, the
     assert np.all(np.abs(measured - expected) <= 5 * se + 0.03 * expected), (measured, expected, se)
 
 
-def test_fitted_swatch_material_and_dye_saturation(blender, tmp_path, monkeypatch):
+@pytest.mark.usefixtures("blender")
+def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
     """A swatch built with closure='fitted' gets the fitted Chiang material (bake and
     fit cached: a second build hits both); deeper shades absorb more blue."""
-    bpy = blender
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.core.bcsdf import Quality
     quality = Quality(8, 16, 1, 4000)

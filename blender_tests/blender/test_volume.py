@@ -74,13 +74,13 @@ def test_uniform_slab_renders_the_gamma_law(blender, tmp_path, shading):
     assert abs(beer - expected) > 10 * tolerance
 
 
-def test_backlit_swatch_gamma_volume_halves_beer_lamberts_error(blender, tmp_path):
+@pytest.mark.usefixtures("blender")
+def test_backlit_swatch_gamma_volume_halves_beer_lamberts_error(tmp_path):
     """Black silk fibers (the default silk yarn with 30 fibers per ply, 3 x 3 plain
     weave) in front of a uniform light: explicit curves (reference), then Beer-Lambert
     and gamma volumes of the same fibers (native nodes). The gamma volume's error in
     mean transmitted light is at most half Beer-Lambert's; a second build re-uses the
     VDB by its content hash."""
-    bpy = blender
     yarn = default_yarn("silk", fibers_per_ply=30)
     weave = api.swatch_weave("silk", yarn, 3, 3, "plain")
     curves = api.build_swatch("silk", None, 0.0, yarn, weave)

@@ -1,7 +1,5 @@
 """Fitting the Chiang closure: recovery of known parameters, cache, optimizer."""
 
-import math
-
 import numpy as np
 import pytest
 
