@@ -1,7 +1,8 @@
 """Build and validate dist/fibercloth-<version>.zip with Blender's own extension tool.
 
-The manifest lives at the repository root; the zip needs it beside the package's
-``__init__.py``, so the package is staged with the manifest in a temporary folder and
+The manifest and the preset library live at the repository root; the zip needs them
+inside the package (beside ``__init__.py``), so the package is staged with them in a
+temporary folder and
 ``bl_pkg/cli/blender_ext.py build`` + ``validate`` (shipped in the bpy wheel) run there.
 
     python scripts/build_extension.py [--output-dir dist]
@@ -52,6 +53,7 @@ def build(output_dir: Path) -> Path:
         stage = Path(stage_root) / "fibercloth"
         shutil.copytree(PACKAGE, stage, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         shutil.copy2(MANIFEST, stage / "blender_manifest.toml")
+        shutil.copytree(ROOT / "presets", stage / "presets")        # the bundled preset library
         _run(["validate", str(stage)])
         _run(["build", "--source-dir", str(stage), "--output-filepath", str(target)])
     _run(["validate", str(target)])
