@@ -27,6 +27,7 @@ def regular_fiber_count(obj):
 def test_generate_yarn_default_path(blender):
     bpy = blender
     s = bpy.context.scene.fibercloth
+    s.closure = "physical"          # no bake: the fitted path has its own test
     s.fiber_type, s.plies, s.fibers_per_ply = "wool", 2, 7
     assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
     (obj,) = curves_objects(bpy)
@@ -50,6 +51,7 @@ def test_generate_yarn_follows_selected_curve(blender):
     bpy.ops.curve.primitive_bezier_circle_add(radius=0.01, location=(0.1, 0.0, 0.0))
     circle = bpy.context.active_object
     s = bpy.context.scene.fibercloth
+    s.closure = "physical"          # no bake: the fitted path has its own test
     s.plies, s.fibers_per_ply, s.dye = 3, 5, "NONE"
     assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
     (obj,) = curves_objects(bpy)
@@ -67,6 +69,7 @@ def test_generate_yarn_follows_selected_curve(blender):
 def test_generate_swatch_and_undo_safe_repeat(blender):
     bpy = blender
     s = bpy.context.scene.fibercloth
+    s.closure = "physical"          # no bake: the fitted path has its own test
     s.plies, s.fibers_per_ply, s.warps, s.wefts = 2, 4, 3, 2
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
@@ -129,16 +132,31 @@ def test_panel_draws_every_property_it_names(blender):
 
         def operator(self, idname, **kwargs):
             operators.append(idname)
+            return types.SimpleNamespace()
+
+        def menu(self, idname, **kwargs):
+            menus.append(idname)
 
     class Host:
         layout = Recorder()
 
+    import itertools
+    import types
+
+    from fibercloth_addon.blender.library import FIBERCLOTH_MT_presets
+    menus = []
     s = bpy.context.scene.fibercloth
-    for dye in ("NONE", "disperse_red_1"):
-        for fiber in FIBERS:
-            s.dye, s.fiber_type = dye, fiber
-            VIEW3D_PT_fibercloth.draw(Host(), bpy.context)
-    assert {"fiber_type", "dye", "depth_of_shade", "plies", "warps"} <= set(drawn)
+    for dye, fiber, closure, representation in itertools.product(
+            ("NONE", "disperse_red_1"), FIBERS, ("fitted", "physical"), ("curves", "volume", "auto")):
+        s.dye, s.fiber_type, s.closure, s.representation = dye, fiber, closure, representation
+        VIEW3D_PT_fibercloth.draw(Host(), bpy.context)
+    VIEW3D_PT_fibercloth.draw_header_preset(Host(), bpy.context)
+    FIBERCLOTH_MT_presets.draw(Host(), bpy.context)
+    assert {"fiber_type", "cross_section", "dye", "depth_of_shade", "dye_preview", "plies", "warps",
+            "representation", "volume_law", "closure", "quality"} <= set(drawn)
+    assert menus == ["FIBERCLOTH_MT_presets"] and "fibercloth.preset_apply" in operators
+    for idname in menus:
+        assert getattr(bpy.types, idname) is not None
     for idname in operators:
         category, name = idname.split(".")
         assert getattr(getattr(bpy.ops, category), name).get_rna_type() is not None
@@ -153,6 +171,7 @@ assert not hasattr(bpy.types.Scene, "fibercloth")
 importlib.reload(fibercloth_addon)
 fibercloth_addon.register()
 bpy.context.scene.fibercloth.fibers_per_ply = 3
+bpy.context.scene.fibercloth.closure = "physical"
 assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
 print(len([o for o in bpy.data.objects if o.type == "CURVES"][0].data.curves))
 fibercloth_addon.unregister()
@@ -188,3 +207,48 @@ def test_generate_swatch_volume_operator(blender, tmp_path, monkeypatch):
     assert len(list((tmp_path / "volumes").glob("*.vdb"))) == 1
     assert bpy.ops.fibercloth.generate_swatch_volume() == {"FINISHED"}
     assert [o["fibercloth_cache"] for o in bpy.data.objects if o.type == "VOLUME"][-1] == "hit"
+
+
+def test_presets_apply_save_import_export(blender, tmp_path, monkeypatch):
+    """Every bundled preset applies; Save writes the settings to the user folder and
+    re-applying it reproduces them; export/import round-trip; a malformed file is
+    refused naming the field."""
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path / "cache"))
+    from fibercloth_addon.blender.library import available_presets
+    from fibercloth_addon.core.presets import load_preset
+    s = bpy.context.scene.fibercloth
+    for name, path in available_presets().items():
+        assert bpy.ops.fibercloth.preset_apply(name=name) == {"FINISHED"}
+        assert s.to_preset(load_preset(path).name) == load_preset(path)
+    bpy.ops.fibercloth.preset_apply(name="cotton_twill_blue")
+    s.depth_of_shade, s.warps = 2.5, 7
+    assert bpy.ops.fibercloth.preset_save(name="my look") == {"FINISHED"}
+    saved = s.to_preset("my look")
+    bpy.ops.fibercloth.preset_apply(name="wool_plain_undyed")
+    assert bpy.ops.fibercloth.preset_apply(name="mylook") == {"FINISHED"}
+    assert s.to_preset("my look") == saved
+    exported = tmp_path / "shared.json"
+    assert bpy.ops.fibercloth.preset_export(filepath=str(exported)) == {"FINISHED"}
+    bpy.ops.fibercloth.preset_apply(name="silk_thread_orange")
+    assert bpy.ops.fibercloth.preset_import(filepath=str(exported)) == {"FINISHED"}
+    assert s.warps == 7 and s.fiber_type == "cotton"
+    bad = tmp_path / "bad.json"
+    bad.write_text(exported.read_text().replace('"cotton"', '"nylon"', 1))
+    with pytest.raises(RuntimeError, match=r"preset\.fiber\.type"):
+        bpy.ops.fibercloth.preset_import(filepath=str(bad))
+
+
+def test_automatic_representation_follows_camera_distance(blender):
+    """A fiber under half a pixel from the camera gets the volume."""
+    bpy = blender
+    from fibercloth_addon.blender import api
+    cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+    bpy.context.scene.render.resolution_x = 1920
+    cam.location = (0.0, 0.0, 0.01)
+    assert api.choose_representation("silk", (0, 0, 0)) == "curves"
+    cam.location = (0.0, 0.0, 2.0)
+    assert api.choose_representation("silk", (0, 0, 0)) == "volume"
+    assert api.fiber_pixels("silk", (0, 0, 0)) < 0.5

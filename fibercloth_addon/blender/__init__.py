@@ -1,8 +1,8 @@
 """Blender adapter: everything here may import ``bpy``; the numerics live in ``core``."""
 
-from . import operators, panels, props
+from . import library, operators, panels, preferences, props
 
-MODULES = (props, operators, panels)
+MODULES = (props, preferences, operators, library, panels)
 
 
 def register() -> None:

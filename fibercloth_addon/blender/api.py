@@ -48,7 +48,7 @@ def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
                   dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
                   yarn: Optional[YarnSpec] = None, name: str = "FiberYarn", seed: int = 0,
                   progress: Progress = None, closure: str = "physical",
-                  quality: str = "draft") -> bpy.types.Object:
+                  quality: str = "draft", cross_section: Optional[str] = None) -> bpy.types.Object:
     """One Curves object holding the fibers (and hair flyaways) of a yarn along each
     polyline in ``paths`` (m), with the ``closure`` material (see ``fiber_material``).
 
@@ -58,7 +58,7 @@ def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
     spec = get_fiber(fiber)
     physical_hair_params(spec, dye, depth_of_shade)             # validates the dye inputs
     bundles = yarn_set_bundles(paths, spec, yarn or default_yarn(spec.name), seed, progress)
-    material = fiber_material(spec, dye, depth_of_shade, closure, quality)
+    material = fiber_material(spec, dye, depth_of_shade, closure, quality, cross_section)
     return _yarn_object(bundles, name, material)
 
 
@@ -128,14 +128,14 @@ def build_swatch(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | None" = "d
                  depth_of_shade: float = 0.01, yarn: Optional[YarnSpec] = None,
                  weave: Optional[Weave] = None, name: str = "FiberSwatch",
                  progress: Progress = None, closure: str = "physical",
-                 quality: str = "draft") -> list[bpy.types.Object]:
+                 quality: str = "draft", cross_section: Optional[str] = None) -> list[bpy.types.Object]:
     """Warp and weft Curves objects of a woven swatch (plain weave unless ``weave``
     says otherwise; the fiber's default yarn unless ``yarn`` is given), sharing one
     material (``closure`` and ``quality``: see ``fiber_material``)."""
     spec = get_fiber(fiber)
     physical_hair_params(spec, dye, depth_of_shade)             # validates the dye inputs
     warp, weft = swatch_bundles(spec, yarn, weave, progress)
-    material = fiber_material(spec, dye, depth_of_shade, closure, quality)
+    material = fiber_material(spec, dye, depth_of_shade, closure, quality, cross_section)
     return [_yarn_object(warp, f"{name}_warp", material),
             _yarn_object(weft, f"{name}_weft", material)]
 
@@ -229,6 +229,32 @@ def _volume_scattering(fiber: FiberSpec, dye, depth_of_shade: float, albedo, ani
 
 def _content_key(payload: dict) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def fiber_pixels(fiber: "str | FiberSpec", center: Sequence[float],
+                 scene: "bpy.types.Scene | None" = None) -> float:
+    """How many pixels a fiber's diameter covers at ``center`` (m) seen from the scene
+    camera at the render resolution (inf without a camera)."""
+    scene = scene or bpy.context.scene
+    camera = scene.camera
+    if camera is None:
+        return math.inf
+    bpy.context.view_layer.update()
+    distance = float(np.linalg.norm(np.array(camera.matrix_world.translation) - np.asarray(center, float)))
+    width_px = scene.render.resolution_x * scene.render.resolution_percentage / 100.0
+    data = camera.data
+    if data.type == "ORTHO":
+        metres_per_pixel = data.ortho_scale / width_px
+    else:
+        metres_per_pixel = 2.0 * distance * math.tan(0.5 * data.angle) / width_px
+    return 2.0 * get_fiber(fiber).radius_m / max(metres_per_pixel, 1e-30)
+
+
+def choose_representation(fiber: "str | FiberSpec", center: Sequence[float],
+                          scene: "bpy.types.Scene | None" = None, threshold_px: float = 0.5) -> str:
+    """'volume' when a fiber covers under ``threshold_px`` pixels from the scene camera
+    (cloth at a distance), else 'curves'."""
+    return "volume" if fiber_pixels(fiber, center, scene) < threshold_px else "curves"
 
 
 def objects_bounds(objects: Sequence[bpy.types.Object]) -> tuple[np.ndarray, np.ndarray]:

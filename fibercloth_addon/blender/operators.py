@@ -48,8 +48,9 @@ class FIBERCLOTH_OT_generate_yarn(bpy.types.Operator):
                     created.append(api.generate_yarn(
                         paths, settings.fiber_type, settings.dye_name(),
                         settings.depth_of_shade_fraction(), settings.yarn_spec(), name,
-                        progress=step))
-        except ValueError as error:
+                        progress=step, closure=settings.closure, quality=settings.quality,
+                        cross_section=settings.section_name()))
+        except (ValueError, OSError) as error:
             self.report({"ERROR"}, f"Generate Yarn: {error}")
             return {"CANCELLED"}
         points = sum(len(o.data.points) for o in created)
@@ -59,7 +60,8 @@ class FIBERCLOTH_OT_generate_yarn(bpy.types.Operator):
 
 
 class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
-    """Build a woven swatch of fiber-level yarn from the FiberCloth panel settings"""
+    """Build a woven swatch of fiber-level yarn from the FiberCloth panel settings, as
+    fiber curves, a volume, or whichever suits the camera distance (Representation)"""
 
     bl_idname = "fibercloth.generate_swatch"
     bl_label = "Generate Woven Swatch"
@@ -70,13 +72,56 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
         try:
             yarn = s.yarn_spec()
             weave = api.swatch_weave(s.fiber_type, yarn, s.warps, s.wefts, s.weave_pattern)
+            representation = s.representation
+            if representation == "auto":
+                representation = api.choose_representation(s.fiber_type, context.scene.cursor.location)
+                self.report({"INFO"}, f"Automatic representation: {representation} (a fiber covers "
+                                      f"{api.fiber_pixels(s.fiber_type, context.scene.cursor.location):.2g} px)")
             with _ProgressReporter(context) as progress:
-                objects = api.build_swatch(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                                           yarn, weave, progress=progress)
-        except ValueError as error:
+                if representation == "volume":
+                    objects = [api.build_swatch_volume(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
+                                                       yarn, weave, law=s.volume_law, shading=s.volume_shading,
+                                                       progress=progress)]
+                else:
+                    objects = api.build_swatch(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
+                                               yarn, weave, progress=progress, closure=s.closure,
+                                               quality=s.quality, cross_section=s.section_name())
+        except (ValueError, RuntimeError, OSError) as error:
             self.report({"ERROR"}, f"Generate Woven Swatch: {error}")
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Generated swatch: {sum(len(o.data.curves) for o in objects)} fibers")
+        if representation == "volume" and s.volume_shading == "osl":
+            context.scene.cycles.shading_system = True
+        fibers = sum(len(o.data.curves) for o in objects if o.type == "CURVES")
+        self.report({"INFO"}, f"Generated swatch as {representation}: {len(objects)} object(s), {fibers} fibers")
+        return {"FINISHED"}
+
+
+class FIBERCLOTH_OT_bake(bpy.types.Operator):
+    """Bake (or find in the cache) the scattering table of the current fiber, dye and
+    cross-section, and fit the closure to it"""
+
+    bl_idname = "fibercloth.bake"
+    bl_label = "Bake Fiber"
+    bl_options = {"REGISTER"}
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import time
+
+        from ..core.bcsdf import bake
+        s = context.scene.fibercloth
+        start = time.perf_counter()
+        try:
+            with _ProgressReporter(context) as progress:
+                table = bake(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
+                             cross_section=s.section_name(), quality=s.quality, progress=progress)
+            material = api.fiber_material(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
+                                          "fitted", s.quality, s.section_name())
+        except (ValueError, RuntimeError, OSError) as error:
+            self.report({"ERROR"}, f"Bake Fiber: {error}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Bake {table.meta['cache']} ({time.perf_counter() - start:.1f} s); "
+                              f"{material.name}: fit error {material['fibercloth_fit_error']:.3f} "
+                              f"(physical {material['fibercloth_default_error']:.3f})")
         return {"FINISHED"}
 
 
@@ -108,6 +153,7 @@ class FIBERCLOTH_OT_generate_swatch_volume(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (FIBERCLOTH_OT_generate_yarn, FIBERCLOTH_OT_generate_swatch, FIBERCLOTH_OT_generate_swatch_volume)
+CLASSES = (FIBERCLOTH_OT_generate_yarn, FIBERCLOTH_OT_generate_swatch, FIBERCLOTH_OT_generate_swatch_volume,
+           FIBERCLOTH_OT_bake)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

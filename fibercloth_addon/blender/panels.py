@@ -1,11 +1,15 @@
-"""The "FiberCloth" tab of the 3D viewport sidebar (N-panel)."""
+"""The "FiberCloth" tab of the 3D viewport sidebar (N-panel), laid out as the data
+flows: fiber, dye, yarn, cloth, representation, bake."""
 
 from __future__ import annotations
 
 import bpy
 
+from ..core.bcsdf import cached_table
 from ..core.dyes import absorption_coefficient, get_dye
 from ..core.fibers import get_fiber
+
+BAKE_ESTIMATE_S = {"draft": "~5 s", "default": "10-50 s", "high": "minutes"}
 
 
 class VIEW3D_PT_fibercloth(bpy.types.Panel):
@@ -15,6 +19,10 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
     bl_region_type = "UI"
     bl_category = "FiberCloth"
 
+    def draw_header_preset(self, context: bpy.types.Context) -> None:
+        self.layout.menu("FIBERCLOTH_MT_presets", text="Presets", icon="PRESET")
+        self.layout.operator("fibercloth.preset_save", text="", icon="ADD")
+
     def draw(self, context: bpy.types.Context) -> None:
         layout = self.layout
         s = context.scene.fibercloth
@@ -23,6 +31,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         box = layout.box()
         box.label(text="Fiber", icon="OUTLINER_DATA_CURVES")
         box.prop(s, "fiber_type")
+        box.prop(s, "cross_section")
         box.label(text=f"{fiber.diameter_um:g} um, IOR {fiber.ior_parallel:g} / "
                        f"{fiber.ior_perpendicular:g}, facets {fiber.microfacet_angle_deg:g} deg")
 
@@ -34,6 +43,8 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         row.prop(s, "depth_of_shade")
         if s.dye_name() is not None:
             dye = get_dye(s.dye_name())
+            row = box.row()
+            row.prop(s, "dye_preview")
             mu = absorption_coefficient(dye, s.depth_of_shade_fraction(), fiber).rgb * 1e-3
             box.label(text=f"mu_a RGB {mu[0]:.2f} {mu[1]:.2f} {mu[2]:.2f} 1/mm")
             if not dye.suits(fiber):
@@ -53,11 +64,31 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         row = box.row(align=True)
         row.prop(s, "warps")
         row.prop(s, "wefts")
+
+        box = layout.box()
+        box.label(text="Representation", icon="VOLUME_DATA")
+        box.prop(s, "representation", text="")
+        if s.representation != "curves":
+            row = box.row(align=True)
+            row.prop(s, "volume_law", text="")
+            row.prop(s, "volume_shading", text="")
         box.operator("fibercloth.generate_swatch", icon="TEXTURE")
-        row = box.row(align=True)
-        row.prop(s, "volume_law", text="")
-        row.prop(s, "volume_shading", text="")
-        box.operator("fibercloth.generate_swatch_volume", icon="VOLUME_DATA")
+
+        box = layout.box()
+        box.label(text="Bake", icon="RENDER_STILL")
+        box.prop(s, "closure")
+        if s.closure == "fitted":
+            box.prop(s, "quality")
+            try:
+                cached = cached_table(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
+                                      s.section_name(), s.quality) is not None
+            except ValueError as error:
+                box.label(text=str(error), icon="ERROR")
+            else:
+                box.label(text="Table cached: builds reuse it" if cached else
+                          f"Not baked yet: {BAKE_ESTIMATE_S[s.quality]} on first build",
+                          icon="CHECKMARK" if cached else "TIME")
+            box.operator("fibercloth.bake", icon="SHADING_RENDERED")
 
 
 CLASSES = (VIEW3D_PT_fibercloth,)

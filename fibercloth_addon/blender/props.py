@@ -1,14 +1,25 @@
 """Scene settings shown in the FiberCloth N-panel (``scene.fibercloth``)."""
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty
+import json
 
+import numpy as np
+from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty, StringProperty
+
+from ..core.crosssection import cross_sections
 from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
 from ..core.fibers import FIBER_LABELS, FIBERS
+from ..core.presets import Preset
 from ..core.weave import WEAVE_LABELS
 from ..core.yarn import YarnSpec, default_yarn
 
 NO_DYE = "NONE"
+OWN_SECTION = "OWN"
+SECTION_ITEMS = [(OWN_SECTION, "Fiber's Own", "The cross-section measured for this fiber type")] + [
+    (name, name.replace("_", " ").title(), f"Cross-section profile {name}") for name in cross_sections()]
+QUALITY_ITEMS = [("draft", "Draft", "Seconds per bake; noisy tables"),
+                 ("default", "Default", "Tens of seconds per bake; ~3 % table error"),
+                 ("high", "High", "Minutes per bake")]
 _YARN_DEFAULTS = default_yarn("silk")
 
 FIBER_ITEMS = [(name, FIBER_LABELS[name], f"{FIBER_LABELS[name]}: {spec.diameter_um:g} um, "
@@ -23,8 +34,23 @@ DYE_ITEMS = [(NO_DYE, "Undyed", "No dye: the fiber's own (negligible) absorption
 def _apply_fiber_yarn(settings: "FiberClothSettings", _context: bpy.types.Context) -> None:
     """On a new fiber type, load its typical yarn construction into the panel."""
     yarn = default_yarn(settings.fiber_type)
+    settings.yarn_overrides = "{}"
     settings.plies, settings.fibers_per_ply = yarn.plies, yarn.fibers_per_ply
     settings.ply_pitch, settings.fiber_pitch = yarn.ply_pitch_m, yarn.fiber_pitch_m
+
+
+def _single(value: float) -> float:
+    """A single-precision property value at the 7 digits it holds."""
+    return float(f"{value:.7g}")
+
+
+def _dye_preview(settings: "FiberClothSettings") -> tuple[float, float, float]:
+    """Linear RGB transmitted through one fiber's mean chord: the dye's colour."""
+    from ..core.dyes import absorption_coefficient
+    if settings.dye_name() is None:
+        return (1.0, 1.0, 1.0)
+    a = absorption_coefficient(settings.dye_name(), settings.depth_of_shade_fraction(), settings.fiber_type)
+    return tuple(float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m))
 
 
 class FiberClothSettings(bpy.types.PropertyGroup):
@@ -58,6 +84,24 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         items=[(name, label, f"{label} weave") for name, label in WEAVE_LABELS.items()])
     warps: IntProperty(name="Warp Yarns", default=4, min=1, max=64)
     wefts: IntProperty(name="Weft Yarns", default=4, min=1, max=64)
+    dye_preview: FloatVectorProperty(name="Colour", subtype="COLOR", size=3, get=_dye_preview,
+                                     description="Light through one dyed fiber (mean chord): the dye's hue")
+    yarn_overrides: StringProperty(
+        name="Yarn Overrides", default="{}", options={"HIDDEN"},
+        description="JSON of yarn parameters from a preset that the panel does not show")
+    cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS, default=OWN_SECTION,
+                                description="Fiber cross-section profile traced by the bake")
+    closure: EnumProperty(
+        name="Shading", default="fitted",
+        items=[("fitted", "Fitted to Bake", "Chiang closure fitted to the fiber's baked scattering table"),
+               ("physical", "Physical", "Principled Hair from the measured values, no bake")])
+    quality: EnumProperty(name="Bake Quality", items=QUALITY_ITEMS, default="draft",
+                          description="Rays traced for the fiber's scattering table")
+    representation: EnumProperty(
+        name="Representation", default="curves",
+        items=[("curves", "Fiber Curves", "Every fiber as a curve: close-ups"),
+               ("volume", "Volume", "Structured (gamma) volume: cloth at a distance"),
+               ("auto", "Automatic", "Volume when a fiber is under half a pixel from the scene camera")])
     volume_law: EnumProperty(
         name="Transmittance", default="gamma",
         items=[("gamma", "Gamma (structured)", "Mean and variance of extinction per voxel: "
@@ -76,11 +120,45 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         """Depth of shade as a fraction (the core's unit)."""
         return self.depth_of_shade / 100.0
 
+    def section_name(self) -> "str | None":
+        """The chosen cross-section, or None for the fiber's own."""
+        return None if self.cross_section == OWN_SECTION else self.cross_section
+
+    def to_preset(self, name: str) -> Preset:
+        """These settings as a preset; float properties are single precision, so they
+        are read back at 7 significant digits (a preset survives the panel exactly)."""
+        from ..core.crosssection import DEFAULT_SECTION
+        return Preset(name=name, fiber_type=self.fiber_type,
+                      cross_section=self.section_name() or DEFAULT_SECTION[self.fiber_type],
+                      dye=self.dye_name(),
+                      depth_of_shade=_single(self.depth_of_shade) / 100.0 if self.dye_name() else 0.0,
+                      yarn=self.yarn_spec(), weave=self.weave_pattern, warps=self.warps, wefts=self.wefts,
+                      representation=self.representation, closure=self.closure, quality=self.quality)
+
+    def apply_preset(self, preset: Preset) -> None:
+        """Load a preset into these settings (the fiber first: it resets the yarn)."""
+        from ..core.crosssection import DEFAULT_SECTION
+        self.fiber_type = preset.fiber_type
+        own = preset.cross_section == DEFAULT_SECTION[preset.fiber_type]
+        self.cross_section = OWN_SECTION if own else preset.cross_section
+        self.dye = preset.dye or NO_DYE
+        if preset.dye:
+            self.depth_of_shade = preset.depth_of_shade * 100.0
+        y = preset.yarn
+        shown = {"plies", "fibers_per_ply", "ply_pitch_m", "fiber_pitch_m", "handedness"}
+        base = default_yarn(preset.fiber_type).as_dict()
+        self.yarn_overrides = json.dumps({k: v for k, v in y.as_dict().items() if k not in shown and base[k] != v})
+        self.plies, self.fibers_per_ply = y.plies, y.fibers_per_ply
+        self.ply_pitch, self.fiber_pitch, self.handedness = y.ply_pitch_m, y.fiber_pitch_m, y.handedness
+        self.weave_pattern, self.warps, self.wefts = preset.weave, preset.warps, preset.wefts
+        self.representation, self.closure, self.quality = preset.representation, preset.closure, preset.quality
+
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's
         typical yarn for everything the panel does not show)."""
-        return default_yarn(self.fiber_type, plies=self.plies, fibers_per_ply=self.fibers_per_ply,
-                            ply_pitch_m=self.ply_pitch, fiber_pitch_m=self.fiber_pitch,
+        return default_yarn(self.fiber_type, **json.loads(self.yarn_overrides or "{}"),
+                            plies=self.plies, fibers_per_ply=self.fibers_per_ply,
+                            ply_pitch_m=_single(self.ply_pitch), fiber_pitch_m=_single(self.fiber_pitch),
                             handedness=self.handedness)
 
 
