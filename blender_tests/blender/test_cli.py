@@ -1,0 +1,108 @@
+"""The headless CLI and farm-ready files, each run in a fresh process like a TD would."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+CLI = ROOT / "scripts" / "fibercloth_cli.py"
+
+
+def run_cli(*args, cwd, env=None):
+    return subprocess.run([sys.executable, str(CLI), *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, **(env or {})})
+
+
+def png_pixels(path):
+    """RGB of a PNG, read with Blender's image loader in this (test) process."""
+    import bpy
+    image = bpy.data.images.load(str(path))
+    try:
+        w, h = image.size
+        pixels = np.empty(w * h * 4, dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return pixels.reshape(h, w, 4)[..., :3]
+
+
+def test_help_and_exit_codes(tmp_path):
+    done = run_cli("--help", cwd=tmp_path)
+    assert done.returncode == 0 and "bake" in done.stdout and "render" in done.stdout
+    bad = run_cli("bake", "--fiber", "nylon", cwd=tmp_path)
+    assert bad.returncode == 2 and "unknown fiber 'nylon'" in bad.stderr
+    dos = run_cli("bake", "--fiber", "silk", "--dos", "9", cwd=tmp_path)
+    assert dos.returncode == 2 and "--dos" in dos.stderr
+    preset = tmp_path / "broken.json"
+    preset.write_text(json.dumps({"schema": "fibercloth.preset", "version": 2, "name": "x",
+                                  "fiber": {"type": "silk"}, "dye": {"name": "disperse_orange_3",
+                                                                     "depth_of_shade_percent": 12}}))
+    built = run_cli("build", "--preset", str(preset), "--output", str(tmp_path / "x.blend"), cwd=tmp_path)
+    assert built.returncode == 2 and "preset.dye.depth_of_shade_percent" in built.stderr
+    missing = run_cli("render", "--input", str(tmp_path / "none.blend"), "--output", "x.png", cwd=tmp_path)
+    assert missing.returncode == 2
+
+
+def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
+    """Build a volume swatch with the CLI and render it in the same process (add-on on,
+    VDB fresh from the voxelizer); move the shot folder; render it again in a fresh
+    process from another working directory with plain bpy (no add-on registered, an
+    empty cache). Same image within noise."""
+    shot = tmp_path / "shot"
+    cache = tmp_path / "cache"
+    built = run_cli("--json", "build", "--preset", "wool_plain_undyed", "--representation", "volume",
+                    "--output", str(shot / "scene.blend"), "--resolution", "48", "--samples", "8",
+                    "--render", str(shot / "reference.png"), cwd=tmp_path, env={"FIBERCLOTH_CACHE": str(cache)})
+    assert built.returncode == 0, built.stderr[-2000:]
+    summary = json.loads(built.stdout.strip().splitlines()[-1])
+    assert summary["representation"] == "volume"
+    vdbs = list((shot / "fibercloth_volumes").glob("*.vdb"))
+    assert len(vdbs) == 1
+    moved = tmp_path / "farm" / "job"
+    shutil.copytree(shot, moved)
+    shutil.rmtree(shot)
+    shutil.rmtree(cache, ignore_errors=True)          # nothing of the cache may be needed
+    elsewhere = tmp_path / "worker"
+    elsewhere.mkdir()
+    script = (f"import bpy; bpy.ops.wm.open_mainfile(filepath={str(moved / 'scene.blend')!r});"
+              "vol = [o for o in bpy.data.objects if o.type == 'VOLUME'][0];"
+              "assert vol.data.filepath.startswith('//'), vol.data.filepath;"
+              f"bpy.context.scene.render.filepath = {str(elsewhere / 'farm.png')!r};"
+              "bpy.ops.render.render(write_still=True)")
+    done = subprocess.run([sys.executable, "-c", script], cwd=elsewhere, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "FIBERCLOTH_CACHE": str(tmp_path / "empty")})
+    assert done.returncode == 0, done.stderr[-2000:]
+    reference = png_pixels(moved / "reference.png")
+    farm = png_pixels(elsewhere / "farm.png")
+    assert reference.std() > 0.01                          # not a blank image
+    difference = np.abs(reference - farm)
+    assert difference.mean() < 0.01 and np.percentile(difference, 99) < 0.1, difference.mean()
+
+
+def test_every_bundled_preset_builds_and_renders(blender, tmp_path, monkeypatch):
+    """Each bundled preset, as its own closure and representation (fitted ones bake a
+    draft table), on a 2 x 2 swatch with 6 fibers per ply: a 24-pixel render that is
+    not empty."""
+    from dataclasses import replace
+
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.core.presets import load_preset, preset_files
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    for name, path in preset_files().items():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        preset = load_preset(path)
+        yarn = replace(preset.yarn, fibers_per_ply=6)
+        weave = api.swatch_weave(preset.fiber_type, yarn, 2, 2, preset.weave)
+        objects = api.build_swatch(preset.fiber_type, preset.dye, preset.depth_of_shade, yarn, weave,
+                                   closure=preset.closure, quality=preset.quality,
+                                   cross_section=preset.cross_section)
+        api.setup_render(objects, resolution=24, samples=2)
+        pixels = api.render_pixels()[..., :3]
+        background = pixels[0, 0]
+        assert np.abs(pixels - background).max() > 0.05, name
