@@ -252,3 +252,15 @@ def test_automatic_representation_follows_camera_distance(blender):
     cam.location = (0.0, 0.0, 2.0)
     assert api.choose_representation("silk", (0, 0, 0)) == "volume"
     assert api.fiber_pixels("silk", (0, 0, 0)) < 0.5
+
+
+def test_bake_operator_bakes_then_hits_the_cache(blender, tmp_path, monkeypatch, capsys):
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    s = bpy.context.scene.fibercloth
+    s.fiber_type, s.dye, s.quality = "polyester", "disperse_red_1", "draft"
+    assert bpy.ops.fibercloth.bake() == {"FINISHED"}
+    assert bpy.ops.fibercloth.bake() == {"FINISHED"}
+    out = capsys.readouterr().out
+    assert "Bake miss" in out and "Bake hit" in out and "fit error" in out
+    assert "FC polyester disperse_red_1 1.00% fitted" in bpy.data.materials

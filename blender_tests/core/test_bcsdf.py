@@ -151,3 +151,33 @@ def test_volume_scattering_mean_cosine_and_albedo():
 def test_cached_table_never_traces(tmp_path):
     assert bcsdf.cached_table("polyester", cache_dir=tmp_path, quality="draft") is None
     assert list(tmp_path.iterdir()) == []
+
+
+def test_interrupted_bakes_leave_no_cache_entry(tmp_path):
+    """A bake stopped by its progress callback (Ctrl-C) or a step-wise bake closed
+    early (ESC in the UI) writes nothing; the step-wise bake run to the end equals the
+    one-shot bake exactly and caches it."""
+    draft = Quality(8, 16, 1, 3000)
+
+    def interrupt(fraction):
+        if fraction > 0.3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        bake("polyester", quality=draft, cache_dir=tmp_path, workers=1, progress=interrupt)
+    steps = bcsdf.bake_steps("polyester", quality=draft, cache_dir=tmp_path)
+    next(steps)
+    steps.close()
+    assert list(tmp_path.iterdir()) == []
+    steps = bcsdf.bake_steps("polyester", quality=draft, cache_dir=tmp_path)
+    fractions = []
+    try:
+        while True:
+            fractions.append(next(steps))
+    except StopIteration as done:
+        stepped = done.value
+    assert fractions[-1] == 1.0 and stepped.meta["cache"] == "miss"
+    assert bake("polyester", quality=draft, cache_dir=tmp_path).meta["cache"] == "hit"
+    one_shot = bake("polyester", quality=draft, cache_dir=tmp_path / "fresh", workers=2)
+    assert one_shot.meta["cache"] == "miss"
+    np.testing.assert_array_equal(one_shot.values, stepped.values)

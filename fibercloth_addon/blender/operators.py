@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import bpy
 
 from . import api
@@ -98,28 +100,76 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
 
 class FIBERCLOTH_OT_bake(bpy.types.Operator):
     """Bake (or find in the cache) the scattering table of the current fiber, dye and
-    cross-section, and fit the closure to it"""
+    cross-section, and fit the closure to it. In the UI it runs one incidence per
+    timer tick with a progress bar; Esc cancels and leaves no cache entry"""
 
     bl_idname = "fibercloth.bake"
     bl_label = "Bake Fiber"
     bl_options = {"REGISTER"}
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
-        import time
-
-        from ..core.bcsdf import bake
+    def _inputs(self, context: bpy.types.Context) -> tuple:
         s = context.scene.fibercloth
-        start = time.perf_counter()
+        return s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(), s.section_name(), s.quality
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        from ..core.bcsdf import bake
+        fiber, dye, dos, section, quality = self._inputs(context)
+        self._start = time.perf_counter()
         try:
             with _ProgressReporter(context) as progress:
-                table = bake(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                             cross_section=s.section_name(), quality=s.quality, progress=progress)
-            material = api.fiber_material(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                                          "fitted", s.quality, s.section_name())
+                table = bake(fiber, dye, dos, cross_section=section, quality=quality, progress=progress)
         except (ValueError, RuntimeError, OSError) as error:
             self.report({"ERROR"}, f"Bake Fiber: {error}")
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Bake {table.meta['cache']} ({time.perf_counter() - start:.1f} s); "
+        return self._finish(context, table)
+
+    def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        from ..core.bcsdf import bake_steps
+        fiber, dye, dos, section, quality = self._inputs(context)
+        self._start = time.perf_counter()
+        try:
+            self._steps = bake_steps(fiber, dye, dos, cross_section=section, quality=quality)
+        except ValueError as error:
+            self.report({"ERROR"}, f"Bake Fiber: {error}")
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self._timer = wm.event_timer_add(0.01, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        wm = context.window_manager
+        if event.type == "ESC":
+            self._steps.close()
+            self._stop(wm)
+            self.report({"WARNING"}, "Bake Fiber: cancelled; nothing was cached")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            wm.progress_update(int(100 * next(self._steps)))
+            return {"RUNNING_MODAL"}
+        except StopIteration as done:
+            self._stop(wm)
+            return self._finish(context, done.value)
+        except (ValueError, RuntimeError, OSError) as error:
+            self._stop(wm)
+            self.report({"ERROR"}, f"Bake Fiber: {error}")
+            return {"CANCELLED"}
+
+    def _stop(self, wm: bpy.types.WindowManager) -> None:
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+
+    def _finish(self, context: bpy.types.Context, table) -> set[str]:
+        fiber, dye, dos, section, quality = self._inputs(context)
+        try:
+            material = api.fiber_material(fiber, dye, dos, "fitted", quality, section)
+        except (ValueError, RuntimeError, OSError) as error:
+            self.report({"ERROR"}, f"Bake Fiber: {error}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Bake {table.meta['cache']} ({time.perf_counter() - self._start:.1f} s); "
                               f"{material.name}: fit error {material['fibercloth_fit_error']:.3f} "
                               f"(physical {material['fibercloth_default_error']:.3f})")
         return {"FINISHED"}

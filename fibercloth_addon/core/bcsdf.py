@@ -286,12 +286,18 @@ def trace_incidences(section: CrossSection, optics: Optics, quality: Quality, th
                      meta: Optional[dict] = None) -> Table:
     """A table over chosen incidence nodes (theta x psi, rad), e.g. for figures."""
     theta, psi = np.asarray(theta, dtype=np.float64), np.asarray(psi, dtype=np.float64)
-    jobs = [_Job(section, optics, quality, float(t), float(p), (seed, TRACER_VERSION, i, j))
-            for i, t in enumerate(theta) for j, p in enumerate(psi)]
+    jobs = _incidence_jobs(section, optics, quality, theta, psi, seed)
     start = time.perf_counter()
     results = _map_jobs(jobs, workers or default_workers(), progress)
     return assemble_table(section, optics, quality, theta, psi, results,
                           time.perf_counter() - start, seed, meta)
+
+
+def _incidence_jobs(section: CrossSection, optics: Optics, quality: Quality, theta: np.ndarray,
+                    psi: np.ndarray, seed: int) -> list[_Job]:
+    """One job per incidence node, row-major over theta x psi, each with its own seed."""
+    return [_Job(section, optics, quality, float(t), float(p), (seed, TRACER_VERSION, i, j))
+            for i, t in enumerate(theta) for j, p in enumerate(psi)]
 
 
 def assemble_table(section: CrossSection, optics: Optics, quality: Quality, theta: np.ndarray,
@@ -387,13 +393,44 @@ def bake(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shad
         table = Table.load(path)
         table.meta["cache"] = "hit"
         return table
-    dye_name = None if dye is None else (dye if isinstance(dye, str) else dye.name)
     table = trace_table(section, optics, q, seed, workers, progress,
-                        meta={"fiber": spec.name, "dye": dye_name, "depth_of_shade": depth_of_shade,
-                              "key": key, "diameter_um": spec.diameter_um})
+                        meta=_bake_meta(spec, dye, depth_of_shade, key))
+    table.save(path)                     # atomic, and only once the whole table exists
+    table.meta["cache"] = "miss"
+    return table
+
+
+def bake_steps(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
+               cross_section: "str | CrossSection | None" = None, quality: "str | Quality" = "default",
+               seed: int = 0, cache_dir: "str | Path | None" = None):
+    """``bake`` one incidence at a time, for a cancellable UI: a generator yielding the
+    fraction done; its return value (``StopIteration.value``) is the cached Table.
+    Closing it early leaves no cache entry. Same inputs, same table as ``bake`` with
+    any number of workers."""
+    spec, section, optics, q, key, path = _table_location(fiber, dye, depth_of_shade, cross_section,
+                                                          quality, seed, cache_dir)
+    if path.exists():
+        table = Table.load(path)
+        table.meta["cache"] = "hit"
+        return table
+    theta, psi = incidence_nodes(section, q)
+    jobs = _incidence_jobs(section, optics, q, theta, psi, seed)
+    start = time.perf_counter()
+    results = []
+    for k, job in enumerate(jobs):
+        results.append(_run_job(job))
+        yield (k + 1) / len(jobs)
+    table = assemble_table(section, optics, q, theta, psi, results, time.perf_counter() - start, seed,
+                           _bake_meta(spec, dye, depth_of_shade, key))
     table.save(path)
     table.meta["cache"] = "miss"
     return table
+
+
+def _bake_meta(spec: FiberSpec, dye, depth_of_shade: float, key: str) -> dict:
+    dye_name = None if dye is None else (dye if isinstance(dye, str) else dye.name)
+    return {"fiber": spec.name, "dye": dye_name, "depth_of_shade": depth_of_shade,
+            "key": key, "diameter_um": spec.diameter_um}
 
 
 def cached_table(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
