@@ -389,10 +389,9 @@ def bake(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shad
     """
     spec, section, optics, q, key, path = _table_location(fiber, dye, depth_of_shade, cross_section,
                                                           quality, seed, cache_dir)
-    if path.exists():
-        table = Table.load(path)
-        table.meta["cache"] = "hit"
-        return table
+    cached = _load_cached(path)
+    if cached is not None:
+        return cached
     table = trace_table(section, optics, q, seed, workers, progress,
                         meta=_bake_meta(spec, dye, depth_of_shade, key))
     table.save(path)                     # atomic, and only once the whole table exists
@@ -409,10 +408,9 @@ def bake_steps(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_o
     any number of workers."""
     spec, section, optics, q, key, path = _table_location(fiber, dye, depth_of_shade, cross_section,
                                                           quality, seed, cache_dir)
-    if path.exists():
-        table = Table.load(path)
-        table.meta["cache"] = "hit"
-        return table
+    cached = _load_cached(path)
+    if cached is not None:
+        return cached
     theta, psi = incidence_nodes(section, q)
     jobs = _incidence_jobs(section, optics, q, theta, psi, seed)
     start = time.perf_counter()
@@ -438,7 +436,11 @@ def cached_table(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth
                  seed: int = 0, cache_dir: "str | Path | None" = None) -> Optional[Table]:
     """The table ``bake`` would return if it is already in the cache, else None (never
     traces)."""
-    path = _table_location(fiber, dye, depth_of_shade, cross_section, quality, seed, cache_dir)[-1]
+    return _load_cached(_table_location(fiber, dye, depth_of_shade, cross_section, quality, seed, cache_dir)[-1])
+
+
+def _load_cached(path: Path) -> Optional[Table]:
+    """The table cached at ``path`` marked as a hit, or None."""
     if not path.exists():
         return None
     table = Table.load(path)
