@@ -264,3 +264,24 @@ def test_bake_operator_bakes_then_hits_the_cache(blender, tmp_path, monkeypatch,
     out = capsys.readouterr().out
     assert "Bake miss" in out and "Bake hit" in out and "fit error" in out
     assert "FC polyester disperse_red_1 1.00% fitted" in bpy.data.materials
+
+
+def test_bake_scene_bakes_only_what_materials_use(blender, tmp_path, monkeypatch):
+    """Two objects share one fitted material, a third is physical: one table is baked;
+    a second pass only hits the cache."""
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    from fibercloth_addon.blender import api
+    path = [api.default_path(1e-3)]
+    yarn = YarnSpec(plies=1, fibers_per_ply=3)
+    first = api.generate_yarn(path, "polyester", "disperse_red_1", 0.01, yarn, "a", closure="fitted")
+    api.generate_yarn(path, "polyester", "disperse_red_1", 0.01, yarn, "b", closure="fitted")
+    api.generate_yarn(path, "silk", None, 0.0, yarn, "c", closure="physical")
+    tables = lambda: sorted(p.name for p in tmp_path.glob("bcsdf-*.npz"))
+    assert len(tables()) == 1
+    for table in tmp_path.glob("*"):
+        table.unlink()
+    assert bpy.ops.fibercloth.bake_scene() == {"FINISHED"}
+    assert len(tables()) == 1
+    records = api.bake_scene()
+    assert [r["bake"] for r in records] == ["hit"] and first.data.materials[0].name == records[0]["material"]

@@ -82,6 +82,9 @@ def fiber_material(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_s
     default = fit.physical_default(table, physical.ior, physical.roughness, physical.absorption, tilt)
     result = fit.fit_table(table, default)
     material = fitted_material(f"{name} fitted", result.params)
+    material["fibercloth_bake"] = {"fiber": spec.name, "dye": None if dye is None else (dye if isinstance(dye, str) else dye.name),
+                                   "depth_of_shade": depth_of_shade, "cross_section": section,
+                                   "quality": quality if isinstance(quality, str) else "custom"}
     material["fibercloth_fit_error"] = result.error
     material["fibercloth_default_error"] = result.default_error
     material["fibercloth_bake_cache"] = table.meta["cache"]
@@ -229,6 +232,36 @@ def _volume_scattering(fiber: FiberSpec, dye, depth_of_shade: float, albedo, ani
 
 def _content_key(payload: dict) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def scene_fitted_materials(scene: "bpy.types.Scene | None" = None) -> list[bpy.types.Material]:
+    """Fitted FiberCloth materials that objects in ``scene`` use (each once)."""
+    scene = scene or bpy.context.scene
+    seen: dict[str, bpy.types.Material] = {}
+    for obj in scene.objects:
+        for material in getattr(obj.data, "materials", []) or []:
+            if material is not None and "fibercloth_bake" in material:
+                seen.setdefault(material.name, material)
+    return list(seen.values())
+
+
+def bake_scene(scene: "bpy.types.Scene | None" = None, progress: Progress = None) -> list[dict]:
+    """Bake and refit exactly the tables the scene's fitted materials use (cache hits
+    reported); rebuilds each material in place. Returns one record per material."""
+    materials = scene_fitted_materials(scene)
+    records = []
+    for k, material in enumerate(materials):
+        inputs = dict(material["fibercloth_bake"])
+        if inputs["quality"] == "custom":
+            records.append({"material": material.name, "skipped": "custom bake quality"})
+            continue
+        rebuilt = fiber_material(inputs["fiber"], inputs["dye"], inputs["depth_of_shade"], "fitted",
+                                 inputs["quality"], inputs["cross_section"])
+        records.append({"material": rebuilt.name, "bake": rebuilt["fibercloth_bake_cache"],
+                        "fit": rebuilt["fibercloth_fit_cache"], "fit_error": rebuilt["fibercloth_fit_error"]})
+        if progress:
+            progress((k + 1) / len(materials))
+    return records
 
 
 def fiber_pixels(fiber: "str | FiberSpec", center: Sequence[float],

@@ -203,7 +203,28 @@ class FIBERCLOTH_OT_generate_swatch_volume(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class FIBERCLOTH_OT_bake_scene(bpy.types.Operator):
+    """Bake only the scattering tables that FiberCloth materials in this scene use
+    (cached ones are reused) and refresh those materials"""
+
+    bl_idname = "fibercloth.bake_scene"
+    bl_label = "Bake Scene Materials"
+    bl_options = {"REGISTER"}
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        try:
+            with _ProgressReporter(context) as progress:
+                records = api.bake_scene(context.scene, progress)
+        except (ValueError, RuntimeError, OSError) as error:
+            self.report({"ERROR"}, f"Bake Scene Materials: {error}")
+            return {"CANCELLED"}
+        hits = sum(1 for r in records if r.get("bake") == "hit")
+        self.report({"INFO"}, f"Baked {len(records)} material(s): {hits} cache hit(s), "
+                              f"{len(records) - hits} baked")
+        return {"FINISHED"}
+
+
 CLASSES = (FIBERCLOTH_OT_generate_yarn, FIBERCLOTH_OT_generate_swatch, FIBERCLOTH_OT_generate_swatch_volume,
-           FIBERCLOTH_OT_bake)
+           FIBERCLOTH_OT_bake, FIBERCLOTH_OT_bake_scene)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

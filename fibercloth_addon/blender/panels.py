@@ -88,7 +88,9 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
                 box.label(text="Table cached: builds reuse it" if cached else
                           f"Not baked yet: {BAKE_ESTIMATE_S[s.quality]} on first build",
                           icon="CHECKMARK" if cached else "TIME")
-            box.operator("fibercloth.bake", icon="SHADING_RENDERED")
+            row = box.row(align=True)
+            row.operator("fibercloth.bake", icon="SHADING_RENDERED")
+            row.operator("fibercloth.bake_scene", icon="SCENE_DATA")
 
 
 CLASSES = (VIEW3D_PT_fibercloth,)
