@@ -21,6 +21,10 @@ result["user_resources"] = os.environ["BLENDER_USER_RESOURCES"]
 result["operator"] = sorted(bpy.ops.fibercloth.generate_yarn())
 result["curves"] = [len(o.data.curves) for o in bpy.data.objects if o.type == "CURVES"]
 result["panel_registered"] = hasattr(bpy.types, "VIEW3D_PT_fibercloth")
+result["cache"] = os.environ.get("FIBERCLOTH_CACHE", "")
+result["preset"] = sorted(bpy.ops.fibercloth.preset_apply(name="wool_plain_undyed"))
+result["swatch"] = sorted(bpy.ops.fibercloth.generate_swatch())
+result["swatch_objects"] = sorted(o.name for o in bpy.data.objects if o.name.startswith("FiberSwatch"))
 bpy.ops.preferences.addon_disable(module=module)
 result["disabled"] = module not in prefs.addons
 result["operator_gone"] = not hasattr(bpy.types, "FIBERCLOTH_OT_generate_yarn")

@@ -19,6 +19,7 @@ def test_zip_builds_installs_runs_and_disables(tmp_path):
     assert zip_path.name == "fibercloth-0.1.0.zip"
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names
+    assert "presets/silk_thread_orange.json" in names and "shaders/gamma_volume.osl" in names
     assert not any("__pycache__" in n for n in names)
 
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
@@ -32,4 +33,9 @@ def test_zip_builds_installs_runs_and_disables(tmp_path):
     assert result["operator"] == ["FINISHED"]
     assert result["curves"] == [270]          # default yarn: 3 plies x 90 fibers
     assert result["panel_registered"]
+    # A new user's path: the cache lives in the extension's user folder, a bundled
+    # preset (shipped inside the zip) applies, and the swatch builds from it.
+    assert result["cache"].startswith(str(tmp_path / "user"))
+    assert result["preset"] == ["FINISHED"] and result["swatch"] == ["FINISHED"]
+    assert result["swatch_objects"] == ["FiberSwatch_warp", "FiberSwatch_weft"]
     assert result["disabled"] and result["operator_gone"] and result["settings_gone"]

@@ -80,6 +80,9 @@ def test_generate_swatch_and_undo_safe_repeat(blender):
     s.weave_pattern = "satin_5"
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     assert len(curves_objects(bpy)) == 6
+    assert bpy.ops.fibercloth.setup_render() == {"FINISHED"}
+    camera = bpy.context.scene.camera
+    assert camera.name == "FC Camera" and camera.data.clip_start < 1e-4
 
 
 def test_swatch_failing_halfway_leaves_nothing(blender, monkeypatch):

@@ -224,7 +224,28 @@ class FIBERCLOTH_OT_bake_scene(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class FIBERCLOTH_OT_setup_render(bpy.types.Operator):
+    """Add a camera, a sun and Cycles settings framing the selected objects (or every
+    FiberCloth object): true-scale fibers need a close camera and tight clipping"""
+
+    bl_idname = "fibercloth.setup_render"
+    bl_label = "Frame for Render"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        targets = [o for o in context.selected_objects if o.type in ("CURVES", "VOLUME")] or [
+            o for o in context.scene.objects if o.name.startswith("FiberSwatch") or o.name.endswith("_fibers")
+            or o.name.startswith("FiberYarn")]
+        if not targets:
+            self.report({"ERROR"}, "Frame for Render: no FiberCloth object to frame; generate one first")
+            return {"CANCELLED"}
+        api.setup_render(targets, resolution=context.scene.render.resolution_x,
+                         samples=context.scene.cycles.samples)
+        self.report({"INFO"}, f"Framed {len(targets)} object(s) with camera 'FC Camera'")
+        return {"FINISHED"}
+
+
 CLASSES = (FIBERCLOTH_OT_generate_yarn, FIBERCLOTH_OT_generate_swatch, FIBERCLOTH_OT_generate_swatch_volume,
-           FIBERCLOTH_OT_bake, FIBERCLOTH_OT_bake_scene)
+           FIBERCLOTH_OT_bake, FIBERCLOTH_OT_bake_scene, FIBERCLOTH_OT_setup_render)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -73,6 +73,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row.prop(s, "volume_law", text="")
             row.prop(s, "volume_shading", text="")
         box.operator("fibercloth.generate_swatch", icon="TEXTURE")
+        box.operator("fibercloth.setup_render", icon="CAMERA_DATA")
 
         box = layout.box()
         box.label(text="Bake", icon="RENDER_STILL")
