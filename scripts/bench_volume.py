@@ -18,7 +18,8 @@ scale, voxelization and VDB cost, and Cycles render time against error.
    the size and write time of its VDB (the 8 grids the directional gamma shader reads).
 3. Cycles (bpy): a backlit swatch seen whole, as cloth at a distance (silk 3 x 60,
    8 x 8 twill 2/2, black fibers, ~2 fiber diameters per pixel at 128^2) as explicit
-   curves and as Beer-Lambert and gamma volumes at several sample counts.
+   curves and as Beer-Lambert and gamma volumes at several sample counts; the gamma
+   volume also as the OSL shader, timed in the same run as the node group.
    Noise = RMS to the same representation at the highest count; error = difference to
    the curves at the highest count. Reports the time ratio at equal noise.
 """
@@ -159,13 +160,15 @@ def render_benchmark(out_dir: Path, resolution: int, warps: int, crop: float) ->
     for obj in curves:
         obj.hide_render = True
     volumes = {}
-    for variant, law, directional in (("beer_lambert", "beer_lambert", True), ("gamma", "gamma", True),
-                                      ("gamma_isotropic", "gamma", False)):
+    for variant, law, directional, shading in (
+            ("beer_lambert", "beer_lambert", True, "svm"), ("gamma", "gamma", True, "svm"),
+            ("gamma_isotropic", "gamma", False, "svm"), ("gamma_osl", "gamma", True, "osl")):
         start = time.perf_counter()
         vol = api.build_swatch_volume("silk", None, 0.0, yarn, weave, law=law, albedo=(0, 0, 0),
-                                      anisotropy=0.0, directional=directional,
+                                      anisotropy=0.0, directional=directional, shading=shading,
                                       directory=str(out_dir / "volumes"), name=f"bench_{variant}")
         build_s = time.perf_counter() - start
+        bpy.context.scene.cycles.shading_system = shading == "osl"
         runs = {s: timed(s) for s in (1, 2, 4, 8, 16)}
         volumes[variant] = (vol, build_s, runs, vol["fibercloth_cache"])
         vol.hide_render = True
@@ -270,7 +273,7 @@ def main() -> None:
         for name in ("curves",):
             for s, r in render[name].items():
                 print(f"  curves {s:>3s} spp: {r['seconds']:.2f} s, noise {r['noise_rms']:.4f}")
-        for variant in ("beer_lambert", "gamma", "gamma_isotropic"):
+        for variant in ("beer_lambert", "gamma", "gamma_isotropic", "gamma_osl"):
             for s, r in render[variant]["runs"].items():
                 print(f"  {variant} volume {s:>2s} spp: {r['seconds']:.2f} s, noise {r['noise_rms']:.4f}, "
                       f"mean {r['mean']:.4f} (error {r['error_mean']:+.4f}), RMS error {r['error_rms']:.4f}")
