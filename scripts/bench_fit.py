@@ -54,10 +54,44 @@ def slice_picture(table, params_list, path: Path) -> None:
     write_png(path, np.concatenate([images[0], gap, images[1], gap, images[2]], axis=1))
 
 
+def shader_timings(resolution: int, samples: int) -> dict:
+    """The same silk yarn with the fitted closure as native nodes and as OSL, rendered
+    in one run (median of 3 each): time and the mean absolute pixel difference."""
+    import statistics
+
+    import bpy
+
+    import fibercloth_addon
+    from fibercloth_addon.blender import api
+    images, times = {}, {}
+    for shading in ("svm", "osl"):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        fibercloth_addon.register()
+        yarn = api.generate_yarn([api.default_path(3e-3)], "silk", "disperse_orange_3", 0.01,
+                                 closure="fitted", quality="default", shading=shading)
+        api.setup_render([yarn], resolution=resolution, samples=samples, elevation_deg=70.0,
+                         azimuth_deg=-90.0, zoom=2.5)
+        bpy.context.scene.cycles.shading_system = shading == "osl"
+        runs = []
+        for _ in range(3):
+            start = time.perf_counter()
+            images[shading] = api.render_pixels()[..., :3]
+            runs.append(time.perf_counter() - start)
+        times[shading] = statistics.median(runs)
+        fibercloth_addon.unregister()
+    difference = float(np.abs(images["svm"] - images["osl"]).mean())
+    print(f"fitted silk yarn, {resolution}^2 x {samples} spp: nodes {times['svm']:.2f} s, OSL "
+          f"{times['osl']:.2f} s, mean |difference| {difference:.4f} (mean level {images['svm'].mean():.4f})")
+    return {"seconds": times, "mean_abs_difference": difference, "mean_level": float(images["svm"].mean()),
+            "resolution": resolution, "samples": samples}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_fit.json")
     parser.add_argument("--quality", default="default")
+    parser.add_argument("--resolution", type=int, default=200)
+    parser.add_argument("--samples", type=int, default=16)
     args = parser.parse_args()
     rows = []
     for fiber, section, dye in CASES:
@@ -80,8 +114,10 @@ def main() -> None:
               f"ratio {row['ratio']:.2f}  ({result.seconds:.1f} s, {result.evaluations} evals, "
               f"bake {bake_s:.1f} s {table.meta['cache']})  b_m {p.roughness:.3f} b_n {p.radial_roughness:.3f} "
               f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f}")
+    renders = shader_timings(args.resolution, args.samples)
     result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                          "python": platform.python_version()}, "quality": args.quality, "rows": rows}
+                          "python": platform.python_version()}, "quality": args.quality, "rows": rows,
+              "renders": renders}
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(result, indent=1))
     print(f"wrote {args.output}")

@@ -20,7 +20,7 @@ def direction(theta, phi):
     return np.array([math.sin(theta), math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi)])
 
 
-def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samples=64):
+def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samples=64, osl=False):
     """One thick straight fiber along x, a sun from (theta_i, 0), an orthographic camera
     from (theta_o, phi_o); returns the mean radiance over the fiber's image, found as
     the ratio to a render of the same fiber with a unit emission."""
@@ -53,6 +53,7 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
     scene.render.engine = "CYCLES"
     scene.cycles.device, scene.cycles.samples, scene.cycles.use_denoising = "CPU", samples, False
     scene.cycles.max_bounces = 0
+    scene.cycles.shading_system = osl
     scene.cycles_curves.shape = "THICK"
     scene.view_settings.view_transform = "Standard"
     scene.render.resolution_x = scene.render.resolution_y = resolution
@@ -70,10 +71,11 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
     return lit.sum(axis=(0, 1)) / coverage.sum(), lit, coverage
 
 
+@pytest.mark.parametrize("shading", ["svm", "osl"])
 @pytest.mark.parametrize("params, theta_i, theta_o, phi_o", [
     (PARAMS, 0.3, -0.3, 0.4), (PARAMS, 0.5, -0.2, 2.5), (PARAMS, 0.0, 0.1, math.pi),
     (TILTED, 0.4, -0.52, 0.3), (TILTED, 0.4, -0.28, 0.3)])
-def test_cycles_chiang_matches_the_numpy_evaluator(blender, params, theta_i, theta_o, phi_o):
+def test_cycles_chiang_matches_the_numpy_evaluator(blender, shading, params, theta_i, theta_o, phi_o):
     """Mean radiance over the fiber = E cos(theta_i) S(theta_i -> theta_o, phi_o) for a
     sun of irradiance E = 1. Tolerance: 5 standard errors of the render (from the
     spread of per-column means) plus 3 % (the sun's 0.5-degree disc and the
@@ -81,12 +83,14 @@ def test_cycles_chiang_matches_the_numpy_evaluator(blender, params, theta_i, the
     bpy = blender
     measured, lit, coverage = gonio_scene(
         bpy, theta_i, theta_o, phi_o,
-        lambda: fitted_material("gonio", params, random_roughness=0.0, ply_shade=0.0))
+        lambda: fitted_material("gonio", params, random_roughness=0.0, ply_shade=0.0, shading=shading),
+        osl=shading == "osl")
     expected = math.cos(theta_i) * far_field(params, theta_i, theta_o, phi_o)
     columns = lit.sum(axis=0) / np.maximum(coverage.sum(axis=0)[:, None], 1e-9)
     valid = coverage.sum(axis=0) > 0.5 * coverage.sum(axis=0).max()
     se = columns[valid].std(axis=0) / math.sqrt(valid.sum())
-    print(f"gonio {theta_i} {theta_o} {phi_o:.2f} tilt {params.tilt_rad}: Cycles {measured} numpy {expected}")
+    print(f"gonio {shading} {theta_i} {theta_o} {phi_o:.2f} tilt {params.tilt_rad}: "
+          f"Cycles {measured} numpy {expected}")
     assert np.all(np.abs(measured - expected) <= 5 * se + 0.03 * expected), (measured, expected, se)
 
 

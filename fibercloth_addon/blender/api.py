@@ -48,7 +48,8 @@ def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
                   dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
                   yarn: Optional[YarnSpec] = None, name: str = "FiberYarn", seed: int = 0,
                   progress: Progress = None, closure: str = "physical",
-                  quality: str = "draft", cross_section: Optional[str] = None) -> bpy.types.Object:
+                  quality: str = "draft", cross_section: Optional[str] = None,
+                  shading: str = "svm") -> bpy.types.Object:
     """One Curves object holding the fibers (and hair flyaways) of a yarn along each
     polyline in ``paths`` (m), with the ``closure`` material (see ``fiber_material``).
 
@@ -58,17 +59,19 @@ def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
     spec = get_fiber(fiber)
     physical_hair_params(spec, dye, depth_of_shade)             # validates the dye inputs
     bundles = yarn_set_bundles(paths, spec, yarn or default_yarn(spec.name), seed, progress)
-    material = fiber_material(spec, dye, depth_of_shade, closure, quality, cross_section)
+    material = fiber_material(spec, dye, depth_of_shade, closure, quality, cross_section, shading)
     return _yarn_object(bundles, name, material)
 
 
 def fiber_material(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_shade: float,
                    closure: str = "physical", quality: str = "draft",
-                   cross_section: Optional[str] = None) -> bpy.types.Material:
+                   cross_section: Optional[str] = None, shading: str = "svm") -> bpy.types.Material:
     """The fibers' material. ``closure='physical'``: Principled Hair (Huang) from the
     measured values. ``'fitted'``: the Chiang closure fitted to the fiber's baked
     table (``quality`` of the bake; both the table and the fit are cached by their
-    inputs); the fit's and the physical default's errors are kept on the material."""
+    inputs), as native nodes or the OSL shader (``shading``; OSL needs the scene's OSL
+    shading system); the fit's and the physical default's errors are kept on the
+    material."""
     spec = get_fiber(fiber)
     name = material_name(spec, dye, depth_of_shade)
     physical = physical_hair_params(spec, dye, depth_of_shade)
@@ -81,7 +84,8 @@ def fiber_material(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_s
     tilt = math.radians(get_cross_section(section).cuticle_tilt_deg)
     default = fit.physical_default(table, physical.ior, physical.roughness, physical.absorption, tilt)
     result = fit.fit_table(table, default)
-    material = fitted_material(f"{name} fitted", result.params)
+    material = fitted_material(f"{name} fitted" + (" osl" if shading == "osl" else ""), result.params,
+                               shading=shading)
     material["fibercloth_bake"] = {"fiber": spec.name, "dye": None if dye is None else (dye if isinstance(dye, str) else dye.name),
                                    "depth_of_shade": depth_of_shade, "cross_section": section,
                                    "quality": quality if isinstance(quality, str) else "custom"}
@@ -131,14 +135,15 @@ def build_swatch(fiber: "str | FiberSpec" = "silk", dye: "str | Dye | None" = "d
                  depth_of_shade: float = 0.01, yarn: Optional[YarnSpec] = None,
                  weave: Optional[Weave] = None, name: str = "FiberSwatch",
                  progress: Progress = None, closure: str = "physical",
-                 quality: str = "draft", cross_section: Optional[str] = None) -> list[bpy.types.Object]:
+                 quality: str = "draft", cross_section: Optional[str] = None,
+                 shading: str = "svm") -> list[bpy.types.Object]:
     """Warp and weft Curves objects of a woven swatch (plain weave unless ``weave``
     says otherwise; the fiber's default yarn unless ``yarn`` is given), sharing one
-    material (``closure`` and ``quality``: see ``fiber_material``)."""
+    material (``closure``, ``quality``, ``shading``: see ``fiber_material``)."""
     spec = get_fiber(fiber)
     physical_hair_params(spec, dye, depth_of_shade)             # validates the dye inputs
     warp, weft = swatch_bundles(spec, yarn, weave, progress)
-    material = fiber_material(spec, dye, depth_of_shade, closure, quality, cross_section)
+    material = fiber_material(spec, dye, depth_of_shade, closure, quality, cross_section, shading)
     return [_yarn_object(warp, f"{name}_warp", material),
             _yarn_object(weft, f"{name}_weft", material)]
 

@@ -27,6 +27,14 @@ class _ProgressReporter:
         self.wm.progress_end()
 
 
+def _use_osl_if_needed(context: bpy.types.Context, representation: str = "curves") -> None:
+    """Switch the scene to OSL when the chosen shader is an OSL script."""
+    s = context.scene.fibercloth
+    if (s.volume_shading if representation == "volume" else s.fiber_shading) == "osl" and (
+            representation == "volume" or s.closure == "fitted"):
+        context.scene.cycles.shading_system = True
+
+
 class FIBERCLOTH_OT_generate_yarn(bpy.types.Operator):
     """Build fiber-level yarn along the selected curve objects (or a straight default path
     at the 3D cursor) from the FiberCloth panel settings"""
@@ -51,10 +59,11 @@ class FIBERCLOTH_OT_generate_yarn(bpy.types.Operator):
                         paths, settings.fiber_type, settings.dye_name(),
                         settings.depth_of_shade_fraction(), settings.yarn_spec(), name,
                         progress=step, closure=settings.closure, quality=settings.quality,
-                        cross_section=settings.section_name()))
+                        cross_section=settings.section_name(), shading=settings.fiber_shading))
         except (ValueError, OSError) as error:
             self.report({"ERROR"}, f"Generate Yarn: {error}")
             return {"CANCELLED"}
+        _use_osl_if_needed(context)
         points = sum(len(o.data.points) for o in created)
         self.report({"INFO"}, f"Generated {len(created)} yarn object(s), "
                               f"{sum(len(o.data.curves) for o in created)} fibers, {points} points")
@@ -87,12 +96,12 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
                 else:
                     objects = api.build_swatch(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
                                                yarn, weave, progress=progress, closure=s.closure,
-                                               quality=s.quality, cross_section=s.section_name())
+                                               quality=s.quality, cross_section=s.section_name(),
+                                               shading=s.fiber_shading)
         except (ValueError, RuntimeError, OSError) as error:
             self.report({"ERROR"}, f"Generate Woven Swatch: {error}")
             return {"CANCELLED"}
-        if representation == "volume" and s.volume_shading == "osl":
-            context.scene.cycles.shading_system = True
+        _use_osl_if_needed(context, representation)
         fibers = sum(len(o.data.curves) for o in objects if o.type == "CURVES")
         self.report({"INFO"}, f"Generated swatch as {representation}: {len(objects)} object(s), {fibers} fibers")
         return {"FINISHED"}
@@ -196,8 +205,7 @@ class FIBERCLOTH_OT_generate_swatch_volume(bpy.types.Operator):
         except (ValueError, RuntimeError, OSError) as error:
             self.report({"ERROR"}, f"Generate Swatch Volume: {error}")
             return {"CANCELLED"}
-        if s.volume_shading == "osl":
-            context.scene.cycles.shading_system = True
+        _use_osl_if_needed(context, "volume")
         self.report({"INFO"}, f"Generated {obj.name}: voxels {obj['fibercloth_voxel_size_m'] * 1e6:.1f} um, "
                               f"VDB cache {obj['fibercloth_cache']}")
         return {"FINISHED"}

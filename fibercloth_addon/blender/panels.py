@@ -79,6 +79,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         box.label(text="Bake", icon="RENDER_STILL")
         box.prop(s, "closure")
         if s.closure == "fitted":
+            box.prop(s, "fiber_shading")
             box.prop(s, "quality")
             try:
                 cached = cached_table(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),

@@ -95,6 +95,10 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         name="Shading", default="fitted",
         items=[("fitted", "Fitted to Bake", "Chiang closure fitted to the fiber's baked scattering table"),
                ("physical", "Physical", "Principled Hair from the measured values, no bake")])
+    fiber_shading: EnumProperty(
+        name="Fiber Shader", default="svm",
+        items=[("svm", "Nodes", "Principled Hair (Chiang) nodes: CPU and GPU"),
+               ("osl", "OSL", "The same closure as an OSL script (CPU and OptiX; switches the scene to OSL)")])
     quality: EnumProperty(name="Bake Quality", items=QUALITY_ITEMS, default="draft",
                           description="Rays traced for the fiber's scattering table")
     representation: EnumProperty(

@@ -3,10 +3,16 @@ Chiang closure fitted to a baked table."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import bpy
 
 from ..core.chiang import ChiangParams
 from ..core.closure import HairClosureParams
+from .osl import compile_script, shader_text
+
+FIBER_SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "fiber_chiang.osl"
+FIBER_SHADER_TEXT = "fibercloth_fiber_chiang.osl"
 
 
 def _fresh_material(name: str) -> tuple[bpy.types.Material, bpy.types.NodeTree]:
@@ -38,20 +44,41 @@ def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
 
 
 def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0.1,
-                    ply_shade: float = 0.05) -> bpy.types.Material:
-    """The fitted Chiang closure (Principled Hair BSDF, model Chiang, native nodes: CPU
-    and GPU) with per-fiber variation from the curve attributes: both roughnesses x
-    (1 +- ``random_roughness``) by ``fiber_random`` (Cycles' Random Roughness), the
-    absorption x (1 +- ``ply_shade``) by ``fiber_ply`` (mod 3).
+                    ply_shade: float = 0.05, shading: str = "svm") -> bpy.types.Material:
+    """The fitted Chiang closure with per-fiber variation from the curve attributes:
+    both roughnesses x (1 +- ``random_roughness``) by ``fiber_random``, the absorption
+    x (1 - ``ply_shade`` + ``ply_shade`` (ply mod 3)) by ``fiber_ply``. ``shading``:
+    'svm' (Principled Hair BSDF, model Chiang, native nodes: CPU and GPU) or 'osl'
+    (shaders/fiber_chiang.osl as an internal text block: CPU and OptiX, the scene's
+    OSL shading system).
 
     Cycles' Offset is the negative of the tilt in ``core.chiang`` (measured with the
     goniometric renders in blender_tests/blender/test_closure_render.py).
     """
+    if shading not in ("svm", "osl"):
+        raise ValueError(f"shading must be 'svm' or 'osl', got {shading!r}")
     material, tree = _fresh_material(name)
     random = tree.nodes.new("ShaderNodeAttribute")
     random.attribute_name, random.attribute_type, random.location = "fiber_random", "GEOMETRY", (-700, 100)
     ply = tree.nodes.new("ShaderNodeAttribute")
     ply.attribute_name, ply.attribute_type, ply.location = "fiber_ply", "GEOMETRY", (-700, -150)
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    output.location = (400, 0)
+    material["fibercloth_fit"] = params.as_dict()
+    if shading == "osl":
+        node = tree.nodes.new("ShaderNodeScript")
+        node.mode = "INTERNAL"
+        node.script = shader_text(FIBER_SHADER_FILE, FIBER_SHADER_TEXT)
+        compile_script(node, "BSDF")
+        node.inputs["Absorption"].default_value = (*params.absorption, 1.0)
+        for socket, value in (("Roughness", params.roughness), ("RadialRoughness", params.radial_roughness),
+                              ("Tilt", params.tilt_rad), ("IOR", params.ior),
+                              ("RandomRoughness", random_roughness), ("PlyShade", ply_shade)):
+            node.inputs[socket].default_value = value
+        tree.links.new(random.outputs["Fac"], node.inputs["Random"])
+        tree.links.new(ply.outputs["Fac"], node.inputs["Ply"])
+        tree.links.new(node.outputs["BSDF"], output.inputs["Surface"])
+        return material
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "CHIANG"
     hair.parametrization = "ABSORPTION"
@@ -75,8 +102,5 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     tint.inputs[0].default_value = params.absorption
     tree.links.new(scale.outputs[0], tint.inputs["Scale"])
     tree.links.new(tint.outputs["Vector"], hair.inputs["Absorption Coefficient"])
-    output = tree.nodes.new("ShaderNodeOutputMaterial")
-    output.location = (400, 0)
     tree.links.new(hair.outputs["BSDF"], output.inputs["Surface"])
-    material["fibercloth_fit"] = params.as_dict()
     return material
