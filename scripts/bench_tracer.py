@@ -84,14 +84,11 @@ def time_error(fiber: str, budgets: list[int]) -> dict:
     theta, psi = bcsdf.incidence_nodes(section, resolution)
     nodes = _subset(theta, psi)
     ref_quality = replace(resolution, rays_per_incidence=16 * max(budgets))
-    jobs = [bcsdf._Job(section, optics, ref_quality, float(theta[i]), float(psi[j]), (10_000, i, j))
-            for i, j in nodes]
     start = time.perf_counter()
-    results = bcsdf._map_jobs(jobs, bcsdf.default_workers(), None)
+    reference = {(i, j): bcsdf.trace_incidences(section, optics, ref_quality, theta[[i]], psi[[j]],
+                                                seed=10_000 + k)
+                 for k, (i, j) in enumerate(nodes)}
     ref_seconds = time.perf_counter() - start
-    reference = {node: bcsdf.assemble_table(section, optics, ref_quality, theta[[node[0]]],
-                                            psi[[node[1]]], [r], 0.0, 10_000)
-                 for node, r in zip(nodes, results)}
     rows = []
     for rays in budgets:
         table = bcsdf.trace_table(section, optics, replace(resolution, rays_per_incidence=rays), seed=rays)
