@@ -10,6 +10,11 @@ def render_pixels(bpy, path: Path) -> np.ndarray:
     from fibercloth_addon.blender import api
 
     api.render_png(str(path))
+    return load_pixels(bpy, path)
+
+
+def load_pixels(bpy, path: Path) -> np.ndarray:
+    """The pixels of an image file, (h, w, 4) in [0, 1], read with Blender's loader."""
     image = bpy.data.images.load(str(path))
     try:
         w, h = image.size

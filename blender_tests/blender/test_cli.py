@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from render_helpers import load_pixels
+
 ROOT = Path(__file__).resolve().parents[2]
 CLI = ROOT / "scripts" / "fibercloth_cli.py"
 
@@ -16,19 +18,6 @@ CLI = ROOT / "scripts" / "fibercloth_cli.py"
 def run_cli(*args, cwd, env=None):
     return subprocess.run([sys.executable, str(CLI), *args], cwd=cwd, capture_output=True, text=True,
                           timeout=300, env={**os.environ, **(env or {})})
-
-
-def png_pixels(path):
-    """RGB of a PNG, read with Blender's image loader in this (test) process."""
-    import bpy
-    image = bpy.data.images.load(str(path))
-    try:
-        w, h = image.size
-        pixels = np.empty(w * h * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(h, w, 4)[..., :3]
 
 
 def test_help_and_exit_codes(tmp_path):
@@ -77,8 +66,9 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
     done = subprocess.run([sys.executable, "-c", script], cwd=elsewhere, capture_output=True, text=True,
                           timeout=300, env={**os.environ, "FIBERCLOTH_CACHE": str(tmp_path / "empty")})
     assert done.returncode == 0, done.stderr[-2000:]
-    reference = png_pixels(moved / "reference.png")
-    farm = png_pixels(elsewhere / "farm.png")
+    import bpy
+    reference = load_pixels(bpy, moved / "reference.png")[..., :3]
+    farm = load_pixels(bpy, elsewhere / "farm.png")[..., :3]
     assert reference.std() > 0.01                          # not a blank image
     difference = np.abs(reference - farm)
     assert difference.mean() < 0.01 and np.percentile(difference, 99) < 0.1, difference.mean()

@@ -307,6 +307,54 @@ def _vec(corner: Sequence[float]):
     return Vector(corner)
 
 
+def _scene_object(name: str, data: bpy.types.ID) -> bpy.types.Object:
+    """The object ``name`` (created with ``data`` if missing), linked to the scene."""
+    scene = bpy.context.scene
+    obj = bpy.data.objects.get(name) or bpy.data.objects.new(name, data)
+    if obj.name not in scene.collection.objects:
+        scene.collection.objects.link(obj)
+    return obj
+
+
+def _background(scene: bpy.types.Scene, colour: Sequence[float], strength: float) -> None:
+    world = scene.world or bpy.data.worlds.new("FC World")
+    scene.world = world
+    if world.node_tree is None:
+        world.use_nodes = True
+    background = world.node_tree.nodes.get("Background")
+    if background:
+        background.inputs["Color"].default_value = (*colour, 1.0)
+        background.inputs["Strength"].default_value = strength
+
+
+def _cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
+    """Cycles CPU, fixed seed, no denoising, round thick curves, ray-marched volumes
+    (on the fiber volumes, extinction ~1e5 /m, they gave the same transmitted light as
+    null scattering, 0.2496 against 0.2495 on the backlit swatch, in 1/20 of the time)."""
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = samples
+    scene.cycles.use_denoising = False
+    scene.cycles.seed = 0
+    scene.cycles_curves.shape = "THICK"
+    scene.cycles.volume_biased = True
+    scene.render.resolution_x = scene.render.resolution_y = resolution
+    scene.render.resolution_percentage = 100
+
+
+def _emission_material(name: str, strength: float) -> bpy.types.Material:
+    """A white emission material of ``strength`` (0: an absorber that shows nothing)."""
+    material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    if not material.node_tree:
+        material.use_nodes = True
+    material.node_tree.nodes.clear()
+    emission = material.node_tree.nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = strength
+    out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
+    material.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
+    return material
+
+
 def setup_render(objects: Sequence[bpy.types.Object], resolution: int = 256, samples: int = 32,
                  elevation_deg: float = 50.0, azimuth_deg: float = -35.0,
                  zoom: float = 1.0) -> bpy.types.Object:
@@ -326,9 +374,7 @@ def setup_render(objects: Sequence[bpy.types.Object], resolution: int = 256, sam
     cam_data.lens = 50.0
     cam_data.clip_start = size * 1e-3
     cam_data.clip_end = size * 100.0
-    camera = bpy.data.objects.get("FC Camera") or bpy.data.objects.new("FC Camera", cam_data)
-    if camera.name not in scene.collection.objects:
-        scene.collection.objects.link(camera)
+    camera = _scene_object("FC Camera", cam_data)
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     direction = Vector((math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)))
     # 50 mm lens on a 36 mm sensor: half field of view atan(18/50); fit the swatch.
@@ -340,30 +386,9 @@ def setup_render(objects: Sequence[bpy.types.Object], resolution: int = 256, sam
     sun_data = bpy.data.lights.get("FC Sun") or bpy.data.lights.new("FC Sun", "SUN")
     sun_data.energy = 4.0
     sun_data.angle = math.radians(2.0)
-    sun = bpy.data.objects.get("FC Sun") or bpy.data.objects.new("FC Sun", sun_data)
-    if sun.name not in scene.collection.objects:
-        scene.collection.objects.link(sun)
-    sun.rotation_euler = (math.radians(40.0), 0.0, math.radians(120.0))
-
-    world = scene.world or bpy.data.worlds.new("FC World")
-    scene.world = world
-    if world.node_tree is None:
-        world.use_nodes = True
-    background = world.node_tree.nodes.get("Background")
-    if background:
-        background.inputs["Color"].default_value = (0.08, 0.09, 0.11, 1.0)
-        background.inputs["Strength"].default_value = 1.0
-
-    scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
-    scene.cycles.samples = samples
-    scene.cycles.use_denoising = False
-    scene.cycles.seed = 0
-    scene.cycles_curves.shape = "THICK"
-    _fast_volumes(scene)
-    scene.render.resolution_x = resolution
-    scene.render.resolution_y = resolution
-    scene.render.resolution_percentage = 100
+    _scene_object("FC Sun", sun_data).rotation_euler = (math.radians(40.0), 0.0, math.radians(120.0))
+    _background(scene, (0.08, 0.09, 0.11), 1.0)
+    _cycles(scene, resolution, samples)
     scene.render.image_settings.file_format = "PNG"
     return camera
 
@@ -382,68 +407,27 @@ def setup_backlit(objects: Sequence[bpy.types.Object], resolution: int = 128, sa
     cam_data.ortho_scale = crop * size
     cam_data.clip_start = 1e-6
     cam_data.clip_end = 10.0 * size
-    camera = bpy.data.objects.get("FC Backlit Camera") or bpy.data.objects.new("FC Backlit Camera", cam_data)
-    if camera.name not in scene.collection.objects:
-        scene.collection.objects.link(camera)
+    camera = _scene_object("FC Backlit Camera", cam_data)
     camera.location = (center[0], center[1], high[2] + size)
     camera.rotation_euler = (0.0, 0.0, 0.0)
     scene.camera = camera
     mesh = bpy.data.meshes.get("FC Backlight") or bpy.data.meshes.new("FC Backlight")
     if not mesh.vertices:
         mesh.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
-    plane = bpy.data.objects.get("FC Backlight") or bpy.data.objects.new("FC Backlight", mesh)
-    if plane.name not in scene.collection.objects:
-        scene.collection.objects.link(plane)
+    plane = _scene_object("FC Backlight", mesh)
     plane.location = (center[0], center[1], low[2] - 0.5 * size)
     plane.scale = (2 * size, 2 * size, 1.0)
-    light = bpy.data.materials.get("FC Backlight") or bpy.data.materials.new("FC Backlight")
-    if not light.node_tree:
-        light.use_nodes = True
-    light.node_tree.nodes.clear()
-    emission = light.node_tree.nodes.new("ShaderNodeEmission")
-    emission.inputs["Strength"].default_value = 1.0
-    out = light.node_tree.nodes.new("ShaderNodeOutputMaterial")
-    light.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
     mesh.materials.clear()
-    mesh.materials.append(light)
-    world = scene.world or bpy.data.worlds.new("FC World")
-    scene.world = world
-    if world.node_tree is None:
-        world.use_nodes = True
-    background = world.node_tree.nodes.get("Background")
-    if background:
-        background.inputs["Strength"].default_value = 0.0
-    scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
-    scene.cycles.samples = samples
-    scene.cycles.use_denoising = False
-    scene.cycles.seed = 0
-    scene.cycles_curves.shape = "THICK"
-    _fast_volumes(scene)
+    mesh.materials.append(_emission_material("FC Backlight", 1.0))
+    _background(scene, (0.0, 0.0, 0.0), 0.0)
+    _cycles(scene, resolution, samples)
     scene.view_settings.view_transform = "Standard"
-    scene.render.resolution_x = scene.render.resolution_y = resolution
-    scene.render.resolution_percentage = 100
     return camera
-
-
-def _fast_volumes(scene: bpy.types.Scene) -> None:
-    """Ray-marched (biased) volumes: on the fiber volumes (extinction ~1e5 /m) it gave
-    the same transmitted light as null scattering (0.2496 against 0.2495 on the backlit
-    swatch) in 1/20 of the time."""
-    scene.cycles.volume_biased = True
 
 
 def black_material() -> bpy.types.Material:
     """A material that absorbs everything (black fibers for transmission tests)."""
-    material = bpy.data.materials.get("FC Black") or bpy.data.materials.new("FC Black")
-    if not material.node_tree:
-        material.use_nodes = True
-    material.node_tree.nodes.clear()
-    emission = material.node_tree.nodes.new("ShaderNodeEmission")
-    emission.inputs["Strength"].default_value = 0.0
-    out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
-    material.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
-    return material
+    return _emission_material("FC Black", 0.0)
 
 
 def render_pixels() -> np.ndarray:

@@ -35,6 +35,12 @@ def _use_osl_if_needed(context: bpy.types.Context, representation: str = "curves
         context.scene.cycles.shading_system = True
 
 
+def _swatch_volume(s, yarn, weave, progress) -> bpy.types.Object:
+    """The swatch as a volume from the panel settings ``s``."""
+    return api.build_swatch_volume(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(), yarn, weave,
+                                   law=s.volume_law, shading=s.volume_shading, progress=progress)
+
+
 class FIBERCLOTH_OT_generate_yarn(bpy.types.Operator):
     """Build fiber-level yarn along the selected curve objects (or a straight default path
     at the 3D cursor) from the FiberCloth panel settings"""
@@ -90,9 +96,7 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
                                       f"{api.fiber_pixels(s.fiber_type, context.scene.cursor.location):.2g} px)")
             with _ProgressReporter(context) as progress:
                 if representation == "volume":
-                    objects = [api.build_swatch_volume(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                                                       yarn, weave, law=s.volume_law, shading=s.volume_shading,
-                                                       progress=progress)]
+                    objects = [_swatch_volume(s, yarn, weave, progress)]
                 else:
                     objects = api.build_swatch(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
                                                yarn, weave, progress=progress, closure=s.closure,
@@ -199,9 +203,7 @@ class FIBERCLOTH_OT_generate_swatch_volume(bpy.types.Operator):
             yarn = s.yarn_spec()
             weave = api.swatch_weave(s.fiber_type, yarn, s.warps, s.wefts, s.weave_pattern)
             with _ProgressReporter(context) as progress:
-                obj = api.build_swatch_volume(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                                              yarn, weave, law=s.volume_law, shading=s.volume_shading,
-                                              progress=progress)
+                obj = _swatch_volume(s, yarn, weave, progress)
         except (ValueError, RuntimeError, OSError) as error:
             self.report({"ERROR"}, f"Generate Swatch Volume: {error}")
             return {"CANCELLED"}
