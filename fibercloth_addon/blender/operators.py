@@ -87,8 +87,7 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
     def execute(self, context: bpy.types.Context) -> set[str]:
         s = context.scene.fibercloth
         try:
-            yarn = s.yarn_spec()
-            weave = api.swatch_weave(s.fiber_type, yarn, s.warps, s.wefts, s.weave_pattern)
+            yarn, weave = s.yarn_and_weave()
             representation = s.representation
             if representation == "auto":
                 representation = api.choose_representation(s.fiber_type, context.scene.cursor.location)
@@ -200,8 +199,7 @@ class FIBERCLOTH_OT_generate_swatch_volume(bpy.types.Operator):
     def execute(self, context: bpy.types.Context) -> set[str]:
         s = context.scene.fibercloth
         try:
-            yarn = s.yarn_spec()
-            weave = api.swatch_weave(s.fiber_type, yarn, s.warps, s.wefts, s.weave_pattern)
+            yarn, weave = s.yarn_and_weave()
             with _ProgressReporter(context) as progress:
                 obj = _swatch_volume(s, yarn, weave, progress)
         except (ValueError, RuntimeError, OSError) as error:

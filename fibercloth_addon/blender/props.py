@@ -157,6 +157,12 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         self.weave_pattern, self.warps, self.wefts = preset.weave, preset.warps, preset.wefts
         self.representation, self.closure, self.quality = preset.representation, preset.closure, preset.quality
 
+    def yarn_and_weave(self):
+        """(YarnSpec, Weave) of the swatch these settings describe."""
+        from .api import swatch_weave
+        yarn = self.yarn_spec()
+        return yarn, swatch_weave(self.fiber_type, yarn, self.warps, self.wefts, self.weave_pattern)
+
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's
         typical yarn for everything the panel does not show)."""
