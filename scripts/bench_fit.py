@@ -113,7 +113,7 @@ def main() -> None:
         print(f"{section:20s} fit {result.error:.3f}  default {result.default_error:.3f}  "
               f"ratio {row['ratio']:.2f}  ({result.seconds:.1f} s, {result.evaluations} evals, "
               f"bake {bake_s:.1f} s {table.meta['cache']})  b_m {p.roughness:.3f} b_n {p.radial_roughness:.3f} "
-              f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f}")
+              f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f} coat {p.coat:.2f}")
     renders = shader_timings(args.resolution, args.samples)
     result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
                           "python": platform.python_version()}, "quality": args.quality, "rows": rows,

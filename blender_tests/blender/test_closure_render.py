@@ -13,6 +13,7 @@ from fibercloth_addon.core.yarn import FiberBundle
 
 PARAMS = ChiangParams(0.35, 0.5, 0.0, 1.55, (0.2, 0.6, 1.5))
 TILTED = ChiangParams(0.2, 0.4, 0.06, 1.55, (0.1, 0.3, 0.9))      # wool-like cuticle tilt
+COATED = ChiangParams(0.4, 0.4, 0.0, 1.55, (0.2, 0.6, 1.5), coat=0.6)   # a sharper R lobe
 
 
 def direction(theta, phi):
@@ -74,7 +75,7 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
 @pytest.mark.parametrize("shading", ["svm", "osl"])
 @pytest.mark.parametrize("params, theta_i, theta_o, phi_o", [
     (PARAMS, 0.3, -0.3, 0.4), (PARAMS, 0.5, -0.2, 2.5), (PARAMS, 0.0, 0.1, math.pi),
-    (TILTED, 0.4, -0.52, 0.3), (TILTED, 0.4, -0.28, 0.3)])
+    (TILTED, 0.4, -0.52, 0.3), (TILTED, 0.4, -0.28, 0.3), (COATED, 0.3, -0.3, 0.2)])
 def test_cycles_chiang_matches_the_numpy_evaluator(blender, shading, params, theta_i, theta_o, phi_o):
     """Mean radiance over the fiber = E cos(theta_i) S(theta_i -> theta_o, phi_o) for a
     sun of irradiance E = 1. Tolerance: 5 standard errors of the render (from the

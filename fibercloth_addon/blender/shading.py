@@ -72,7 +72,7 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
         compile_script(node, "BSDF")
         node.inputs["Absorption"].default_value = (*params.absorption, 1.0)
         for socket, value in (("Roughness", params.roughness), ("RadialRoughness", params.radial_roughness),
-                              ("Tilt", params.tilt_rad), ("IOR", params.ior),
+                              ("Tilt", params.tilt_rad), ("IOR", params.ior), ("Coat", params.coat),
                               ("RandomRoughness", random_roughness), ("PlyShade", ply_shade)):
             node.inputs[socket].default_value = value
         tree.links.new(random.outputs["Fac"], node.inputs["Random"])
@@ -83,7 +83,7 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     hair.model = "CHIANG"
     hair.parametrization = "ABSORPTION"
     for socket, value in (("Roughness", params.roughness), ("Radial Roughness", params.radial_roughness),
-                          ("Coat", 0.0), ("IOR", params.ior), ("Offset", -params.tilt_rad),
+                          ("Coat", params.coat), ("IOR", params.ior), ("Offset", -params.tilt_rad),
                           ("Random Roughness", random_roughness)):
         hair.inputs[socket].default_value = value
     tree.links.new(random.outputs["Fac"], hair.inputs["Random"])

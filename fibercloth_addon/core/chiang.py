@@ -10,7 +10,8 @@ description of the model:
   A_0 = F, A_p = (1 - F)^2 T^p F^(p-1), A_3 = A_2 F T / (1 - F T), F the dielectric
   Fresnel factor at cos = cos(theta_o) cos(gamma_o), T = exp(-sigma_a 2 cos(gamma_t) /
   cos(theta_t)) with sigma_a per unit fiber radius;
-* M_p: d'Eon's normalized longitudinal lobe of variance v_p (v_1 = v/4, v_2 = v_3 = 4v),
+* M_p: d'Eon's normalized longitudinal lobe of variance v_p (v_0 from the roughness
+  times 1 - coat, v_1 = v/4, v_2 = v_3 = 4v),
   tilted by the cuticle angle alpha (R by -2 alpha, TT by +alpha, TRT by +4 alpha);
 * N_p: a logistic of scale s in the azimuth around Phi_p = 2 p gamma_t - 2 gamma_o + p pi,
   trimmed to [-pi, pi];
@@ -39,25 +40,29 @@ SQRT_PI_OVER_8 = math.sqrt(math.pi / 8.0)
 @dataclass(frozen=True)
 class ChiangParams:
     """Closure inputs as Cycles takes them: longitudinal and azimuthal roughness in
-    [0, 1], cuticle tilt (rad), IOR, and RGB absorption per unit fiber radius."""
+    [0, 1], cuticle tilt (rad), IOR, RGB absorption per unit fiber radius, and the
+    coat: the R lobe's roughness is roughness x (1 - coat) (Cycles' Coat input)."""
 
     roughness: float
     radial_roughness: float
     tilt_rad: float
     ior: float
     absorption: tuple[float, float, float]
+    coat: float = 0.0
 
     def __post_init__(self) -> None:
         check_real("roughness", self.roughness, 0.0, 1.0)
         check_real("radial_roughness", self.radial_roughness, 0.0, 1.0)
         check_real("tilt_rad", self.tilt_rad, -0.5, 0.5)
         check_real("ior", self.ior, 1.0, 3.0, low_open=True)
+        check_real("coat", self.coat, 0.0, 1.0)
         for i, a in enumerate(self.absorption):
             check_real(f"absorption[{i}]", a, 0.0, 1e6)
 
     def as_dict(self) -> dict[str, object]:
         return {"roughness": self.roughness, "radial_roughness": self.radial_roughness,
-                "tilt_rad": self.tilt_rad, "ior": self.ior, "absorption": list(self.absorption)}
+                "tilt_rad": self.tilt_rad, "ior": self.ior, "absorption": list(self.absorption),
+                "coat": self.coat}
 
 
 def longitudinal_variance(roughness: float) -> float:
@@ -146,7 +151,8 @@ def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
     phi = phi_o[..., None]
     eta = params.ior
     v = max(longitudinal_variance(params.roughness), 1e-4)      # a delta lobe cannot be evaluated
-    variances = (v, 0.25 * v, 4.0 * v, 4.0 * v)
+    v_r = max(longitudinal_variance(params.roughness * (1.0 - params.coat)), 1e-4)
+    variances = (v_r, 0.25 * v, 4.0 * v, 4.0 * v)
     s = max(logistic_scale(params.radial_roughness), 1e-4)
     gamma_o = np.arcsin(np.clip(h, -1.0, 1.0))
     cos_gamma_o = np.cos(gamma_o)

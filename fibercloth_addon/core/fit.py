@@ -7,7 +7,8 @@ cos(theta_i) (the irradiance a fiber receives from there). The closure is averag
 over each exit bin like the table: exactly in azimuth (the logistic's integral), at 3
 points uniform in sin theta_o, with 32 offsets h; the search runs on a coarser copy
 (12 offsets, 2 points, 6 incidences) and both the fit's and the default's errors are
-reported on the full one. Free: roughness, radial roughness, cuticle tilt and IOR; the absorption
+reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR and coat (the R lobe's own
+roughness factor); the absorption
 stays the dye's physical value (sigma = mu_a r). Optimizer: Nelder-Mead on bounded
 (logistic) coordinates, deterministic from the physical starting point. Results are
 cached as JSON by the table's key.
@@ -31,10 +32,10 @@ import numpy as np
 from .bcsdf import Table, default_cache_dir, sin_theta_centres
 from .chiang import ChiangParams, far_field
 
-FIT_VERSION = 2       # part of the cache key: bump when the fit changes
+FIT_VERSION = 4       # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (("roughness", 0.02, 0.9), ("radial_roughness", 0.02, 0.9),
-          ("tilt_rad", -0.2, 0.2), ("ior", 1.2, 2.0))
+          ("tilt_rad", -0.2, 0.2), ("ior", 1.2, 2.0), ("coat", 0.0, 0.9))
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ def _to_x(params: ChiangParams) -> np.ndarray:
     out = []
     for name, lo, hi in BOUNDS:
         f = (min(max(getattr(params, name), lo), hi) - lo) / (hi - lo)
-        f = min(max(f, 1e-4), 1 - 1e-4)
+        f = min(max(f, 0.05), 0.95)     # start inside the box, where the simplex can move
         out.append(math.log(f / (1 - f)))
     return np.array(out)
 
