@@ -117,7 +117,7 @@ class FIBERCLOTH_OT_bake(bpy.types.Operator):
 
     bl_idname = "fibercloth.bake"
     bl_label = "Bake Fiber"
-    bl_options = {"REGISTER"}
+    bl_options = {"REGISTER", "UNDO"}          # it (re)builds the fitted material
 
     def _inputs(self, context: bpy.types.Context) -> tuple:
         s = context.scene.fibercloth
@@ -217,7 +217,7 @@ class FIBERCLOTH_OT_bake_scene(bpy.types.Operator):
 
     bl_idname = "fibercloth.bake_scene"
     bl_label = "Bake Scene Materials"
-    bl_options = {"REGISTER"}
+    bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         try:
