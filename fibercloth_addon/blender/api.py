@@ -22,7 +22,7 @@ from ..core import fit
 from ..core.bcsdf import bake, cached_table, default_cache_dir, volume_scattering
 from ..core.closure import physical_hair_params
 from ..core.crosssection import DEFAULT_SECTION, get_cross_section
-from ..core.dyes import Dye, absorption_coefficient
+from ..core.dyes import Dye, absorption_coefficient, dye_name
 from ..core.fibers import FiberSpec, get_fiber
 from ..core.paths import as_polyline
 from ..core.validation import check_real
@@ -40,8 +40,7 @@ def material_name(fiber: FiberSpec, dye: "str | Dye | None", depth_of_shade: flo
     """Material name for a fiber/dye/shade combination, e.g. 'FC silk disperse_orange_3 1.00%'."""
     if dye is None:
         return f"FC {fiber.name} undyed"
-    dye_name = dye if isinstance(dye, str) else dye.name
-    return f"FC {fiber.name} {dye_name} {depth_of_shade * 100:.2f}%"
+    return f"FC {fiber.name} {dye_name(dye)} {depth_of_shade * 100:.2f}%"
 
 
 def generate_yarn(paths: Sequence[object], fiber: "str | FiberSpec" = "silk",
@@ -86,7 +85,7 @@ def fiber_material(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_s
     result = fit.fit_table(table, default)
     material = fitted_material(f"{name} fitted" + (" osl" if shading == "osl" else ""), result.params,
                                shading=shading)
-    material["fibercloth_bake"] = {"fiber": spec.name, "dye": None if dye is None else (dye if isinstance(dye, str) else dye.name),
+    material["fibercloth_bake"] = {"fiber": spec.name, "dye": dye_name(dye),
                                    "depth_of_shade": depth_of_shade, "cross_section": section,
                                    "quality": quality if isinstance(quality, str) else "custom"}
     material["fibercloth_fit_error"] = result.error

@@ -37,7 +37,7 @@ from typing import Optional
 import numpy as np
 
 from .crosssection import DEFAULT_SECTION, CrossSection, get_cross_section
-from .dyes import Dye, absorption_coefficient
+from .dyes import Dye, absorption_coefficient, dye_name
 from .fibers import FiberSpec, get_fiber
 from .tracer import ORDERS, Optics, TraceStats, trace_incidence
 from .validation import lookup
@@ -426,8 +426,7 @@ def bake_steps(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_o
 
 
 def _bake_meta(spec: FiberSpec, dye, depth_of_shade: float, key: str) -> dict:
-    dye_name = None if dye is None else (dye if isinstance(dye, str) else dye.name)
-    return {"fiber": spec.name, "dye": dye_name, "depth_of_shade": depth_of_shade,
+    return {"fiber": spec.name, "dye": dye_name(dye), "depth_of_shade": depth_of_shade,
             "key": key, "diameter_um": spec.diameter_um}
 
 

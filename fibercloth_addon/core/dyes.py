@@ -111,6 +111,13 @@ def get_dye(dye: "str | Dye") -> Dye:
     return lookup("dye", DYES, dye)
 
 
+def dye_name(dye: "str | Dye | None") -> "str | None":
+    """The registry name of ``dye`` (None when undyed); names pass through."""
+    if dye is None or isinstance(dye, str):
+        return dye
+    return dye.name
+
+
 @dataclass(frozen=True)
 class Absorption:
     """Absorption of a dyed fiber: spectral and RGB mu_a in 1/m."""
