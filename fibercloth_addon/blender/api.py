@@ -337,6 +337,7 @@ def _cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
     scene.cycles.seed = 0
     scene.cycles_curves.shape = "THICK"
     scene.cycles.volume_biased = True
+    scene.cycles.volume_bounces = 4          # fibers scatter many times: one bounce is too dark
     scene.render.resolution_x = scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100
 
