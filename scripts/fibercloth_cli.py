@@ -150,7 +150,7 @@ def _build_scene(preset, representation: str, input_blend, curve_names, resoluti
         weave = api.swatch_weave(preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave)
         chosen = representation
         if representation == "auto":
-            chosen = api.choose_representation(preset.fiber_type, (0.0, 0.0, 0.0))
+            chosen = api.choose_representation(preset.fiber_type, weave.centre_m())
         if chosen == "volume":
             objects = [api.build_swatch_volume(preset.fiber_type, preset.dye, preset.depth_of_shade,
                                                preset.yarn, weave, directory=str(volume_dir) if volume_dir else None,

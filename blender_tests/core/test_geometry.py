@@ -287,3 +287,10 @@ def test_default_yarn_per_fiber_and_bundles():
     assert [int(b.flyaway.max()) for b in bundles] == [1, 2]
     no_hair = yarn_bundles(straight(), YarnSpec(hair_density_per_m=0.0, fibers_per_ply=5), R_FIBER)
     assert len(no_hair) == 1
+
+
+def test_weave_centre_is_the_middle_of_the_yarn_grid():
+    """Warps sit at y = i s (i < warps), wefts at x = j s (j < wefts), each running half
+    a spacing past the last crossing, crimped symmetrically about z = 0."""
+    w = Weave(pattern="twill_2_1", warps=5, wefts=3, spacing_m=1e-3, crimp_m=1e-4)
+    np.testing.assert_allclose(w.centre_m(), (1e-3, 2e-3, 0.0), atol=1e-12)

@@ -90,9 +90,9 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
             yarn, weave = s.yarn_and_weave()
             representation = s.representation
             if representation == "auto":
-                representation = api.choose_representation(s.fiber_type, context.scene.cursor.location)
+                representation = api.choose_representation(s.fiber_type, weave.centre_m())
                 self.report({"INFO"}, f"Automatic representation: {representation} (a fiber covers "
-                                      f"{api.fiber_pixels(s.fiber_type, context.scene.cursor.location):.2g} px)")
+                                      f"{api.fiber_pixels(s.fiber_type, weave.centre_m()):.2g} px)")
             with _ProgressReporter(context) as progress:
                 if representation == "volume":
                     objects = [_swatch_volume(s, yarn, weave, progress)]

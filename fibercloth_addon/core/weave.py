@@ -88,6 +88,11 @@ class Weave:
         z = self.crimp_m * (knots[k] + (knots[np.minimum(k + 1, count + 1)] - knots[k]) * blend)
         return s * self.spacing_m, z
 
+    def centre_m(self) -> tuple[float, float, float]:
+        """Centre of the bounds of all yarn paths (m)."""
+        points = np.concatenate(self.warp_paths() + self.weft_paths())
+        return tuple(float(x) for x in 0.5 * (points.min(axis=0) + points.max(axis=0)))
+
     def warp_paths(self) -> list[np.ndarray]:
         """Warp centerlines, each (n, 3), running along +x."""
         paths = []
