@@ -22,6 +22,8 @@ result["operator"] = sorted(bpy.ops.fibercloth.generate_yarn())
 result["curves"] = [len(o.data.curves) for o in bpy.data.objects if o.type == "CURVES"]
 result["panel_registered"] = hasattr(bpy.types, "VIEW3D_PT_fibercloth")
 result["cache"] = os.environ.get("FIBERCLOTH_CACHE", "")
+prefs.addons[module].preferences.default_quality = "default"
+result["quality_from_preferences"] = bpy.context.scene.fibercloth.bake_quality()
 result["preset"] = sorted(bpy.ops.fibercloth.preset_apply(name="wool_plain_undyed"))
 result["swatch"] = sorted(bpy.ops.fibercloth.generate_swatch())
 result["swatch_objects"] = sorted(o.name for o in bpy.data.objects if o.name.startswith("FiberSwatch"))

@@ -36,6 +36,7 @@ def test_zip_builds_installs_runs_and_disables(tmp_path):
     # A new user's path: the cache lives in the extension's user folder, a bundled
     # preset (shipped inside the zip) applies, and the swatch builds from it.
     assert result["cache"].startswith(str(tmp_path / "user"))
+    assert result["quality_from_preferences"] == "default"      # the add-on preference applies
     assert result["preset"] == ["FINISHED"] and result["swatch"] == ["FINISHED"]
     assert result["swatch_objects"] == ["FiberSwatch_warp", "FiberSwatch_weft"]
     assert result["disabled"] and result["operator_gone"] and result["settings_gone"]

@@ -64,7 +64,7 @@ class FIBERCLOTH_OT_generate_yarn(bpy.types.Operator):
                     created.append(api.generate_yarn(
                         paths, settings.fiber_type, settings.dye_name(),
                         settings.depth_of_shade_fraction(), settings.yarn_spec(), name,
-                        progress=step, closure=settings.closure, quality=settings.quality,
+                        progress=step, closure=settings.closure, quality=settings.bake_quality(),
                         cross_section=settings.section_name(), shading=settings.fiber_shading))
         except (ValueError, OSError) as error:
             self.report({"ERROR"}, f"Generate Yarn: {error}")
@@ -99,7 +99,7 @@ class FIBERCLOTH_OT_generate_swatch(bpy.types.Operator):
                 else:
                     objects = api.build_swatch(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
                                                yarn, weave, progress=progress, closure=s.closure,
-                                               quality=s.quality, cross_section=s.section_name(),
+                                               quality=s.bake_quality(), cross_section=s.section_name(),
                                                shading=s.fiber_shading)
         except (ValueError, RuntimeError, OSError) as error:
             self.report({"ERROR"}, f"Generate Woven Swatch: {error}")
@@ -121,7 +121,7 @@ class FIBERCLOTH_OT_bake(bpy.types.Operator):
 
     def _inputs(self, context: bpy.types.Context) -> tuple:
         s = context.scene.fibercloth
-        return s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(), s.section_name(), s.quality
+        return s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(), s.section_name(), s.bake_quality()
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..core.bcsdf import bake

@@ -83,12 +83,12 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             box.prop(s, "quality")
             try:
                 cached = cached_table(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                                      s.section_name(), s.quality) is not None
+                                      s.section_name(), s.bake_quality()) is not None
             except ValueError as error:
                 box.label(text=str(error), icon="ERROR")
             else:
                 box.label(text="Table cached: builds reuse it" if cached else
-                          f"Not baked yet: {BAKE_ESTIMATE_S[s.quality]} on first build",
+                          f"Not baked yet: {BAKE_ESTIMATE_S[s.bake_quality()]} on first build",
                           icon="CHECKMARK" if cached else "TIME")
             row = box.row(align=True)
             row.operator("fibercloth.bake", icon="SHADING_RENDERED")

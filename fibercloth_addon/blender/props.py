@@ -17,6 +17,7 @@ NO_DYE = "NONE"
 OWN_SECTION = "OWN"
 SECTION_ITEMS = [(OWN_SECTION, "Fiber's Own", "The cross-section measured for this fiber type")] + [
     (name, name.replace("_", " ").title(), f"Cross-section profile {name}") for name in cross_sections()]
+FROM_PREFERENCES = "PREFERENCES"
 QUALITY_ITEMS = [("draft", "Draft", "Seconds per bake; noisy tables"),
                  ("default", "Default", "Tens of seconds per bake; ~3 % table error"),
                  ("high", "High", "Minutes per bake")]
@@ -99,7 +100,9 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         name="Fiber Shader", default="svm",
         items=[("svm", "Nodes", "Principled Hair (Chiang) nodes: CPU and GPU"),
                ("osl", "OSL", "The same closure as an OSL script (CPU and OptiX; switches the scene to OSL)")])
-    quality: EnumProperty(name="Bake Quality", items=QUALITY_ITEMS, default="draft",
+    quality: EnumProperty(name="Bake Quality", items=[(FROM_PREFERENCES, "Preferences' Default",
+                                                      "The default bake quality set in the add-on preferences")]
+                          + QUALITY_ITEMS, default=FROM_PREFERENCES,
                           description="Rays traced for the fiber's scattering table")
     representation: EnumProperty(
         name="Representation", default="curves",
@@ -124,6 +127,14 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         """Depth of shade as a fraction (the core's unit)."""
         return self.depth_of_shade / 100.0
 
+    def bake_quality(self) -> str:
+        """The bake quality to use: the panel's, or the add-on preferences' default."""
+        if self.quality != FROM_PREFERENCES:
+            return self.quality
+        from .preferences import preferences
+        prefs = preferences()
+        return prefs.default_quality if prefs is not None else "draft"
+
     def section_name(self) -> "str | None":
         """The chosen cross-section, or None for the fiber's own."""
         return None if self.cross_section == OWN_SECTION else self.cross_section
@@ -137,7 +148,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
                       dye=self.dye_name(),
                       depth_of_shade=_single(self.depth_of_shade) / 100.0 if self.dye_name() else 0.0,
                       yarn=self.yarn_spec(), weave=self.weave_pattern, warps=self.warps, wefts=self.wefts,
-                      representation=self.representation, closure=self.closure, quality=self.quality)
+                      representation=self.representation, closure=self.closure, quality=self.bake_quality())
 
     def apply_preset(self, preset: Preset) -> None:
         """Load a preset into these settings (the fiber first: it resets the yarn)."""
