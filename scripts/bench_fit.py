@@ -27,10 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from fibercloth_addon.core import bcsdf, fit  # noqa: E402
+from fibercloth_addon.core import fit  # noqa: E402
 from fibercloth_addon.core.chiang import far_field  # noqa: E402
-from fibercloth_addon.core.closure import physical_hair_params  # noqa: E402
-from fibercloth_addon.core.crosssection import get_cross_section  # noqa: E402
 from fibercloth_addon.core.image import false_colour, log_normalize, write_png  # noqa: E402
 
 CASES = [("polyester", "polyester_round", "disperse_orange_3"),
@@ -96,13 +94,9 @@ def main() -> None:
     rows = []
     for fiber, section, dye in CASES:
         start = time.perf_counter()
-        table = bcsdf.bake(fiber, dye, 0.01, cross_section=section, quality=args.quality)
-        bake_s = time.perf_counter() - start
-        physical = physical_hair_params(fiber, dye, 0.01)
-        tilt = math.radians(get_cross_section(section).cuticle_tilt_deg)
-        default = fit.physical_default(table, physical.ior, physical.roughness, physical.absorption, tilt)
-        result = fit.fit_table(table, default)
-        slice_picture(table, [result.params, default], args.output.parent / f"fit_{section}.png")
+        table, result = fit.fit_fiber(fiber, dye, 0.01, section, args.quality)
+        bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
+        slice_picture(table, [result.params, result.default], args.output.parent / f"fit_{section}.png")
         row = {"fiber": fiber, "section": section, "dye": dye, "bake_seconds": bake_s,
                "bake_cache": table.meta["cache"], "fit_error": result.error,
                "default_error": result.default_error, "ratio": result.error / result.default_error,

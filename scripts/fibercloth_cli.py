@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -98,22 +97,13 @@ def resolve_preset(name_or_path: str):
 
 def command_bake(args: argparse.Namespace) -> dict:
     from fibercloth_addon.core import fit
-    from fibercloth_addon.core.bcsdf import bake
-    from fibercloth_addon.core.closure import physical_hair_params
-    from fibercloth_addon.core.crosssection import DEFAULT_SECTION, get_cross_section
     from fibercloth_addon.core.fibers import get_fiber
     if not 0.1 <= args.dos <= 4.0:
         raise ValueError(f"--dos must be a depth of shade in [0.1, 4] %, got {args.dos:g}")
-    dos = args.dos / 100.0
-    section = args.cross_section or DEFAULT_SECTION[get_fiber(args.fiber).name]
     start = time.perf_counter()
-    table = bake(args.fiber, args.dye, dos, cross_section=section, quality=args.quality,
-                 progress=ProgressBar("bake"))
-    bake_s = time.perf_counter() - start
-    physical = physical_hair_params(args.fiber, args.dye, dos)
-    tilt = math.radians(get_cross_section(section).cuticle_tilt_deg)
-    result = fit.fit_table(table, fit.physical_default(table, physical.ior, physical.roughness,
-                                                       physical.absorption, tilt))
+    table, result = fit.fit_fiber(get_fiber(args.fiber), args.dye, args.dos / 100.0, args.cross_section,
+                                  args.quality, progress=ProgressBar("bake"))
+    bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
     return {"command": "bake", "key": table.meta["key"], "bake_cache": table.meta["cache"],
             "bake_seconds": bake_s, "fit_cache": result.cache, "fit_seconds": result.seconds,
             "fit_error": result.error, "physical_error": result.default_error,

@@ -19,9 +19,9 @@ import bpy
 import numpy as np
 
 from ..core import fit
-from ..core.bcsdf import bake, cached_table, default_cache_dir, volume_scattering
+from ..core.bcsdf import cached_table, default_cache_dir, volume_scattering
 from ..core.closure import physical_hair_params
-from ..core.crosssection import DEFAULT_SECTION, get_cross_section
+from ..core.crosssection import DEFAULT_SECTION
 from ..core.dyes import Dye, absorption_coefficient, dye_name
 from ..core.fibers import FiberSpec, get_fiber
 from ..core.paths import as_polyline
@@ -31,7 +31,7 @@ from ..core.weave import Weave
 from ..core.yarn import FiberBundle, YarnSpec, default_yarn, yarn_bundles
 from . import volume
 from .curves import curves_from_fibers
-from .shading import fitted_material, hair_material
+from .shading import fitted_material, fresh_material, hair_material
 
 Progress = Optional[Callable[[float], None]]
 
@@ -79,10 +79,7 @@ def fiber_material(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_s
     if closure != "fitted":
         raise ValueError(f"closure must be 'physical' or 'fitted', got {closure!r}")
     section = cross_section or DEFAULT_SECTION[spec.name]
-    table = bake(spec, dye, depth_of_shade, cross_section=section, quality=quality)
-    tilt = math.radians(get_cross_section(section).cuticle_tilt_deg)
-    default = fit.physical_default(table, physical.ior, physical.roughness, physical.absorption, tilt)
-    result = fit.fit_table(table, default)
+    table, result = fit.fit_fiber(spec, dye, depth_of_shade, section, quality)
     material = fitted_material(f"{name} fitted" + (" osl" if shading == "osl" else ""), result.params,
                                shading=shading)
     material["fibercloth_bake"] = {"fiber": spec.name, "dye": dye_name(dye),
@@ -344,14 +341,11 @@ def _cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
 
 def _emission_material(name: str, strength: float) -> bpy.types.Material:
     """A white emission material of ``strength`` (0: an absorber that shows nothing)."""
-    material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
-    if not material.node_tree:
-        material.use_nodes = True
-    material.node_tree.nodes.clear()
-    emission = material.node_tree.nodes.new("ShaderNodeEmission")
+    material, tree = fresh_material(name)
+    emission = tree.nodes.new("ShaderNodeEmission")
     emission.inputs["Strength"].default_value = strength
-    out = material.node_tree.nodes.new("ShaderNodeOutputMaterial")
-    material.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    tree.links.new(emission.outputs[0], out.inputs["Surface"])
     return material
 
 

@@ -41,3 +41,13 @@ def compile_script(node: bpy.types.Node, output: str) -> None:
     osl.update_script_node(node, report)
     if messages or output not in node.outputs:
         raise RuntimeError(f"OSL compile of {node.script.name} failed: " + "; ".join(messages))
+
+
+def script_node(tree: bpy.types.NodeTree, path: Path, name: str, output: str) -> bpy.types.Node:
+    """An internal OSL script node in ``tree`` running the source ``path`` (stored as
+    text block ``name``), compiled now; ``output`` is the socket it must have."""
+    node = tree.nodes.new("ShaderNodeScript")
+    node.mode = "INTERNAL"
+    node.script = shader_text(path, name)
+    compile_script(node, output)
+    return node

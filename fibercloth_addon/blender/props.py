@@ -6,7 +6,7 @@ import json
 import numpy as np
 from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty, StringProperty
 
-from ..core.crosssection import cross_sections
+from ..core.crosssection import DEFAULT_SECTION, cross_sections
 from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
 from ..core.fibers import FIBER_LABELS, FIBERS
 from ..core.presets import Preset
@@ -142,7 +142,6 @@ class FiberClothSettings(bpy.types.PropertyGroup):
     def to_preset(self, name: str) -> Preset:
         """These settings as a preset; float properties are single precision, so they
         are read back at 7 significant digits (a preset survives the panel exactly)."""
-        from ..core.crosssection import DEFAULT_SECTION
         return Preset(name=name, fiber_type=self.fiber_type,
                       cross_section=self.section_name() or DEFAULT_SECTION[self.fiber_type],
                       dye=self.dye_name(),
@@ -152,7 +151,6 @@ class FiberClothSettings(bpy.types.PropertyGroup):
 
     def apply_preset(self, preset: Preset) -> None:
         """Load a preset into these settings (the fiber first: it resets the yarn)."""
-        from ..core.crosssection import DEFAULT_SECTION
         self.fiber_type = preset.fiber_type
         own = preset.cross_section == DEFAULT_SECTION[preset.fiber_type]
         self.cross_section = OWN_SECTION if own else preset.cross_section

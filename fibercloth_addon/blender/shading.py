@@ -9,13 +9,13 @@ import bpy
 
 from ..core.chiang import ChiangParams
 from ..core.closure import HairClosureParams
-from .osl import compile_script, shader_text
+from .osl import script_node
 
 FIBER_SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "fiber_chiang.osl"
 FIBER_SHADER_TEXT = "fibercloth_fiber_chiang.osl"
 
 
-def _fresh_material(name: str) -> tuple[bpy.types.Material, bpy.types.NodeTree]:
+def fresh_material(name: str) -> tuple[bpy.types.Material, bpy.types.NodeTree]:
     """The material called ``name`` (created if missing) with an empty node tree, so
     building twice never piles up ``.001`` copies."""
     material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
@@ -28,7 +28,7 @@ def _fresh_material(name: str) -> tuple[bpy.types.Material, bpy.types.NodeTree]:
 
 def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
     """A Principled Hair BSDF (Huang, direct absorption) material with ``params``."""
-    material, tree = _fresh_material(name)
+    material, tree = fresh_material(name)
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "HUANG"
     hair.parametrization = "ABSORPTION"
@@ -57,7 +57,7 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     """
     if shading not in ("svm", "osl"):
         raise ValueError(f"shading must be 'svm' or 'osl', got {shading!r}")
-    material, tree = _fresh_material(name)
+    material, tree = fresh_material(name)
     random = tree.nodes.new("ShaderNodeAttribute")
     random.attribute_name, random.attribute_type, random.location = "fiber_random", "GEOMETRY", (-700, 100)
     ply = tree.nodes.new("ShaderNodeAttribute")
@@ -66,10 +66,7 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     output.location = (400, 0)
     material["fibercloth_fit"] = params.as_dict()
     if shading == "osl":
-        node = tree.nodes.new("ShaderNodeScript")
-        node.mode = "INTERNAL"
-        node.script = shader_text(FIBER_SHADER_FILE, FIBER_SHADER_TEXT)
-        compile_script(node, "BSDF")
+        node = script_node(tree, FIBER_SHADER_FILE, FIBER_SHADER_TEXT, "BSDF")
         node.inputs["Absorption"].default_value = (*params.absorption, 1.0)
         for socket, value in (("Roughness", params.roughness), ("RadialRoughness", params.radial_roughness),
                               ("Tilt", params.tilt_rad), ("IOR", params.ior), ("Coat", params.coat),

@@ -11,7 +11,8 @@ import bpy
 import numpy as np
 
 from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
-from .osl import compile_script, expose_bundled_modules, shader_text
+from .osl import expose_bundled_modules, script_node
+from .shading import fresh_material
 
 MEAN, VAR = "sigma_mean", "sigma_var"
 ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)       # orient_xx ... orient_yz
@@ -144,19 +145,12 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
     if shading not in ("svm", "osl"):
         raise ValueError(f"shading must be 'svm' or 'osl', got {shading!r}")
     names = grids_read(law, directional)
-    material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
-    if not material.node_tree:
-        material.use_nodes = True
-    tree = material.node_tree
-    tree.nodes.clear()
+    material, tree = fresh_material(name)
     attrs = {grid: _attribute(tree, grid, 300 - 150 * i) for i, grid in enumerate(names)}
     output = tree.nodes.new("ShaderNodeOutputMaterial")
     output.location = (500, 0)
     if shading == "osl":
-        node = tree.nodes.new("ShaderNodeScript")
-        node.mode = "INTERNAL"
-        node.script = shader_text(SHADER_FILE, SHADER_TEXT)
-        compile_script(node, "Volume")
+        node = script_node(tree, SHADER_FILE, SHADER_TEXT, "Volume")
         for grid, attr in attrs.items():
             tree.links.new(attr.outputs["Fac"], node.inputs[OSL_SOCKETS[grid]])
         node.inputs["VoxelSize"].default_value = voxel_size_m

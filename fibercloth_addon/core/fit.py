@@ -29,8 +29,12 @@ from typing import Optional
 
 import numpy as np
 
-from .bcsdf import Table, default_cache_dir, sin_theta_centres
+from .bcsdf import Quality, Table, bake, default_cache_dir, sin_theta_centres
 from .chiang import ChiangParams, far_field
+from .closure import physical_hair_params
+from .crosssection import DEFAULT_SECTION, get_cross_section
+from .dyes import Dye
+from .fibers import FiberSpec, get_fiber
 
 FIT_VERSION = 4       # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
@@ -90,12 +94,27 @@ class TableErrorModel:
         return float(np.sum(diff * self.weight) / self.total)
 
 
-def physical_default(table: Table, ior: float, roughness: float,
-                     absorption: tuple[float, float, float], tilt_rad: float = 0.0) -> ChiangParams:
+def physical_default(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_shade: float,
+                     cross_section: "str | None" = None) -> ChiangParams:
     """What an artist gets from the fiber's physical values: roughness tan(beta) for
-    both directions, the mean IOR, the dye's sigma, the cuticle tilt."""
-    r = float(np.clip(roughness, 0.0, 1.0))
-    return ChiangParams(r, r, float(tilt_rad), float(ior), tuple(float(a) for a in absorption))
+    both directions, the mean IOR, the dye's sigma, the profile's cuticle tilt."""
+    spec = get_fiber(fiber)
+    physical = physical_hair_params(spec, dye, depth_of_shade)
+    tilt = math.radians(get_cross_section(cross_section or DEFAULT_SECTION[spec.name]).cuticle_tilt_deg)
+    r = float(np.clip(physical.roughness, 0.0, 1.0))
+    return ChiangParams(r, r, tilt, float(physical.ior), tuple(float(a) for a in physical.absorption))
+
+
+def fit_fiber(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_shade: float,
+              cross_section: "str | None" = None, quality: "str | Quality" = "default",
+              cache_dir: "str | Path | None" = None, progress=None) -> tuple[Table, FitResult]:
+    """Bake (or load) the fiber's table and fit the closure to it from the physical
+    default; both are cached by their inputs."""
+    spec = get_fiber(fiber)
+    section = cross_section or DEFAULT_SECTION[spec.name]
+    table = bake(spec, dye, depth_of_shade, cross_section=section, quality=quality,
+                 cache_dir=cache_dir, progress=progress)
+    return table, fit_table(table, physical_default(spec, dye, depth_of_shade, section), cache_dir)
 
 
 def _to_params(x: np.ndarray, absorption) -> ChiangParams:

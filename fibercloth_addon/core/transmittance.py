@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .voxelize import Segments, VoxelGrid, _unit
+from .voxelize import Segments, VoxelGrid, unit_direction
 
 
 def _arrays(**named: object) -> list[np.ndarray]:
@@ -94,7 +94,7 @@ def first_hits(segments: Segments, origins: np.ndarray, direction: Sequence[floa
     are rotated onto +x; segments are binned into columns of the (y, z) plane covering
     their extent, so each ray tests only its column's segments.
     """
-    w = _unit(direction)
+    w = unit_direction(direction)
     rot = _frame_along(w)
     o = np.asarray(origins, dtype=np.float64) @ rot.T
     a, b, r = segments.start @ rot.T, segments.end @ rot.T, segments.radius
@@ -216,7 +216,7 @@ def grid_transmittance(mean: np.ndarray, var: np.ndarray, grid: VoxelGrid, origi
       effective extinction at the voxel scale h.
     Rays are marched in steps of h / ``steps_per_voxel`` (midpoint rule).
     """
-    w = _unit(direction)
+    w = unit_direction(direction)
     d = np.asarray(distances, dtype=np.float64)
     h = grid.voxel_size_m
     step = h / steps_per_voxel

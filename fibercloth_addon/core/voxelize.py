@@ -101,7 +101,7 @@ class VoxelGrid:
 
     def directional_factor(self, direction: Sequence[float]) -> np.ndarray:
         """s(w) = sqrt(1 - w^T M w) per voxel for a unit ``direction`` w."""
-        w = _unit(direction)
+        w = unit_direction(direction)
         m = self.orientation.astype(np.float64)
         quad = (m[:, 0] * w[0] ** 2 + m[:, 1] * w[1] ** 2 + m[:, 2] * w[2] ** 2
                 + 2.0 * (m[:, 3] * w[0] * w[1] + m[:, 4] * w[0] * w[2] + m[:, 5] * w[1] * w[2]))
@@ -169,7 +169,7 @@ def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolutio
     if np.prod(np.array(shape, dtype=np.float64) * k) >= 2.0 ** 62:
         raise ValueError(f"grid of {shape} voxels x {k}^3 sub-voxels is too large")
     origin = low - pad * h
-    w = None if direction is None else _unit(direction)
+    w = None if direction is None else unit_direction(direction)
 
     h_sub = h / k
     vec = segments.end - segments.start
@@ -230,7 +230,8 @@ def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolutio
                      direction=None if w is None else tuple(float(x) for x in w))
 
 
-def _unit(direction: Sequence[float]) -> np.ndarray:
+def unit_direction(direction: Sequence[float]) -> np.ndarray:
+    """``direction`` normalized; a clear error for a zero, non-finite or non-3-vector."""
     w = np.asarray(direction, dtype=np.float64)
     norm = float(np.linalg.norm(w)) if w.shape == (3,) else 0.0
     if not np.isfinite(norm) or norm == 0.0:
