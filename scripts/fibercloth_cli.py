@@ -180,13 +180,10 @@ def command_build(args: argparse.Namespace) -> dict:
 
 
 def _render_to(path: Path) -> Path:
-    bpy, _ = _blender()
-    scene = bpy.context.scene
+    from fibercloth_addon.blender import api
     output = path.resolve()
     output.parent.mkdir(parents=True, exist_ok=True)
-    scene.render.filepath = str(output)
-    scene.render.image_settings.file_format = "PNG"
-    bpy.ops.render.render(write_still=True)
+    api.render_png(str(output))
     if not output.exists():
         raise RuntimeError(f"render wrote no image at {output}")
     return output
@@ -203,8 +200,9 @@ def command_render(args: argparse.Namespace) -> dict:
     else:
         bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.register()
-        summary = _build_scene(resolve_preset(args.preset), resolve_preset(args.preset).representation,
-                               None, None, args.resolution or 320, args.samples or 32, None)
+        preset = resolve_preset(args.preset)
+        summary = _build_scene(preset, preset.representation, None, None, args.resolution or 320,
+                               args.samples or 32, None)
     scene = bpy.context.scene
     if args.samples:
         scene.cycles.samples = args.samples

@@ -449,5 +449,6 @@ def render_png(filepath: str) -> str:
     """Render the scene camera with Cycles to a PNG at ``filepath``; returns the path."""
     scene = bpy.context.scene
     scene.render.filepath = filepath
+    scene.render.image_settings.file_format = "PNG"
     bpy.ops.render.render(write_still=True)
     return filepath
