@@ -1,17 +1,23 @@
-# FiberCloth: `make demo` renders the default swatch, `make test` runs the whole suite.
-# Both create the virtual environment (.venv) first if it is missing.
-VENV ?= .venv
+# FiberCloth: `make demo` renders the default swatch, `make test` runs the whole suite
+# (lint first). Both create the virtual environment first if it is missing; set
+# FIBERCLOTH_VENV (or VENV) to keep it elsewhere, PYTHON to build it from another python3.11.
+VENV ?= $(or $(FIBERCLOTH_VENV),.venv)
+export FIBERCLOTH_VENV := $(VENV)
 PY := $(VENV)/bin/python
 DEMO_OUT ?= out/swatch.png
 
-.PHONY: env demo test zip
+.PHONY: env demo test lint zip
 env:
 	@bash scripts/setup_env.sh
 
 demo: env
 	$(PY) scripts/demo.py --output $(DEMO_OUT)
 
-test: env
+lint: env
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+test: lint
 	$(PY) -m pytest blender_tests -q
 
 zip: env

@@ -12,8 +12,10 @@ import sys
 
 def _reload_submodules() -> None:
     prefix = __name__ + "."
-    names = sorted((n for n in sys.modules if n.startswith(prefix)),
-                   key=lambda n: (".blender" in n, n.count("."), n))
+    names = sorted(
+        (n for n in sys.modules if n.startswith(prefix)),
+        key=lambda n: (".blender" in n, n.count("."), n),
+    )
     for name in names:
         importlib.reload(sys.modules[name])
 
@@ -25,9 +27,11 @@ _IMPORTED = True
 
 def register() -> None:
     from . import blender
+
     blender.register()
 
 
 def unregister() -> None:
     from . import blender
+
     blender.unregister()

@@ -21,19 +21,26 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
 
 from fibercloth_addon.core import bcsdf  # noqa: E402
 from fibercloth_addon.core.crosssection import get_cross_section  # noqa: E402
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
-from fibercloth_addon.core.image import false_colour, log_normalize, write_png  # noqa: E402
 
-COLUMNS = [("polyester", "polyester_round"), ("polyester", "polyester_trilobal"),
-           ("silk", "silk_triangular"), ("silk", "silk_flat"), ("cotton", "cotton_bean"),
-           ("cotton_mercerized", "cotton_mercerized"), ("wool", "wool")]
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])   # Rec.709 Y
+from imaging import false_colour, log_normalize, write_png  # noqa: E402
+
+COLUMNS = [
+    ("polyester", "polyester_round"),
+    ("polyester", "polyester_trilobal"),
+    ("silk", "silk_triangular"),
+    ("silk", "silk_flat"),
+    ("cotton", "cotton_bean"),
+    ("cotton_mercerized", "cotton_mercerized"),
+    ("wool", "wool"),
+]
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])  # Rec.709 Y
 
 
 def upscale(image: np.ndarray, k: int) -> np.ndarray:
@@ -61,7 +68,7 @@ def grid(panels: list[list[np.ndarray]], gap: int = 4) -> np.ndarray:
     for r, row in enumerate(panels):
         for c, image in enumerate(row):
             y, x = gap + r * (h + gap), gap + c * (w + gap)
-            out[y:y + h, x:x + w] = image
+            out[y : y + h, x : x + w] = image
     return out
 
 
@@ -80,8 +87,10 @@ def main() -> None:
         optics = bcsdf.optics_for(FIBERS[fiber], "disperse_orange_3", 0.001, section)
         table = bcsdf.trace_incidences(section, optics, quality, thetas, psis)
         columns.append([panel(table.values[i, j], 2) for j in range(2) for i in range(3)])
-        print(f"  {section_name:20s} albedo (RGB, mean over slices) "
-              f"{np.round(table.albedo.mean(axis=(0, 1)), 3)}")
+        print(
+            f"  {section_name:20s} albedo (RGB, mean over slices) "
+            f"{np.round(table.albedo.mean(axis=(0, 1)), 3)}"
+        )
     rows = [[col[r] for col in columns] for r in range(6)]
     path = write_png(args.output_dir / "bcsdf_fibers.png", grid(rows))
     print(f"wrote {path} ({time.perf_counter() - start:.1f} s)")
@@ -92,8 +101,11 @@ def main() -> None:
         optics = bcsdf.optics_for(FIBERS["silk"], "disperse_orange_3", zeta, silk)
         table = bcsdf.trace_incidences(silk, optics, quality, np.radians([45.0]), np.zeros(1))
         mu = np.array(optics.mu_a) / (FIBERS["silk"].diameter_um * 1e-3)
-        print(f"  silk DoS {zeta * 100:4.1f} %: mu_a RGB {np.round(mu, 2)} 1/mm, "
-              f"albedo by order R/TT/TRT/more {np.round(table.albedo_orders[:, 0, 0].mean(axis=1), 3)}")
+        print(
+            f"  silk DoS {zeta * 100:4.1f} %: mu_a RGB {np.round(mu, 2)} 1/mm, "
+            "albedo by order R/TT/TRT/more "
+            f"{np.round(table.albedo_orders[:, 0, 0].mean(axis=1), 3)}"
+        )
         dos_panels.append(colour_panel(table.values[0, 0], 3))
     path = write_png(args.output_dir / "bcsdf_dos.png", grid([dos_panels]))
     print(f"wrote {path}")

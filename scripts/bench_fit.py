@@ -23,19 +23,25 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
 
 from fibercloth_addon.core import fit  # noqa: E402
 from fibercloth_addon.core.chiang import far_field  # noqa: E402
-from fibercloth_addon.core.image import false_colour, log_normalize, write_png  # noqa: E402
 
-CASES = [("polyester", "polyester_round", "disperse_orange_3"),
-         ("polyester", "polyester_trilobal", "disperse_orange_3"),
-         ("silk", "silk_triangular", "disperse_orange_3"), ("silk", "silk_flat", "disperse_orange_3"),
-         ("cotton", "cotton_bean", "reactive_blue_19"),
-         ("cotton_mercerized", "cotton_mercerized", "reactive_blue_19"), ("wool", "wool", "reactive_blue_19")]
+from imaging import false_colour, log_normalize, write_png  # noqa: E402
+from render_helpers import render_linear  # noqa: E402
+
+CASES = [
+    ("polyester", "polyester_round", "disperse_orange_3"),
+    ("polyester", "polyester_trilobal", "disperse_orange_3"),
+    ("silk", "silk_triangular", "disperse_orange_3"),
+    ("silk", "silk_flat", "disperse_orange_3"),
+    ("cotton", "cotton_bean", "reactive_blue_19"),
+    ("cotton_mercerized", "cotton_mercerized", "reactive_blue_19"),
+    ("wool", "wool", "reactive_blue_19"),
+]
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
@@ -46,8 +52,16 @@ def slice_picture(table, params_list, path: Path) -> None:
     panels = [table.eval(theta_i, 0.0, t, p) @ LUMINANCE]
     panels += [far_field(params, theta_i, t, p) @ LUMINANCE for params in params_list]
     top = max(float(np.max(x)) for x in panels)
-    images = [np.repeat(np.repeat(false_colour(log_normalize(np.append(x.ravel(), top))[:-1].reshape(x.shape)),
-                                  6, 0), 6, 1) for x in panels]
+    images = [
+        np.repeat(
+            np.repeat(
+                false_colour(log_normalize(np.append(x.ravel(), top))[:-1].reshape(x.shape)), 6, 0
+            ),
+            6,
+            1,
+        )
+        for x in panels
+    ]
     gap = np.zeros((images[0].shape[0], 4, 3))
     write_png(path, np.concatenate([images[0], gap, images[1], gap, images[2]], axis=1))
 
@@ -61,27 +75,49 @@ def shader_timings(resolution: int, samples: int) -> dict:
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
+
     images, times = {}, {}
     for shading in ("svm", "osl"):
         bpy.ops.wm.read_factory_settings(use_empty=True)
         fibercloth_addon.register()
-        yarn = api.generate_yarn([api.default_path(3e-3)], "silk", "disperse_orange_3", 0.01,
-                                 closure="fitted", quality="default", shading=shading)
-        api.setup_render([yarn], resolution=resolution, samples=samples, elevation_deg=70.0,
-                         azimuth_deg=-90.0, zoom=2.5)
+        yarn = api.generate_yarn(
+            [api.default_path(3e-3)],
+            "silk",
+            "disperse_orange_3",
+            0.01,
+            closure="fitted",
+            quality="default",
+            shading=shading,
+        )
+        api.setup_render(
+            [yarn],
+            resolution=resolution,
+            samples=samples,
+            elevation_deg=70.0,
+            azimuth_deg=-90.0,
+            zoom=2.5,
+        )
         bpy.context.scene.cycles.shading_system = shading == "osl"
         runs = []
         for _ in range(3):
             start = time.perf_counter()
-            images[shading] = api.render_pixels()[..., :3]
+            images[shading] = render_linear()[..., :3]
             runs.append(time.perf_counter() - start)
         times[shading] = statistics.median(runs)
         fibercloth_addon.unregister()
     difference = float(np.abs(images["svm"] - images["osl"]).mean())
-    print(f"fitted silk yarn, {resolution}^2 x {samples} spp: nodes {times['svm']:.2f} s, OSL "
-          f"{times['osl']:.2f} s, mean |difference| {difference:.4f} (mean level {images['svm'].mean():.4f})")
-    return {"seconds": times, "mean_abs_difference": difference, "mean_level": float(images["svm"].mean()),
-            "resolution": resolution, "samples": samples}
+    print(
+        f"fitted silk yarn, {resolution}^2 x {samples} spp: nodes {times['svm']:.2f} s, OSL "
+        f"{times['osl']:.2f} s, mean |difference| {difference:.4f} "
+        f"(mean level {images['svm'].mean():.4f})"
+    )
+    return {
+        "seconds": times,
+        "mean_abs_difference": difference,
+        "mean_level": float(images["svm"].mean()),
+        "resolution": resolution,
+        "samples": samples,
+    }
 
 
 def main() -> None:
@@ -96,22 +132,43 @@ def main() -> None:
         start = time.perf_counter()
         table, result = fit.fit_fiber(fiber, dye, 0.01, section, args.quality)
         bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
-        slice_picture(table, [result.params, result.default], args.output.parent / f"fit_{section}.png")
-        row = {"fiber": fiber, "section": section, "dye": dye, "bake_seconds": bake_s,
-               "bake_cache": table.meta["cache"], "fit_error": result.error,
-               "default_error": result.default_error, "ratio": result.error / result.default_error,
-               "fit_seconds": result.seconds, "evaluations": result.evaluations,
-               "fit_cache": result.cache, "params": result.params.as_dict()}
+        slice_picture(
+            table, [result.params, result.default], args.output.parent / f"fit_{section}.png"
+        )
+        row = {
+            "fiber": fiber,
+            "section": section,
+            "dye": dye,
+            "bake_seconds": bake_s,
+            "bake_cache": table.meta["cache"],
+            "fit_error": result.error,
+            "default_error": result.default_error,
+            "ratio": result.error / result.default_error,
+            "fit_seconds": result.seconds,
+            "evaluations": result.evaluations,
+            "fit_cache": result.cache,
+            "params": result.params.as_dict(),
+        }
         rows.append(row)
         p = result.params
-        print(f"{section:20s} fit {result.error:.3f}  default {result.default_error:.3f}  "
-              f"ratio {row['ratio']:.2f}  ({result.seconds:.1f} s, {result.evaluations} evals, "
-              f"bake {bake_s:.1f} s {table.meta['cache']})  b_m {p.roughness:.3f} b_n {p.radial_roughness:.3f} "
-              f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f} coat {p.coat:.2f}")
+        print(
+            f"{section:20s} fit {result.error:.3f}  default {result.default_error:.3f}  "
+            f"ratio {row['ratio']:.2f}  ({result.seconds:.1f} s, {result.evaluations} evals, "
+            f"bake {bake_s:.1f} s {table.meta['cache']})  b_m {p.roughness:.3f} "
+            f"b_n {p.radial_roughness:.3f} "
+            f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f} coat {p.coat:.2f}"
+        )
     renders = shader_timings(args.resolution, args.samples)
-    result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                          "python": platform.python_version()}, "quality": args.quality, "rows": rows,
-              "renders": renders}
+    result = {
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+        },
+        "quality": args.quality,
+        "rows": rows,
+        "renders": renders,
+    }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(result, indent=1))
     print(f"wrote {args.output}")

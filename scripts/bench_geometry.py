@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
 
@@ -53,14 +53,16 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=32)
     args = parser.parse_args()
     radius = FIBERS["silk"].radius_m
-    spec = default_yarn("cotton", fibers_per_ply=90)      # the hairiest default, 3 x 90
+    spec = default_yarn("cotton", fibers_per_ply=90)  # the hairiest default, 3 x 90
     yarn = yarn_bundles(curved_path(), spec, radius)
     yarn_points = sum(b.point_count for b in yarn)
     yarn_fibers = sum(b.fiber_count for b in yarn)
     gen_s = median_time(lambda: yarn_bundles(curved_path(), spec, radius), args.repeats)
     points_per_s = yarn_points / gen_s
-    print(f"yarn_bundles: {yarn_fibers} fibers ({yarn[-1].fiber_count} hairs) = "
-          f"{yarn_points:,d} points in {gen_s * 1e3:.1f} ms -> {points_per_s / 1e6:.2f} M points/s")
+    print(
+        f"yarn_bundles: {yarn_fibers} fibers ({yarn[-1].fiber_count} hairs) = "
+        f"{yarn_points:,d} points in {gen_s * 1e3:.1f} ms -> {points_per_s / 1e6:.2f} M points/s"
+    )
 
     import bpy
 
@@ -82,11 +84,12 @@ def main() -> None:
         bpy.data.hair_curves.remove(data)
 
     build_s = median_time(build, args.repeats)
-    print(f"Curves object of {million:,d} points ({copies * yarn_fibers:,d} curves): "
-          f"{build_s:.2f} s")
+    print(
+        f"Curves object of {million:,d} points ({copies * yarn_fibers:,d} curves): {build_s:.2f} s"
+    )
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    swatch_yarn = default_yarn("silk", plies=3, fibers_per_ply=60)     # the demo's
+    swatch_yarn = default_yarn("silk", plies=3, fibers_per_ply=60)  # the demo's
     weave = api.swatch_weave("silk", swatch_yarn, 5, 5, "twill_2_2")
     objects = api.build_swatch("silk", "disperse_orange_3", 0.01, swatch_yarn, weave)
     curves = sum(len(o.data.curves) for o in objects)
@@ -95,18 +98,34 @@ def main() -> None:
     start = time.perf_counter()
     api.render_png(str(ROOT / "out" / "bench_geometry_swatch.png"))
     render_s = time.perf_counter() - start
-    print(f"demo swatch: {curves} curves, {points:,d} points "
-          f"({points * 16 / 2**20:.1f} MiB positions + radii), render {render_s:.1f} s "
-          f"at {args.resolution}^2 x {args.samples} spp")
+    print(
+        f"demo swatch: {curves} curves, {points:,d} points "
+        f"({points * 16 / 2**20:.1f} MiB positions + radii), render {render_s:.1f} s "
+        f"at {args.resolution}^2 x {args.samples} spp"
+    )
     fibercloth_addon.unregister()
 
-    result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                          "python": platform.python_version(), "blender": bpy.app.version_string},
-              "yarn_points": yarn_points, "yarn_fibers": yarn_fibers, "yarn_seconds_median": gen_s,
-              "points_per_second": points_per_s, "curves_points": million,
-              "curves_build_seconds_median": build_s,
-              "swatch": {"curves": curves, "points": points, "render_seconds": render_s,
-                         "resolution": args.resolution, "samples": args.samples}}
+    result = {
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "blender": bpy.app.version_string,
+        },
+        "yarn_points": yarn_points,
+        "yarn_fibers": yarn_fibers,
+        "yarn_seconds_median": gen_s,
+        "points_per_second": points_per_s,
+        "curves_points": million,
+        "curves_build_seconds_median": build_s,
+        "swatch": {
+            "curves": curves,
+            "points": points,
+            "render_seconds": render_s,
+            "resolution": args.resolution,
+            "samples": args.samples,
+        },
+    }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(result, indent=2))
     print(f"wrote {args.output}")

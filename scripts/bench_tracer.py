@@ -27,25 +27,29 @@ from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
 
 from fibercloth_addon.core import bcsdf  # noqa: E402
-from fibercloth_addon.core.crosssection import DEFAULT_SECTION, get_cross_section, trilobal_profile  # noqa: E402
-from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
+from fibercloth_addon.core.crosssection import get_cross_section, trilobal_profile  # noqa: E402
+from fibercloth_addon.core.fibers import FIBERS, own_cross_section  # noqa: E402
 from fibercloth_addon.core.tracer import Optics, line_grid  # noqa: E402
 
 
 def machine() -> dict:
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "numpy": np.__version__, "cpus": os.cpu_count()}
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "cpus": os.cpu_count(),
+    }
 
 
 def throughput(repeats: int) -> list[dict]:
     rows = []
     optics = Optics(1.55, 1.55, 0.0, (0.5, 1.0, 2.0))
-    quality = bcsdf.Quality(8, 32, 7, 100_000)         # 4 theta_i x 3 psi nodes
+    quality = bcsdf.Quality(8, 32, 7, 100_000)  # 4 theta_i x 3 psi nodes
     for segments in (64, 256):
         section = trilobal_profile(segments)
         grid = line_grid(section)
@@ -55,12 +59,19 @@ def throughput(repeats: int) -> list[dict]:
                 start = time.perf_counter()
                 table = bcsdf.trace_table(section, optics, quality, workers=workers)
                 rates.append(table.meta["stats"]["segments"] / (time.perf_counter() - start))
-            rows.append({"profile_segments": segments, "workers": workers,
-                         "segments_per_s_median": statistics.median(rates),
-                         "segments_per_s_all": rates,
-                         "candidates_per_cell_mean": grid.mean_candidates})
-            print(f"  {segments:4d}-segment profile, {workers} process(es): "
-                  f"{statistics.median(rates) / 1e6:5.2f} M segments/s (median of {repeats})")
+            rows.append(
+                {
+                    "profile_segments": segments,
+                    "workers": workers,
+                    "segments_per_s_median": statistics.median(rates),
+                    "segments_per_s_all": rates,
+                    "candidates_per_cell_mean": grid.mean_candidates,
+                }
+            )
+            print(
+                f"  {segments:4d}-segment profile, {workers} process(es): "
+                f"{statistics.median(rates) / 1e6:5.2f} M segments/s (median of {repeats})"
+            )
     return rows
 
 
@@ -79,29 +90,51 @@ def _relative_l1(values: np.ndarray, reference: np.ndarray, table: bcsdf.Table) 
 def time_error(fiber: str, budgets: list[int]) -> dict:
     spec = FIBERS[fiber]
     resolution = bcsdf.quality_for("default", spec)
-    section = get_cross_section(DEFAULT_SECTION[fiber])
+    section = get_cross_section(own_cross_section(fiber))
     optics = bcsdf.optics_for(spec, "disperse_orange_3", 0.001, section)
     theta, psi = bcsdf.incidence_nodes(section, resolution)
     nodes = _subset(theta, psi)
     ref_quality = replace(resolution, rays_per_incidence=16 * max(budgets))
     start = time.perf_counter()
-    reference = {(i, j): bcsdf.trace_incidences(section, optics, ref_quality, theta[[i]], psi[[j]],
-                                                seed=10_000 + k)
-                 for k, (i, j) in enumerate(nodes)}
+    reference = {
+        (i, j): bcsdf.trace_incidences(
+            section, optics, ref_quality, theta[[i]], psi[[j]], seed=10_000 + k
+        )
+        for k, (i, j) in enumerate(nodes)
+    }
     ref_seconds = time.perf_counter() - start
     rows = []
     for rays in budgets:
-        table = bcsdf.trace_table(section, optics, replace(resolution, rays_per_incidence=rays), seed=rays)
-        error = statistics.mean(_relative_l1(table.values[i, j], reference[(i, j)].values[0, 0],
-                                             table) for i, j in nodes)
+        table = bcsdf.trace_table(
+            section, optics, replace(resolution, rays_per_incidence=rays), seed=rays
+        )
+        error = statistics.mean(
+            _relative_l1(table.values[i, j], reference[(i, j)].values[0, 0], table)
+            for i, j in nodes
+        )
         seconds = table.meta["bake_seconds"]
-        rows.append({"rays_per_incidence": rays, "bake_seconds": seconds, "relative_l1": error,
-                     "segments": table.meta["stats"]["segments"]})
-        print(f"  {fiber:18s} {rays:>9,d} rays/incidence: {seconds:6.1f} s, relative L1 {100 * error:5.2f} %")
-    return {"fiber": fiber, "section": section.name, "incidences": len(theta) * len(psi),
-            "exit_bins": [resolution.n_theta_o, resolution.n_phi_o],
-            "error_nodes": len(nodes), "reference_rays_per_incidence": ref_quality.rays_per_incidence,
-            "reference_seconds": ref_seconds, "curve": rows}
+        rows.append(
+            {
+                "rays_per_incidence": rays,
+                "bake_seconds": seconds,
+                "relative_l1": error,
+                "segments": table.meta["stats"]["segments"],
+            }
+        )
+        print(
+            f"  {fiber:18s} {rays:>9,d} rays/incidence: {seconds:6.1f} s, "
+            f"relative L1 {100 * error:5.2f} %"
+        )
+    return {
+        "fiber": fiber,
+        "section": section.name,
+        "incidences": len(theta) * len(psi),
+        "exit_bins": [resolution.n_theta_o, resolution.n_phi_o],
+        "error_nodes": len(nodes),
+        "reference_rays_per_incidence": ref_quality.rays_per_incidence,
+        "reference_seconds": ref_seconds,
+        "curve": rows,
+    }
 
 
 def main() -> None:
@@ -117,8 +150,12 @@ def main() -> None:
     rows = throughput(args.repeats) if args.repeats > 0 else []
     print("time against error (default quality; exit bins per fiber in the JSON)")
     curves = [time_error(f, budgets) for f in args.fibers.split(",")]
-    result = {"machine": machine(), "throughput": rows, "time_error": curves,
-              "default_quality": default.__dict__}
+    result = {
+        "machine": machine(),
+        "throughput": rows,
+        "time_error": curves,
+        "default_quality": default.__dict__,
+    }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(result, indent=2))
     print(f"wrote {args.output}")

@@ -37,8 +37,9 @@ def blender_ext_tool() -> Path:
 
 
 def _run(args: list[str]) -> str:
-    done = subprocess.run([sys.executable, str(blender_ext_tool()), *args],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, str(blender_ext_tool()), *args], capture_output=True, text=True
+    )
     if done.returncode != 0:
         raise SystemExit(f"blender_ext {args[0]} failed:\n{done.stdout}{done.stderr}")
     return done.stdout.strip()
@@ -53,7 +54,7 @@ def build(output_dir: Path) -> Path:
         stage = Path(stage_root) / "fibercloth"
         shutil.copytree(PACKAGE, stage, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         shutil.copy2(MANIFEST, stage / "blender_manifest.toml")
-        shutil.copytree(ROOT / "presets", stage / "presets")        # the bundled preset library
+        shutil.copytree(ROOT / "presets", stage / "presets")  # the bundled preset library
         _run(["validate", str(stage)])
         _run(["build", "--source-dir", str(stage), "--output-filepath", str(target)])
     _run(["validate", str(target)])
@@ -66,8 +67,10 @@ def main() -> None:
     args = parser.parse_args()
     start = time.perf_counter()
     target = build(args.output_dir)
-    print(f"built and validated {target} ({target.stat().st_size / 1024:.1f} KiB) "
-          f"in {time.perf_counter() - start:.2f} s")
+    print(
+        f"built and validated {target} ({target.stat().st_size / 1024:.1f} KiB) "
+        f"in {time.perf_counter() - start:.2f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -2,6 +2,11 @@
 
     python scripts/demo.py --output out/swatch.png          (bpy module)
     blender --background --python scripts/demo.py -- --output out/swatch.png
+
+The look options are those of ``fibercloth_cli.py`` (``--preset``, ``--fiber``,
+``--dye``, ``--dos`` in %, ``--weave``, ...); without ``--preset`` the demo's look is
+a 5 x 5 twill 2/2 of silk (3 plies x 60 fibers) with 1 % Disperse Orange 3, fitted.
+Exit codes as the CLI's: 0 done, 2 bad options, 3 the work failed.
 """
 
 from __future__ import annotations
@@ -10,83 +15,116 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+
+from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
+from fibercloth_addon.core.presets import default_preset  # noqa: E402
+from fibercloth_addon.core.validation import check_int, check_real  # noqa: E402
+
+from fibercloth_cli import EXIT_OK, ArgumentError, _Parser, run_guarded, stdout_to_stderr  # noqa: E402
+from look_options import add_look_options, look_from_args  # noqa: E402
 
 
-def parse_args() -> argparse.Namespace:
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    parser = argparse.ArgumentParser(description="Render the default FiberCloth swatch.")
+def demo_look():
+    """The demo's own look (when no --preset is given)."""
+    silk = default_preset("silk", "demo")
+    return replace(
+        silk,
+        weave="twill_2_2",
+        warps=5,
+        wefts=5,
+        yarn=replace(silk.yarn, plies=3, fibers_per_ply=60),
+    )
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = _Parser(prog="demo.py", description="Render the default FiberCloth swatch.")
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "swatch.png")
-    parser.add_argument("--fiber", default="silk")
-    parser.add_argument("--dye", default="disperse_orange_3", help="dye name, or 'none'")
-    parser.add_argument("--depth-of-shade", type=float, default=0.01, help="fraction, 0.01 = 1 %%")
-    parser.add_argument("--weave", default="twill_2_2",
-                        help="plain, twill_2_1, twill_2_2, twill_3_1 or satin_5")
-    parser.add_argument("--warps", type=int, default=5)
-    parser.add_argument("--plies", type=int, default=3)
-    parser.add_argument("--fibers-per-ply", type=int, default=60)
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--zoom", type=float, default=1.0, help="> 1 for a close-up of the centre")
-    parser.add_argument("--closure", choices=("fitted", "physical"), default="fitted",
-                        help="Chiang closure fitted to the baked table, or the unfitted physical Huang")
-    parser.add_argument("--quality", default="draft", help="bake quality of the table: draft, default, high")
-    parser.add_argument("--representation", choices=("curves", "volume"), default="curves",
-                        help="explicit fiber curves, or a structured (gamma) volume of them")
-    return parser.parse_args(argv)
+    add_look_options(parser)
+    args = parser.parse_args(argv)
+    check_int("--resolution", args.resolution, 1, MAX_RESOLUTION)
+    check_int("--samples", args.samples, 1, MAX_SAMPLES)
+    check_real("--zoom", args.zoom, 0.0, 1e3, low_open=True)
+    if args.output.suffix.lower() != ".png":
+        raise ArgumentError(f"--output {args.output} must end in .png")
+    return args
 
 
-def main() -> None:
-    args = parse_args()
+def demo(args: argparse.Namespace) -> dict:
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     import bpy
+
     import fibercloth_addon
     from fibercloth_addon.blender import api
-    from fibercloth_addon.core.yarn import default_yarn
 
+    preset = look_from_args(args, demo_look())
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     timings["start_blender_s"] = time.perf_counter() - t0
-
-    t = time.perf_counter()
-    dye = None if args.dye.lower() == "none" else args.dye
-    yarn = default_yarn(args.fiber, plies=args.plies, fibers_per_ply=args.fibers_per_ply)
-    weave = api.swatch_weave(args.fiber, yarn, args.warps, args.warps, args.weave)
-    if args.representation == "volume":
-        objects = [api.build_swatch_volume(args.fiber, dye, args.depth_of_shade, yarn, weave)]
-        fibers = points = 0
-        described = (f"gamma volume, {objects[0]['fibercloth_voxel_size_m'] * 1e6:.1f} um voxels, "
-                     f"VDB cache {objects[0]['fibercloth_cache']}")
-    else:
-        objects = api.build_swatch(args.fiber, dye, args.depth_of_shade, yarn, weave,
-                                   closure=args.closure, quality=args.quality)
-        fibers = sum(len(o.data.curves) for o in objects)
-        points = sum(len(o.data.points) for o in objects)
+    try:
+        t = time.perf_counter()
+        objects, chosen = api.build(preset)
+        timings["build_s"] = time.perf_counter() - t
+        curves = [o for o in objects if o.type == "CURVES"]
+        fibers = sum(len(o.data.curves) for o in curves)
+        points = sum(len(o.data.points) for o in curves)
         material = objects[0].data.materials[0]
-        described = f"{fibers} fibers, {points} points, {material.name}"
-        if args.closure == "fitted":
-            described += (f" (fit error {material['fibercloth_fit_error']:.3f}, physical "
-                          f"{material['fibercloth_default_error']:.3f}; bake {material['fibercloth_bake_cache']})")
-    timings["build_geometry_s"] = time.perf_counter() - t
-    print(f"built {args.fiber} {args.weave} swatch: {described}, "
-          f"dye {dye} at {args.depth_of_shade * 100:g} %  ({timings['build_geometry_s']:.2f} s)")
+        if chosen == "volume":
+            described = (
+                f"{preset.volume_law} volume, {objects[0]['fibercloth_voxel_size_m'] * 1e6:.1f} um "
+                f"voxels, VDB cache {objects[0]['fibercloth_cache']}"
+            )
+        else:
+            described = f"{fibers} fibers, {points} points, {material.name}"
+            if "fibercloth_fit_error" in material:
+                described += (
+                    f" (fit error {material['fibercloth_fit_error']:.3f}, physical "
+                    f"{material['fibercloth_default_error']:.3f}; bake "
+                    f"{material['fibercloth_bake_cache']})"
+                )
+        sys.stderr.write(
+            f"built {preset.fiber_type} {preset.weave} swatch: {described}, dye {preset.dye} "
+            f"at {preset.depth_of_shade * 100:g} %  ({timings['build_s']:.2f} s)\n"
+        )
+        t = time.perf_counter()
+        api.setup_render(objects, resolution=args.resolution, samples=args.samples, zoom=args.zoom)
+        api.render_png(args.output.resolve())
+        timings["render_s"] = time.perf_counter() - t
+        timings["total_s"] = time.perf_counter() - t0
+        sys.stderr.write(
+            f"rendered {args.resolution}x{args.resolution} at {args.samples} spp with Cycles "
+            f"CPU -> {args.output} ({timings['render_s']:.2f} s)\n"
+        )
+    finally:
+        fibercloth_addon.unregister()
+    return {
+        "output": str(args.output),
+        "representation": chosen,
+        "fibers": fibers,
+        "points": points,
+        "timings": {k: round(v, 3) for k, v in timings.items()},
+    }
 
-    t = time.perf_counter()
-    api.setup_render(objects, resolution=args.resolution, samples=args.samples, zoom=args.zoom)
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    api.render_png(str(args.output.resolve()))
-    timings["render_s"] = time.perf_counter() - t
-    timings["total_s"] = time.perf_counter() - t0
-    print(f"rendered {args.resolution}x{args.resolution} at {args.samples} spp with Cycles CPU "
-          f"-> {args.output} ({timings['render_s']:.2f} s)")
-    print(json.dumps({"output": str(args.output), "fibers": fibers, "points": points,
-                      "timings": {k: round(v, 3) for k, v in timings.items()}}))
-    fibercloth_addon.unregister()
+
+def main() -> int:
+    argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
+    if "-h" in argv or "--help" in argv:
+        return run_guarded(lambda: parse_args(argv))[0]
+    with stdout_to_stderr():
+        code, result = run_guarded(lambda: demo(parse_args(argv)))
+    if code == EXIT_OK and result:
+        result.pop("total_s")  # the demo's own timings hold it
+        print(json.dumps(result))
+    return code
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -14,9 +14,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+
+from render_helpers import render_linear  # noqa: E402
 
 
 def main() -> None:
@@ -30,25 +32,40 @@ def main() -> None:
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
-    from fibercloth_addon.core.image import write_png
+
+    from imaging import write_png
 
     panels = []
     for dos in (0.001, 0.01, 0.04):
         bpy.ops.wm.read_factory_settings(use_empty=True)
         fibercloth_addon.register()
         start = time.perf_counter()
-        yarn = api.generate_yarn([api.default_path(3e-3)], "silk", "disperse_orange_3", dos,
-                                 closure="fitted", quality=args.quality)
+        yarn = api.generate_yarn(
+            [api.default_path(3e-3)],
+            "silk",
+            "disperse_orange_3",
+            dos,
+            closure="fitted",
+            quality=args.quality,
+        )
         material = yarn.data.materials[0]
-        api.setup_render([yarn], resolution=args.resolution, samples=args.samples, elevation_deg=70.0,
-                         azimuth_deg=-90.0, zoom=2.5)
-        pixels = api.render_pixels()[::-1, :, :3]
+        api.setup_render(
+            [yarn],
+            resolution=args.resolution,
+            samples=args.samples,
+            elevation_deg=70.0,
+            azimuth_deg=-90.0,
+            zoom=2.5,
+        )
+        pixels = render_linear()[::-1, :, :3]
         bpy.context.scene.view_settings.view_transform = "Standard"
         panels.append(np.clip(pixels, 0, 1) ** (1 / 2.2))
-        print(f"DoS {dos * 100:g} %: fit error {material['fibercloth_fit_error']:.3f} "
-              f"(physical {material['fibercloth_default_error']:.3f}), absorption "
-              f"{np.round(material['fibercloth_fit']['absorption'], 3).tolist()} per radius, "
-              f"{time.perf_counter() - start:.1f} s")
+        print(
+            f"DoS {dos * 100:g} %: fit error {material['fibercloth_fit_error']:.3f} "
+            f"(physical {material['fibercloth_default_error']:.3f}), absorption "
+            f"{np.round(material['fibercloth_fit']['absorption'], 3).tolist()} per radius, "
+            f"{time.perf_counter() - start:.1f} s"
+        )
         fibercloth_addon.unregister()
     gap = np.zeros((panels[0].shape[0], 4, 3))
     write_png(args.output, np.concatenate([panels[0], gap, panels[1], gap, panels[2]], axis=1))

@@ -3,30 +3,47 @@
     blender --background --python-exit-code 3 --python scripts/fibercloth_cli.py -- COMMAND ...
     python scripts/fibercloth_cli.py COMMAND ...                    (the bpy module)
 
-    bake    --fiber silk --dye disperse_orange_3 --dos 1 [--cross-section ...] [--quality draft]
-    build   --preset silk_thread_orange --output shot/scene.blend [--representation volume]
-            [--input layout.blend --curves Curve Curve.001]     (yarn along those curves)
+    bake    [look options]                     e.g. --fiber silk --dye disperse_orange_3 --dos 1
+    build   [look options] --output shot/scene.blend [--input layout.blend --curves Curve Curve.001]
+            [--render shot/check.png]
     render  --input shot/scene.blend --output shot/frame.png [--samples 32] [--resolution 320]
-            [--frame 1]     or   render --preset NAME --output frame.png
+            [--frame 1]     or   render [look options] --output frame.png
 
-Every command prints a progress bar on stderr and, with --json, one JSON line of
-results and timings on stdout. Exit codes: 0 done, 2 bad arguments or input (the
-message names the field), 3 the work failed (I/O, render), 130 interrupted.
-``build`` writes a farm-ready .blend: materials and OSL are stored in it, volume VDBs
-are written beside it in ``fibercloth_volumes/`` and referenced with ``//`` paths, so
-``blender -b scene.blend -f N`` renders it without the add-on or its cache.
+Look options (the same in ``demo.py``): --preset NAME|PATH, then overrides --fiber,
+--cross-section, --dye (or none), --dos (%), --weave, --warps, --wefts, --plies,
+--fibers-per-ply, --closure, --quality, --shading, --representation, --volume-law,
+--volume-shading.
+
+A progress bar and Blender's own messages go to stderr; with --json, stdout holds
+exactly one JSON document of results and timings. Exit codes: 0 done, 2 bad arguments
+or input (the message names the option, field, object or file), 3 the work failed
+(I/O, render), 130 interrupted; no traceback is shown (FIBERCLOTH_DEBUG=1 shows it).
+``build`` writes a farm-ready .blend atomically (a failed build leaves any previous
+file untouched, and no .blend1): materials and OSL are stored in it, volume VDBs are
+written beside it in ``fibercloth_volumes/`` with ``//`` paths, and its render output
+goes to ``//render/``, so ``blender -b scene.blend -f N`` renders it without the
+add-on or its cache.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import time
+import traceback
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+
+from fibercloth_addon.core.errors import InputError, WorkError  # noqa: E402
+from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
+from fibercloth_addon.core.validation import check_int  # noqa: E402
+
+from look_options import add_look_options, look_from_args  # noqa: E402
 
 EXIT_OK, EXIT_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 
@@ -41,168 +58,227 @@ class ProgressBar:
         filled = int(round(max(0.0, min(1.0, fraction)) * self.width))
         if filled != self.shown:
             self.shown = filled
-            sys.stderr.write(f"\r{self.label:8s} [{'#' * filled}{'.' * (self.width - filled)}] "
-                             f"{100 * fraction:5.1f} %")
+            sys.stderr.write(
+                f"\r{self.label:8s} [{'#' * filled}{'.' * (self.width - filled)}] "
+                f"{100 * fraction:5.1f} %"
+            )
             if filled == self.width:
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
 
+class ArgumentError(InputError):
+    """A command line argparse refused (its message is already printed)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        self.print_usage(sys.stderr)
+        raise ArgumentError(f"{self.prog}: {message}")
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="fibercloth_cli.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON line of results on stdout")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="fibercloth_cli.py", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON document of results on stdout"
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    bake = sub.add_parser("bake", help="bake (or find cached) a fiber's scattering table and fit")
-    bake.add_argument("--fiber", required=True)
-    bake.add_argument("--dye", default=None, help="dye name; omit for undyed")
-    bake.add_argument("--dos", type=float, default=1.0, help="depth of shade in %% (0.1-4)")
-    bake.add_argument("--cross-section", default=None)
-    bake.add_argument("--quality", default="draft", choices=("draft", "default", "high"))
+    bake = sub.add_parser(
+        "bake", help="bake (or find cached) a look's fiber scattering table and fit"
+    )
+    add_look_options(bake)
 
-    build = sub.add_parser("build", help="build a preset as a swatch or along curves, save a .blend")
-    build.add_argument("--preset", required=True, help="bundled preset name or a .json path")
+    build = sub.add_parser("build", help="build a look as a swatch or along curves, save a .blend")
+    add_look_options(build)
     build.add_argument("--output", type=Path, required=True, help=".blend to write")
-    build.add_argument("--representation", choices=("curves", "volume", "auto"), default=None,
-                       help="override the preset's representation")
-    build.add_argument("--input", type=Path, default=None, help=".blend holding the curves to follow")
-    build.add_argument("--curves", nargs="*", default=None, help="curve object names in --input")
+    build.add_argument(
+        "--input", type=Path, default=None, help=".blend holding the curves to follow"
+    )
+    build.add_argument("--curves", nargs="+", default=None, help="curve object names in --input")
     build.add_argument("--resolution", type=int, default=320)
     build.add_argument("--samples", type=int, default=32)
-    build.add_argument("--render", type=Path, default=None, help="also render the built scene to this PNG")
+    build.add_argument(
+        "--render", type=Path, default=None, help="also render the built scene to this PNG"
+    )
 
-    render = sub.add_parser("render", help="render a .blend (or a preset directly) to an image")
+    render = sub.add_parser("render", help="render a .blend (or a look directly) to a PNG")
+    add_look_options(render)
     render.add_argument("--input", type=Path, default=None)
-    render.add_argument("--preset", default=None)
     render.add_argument("--output", type=Path, required=True)
     render.add_argument("--samples", type=int, default=None)
     render.add_argument("--resolution", type=int, default=None)
     render.add_argument("--frame", type=int, default=None)
     args = parser.parse_args(argv)
-    if args.command == "render" and (args.input is None) == (args.preset is None):
-        parser.error("render needs exactly one of --input or --preset")
+    if args.command == "build" and args.curves and args.input is None:
+        parser.error("--curves names objects in --input: give --input too")
+    if args.command == "render" and args.input is not None and args.preset is not None:
+        parser.error("render takes --input or a look (--preset ...), not both")
+    for name, high in (("samples", MAX_SAMPLES), ("resolution", MAX_RESOLUTION)):
+        if getattr(args, name, None) is not None:
+            check_int(f"--{name}", getattr(args, name), 1, high)
+    if getattr(args, "frame", None) is not None:
+        check_int("--frame", args.frame, -1_048_574, 1_048_574)
+    for name in ("output", "render"):
+        path = getattr(args, name, None)
+        wanted = ".blend" if (args.command, name) == ("build", "output") else ".png"
+        if path is not None and path.suffix.lower() != wanted:
+            parser.error(f"--{name} {path} must end in {wanted}")
     return args
-
-
-def resolve_preset(name_or_path: str):
-    from fibercloth_addon.core.presets import PresetError, load_preset, preset_files
-    path = Path(name_or_path)
-    if path.suffix == ".json":
-        return load_preset(path)
-    files = preset_files()
-    if name_or_path not in files:
-        raise PresetError(f"--preset: no bundled preset {name_or_path!r} (have {sorted(files)})")
-    return load_preset(files[name_or_path])
 
 
 def command_bake(args: argparse.Namespace) -> dict:
     from fibercloth_addon.core import fit
-    from fibercloth_addon.core.fibers import get_fiber
-    if not 0.1 <= args.dos <= 4.0:
-        raise ValueError(f"--dos must be a depth of shade in [0.1, 4] %, got {args.dos:g}")
+
+    preset = look_from_args(args)
     start = time.perf_counter()
-    table, result = fit.fit_fiber(get_fiber(args.fiber), args.dye, args.dos / 100.0, args.cross_section,
-                                  args.quality, progress=ProgressBar("bake"))
+    table, result = fit.fit_fiber(
+        preset.fiber_type,
+        preset.dye,
+        preset.depth_of_shade,
+        preset.cross_section,
+        preset.quality,
+        progress=ProgressBar("bake"),
+    )
     bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
-    return {"command": "bake", "key": table.meta["key"], "bake_cache": table.meta["cache"],
-            "bake_seconds": bake_s, "fit_cache": result.cache, "fit_seconds": result.seconds,
-            "fit_error": result.error, "physical_error": result.default_error,
-            "params": result.params.as_dict()}
+    return {
+        "command": "bake",
+        "preset": preset.name,
+        "key": table.meta["key"],
+        "bake_cache": table.meta["cache"],
+        "bake_seconds": bake_s,
+        "fit_cache": result.cache,
+        "fit_seconds": result.seconds,
+        "fit_error": result.error,
+        "physical_error": result.default_error,
+        "params": result.params.as_dict(),
+    }
 
 
 def _blender():
     import bpy
 
     import fibercloth_addon
+
     return bpy, fibercloth_addon
 
 
-def _build_scene(preset, representation: str, input_blend, curve_names, resolution: int, samples: int,
-                 volume_dir: "Path | None") -> dict:
+def _open_blend(path: Path) -> None:
+    """Open ``path`` or raise InputError naming it."""
+    bpy, _ = _blender()
+    if not path.is_file():
+        raise InputError(f"--input {path}: no such file")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()), load_ui=False)
+    except RuntimeError as error:
+        raise InputError(f"--input {path}: not a readable .blend ({str(error).strip()})") from None
+
+
+def _curve_paths(curve_names: list[str], input_blend: Path) -> tuple[list, list[str]]:
+    """Polylines of the named curve objects (named in every error)."""
+    bpy, _ = _blender()
+    from fibercloth_addon.blender.curves import polylines_from_curve_object
+
+    paths, labels = [], []
+    for name in curve_names:
+        obj = bpy.data.objects.get(name)
+        if obj is None:
+            raise InputError(f"--curves: no object {name!r} in {input_blend.name}")
+        polylines = polylines_from_curve_object(obj)
+        if not polylines:
+            raise InputError(f"--curves: curve {name!r} has no splines")
+        paths.extend(polylines)
+        labels.extend(f"curve {name!r} spline {i}" for i in range(len(polylines)))
+    return paths, labels
+
+
+def _build_scene(preset, paths, labels, resolution: int, samples: int, volume_dir) -> dict:
     """Build ``preset`` into the current (fresh or loaded) scene; returns a summary."""
     bpy, _ = _blender()
     from fibercloth_addon.blender import api
-    from fibercloth_addon.blender.curves import polylines_from_curve_object
+
     progress = ProgressBar("build")
-    timings = {}
     start = time.perf_counter()
-    if curve_names:
-        missing = [n for n in curve_names if bpy.data.objects.get(n) is None]
-        if missing:
-            raise ValueError(f"--curves: {missing} not in {input_blend}")
-        objects = [api.generate_yarn(polylines_from_curve_object(bpy.data.objects[n]), preset.fiber_type,
-                                     preset.dye, preset.depth_of_shade, preset.yarn, f"{n}_fibers",
-                                     progress=progress, closure=preset.closure, quality=preset.quality,
-                                     cross_section=preset.cross_section)
-                   for n in curve_names]
-        chosen = "curves"
-    else:
-        weave = api.swatch_weave(preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave)
-        chosen = representation
-        if representation == "auto":
-            chosen = api.choose_representation(preset.fiber_type, weave.centre_m())
-        if chosen == "volume":
-            objects = [api.build_swatch_volume(preset.fiber_type, preset.dye, preset.depth_of_shade,
-                                               preset.yarn, weave, directory=str(volume_dir) if volume_dir else None,
-                                               progress=progress)]
-        else:
-            objects = api.build_swatch(preset.fiber_type, preset.dye, preset.depth_of_shade, preset.yarn, weave,
-                                       progress=progress, closure=preset.closure, quality=preset.quality,
-                                       cross_section=preset.cross_section)
-    timings["build_s"] = time.perf_counter() - start
+    objects, chosen = api.build(
+        preset, paths, labels, directory=str(volume_dir) if volume_dir else None, progress=progress
+    )
     progress(1.0)
+    build_s = time.perf_counter() - start
     if bpy.context.scene.camera is None:
         api.setup_render(objects, resolution=resolution, samples=samples)
-    return {"representation": chosen, "objects": [o.name for o in objects], "timings": timings}
+    return {
+        "representation": chosen,
+        "objects": [o.name for o in objects],
+        "timings": {"build_s": build_s},
+    }
 
 
 def command_build(args: argparse.Namespace) -> dict:
     bpy, addon = _blender()
-    preset = resolve_preset(args.preset)
+    from fibercloth_addon.core.storage import atomic_write_path
+
+    preset = look_from_args(args)
     output = args.output.resolve()
-    output.parent.mkdir(parents=True, exist_ok=True)
     if args.input:
-        bpy.ops.wm.open_mainfile(filepath=str(args.input.resolve()))
+        _open_blend(args.input)
     else:
         bpy.ops.wm.read_factory_settings(use_empty=True)
     addon.register()
-    bpy.ops.wm.save_as_mainfile(filepath=str(output))        # so paths beside it can be // relative
-    summary = _build_scene(preset, args.representation or preset.representation, args.input, args.curves,
-                           args.resolution, args.samples, output.parent / "fibercloth_volumes")
-    bpy.ops.file.make_paths_relative()
-    bpy.ops.wm.save_as_mainfile(filepath=str(output))
-    if args.render:
-        start = time.perf_counter()
-        _render_to(args.render)
-        summary["timings"]["render_s"] = time.perf_counter() - start
-    addon.unregister()
+    try:
+        paths, labels = _curve_paths(args.curves, args.input) if args.curves else (None, None)
+        bpy.context.preferences.filepaths.save_version = 0  # no .blend1 beside the output
+
+        def write(tmp: Path) -> None:
+            _save(bpy, tmp)  # a saved file first: paths beside it can be //
+            summary.update(
+                _build_scene(
+                    preset,
+                    paths,
+                    labels,
+                    args.resolution,
+                    args.samples,
+                    output.parent / "fibercloth_volumes",
+                )
+            )
+            bpy.context.scene.render.filepath = "//render/"
+            bpy.ops.file.make_paths_relative()
+            _save(bpy, tmp)
+
+        summary: dict = {}
+        atomic_write_path(output, write)
+        if args.render:
+            start = time.perf_counter()
+            summary["render"] = str(_render_to(args.render))
+            summary["timings"]["render_s"] = time.perf_counter() - start
+    finally:
+        addon.unregister()
     return {"command": "build", "preset": preset.name, "output": str(output), **summary}
 
 
+def _save(bpy, path: Path) -> None:
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=str(path), check_existing=False)
+    except RuntimeError as error:
+        raise WorkError(f"cannot save {path}: {str(error).strip()}") from None
+
+
 def _render_to(path: Path) -> Path:
-    from fibercloth_addon.blender import api
-    output = path.resolve()
-    output.parent.mkdir(parents=True, exist_ok=True)
-    api.render_png(str(output))
-    if not output.exists():
-        raise RuntimeError(f"render wrote no image at {output}")
-    return output
+    from fibercloth_addon.blender.scene import render_png
+
+    return render_png(path.resolve())
 
 
 def command_render(args: argparse.Namespace) -> dict:
     bpy, addon = _blender()
     start = time.perf_counter()
     if args.input:
-        if not args.input.exists():
-            raise ValueError(f"--input: {args.input} does not exist")
-        bpy.ops.wm.open_mainfile(filepath=str(args.input.resolve()))
+        _open_blend(args.input)
         summary = {"input": str(args.input)}
     else:
+        preset = look_from_args(args)
         bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.register()
-        preset = resolve_preset(args.preset)
-        summary = _build_scene(preset, preset.representation, None, None, args.resolution or 320,
-                               args.samples or 32, None)
+        summary = _build_scene(preset, None, None, args.resolution or 320, args.samples or 32, None)
     scene = bpy.context.scene
     if args.samples:
         scene.cycles.samples = args.samples
@@ -213,36 +289,85 @@ def command_render(args: argparse.Namespace) -> dict:
     load_s = time.perf_counter() - start
     start = time.perf_counter()
     output = _render_to(args.output)
-    return {"command": "render", "output": str(output), **summary,
-            "timings": {"load_s": load_s, "render_s": time.perf_counter() - start}}
+    return {
+        "command": "render",
+        "output": str(output),
+        **summary,
+        "timings": {
+            **summary.get("timings", {}),
+            "load_s": load_s,
+            "render_s": time.perf_counter() - start,
+        },
+    }
+
+
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """Send everything written to stdout (Python and Blender's C code alike) to stderr,
+    so stdout can carry exactly one JSON document."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def main(argv: "list[str] | None" = None) -> int:
     if argv is None:
-        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    try:
-        args = parse_args(argv)
-    except SystemExit as exit_:
-        return int(exit_.code or 0) and EXIT_INPUT
+        argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
     commands = {"bake": command_bake, "build": command_build, "render": command_render}
+
+    def work() -> dict:
+        args = parse_args(argv)
+        return commands[args.command](args)
+
+    if "-h" in argv or "--help" in argv:  # the help text is the requested output
+        return run_guarded(work)[0]
+    with stdout_to_stderr():
+        code, result = run_guarded(work)
+    if code == EXIT_OK and result:
+        if "--json" in argv:
+            print(json.dumps(result, allow_nan=False))
+        else:
+            sys.stderr.write(f"done: {json.dumps(result)}\n")
+    return code
+
+
+def run_guarded(work) -> tuple[int, dict]:
+    """Run ``work()`` (which parses its arguments and returns a result dict) under the
+    exit-code contract; returns (exit code, result with total_s). Every failure is one
+    line on stderr."""
+    start = time.perf_counter()
     try:
-        start = time.perf_counter()
-        result = commands[args.command](args)
-        result["total_s"] = time.perf_counter() - start
+        result = work()
+    except SystemExit as done:  # --help printed its text
+        return (EXIT_OK if not done.code else EXIT_INPUT), {}
     except KeyboardInterrupt:
         sys.stderr.write("\ninterrupted\n")
-        return EXIT_INTERRUPTED
-    except ValueError as error:                 # bad input, presets included
+        return EXIT_INTERRUPTED, {}
+    except InputError as error:
         sys.stderr.write(f"error: {error}\n")
-        return EXIT_INPUT
-    except (RuntimeError, OSError) as error:
+        return EXIT_INPUT, {}
+    except (WorkError, OSError) as error:
         sys.stderr.write(f"failed: {error}\n")
-        return EXIT_FAILED
-    if args.json:
-        print(json.dumps(result))
-    else:
-        sys.stderr.write(f"done: {json.dumps(result)}\n")
-    return EXIT_OK
+        return EXIT_FAILED, {}
+    except MemoryError:
+        sys.stderr.write("failed: out of memory (ask for fewer fibers, voxels or pixels)\n")
+        return EXIT_FAILED, {}
+    except Exception as error:  # noqa: BLE001 - the contract: no traceback reaches the user
+        if os.environ.get("FIBERCLOTH_DEBUG"):
+            traceback.print_exc()
+        sys.stderr.write(
+            f"failed: internal error {type(error).__name__}: {error} "
+            f"(FIBERCLOTH_DEBUG=1 shows the traceback; please report it)\n"
+        )
+        return EXIT_FAILED, {}
+    result["total_s"] = time.perf_counter() - start
+    return EXIT_OK, result
 
 
 if __name__ == "__main__":

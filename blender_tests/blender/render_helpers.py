@@ -1,5 +1,7 @@
-"""Render helpers for the Blender tests."""
+"""Render set-ups and pixel readers for the Blender tests and the benchmark scripts
+(not shipped: the add-on itself only frames and renders to files)."""
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -7,9 +9,9 @@ import numpy as np
 
 def render_pixels(bpy, path: Path) -> np.ndarray:
     """Render the scene camera to ``path`` (PNG) and return its pixels, (h, w, 4) in [0, 1]."""
-    from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import render_png
 
-    api.render_png(str(path))
+    render_png(path)
     return load_pixels(bpy, path)
 
 
@@ -23,3 +25,80 @@ def load_pixels(bpy, path: Path) -> np.ndarray:
     finally:
         bpy.data.images.remove(image)
     return pixels.reshape(h, w, 4)
+
+
+def render_linear() -> np.ndarray:
+    """Render the scene camera and return the linear RGBA pixels (h, w, 4) float32
+    (through an EXR in Blender's temporary folder)."""
+    import bpy
+
+    scene = bpy.context.scene
+    bpy.ops.render.render()
+    path = str(Path(bpy.app.tempdir) / "fibercloth_render.exr")
+    settings = scene.render.image_settings
+    previous = settings.file_format
+    settings.file_format = "OPEN_EXR"
+    try:
+        bpy.data.images["Render Result"].save_render(path)
+    finally:
+        settings.file_format = previous
+    return load_pixels(bpy, Path(path))
+
+
+def emission_material(name: str, strength: float):
+    """A white emission material of ``strength`` (0: an absorber that shows nothing)."""
+    from fibercloth_addon.blender.shading import fresh_material
+
+    material, tree = fresh_material(name)
+    emission = tree.nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = strength
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    tree.links.new(emission.outputs[0], out.inputs["Surface"])
+    return material
+
+
+def black_material():
+    """A material that absorbs everything (black fibers for transmission tests)."""
+    return emission_material("FC Black", 0.0)
+
+
+def setup_backlit(objects: Sequence, resolution: int = 128, samples: int = 16, crop: float = 0.6):
+    """A transmission set-up: orthographic camera looking down -z at the central
+    ``crop`` of the objects' extent, a uniform emitting plane (radiance 1) below them,
+    black world. Pixel values are then the transmitted fraction of light."""
+    import bpy
+
+    from fibercloth_addon.blender.scene import (
+        objects_bounds,
+        scene_object,
+        set_background,
+        set_cycles,
+    )
+
+    scene = bpy.context.scene
+    low, high = objects_bounds(objects)
+    center = 0.5 * (low + high)
+    size = float(np.max((high - low)[:2]))
+    cam_data = bpy.data.cameras.get("FC Backlit Camera") or bpy.data.cameras.new(
+        "FC Backlit Camera"
+    )
+    cam_data.type = "ORTHO"
+    cam_data.ortho_scale = crop * size
+    cam_data.clip_start = 1e-6
+    cam_data.clip_end = 10.0 * size
+    camera = scene_object("FC Backlit Camera", cam_data)
+    camera.location = (center[0], center[1], high[2] + size)
+    camera.rotation_euler = (0.0, 0.0, 0.0)
+    scene.camera = camera
+    mesh = bpy.data.meshes.get("FC Backlight") or bpy.data.meshes.new("FC Backlight")
+    if not mesh.vertices:
+        mesh.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
+    plane = scene_object("FC Backlight", mesh)
+    plane.location = (center[0], center[1], low[2] - 0.5 * size)
+    plane.scale = (2 * size, 2 * size, 1.0)
+    mesh.materials.clear()
+    mesh.materials.append(emission_material("FC Backlight", 1.0))
+    set_background(scene, (0.0, 0.0, 0.0), 0.0)
+    set_cycles(scene, resolution, samples)
+    scene.view_settings.view_transform = "Standard"
+    return camera

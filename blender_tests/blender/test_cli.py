@@ -9,31 +9,49 @@ from pathlib import Path
 
 import numpy as np
 
-from render_helpers import load_pixels
+from render_helpers import load_pixels, render_linear
 
 ROOT = Path(__file__).resolve().parents[2]
 CLI = ROOT / "scripts" / "fibercloth_cli.py"
 
 
 def run_cli(*args, cwd, env=None):
-    return subprocess.run([sys.executable, str(CLI), *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, **(env or {})})
+    return subprocess.run(
+        [sys.executable, str(CLI), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def test_help_and_exit_codes(tmp_path):
     done = run_cli("--help", cwd=tmp_path)
     assert done.returncode == 0 and "bake" in done.stdout and "render" in done.stdout
     bad = run_cli("bake", "--fiber", "nylon", cwd=tmp_path)
-    assert bad.returncode == 2 and "unknown fiber 'nylon'" in bad.stderr
+    assert bad.returncode == 2 and "--fiber" in bad.stderr and "'nylon'" in bad.stderr
     dos = run_cli("bake", "--fiber", "silk", "--dos", "9", cwd=tmp_path)
     assert dos.returncode == 2 and "--dos" in dos.stderr
     preset = tmp_path / "broken.json"
-    preset.write_text(json.dumps({"schema": "fibercloth.preset", "version": 2, "name": "x",
-                                  "fiber": {"type": "silk"}, "dye": {"name": "disperse_orange_3",
-                                                                     "depth_of_shade_percent": 12}}))
-    built = run_cli("build", "--preset", str(preset), "--output", str(tmp_path / "x.blend"), cwd=tmp_path)
+    preset.write_text(
+        json.dumps(
+            {
+                "schema": "fibercloth.preset",
+                "version": 2,
+                "name": "x",
+                "fiber": {"type": "silk"},
+                "dye": {"name": "disperse_orange_3", "depth_of_shade_percent": 12},
+            }
+        )
+    )
+    built = run_cli(
+        "build", "--preset", str(preset), "--output", str(tmp_path / "x.blend"), cwd=tmp_path
+    )
     assert built.returncode == 2 and "preset.dye.depth_of_shade_percent" in built.stderr
-    missing = run_cli("render", "--input", str(tmp_path / "none.blend"), "--output", "x.png", cwd=tmp_path)
+    missing = run_cli(
+        "render", "--input", str(tmp_path / "none.blend"), "--output", "x.png", cwd=tmp_path
+    )
     assert missing.returncode == 2
 
 
@@ -44,9 +62,24 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
     empty cache). Same image within noise."""
     shot = tmp_path / "shot"
     cache = tmp_path / "cache"
-    built = run_cli("--json", "build", "--preset", "wool_plain_undyed", "--representation", "volume",
-                    "--output", str(shot / "scene.blend"), "--resolution", "48", "--samples", "8",
-                    "--render", str(shot / "reference.png"), cwd=tmp_path, env={"FIBERCLOTH_CACHE": str(cache)})
+    built = run_cli(
+        "--json",
+        "build",
+        "--preset",
+        "wool_plain_undyed",
+        "--representation",
+        "volume",
+        "--output",
+        str(shot / "scene.blend"),
+        "--resolution",
+        "48",
+        "--samples",
+        "8",
+        "--render",
+        str(shot / "reference.png"),
+        cwd=tmp_path,
+        env={"FIBERCLOTH_CACHE": str(cache)},
+    )
     assert built.returncode == 0, built.stderr[-2000:]
     summary = json.loads(built.stdout.strip().splitlines()[-1])
     assert summary["representation"] == "volume"
@@ -55,21 +88,30 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
     moved = tmp_path / "farm" / "job"
     shutil.copytree(shot, moved)
     shutil.rmtree(shot)
-    shutil.rmtree(cache, ignore_errors=True)          # nothing of the cache may be needed
+    shutil.rmtree(cache, ignore_errors=True)  # nothing of the cache may be needed
     elsewhere = tmp_path / "worker"
     elsewhere.mkdir()
-    script = (f"import bpy; bpy.ops.wm.open_mainfile(filepath={str(moved / 'scene.blend')!r});"
-              "vol = [o for o in bpy.data.objects if o.type == 'VOLUME'][0];"
-              "assert vol.data.filepath.startswith('//'), vol.data.filepath;"
-              f"bpy.context.scene.render.filepath = {str(elsewhere / 'farm.png')!r};"
-              "bpy.ops.render.render(write_still=True)")
-    done = subprocess.run([sys.executable, "-c", script], cwd=elsewhere, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, "FIBERCLOTH_CACHE": str(tmp_path / "empty")})
+    script = (
+        f"import bpy; bpy.ops.wm.open_mainfile(filepath={str(moved / 'scene.blend')!r});"
+        "vol = [o for o in bpy.data.objects if o.type == 'VOLUME'][0];"
+        "assert vol.data.filepath.startswith('//'), vol.data.filepath;"
+        f"bpy.context.scene.render.filepath = {str(elsewhere / 'farm.png')!r};"
+        "bpy.ops.render.render(write_still=True)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=elsewhere,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "FIBERCLOTH_CACHE": str(tmp_path / "empty")},
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     import bpy
+
     reference = load_pixels(bpy, moved / "reference.png")[..., :3]
     farm = load_pixels(bpy, elsewhere / "farm.png")[..., :3]
-    assert reference.std() > 0.01                          # not a blank image
+    assert reference.std() > 0.01  # not a blank image
     difference = np.abs(reference - farm)
     assert difference.mean() < 0.01 and np.percentile(difference, 99) < 0.1, difference.mean()
 
@@ -82,6 +124,7 @@ def test_every_bundled_preset_builds_and_renders(blender, tmp_path, monkeypatch)
 
     from fibercloth_addon.blender import api
     from fibercloth_addon.core.presets import load_preset, preset_files
+
     bpy = blender
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     for name, path in preset_files().items():
@@ -89,10 +132,17 @@ def test_every_bundled_preset_builds_and_renders(blender, tmp_path, monkeypatch)
         preset = load_preset(path)
         yarn = replace(preset.yarn, fibers_per_ply=6)
         weave = api.swatch_weave(preset.fiber_type, yarn, 2, 2, preset.weave)
-        objects = api.build_swatch(preset.fiber_type, preset.dye, preset.depth_of_shade, yarn, weave,
-                                   closure=preset.closure, quality=preset.quality,
-                                   cross_section=preset.cross_section)
+        objects = api.build_swatch(
+            preset.fiber_type,
+            preset.dye,
+            preset.depth_of_shade,
+            yarn,
+            weave,
+            closure=preset.closure,
+            quality=preset.quality,
+            cross_section=preset.cross_section,
+        )
         api.setup_render(objects, resolution=24, samples=2)
-        pixels = api.render_pixels()[..., :3]
+        pixels = render_linear()[..., :3]
         background = pixels[0, 0]
         assert np.abs(pixels - background).max() > 0.05, name

@@ -11,14 +11,18 @@ from fibercloth_addon.blender.shading import fitted_material
 from fibercloth_addon.core.chiang import ChiangParams, far_field
 from fibercloth_addon.core.yarn import FiberBundle
 
+from render_helpers import render_linear
+
 PARAMS = ChiangParams(0.35, 0.5, 0.0, 1.55, (0.2, 0.6, 1.5))
-TILTED = ChiangParams(0.2, 0.4, 0.06, 1.55, (0.1, 0.3, 0.9))      # wool-like cuticle tilt
-COATED = ChiangParams(0.4, 0.4, 0.0, 1.55, (0.2, 0.6, 1.5), coat=0.6)   # a sharper R lobe
+TILTED = ChiangParams(0.2, 0.4, 0.06, 1.55, (0.1, 0.3, 0.9))  # wool-like cuticle tilt
+COATED = ChiangParams(0.4, 0.4, 0.0, 1.55, (0.2, 0.6, 1.5), coat=0.6)  # a sharper R lobe
 
 
 def direction(theta, phi):
     """World direction for fiber-frame angles: the fiber lies along world x."""
-    return np.array([math.sin(theta), math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi)])
+    return np.array(
+        [math.sin(theta), math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi)]
+    )
 
 
 def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samples=64, osl=False):
@@ -30,9 +34,15 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     pts = np.stack([np.linspace(-3, 3, 16), np.zeros(16), np.zeros(16)], 1)[None].astype(np.float32)
-    bundle = FiberBundle(pts, np.full(1, 0.1, np.float32), np.zeros(1, np.int32),
-                         np.full(1, 0.5, np.float32), np.zeros(1, np.int32))
+    bundle = FiberBundle(
+        pts,
+        np.full(1, 0.1, np.float32),
+        np.zeros(1, np.int32),
+        np.full(1, 0.5, np.float32),
+        np.zeros(1, np.int32),
+    )
     from fibercloth_addon.blender.curves import curves_from_fibers
+
     fiber = curves_from_fibers([bundle], "gonio")
     sun_data = bpy.data.lights.new("sun", "SUN")
     sun_data.energy, sun_data.angle = 1.0, math.radians(0.5)
@@ -66,32 +76,50 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
     out = nodes.new("ShaderNodeOutputMaterial")
     unit.node_tree.links.new(emission.outputs[0], out.inputs["Surface"])
     fiber.data.materials.append(unit)
-    coverage = api.render_pixels()[..., 0]
+    coverage = render_linear()[..., 0]
     fiber.data.materials[0] = make_material()
-    lit = api.render_pixels()[..., :3]
+    lit = render_linear()[..., :3]
     return lit.sum(axis=(0, 1)) / coverage.sum(), lit, coverage
 
 
 @pytest.mark.parametrize("shading", ["svm", "osl"])
-@pytest.mark.parametrize("params, theta_i, theta_o, phi_o", [
-    (PARAMS, 0.3, -0.3, 0.4), (PARAMS, 0.5, -0.2, 2.5), (PARAMS, 0.0, 0.1, math.pi),
-    (TILTED, 0.4, -0.52, 0.3), (TILTED, 0.4, -0.28, 0.3), (COATED, 0.3, -0.3, 0.2)])
-def test_cycles_chiang_matches_the_numpy_evaluator(blender, shading, params, theta_i, theta_o, phi_o):
+@pytest.mark.parametrize(
+    "params, theta_i, theta_o, phi_o",
+    [
+        (PARAMS, 0.3, -0.3, 0.4),
+        (PARAMS, 0.5, -0.2, 2.5),
+        (PARAMS, 0.0, 0.1, math.pi),
+        (TILTED, 0.4, -0.52, 0.3),
+        (TILTED, 0.4, -0.28, 0.3),
+        (COATED, 0.3, -0.3, 0.2),
+    ],
+)
+def test_cycles_chiang_matches_the_numpy_evaluator(
+    blender, shading, params, theta_i, theta_o, phi_o
+):
     """Mean radiance over the fiber = E cos(theta_i) S(theta_i -> theta_o, phi_o) for a
     sun of irradiance E = 1. Tolerance: 5 standard errors of the render (from the
     spread of per-column means) plus 3 % (the sun's 0.5-degree disc and the
     evaluator's 24-point offset quadrature)."""
     bpy = blender
     measured, lit, coverage = gonio_scene(
-        bpy, theta_i, theta_o, phi_o,
-        lambda: fitted_material("gonio", params, random_roughness=0.0, ply_shade=0.0, shading=shading),
-        osl=shading == "osl")
+        bpy,
+        theta_i,
+        theta_o,
+        phi_o,
+        lambda: fitted_material(
+            "gonio", params, random_roughness=0.0, ply_shade=0.0, shading=shading
+        ),
+        osl=shading == "osl",
+    )
     expected = math.cos(theta_i) * far_field(params, theta_i, theta_o, phi_o)
     columns = lit.sum(axis=0) / np.maximum(coverage.sum(axis=0)[:, None], 1e-9)
     valid = coverage.sum(axis=0) > 0.5 * coverage.sum(axis=0).max()
     se = columns[valid].std(axis=0) / math.sqrt(valid.sum())
-    print(f"gonio {shading} {theta_i} {theta_o} {phi_o:.2f} tilt {params.tilt_rad}: "
-          f"Cycles {measured} numpy {expected}")
+    print(
+        f"gonio {shading} {theta_i} {theta_o} {phi_o:.2f} tilt {params.tilt_rad}: "
+        f"Cycles {measured} numpy {expected}"
+    )
     assert np.all(np.abs(measured - expected) <= 5 * se + 0.03 * expected), (measured, expected, se)
 
 
@@ -101,9 +129,12 @@ def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
     fit cached: a second build hits both); deeper shades absorb more blue."""
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.core.bcsdf import Quality
+
     quality = Quality(8, 16, 1, 4000)
-    materials = [api.fiber_material("polyester", "disperse_orange_3", dos, "fitted", quality)
-                 for dos in (0.001, 0.04)]
+    materials = [
+        api.fiber_material("polyester", "disperse_orange_3", dos, "fitted", quality)
+        for dos in (0.001, 0.04)
+    ]
     for material in materials:
         hair = material.node_tree.nodes["Principled Hair BSDF"]
         assert hair.model == "CHIANG"

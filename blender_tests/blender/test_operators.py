@@ -22,25 +22,23 @@ def regular_fiber_count(obj):
     return int(np.sum(curve_attribute(obj, "fiber_flyaway") < 2))
 
 
-
-
 def test_generate_yarn_default_path(blender):
     bpy = blender
     s = bpy.context.scene.fibercloth
-    s.closure = "physical"          # no bake: the fitted path has its own test
+    s.closure = "physical"  # no bake: the fitted path has its own test
     s.fiber_type, s.plies, s.fibers_per_ply = "wool", 2, 7
     assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
     (obj,) = curves_objects(bpy)
     curves = obj.data
     assert regular_fiber_count(obj) == 14
-    assert np.sum(curve_attribute(obj, "fiber_flyaway") == 2) > 0     # wool is hairy
+    assert np.sum(curve_attribute(obj, "fiber_flyaway") == 2) > 0  # wool is hairy
     radii = np.empty(len(curves.points), dtype=np.float32)
     curves.attributes["radius"].data.foreach_get("value", radii)
     np.testing.assert_allclose(radii, FIBERS["wool"].radius_m, rtol=1e-6)
     ply = curve_attribute(obj, "fiber_ply")[curve_attribute(obj, "fiber_flyaway") < 2]
     assert np.bincount(ply).tolist() == [7, 7]
     material = curves.materials[0]
-    assert material.name == "FC wool disperse_orange_3 1.00%"
+    assert material.name.startswith("FC wool disperse_orange_3 1.00% physical ")
     hair = material.node_tree.nodes["Principled Hair BSDF"]
     assert hair.model == "HUANG" and hair.parametrization == "ABSORPTION"
     assert hair.inputs["IOR"].default_value == pytest.approx(FIBERS["wool"].ior_mean, rel=1e-6)
@@ -51,7 +49,7 @@ def test_generate_yarn_follows_selected_curve(blender):
     bpy.ops.curve.primitive_bezier_circle_add(radius=0.01, location=(0.1, 0.0, 0.0))
     circle = bpy.context.active_object
     s = bpy.context.scene.fibercloth
-    s.closure = "physical"          # no bake: the fitted path has its own test
+    s.closure = "physical"  # no bake: the fitted path has its own test
     s.plies, s.fibers_per_ply, s.dye = 3, 5, "NONE"
     assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
     (obj,) = curves_objects(bpy)
@@ -62,14 +60,14 @@ def test_generate_yarn_follows_selected_curve(blender):
     pos = pos.reshape(-1, 3)
     radial = np.hypot(pos[:, 0] - 0.1, pos[:, 1])
     yarn_r = YarnSpec(plies=3, fibers_per_ply=5).yarn_radius_m(FIBERS["silk"].radius_m)
-    assert np.all(np.abs(radial - 0.01) < yarn_r + 1e-4)   # Bezier circle deviates ~0.03 %
-    assert obj.data.materials[0].name == "FC silk undyed"
+    assert np.all(np.abs(radial - 0.01) < yarn_r + 1e-4)  # Bezier circle deviates ~0.03 %
+    assert obj.data.materials[0].name.startswith("FC silk undyed physical ")
 
 
 def test_generate_swatch_and_undo_safe_repeat(blender):
     bpy = blender
     s = bpy.context.scene.fibercloth
-    s.closure = "physical"          # no bake: the fitted path has its own test
+    s.closure = "physical"  # no bake: the fitted path has its own test
     s.plies, s.fibers_per_ply, s.warps, s.wefts = 2, 4, 3, 2
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
@@ -90,7 +88,9 @@ def test_swatch_failing_halfway_leaves_nothing(blender, monkeypatch):
     material is left behind."""
     bpy = blender
     from fibercloth_addon.blender import api
-    real = api.yarn_set_bundles
+    from fibercloth_addon.core import swatch
+
+    real = swatch.yarn_set_bundles
     calls = []
 
     def fail_second(*args, **kwargs):
@@ -99,7 +99,7 @@ def test_swatch_failing_halfway_leaves_nothing(blender, monkeypatch):
             raise ValueError("weft failed")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(api, "yarn_set_bundles", fail_second)
+    monkeypatch.setattr(swatch, "yarn_set_bundles", fail_second)
     with pytest.raises(ValueError, match="weft failed"):
         api.build_swatch("silk", yarn=YarnSpec(plies=1, fibers_per_ply=3))
     assert curves_objects(bpy) == [] and len(bpy.data.hair_curves) == 0
@@ -113,7 +113,9 @@ def test_invalid_input_cancels_and_leaves_nothing(blender):
     for point in curve.data.splines[0].bezier_points:
         point.co = point.handle_left = point.handle_right = (0.0, 0.0, 0.0)
     # An ERROR report cancels the operator; bpy.ops surfaces it as RuntimeError.
-    with pytest.raises(RuntimeError, match=r"Generate Yarn: paths\[0\] has zero length"):
+    with pytest.raises(
+        RuntimeError, match=rf"Generate Yarn: {curve.name} spline 0 has zero length"
+    ):
         bpy.ops.fibercloth.generate_yarn()
     assert curves_objects(bpy) == [] and len(bpy.data.hair_curves) == 0
 
@@ -147,16 +149,29 @@ def test_panel_draws_every_property_it_names(blender):
     import types
 
     from fibercloth_addon.blender.library import FIBERCLOTH_MT_presets
+
     menus = []
     s = bpy.context.scene.fibercloth
     for dye, fiber, closure, representation in itertools.product(
-            ("NONE", "disperse_red_1"), FIBERS, ("fitted", "physical"), ("curves", "volume", "auto")):
+        ("NONE", "disperse_red_1"), FIBERS, ("fitted", "physical"), ("curves", "volume", "auto")
+    ):
         s.dye, s.fiber_type, s.closure, s.representation = dye, fiber, closure, representation
         VIEW3D_PT_fibercloth.draw(Host(), bpy.context)
     VIEW3D_PT_fibercloth.draw_header_preset(Host(), bpy.context)
     FIBERCLOTH_MT_presets.draw(Host(), bpy.context)
-    assert {"fiber_type", "cross_section", "dye", "depth_of_shade", "dye_preview", "plies", "warps",
-            "representation", "volume_law", "closure", "quality"} <= set(drawn)
+    assert {
+        "fiber_type",
+        "cross_section",
+        "dye",
+        "depth_of_shade",
+        "dye_preview",
+        "plies",
+        "warps",
+        "representation",
+        "volume_law",
+        "closure",
+        "quality",
+    } <= set(drawn)
     assert menus == ["FIBERCLOTH_MT_presets"] and "fibercloth.preset_apply" in operators
     for idname in menus:
         assert getattr(bpy.types, idname) is not None
@@ -189,26 +204,29 @@ def test_reload_and_reregister_cleanly():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
-    done = subprocess.run([sys.executable, "-c", RELOAD_SCRIPT], cwd=root,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", RELOAD_SCRIPT], cwd=root, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip().splitlines()[-1] == "9"
 
 
-def test_generate_swatch_volume_operator(blender, tmp_path, monkeypatch):
-    """The volume operator writes a VDB (content-hashed cache) and a Volume object
-    with the gamma material; a second run hits the cache."""
+def test_generate_swatch_as_volume(blender, tmp_path, monkeypatch):
+    """Generate Woven Swatch with the volume representation writes a VDB
+    (content-hashed cache) and a Volume object with the gamma material; a second run
+    hits the cache."""
     bpy = blender
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     s = bpy.context.scene.fibercloth
     s.plies, s.fibers_per_ply, s.warps, s.wefts = 2, 6, 2, 2
-    assert bpy.ops.fibercloth.generate_swatch_volume() == {"FINISHED"}
+    s.representation = "volume"
+    assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     (obj,) = [o for o in bpy.data.objects if o.type == "VOLUME"]
     assert obj["fibercloth_cache"] == "miss"
     assert {g.name for g in obj.data.grids} >= {"sigma_mean", "sigma_var"}
     assert obj.data.materials[0]["fibercloth_volume"]["law"] == "gamma"
     assert len(list((tmp_path / "volumes").glob("*.vdb"))) == 1
-    assert bpy.ops.fibercloth.generate_swatch_volume() == {"FINISHED"}
+    assert bpy.ops.fibercloth.generate_swatch() == {"FINISHED"}
     assert [o["fibercloth_cache"] for o in bpy.data.objects if o.type == "VOLUME"][-1] == "hit"
 
 
@@ -220,6 +238,7 @@ def test_presets_apply_save_import_export(blender, tmp_path, monkeypatch):
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path / "cache"))
     from fibercloth_addon.blender.library import available_presets
     from fibercloth_addon.core.presets import load_preset
+
     s = bpy.context.scene.fibercloth
     for name, path in available_presets().items():
         assert bpy.ops.fibercloth.preset_apply(name=name) == {"FINISHED"}
@@ -246,6 +265,7 @@ def test_automatic_representation_follows_camera_distance(blender):
     """A fiber under half a pixel from the camera gets the volume."""
     bpy = blender
     from fibercloth_addon.blender import api
+
     cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
     bpy.context.scene.collection.objects.link(cam)
     bpy.context.scene.camera = cam
@@ -266,7 +286,9 @@ def test_bake_operator_bakes_then_hits_the_cache(blender, tmp_path, monkeypatch,
     assert bpy.ops.fibercloth.bake() == {"FINISHED"}
     out = capsys.readouterr().out
     assert "Bake miss" in out and "Bake hit" in out and "fit error" in out
-    assert "FC polyester disperse_red_1 1.00% fitted" in bpy.data.materials
+    assert any(
+        m.name.startswith("FC polyester disperse_red_1 1.00% fitted ") for m in bpy.data.materials
+    )
 
 
 def test_bake_scene_bakes_only_what_materials_use(blender, tmp_path, monkeypatch):
@@ -275,16 +297,24 @@ def test_bake_scene_bakes_only_what_materials_use(blender, tmp_path, monkeypatch
     bpy = blender
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.blender import api
+
     path = [api.default_path(1e-3)]
     yarn = YarnSpec(plies=1, fibers_per_ply=3)
-    first = api.generate_yarn(path, "polyester", "disperse_red_1", 0.01, yarn, "a", closure="fitted")
+    first = api.generate_yarn(
+        path, "polyester", "disperse_red_1", 0.01, yarn, "a", closure="fitted"
+    )
     api.generate_yarn(path, "polyester", "disperse_red_1", 0.01, yarn, "b", closure="fitted")
     api.generate_yarn(path, "silk", None, 0.0, yarn, "c", closure="physical")
-    tables = lambda: sorted(p.name for p in tmp_path.glob("bcsdf-*.npz"))
+
+    def tables():
+        return sorted(p.name for p in tmp_path.glob("bcsdf-*.npz"))
+
     assert len(tables()) == 1
     for table in tmp_path.glob("*"):
         table.unlink()
     assert bpy.ops.fibercloth.bake_scene() == {"FINISHED"}
     assert len(tables()) == 1
     records = api.bake_scene()
-    assert [r["bake"] for r in records] == ["hit"] and first.data.materials[0].name == records[0]["material"]
+    assert [r["bake"] for r in records] == ["hit"] and first.data.materials[0].name == records[0][
+        "material"
+    ]

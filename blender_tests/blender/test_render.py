@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from render_helpers import render_pixels
 from fibercloth_addon.blender import api
 from fibercloth_addon.core.yarn import YarnSpec
+
+from render_helpers import render_pixels
 
 YARN = YarnSpec(plies=2, fibers_per_ply=12)
 
@@ -27,6 +28,9 @@ def test_render_is_neither_black_nor_uniform_and_dye_absorbs_blue(blender, tmp_p
     background = undyed[0, 0, :3]
     mask = np.linalg.norm(undyed[..., :3] - background, axis=-1) > 0.1
     assert mask.mean() > 0.05
-    blue_over_red = lambda img: img[..., 2][mask].mean() / img[..., 0][mask].mean()
+
+    def blue_over_red(img):
+        return img[..., 2][mask].mean() / img[..., 0][mask].mean()
+
     # Disperse Orange 3 absorbs at 443 nm: the dyed fibers lose blue relative to red.
     assert blue_over_red(dyed) < 0.8 * blue_over_red(undyed)

@@ -7,9 +7,12 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.blender import api, volume
+from fibercloth_addon.core import transmittance
 from fibercloth_addon.core.transmittance import effective_extinction
 from fibercloth_addon.core.voxelize import VoxelGrid
 from fibercloth_addon.core.yarn import default_yarn
+
+from render_helpers import black_material, render_linear, setup_backlit
 
 N, H = 12, 2e-6
 
@@ -18,12 +21,25 @@ def uniform_slab(mean, var, m_zz):
     """A cube of N^3 voxels (one empty voxel around) of uniform statistics and an
     orientation tensor with M_zz = m_zz (fibers partly along the view axis z)."""
     inner = np.arange(1, N - 1)
-    ijk = np.stack(np.meshgrid(inner, inner, inner, indexing="ij"), -1).reshape(-1, 3).astype(np.int32)
+    ijk = (
+        np.stack(np.meshgrid(inner, inner, inner, indexing="ij"), -1)
+        .reshape(-1, 3)
+        .astype(np.int32)
+    )
     n = len(ijk)
     orient = np.zeros((n, 6), np.float32)
     orient[:, 0], orient[:, 2] = 1.0 - m_zz, m_zz
-    return VoxelGrid(np.zeros(3), H, (N, N, N), 2, ijk, np.full(n, mean, np.float32),
-                     np.full(n, var, np.float32), np.zeros(n, np.float32), orient)
+    return VoxelGrid(
+        np.zeros(3),
+        H,
+        (N, N, N),
+        2,
+        ijk,
+        np.full(n, mean, np.float32),
+        np.full(n, var, np.float32),
+        np.zeros(n, np.float32),
+        orient,
+    )
 
 
 def test_vdb_holds_only_the_grids_read_with_units_and_placement(blender, tmp_path):
@@ -33,12 +49,13 @@ def test_vdb_holds_only_the_grids_read_with_units_and_placement(blender, tmp_pat
     obj = volume.volume_object(path, "Slab")
     assert [g.name for g in obj.data.grids] == ["sigma_mean"]
     import openvdb
+
     (meta,) = openvdb.readAllGridMetadata(str(path))
     assert meta.metadata["units"] == "1/m" and meta.metadata["voxel_size_m"] == pytest.approx(H)
     assert meta.gridClass == openvdb.GridClass.FOG_VOLUME
     bpy.context.view_layer.update()
     low, _ = api.objects_bounds([obj])
-    np.testing.assert_allclose(low, grid.origin_m, atol=1e-3 * H)      # voxel (0,0,0) min corner
+    np.testing.assert_allclose(low, grid.origin_m, atol=1e-3 * H)  # voxel (0,0,0) min corner
     assert obj.data.render.space == "WORLD"
     names = volume.grids_read("gamma", True)
     assert names[:2] == ("sigma_mean", "sigma_var") and len(names) == 8
@@ -58,14 +75,16 @@ def test_uniform_slab_renders_the_gamma_law(blender, tmp_path, shading):
     path = volume.write_vdb(grid, tmp_path / "slab.vdb", volume.grids_read("gamma", True))
     obj = volume.volume_object(path, "Slab")
     bpy.context.view_layer.update()
-    api.setup_backlit([obj], resolution=16, samples=8, crop=0.3)
+    setup_backlit([obj], resolution=16, samples=8, crop=0.3)
     bpy.context.scene.cycles.shading_system = shading == "osl"
     material = volume.volume_material("slab", H, "gamma", True, (0.0, 0.0, 0.0), 0.0, shading)
     obj.data.materials.append(material)
     if shading == "osl":
-        assert any(n.bl_idname == "ShaderNodeScript" and n.script.name == volume.SHADER_TEXT
-                   for n in material.node_tree.nodes)
-    pixels = api.render_pixels()[..., 0]
+        assert any(
+            n.bl_idname == "ShaderNodeScript" and n.script.name == volume.SHADER_TEXT
+            for n in material.node_tree.nodes
+        )
+    pixels = render_linear()[..., 0]
     s = math.sqrt(0.5)
     expected = math.exp(-float(effective_extinction(1e5 * s, 1e11 * s * s, H)) * (N - 2) * H)
     beer = math.exp(-1e5 * s * (N - 2) * H)
@@ -86,22 +105,94 @@ def test_backlit_swatch_gamma_volume_halves_beer_lamberts_error(tmp_path):
     curves = api.build_swatch("silk", None, 0.0, yarn, weave)
     for obj in curves:
         obj.data.materials.clear()
-        obj.data.materials.append(api.black_material())
-    api.setup_backlit(curves, resolution=48, samples=32)
-    reference = api.render_pixels()[..., 0].mean()
+        obj.data.materials.append(black_material())
+    setup_backlit(curves, resolution=48, samples=32)
+    reference = render_linear()[..., 0].mean()
     for obj in curves:
         obj.hide_render = True
     means = {}
     for law in ("beer_lambert", "gamma"):
-        vol = api.build_swatch_volume("silk", None, 0.0, yarn, weave, law=law, albedo=(0, 0, 0),
-                                      anisotropy=0.0, directory=str(tmp_path), name=f"V_{law}")
+        vol = api.build_swatch_volume(
+            "silk",
+            None,
+            0.0,
+            yarn,
+            weave,
+            law=law,
+            albedo=(0, 0, 0),
+            anisotropy=0.0,
+            directory=str(tmp_path),
+            name=f"V_{law}",
+        )
         assert vol["fibercloth_cache"] == "miss"
-        means[law] = api.render_pixels()[..., 0].mean()
+        means[law] = render_linear()[..., 0].mean()
         vol.hide_render = True
     error = {law: abs(m - reference) for law, m in means.items()}
     assert 0.05 < reference < 0.95
     print(f"backlit swatch: reference {reference:.4f}, volumes {means}")
     assert error["gamma"] <= 0.5 * error["beer_lambert"], (reference, means)
-    again = api.build_swatch_volume("silk", None, 0.0, yarn, weave, law="gamma", albedo=(0, 0, 0),
-                                    anisotropy=0.0, directory=str(tmp_path), name="V_gamma")
+    again = api.build_swatch_volume(
+        "silk",
+        None,
+        0.0,
+        yarn,
+        weave,
+        law="gamma",
+        albedo=(0, 0, 0),
+        anisotropy=0.0,
+        directory=str(tmp_path),
+        name="V_gamma",
+    )
     assert again["fibercloth_cache"] == "hit"
+
+
+def test_gamma_series_cutoff_agrees_in_python_nodes_and_osl(blender, tmp_path):
+    """Python, the node group and the OSL shader share one series cut-off for
+    log1p(x)/x. A uniform slab (mean 1e5 /m, no orientation, 10 voxels of 2 um) with
+    x = v h / m just below and just above SERIES_CUTOFF: the node group's transmittance
+    equals exp(-sigma_eff L_eff) from ``effective_extinction`` to 2e-4 relative (float32
+    rounding at the cut-off is ~1e-4; L_eff is measured by a Beer-Lambert render of the
+    same slab, which absorbs the interpolated faces). The OSL shader is continuous
+    across the cut-off to 3e-4 (a wrong series or cut-off would jump by tau x / 2 =
+    1e-3) and within 1.5 % of the nodes: Cycles reads OSL volume attributes
+    stochastically, which biases the nonlinear law at the slab's faces (README).
+    Renders share the seed, so most of their noise is common."""
+    bpy = blender
+    mean = 1e5
+    cutoff = transmittance.SERIES_CUTOFF
+    xs = {"beer": 0.0, "below": 0.999 * cutoff, "above": 1.001 * cutoff}
+    found = {}
+    for shading in ("svm", "osl"):
+        bpy.context.scene.cycles.shading_system = shading == "osl"
+        for label, x in xs.items():
+            path = volume.write_vdb(
+                uniform_slab(mean, x * mean / H, 0.0),
+                tmp_path / f"{shading}-{label}.vdb",
+                volume.grids_read("gamma", False),
+            )
+            obj = volume.volume_object(path, f"Slab {shading} {label}")
+            law = "beer_lambert" if label == "beer" else "gamma"
+            obj.data.materials.append(
+                volume.volume_material(
+                    f"slab {shading} {label}", H, law, False, (0.0, 0.0, 0.0), 0.0, shading
+                )
+            )
+            bpy.context.view_layer.update()
+            setup_backlit([obj], resolution=16, samples=16, crop=0.3)
+            found[shading, label] = float(np.mean(render_linear()[..., 0], dtype=np.float64))
+            bpy.data.objects.remove(obj)
+    length = -math.log(found["svm", "beer"]) / mean
+    for label in ("below", "above"):
+        expected = math.exp(-float(effective_extinction(mean, xs[label] * mean / H, H)) * length)
+        assert found["svm", label] == pytest.approx(expected, rel=2e-4), (label, found)
+        assert found["osl", label] == pytest.approx(found["svm", label], rel=0.015), (label, found)
+    python_ratio = (
+        float(
+            effective_extinction(mean, xs["above"] * mean / H, H)
+            - effective_extinction(mean, xs["below"] * mean / H, H)
+        )
+        * length
+    )
+    assert found["osl", "below"] / found["osl", "above"] == pytest.approx(
+        math.exp(python_ratio), abs=3e-4
+    ), found

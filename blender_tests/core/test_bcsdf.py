@@ -16,8 +16,9 @@ ROUGH = Optics(1.55, 1.55, math.tan(math.radians(25.0)), (0.5, 1.0, 2.0))
 
 @pytest.fixture(scope="module")
 def round_table():
-    return trace_table(cross_sections()["polyester_round"], ROUGH,
-                       Quality(16, 32, 1, 100_000), seed=3, workers=1)
+    return trace_table(
+        cross_sections()["polyester_round"], ROUGH, Quality(16, 32, 1, 100_000), seed=3, workers=1
+    )
 
 
 def test_reciprocity_within_noise(round_table):
@@ -30,20 +31,25 @@ def test_reciprocity_within_noise(round_table):
         for b in range(a + 1, len(t.theta_i)):
             s_ab = t.values[a, 0, half - 1 - b, :, 0]
             s_ba = t.values[b, 0, half - 1 - a, ::-1, 0]
-            sigma = np.hypot(t.stderr[a, 0, half - 1 - b, :, 0], t.stderr[b, 0, half - 1 - a, ::-1, 0])
+            sigma = np.hypot(
+                t.stderr[a, 0, half - 1 - b, :, 0], t.stderr[b, 0, half - 1 - a, ::-1, 0]
+            )
             ok = sigma > 0
             z.append((s_ab - s_ba)[ok] / sigma[ok])
     z = np.concatenate(z)
     assert np.max(np.abs(z)) < 5.0
-    assert 0.5 < np.mean(z ** 2) < 1.5          # chi^2 per bin ~ 1: differences are noise
+    assert 0.5 < np.mean(z**2) < 1.5  # chi^2 per bin ~ 1: differences are noise
 
 
 def test_energy_equals_albedo_times_projected_width(round_table):
     t = round_table
     theta_o, _ = t.exit_bin_centres()
-    energy = np.sum(t.values * np.cos(theta_o)[None, None, :, None, None], axis=(2, 3)) * t.bin_solid_angle()
+    energy = (
+        np.sum(t.values * np.cos(theta_o)[None, None, :, None, None], axis=(2, 3))
+        * t.bin_solid_angle()
+    )
     np.testing.assert_allclose(energy, t.albedo * t.width[..., None], rtol=1e-5)
-    np.testing.assert_allclose(t.width, 1.0, atol=2e-3)      # a disc of unit diameter
+    np.testing.assert_allclose(t.width, 1.0, atol=2e-3)  # a disc of unit diameter
     np.testing.assert_allclose(t.orders.sum(axis=0), t.values, rtol=1e-5, atol=1e-7)
 
 
@@ -60,17 +66,22 @@ def test_error_falls_as_one_over_sqrt_n():
 
 
 def test_eval_folds_symmetry_and_hits_stored_nodes():
-    t = trace_table(cross_sections()["polyester_trilobal"], Optics(1.73, 1.54, 0.1),
-                    Quality(8, 16, 7, 3000), seed=1, workers=1)
-    assert t.psi.max() == pytest.approx(math.pi / 3)           # 3-fold + mirror: [0, 60 deg]
+    t = trace_table(
+        cross_sections()["polyester_trilobal"],
+        Optics(1.73, 1.54, 0.1),
+        Quality(8, 16, 7, 3000),
+        seed=1,
+        workers=1,
+    )
+    assert t.psi.max() == pytest.approx(math.pi / 3)  # 3-fold + mirror: [0, 60 deg]
     theta_o, phi_o = t.exit_bin_centres()
     to, po = np.meshgrid(theta_o, phi_o, indexing="ij")
     np.testing.assert_allclose(t.eval(t.theta_i[1], t.psi[2], to, po), t.values[1, 2], rtol=1e-6)
     psi = 0.3
     base = t.eval(0.5, psi, to, po)
     np.testing.assert_allclose(t.eval(0.5, psi + 2 * math.pi / 3, to, po), base, rtol=1e-6)
-    np.testing.assert_allclose(t.eval(0.5, -psi, to, -po), base, rtol=1e-6)       # mirror
-    np.testing.assert_allclose(t.eval(-0.5, psi, -to, po), base, rtol=1e-6)       # z flip
+    np.testing.assert_allclose(t.eval(0.5, -psi, to, -po), base, rtol=1e-6)  # mirror
+    np.testing.assert_allclose(t.eval(-0.5, psi, -to, po), base, rtol=1e-6)  # z flip
     assert np.all(np.isfinite(t.eval(math.radians(89.99), 7.0, 1.5, -3.1)))
 
 
@@ -84,9 +95,15 @@ def test_bake_caches_by_content_hash(tmp_path):
     assert other.meta["cache"] == "miss" and other.meta["key"] != first.meta["key"]
     assert len(list(tmp_path.glob("bcsdf-*.npz"))) == 2
     # Two processes give the very same table (per-incidence seeds).
-    two = trace_table(cross_sections()["silk_triangular"], bcsdf.optics_for(
-        bcsdf.get_fiber("silk"), "disperse_orange_3", 0.01, cross_sections()["silk_triangular"]),
-        q, seed=0, workers=2)
+    two = trace_table(
+        cross_sections()["silk_triangular"],
+        bcsdf.optics_for(
+            bcsdf.get_fiber("silk"), "disperse_orange_3", 0.01, cross_sections()["silk_triangular"]
+        ),
+        q,
+        seed=0,
+        workers=2,
+    )
     np.testing.assert_array_equal(two.values, first.values)
 
 
@@ -96,7 +113,13 @@ def test_interrupted_bake_leaves_no_cache_entry(tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        bake("cotton", quality=Quality(8, 16, 3, 1000), cache_dir=tmp_path, workers=1, progress=interrupt)
+        bake(
+            "cotton",
+            quality=Quality(8, 16, 3, 1000),
+            cache_dir=tmp_path,
+            workers=1,
+            progress=interrupt,
+        )
     assert list(tmp_path.iterdir()) == []
 
 
@@ -124,10 +147,17 @@ def synthetic_table(exit_phi_bin: int) -> Table:
     n_t, n_p = 16, 32
     values = np.zeros((1, 1, n_t, n_p, 3))
     values[0, 0, n_t // 2, exit_phi_bin] = 1.0
-    return Table(theta_i=np.array([0.0]), psi=np.array([0.0]), values=values,
-                 orders=np.zeros((4,) + values.shape), stderr=np.zeros_like(values),
-                 albedo=np.full((1, 1, 3), 0.7), albedo_orders=np.zeros((4, 1, 1, 3)),
-                 width=np.ones((1, 1)), meta={})
+    return Table(
+        theta_i=np.array([0.0]),
+        psi=np.array([0.0]),
+        values=values,
+        orders=np.zeros((4,) + values.shape),
+        stderr=np.zeros_like(values),
+        albedo=np.full((1, 1, 3), 0.7),
+        albedo_orders=np.zeros((4, 1, 1, 3)),
+        width=np.ones((1, 1)),
+        meta={},
+    )
 
 
 def test_volume_scattering_mean_cosine_and_albedo():
@@ -135,17 +165,22 @@ def test_volume_scattering_mean_cosine_and_albedo():
     scattering, g = cos of the bin centre's offset; exit back toward the light gives the
     opposite. A smooth clear fiber's albedo is 1 (energy conservation)."""
     n_t, n_p = 16, 32
-    forward = synthetic_table(n_p - 1)            # bin centre at phi = pi - pi/32
+    forward = synthetic_table(n_p - 1)  # bin centre at phi = pi - pi/32
     albedo, g = bcsdf.volume_scattering(forward)
-    theta_c = math.asin(1.0 / n_t)                # centre of the first bin above 0
+    theta_c = math.asin(1.0 / n_t)  # centre of the first bin above 0
     assert g == pytest.approx(math.cos(theta_c) * math.cos(math.pi / n_p), rel=1e-9)
     assert albedo == pytest.approx((0.7, 0.7, 0.7))
     assert bcsdf.volume_scattering(synthetic_table(n_p // 2))[1] == pytest.approx(-g, rel=1e-9)
-    clear = trace_table(cross_sections()["polyester_round"], Optics(1.55, 1.55, 0.1, (0.0, 0.0, 0.0)),
-                        Quality(8, 16, 1, 20_000), seed=1, workers=1)
+    clear = trace_table(
+        cross_sections()["polyester_round"],
+        Optics(1.55, 1.55, 0.1, (0.0, 0.0, 0.0)),
+        Quality(8, 16, 1, 20_000),
+        seed=1,
+        workers=1,
+    )
     albedo, g = bcsdf.volume_scattering(clear)
     np.testing.assert_allclose(albedo, 1.0, atol=1e-6)
-    assert 0.0 < g < 1.0                          # fibers scatter mostly forward (TT)
+    assert 0.0 < g < 1.0  # fibers scatter mostly forward (TT)
 
 
 def test_cached_table_never_traces(tmp_path):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.chiang import ChiangParams, far_field, logistic_scale
+
 from references import smooth_circle_reference
 
 N_PHI = 72
@@ -30,7 +31,7 @@ def test_smooth_limit_matches_the_analytic_azimuthal_energy(theta_i):
     which moves caustic energy across bin edges), to 2 % of the lobe's total + 1e-4;
     TRT to 4 %: its caustic sits where the Bravais index puts it, which the closure
     evaluates at theta_o across its 4v-wide longitudinal lobe (std 0.08 rad here)."""
-    eta, mu = 1.55, 0.8                   # mu per unit diameter; the closure's sigma per radius
+    eta, mu = 1.55, 0.8  # mu per unit diameter; the closure's sigma per radius
     params = ChiangParams(0.04, 0.04, 0.0, eta, (0.5 * mu,) * 3)
     t, p, weight = sphere_grid(-theta_i)
     fine = smooth_circle_reference(theta_i, eta, mu, n_phi=N_PHI * 20, n_h=200_000)
@@ -45,7 +46,10 @@ def test_smooth_limit_matches_the_analytic_azimuthal_energy(theta_i):
         s = far_field(params, theta_i, t, p, n_h=128, orders=(order,))[..., 0]
         energy = np.bincount(bins.ravel(), (s * weight).ravel(), minlength=N_PHI)
         tolerance = (0.04 if order == 2 else 0.02) * expected[order].sum() + 1e-4
-        assert np.max(np.abs(energy - expected[order])) <= tolerance, (order, np.abs(energy - expected[order]).max())
+        assert np.max(np.abs(energy - expected[order])) <= tolerance, (
+            order,
+            np.abs(energy - expected[order]).max(),
+        )
 
 
 @pytest.mark.parametrize("theta_o", [0.0, 0.7, 1.2])
@@ -69,9 +73,15 @@ def test_azimuthally_symmetric_and_finite_everywhere():
     rng = np.random.default_rng(0)
     ti, to = rng.uniform(-1.4, 1.4, (2, 200))
     po = rng.uniform(-math.pi, math.pi, 200)
-    np.testing.assert_allclose(far_field(params, ti, to, po), far_field(params, ti, to, -po), rtol=1e-9)
-    extreme = far_field(ChiangParams(0.0, 0.0, 0.3, 1.01, (1e6, 0.0, 1e3)), np.array([0.0, 1.5]),
-                        np.array([-1.5, 0.0]), np.array([3.1, 0.0]))
+    np.testing.assert_allclose(
+        far_field(params, ti, to, po), far_field(params, ti, to, -po), rtol=1e-9
+    )
+    extreme = far_field(
+        ChiangParams(0.0, 0.0, 0.3, 1.01, (1e6, 0.0, 1e3)),
+        np.array([0.0, 1.5]),
+        np.array([-1.5, 0.0]),
+        np.array([3.1, 0.0]),
+    )
     assert np.all(np.isfinite(extreme)) and np.all(extreme >= 0)
     with pytest.raises(ValueError, match="radial_roughness"):
         ChiangParams(0.3, 1.5, 0.0, 1.55, (0, 0, 0))

@@ -6,16 +6,27 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.crosssection import (
-    DEFAULT_SECTION, _bspline_segments, _ellipse_segments, build_section, cross_sections,
-    get_cross_section)
-from fibercloth_addon.core.fibers import FIBERS
+    _bspline_segments,
+    _ellipse_segments,
+    build_section,
+    cross_sections,
+    get_cross_section,
+)
+from fibercloth_addon.core.fibers import FIBER_TYPES, FIBERS
 
 
 def test_library_covers_every_fiber_and_required_variants():
     lib = cross_sections()
-    assert {"polyester_round", "polyester_trilobal", "silk_triangular", "silk_flat",
-            "cotton_bean", "cotton_mercerized", "wool"} <= set(lib)
-    assert set(DEFAULT_SECTION) == set(FIBERS)
+    assert {
+        "polyester_round",
+        "polyester_trilobal",
+        "silk_triangular",
+        "silk_flat",
+        "cotton_bean",
+        "cotton_mercerized",
+        "wool",
+    } <= set(lib)
+    assert {t.cross_section for t in FIBER_TYPES.values()} <= set(lib)
     assert lib["cotton_bean"].hole.any() and lib["cotton_mercerized"].hole.any()
     assert lib["wool"].cuticle_tilt_deg > 0
 
@@ -24,17 +35,21 @@ def test_library_covers_every_fiber_and_required_variants():
 def test_profiles_validate_and_have_unit_equivalent_diameter(name):
     section = cross_sections()[name]
     section.validate()
-    outer_area = section.area() + sum(  # material area plus the lumen area
-        -0.5 * float(np.sum(lp[:-1, 0] * lp[1:, 1] - lp[1:, 0] * lp[:-1, 1]))
-        for lp in section.polyline(32)[1:])
+    outer_area = (
+        section.area()
+        + sum(  # material area plus the lumen area
+            -0.5 * float(np.sum(lp[:-1, 0] * lp[1:, 1] - lp[1:, 0] * lp[:-1, 1]))
+            for lp in section.polyline(32)[1:]
+        )
+    )
     assert outer_area == pytest.approx(math.pi / 4, rel=2e-4)
     ellipse = section.bounding_ellipse()
     assert 0 < ellipse["minor"] <= ellipse["major"] and 0 < ellipse["aspect_ratio"] <= 1
 
 
 def test_fiber_aspect_ratios_match_their_default_profiles():
-    for fiber, section in DEFAULT_SECTION.items():
-        measured = cross_sections()[section].bounding_ellipse()["aspect_ratio"]
+    for fiber, row in FIBER_TYPES.items():
+        measured = cross_sections()[row.cross_section].bounding_ellipse()["aspect_ratio"]
         assert FIBERS[fiber].aspect_ratio == pytest.approx(measured, abs=0.01), fiber
 
 
@@ -55,7 +70,9 @@ def test_boundaries_are_smooth_across_segment_joins(name):
     nxt = np.arange(sec.segment_count) + 1
     joined = np.linalg.norm(sec.p2 - sec.p0[np.minimum(nxt, sec.segment_count - 1)], axis=1) < 1e-12
     nxt = np.where(joined, nxt, 0)
-    _, n_start = sec.points_and_normals(np.zeros(sec.segment_count), np.minimum(nxt, sec.segment_count - 1))
+    _, n_start = sec.points_and_normals(
+        np.zeros(sec.segment_count), np.minimum(nxt, sec.segment_count - 1)
+    )
     closes = ~joined  # last segment of a loop joins its loop's first segment
     starts = np.r_[0, np.flatnonzero(~joined)[:-1] + 1]
     n_start[closes] = sec.points_and_normals(np.zeros(len(starts)), starts)[1]
@@ -69,8 +86,10 @@ def test_no_false_caustics_on_the_circle():
     h = np.linspace(-0.49, 0.49, 2001)
     # Hit point of a ray travelling along -x at height y = h on the exact profile.
     theta = np.arcsin(h / 0.5)
-    segments = np.minimum((np.mod(theta, 2 * np.pi) / (2 * np.pi) * sec.segment_count).astype(int),
-                          sec.segment_count - 1)
+    segments = np.minimum(
+        (np.mod(theta, 2 * np.pi) / (2 * np.pi) * sec.segment_count).astype(int),
+        sec.segment_count - 1,
+    )
     u = np.mod(theta, 2 * np.pi) / (2 * np.pi) * sec.segment_count - segments
     _, n = sec.points_and_normals(u, segments)
     d = np.array([-1.0, 0.0])

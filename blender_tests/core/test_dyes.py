@@ -13,11 +13,11 @@ from fibercloth_addon.core.dyes import DYES, absorption_coefficient
 def test_hand_computation_disperse_red_1_on_polyester_at_peak():
     """mu_a at 502 nm for 1 % Disperse Red 1 in polyester, computed in SI step by step."""
     eps_l_per_mol_cm = 3.0e4
-    eps_m2_per_mol = eps_l_per_mol_cm * 1e-3 / 1e-2      # L -> m^3, 1/cm -> 1/m: 3.0 m^2/mol
-    rho_g_per_m3 = 1.39 * 1e6                              # g/cm^3 -> g/m^3
-    conc_mol_per_m3 = rho_g_per_m3 * 0.01 / 314.3          # zeta = 1 %, w = 314.3 g/mol
-    mu_decadic = eps_m2_per_mol * conc_mol_per_m3          # 1/m, base 10
-    expected = math.log(10.0) * mu_decadic                 # natural: 1/m
+    eps_m2_per_mol = eps_l_per_mol_cm * 1e-3 / 1e-2  # L -> m^3, 1/cm -> 1/m: 3.0 m^2/mol
+    rho_g_per_m3 = 1.39 * 1e6  # g/cm^3 -> g/m^3
+    conc_mol_per_m3 = rho_g_per_m3 * 0.01 / 314.3  # zeta = 1 %, w = 314.3 g/mol
+    mu_decadic = eps_m2_per_mol * conc_mol_per_m3  # 1/m, base 10
+    expected = math.log(10.0) * mu_decadic  # natural: 1/m
     result = absorption_coefficient("disperse_red_1", 0.01, "polyester")
     peak = result.spectral[np.argmin(abs(result.wavelength_nm - 500.0))]
     eps_500 = DYES["disperse_red_1"].molar_extinction(np.array([500.0]))[0]
@@ -88,12 +88,17 @@ def test_registry_has_two_reactive_and_two_disperse_dyes_with_cited_data():
     classes = [d.dye_class for d in DYES.values()]
     assert classes.count("reactive") >= 2 and classes.count("disperse") >= 2
     masses = {n: d.molar_mass_g_mol for n, d in DYES.items()}
-    assert masses == {"reactive_black_5": 991.8, "reactive_blue_19": 626.5,
-                      "disperse_red_1": 314.3, "disperse_orange_3": 242.2}
+    assert masses == {
+        "reactive_black_5": 991.8,
+        "reactive_blue_19": 626.5,
+        "disperse_red_1": 314.3,
+        "disperse_orange_3": 242.2,
+    }
     for dye in DYES.values():
         assert dye.citation
         assert dye.molar_extinction(np.array([dye.bands[0].peak_nm]))[0] == pytest.approx(
-            dye.bands[0].peak_extinction)
+            dye.bands[0].peak_extinction
+        )
 
 
 def test_dye_substrates():

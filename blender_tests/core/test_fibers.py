@@ -36,7 +36,9 @@ def test_only_cotton_row_satisfies_arctan_ra_over_l():
     for name, row in MEASURED.items():
         lo = fibers.microfacet_angle_from_profile(row.roughness_ra_nm[0], row.profile_length_nm)
         hi = fibers.microfacet_angle_from_profile(row.roughness_ra_nm[1], row.profile_length_nm)
-        overlaps = lo <= row.microfacet_angle_deg[1] + 0.5 and hi >= row.microfacet_angle_deg[0] - 0.5
+        overlaps = (
+            lo <= row.microfacet_angle_deg[1] + 0.5 and hi >= row.microfacet_angle_deg[0] - 0.5
+        )
         assert overlaps == (name == "cotton"), name
 
 
@@ -52,21 +54,36 @@ def test_units():
     assert silk.birefringence == pytest.approx(0.053)
 
 
-@pytest.mark.parametrize("field,value", [
-    ("diameter_um", -1.0), ("diameter_um", 0.0), ("diameter_um", float("nan")),
-    ("diameter_um", 1e4), ("density_g_cm3", 1390.0), ("ior_parallel", 0.9),
-    ("microfacet_angle_deg", 60.0), ("profile_length_nm", 0.0), ("aspect_ratio", 1.5),
-    ("roughness_ra_nm", float("inf")), ("density_g_cm3", "1.3"), ("diameter_um", True),
-])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("diameter_um", -1.0),
+        ("diameter_um", 0.0),
+        ("diameter_um", float("nan")),
+        ("diameter_um", 1e4),
+        ("density_g_cm3", 1390.0),
+        ("ior_parallel", 0.9),
+        ("microfacet_angle_deg", 60.0),
+        ("profile_length_nm", 0.0),
+        ("aspect_ratio", 1.5),
+        ("roughness_ra_nm", float("inf")),
+        ("density_g_cm3", "1.3"),
+        ("diameter_um", True),
+    ],
+)
 def test_fiberspec_rejects_out_of_range(field, value):
     with pytest.raises(ValueError) as info:
         FIBERS["silk"].replace(**{field: value})
     message = str(info.value)
-    assert field in message and repr(value) in message or field in message and "real number" in message
+    assert (
+        field in message and repr(value) in message or field in message and "real number" in message
+    )
 
 
 def test_error_names_field_value_and_range():
-    with pytest.raises(ValueError, match=r"diameter_um = -1\.0 is outside the allowed range \[0\.5, 200\]"):
+    with pytest.raises(
+        ValueError, match=r"diameter_um = -1\.0 is outside the allowed range \[0\.5, 200\]"
+    ):
         FIBERS["silk"].replace(diameter_um=-1.0)
 
 
@@ -77,6 +94,13 @@ def test_get_fiber_by_name_record_and_unknown():
     with pytest.raises(ValueError, match="unknown fiber 'nylon'; known: cotton"):
         get_fiber("nylon")
     with pytest.raises(ValueError):
-        FiberSpec(name="", diameter_um=10, density_g_cm3=1, ior_parallel=1.5,
-                  ior_perpendicular=1.5, roughness_ra_nm=1, profile_length_nm=1,
-                  microfacet_angle_deg=1)
+        FiberSpec(
+            name="",
+            diameter_um=10,
+            density_g_cm3=1,
+            ior_parallel=1.5,
+            ior_perpendicular=1.5,
+            roughness_ra_nm=1,
+            profile_length_nm=1,
+            microfacet_angle_deg=1,
+        )

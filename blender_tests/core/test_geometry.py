@@ -32,7 +32,7 @@ def test_fibers_stay_inside_yarn_envelope_and_plies_do_not_overlap():
     b = yarn_fibers(straight(), spec, R_FIBER)
     radial = np.hypot(b.points[..., 1], b.points[..., 2])
     regular = b.flyaway == 0
-    assert regular.sum() < b.fiber_count          # the default yarn has loop flyaways
+    assert regular.sum() < b.fiber_count  # the default yarn has loop flyaways
     assert radial[regular].max() <= spec.yarn_radius_m(R_FIBER) - R_FIBER + 1e-9
     # Ply axes are spaced so neighbouring plies' bundles touch but do not overlap:
     # chord between adjacent axes = 2 d sin(pi / N) = 2 R_ply.
@@ -43,13 +43,14 @@ def test_fibers_stay_inside_yarn_envelope_and_plies_do_not_overlap():
 def test_measured_ply_twist_pitch_and_handedness():
     """Track the ply centroid's angle about the axis: one turn per ply pitch, sign by S/Z."""
     for hand, sign in (("S", 1.0), ("Z", -1.0)):
-        spec = YarnSpec(plies=2, fibers_per_ply=30, ply_pitch_m=1e-3, fiber_pitch_m=0.5e-3,
-                        handedness=hand)
+        spec = YarnSpec(
+            plies=2, fibers_per_ply=30, ply_pitch_m=1e-3, fiber_pitch_m=0.5e-3, handedness=hand
+        )
         b = yarn_fibers(straight(), spec, R_FIBER)
-        centroid = b.points[b.ply == 0].mean(axis=0)          # (n_s, 3)
+        centroid = b.points[b.ply == 0].mean(axis=0)  # (n_s, 3)
         angle = np.unwrap(np.arctan2(centroid[:, 2], centroid[:, 1]))
         x = centroid[:, 0]
-        slope = np.polyfit(x, angle, 1)[0]                   # rad per m
+        slope = np.polyfit(x, angle, 1)[0]  # rad per m
         assert 2 * math.pi / abs(slope) == pytest.approx(1e-3, rel=2e-3)
         assert np.sign(slope) == sign
 
@@ -75,8 +76,14 @@ def test_bad_paths_and_specs_rejected():
         as_polyline([[0, 0, 0], [np.nan, 0, 0]])
     with pytest.raises(ValueError, match=r"\(n, 3\)"):
         as_polyline([[0, 0], [1, 0]])
-    for field, value in (("plies", 0), ("fibers_per_ply", -3), ("ply_pitch_m", 0.0),
-                         ("fiber_pitch_m", float("nan")), ("handedness", "X"), ("plies", 2.5)):
+    for field, value in (
+        ("plies", 0),
+        ("fibers_per_ply", -3),
+        ("ply_pitch_m", 0.0),
+        ("fiber_pitch_m", float("nan")),
+        ("handedness", "X"),
+        ("plies", 2.5),
+    ):
         with pytest.raises(ValueError, match=field):
             YarnSpec(**{field: value})
     with pytest.raises(ValueError, match="fiber_radius_m"):
@@ -110,6 +117,7 @@ def test_weave_matrices_have_their_textbook_floats():
             run = run + 1 if v else 0
             best = max(best, run)
         return min(best, len(column))
+
     assert longest_float(WEAVE_PATTERNS["plain"][:, 0]) == 1
     assert longest_float(WEAVE_PATTERNS["twill_2_1"][:, 0]) == 2
     assert longest_float(WEAVE_PATTERNS["twill_2_2"][:, 0]) == 2
@@ -143,8 +151,15 @@ def _single_ply_radii(spec, n_samples_axis=0):
 def test_radial_distribution_of_fiber_centres_fits_p_of_r():
     """Chi-square goodness of fit of the measured fiber-centre radii (no migration) to
     the areal density p(R) of Zhao et al. 2016, i.e. a radial density p(R) * R."""
-    spec = YarnSpec(plies=1, fibers_per_ply=2000, density_epsilon=0.03, density_beta=0.4,
-                    migration_rho_min=1.0, migration_rho_max=1.0, loop_density_per_m=0.0)
+    spec = YarnSpec(
+        plies=1,
+        fibers_per_ply=2000,
+        density_epsilon=0.03,
+        density_beta=0.4,
+        migration_rho_min=1.0,
+        migration_rho_max=1.0,
+        loop_density_per_m=0.0,
+    )
     radii, _ = _single_ply_radii(spec)
     r = radii[:, 0]
     edges = np.linspace(0.0, 1.0, 11)
@@ -154,15 +169,22 @@ def test_radial_distribution_of_fiber_centres_fits_p_of_r():
     cdf = np.concatenate([[0.0], np.cumsum(0.5 * (weight[1:] + weight[:-1]) * np.diff(fine))])
     expected = np.diff(np.interp(edges, fine, cdf / cdf[-1])) * len(r)
     chi2 = np.sum((observed - expected) ** 2 / expected)
-    assert chi2 < 27.88        # chi-square 99.9 % quantile, 9 degrees of freedom
+    assert chi2 < 27.88  # chi-square 99.9 % quantile, 9 degrees of freedom
     # The fit is not vacuous: uniform-in-area radii would fail it.
     uniform = np.histogram(np.sqrt(np.random.default_rng(1).random(2000)), edges)[0]
     assert np.sum((uniform - expected) ** 2 / expected) > 27.88
 
 
 def test_migration_spans_rho_min_to_rho_max():
-    spec = YarnSpec(plies=1, fibers_per_ply=50, migration_rho_min=0.6, migration_rho_max=1.0,
-                    fiber_pitch_m=0.4e-3, samples_per_pitch=48, loop_density_per_m=0.0)
+    spec = YarnSpec(
+        plies=1,
+        fibers_per_ply=50,
+        migration_rho_min=0.6,
+        migration_rho_max=1.0,
+        fiber_pitch_m=0.4e-3,
+        samples_per_pitch=48,
+        loop_density_per_m=0.0,
+    )
     radii, _ = _single_ply_radii(spec)
     ratio = radii.min(axis=1) / radii.max(axis=1)
     # 4 mm / 0.4 mm pitch = 10 turns, s_i >= 1.1: every fiber passes through both
@@ -171,8 +193,14 @@ def test_migration_spans_rho_min_to_rho_max():
 
 
 def test_measured_fiber_twist_pitch():
-    spec = YarnSpec(plies=1, fibers_per_ply=20, fiber_pitch_m=0.5e-3, handedness="Z",
-                    migration_rho_min=1.0, loop_density_per_m=0.0)
+    spec = YarnSpec(
+        plies=1,
+        fibers_per_ply=20,
+        fiber_pitch_m=0.5e-3,
+        handedness="Z",
+        migration_rho_min=1.0,
+        loop_density_per_m=0.0,
+    )
     _, b = _single_ply_radii(spec)
     angle = np.unwrap(np.arctan2(b.points[..., 2], b.points[..., 1]), axis=1)
     x = b.points[0, :, 0].astype(np.float64)
@@ -180,7 +208,7 @@ def test_measured_fiber_twist_pitch():
     # The fiber angle is measured in the ply's frame, which itself turns with the ply
     # twist: seen from the yarn axis a fiber turns at 1/0.5 + 1/2.5 turns per mm.
     expected_pitch = 1.0 / (1.0 / 0.5e-3 + 1.0 / spec.ply_pitch_m)
-    np.testing.assert_allclose(2 * np.pi / -slopes, expected_pitch, rtol=1e-3)   # Z: negative
+    np.testing.assert_allclose(2 * np.pi / -slopes, expected_pitch, rtol=1e-3)  # Z: negative
 
 
 def test_yarn_is_deterministic_by_seed():
@@ -191,9 +219,16 @@ def test_yarn_is_deterministic_by_seed():
     assert not np.array_equal(a.points, c.points)
 
 
-@pytest.mark.parametrize("field,value", [("density_epsilon", 0.6), ("migration_rho_min", 1.2),
-                                         ("migration_s_max", 0.5), ("compression_radial", 1.5),
-                                         ("density_beta", float("nan"))])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("density_epsilon", 0.6),
+        ("migration_rho_min", 1.2),
+        ("migration_s_max", 0.5),
+        ("compression_radial", 1.5),
+        ("density_beta", float("nan")),
+    ],
+)
 def test_zhao_parameters_validated(field, value):
     with pytest.raises(ValueError, match=field):
         YarnSpec(**{field: value})
@@ -202,8 +237,14 @@ def test_zhao_parameters_validated(field, value):
 def test_loop_flyaway_count_per_length_within_poisson_error():
     """Count loops on the geometry (runs of samples beyond the ply radius) on a 50 mm
     yarn: the count is Poisson with mean density x length x plies; accept 4 sigma."""
-    spec = YarnSpec(plies=1, fibers_per_ply=60, loop_density_per_m=400.0, loop_reach=1.5,
-                    ply_pitch_m=1.0, samples_per_pitch=256)
+    spec = YarnSpec(
+        plies=1,
+        fibers_per_ply=60,
+        loop_density_per_m=400.0,
+        loop_reach=1.5,
+        ply_pitch_m=1.0,
+        samples_per_pitch=256,
+    )
     length = 50e-3
     b = yarn_fibers(straight(length), spec, R_FIBER, seed=11)
     ply_radius = spec.ply_radius_m(R_FIBER)
@@ -233,8 +274,14 @@ def test_yarn_along_a_closed_loop_meets_itself():
 
 
 def hair_bundle(seed, length=50e-3, density=400.0):
-    spec = YarnSpec(plies=1, fibers_per_ply=10, hair_density_per_m=density, hair_reach=2.5,
-                    hair_start=0.9, loop_density_per_m=0.0)
+    spec = YarnSpec(
+        plies=1,
+        fibers_per_ply=10,
+        hair_density_per_m=density,
+        hair_reach=2.5,
+        hair_start=0.9,
+        loop_density_per_m=0.0,
+    )
     return spec, yarn_hairs(straight(length), spec, R_FIBER, seed=seed)
 
 
@@ -249,7 +296,7 @@ def test_hair_flyaway_count_per_length_within_poisson_error():
         rooted = radial[:, 0] <= ply_r * (1 + 1e-5)
         standing = radial[:, -1] >= 2.0 * ply_r
         total += int(np.sum(rooted & standing))
-        assert np.all(np.diff(radial, axis=1) > 0)            # hairs leave the ply monotonically
+        assert np.all(np.diff(radial, axis=1) > 0)  # hairs leave the ply monotonically
         assert np.all(hairs.flyaway == 2)
     mean = 10 * 400.0 * 50e-3
     assert abs(total - mean) <= 5 * math.sqrt(mean)
@@ -274,6 +321,7 @@ def test_hairs_are_deterministic_and_follow_a_closed_loop():
 
 def test_default_yarn_per_fiber_and_bundles():
     from fibercloth_addon.core.fibers import FIBERS
+
     for name in FIBERS:
         spec = default_yarn(name)
         assert spec.plies >= 1

@@ -6,20 +6,39 @@ import math
 
 import pytest
 
-from fibercloth_addon.core import presets
-from fibercloth_addon.core.presets import (PresetError, load_preset, preset_files, preset_from_dict,
-                                           preset_to_dict, save_preset)
+from fibercloth_addon.core import storage
+from fibercloth_addon.core.errors import WorkError
+from fibercloth_addon.core.presets import (
+    PresetError,
+    load_preset,
+    preset_files,
+    preset_from_dict,
+    preset_to_dict,
+    save_preset,
+)
 
 
 def test_bundled_library_covers_the_required_looks():
     files = preset_files()
-    assert {"silk_thread_orange", "polyester_satin_red", "cotton_twill_blue",
-            "cotton_mercerized_black", "wool_plain_undyed"} <= set(files)
+    assert {
+        "silk_thread_orange",
+        "polyester_satin_red",
+        "cotton_twill_blue",
+        "cotton_mercerized_black",
+        "wool_plain_undyed",
+    } <= set(files)
     loaded = {name: load_preset(path) for name, path in files.items()}
     silk = loaded["silk_thread_orange"]
-    assert (silk.fiber_type, silk.yarn.plies, silk.yarn.fibers_per_ply, silk.dye) == ("silk", 3, 90, "disperse_orange_3")
+    assert (silk.fiber_type, silk.yarn.plies, silk.yarn.fibers_per_ply, silk.dye) == (
+        "silk",
+        3,
+        90,
+        "disperse_orange_3",
+    )
     assert loaded["polyester_satin_red"].weave == "satin_5"
-    assert loaded["cotton_twill_blue"].dye == "reactive_blue_19" and loaded["cotton_twill_blue"].weave.startswith("twill")
+    assert loaded["cotton_twill_blue"].dye == "reactive_blue_19" and loaded[
+        "cotton_twill_blue"
+    ].weave.startswith("twill")
     assert loaded["cotton_mercerized_black"].fiber_type == "cotton_mercerized"
     assert loaded["wool_plain_undyed"].dye is None
 
@@ -33,30 +52,55 @@ def test_round_trip_is_exact(tmp_path):
 
 
 def test_version_1_migrates():
-    old = {"version": 1, "name": "old", "fiber": "cotton", "dye": "reactive_blue_19",
-           "depth_of_shade": 0.02, "plies": 2, "fibers_per_ply": 40, "weave": "twill_2_1", "warps": 6}
+    old = {
+        "version": 1,
+        "name": "old",
+        "fiber": "cotton",
+        "dye": "reactive_blue_19",
+        "depth_of_shade": 0.02,
+        "plies": 2,
+        "fibers_per_ply": 40,
+        "weave": "twill_2_1",
+        "warps": 6,
+    }
     preset = preset_from_dict(old)
-    assert preset.depth_of_shade == pytest.approx(0.02) and preset.yarn.plies == 2 and preset.warps == 6
+    assert (
+        preset.depth_of_shade == pytest.approx(0.02)
+        and preset.yarn.plies == 2
+        and preset.warps == 6
+    )
 
 
 def good():
     return json.loads(preset_files()["silk_thread_orange"].read_text())
 
 
-@pytest.mark.parametrize("edit, field", [
-    (lambda d: d["fiber"].update(type="nylon"), "preset.fiber.type"),
-    (lambda d: d.pop("fiber"), "preset.fiber is missing"),
-    (lambda d: d["dye"].update(depth_of_shade_percent=7.0), "preset.dye.depth_of_shade_percent"),
-    (lambda d: d["dye"].update(depth_of_shade_percent=math.nan), "preset.dye.depth_of_shade_percent"),
-    (lambda d: d["dye"].update(depth_of_shade_percent="1"), "preset.dye.depth_of_shade_percent must be float"),
-    (lambda d: d["yarn"].update(plies=0), "preset.yarn: plies"),
-    (lambda d: d["yarn"].update(plies=2.5), "preset.yarn.plies must be int"),
-    (lambda d: d["yarn"].update(twist=3), "preset.yarn.twist is not a yarn parameter"),
-    (lambda d: d["cloth"].update(warps=True), "preset.cloth.warps must be int"),
-    (lambda d: d["render"].update(quality="ultra"), "preset.render.quality"),
-    (lambda d: d.update(version=99), "preset.version 99 is newer"),
-    (lambda d: d.update(schema="other"), "preset.schema"),
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: d["fiber"].update(type="nylon"), "preset.fiber.type"),
+        (lambda d: d.pop("fiber"), "preset.fiber is missing"),
+        (
+            lambda d: d["dye"].update(depth_of_shade_percent=7.0),
+            "preset.dye.depth_of_shade_percent",
+        ),
+        (
+            lambda d: d["dye"].update(depth_of_shade_percent=math.nan),
+            "preset.dye.depth_of_shade_percent",
+        ),
+        (
+            lambda d: d["dye"].update(depth_of_shade_percent="1"),
+            "preset.dye.depth_of_shade_percent must be float",
+        ),
+        (lambda d: d["yarn"].update(plies=0), "preset.yarn: plies"),
+        (lambda d: d["yarn"].update(plies=2.5), "preset.yarn.plies must be int"),
+        (lambda d: d["yarn"].update(twist=3), "preset.yarn.twist is not a yarn parameter"),
+        (lambda d: d["cloth"].update(warps=True), "preset.cloth.warps must be int"),
+        (lambda d: d["render"].update(quality="ultra"), "preset.render.quality"),
+        (lambda d: d.update(version=99), "preset.version 99 is newer"),
+        (lambda d: d.update(schema="other"), "preset.schema"),
+    ],
+)
 def test_malformed_presets_name_the_field(edit, field):
     data = good()
     edit(data)
@@ -66,7 +110,7 @@ def test_malformed_presets_name_the_field(edit, field):
 
 def test_bad_json_names_the_file(tmp_path):
     path = tmp_path / "broken.json"
-    path.write_text("{\"version\": 2,")
+    path.write_text('{"version": 2,')
     with pytest.raises(PresetError, match="broken.json: not valid JSON"):
         load_preset(path)
 
@@ -79,8 +123,8 @@ def test_interrupted_write_leaves_the_old_file(tmp_path, monkeypatch):
     def crash(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(presets.json, "dump", crash)
-    with pytest.raises(OSError, match="disk full"):
+    monkeypatch.setattr(storage.os, "replace", crash)
+    with pytest.raises(WorkError, match="mine.json: disk full"):
         save_preset(preset, target)
     assert target.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["mine.json"]

@@ -7,9 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.transmittance import (beer_lambert, effective_extinction,
-                                                  explicit_transmittance, first_hits,
-                                                  gamma_transmittance)
+from fibercloth_addon.core.transmittance import (
+    beer_lambert,
+    effective_extinction,
+    explicit_transmittance,
+    first_hits,
+    gamma_transmittance,
+)
 from fibercloth_addon.core.voxelize import Segments
 
 EXTREMES = [0.0, 1e-12, 1e-6, 1e-3, 1.0, 1e3, 1e6, 1e12]
@@ -29,8 +33,10 @@ def gamma_expectation(m, v, d):
     return np.trapz(weights, y) / np.trapz(norm, y)
 
 
-@pytest.mark.parametrize("m, v, d", [(1e4, 1e7, 1e-4), (1e4, 1e9, 3e-4), (50.0, 2500.0, 0.1),
-                                     (2.0, 40.0, 5.0), (1e5, 1e8, 1e-5)])
+@pytest.mark.parametrize(
+    "m, v, d",
+    [(1e4, 1e7, 1e-4), (1e4, 1e9, 3e-4), (50.0, 2500.0, 0.1), (2.0, 40.0, 5.0), (1e5, 1e8, 1e-5)],
+)
 def test_gamma_law_equals_the_gamma_mixture_of_exponentials(m, v, d):
     expected = gamma_expectation(m, v, d)
     assert gamma_transmittance(m, v, d) == pytest.approx(expected, rel=1e-6)
@@ -69,7 +75,9 @@ def test_stress_finite_bounded_monotone_over_extremes():
 
 def test_effective_extinction_reproduces_the_law_over_one_step():
     m, v, h = 3e4, 5e8, 2e-5
-    assert math.exp(-effective_extinction(m, v, h) * h) == pytest.approx(gamma_transmittance(m, v, h), rel=1e-12)
+    assert math.exp(-effective_extinction(m, v, h) * h) == pytest.approx(
+        gamma_transmittance(m, v, h), rel=1e-12
+    )
 
 
 def test_in_medium_shape_is_the_derivative_of_the_surface_law():
@@ -77,7 +85,9 @@ def test_in_medium_shape_is_the_derivative_of_the_surface_law():
     d = np.linspace(0.0, 2e-3, 9)
     eps = 1e-9
     derivative = -(gamma_transmittance(m, v, d + eps) - gamma_transmittance(m, v, d)) / eps / m
-    np.testing.assert_allclose(gamma_transmittance(m, v, d, from_medium=True), derivative, rtol=1e-5)
+    np.testing.assert_allclose(
+        gamma_transmittance(m, v, d, from_medium=True), derivative, rtol=1e-5
+    )
 
 
 def test_first_hits_single_capsule_exact():
@@ -87,7 +97,7 @@ def test_first_hits_single_capsule_exact():
     y = np.array([0.0, 0.1, 0.19, 0.25])
     origins = np.stack([np.zeros(4), y, np.zeros(4)], 1)
     hits = first_hits(seg, origins, (1.0, 0.0, 0.0), 10.0)
-    expected = 1.0 - np.sqrt(np.maximum(0.2 ** 2 - y ** 2, 0.0))
+    expected = 1.0 - np.sqrt(np.maximum(0.2**2 - y**2, 0.0))
     np.testing.assert_allclose(hits[:3], expected[:3], rtol=1e-12)
     assert hits[3] == np.inf
     along = Segments(np.array([[2.0, 0.0, 0.0]]), np.array([[3.0, 0.0, 0.0]]), np.array([0.5]))

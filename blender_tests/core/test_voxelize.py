@@ -7,8 +7,12 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.fibers import FIBERS
-from fibercloth_addon.core.transmittance import (explicit_transmittance, first_hits,
-                                                  grid_transmittance, void_origins)
+from fibercloth_addon.core.transmittance import (
+    explicit_transmittance,
+    first_hits,
+    grid_transmittance,
+    void_origins,
+)
 from fibercloth_addon.core.voxelize import Segments, fiber_segments, subvoxels_for, voxelize
 from fibercloth_addon.core.yarn import default_yarn, yarn_bundles
 
@@ -27,33 +31,40 @@ def test_projected_width_and_fiber_volume_are_conserved():
     length = np.linalg.norm(vec, axis=1)
     for direction in (None, (0.0, 0.6, 0.8)):
         grid = voxelize(segs, resolution=24, subvoxels=3, direction=direction)
-        cell = grid.voxel_size_m ** 3
-        factor = 1.0 if direction is None else np.linalg.norm(
-            np.cross(vec / length[:, None], np.array(direction)), axis=1)
+        cell = grid.voxel_size_m**3
+        factor = (
+            1.0
+            if direction is None
+            else np.linalg.norm(np.cross(vec / length[:, None], np.array(direction)), axis=1)
+        )
         expected = np.sum(2 * segs.radius * length * factor)
         assert grid.sigma_mean.astype(np.float64).sum() * cell == pytest.approx(expected, rel=1e-5)
         assert grid.volume_fraction.astype(np.float64).sum() * cell == pytest.approx(
-            np.sum(math.pi * segs.radius ** 2 * length), rel=1e-5)
-    assert grid.occupied < np.prod(grid.shape)          # sparse: empty voxels are not stored
+            np.sum(math.pi * segs.radius**2 * length), rel=1e-5
+        )
+    assert grid.occupied < np.prod(grid.shape)  # sparse: empty voxels are not stored
 
 
 def test_statistics_of_one_segment_by_hand():
     """A segment along x inside sub-voxel (0, 0, 0) of a voxel split 2 x 2 x 2: the
     sub-voxel holds sigma = 2 r L / (h/2)^3, the other seven zero."""
     h, r = 1e-3, 1e-5
-    segs = Segments(np.array([[0.1e-3, 0.25e-3, 0.25e-3]]), np.array([[0.4e-3, 0.25e-3, 0.25e-3]]),
-                    np.array([r]))
+    segs = Segments(
+        np.array([[0.1e-3, 0.25e-3, 0.25e-3]]),
+        np.array([[0.4e-3, 0.25e-3, 0.25e-3]]),
+        np.array([r]),
+    )
     grid = voxelize(segs, voxel_size_m=h, subvoxels=2, padding_voxels=0)
     # The grid starts r below the segment, so it lies in the first sub-voxel.
     assert grid.occupied == 1
     sigma = 2 * r * 0.3e-3 / (h / 2) ** 3
     assert grid.sigma_mean[0] == pytest.approx(sigma / 8, rel=1e-6)
-    assert grid.sigma_var[0] == pytest.approx(sigma ** 2 / 8 - (sigma / 8) ** 2, rel=1e-6)
+    assert grid.sigma_var[0] == pytest.approx(sigma**2 / 8 - (sigma / 8) ** 2, rel=1e-6)
     np.testing.assert_allclose(grid.orientation[0], [1, 0, 0, 0, 0, 0], atol=1e-7)
     assert grid.directional_factor((1, 0, 0))[0] == pytest.approx(0.0, abs=1e-6)
     assert grid.directional_factor((0, 1, 1))[0] == pytest.approx(1.0)
     np.testing.assert_allclose(np.abs(grid.mean_direction()[0]), [1, 0, 0], atol=1e-6)
-    assert grid.volume_fraction[0] == pytest.approx(math.pi * r * r * 0.3e-3 / h ** 3, rel=1e-6)
+    assert grid.volume_fraction[0] == pytest.approx(math.pi * r * r * 0.3e-3 / h**3, rel=1e-6)
 
 
 def test_tensor_approximation_matches_exact_direction_for_aligned_fibers():
@@ -67,7 +78,9 @@ def test_tensor_approximation_matches_exact_direction_for_aligned_fibers():
     approx_mean, approx_var = voxelize(segs, resolution=8).statistics_for(w)
     exact = voxelize(segs, resolution=8, direction=w)
     np.testing.assert_allclose(approx_mean, exact.sigma_mean, rtol=1e-4)
-    np.testing.assert_allclose(approx_var, exact.sigma_var, rtol=1e-4, atol=1e-3 * exact.sigma_var.max())
+    np.testing.assert_allclose(
+        approx_var, exact.sigma_var, rtol=1e-4, atol=1e-3 * exact.sigma_var.max()
+    )
 
 
 def test_subvoxel_scale_and_bad_input():

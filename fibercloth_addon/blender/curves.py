@@ -7,11 +7,13 @@ from collections.abc import Sequence
 import bpy
 import numpy as np
 
+from ..core.errors import InputError
 from ..core.yarn import FiberBundle
 
 
-def curves_from_fibers(bundles: Sequence[FiberBundle], name: str,
-                       collection: "bpy.types.Collection | None" = None) -> bpy.types.Object:
+def curves_from_fibers(
+    bundles: Sequence[FiberBundle], name: str, collection: "bpy.types.Collection | None" = None
+) -> bpy.types.Object:
     """A Curves object holding one curve per fiber of every bundle, with per-point
     ``radius`` (m) and per-curve ``fiber_ply`` (int), ``fiber_random`` (float in
     [0, 1)) and ``fiber_flyaway`` (int: 1 loop, 2 hair flyaway) attributes. Bundles may
@@ -29,8 +31,11 @@ def curves_from_fibers(bundles: Sequence[FiberBundle], name: str,
         data.position_data.foreach_set("vector", positions.ravel())
         radius = data.attributes.get("radius") or data.attributes.new("radius", "FLOAT", "POINT")
         radius.data.foreach_set("value", radii.astype(np.float32))
-        for attr_name, attr_type, key in (("fiber_ply", "INT", "ply"), ("fiber_random", "FLOAT", "random"),
-                                          ("fiber_flyaway", "INT", "flyaway")):
+        for attr_name, attr_type, key in (
+            ("fiber_ply", "INT", "ply"),
+            ("fiber_random", "FLOAT", "random"),
+            ("fiber_flyaway", "INT", "flyaway"),
+        ):
             values = np.concatenate([getattr(b, key) for b in bundles])
             attribute = data.attributes.new(attr_name, attr_type, "CURVE")
             attribute.data.foreach_set("value", values)
@@ -42,33 +47,66 @@ def curves_from_fibers(bundles: Sequence[FiberBundle], name: str,
     return obj
 
 
-def polylines_from_curve_object(obj: bpy.types.Object, samples_per_segment: int = 12) -> list[np.ndarray]:
-    """World-space polylines (each (n, 3), m) of a legacy Curve object's splines.
+def polylines_from_curve_object(obj: bpy.types.Object) -> list[np.ndarray]:
+    """World-space polylines (each (n, 3), m) of a Curve object as Blender evaluates it:
+    Bezier and NURBS splines at their own resolution, with modifiers and shape keys,
+    ignoring bevel and extrusion (the yarn follows the centre line). Closed splines
+    return to their first point.
 
-    Bezier splines are sampled with ``mathutils.geometry.interpolate_bezier``; poly and
-    NURBS splines use their control points (NURBS: the control polygon).
-    """
-    from mathutils.geometry import interpolate_bezier
+    Evaluates a temporary copy, so the user's object is never touched."""
+    if obj is None or obj.type != "CURVE":
+        kind = "nothing" if obj is None else f"a {obj.type.lower()} object"
+        name = "" if obj is None else f" {obj.name!r}"
+        raise InputError(f"object{name} is {kind}, not a curve: yarn follows curve objects")
+    probe = obj.copy()
+    probe.data = obj.data.copy()
+    probe.data.bevel_depth, probe.data.extrude, probe.data.bevel_object = 0.0, 0.0, None
+    bpy.context.scene.collection.objects.link(probe)
+    try:
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        depsgraph.update()
+        evaluated = probe.evaluated_get(depsgraph)
+        mesh = evaluated.to_mesh()
+        try:
+            vertices = np.empty(len(mesh.vertices) * 3)
+            mesh.vertices.foreach_get("co", vertices)
+            edges = np.empty(len(mesh.edges) * 2, dtype=np.int64)
+            mesh.edges.foreach_get("vertices", edges)
+        finally:
+            evaluated.to_mesh_clear()
+        matrix = np.array(evaluated.matrix_world)
+    finally:
+        curve = probe.data
+        bpy.data.objects.remove(probe)
+        bpy.data.curves.remove(curve)
+    points = vertices.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
+    return [points[chain] for chain in edge_chains(edges.reshape(-1, 2), len(points))]
 
-    matrix = np.array(obj.matrix_world)
-    polylines = []
-    for spline in obj.data.splines:
-        if spline.type == "BEZIER":
-            bp = list(spline.bezier_points)
-            pairs = list(zip(bp[:-1], bp[1:])) + ([(bp[-1], bp[0])] if spline.use_cyclic_u else [])
-            pts = []
-            for a, b in pairs:
-                seg = interpolate_bezier(a.co, a.handle_right, b.handle_left, b.co, samples_per_segment + 1)
-                pts.extend(seg[:-1])
-            if pairs:
-                pts.append(pairs[-1][1].co)
-            local = np.array([tuple(p) for p in pts], dtype=np.float64)
-        else:
-            local = np.array([tuple(p.co)[:3] for p in spline.points], dtype=np.float64)
-            if spline.use_cyclic_u and len(local) > 1:
-                local = np.vstack([local, local[:1]])
-        if len(local) == 0:
+
+def edge_chains(edges: np.ndarray, count: int) -> list[list[int]]:
+    """Vertex index chains of a graph of open paths and loops (vertex degree <= 2), in
+    order; a loop repeats its first vertex at the end."""
+    neighbours: list[list[int]] = [[] for _ in range(count)]
+    for a, b in edges.tolist():
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    seen = np.zeros(count, dtype=bool)
+    chains = []
+    starts = [v for v in range(count) if len(neighbours[v]) == 1] + list(range(count))
+    for start in starts:
+        if seen[start] or not neighbours[start]:
             continue
-        homogeneous = np.hstack([local, np.ones((len(local), 1))])
-        polylines.append((homogeneous @ matrix.T)[:, :3])
-    return polylines
+        chain, previous, current = [start], -1, start
+        seen[start] = True
+        while True:
+            ahead = [n for n in neighbours[current] if n != previous]
+            if not ahead:
+                break
+            previous, current = current, ahead[0]
+            if seen[current]:
+                chain.append(current)  # closed the loop
+                break
+            seen[current] = True
+            chain.append(current)
+        chains.append(chain)
+    return chains

@@ -29,7 +29,7 @@ def shader_text(path: Path, name: str) -> bpy.types.Text:
 
 def compile_script(node: bpy.types.Node, output: str) -> None:
     """Compile an internal OSL script node now (headless too); errors raise."""
-    expose_bundled_modules()          # oslquery, which gives the node its sockets
+    expose_bundled_modules()  # oslquery, which gives the node its sockets
     from cycles import osl
 
     messages: list[str] = []

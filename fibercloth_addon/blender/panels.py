@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import bpy
 
-from ..core.bcsdf import cached_table
+from ..core.bcsdf import QUALITY_LEVELS, table_location
 from ..core.dyes import absorption_coefficient, get_dye
 from ..core.fibers import get_fiber
-
-BAKE_ESTIMATE_S = {"draft": "~5 s", "default": "10-50 s", "high": "minutes"}
+from .preferences import cache_folder
 
 
 class VIEW3D_PT_fibercloth(bpy.types.Panel):
@@ -32,8 +31,10 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         box.label(text="Fiber", icon="OUTLINER_DATA_CURVES")
         box.prop(s, "fiber_type")
         box.prop(s, "cross_section")
-        box.label(text=f"{fiber.diameter_um:g} um, IOR {fiber.ior_parallel:g} / "
-                       f"{fiber.ior_perpendicular:g}, facets {fiber.microfacet_angle_deg:g} deg")
+        box.label(
+            text=f"{fiber.diameter_um:g} um, IOR {fiber.ior_parallel:g} / "
+            f"{fiber.ior_perpendicular:g}, facets {fiber.microfacet_angle_deg:g} deg"
+        )
 
         box = layout.box()
         box.label(text="Dye", icon="COLOR")
@@ -48,8 +49,10 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             mu = absorption_coefficient(dye, s.depth_of_shade_fraction(), fiber).rgb * 1e-3
             box.label(text=f"mu_a RGB {mu[0]:.2f} {mu[1]:.2f} {mu[2]:.2f} 1/mm")
             if not dye.suits(fiber):
-                box.label(text=f"{dye.dye_class.capitalize()} dyes do not fix on {fiber.name}",
-                          icon="ERROR")
+                box.label(
+                    text=f"{dye.dye_class.capitalize()} dyes do not fix on {fiber.name}",
+                    icon="ERROR",
+                )
 
         box = layout.box()
         box.label(text="Yarn", icon="MOD_SCREW")
@@ -82,14 +85,24 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             box.prop(s, "fiber_shading")
             box.prop(s, "quality")
             try:
-                cached = cached_table(s.fiber_type, s.dye_name(), s.depth_of_shade_fraction(),
-                                      s.section_name(), s.bake_quality()) is not None
+                cached = table_location(
+                    s.fiber_type,
+                    s.dye_name(),
+                    s.depth_of_shade_fraction(),
+                    s.section_name(),
+                    s.bake_quality(),
+                    cache_dir=cache_folder(),
+                ).path.exists()
             except ValueError as error:
                 box.label(text=str(error), icon="ERROR")
             else:
-                box.label(text="Table cached: builds reuse it" if cached else
-                          f"Not baked yet: {BAKE_ESTIMATE_S[s.bake_quality()]} on first build",
-                          icon="CHECKMARK" if cached else "TIME")
+                box.label(
+                    text="Table cached: builds reuse it"
+                    if cached
+                    else f"Not baked yet: {QUALITY_LEVELS[s.bake_quality()].estimate} "
+                    "on first build",
+                    icon="CHECKMARK" if cached else "TIME",
+                )
             row = box.row(align=True)
             row.operator("fibercloth.bake", icon="SHADING_RENDERED")
             row.operator("fibercloth.bake_scene", icon="SCENE_DATA")

@@ -1,35 +1,62 @@
 """Scene settings shown in the FiberCloth N-panel (``scene.fibercloth``)."""
 
-import bpy
 import json
 
+import bpy
 import numpy as np
-from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import (
+    EnumProperty,
+    FloatProperty,
+    FloatVectorProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
 
-from ..core.crosssection import DEFAULT_SECTION, cross_sections
+from ..core.crosssection import cross_sections
 from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
-from ..core.fibers import FIBER_LABELS, FIBERS
+from ..core.fibers import FIBER_TYPES, own_cross_section
+from ..core.options import (
+    CLOSURES,
+    FIBER_SHADINGS,
+    REPRESENTATIONS,
+    VOLUME_LAWS,
+    VOLUME_SHADINGS,
+    enum_items,
+)
 from ..core.presets import Preset
 from ..core.weave import WEAVE_LABELS
 from ..core.yarn import YarnSpec, default_yarn
+from .preferences import QUALITY_ITEMS, default_quality
 
 NO_DYE = "NONE"
 OWN_SECTION = "OWN"
 SECTION_ITEMS = [(OWN_SECTION, "Fiber's Own", "The cross-section measured for this fiber type")] + [
-    (name, name.replace("_", " ").title(), f"Cross-section profile {name}") for name in cross_sections()]
+    (name, name.replace("_", " ").title(), f"Cross-section profile {name}")
+    for name in cross_sections()
+]
 FROM_PREFERENCES = "PREFERENCES"
-QUALITY_ITEMS = [("draft", "Draft", "Seconds per bake; noisy tables"),
-                 ("default", "Default", "Tens of seconds per bake; ~3 % table error"),
-                 ("high", "High", "Minutes per bake")]
 _YARN_DEFAULTS = default_yarn("silk")
 
-FIBER_ITEMS = [(name, FIBER_LABELS[name], f"{FIBER_LABELS[name]}: {spec.diameter_um:g} um, "
-                f"{spec.density_g_cm3:g} g/cm3, IOR {spec.ior_parallel:g}/{spec.ior_perpendicular:g}, "
-                f"microfacet angle {spec.microfacet_angle_deg:g} deg")
-               for name, spec in FIBERS.items()]
+FIBER_ITEMS = [
+    (
+        name,
+        t.label,
+        f"{t.label}: {t.spec.diameter_um:g} um, {t.spec.density_g_cm3:g} g/cm3, "
+        f"IOR {t.spec.ior_parallel:g}/{t.spec.ior_perpendicular:g}, "
+        f"microfacet angle {t.spec.microfacet_angle_deg:g} deg",
+    )
+    for name, t in FIBER_TYPES.items()
+]
 DYE_ITEMS = [(NO_DYE, "Undyed", "No dye: the fiber's own (negligible) absorption")] + [
-    (name, dye.label, f"{dye.dye_class.capitalize()} dye, {dye.molar_mass_g_mol:g} g/mol, "
-     f"peak {dye.bands[0].peak_nm:g} nm") for name, dye in DYES.items()]
+    (
+        name,
+        dye.label,
+        f"{dye.dye_class.capitalize()} dye, {dye.molar_mass_g_mol:g} g/mol, "
+        f"peak {dye.bands[0].peak_nm:g} nm",
+    )
+    for name, dye in DYES.items()
+]
 
 
 def _apply_fiber_yarn(settings: "FiberClothSettings", _context: bpy.types.Context) -> None:
@@ -48,76 +75,130 @@ def _single(value: float) -> float:
 def _dye_preview(settings: "FiberClothSettings") -> tuple[float, float, float]:
     """Linear RGB transmitted through one fiber's mean chord: the dye's colour."""
     from ..core.dyes import absorption_coefficient
+
     if settings.dye_name() is None:
         return (1.0, 1.0, 1.0)
-    a = absorption_coefficient(settings.dye_name(), settings.depth_of_shade_fraction(), settings.fiber_type)
+    a = absorption_coefficient(
+        settings.dye_name(), settings.depth_of_shade_fraction(), settings.fiber_type
+    )
     return tuple(float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m))
 
 
 class FiberClothSettings(bpy.types.PropertyGroup):
     """What the next Generate builds: fiber, dye and yarn construction."""
 
-    fiber_type: EnumProperty(name="Fiber", items=FIBER_ITEMS, default="silk", update=_apply_fiber_yarn,
-                             description="Fiber type; its measured diameter, density, "
-                                         "refractive indices and roughness are used, and its "
-                                         "typical yarn construction is loaded below")
-    dye: EnumProperty(name="Dye", items=DYE_ITEMS, default="disperse_orange_3",
-                      description="Dye applied to the fiber")
+    fiber_type: EnumProperty(
+        name="Fiber",
+        items=FIBER_ITEMS,
+        default="silk",
+        update=_apply_fiber_yarn,
+        description="Fiber type; its measured diameter, density, "
+        "refractive indices and roughness are used, and its "
+        "typical yarn construction is loaded below",
+    )
+    dye: EnumProperty(
+        name="Dye",
+        items=DYE_ITEMS,
+        default="disperse_orange_3",
+        description="Dye applied to the fiber",
+    )
     depth_of_shade: FloatProperty(
-        name="Depth of Shade", subtype="PERCENTAGE", default=1.0,
-        min=DEPTH_OF_SHADE_UI_RANGE[0] * 100, max=DEPTH_OF_SHADE_UI_RANGE[1] * 100,
-        precision=2, description="Grams of dye per 100 g of fiber: 0.1 % is a pale "
-                                 "shade, 4 % a deep one")
-    plies: IntProperty(name="Plies", default=_YARN_DEFAULTS.plies, min=1, max=16,
-                       description="Number of plies twisted into the yarn")
-    fibers_per_ply: IntProperty(name="Fibers per Ply", default=_YARN_DEFAULTS.fibers_per_ply,
-                                min=1, max=2000, description="Fibers in each ply")
-    ply_pitch: FloatProperty(name="Ply Twist Pitch", subtype="DISTANCE", unit="LENGTH",
-                             default=_YARN_DEFAULTS.ply_pitch_m, min=1e-5, max=1.0,
-                             precision=5, description="Yarn length of one full ply turn")
-    fiber_pitch: FloatProperty(name="Fiber Twist Pitch", subtype="DISTANCE", unit="LENGTH",
-                               default=_YARN_DEFAULTS.fiber_pitch_m, min=1e-5, max=1.0,
-                               precision=5, description="Ply length of one full fiber turn")
-    handedness: EnumProperty(name="Twist", items=[("S", "S", "S twist"), ("Z", "Z", "Z twist")],
-                             default=_YARN_DEFAULTS.handedness)
+        name="Depth of Shade",
+        subtype="PERCENTAGE",
+        default=1.0,
+        min=DEPTH_OF_SHADE_UI_RANGE[0] * 100,
+        max=DEPTH_OF_SHADE_UI_RANGE[1] * 100,
+        precision=2,
+        description="Grams of dye per 100 g of fiber: 0.1 % is a pale shade, 4 % a deep one",
+    )
+    plies: IntProperty(
+        name="Plies",
+        default=_YARN_DEFAULTS.plies,
+        min=1,
+        max=16,
+        description="Number of plies twisted into the yarn",
+    )
+    fibers_per_ply: IntProperty(
+        name="Fibers per Ply",
+        default=_YARN_DEFAULTS.fibers_per_ply,
+        min=1,
+        max=2000,
+        description="Fibers in each ply",
+    )
+    ply_pitch: FloatProperty(
+        name="Ply Twist Pitch",
+        subtype="DISTANCE",
+        unit="LENGTH",
+        default=_YARN_DEFAULTS.ply_pitch_m,
+        min=1e-5,
+        max=1.0,
+        precision=5,
+        description="Yarn length of one full ply turn",
+    )
+    fiber_pitch: FloatProperty(
+        name="Fiber Twist Pitch",
+        subtype="DISTANCE",
+        unit="LENGTH",
+        default=_YARN_DEFAULTS.fiber_pitch_m,
+        min=1e-5,
+        max=1.0,
+        precision=5,
+        description="Ply length of one full fiber turn",
+    )
+    handedness: EnumProperty(
+        name="Twist",
+        items=[("S", "S", "S twist"), ("Z", "Z", "Z twist")],
+        default=_YARN_DEFAULTS.handedness,
+    )
     weave_pattern: EnumProperty(
-        name="Weave", default="plain", description="Weave pattern of the swatch",
-        items=[(name, label, f"{label} weave") for name, label in WEAVE_LABELS.items()])
+        name="Weave",
+        default="plain",
+        description="Weave pattern of the swatch",
+        items=[(name, label, f"{label} weave") for name, label in WEAVE_LABELS.items()],
+    )
     warps: IntProperty(name="Warp Yarns", default=4, min=1, max=64)
     wefts: IntProperty(name="Weft Yarns", default=4, min=1, max=64)
-    dye_preview: FloatVectorProperty(name="Colour", subtype="COLOR", size=3, get=_dye_preview,
-                                     description="Light through one dyed fiber (mean chord): the dye's hue")
+    dye_preview: FloatVectorProperty(
+        name="Colour",
+        subtype="COLOR",
+        size=3,
+        get=_dye_preview,
+        description="Light through one dyed fiber (mean chord): the dye's hue",
+    )
     yarn_overrides: StringProperty(
-        name="Yarn Overrides", default="{}", options={"HIDDEN"},
-        description="JSON of yarn parameters from a preset that the panel does not show")
-    cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS, default=OWN_SECTION,
-                                description="Fiber cross-section profile traced by the bake")
-    closure: EnumProperty(
-        name="Shading", default="fitted",
-        items=[("fitted", "Fitted to Bake", "Chiang closure fitted to the fiber's baked scattering table"),
-               ("physical", "Physical", "Principled Hair from the measured values, no bake")])
+        name="Yarn Overrides",
+        default="{}",
+        options={"HIDDEN"},
+        description="JSON of yarn parameters from a preset that the panel does not show",
+    )
+    cross_section: EnumProperty(
+        name="Cross-Section",
+        items=SECTION_ITEMS,
+        default=OWN_SECTION,
+        description="Fiber cross-section profile traced by the bake",
+    )
+    closure: EnumProperty(name="Shading", default="fitted", items=enum_items(CLOSURES))
     fiber_shading: EnumProperty(
-        name="Fiber Shader", default="svm",
-        items=[("svm", "Nodes", "Principled Hair (Chiang) nodes: CPU and GPU"),
-               ("osl", "OSL", "The same closure as an OSL script (CPU and OptiX; switches the scene to OSL)")])
-    quality: EnumProperty(name="Bake Quality", items=[(FROM_PREFERENCES, "Preferences' Default",
-                                                      "The default bake quality set in the add-on preferences")]
-                          + QUALITY_ITEMS, default=FROM_PREFERENCES,
-                          description="Rays traced for the fiber's scattering table")
+        name="Fiber Shader", default="svm", items=enum_items(FIBER_SHADINGS)
+    )
+    quality: EnumProperty(
+        name="Bake Quality",
+        items=[
+            (
+                FROM_PREFERENCES,
+                "Preferences' Default",
+                "The default bake quality set in the add-on preferences",
+            )
+        ]
+        + QUALITY_ITEMS,
+        default=FROM_PREFERENCES,
+        description="Rays traced for the fiber's scattering table",
+    )
     representation: EnumProperty(
-        name="Representation", default="curves",
-        items=[("curves", "Fiber Curves", "Every fiber as a curve: close-ups"),
-               ("volume", "Volume", "Structured (gamma) volume: cloth at a distance"),
-               ("auto", "Automatic", "Volume when a fiber is under half a pixel from the scene camera")])
-    volume_law: EnumProperty(
-        name="Transmittance", default="gamma",
-        items=[("gamma", "Gamma (structured)", "Mean and variance of extinction per voxel: "
-                "fibers clump, so light passes gaps Beer-Lambert misses"),
-               ("beer_lambert", "Beer-Lambert", "Mean extinction only (too opaque for fibers)")])
-    volume_shading: EnumProperty(
-        name="Shader", default="svm",
-        items=[("svm", "Nodes", "Native shader nodes: fastest on CPU, runs on GPUs"),
-               ("osl", "OSL", "OSL script (CPU and OptiX; switches the scene to OSL)")])
+        name="Representation", default="curves", items=enum_items(REPRESENTATIONS)
+    )
+    volume_law: EnumProperty(name="Transmittance", default="gamma", items=enum_items(VOLUME_LAWS))
+    volume_shading: EnumProperty(name="Shader", default="svm", items=enum_items(VOLUME_SHADINGS))
 
     def dye_name(self) -> "str | None":
         """The dye registry name, or None when undyed."""
@@ -129,30 +210,38 @@ class FiberClothSettings(bpy.types.PropertyGroup):
 
     def bake_quality(self) -> str:
         """The bake quality to use: the panel's, or the add-on preferences' default."""
-        if self.quality != FROM_PREFERENCES:
-            return self.quality
-        from .preferences import preferences
-        prefs = preferences()
-        return prefs.default_quality if prefs is not None else "draft"
+        return self.quality if self.quality != FROM_PREFERENCES else default_quality()
 
     def section_name(self) -> "str | None":
         """The chosen cross-section, or None for the fiber's own."""
         return None if self.cross_section == OWN_SECTION else self.cross_section
 
-    def to_preset(self, name: str) -> Preset:
-        """These settings as a preset; float properties are single precision, so they
-        are read back at 7 significant digits (a preset survives the panel exactly)."""
-        return Preset(name=name, fiber_type=self.fiber_type,
-                      cross_section=self.section_name() or DEFAULT_SECTION[self.fiber_type],
-                      dye=self.dye_name(),
-                      depth_of_shade=_single(self.depth_of_shade) / 100.0 if self.dye_name() else 0.0,
-                      yarn=self.yarn_spec(), weave=self.weave_pattern, warps=self.warps, wefts=self.wefts,
-                      representation=self.representation, closure=self.closure, quality=self.bake_quality())
+    def to_preset(self, name: str = "panel") -> Preset:
+        """These settings as a preset, the value every operator builds from; float
+        properties are single precision, so they are read back at 7 significant digits
+        (a preset survives the panel exactly)."""
+        return Preset(
+            name=name,
+            fiber_type=self.fiber_type,
+            cross_section=self.section_name() or own_cross_section(self.fiber_type),
+            dye=self.dye_name(),
+            depth_of_shade=_single(self.depth_of_shade) / 100.0 if self.dye_name() else 0.0,
+            yarn=self.yarn_spec(),
+            weave=self.weave_pattern,
+            warps=self.warps,
+            wefts=self.wefts,
+            representation=self.representation,
+            closure=self.closure,
+            quality=self.bake_quality(),
+            fiber_shading=self.fiber_shading,
+            volume_law=self.volume_law,
+            volume_shading=self.volume_shading,
+        )
 
     def apply_preset(self, preset: Preset) -> None:
         """Load a preset into these settings (the fiber first: it resets the yarn)."""
         self.fiber_type = preset.fiber_type
-        own = preset.cross_section == DEFAULT_SECTION[preset.fiber_type]
+        own = preset.cross_section == own_cross_section(preset.fiber_type)
         self.cross_section = OWN_SECTION if own else preset.cross_section
         self.dye = preset.dye or NO_DYE
         if preset.dye:
@@ -160,25 +249,36 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         y = preset.yarn
         shown = {"plies", "fibers_per_ply", "ply_pitch_m", "fiber_pitch_m", "handedness"}
         base = default_yarn(preset.fiber_type).as_dict()
-        self.yarn_overrides = json.dumps({k: v for k, v in y.as_dict().items() if k not in shown and base[k] != v})
+        self.yarn_overrides = json.dumps(
+            {k: v for k, v in y.as_dict().items() if k not in shown and base[k] != v}
+        )
         self.plies, self.fibers_per_ply = y.plies, y.fibers_per_ply
-        self.ply_pitch, self.fiber_pitch, self.handedness = y.ply_pitch_m, y.fiber_pitch_m, y.handedness
+        self.ply_pitch, self.fiber_pitch, self.handedness = (
+            y.ply_pitch_m,
+            y.fiber_pitch_m,
+            y.handedness,
+        )
         self.weave_pattern, self.warps, self.wefts = preset.weave, preset.warps, preset.wefts
-        self.representation, self.closure, self.quality = preset.representation, preset.closure, preset.quality
-
-    def yarn_and_weave(self):
-        """(YarnSpec, Weave) of the swatch these settings describe."""
-        from .api import swatch_weave
-        yarn = self.yarn_spec()
-        return yarn, swatch_weave(self.fiber_type, yarn, self.warps, self.wefts, self.weave_pattern)
+        self.representation, self.closure, self.quality = (
+            preset.representation,
+            preset.closure,
+            preset.quality,
+        )
+        self.fiber_shading, self.volume_law = preset.fiber_shading, preset.volume_law
+        self.volume_shading = preset.volume_shading
 
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's
         typical yarn for everything the panel does not show)."""
-        return default_yarn(self.fiber_type, **json.loads(self.yarn_overrides or "{}"),
-                            plies=self.plies, fibers_per_ply=self.fibers_per_ply,
-                            ply_pitch_m=_single(self.ply_pitch), fiber_pitch_m=_single(self.fiber_pitch),
-                            handedness=self.handedness)
+        return default_yarn(
+            self.fiber_type,
+            **json.loads(self.yarn_overrides or "{}"),
+            plies=self.plies,
+            fibers_per_ply=self.fibers_per_ply,
+            ply_pitch_m=_single(self.ply_pitch),
+            fiber_pitch_m=_single(self.fiber_pitch),
+            handedness=self.handedness,
+        )
 
 
 CLASSES = (FiberClothSettings,)

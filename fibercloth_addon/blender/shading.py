@@ -9,6 +9,7 @@ import bpy
 
 from ..core.chiang import ChiangParams
 from ..core.closure import HairClosureParams
+from ..core.errors import InputError
 from .osl import script_node
 
 FIBER_SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "fiber_chiang.osl"
@@ -43,8 +44,13 @@ def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
     return material
 
 
-def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0.1,
-                    ply_shade: float = 0.05, shading: str = "svm") -> bpy.types.Material:
+def fitted_material(
+    name: str,
+    params: ChiangParams,
+    random_roughness: float = 0.1,
+    ply_shade: float = 0.05,
+    shading: str = "svm",
+) -> bpy.types.Material:
     """The fitted Chiang closure with per-fiber variation from the curve attributes:
     both roughnesses x (1 +- ``random_roughness``) by ``fiber_random``, the absorption
     x (1 - ``ply_shade`` + ``ply_shade`` (ply mod 3)) by ``fiber_ply``. ``shading``:
@@ -56,10 +62,14 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     goniometric renders in blender_tests/blender/test_closure_render.py).
     """
     if shading not in ("svm", "osl"):
-        raise ValueError(f"shading must be 'svm' or 'osl', got {shading!r}")
+        raise InputError(f"shading must be 'svm' or 'osl', got {shading!r}")
     material, tree = fresh_material(name)
     random = tree.nodes.new("ShaderNodeAttribute")
-    random.attribute_name, random.attribute_type, random.location = "fiber_random", "GEOMETRY", (-700, 100)
+    random.attribute_name, random.attribute_type, random.location = (
+        "fiber_random",
+        "GEOMETRY",
+        (-700, 100),
+    )
     ply = tree.nodes.new("ShaderNodeAttribute")
     ply.attribute_name, ply.attribute_type, ply.location = "fiber_ply", "GEOMETRY", (-700, -150)
     output = tree.nodes.new("ShaderNodeOutputMaterial")
@@ -68,9 +78,15 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     if shading == "osl":
         node = script_node(tree, FIBER_SHADER_FILE, FIBER_SHADER_TEXT, "BSDF")
         node.inputs["Absorption"].default_value = (*params.absorption, 1.0)
-        for socket, value in (("Roughness", params.roughness), ("RadialRoughness", params.radial_roughness),
-                              ("Tilt", params.tilt_rad), ("IOR", params.ior), ("Coat", params.coat),
-                              ("RandomRoughness", random_roughness), ("PlyShade", ply_shade)):
+        for socket, value in (
+            ("Roughness", params.roughness),
+            ("RadialRoughness", params.radial_roughness),
+            ("Tilt", params.tilt_rad),
+            ("IOR", params.ior),
+            ("Coat", params.coat),
+            ("RandomRoughness", random_roughness),
+            ("PlyShade", ply_shade),
+        ):
             node.inputs[socket].default_value = value
         tree.links.new(random.outputs["Fac"], node.inputs["Random"])
         tree.links.new(ply.outputs["Fac"], node.inputs["Ply"])
@@ -79,9 +95,14 @@ def fitted_material(name: str, params: ChiangParams, random_roughness: float = 0
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "CHIANG"
     hair.parametrization = "ABSORPTION"
-    for socket, value in (("Roughness", params.roughness), ("Radial Roughness", params.radial_roughness),
-                          ("Coat", params.coat), ("IOR", params.ior), ("Offset", -params.tilt_rad),
-                          ("Random Roughness", random_roughness)):
+    for socket, value in (
+        ("Roughness", params.roughness),
+        ("Radial Roughness", params.radial_roughness),
+        ("Coat", params.coat),
+        ("IOR", params.ior),
+        ("Offset", -params.tilt_rad),
+        ("Random Roughness", random_roughness),
+    ):
         hair.inputs[socket].default_value = value
     tree.links.new(random.outputs["Fac"], hair.inputs["Random"])
     # absorption x (1 - ply_shade + ply_shade (ply mod 3))

@@ -10,22 +10,25 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..core.errors import InputError
+from ..core.options import VOLUME_LAWS
+from ..core.storage import atomic_write_path
+from ..core.transmittance import SERIES_CUTOFF
 from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
 from .osl import expose_bundled_modules, script_node
 from .shading import fresh_material
 
 MEAN, VAR = "sigma_mean", "sigma_var"
-ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)       # orient_xx ... orient_yz
+ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)  # orient_xx ... orient_yz
 OSL_SOCKETS = {MEAN: "Mean", VAR: "Variance", **{g: f"M{g[-2:]}" for g in ORIENT}}
 SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "gamma_volume.osl"
 SHADER_TEXT = "fibercloth_gamma_volume.osl"
-LAWS = ("gamma", "beer_lambert")
 
 
 def grids_read(law: str, directional: bool) -> tuple[str, ...]:
     """Names of the grids the shader reads for ``law`` (only these are written)."""
-    if law not in LAWS:
-        raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+    if law not in VOLUME_LAWS:
+        raise InputError(f"law must be one of {sorted(VOLUME_LAWS)}, got {law!r}")
     names = (MEAN, VAR) if law == "gamma" else (MEAN,)
     return names + (ORIENT if directional else ())
 
@@ -34,13 +37,17 @@ def _openvdb():
     expose_bundled_modules()
     try:
         import openvdb
-    except ImportError:          # Blender before 4.4 bundles it as pyopenvdb
+    except ImportError:  # Blender before 4.4 bundles it as pyopenvdb
         import pyopenvdb as openvdb
     return openvdb
 
 
-def write_vdb(grid: VoxelGrid, filepath: "str | os.PathLike", names: Sequence[str],
-              metadata: "dict[str, object] | None" = None) -> Path:
+def write_vdb(
+    grid: VoxelGrid,
+    filepath: "str | os.PathLike",
+    names: Sequence[str],
+    metadata: "dict[str, object] | None" = None,
+) -> Path:
     """Write the named grids of ``grid`` to an OpenVDB file (atomically: a temporary
     file renamed into place).
 
@@ -54,10 +61,14 @@ def write_vdb(grid: VoxelGrid, filepath: "str | os.PathLike", names: Sequence[st
     """
     vdb = _openvdb()
     h = grid.voxel_size_m
-    arrays = {MEAN: (grid.sigma_mean, "1/m", "mean extinction perpendicular to the fibers"),
-              VAR: (grid.sigma_var, "1/m^2", "variance of the sub-voxel extinction"),
-              **{g: (grid.orientation[:, i], "1", f"orientation tensor M{c}")
-                 for i, (g, c) in enumerate(zip(ORIENT, ORIENTATION_COMPONENTS))}}
+    arrays = {
+        MEAN: (grid.sigma_mean, "1/m", "mean extinction perpendicular to the fibers"),
+        VAR: (grid.sigma_var, "1/m^2", "variance of the sub-voxel extinction"),
+        **{
+            g: (grid.orientation[:, i], "1", f"orientation tensor M{c}")
+            for i, (g, c) in enumerate(zip(ORIENT, ORIENTATION_COMPONENTS, strict=True))
+        },
+    }
     out = []
     for name in names:
         values, units, meaning = arrays[name]
@@ -74,16 +85,13 @@ def write_vdb(grid: VoxelGrid, filepath: "str | os.PathLike", names: Sequence[st
         for key, value in (metadata or {}).items():
             vdb_grid[key] = value
         out.append(vdb_grid)
-    path = Path(filepath)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        vdb.write(str(tmp), grids=out)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return atomic_write_path(filepath, lambda tmp: vdb.write(str(tmp), grids=out))
+
+
+def grid_metadata(filepath: "str | os.PathLike") -> dict[str, dict]:
+    """Each grid's metadata by grid name, read without loading the voxels."""
+    vdb = _openvdb()
+    return {grid.name: dict(grid.metadata) for grid in vdb.readAllGridMetadata(str(filepath))}
 
 
 def read_placement(filepath: "str | os.PathLike") -> tuple[np.ndarray, float]:
@@ -91,14 +99,15 @@ def read_placement(filepath: "str | os.PathLike") -> tuple[np.ndarray, float]:
     vdb = _openvdb()
     grids = vdb.readAllGridMetadata(str(filepath))
     if not grids or "voxel_size_m" not in grids[0].metadata:
-        raise ValueError(f"{filepath} was not written by FiberCloth (no voxel_size_m metadata)")
+        raise InputError(f"{filepath} was not written by FiberCloth (no voxel_size_m metadata)")
     meta = grids[0].metadata
     origin = np.array([float(x) for x in str(meta["origin_m"]).split(",")])
     return origin, float(meta["voxel_size_m"])
 
 
-def volume_object(filepath: "str | os.PathLike", name: str,
-                  collection: "bpy.types.Collection | None" = None) -> bpy.types.Object:
+def volume_object(
+    filepath: "str | os.PathLike", name: str, collection: "bpy.types.Collection | None" = None
+) -> bpy.types.Object:
     """A Volume object reading ``filepath`` (written by ``write_vdb``), placed over the
     fibers it came from by the file's own metadata; densities are per world metre
     (render space WORLD). The path is made ``//``-relative when the .blend is saved.
@@ -133,9 +142,15 @@ def _attribute(tree: bpy.types.NodeTree, grid_name: str, y: float) -> bpy.types.
     return node
 
 
-def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directional: bool = True,
-                    albedo: Sequence[float] = (0.0, 0.0, 0.0), anisotropy: float = 0.0,
-                    shading: str = "svm") -> bpy.types.Material:
+def volume_material(
+    name: str,
+    voxel_size_m: float,
+    law: str = "gamma",
+    directional: bool = True,
+    albedo: Sequence[float] = (0.0, 0.0, 0.0),
+    anisotropy: float = 0.0,
+    shading: str = "svm",
+) -> bpy.types.Material:
     """A volume material applying ``law`` ('gamma' or 'beer_lambert') to the fiber
     grids, as an OSL script node (``shading='osl'``) or native nodes ('svm'). Albedo
     (RGB) and the Henyey-Greenstein anisotropy shape the scattering.
@@ -143,7 +158,7 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
     The material of that name is rebuilt if it exists.
     """
     if shading not in ("svm", "osl"):
-        raise ValueError(f"shading must be 'svm' or 'osl', got {shading!r}")
+        raise InputError(f"shading must be 'svm' or 'osl', got {shading!r}")
     names = grids_read(law, directional)
     material, tree = fresh_material(name)
     attrs = {grid: _attribute(tree, grid, 300 - 150 * i) for i, grid in enumerate(names)}
@@ -154,6 +169,7 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
         for grid, attr in attrs.items():
             tree.links.new(attr.outputs["Fac"], node.inputs[OSL_SOCKETS[grid]])
         node.inputs["VoxelSize"].default_value = voxel_size_m
+        node.inputs["SeriesCutoff"].default_value = SERIES_CUTOFF
         node.inputs["UseGamma"].default_value = int(law == "gamma")
         node.inputs["Directional"].default_value = int(directional)
         node.inputs["Albedo"].default_value = (*albedo, 1.0)
@@ -167,19 +183,28 @@ def volume_material(name: str, voxel_size_m: float, law: str = "gamma", directio
         group.inputs["voxel_size"].default_value = voxel_size_m
         closure = _svm_closure(tree, group.outputs["extinction"], albedo, anisotropy)
         tree.links.new(closure, output.inputs["Volume"])
-    material["fibercloth_volume"] = {"law": law, "directional": directional, "shading": shading,
-                                     "voxel_size_m": voxel_size_m, "grids": list(names)}
+    material["fibercloth_volume"] = {
+        "law": law,
+        "directional": directional,
+        "shading": shading,
+        "voxel_size_m": voxel_size_m,
+        "grids": list(names),
+    }
     return material
 
 
-def _svm_closure(tree: bpy.types.NodeTree, extinction: bpy.types.NodeSocket,
-                 albedo: Sequence[float], anisotropy: float) -> bpy.types.NodeSocket:
+def _svm_closure(
+    tree: bpy.types.NodeTree,
+    extinction: bpy.types.NodeSocket,
+    albedo: Sequence[float],
+    anisotropy: float,
+) -> bpy.types.NodeSocket:
     """Absorption (sigma (1 - albedo)) plus Henyey-Greenstein scattering (sigma albedo)."""
     colour = (*albedo, 1.0)
     absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
-    absorb.inputs["Color"].default_value = colour        # absorbs density * (1 - color)
+    absorb.inputs["Color"].default_value = colour  # absorbs density * (1 - color)
     scatter = tree.nodes.new("ShaderNodeVolumeScatter")
-    scatter.inputs["Color"].default_value = colour       # scatters density * color
+    scatter.inputs["Color"].default_value = colour  # scatters density * color
     scatter.inputs["Anisotropy"].default_value = anisotropy
     add = tree.nodes.new("ShaderNodeAddShader")
     absorb.location, scatter.location, add.location = (100, 100), (100, -100), (300, 0)
@@ -223,14 +248,18 @@ def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTr
     mean = inp.outputs[MEAN]
     s = None
     if directional:
-        sep = nodes.new("ShaderNodeSeparateXYZ")          # Incoming is a unit vector
+        sep = nodes.new("ShaderNodeSeparateXYZ")  # Incoming is a unit vector
         links.new(nodes.new("ShaderNodeNewGeometry").outputs["Incoming"], sep.inputs[0])
         x, y, z = sep.outputs
         # q = w.M.w = sum_a w_a^2 M_aa + 2 sum_{a<b} w_a w_b M_ab
-        weights = {"xx": math("MULTIPLY", x, x), "yy": math("MULTIPLY", y, y), "zz": math("MULTIPLY", z, z),
-                   "xy": math("MULTIPLY", 2.0, math("MULTIPLY", x, y)),
-                   "xz": math("MULTIPLY", 2.0, math("MULTIPLY", x, z)),
-                   "yz": math("MULTIPLY", 2.0, math("MULTIPLY", y, z))}
+        weights = {
+            "xx": math("MULTIPLY", x, x),
+            "yy": math("MULTIPLY", y, y),
+            "zz": math("MULTIPLY", z, z),
+            "xy": math("MULTIPLY", 2.0, math("MULTIPLY", x, y)),
+            "xz": math("MULTIPLY", 2.0, math("MULTIPLY", x, z)),
+            "yz": math("MULTIPLY", 2.0, math("MULTIPLY", y, z)),
+        }
         quad = None
         for component, weight in weights.items():
             term = math("MULTIPLY", weight, inp.outputs[f"orient_{component}"])
@@ -246,11 +275,16 @@ def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTr
         if s is not None:
             var_h = math("MULTIPLY", var_h, s)
         x = math("MAXIMUM", math("DIVIDE", var_h, mean), 0.0)
-        series = math("MULTIPLY_ADD", x, math("MULTIPLY_ADD", x, 1.0 / 3.0, -0.5), 1.0)  # 1 - x/2 + x^2/3
+        series = math(
+            "MULTIPLY_ADD", x, math("MULTIPLY_ADD", x, 1.0 / 3.0, -0.5), 1.0
+        )  # 1 - x/2 + x^2/3
         exact = math("DIVIDE", math("LOGARITHM", math("ADD", x, 1.0), 2.718281828459045), x)
-        small = math("LESS_THAN", x, 1e-3)
-        ratio = math("ADD", math("MULTIPLY", small, series),
-                     math("MULTIPLY", math("SUBTRACT", 1.0, small), exact))
+        small = math("LESS_THAN", x, SERIES_CUTOFF)
+        ratio = math(
+            "ADD",
+            math("MULTIPLY", small, series),
+            math("MULTIPLY", math("SUBTRACT", 1.0, small), exact),
+        )
         sigma = math("MULTIPLY", mean_w, ratio)
     links.new(sigma, out.inputs["extinction"])
     return group

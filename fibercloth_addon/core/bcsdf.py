@@ -28,19 +28,23 @@ import math
 import multiprocessing
 import os
 import sys
-import tempfile
 import time
+import warnings
+import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
-from .crosssection import DEFAULT_SECTION, CrossSection, get_cross_section
+from . import storage
+from .crosssection import CrossSection, get_cross_section
 from .dyes import Dye, absorption_coefficient, dye_name
-from .fibers import FiberSpec, get_fiber
+from .errors import InputError
+from .fibers import FiberSpec, get_fiber, own_cross_section
+from .storage import atomic_write, content_key
 from .tracer import ORDERS, Optics, TraceStats, trace_incidence
-from .validation import lookup
+from .validation import check_int, lookup
 
 TRACER_VERSION = 1
 
@@ -51,15 +55,59 @@ class Quality:
 
     n_theta_o: int
     n_phi_o: int
-    n_psi: int               # psi nodes over [0, pi] (fewer for higher symmetry)
+    n_psi: int  # psi nodes over [0, pi] (fewer for higher symmetry)
     rays_per_incidence: int
 
+    def __post_init__(self) -> None:
+        for name, low, high in (
+            ("n_theta_o", 2, 512),
+            ("n_phi_o", 2, 1024),
+            ("n_psi", 1, 64),
+            ("rays_per_incidence", 100, MAX_RAYS_PER_INCIDENCE),
+        ):
+            check_int(f"Quality.{name}", getattr(self, name), low, high)
+        if self.n_theta_o % 2:
+            raise InputError(
+                f"Quality.n_theta_o must be even (bins symmetric about theta_o = 0), "
+                f"got {self.n_theta_o}"
+            )
 
-QUALITIES = {
-    "draft": Quality(n_theta_o=16, n_phi_o=32, n_psi=4, rays_per_incidence=20_000),
-    "default": Quality(n_theta_o=24, n_phi_o=48, n_psi=7, rays_per_incidence=220_000),
-    "high": Quality(n_theta_o=48, n_phi_o=96, n_psi=13, rays_per_incidence=1_000_000),
+
+# A bake traces n_theta_i x n_psi x rays paths; 2e7 per node is ~20x the 'high' level.
+MAX_RAYS_PER_INCIDENCE = 20_000_000
+
+
+@dataclass(frozen=True)
+class QualityLevel:
+    """One named bake quality: its resolution and budget, and how the UI names it."""
+
+    quality: Quality
+    label: str
+    description: str
+    estimate: str  # wall time of a first bake on two cores
+
+
+QUALITY_LEVELS = {
+    "draft": QualityLevel(
+        Quality(n_theta_o=16, n_phi_o=32, n_psi=4, rays_per_incidence=20_000),
+        "Draft",
+        "Seconds per bake; noisy tables",
+        "~5 s",
+    ),
+    "default": QualityLevel(
+        Quality(n_theta_o=24, n_phi_o=48, n_psi=7, rays_per_incidence=220_000),
+        "Default",
+        "Tens of seconds per bake; ~3 % table error",
+        "10-50 s",
+    ),
+    "high": QualityLevel(
+        Quality(n_theta_o=48, n_phi_o=96, n_psi=13, rays_per_incidence=1_000_000),
+        "High",
+        "Minutes per bake",
+        "minutes",
+    ),
 }
+QUALITIES = {name: level.quality for name, level in QUALITY_LEVELS.items()}
 # Rough fibers (mean facet angle >= 10 deg: cotton) scatter into lobes at least 20 deg
 # wide; exit bins a third coarser still resolve them and halve the noise per bin.
 ROUGH_FIBER_DEG = 10.0
@@ -79,8 +127,9 @@ def sin_theta_centres(n_theta_o: int) -> np.ndarray:
     return -1.0 + (np.arange(n_theta_o) + 0.5) * 2.0 / n_theta_o
 
 
-def exit_bins(sin_theta: np.ndarray, phi: np.ndarray, n_theta_o: int, n_phi_o: int
-              ) -> tuple[np.ndarray, np.ndarray]:
+def exit_bins(
+    sin_theta: np.ndarray, phi: np.ndarray, n_theta_o: int, n_phi_o: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Exit bin indices: uniform in sin(theta_o) over [-1, 1], phi_o over [-pi, pi)."""
     bt = np.clip(((sin_theta + 1.0) * 0.5 * n_theta_o).astype(np.int64), 0, n_theta_o - 1)
     wrapped = np.mod(phi + math.pi, 2.0 * math.pi)
@@ -148,7 +197,8 @@ class Table:
         interpolated linearly (in sin theta_i and psi), exit directions are binned.
         """
         theta_i, psi, theta_o, phi_o = np.broadcast_arrays(
-            *(np.asarray(x, dtype=np.float64) for x in (theta_i, psi, theta_o, phi_o)))
+            *(np.asarray(x, dtype=np.float64) for x in (theta_i, psi, theta_o, phi_o))
+        )
         if self.meta["z_symmetric"]:
             flip = theta_i < 0.0
             theta_i, theta_o = np.abs(theta_i), np.where(flip, -theta_o, theta_o)
@@ -162,37 +212,94 @@ class Table:
         else:
             pj0, pj1, fpj = _bracket(self.psi, psi)
         v = self.values
-        out = ((1 - fti) * (1 - fpj))[..., None] * v[ti0, pj0, to, po] \
-            + ((1 - fti) * fpj)[..., None] * v[ti0, pj1, to, po] \
-            + (fti * (1 - fpj))[..., None] * v[ti1, pj0, to, po] \
+        out = (
+            ((1 - fti) * (1 - fpj))[..., None] * v[ti0, pj0, to, po]
+            + ((1 - fti) * fpj)[..., None] * v[ti0, pj1, to, po]
+            + (fti * (1 - fpj))[..., None] * v[ti1, pj0, to, po]
             + (fti * fpj)[..., None] * v[ti1, pj1, to, po]
+        )
         return out
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The table's arrays by name (what ``save`` stores and the checksum covers)."""
+        return {k: getattr(self, k) for k in TABLE_ARRAYS}
+
+    def checksum(self) -> str:
+        """SHA-256 of the arrays' shapes, dtypes and bytes, and of the metadata."""
+        digest = hashlib.sha256()
+        for name, array in self.arrays().items():
+            digest.update(f"{name}{array.shape}{array.dtype}".encode())
+            digest.update(np.ascontiguousarray(array).tobytes())
+        digest.update(
+            json.dumps(
+                {k: v for k, v in self.meta.items() if k != "cache"}, sort_keys=True
+            ).encode()
+        )
+        return digest.hexdigest()
+
     def save(self, path: "str | Path") -> Path:
-        """Write the table as .npz atomically (a crash never leaves a partial file)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez_compressed(handle, theta_i=self.theta_i, psi=self.psi, values=self.values,
-                                    orders=self.orders, stderr=self.stderr, albedo=self.albedo,
-                                    albedo_orders=self.albedo_orders, width=self.width,
-                                    meta=np.array(json.dumps(self.meta)))
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        """Write the table as .npz atomically (a crash never leaves a partial file),
+        with its checksum; only finite tables are written."""
+        self.check_finite()
+        meta = {k: v for k, v in self.meta.items() if k != "cache"}
+        table = Table(meta=meta, **self.arrays())
+        return atomic_write(
+            path,
+            lambda handle: np.savez_compressed(
+                handle,
+                **table.arrays(),
+                meta=np.array(json.dumps(meta)),
+                checksum=np.array(table.checksum()),
+            ),
+        )
+
+    def check_finite(self) -> None:
+        """Raise ``FloatingPointError`` if any array holds NaN or inf."""
+        for name, array in self.arrays().items():
+            if not np.all(np.isfinite(array)):
+                raise FloatingPointError(f"non-finite value in the table's {name}")
 
     @staticmethod
-    def load(path: "str | Path") -> "Table":
-        """Read a table written by ``save``."""
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in ("theta_i", "psi", "values", "orders", "stderr",
-                                           "albedo", "albedo_orders", "width")}
-            meta = json.loads(str(data["meta"]))
-        return Table(meta=meta, **arrays)
+    def load(path: "str | Path", key: Optional[str] = None) -> "Table":
+        """Read a table written by ``save`` and verify it: its checksum, that its
+        arrays are finite and consistently shaped, and (``key``) that it is the entry
+        asked for. Raises ``CorruptEntry`` naming what is wrong."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in TABLE_ARRAYS}
+                meta = json.loads(str(data["meta"]))
+                stored = str(data["checksum"])
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+            raise CorruptEntry(
+                f"{Path(path).name}: unreadable ({type(error).__name__}: {error})"
+            ) from None
+        table = Table(meta=meta, **arrays)
+        if table.checksum() != stored:
+            raise CorruptEntry(f"{Path(path).name}: checksum mismatch")
+        if key is not None and meta.get("key") != key:
+            raise CorruptEntry(
+                f"{Path(path).name}: holds the entry {meta.get('key')!r}, not {key!r}"
+            )
+        n_ti, n_psi = len(table.theta_i), len(table.psi)
+        if (
+            table.values.ndim != 5
+            or table.values.shape[:2] != (n_ti, n_psi)
+            or table.orders.shape[1:] != table.values.shape
+            or table.width.shape != (n_ti, n_psi)
+        ):
+            raise CorruptEntry(f"{Path(path).name}: inconsistent array shapes")
+        try:
+            table.check_finite()
+        except FloatingPointError as error:
+            raise CorruptEntry(f"{Path(path).name}: {error}") from None
+        return table
+
+
+TABLE_ARRAYS = ("theta_i", "psi", "values", "orders", "stderr", "albedo", "albedo_orders", "width")
+
+
+class CorruptEntry(Exception):
+    """A cache entry that exists but must not be used (unreadable, altered, foreign)."""
 
 
 def fold_psi(psi: np.ndarray, rotation_order: int, mirror: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -211,13 +318,18 @@ def fold_psi(psi: np.ndarray, rotation_order: int, mirror: bool) -> tuple[np.nda
 def _bracket(nodes: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Indices i0, i1 and weight f for linear interpolation on sorted ``nodes`` (clamped)."""
     x = np.clip(x, nodes[0], nodes[-1])
-    i1 = np.clip(np.searchsorted(nodes, x), 1, len(nodes) - 1) if len(nodes) > 1 else np.zeros(x.shape, int)
+    i1 = (
+        np.clip(np.searchsorted(nodes, x), 1, len(nodes) - 1)
+        if len(nodes) > 1
+        else np.zeros(x.shape, int)
+    )
     i0 = np.maximum(i1 - 1, 0)
     span = np.where(nodes[i1] > nodes[i0], nodes[i1] - nodes[i0], 1.0)
     return i0, i1, np.clip((x - nodes[i0]) / span, 0.0, 1.0)
 
 
 # -------------------------------------------------------------------------- baking
+
 
 @dataclass(frozen=True)
 class _Job:
@@ -233,19 +345,23 @@ def _run_job(job: _Job) -> tuple[np.ndarray, np.ndarray, TraceStats]:
     """Trace one incidence and bin it: (orders histogram (4, nt, np, 3), sum of squared
     total weights per bin (nt, np, 3), stats)."""
     rng = np.random.default_rng(np.random.SeedSequence(job.seed))
-    records, stats = trace_incidence(job.section, job.optics, job.theta_i, job.psi,
-                                     job.quality.rays_per_incidence, rng)
+    records, stats = trace_incidence(
+        job.section, job.optics, job.theta_i, job.psi, job.quality.rays_per_incidence, rng
+    )
     direction, weight, order = records.arrays()
     nt, npo = job.quality.n_theta_o, job.quality.n_phi_o
-    bt, bp = exit_bins(np.clip(direction[:, 2], -1.0, 1.0),
-                       np.arctan2(direction[:, 1], direction[:, 0]), nt, npo)
+    bt, bp = exit_bins(
+        np.clip(direction[:, 2], -1.0, 1.0), np.arctan2(direction[:, 1], direction[:, 0]), nt, npo
+    )
     cell = bt * npo + bp
     hist = np.zeros((ORDERS, nt * npo, 3))
     squares = np.zeros((nt * npo, 3))
     w64 = weight.astype(np.float64)
     for ch in range(3):
         flat = order * (nt * npo) + cell
-        hist[:, :, ch] = np.bincount(flat, weights=w64[:, ch], minlength=ORDERS * nt * npo).reshape(ORDERS, -1)
+        hist[:, :, ch] = np.bincount(flat, weights=w64[:, ch], minlength=ORDERS * nt * npo).reshape(
+            ORDERS, -1
+        )
         squares[:, ch] = np.bincount(cell, weights=w64[:, ch] ** 2, minlength=nt * npo)
     return hist.reshape(ORDERS, nt, npo, 3), squares.reshape(nt, npo, 3), stats
 
@@ -274,35 +390,68 @@ def _map_jobs(jobs: list[_Job], workers: int, progress) -> list:
         return results
 
 
-def trace_table(section: CrossSection, optics: Optics, quality: Quality, seed: int = 0,
-                workers: Optional[int] = None, progress=None, meta: Optional[dict] = None) -> Table:
+def trace_table(
+    section: CrossSection,
+    optics: Optics,
+    quality: Quality,
+    seed: int = 0,
+    workers: Optional[int] = None,
+    progress=None,
+    meta: Optional[dict] = None,
+) -> Table:
     """Trace every incidence node of ``section`` and assemble the table (no caching)."""
     theta, psi = incidence_nodes(section, quality)
     return trace_incidences(section, optics, quality, theta, psi, seed, workers, progress, meta)
 
 
-def trace_incidences(section: CrossSection, optics: Optics, quality: Quality, theta: np.ndarray,
-                     psi: np.ndarray, seed: int = 0, workers: Optional[int] = None, progress=None,
-                     meta: Optional[dict] = None) -> Table:
+def trace_incidences(
+    section: CrossSection,
+    optics: Optics,
+    quality: Quality,
+    theta: np.ndarray,
+    psi: np.ndarray,
+    seed: int = 0,
+    workers: Optional[int] = None,
+    progress=None,
+    meta: Optional[dict] = None,
+) -> Table:
     """A table over chosen incidence nodes (theta x psi, rad), e.g. for figures."""
     theta, psi = np.asarray(theta, dtype=np.float64), np.asarray(psi, dtype=np.float64)
     jobs = _incidence_jobs(section, optics, quality, theta, psi, seed)
     start = time.perf_counter()
     results = _map_jobs(jobs, workers or default_workers(), progress)
-    return assemble_table(section, optics, quality, theta, psi, results,
-                          time.perf_counter() - start, seed, meta)
+    return assemble_table(
+        section, optics, quality, theta, psi, results, time.perf_counter() - start, seed, meta
+    )
 
 
-def _incidence_jobs(section: CrossSection, optics: Optics, quality: Quality, theta: np.ndarray,
-                    psi: np.ndarray, seed: int) -> list[_Job]:
+def _incidence_jobs(
+    section: CrossSection,
+    optics: Optics,
+    quality: Quality,
+    theta: np.ndarray,
+    psi: np.ndarray,
+    seed: int,
+) -> list[_Job]:
     """One job per incidence node, row-major over theta x psi, each with its own seed."""
-    return [_Job(section, optics, quality, float(t), float(p), (seed, TRACER_VERSION, i, j))
-            for i, t in enumerate(theta) for j, p in enumerate(psi)]
+    return [
+        _Job(section, optics, quality, float(t), float(p), (seed, TRACER_VERSION, i, j))
+        for i, t in enumerate(theta)
+        for j, p in enumerate(psi)
+    ]
 
 
-def assemble_table(section: CrossSection, optics: Optics, quality: Quality, theta: np.ndarray,
-                   psi: np.ndarray, results: list, elapsed: float, seed: int,
-                   meta: Optional[dict] = None) -> Table:
+def assemble_table(
+    section: CrossSection,
+    optics: Optics,
+    quality: Quality,
+    theta: np.ndarray,
+    psi: np.ndarray,
+    results: list,
+    elapsed: float,
+    seed: int,
+    meta: Optional[dict] = None,
+) -> Table:
     """Normalize binned results (row-major over theta x psi) into a ``Table``."""
     nt, npo = quality.n_theta_o, quality.n_phi_o
     cos_o = np.sqrt(1.0 - sin_theta_centres(nt) ** 2)[:, None, None]
@@ -315,39 +464,49 @@ def assemble_table(section: CrossSection, optics: Optics, quality: Quality, thet
     for job_index, (hist, squares, stats) in enumerate(results):
         i, j = divmod(job_index, len(psi))
         n = stats.rays
-        scale = stats.extent / (n * omega * cos_o)          # W p / (D cos theta_o), D = 1
+        scale = stats.extent / (n * omega * cos_o)  # W p / (D cos theta_o), D = 1
         orders[:, i, j] = hist * scale
         # Per-bin variance of the mean of n i.i.d. path contributions.
         mean = hist.sum(axis=0) / n
-        var = np.maximum(squares / n - mean ** 2, 0.0) / n
+        var = np.maximum(squares / n - mean**2, 0.0) / n
         stderr[i, j] = np.sqrt(var) * n * scale
         albedo_orders[:, i, j] = hist.sum(axis=(1, 2)) / max(stats.hits, 1)
         width[i, j] = stats.extent * stats.hits / n
         total.add(stats)
     meta = dict(meta or {})
-    meta.update({
-        "tracer_version": TRACER_VERSION, "section": section.name,
-        "rotation_order": section.rotation_order, "mirror": section.mirror,
-        "z_symmetric": section.cuticle_tilt_deg == 0.0, "quality": asdict(quality),
-        "optics": asdict(optics), "seed": seed, "bake_seconds": elapsed,
-        "stats": asdict(total),
-    })
+    meta.update(
+        {
+            "tracer_version": TRACER_VERSION,
+            "section": section.name,
+            "rotation_order": section.rotation_order,
+            "mirror": section.mirror,
+            "z_symmetric": section.cuticle_tilt_deg == 0.0,
+            "quality": asdict(quality),
+            "optics": asdict(optics),
+            "seed": seed,
+            "bake_seconds": elapsed,
+            "stats": asdict(total),
+        }
+    )
     values = orders.sum(axis=0)
-    for array in (values, orders, stderr, albedo_orders):
-        if not np.all(np.isfinite(array)):
-            raise FloatingPointError("non-finite value in a baked table")
-    return Table(theta, psi, values.astype(np.float32), orders.astype(np.float32),
-                 stderr.astype(np.float32), albedo_orders.sum(axis=0).astype(np.float32),
-                 albedo_orders.astype(np.float32), width, meta)
+    table = Table(
+        theta,
+        psi,
+        values.astype(np.float32),
+        orders.astype(np.float32),
+        stderr.astype(np.float32),
+        albedo_orders.sum(axis=0).astype(np.float32),
+        albedo_orders.astype(np.float32),
+        width,
+        meta,
+    )
+    table.check_finite()
+    return table
 
 
-def default_cache_dir() -> Path:
-    """$FIBERCLOTH_CACHE, else ~/.cache/fibercloth (Blender passes its own folder)."""
-    return Path(os.environ.get("FIBERCLOTH_CACHE") or Path.home() / ".cache" / "fibercloth")
-
-
-def optics_for(fiber: FiberSpec, dye: "str | Dye | None", depth_of_shade: float,
-               section: CrossSection) -> Optics:
+def optics_for(
+    fiber: FiberSpec, dye: "str | Dye | None", depth_of_shade: float, section: CrossSection
+) -> Optics:
     """Tracer inputs for a dyed fiber: IORs, Beckmann slope tan(beta), and RGB mu_a per
     unit equivalent diameter (mu_a [1/m] * diameter [m])."""
     if dye is None:
@@ -360,91 +519,156 @@ def optics_for(fiber: FiberSpec, dye: "str | Dye | None", depth_of_shade: float,
 
 def bake_key(section: CrossSection, optics: Optics, quality: Quality, seed: int) -> str:
     """Content hash of everything that changes a bake's result."""
-    payload = json.dumps({"v": TRACER_VERSION, "section": section.digest(), "optics": asdict(optics),
-                          "quality": asdict(quality), "seed": seed}, sort_keys=True)
-    return hashlib.sha256(payload.encode()).hexdigest()[:32]
+    return content_key(
+        {
+            "v": TRACER_VERSION,
+            "section": section.digest(),
+            "optics": asdict(optics),
+            "quality": asdict(quality),
+            "seed": seed,
+        }
+    )
 
 
-def _table_location(fiber, dye, depth_of_shade, cross_section, quality, seed, cache_dir):
-    """Validated inputs of a bake and the cache file its table lives in."""
+@dataclass(frozen=True)
+class TableLocation:
+    """A bake's validated inputs, its content key and its cache file."""
+
+    spec: FiberSpec
+    dye: Optional[str]
+    depth_of_shade: float
+    section: CrossSection
+    optics: Optics
+    quality: Quality
+    seed: int
+    key: str
+    path: Path
+
+
+def table_location(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None" = None,
+    depth_of_shade: float = 0.0,
+    cross_section: "str | CrossSection | None" = None,
+    quality: "str | Quality" = "default",
+    seed: int = 0,
+    cache_dir: "str | Path | None" = None,
+) -> TableLocation:
+    """Validate a bake's inputs (the arguments of ``bake``) and say where its table is
+    cached; the file may not exist yet (a cheap check for UIs)."""
     spec = get_fiber(fiber)
-    section = get_cross_section(cross_section or DEFAULT_SECTION[spec.name])
+    section = get_cross_section(cross_section or own_cross_section(spec))
     q = quality if isinstance(quality, Quality) else quality_for(quality, spec)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     optics = optics_for(spec, dye, depth_of_shade, section)
     key = bake_key(section, optics, q, seed)
-    return spec, section, optics, q, key, Path(cache_dir or default_cache_dir()) / f"bcsdf-{key}.npz"
+    path = storage.cache_dir(cache_dir) / f"bcsdf-{key}.npz"
+    return TableLocation(spec, dye_name(dye), depth_of_shade, section, optics, q, seed, key, path)
 
 
-def bake(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
-         cross_section: "str | CrossSection | None" = None, quality: "str | Quality" = "default",
-         seed: int = 0, cache_dir: "str | Path | None" = None, workers: Optional[int] = None,
-         progress=None) -> Table:
-    """Bake (or load from the content-hash cache) the BCSDF table of a dyed fiber.
+def bake(*inputs, workers: Optional[int] = None, progress=None, **named) -> Table:
+    """Bake (or load from the content-hash cache) the BCSDF table of a dyed fiber;
+    ``inputs``/``named`` are those of ``table_location`` (fiber, dye, depth_of_shade,
+    cross_section, quality, seed, cache_dir).
 
     ``quality``: "draft" (seconds), "default", "high", or a ``Quality``. The default
-    cross-section is the fiber's own (``crosssection.DEFAULT_SECTION``). A second call
+    cross-section is the fiber's own (``fibers.own_cross_section``). A second call
     with the same inputs reads the cached file; ``table.meta["cache"]`` says which.
     """
-    spec, section, optics, q, key, path = _table_location(fiber, dye, depth_of_shade, cross_section,
-                                                          quality, seed, cache_dir)
-    cached = _load_cached(path)
+    where = table_location(*inputs, **named)
+    cached = _load_cached(where.path, where.key)
     if cached is not None:
         return cached
-    table = trace_table(section, optics, q, seed, workers, progress,
-                        meta=_bake_meta(spec, dye, depth_of_shade, key))
-    table.save(path)                     # atomic, and only once the whole table exists
+    table = trace_table(
+        where.section,
+        where.optics,
+        where.quality,
+        where.seed,
+        workers,
+        progress,
+        meta=_bake_meta(where),
+    )
+    table.save(where.path)  # atomic, and only once the whole table exists
     table.meta["cache"] = "miss"
     return table
 
 
-def bake_steps(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
-               cross_section: "str | CrossSection | None" = None, quality: "str | Quality" = "default",
-               seed: int = 0, cache_dir: "str | Path | None" = None):
+def bake_steps(*inputs, **named):
     """``bake`` one incidence at a time, for a cancellable UI: a generator yielding the
     fraction done; its return value (``StopIteration.value``) is the cached Table.
-    Closing it early leaves no cache entry. Same inputs, same table as ``bake`` with
-    any number of workers."""
-    spec, section, optics, q, key, path = _table_location(fiber, dye, depth_of_shade, cross_section,
-                                                          quality, seed, cache_dir)
-    cached = _load_cached(path)
+    Closing it early leaves no cache entry. Same inputs (those of ``table_location``),
+    same table as ``bake`` with any number of workers."""
+    where = table_location(*inputs, **named)
+    cached = _load_cached(where.path, where.key)
     if cached is not None:
         return cached
-    theta, psi = incidence_nodes(section, q)
-    jobs = _incidence_jobs(section, optics, q, theta, psi, seed)
+    theta, psi = incidence_nodes(where.section, where.quality)
+    jobs = _incidence_jobs(where.section, where.optics, where.quality, theta, psi, where.seed)
     start = time.perf_counter()
     results = []
     for k, job in enumerate(jobs):
         results.append(_run_job(job))
         yield (k + 1) / len(jobs)
-    table = assemble_table(section, optics, q, theta, psi, results, time.perf_counter() - start, seed,
-                           _bake_meta(spec, dye, depth_of_shade, key))
-    table.save(path)
+    table = assemble_table(
+        where.section,
+        where.optics,
+        where.quality,
+        theta,
+        psi,
+        results,
+        time.perf_counter() - start,
+        where.seed,
+        _bake_meta(where),
+    )
+    table.save(where.path)
     table.meta["cache"] = "miss"
     return table
 
 
-def _bake_meta(spec: FiberSpec, dye, depth_of_shade: float, key: str) -> dict:
-    return {"fiber": spec.name, "dye": dye_name(dye), "depth_of_shade": depth_of_shade,
-            "key": key, "diameter_um": spec.diameter_um}
+def _bake_meta(where: TableLocation) -> dict:
+    return {
+        "fiber": where.spec.name,
+        "dye": where.dye,
+        "depth_of_shade": where.depth_of_shade,
+        "key": where.key,
+        "diameter_um": where.spec.diameter_um,
+    }
 
 
-def cached_table(fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0,
-                 cross_section: "str | CrossSection | None" = None, quality: "str | Quality" = "default",
-                 seed: int = 0, cache_dir: "str | Path | None" = None) -> Optional[Table]:
-    """The table ``bake`` would return if it is already in the cache, else None (never
-    traces)."""
-    return _load_cached(_table_location(fiber, dye, depth_of_shade, cross_section, quality, seed, cache_dir)[-1])
+def cached_table(*inputs, **named) -> Optional[Table]:
+    """The table ``bake`` would return for the same inputs if it is already in the
+    cache, else None (never traces)."""
+    where = table_location(*inputs, **named)
+    return _load_cached(where.path, where.key)
 
 
-def _load_cached(path: Path) -> Optional[Table]:
-    """The table cached at ``path`` marked as a hit, or None."""
+def _load_cached(path: Path, key: str) -> Optional[Table]:
+    """The verified table cached at ``path`` marked as a hit, or None. A corrupt or
+    foreign entry is reported (a warning naming the file and the reason), removed so
+    the caller rebuilds it, and never used."""
     if not path.exists():
         return None
-    table = Table.load(path)
+    try:
+        table = Table.load(path, key)
+    except CorruptEntry as error:
+        discard_entry(path, str(error))
+        return None
     table.meta["cache"] = "hit"
     return table
+
+
+def discard_entry(path: Path, reason: str) -> None:
+    """Report a cache entry that cannot be used and remove it (it will be rebuilt)."""
+    warnings.warn(f"FiberCloth cache: {reason}; rebuilding it", CacheWarning, stacklevel=3)
+    try:
+        path.unlink()
+    except OSError:
+        pass
+
+
+class CacheWarning(UserWarning):
+    """A cache entry was corrupt or foreign and is being rebuilt."""
 
 
 def volume_scattering(table: Table) -> tuple[tuple[float, float, float], float]:
@@ -460,10 +684,12 @@ def volume_scattering(table: Table) -> tuple[tuple[float, float, float], float]:
     theta_o, phi_o = table.exit_bin_centres()
     ct_i, st_i = np.cos(table.theta_i), np.sin(table.theta_i)
     # -w_i . w_o for every (theta_i, theta_o, phi_o).
-    cos_scatter = -(ct_i[:, None, None] * np.cos(theta_o)[None, :, None] * np.cos(phi_o)[None, None, :]
-                    + st_i[:, None, None] * np.sin(theta_o)[None, :, None])
+    cos_scatter = -(
+        ct_i[:, None, None] * np.cos(theta_o)[None, :, None] * np.cos(phi_o)[None, None, :]
+        + st_i[:, None, None] * np.sin(theta_o)[None, :, None]
+    )
     energy = table.values.astype(np.float64).mean(axis=-1) * np.cos(theta_o)[None, None, :, None]
-    weight = table.width * ct_i[:, None]                                    # (n_theta_i, n_psi)
+    weight = table.width * ct_i[:, None]  # (n_theta_i, n_psi)
     total = energy.sum(axis=(2, 3))
     forward = (energy * cos_scatter[:, None]).sum(axis=(2, 3))
     g = float(np.sum(weight * forward) / max(np.sum(weight * total), 1e-300))

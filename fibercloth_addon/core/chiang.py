@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fresnel import fresnel_dielectric
 from .validation import check_real
 
 SQRT_PI_OVER_8 = math.sqrt(math.pi / 8.0)
@@ -60,21 +61,26 @@ class ChiangParams:
             check_real(f"absorption[{i}]", a, 0.0, 1e6)
 
     def as_dict(self) -> dict[str, object]:
-        return {"roughness": self.roughness, "radial_roughness": self.radial_roughness,
-                "tilt_rad": self.tilt_rad, "ior": self.ior, "absorption": list(self.absorption),
-                "coat": self.coat}
+        return {
+            "roughness": self.roughness,
+            "radial_roughness": self.radial_roughness,
+            "tilt_rad": self.tilt_rad,
+            "ior": self.ior,
+            "absorption": list(self.absorption),
+            "coat": self.coat,
+        }
 
 
 def longitudinal_variance(roughness: float) -> float:
     """v from the user roughness b_m (Chiang et al. 2016, eq. 7)."""
     b = roughness
-    return (0.726 * b + 0.812 * b * b + 3.7 * b ** 20) ** 2
+    return (0.726 * b + 0.812 * b * b + 3.7 * b**20) ** 2
 
 
 def logistic_scale(radial_roughness: float) -> float:
     """s from the user radial roughness b_n (Chiang et al. 2016, eq. 8)."""
     b = radial_roughness
-    return SQRT_PI_OVER_8 * (0.265 * b + 1.194 * b * b + 5.372 * b ** 22)
+    return SQRT_PI_OVER_8 * (0.265 * b + 1.194 * b * b + 5.372 * b**22)
 
 
 def _log_i0(x: np.ndarray) -> np.ndarray:
@@ -83,11 +89,15 @@ def _log_i0(x: np.ndarray) -> np.ndarray:
     xs = np.where(small, x, 0.0)
     series = np.zeros_like(x)
     term = np.ones_like(x)
-    for i in range(1, 20):            # I0(x) = sum (x/2)^(2i) / (i!)^2
+    for i in range(1, 20):  # I0(x) = sum (x/2)^(2i) / (i!)^2
         term = term * (xs * 0.5) ** 2 / (i * i)
         series += term
     big = np.where(small, 1.0, x)
-    asymptotic = big - 0.5 * np.log(2.0 * math.pi * big) + np.log1p(1.0 / (8.0 * big) + 9.0 / (128.0 * big * big))
+    asymptotic = (
+        big
+        - 0.5 * np.log(2.0 * math.pi * big)
+        + np.log1p(1.0 / (8.0 * big) + 9.0 / (128.0 * big * big))
+    )
     return np.where(small, np.log1p(series), asymptotic)
 
 
@@ -117,7 +127,7 @@ def _trimmed_logistic_bin(start: np.ndarray, width: float, s: float) -> np.ndarr
     [-pi, pi), width < 2 pi), exactly, so lobes narrower than a bin are not aliased."""
     norm = _logistic_cdf(math.pi, s) - _logistic_cdf(-math.pi, s)
 
-    def cdf(x):                          # cumulative from -pi, continued past pi by periodicity
+    def cdf(x):  # cumulative from -pi, continued past pi by periodicity
         wrapped = np.where(x > math.pi, x - 2.0 * math.pi, x)
         base = (_logistic_cdf(wrapped, s) - _logistic_cdf(-math.pi, s)) / norm
         return np.where(x > math.pi, 1.0 + base, base)
@@ -125,32 +135,32 @@ def _trimmed_logistic_bin(start: np.ndarray, width: float, s: float) -> np.ndarr
     return (cdf(start + width) - cdf(start)) / width
 
 
-def _fresnel(cos_i: np.ndarray, eta: float) -> np.ndarray:
-    """Unpolarized dielectric Fresnel reflectance from outside (cos_i >= 0)."""
-    sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta)
-    cos_t = np.sqrt(np.maximum(1.0 - sin_t2, 0.0))
-    rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    return 0.5 * (rs * rs + rp * rp)
-
-
-def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
-              orders: tuple[int, ...] = (0, 1, 2, 3), phi_bin: float = 0.0) -> np.ndarray:
+def far_field(
+    params: ChiangParams,
+    theta_i,
+    theta_o,
+    phi_o,
+    n_h: int = 24,
+    orders: tuple[int, ...] = (0, 1, 2, 3),
+    phi_bin: float = 0.0,
+) -> np.ndarray:
     """S(theta_i -> theta_o, phi_o) in 1/sr, RGB (shape (..., 3)), of the closure
     averaged over the fiber width (``n_h`` Gauss-Legendre nodes in h); ``orders``
     selects lobes (0 R, 1 TT, 2 TRT, 3 the residual). With ``phi_bin`` > 0 the value
     is the mean over the azimuth bin of that width centred on ``phi_o``, integrated
     exactly."""
-    theta_i, theta_o, phi_o = np.broadcast_arrays(*(np.asarray(x, np.float64) for x in (theta_i, theta_o, phi_o)))
+    theta_i, theta_o, phi_o = np.broadcast_arrays(
+        *(np.asarray(x, np.float64) for x in (theta_i, theta_o, phi_o))
+    )
     nodes, weights = np.polynomial.legendre.leggauss(n_h)
     h = nodes.reshape((1,) * theta_i.ndim + (n_h,))
-    wh = weights.reshape(h.shape) * 0.5                       # average over h in [-1, 1]
+    wh = weights.reshape(h.shape) * 0.5  # average over h in [-1, 1]
     # The exit direction is the BSDF's w_o, the light direction w_i (pbrt's naming).
     sin_o, cos_o = np.sin(theta_o)[..., None], np.cos(theta_o)[..., None]
     sin_i, cos_i = np.sin(theta_i)[..., None], np.cos(theta_i)[..., None]
     phi = phi_o[..., None]
     eta = params.ior
-    v = max(longitudinal_variance(params.roughness), 1e-4)      # a delta lobe cannot be evaluated
+    v = max(longitudinal_variance(params.roughness), 1e-4)  # a delta lobe cannot be evaluated
     v_r = max(longitudinal_variance(params.roughness * (1.0 - params.coat)), 1e-4)
     variances = (v_r, 0.25 * v, 4.0 * v, 4.0 * v)
     s = max(logistic_scale(params.radial_roughness), 1e-4)
@@ -162,7 +172,7 @@ def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
     sin_gt = np.clip(h / eta_p, -1.0, 1.0)
     gamma_t = np.arcsin(sin_gt)
     cos_gt = np.cos(gamma_t)
-    fresnel = _fresnel(np.clip(cos_o * cos_gamma_o, 0.0, 1.0), eta)
+    fresnel = fresnel_dielectric(np.clip(cos_o * cos_gamma_o, 0.0, 1.0), eta)[0]
 
     # Cuticle tilt: rotate theta_o per lobe (R by 2 alpha one way, TT by alpha, TRT by 4 alpha).
     alpha = params.tilt_rad
@@ -171,7 +181,7 @@ def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
     done: dict[float, int] = {}
     for channel in range(3):
         sigma = float(params.absorption[channel])
-        if sigma in done:                       # equal absorptions: evaluate once
+        if sigma in done:  # equal absorptions: evaluate once
             out[..., channel] = out[..., done[sigma]]
             continue
         done[sigma] = channel
@@ -189,7 +199,9 @@ def far_field(params: ChiangParams, theta_i, theta_o, phi_o, n_h: int = 24,
                 start = np.mod(phi - 0.5 * phi_bin - centre + math.pi, 2 * math.pi) - math.pi
                 azimuth = _trimmed_logistic_bin(start, phi_bin, s)
             else:
-                azimuth = _trimmed_logistic(np.mod(phi - centre + math.pi, 2 * math.pi) - math.pi, s)
+                azimuth = _trimmed_logistic(
+                    np.mod(phi - centre + math.pi, 2 * math.pi) - math.pi, s
+                )
             total += m * a[p] * azimuth
         if 3 in orders:
             total += _m_p(cos_i, cos_o, sin_i, sin_o, variances[3]) * residual / (2.0 * math.pi)

@@ -29,12 +29,17 @@ class HairClosureParams:
     absorption: tuple[float, float, float]
 
     def as_dict(self) -> dict[str, object]:
-        return {"ior": self.ior, "roughness": self.roughness,
-                "aspect_ratio": self.aspect_ratio, "absorption": self.absorption}
+        return {
+            "ior": self.ior,
+            "roughness": self.roughness,
+            "aspect_ratio": self.aspect_ratio,
+            "absorption": self.absorption,
+        }
 
 
-def physical_hair_params(fiber: "str | FiberSpec", dye: "str | Dye | None" = None,
-                         depth_of_shade: float = 0.0) -> HairClosureParams:
+def physical_hair_params(
+    fiber: "str | FiberSpec", dye: "str | Dye | None" = None, depth_of_shade: float = 0.0
+) -> HairClosureParams:
     """Closure parameters from measured fiber data and a dye (None = undyed)."""
     spec = get_fiber(fiber)
     if dye is None:
@@ -42,5 +47,9 @@ def physical_hair_params(fiber: "str | FiberSpec", dye: "str | Dye | None" = Non
     else:
         rgb = absorption_coefficient(dye, depth_of_shade, spec).sigma_per_radius(spec.radius_m)
         sigma = tuple(float(x) for x in rgb)
-    return HairClosureParams(ior=spec.ior_mean, roughness=spec.beckmann_roughness,
-                             aspect_ratio=spec.aspect_ratio, absorption=sigma)
+    return HairClosureParams(
+        ior=spec.ior_mean,
+        roughness=spec.beckmann_roughness,
+        aspect_ratio=spec.aspect_ratio,
+        absorption=sigma,
+    )

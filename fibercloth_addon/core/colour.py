@@ -13,11 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
+
 CIE_TABLE_PATH = Path(__file__).resolve().parent.parent / "data" / "cie1931_2deg_d65_5nm.csv"
 
-XYZ_TO_REC709 = np.array([[3.2406, -1.5372, -0.4986],
-                          [-0.9689, 1.8758, 0.0415],
-                          [0.0557, -0.2040, 1.0570]])
+XYZ_TO_REC709 = np.array(
+    [[3.2406, -1.5372, -0.4986], [-0.9689, 1.8758, 0.0415], [0.0557, -0.2040, 1.0570]]
+)
 
 
 @lru_cache(maxsize=1)
@@ -69,9 +71,9 @@ def spectral_absorption_to_rgb(mu_a: np.ndarray, path_length_m: float) -> np.nda
     """
     mu = np.asarray(mu_a, dtype=np.float64)
     if path_length_m <= 0.0 or not np.isfinite(path_length_m):
-        raise ValueError(f"path_length_m = {path_length_m!r} must be finite and > 0")
+        raise InputError(f"path_length_m = {path_length_m!r} must be finite and > 0")
     if not np.all(np.isfinite(mu)) or np.any(mu < 0.0):
-        raise ValueError("mu_a must be finite and non-negative at every wavelength")
+        raise InputError("mu_a must be finite and non-negative at every wavelength")
     optical_depth = mu * path_length_m
     tau_min = optical_depth.min(axis=-1, keepdims=True)
     # Factor out the clearest wavelength so the exponentials never all underflow.

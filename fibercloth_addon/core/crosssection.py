@@ -25,6 +25,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
+from .errors import InputError
 from .validation import lookup
 
 
@@ -53,7 +54,9 @@ class CrossSection:
     def segment_count(self) -> int:
         return int(self.p0.shape[0])
 
-    def points_and_normals(self, u: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def points_and_normals(
+        self, u: np.ndarray, segments: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Curve points B(u) and unit normals (material -> air) on ``segments``, (..., 2)."""
         w = self.w[segments][..., None]
         a, b = (1.0 - u)[..., None], u[..., None]
@@ -61,8 +64,9 @@ class CrossSection:
         weight = a * a + 2.0 * w * a * b + b * b
         point = (a * a * p0 + 2.0 * w * a * b * p1 + b * b * p2) / weight
         # Tangent of the rational curve: N'(u) - B(u) W'(u) (up to the factor 1/W).
-        tangent = 2.0 * (a * (w * p1 - p0) + b * (p2 - w * p1)) \
-            - point * (2.0 * (w - 1.0) * (1.0 - 2.0 * u)[..., None])
+        tangent = 2.0 * (a * (w * p1 - p0) + b * (p2 - w * p1)) - point * (
+            2.0 * (w - 1.0) * (1.0 - 2.0 * u)[..., None]
+        )
         normal = np.stack([tangent[..., 1], -tangent[..., 0]], axis=-1)
         return point, normal / np.linalg.norm(normal, axis=-1, keepdims=True)
 
@@ -97,12 +101,16 @@ class CrossSection:
         outer = self.polyline(32)[0][:-1]
         centred = outer - outer.mean(axis=0)
         evals, evecs = np.linalg.eigh(np.cov(centred.T))
-        coords = centred @ evecs                      # columns: minor, major
+        coords = centred @ evecs  # columns: minor, major
         scale = np.sqrt(np.max(coords[:, 0] ** 2 / evals[0] + coords[:, 1] ** 2 / evals[1]))
         minor, major = scale * np.sqrt(evals)
         angle = math.atan2(evecs[1, 1], evecs[0, 1])
-        return {"major": float(major), "minor": float(minor), "angle_rad": float(angle),
-                "aspect_ratio": float(minor / major)}
+        return {
+            "major": float(major),
+            "minor": float(minor),
+            "angle_rad": float(angle),
+            "aspect_ratio": float(minor / major),
+        }
 
     def digest(self) -> str:
         """Content hash of the geometry and symmetry (for bake caches)."""
@@ -118,17 +126,17 @@ class CrossSection:
         boundary crossing itself or another."""
         arrays = (self.p0, self.p1, self.p2, self.w)
         if not all(np.all(np.isfinite(a)) for a in arrays) or np.any(self.w <= 0.0):
-            raise ValueError(f"cross-section {self.name!r}: non-finite points or weights")
+            raise InputError(f"cross-section {self.name!r}: non-finite points or weights")
         loops = self.polyline(12)
         if _signed_area(loops[0]) <= 0.0:
-            raise ValueError(f"cross-section {self.name!r}: outer loop is not counter-clockwise")
+            raise InputError(f"cross-section {self.name!r}: outer loop is not counter-clockwise")
         for k, loop in enumerate(loops[1:], start=1):
             if _signed_area(loop) >= 0.0:
-                raise ValueError(f"cross-section {self.name!r}: hole {k} is not clockwise")
+                raise InputError(f"cross-section {self.name!r}: hole {k} is not clockwise")
             if not np.all(_points_inside(loop[:-1], loops[0])):
-                raise ValueError(f"cross-section {self.name!r}: hole {k} is not inside the outline")
+                raise InputError(f"cross-section {self.name!r}: hole {k} is not inside the outline")
         if _has_crossing(loops):
-            raise ValueError(f"cross-section {self.name!r}: boundary intersects itself")
+            raise InputError(f"cross-section {self.name!r}: boundary intersects itself")
 
 
 def _loop_ends(section: CrossSection) -> list[int]:
@@ -151,7 +159,9 @@ def _points_inside(points: np.ndarray, loop: np.ndarray) -> np.ndarray:
     a, b = loop[:-1], loop[1:]
     px, py = points[:, 0:1], points[:, 1:2]
     crosses = (a[:, 1] > py) != (b[:, 1] > py)
-    x_at = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(b[:, 1] == a[:, 1], 1.0, b[:, 1] - a[:, 1])
+    x_at = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(
+        b[:, 1] == a[:, 1], 1.0, b[:, 1] - a[:, 1]
+    )
     return np.sum(crosses & (px < x_at), axis=1) % 2 == 1
 
 
@@ -171,7 +181,7 @@ def _has_crossing(loops: list[np.ndarray]) -> bool:
 
     tol = 1e-12
     for start in range(0, len(edges), 512):
-        rows = index[start:start + 512, None]
+        rows = index[start : start + 512, None]
         ai, di = a[rows], d[rows]
         denom = cross(di, d[None])
         ok = np.abs(denom) > 1e-15
@@ -186,6 +196,7 @@ def _has_crossing(loops: list[np.ndarray]) -> bool:
 
 
 # ---------------------------------------------------------------- construction
+
 
 def _bspline_segments(control: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Closed uniform quadratic B-spline of (M, 2) control points as M Bezier segments."""
@@ -218,8 +229,15 @@ def _polar_control(radius_fn, count: int, scale_y: float = 1.0) -> np.ndarray:
     return np.stack([r * np.cos(theta), scale_y * r * np.sin(theta)], axis=1)
 
 
-def build_section(name: str, outer, holes=(), rotation_order: int = 1, mirror: bool = True,
-                  cuticle_tilt_deg: float = 0.0, source: str = "") -> CrossSection:
+def build_section(
+    name: str,
+    outer,
+    holes=(),
+    rotation_order: int = 1,
+    mirror: bool = True,
+    cuticle_tilt_deg: float = 0.0,
+    source: str = "",
+) -> CrossSection:
     """Assemble loops (each (p0, p1, p2, w); holes given counter-clockwise), normalize to
     unit equivalent diameter about the outer centroid, and validate."""
     loops = [outer] + [_reverse(h) for h in holes]
@@ -234,15 +252,24 @@ def build_section(name: str, outer, holes=(), rotation_order: int = 1, mirror: b
     cr = x * y1 - x1 * y
     centroid = np.array([np.sum((x + x1) * cr), np.sum((y + y1) * cr)]) / (6.0 * area)
     if mirror:
-        centroid[1] = 0.0                                     # keep the mirror axis exact
+        centroid[1] = 0.0  # keep the mirror axis exact
     scale = math.sqrt((math.pi / 4.0) / area)
-    section = CrossSection(name, (p0 - centroid) * scale, (p1 - centroid) * scale,
-                           (p2 - centroid) * scale, w, hole, rotation_order, mirror,
-                           cuticle_tilt_deg, source)
+    section = CrossSection(
+        name,
+        (p0 - centroid) * scale,
+        (p1 - centroid) * scale,
+        (p2 - centroid) * scale,
+        w,
+        hole,
+        rotation_order,
+        mirror,
+        cuticle_tilt_deg,
+        source,
+    )
     return section
 
 
-TRILOBAL_SEGMENTS = 96   # the library's trilobal profile
+TRILOBAL_SEGMENTS = 96  # the library's trilobal profile
 
 
 def trilobal_profile(segments: int = TRILOBAL_SEGMENTS) -> CrossSection:
@@ -252,9 +279,16 @@ def trilobal_profile(segments: int = TRILOBAL_SEGMENTS) -> CrossSection:
     ratio ~1.6, typical of trilobal filaments).
     """
     control = _polar_control(lambda t: 1.0 + 0.3 * np.cos(3.0 * t), segments)
-    name = "polyester_trilobal" if segments == TRILOBAL_SEGMENTS else f"polyester_trilobal_{segments}"
-    return build_section(name, _bspline_segments(control), rotation_order=3, mirror=True,
-                         source="[AL16] SEM: three rounded lobes")
+    name = (
+        "polyester_trilobal" if segments == TRILOBAL_SEGMENTS else f"polyester_trilobal_{segments}"
+    )
+    return build_section(
+        name,
+        _bspline_segments(control),
+        rotation_order=3,
+        mirror=True,
+        source="[AL16] SEM: three rounded lobes",
+    )
 
 
 @lru_cache(maxsize=1)
@@ -262,45 +296,63 @@ def cross_sections() -> dict[str, CrossSection]:
     """The profile library, built (and validated) on first use."""
     lib: dict[str, CrossSection] = {}
     lib["polyester_round"] = build_section(
-        "polyester_round", _ellipse_segments(1.0, 1.0), rotation_order=0, mirror=True,
-        source="[AL16] SEM: round melt-spun filament (exact circle)")
+        "polyester_round",
+        _ellipse_segments(1.0, 1.0),
+        rotation_order=0,
+        mirror=True,
+        source="[AL16] SEM: round melt-spun filament (exact circle)",
+    )
     lib["polyester_trilobal"] = trilobal_profile()
     # Silk brins are rounded triangles, some flattened (the two [AL16] silk sections).
     lib["silk_triangular"] = build_section(
         "silk_triangular",
         _bspline_segments(_polar_control(lambda t: 1.0 + 0.14 * np.cos(3.0 * t), 72, 0.85)),
-        rotation_order=1, mirror=True, source="[AL16] SEM: rounded triangle")
+        rotation_order=1,
+        mirror=True,
+        source="[AL16] SEM: rounded triangle",
+    )
     lib["silk_flat"] = build_section(
         "silk_flat",
-        _bspline_segments(_polar_control(
-            lambda t: 1.0 + 0.18 * np.cos(3.0 * t) + 0.06 * np.cos(t), 72, 0.6)),
-        rotation_order=1, mirror=True, source="[AL16] SEM: flattened rounded triangle")
+        _bspline_segments(
+            _polar_control(lambda t: 1.0 + 0.18 * np.cos(3.0 * t) + 0.06 * np.cos(t), 72, 0.6)
+        ),
+        rotation_order=1,
+        mirror=True,
+        source="[AL16] SEM: flattened rounded triangle",
+    )
     # Raw cotton: collapsed bean/kidney with a slit lumen; the dent faces +x
     # ([AL16] cotton sections; [HM08] ch. 1 cotton morphology).
     t = 2.0 * np.pi * np.arange(96) / 96
-    dent = 0.24 * np.exp(-(np.sin(t) / 0.45) ** 2) * (0.5 * (1.0 + np.cos(t))) ** 2
+    dent = 0.24 * np.exp(-((np.sin(t) / 0.45) ** 2)) * (0.5 * (1.0 + np.cos(t))) ** 2
     bean = np.stack([0.62 * np.cos(t) - dent, np.sin(t)], axis=1)
     lib["cotton_bean"] = build_section(
-        "cotton_bean", _bspline_segments(bean),
+        "cotton_bean",
+        _bspline_segments(bean),
         holes=[_ellipse_segments(0.04, 0.45, center=(-0.08, 0.0))],
-        rotation_order=1, mirror=True, source="[AL16] SEM: bean with collapsed lumen")
+        rotation_order=1,
+        mirror=True,
+        source="[AL16] SEM: bean with collapsed lumen",
+    )
     # Mercerized cotton: swollen, rounder, small round lumen ([AL16] "cotton merc.").
     lib["cotton_mercerized"] = build_section(
         "cotton_mercerized",
         _bspline_segments(_polar_control(lambda t: 1.0 - 0.08 * np.cos(2.0 * t), 64)),
-        holes=[_ellipse_segments(0.1, 0.1)], rotation_order=2, mirror=True,
-        source="[AL16] SEM: mercerized cotton, near-round with small lumen")
+        holes=[_ellipse_segments(0.1, 0.1)],
+        rotation_order=2,
+        mirror=True,
+        source="[AL16] SEM: mercerized cotton, near-round with small lumen",
+    )
     # Wool: low-eccentricity ellipse; cuticle scales tilt the surface ~3.5 degrees
     # along the axis (scale angle of keratin fibers, cf. Marschner et al. 2003).
     lib["wool"] = build_section(
-        "wool", _ellipse_segments(1.0, 0.9), rotation_order=2, mirror=True,
-        cuticle_tilt_deg=3.5, source="[AL16] SEM: wool, near-elliptic with scales")
+        "wool",
+        _ellipse_segments(1.0, 0.9),
+        rotation_order=2,
+        mirror=True,
+        cuticle_tilt_deg=3.5,
+        source="[AL16] SEM: wool, near-elliptic with scales",
+    )
     return lib
-
-
-DEFAULT_SECTION = {"polyester": "polyester_round", "silk": "silk_triangular",
-                   "cotton": "cotton_bean", "cotton_mercerized": "cotton_mercerized",
-                   "wool": "wool"}
 
 
 def get_cross_section(section: "str | CrossSection") -> CrossSection:

@@ -43,7 +43,7 @@ from .validation import check_real, lookup
 
 LN10 = math.log(10.0)
 CM_PER_M = 100.0
-DEPTH_OF_SHADE_RANGE = (0.0, 0.1)      # accepted by the API (fraction, 0.1 = 10 %)
+DEPTH_OF_SHADE_RANGE = (0.0, 0.1)  # accepted by the API (fraction, 0.1 = 10 %)
 DEPTH_OF_SHADE_UI_RANGE = (0.001, 0.04)  # the poster's pale-to-deep range, 0.1 %-4 %
 
 
@@ -88,6 +88,7 @@ _CITATION = "[MW] molar mass; [LMAX] band maximum; [EPS] peak extinction; band s
 
 # Reactive dyes bond covalently to cellulose (and to the amino groups of wool and silk);
 # disperse dyes dissolve in hydrophobic polyester (and, weakly, in silk) [HM08].
+# fmt: off
 DYES: dict[str, Dye] = {
     "reactive_black_5": Dye(
         "reactive_black_5", "Reactive Black 5", "reactive", 991.8,
@@ -102,6 +103,7 @@ DYES: dict[str, Dye] = {
         "disperse_orange_3", "Disperse Orange 3", "disperse", 242.2,
         (AbsorptionBand(443.0, 2.0e4, 6000.0),), ("polyester", "silk"), _CITATION),
 }
+# fmt: on
 
 
 def get_dye(dye: "str | Dye") -> Dye:
@@ -139,8 +141,9 @@ def mean_chord_length_m(fiber: FiberSpec) -> float:
     return math.pi * fiber.diameter_um * 1e-6 / 4.0
 
 
-def absorption_coefficient(dye: "str | Dye", depth_of_shade: float,
-                           fiber: "str | FiberSpec") -> Absorption:
+def absorption_coefficient(
+    dye: "str | Dye", depth_of_shade: float, fiber: "str | FiberSpec"
+) -> Absorption:
     """mu_a = ln(10) * eps * 100 * rho * zeta / w, per wavelength and as RGB (1/m).
 
     ``depth_of_shade`` is a fraction (0.001 = 0.1 %), valid in [0, 0.1]. The RGB value
@@ -151,9 +154,9 @@ def absorption_coefficient(dye: "str | Dye", depth_of_shade: float,
     fiber_rec = get_fiber(fiber)
     zeta = check_real("depth_of_shade", depth_of_shade, *DEPTH_OF_SHADE_RANGE)
     lam = wavelengths_nm()
-    kappa = fiber_rec.density_g_l * zeta                                   # g/L
+    kappa = fiber_rec.density_g_l * zeta  # g/L
     extinction_per_gram = dye_rec.molar_extinction(lam) / dye_rec.molar_mass_g_mol  # L/(g cm)
-    spectral = LN10 * CM_PER_M * kappa * extinction_per_gram               # 1/m
+    spectral = LN10 * CM_PER_M * kappa * extinction_per_gram  # 1/m
     path = mean_chord_length_m(fiber_rec)
     rgb = spectral_absorption_to_rgb(spectral, path)
     return Absorption(lam, spectral, rgb, path)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+from .errors import InputError
 from .validation import check_real, lookup
 
 # Validation ranges: (low, high, low_open). Wide enough for any textile fiber, tight
@@ -61,7 +62,7 @@ class FiberSpec:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
-            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+            raise InputError(f"name must be a non-empty string, got {self.name!r}")
         for f in fields(self):
             if f.name in FIBER_FIELD_RANGES:
                 low, high, low_open = FIBER_FIELD_RANGES[f.name]
@@ -128,17 +129,12 @@ MEASURED: dict[str, MeasuredRow] = {
     "wool": MeasuredRow((24.0, 40.0), 1.31, (1.553, 1.542), (6.0, 6.0), 40.0, (5.0, 5.0)),
 }
 
-# Bounding-ellipse aspect ratios (minor/major) of each fiber's default cross-section in
-# ``crosssection.py`` (modelled on the [AL16] SEM shapes); a test keeps them in step.
-ASPECT_RATIO = {"polyester": 1.0, "silk": 0.85, "cotton": 0.57,
-                "cotton_mercerized": 0.92, "wool": 0.9}
-
 
 def _midpoint(pair: tuple[float, float]) -> float:
     return 0.5 * (pair[0] + pair[1])
 
 
-def _preset_from_row(name: str, row: MeasuredRow, aspect_ratio: float, source: str) -> FiberSpec:
+def _spec_from_row(name: str, row: MeasuredRow, aspect_ratio: float, source: str) -> FiberSpec:
     return FiberSpec(
         name=name,
         diameter_um=_midpoint(row.diameter_um),
@@ -153,19 +149,75 @@ def _preset_from_row(name: str, row: MeasuredRow, aspect_ratio: float, source: s
     )
 
 
-FIBERS: dict[str, FiberSpec] = {
-    name: _preset_from_row(name, MEASURED[name], ASPECT_RATIO[name], "[AL16] table (midpoints)")
-    for name in ("polyester", "silk", "cotton", "wool")
-}
-# Mercerized cotton is cotton (cellulose I -> II) treated in caustic soda: the poster
-# distinguishes it only by its rounder cross-section with a small lumen. No separate
-# optical measurements are given, so it inherits cotton's row.
-FIBERS["cotton_mercerized"] = _preset_from_row(
-    "cotton_mercerized", MEASURED["cotton"], ASPECT_RATIO["cotton_mercerized"],
-    "[AL16] cotton row; cross-section per [AL16] figure")
+@dataclass(frozen=True)
+class FiberType:
+    """One registry row per fiber type: the measured ``spec``, its UI ``label``, its
+    own cross-section (a ``crosssection.cross_sections()`` name; ``spec.aspect_ratio``
+    is that profile's bounding-ellipse minor/major ratio, kept in step by a test) and
+    its typical yarn construction (``YarnSpec`` keyword arguments)."""
 
-FIBER_LABELS = {"polyester": "Polyester", "silk": "Silk", "cotton": "Cotton (raw)",
-                "cotton_mercerized": "Cotton (mercerized)", "wool": "Wool"}
+    spec: FiberSpec
+    label: str
+    cross_section: str
+    yarn: tuple[tuple[str, float], ...]
+
+
+# Default yarn per fiber type. Counts, pitches and flyaway densities are chosen inside
+# the ranges [ZLB16] fitted on CT scans of real cotton, rayon, silk and polyester
+# yarns (3 plies x 33-75 fibers, eps 0-0.033, beta 0.2-0.46, rho_min 0.85-0.95); the
+# silk thread is the poster's 3 x 90 [AL16]. Filament yarns (silk, polyester) have
+# few flyaways; staple yarns (cotton, wool) are hairy; mercerizing under tension
+# smooths cotton (fewer hairs, flatter migration). These are typical values, not a
+# fit to one specific yarn.
+def _fiber_type(
+    name: str, row: str, label: str, section: str, aspect: float, source: str, **yarn: float
+) -> FiberType:
+    return FiberType(
+        _spec_from_row(name, MEASURED[row], aspect, source), label, section, tuple(yarn.items())
+    )
+
+
+_TABLE = "[AL16] table (midpoints)"
+# fmt: off
+FIBER_TYPES: dict[str, FiberType] = {t.spec.name: t for t in (
+    _fiber_type("polyester", "polyester", "Polyester", "polyester_round", 1.0, _TABLE,
+                plies=3, fibers_per_ply=60, ply_pitch_m=3.0e-3, fiber_pitch_m=1.0e-3,
+                density_epsilon=0.01, density_beta=0.25, migration_rho_min=0.95,
+                loop_density_per_m=40.0, hair_density_per_m=10.0),
+    _fiber_type("silk", "silk", "Silk", "silk_triangular", 0.85, _TABLE,
+                plies=3, fibers_per_ply=90, ply_pitch_m=2.5e-3, fiber_pitch_m=0.8e-3,
+                density_epsilon=0.02, density_beta=0.3, migration_rho_min=0.9,
+                loop_density_per_m=60.0, hair_density_per_m=20.0),
+    _fiber_type("cotton", "cotton", "Cotton (raw)", "cotton_bean", 0.57, _TABLE,
+                plies=3, fibers_per_ply=50, ply_pitch_m=2.0e-3, fiber_pitch_m=0.7e-3,
+                density_epsilon=0.03, density_beta=0.4, migration_rho_min=0.85,
+                loop_density_per_m=300.0, hair_density_per_m=300.0, hair_reach=3.0),
+    # Mercerized cotton is cotton (cellulose I -> II) treated in caustic soda: the
+    # poster distinguishes it only by its rounder cross-section with a small lumen. No
+    # separate optical measurements are given, so it inherits cotton's row.
+    _fiber_type("cotton_mercerized", "cotton", "Cotton (mercerized)", "cotton_mercerized", 0.92,
+                "[AL16] cotton row; cross-section per [AL16] figure",
+                plies=3, fibers_per_ply=50, ply_pitch_m=2.0e-3, fiber_pitch_m=0.7e-3,
+                density_epsilon=0.02, density_beta=0.35, migration_rho_min=0.9,
+                loop_density_per_m=150.0, hair_density_per_m=120.0),
+    _fiber_type("wool", "wool", "Wool", "wool", 0.9, _TABLE,
+                plies=2, fibers_per_ply=40, ply_pitch_m=3.0e-3, fiber_pitch_m=1.2e-3,
+                density_epsilon=0.033, density_beta=0.46, migration_rho_min=0.85,
+                loop_density_per_m=400.0, hair_density_per_m=500.0, hair_reach=3.5,
+                hair_length_m=1.5e-3),
+)}
+# fmt: on
+FIBERS: dict[str, FiberSpec] = {name: t.spec for name, t in FIBER_TYPES.items()}
+
+
+def fiber_type(name: "str | FiberSpec") -> FiberType:
+    """The registry row of a fiber type (by name, or by a spec's name)."""
+    return lookup("fiber", FIBER_TYPES, name.name if isinstance(name, FiberSpec) else name)
+
+
+def own_cross_section(fiber: "str | FiberSpec") -> str:
+    """The fiber type's own cross-section name (user specs use their type's)."""
+    return fiber_type(fiber).cross_section
 
 
 def get_fiber(fiber: "str | FiberSpec") -> FiberSpec:

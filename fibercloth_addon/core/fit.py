@@ -7,20 +7,17 @@ cos(theta_i) (the irradiance a fiber receives from there). The closure is averag
 over each exit bin like the table: exactly in azimuth (the logistic's integral), at 3
 points uniform in sin theta_o, with 32 offsets h; the search runs on a coarser copy
 (12 offsets, 2 points, 6 incidences) and both the fit's and the default's errors are
-reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR and coat (the R lobe's own
-roughness factor); the absorption
-stays the dye's physical value (sigma = mu_a r). Optimizer: Nelder-Mead on bounded
-(logistic) coordinates, deterministic from the physical starting point. Results are
-cached as JSON by the table's key.
+reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR and coat
+(the R lobe's own roughness factor); the absorption stays the dye's physical value
+(sigma = mu_a r). Optimizer: Nelder-Mead on bounded (logistic) coordinates,
+deterministic from the physical starting point. Results are cached as JSON by the
+table's key.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,17 +26,23 @@ from typing import Optional
 
 import numpy as np
 
-from .bcsdf import Quality, Table, bake, default_cache_dir, sin_theta_centres
+from . import storage
+from .bcsdf import Quality, Table, bake, discard_entry, sin_theta_centres
 from .chiang import ChiangParams, far_field
 from .closure import physical_hair_params
-from .crosssection import DEFAULT_SECTION, get_cross_section
+from .crosssection import get_cross_section
 from .dyes import Dye
-from .fibers import FiberSpec, get_fiber
+from .fibers import FiberSpec, get_fiber, own_cross_section
 
-FIT_VERSION = 4       # part of the cache key: bump when the fit changes
+FIT_VERSION = 4  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
-BOUNDS = (("roughness", 0.02, 0.9), ("radial_roughness", 0.02, 0.9),
-          ("tilt_rad", -0.2, 0.2), ("ior", 1.2, 2.0), ("coat", 0.0, 0.9))
+BOUNDS = (
+    ("roughness", 0.02, 0.9),
+    ("radial_roughness", 0.02, 0.9),
+    ("tilt_rad", -0.2, 0.2),
+    ("ior", 1.2, 2.0),
+    ("coat", 0.0, 0.9),
+)
 
 
 @dataclass(frozen=True)
@@ -59,14 +62,25 @@ class TableErrorModel:
     """Precomputed evaluation grid of a table: the closure at sub-bin exit directions
     for every theta_i node, against the table values over all psi nodes."""
 
-    def __init__(self, table: Table, n_h: int = 32, sub: int = 3, max_incidences: Optional[int] = None) -> None:
+    def __init__(
+        self, table: Table, n_h: int = 32, sub: int = 3, max_incidences: Optional[int] = None
+    ) -> None:
         n_t, n_p = table.n_theta_o, table.n_phi_o
         if max_incidences is not None and len(table.theta_i) > max_incidences:
-            keep = np.unique(np.linspace(0, len(table.theta_i) - 1, max_incidences).round().astype(int))
-            table = Table(theta_i=table.theta_i[keep], psi=table.psi, values=table.values[keep],
-                          orders=table.orders[:, keep], stderr=table.stderr[keep],
-                          albedo=table.albedo[keep], albedo_orders=table.albedo_orders[:, keep],
-                          width=table.width[keep], meta=table.meta)
+            keep = np.unique(
+                np.linspace(0, len(table.theta_i) - 1, max_incidences).round().astype(int)
+            )
+            table = Table(
+                theta_i=table.theta_i[keep],
+                psi=table.psi,
+                values=table.values[keep],
+                orders=table.orders[:, keep],
+                stderr=table.stderr[keep],
+                albedo=table.albedo[keep],
+                albedo_orders=table.albedo_orders[:, keep],
+                width=table.width[keep],
+                meta=table.meta,
+            )
         offsets = (np.arange(sub) + 0.5) / sub
         sin_edges = -1.0 + np.arange(n_t)[:, None] * 2.0 / n_t + offsets[None] * 2.0 / n_t
         self.theta_o = np.arcsin(np.clip(sin_edges, -1, 1)).reshape(n_t, 1, sub, 1)
@@ -77,15 +91,17 @@ class TableErrorModel:
         self.theta_i = table.theta_i
         cos_o = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
         w_inc = np.cos(table.theta_i)[:, None, None, None, None]
-        self.weight = w_inc * cos_o                                    # (n_ti, 1, n_t, 1, 1)
-        self.values = table.values.astype(np.float64)                   # (n_ti, n_psi, n_t, n_p, 3)
+        self.weight = w_inc * cos_o  # (n_ti, 1, n_t, 1, 1)
+        self.values = table.values.astype(np.float64)  # (n_ti, n_psi, n_t, n_p, 3)
         self.total = float(np.sum(self.values * self.weight))
 
     def closure(self, params: ChiangParams) -> np.ndarray:
         """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3)."""
         out = []
         for theta_i in self.theta_i:
-            s = far_field(params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin)
+            s = far_field(
+                params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin
+            )
             out.append(s.mean(axis=(2, 3)))
         return np.stack(out)[:, None]
 
@@ -94,32 +110,53 @@ class TableErrorModel:
         return float(np.sum(diff * self.weight) / self.total)
 
 
-def physical_default(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_shade: float,
-                     cross_section: "str | None" = None) -> ChiangParams:
+def physical_default(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    cross_section: "str | None" = None,
+) -> ChiangParams:
     """What an artist gets from the fiber's physical values: roughness tan(beta) for
     both directions, the mean IOR, the dye's sigma, the profile's cuticle tilt."""
     spec = get_fiber(fiber)
     physical = physical_hair_params(spec, dye, depth_of_shade)
-    tilt = math.radians(get_cross_section(cross_section or DEFAULT_SECTION[spec.name]).cuticle_tilt_deg)
+    tilt = math.radians(
+        get_cross_section(cross_section or own_cross_section(spec)).cuticle_tilt_deg
+    )
     r = float(np.clip(physical.roughness, 0.0, 1.0))
-    return ChiangParams(r, r, tilt, float(physical.ior), tuple(float(a) for a in physical.absorption))
+    return ChiangParams(
+        r, r, tilt, float(physical.ior), tuple(float(a) for a in physical.absorption)
+    )
 
 
-def fit_fiber(fiber: "str | FiberSpec", dye: "str | Dye | None", depth_of_shade: float,
-              cross_section: "str | None" = None, quality: "str | Quality" = "default",
-              cache_dir: "str | Path | None" = None, progress=None) -> tuple[Table, FitResult]:
+def fit_fiber(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    cross_section: "str | None" = None,
+    quality: "str | Quality" = "default",
+    cache_dir: "str | Path | None" = None,
+    progress=None,
+) -> tuple[Table, FitResult]:
     """Bake (or load) the fiber's table and fit the closure to it from the physical
     default; both are cached by their inputs."""
     spec = get_fiber(fiber)
-    section = cross_section or DEFAULT_SECTION[spec.name]
-    table = bake(spec, dye, depth_of_shade, cross_section=section, quality=quality,
-                 cache_dir=cache_dir, progress=progress)
+    section = cross_section or own_cross_section(spec)
+    table = bake(
+        spec,
+        dye,
+        depth_of_shade,
+        cross_section=section,
+        quality=quality,
+        cache_dir=cache_dir,
+        progress=progress,
+    )
     return table, fit_table(table, physical_default(spec, dye, depth_of_shade, section), cache_dir)
 
 
 def _to_params(x: np.ndarray, absorption) -> ChiangParams:
     values = {}
-    for xi, (name, lo, hi) in zip(x, BOUNDS):
+    for xi, (name, lo, hi) in zip(x, BOUNDS, strict=True):
         values[name] = lo + (hi - lo) / (1.0 + math.exp(-float(xi)))
     return ChiangParams(absorption=absorption, **values)
 
@@ -128,13 +165,18 @@ def _to_x(params: ChiangParams) -> np.ndarray:
     out = []
     for name, lo, hi in BOUNDS:
         f = (min(max(getattr(params, name), lo), hi) - lo) / (hi - lo)
-        f = min(max(f, 0.05), 0.95)     # start inside the box, where the simplex can move
+        f = min(max(f, 0.05), 0.95)  # start inside the box, where the simplex can move
         out.append(math.log(f / (1 - f)))
     return np.array(out)
 
 
-def nelder_mead(fn: Callable[[np.ndarray], float], x0: np.ndarray, step: float = 0.6,
-                max_evaluations: int = 160, tolerance: float = 1e-4) -> tuple[np.ndarray, float, int]:
+def nelder_mead(
+    fn: Callable[[np.ndarray], float],
+    x0: np.ndarray,
+    step: float = 0.6,
+    max_evaluations: int = 160,
+    tolerance: float = 1e-4,
+) -> tuple[np.ndarray, float, int]:
     """Minimize ``fn`` from ``x0`` (standard reflection/expansion/contraction/shrink);
     returns (x, f(x), evaluations)."""
     n = len(x0)
@@ -172,44 +214,84 @@ def nelder_mead(fn: Callable[[np.ndarray], float], x0: np.ndarray, step: float =
     return simplex[best], values[best], evaluations
 
 
-def fit_table(table: Table, default: ChiangParams, cache_dir: "str | Path | None" = None,
-              max_evaluations: int = 160) -> FitResult:
+def fit_table(
+    table: Table,
+    default: ChiangParams,
+    cache_dir: "str | Path | None" = None,
+    max_evaluations: int = 160,
+) -> FitResult:
     """Fit the closure to ``table`` starting from ``default`` (see the module
     docstring); cached by the table's key and the default."""
-    payload = json.dumps({"v": FIT_VERSION, "table": table.meta.get("key"), "default": default.as_dict(),
-                          "max_evaluations": max_evaluations}, sort_keys=True)
-    key = "fit-" + hashlib.sha256(payload.encode()).hexdigest()[:24]
-    path = Path(cache_dir or default_cache_dir()) / f"{key}.json"
-    if path.exists():
-        data = json.loads(path.read_text())
-        return FitResult(params=ChiangParams(**{**data["params"], "absorption": tuple(data["params"]["absorption"])}),
-                         error=data["error"], default=default, default_error=data["default_error"],
-                         evaluations=data["evaluations"], seconds=data["seconds"], cache="hit")
+    key = "fit-" + storage.content_key(
+        {
+            "v": FIT_VERSION,
+            "table": table.meta.get("key"),
+            "default": default.as_dict(),
+            "max_evaluations": max_evaluations,
+        },
+        24,
+    )
+    path = storage.cache_dir(cache_dir) / f"{key}.json"
+    cached = _load_fit(path, key, default)
+    if cached is not None:
+        return cached
     start = time.perf_counter()
     # Search on a coarser model; report both errors on the full one.
     coarse = TableErrorModel(table, n_h=12, sub=2, max_incidences=6)
     absorption = default.absorption
-    x, _, evaluations = nelder_mead(lambda x: coarse.error(_to_params(x, absorption)), _to_x(default),
-                                    max_evaluations=max_evaluations)
+    x, _, evaluations = nelder_mead(
+        lambda x: coarse.error(_to_params(x, absorption)),
+        _to_x(default),
+        max_evaluations=max_evaluations,
+    )
     params = _to_params(x, absorption)
     model = TableErrorModel(table)
     default_error, error = model.error(default), model.error(params)
-    if default_error < error:                   # never return something worse than the start
+    if default_error < error:  # never return something worse than the start
         params, error = default, default_error
     seconds = time.perf_counter() - start
     result = FitResult(params, error, default, default_error, evaluations, seconds)
-    _write_json(path, {"params": params.as_dict(), "error": error, "default_error": default_error,
-                       "evaluations": evaluations, "seconds": seconds, "table_key": table.meta.get("key")})
+    if not (math.isfinite(error) and math.isfinite(default_error)):
+        raise FloatingPointError("the fit produced a non-finite error")
+    storage.write_json(
+        path,
+        {
+            "key": key,
+            "params": params.as_dict(),
+            "error": error,
+            "default_error": default_error,
+            "evaluations": evaluations,
+            "seconds": seconds,
+            "table_key": table.meta.get("key"),
+        },
+    )
     return result
 
 
-def _write_json(path: Path, payload: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
+    """The cached fit at ``path`` if it is this key's, complete and finite; a corrupt
+    or foreign entry is reported and removed (the caller refits)."""
+    if not path.exists():
+        return None
     try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(payload, handle, indent=1)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("key") != key:
+            raise ValueError(f"holds the entry {data.get('key')!r}, not {key!r}")
+        params = ChiangParams(
+            **{**data["params"], "absorption": tuple(data["params"]["absorption"])}
+        )
+        result = FitResult(
+            params=params,
+            error=float(data["error"]),
+            default=default,
+            default_error=float(data["default_error"]),
+            evaluations=int(data["evaluations"]),
+            seconds=float(data["seconds"]),
+            cache="hit",
+        )
+        if not (math.isfinite(result.error) and math.isfinite(result.default_error)):
+            raise ValueError("non-finite errors")  # parameters are range-checked
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+        discard_entry(path, f"{path.name}: {error}")
+        return None
+    return result

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InputError
+
+# Cloth lives within a kilometre of the origin; larger coordinates are a unit slip.
+MAX_COORDINATE_M = 1e3
+
 
 def as_polyline(points: object, field: str = "path") -> np.ndarray:
     """Return ``points`` as a float64 (n, 3) array of at least two distinct, finite points.
@@ -12,13 +17,18 @@ def as_polyline(points: object, field: str = "path") -> np.ndarray:
     """
     array = np.asarray(points, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 3:
-        raise ValueError(f"{field} must be an (n, 3) array of points, got shape {array.shape}")
+        raise InputError(f"{field} must be an (n, 3) array of points, got shape {array.shape}")
     if array.shape[0] < 2:
-        raise ValueError(f"{field} needs at least 2 points, got {array.shape[0]}")
+        raise InputError(f"{field} needs at least 2 points, got {array.shape[0]}")
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{field} contains NaN or infinite coordinates")
+        raise InputError(f"{field} contains NaN or infinite coordinates")
+    if np.max(np.abs(array)) > MAX_COORDINATE_M:
+        raise InputError(
+            f"{field} has coordinates beyond +-{MAX_COORDINATE_M:g} m "
+            f"(largest {np.max(np.abs(array)):.3g} m): check the units"
+        )
     if arc_lengths(array)[-1] <= 0.0:
-        raise ValueError(f"{field} has zero length")
+        raise InputError(f"{field} has zero length")
     return array
 
 

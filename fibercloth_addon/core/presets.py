@@ -1,50 +1,55 @@
 """Preset library: a versioned JSON schema for a whole cloth look (no bpy).
 
-Schema ``fibercloth.preset`` version 2:
+Schema ``fibercloth.preset`` version 3:
 
     {"schema": "fibercloth.preset", "version": 2, "name": "...",
      "fiber": {"type": "silk", "cross_section": "silk_triangular"},
      "dye": {"name": "disperse_orange_3", "depth_of_shade_percent": 1.0},   (or null)
      "yarn": {"plies": 3, "fibers_per_ply": 90, ...any YarnSpec field...},
      "cloth": {"weave": "twill_2_2", "warps": 5, "wefts": 5},
-     "render": {"representation": "curves", "closure": "fitted", "quality": "draft"}}
+     "render": {"representation": "curves", "closure": "fitted", "quality": "draft",
+                "fiber_shading": "svm", "volume_law": "gamma", "volume_shading": "svm"}}
 
-Version 1 (flat: fiber, dye, depth_of_shade as a fraction, plies, fibers_per_ply,
-weave, warps, wefts) is migrated on load. Every error names the field that is wrong.
-Writes are atomic (a temporary file renamed into place).
+Version 2 (no shading fields in "render": the defaults above) and version 1 (flat:
+fiber, dye, depth_of_shade as a fraction, plies, fibers_per_ply, weave, warps, wefts)
+are migrated on load. Every error names the field that is wrong, in the file's own
+version's terms; unknown keys are refused. Writes are atomic (``storage``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Optional
 
 from .bcsdf import QUALITIES
-from .crosssection import DEFAULT_SECTION, cross_sections
+from .crosssection import cross_sections
 from .dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
-from .fibers import FIBERS
+from .errors import InputError
+from .fibers import FIBERS, own_cross_section
+from .options import CLOSURES, FIBER_SHADINGS, REPRESENTATIONS, VOLUME_LAWS, VOLUME_SHADINGS
+from .storage import atomic_write
 from .weave import WEAVE_PATTERNS
 from .yarn import YarnSpec, default_yarn
 
 SCHEMA = "fibercloth.preset"
-VERSION = 2
-REPRESENTATIONS = ("curves", "volume", "auto")
-CLOSURES = ("fitted", "physical")
+VERSION = 3
+MAX_NESTING = 8  # presets are 3 levels deep; deeper JSON is refused, not recursed
 _PACKAGE = Path(__file__).resolve().parent.parent
 # The extension zip carries the library inside the package; the source tree keeps it
 # at the top level.
-BUNDLED_DIR = next((d for d in (_PACKAGE / "presets", _PACKAGE.parent / "presets") if d.is_dir()),
-                   _PACKAGE / "presets")
+BUNDLED_DIR = next(
+    (d for d in (_PACKAGE / "presets", _PACKAGE.parent / "presets") if d.is_dir()),
+    _PACKAGE / "presets",
+)
 
 
 @dataclass(frozen=True)
 class Preset:
-    """A validated cloth look; ``depth_of_shade`` is a fraction (0.01 = 1 %)."""
+    """A validated cloth look, the one value that flows from the panel, the CLI and
+    scripts to ``api.build``; ``depth_of_shade`` is a fraction (0.01 = 1 %)."""
 
     name: str
     fiber_type: str
@@ -58,11 +63,30 @@ class Preset:
     representation: str = "curves"
     closure: str = "fitted"
     quality: str = "draft"
-    extra: dict = field(default_factory=dict, compare=False)
+    fiber_shading: str = "svm"
+    volume_law: str = "gamma"
+    volume_shading: str = "svm"
+
+    def replace(self, **changes: object) -> "Preset":
+        """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""
+        preset = replace(self, **changes)
+        if preset.dye is None:
+            preset = replace(preset, depth_of_shade=0.0)
+        return preset_from_dict(preset_to_dict(preset))
 
 
-class PresetError(ValueError):
+class PresetError(InputError):
     """A preset that cannot be used; the message names the field."""
+
+
+def default_preset(fiber_type: str = "silk", name: str = "default") -> Preset:
+    """The fiber's own look: its cross-section and typical yarn, 1 % of a dye that fixes
+    on it, a 4 x 4 plain weave, fitted closure at draft quality."""
+    _choice(fiber_type, FIBERS, "fiber")
+    dye = "disperse_orange_3" if fiber_type in ("silk", "polyester") else "reactive_blue_19"
+    return Preset(
+        name, fiber_type, own_cross_section(fiber_type), dye, 0.01, default_yarn(fiber_type)
+    )
 
 
 def _get(data: dict, key: str, where: str, kind: type | tuple, default: Any = ...) -> Any:
@@ -87,25 +111,72 @@ def _choice(value: str, options, where: str) -> str:
     return value
 
 
+def _known_keys(data: dict, where: str, known: set[str]) -> None:
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise PresetError(f"{where} has unknown key(s) {unknown} (known: {sorted(known)})")
+
+
+def _depth(value: object, limit: int, level: int = 0) -> None:
+    if level > limit:
+        raise PresetError(f"preset nests deeper than {limit} levels")
+    children = (
+        value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+    )
+    for child in children:
+        _depth(child, limit, level + 1)
+
+
+_V1_KEYS = {
+    "schema",
+    "version",
+    "name",
+    "fiber",
+    "dye",
+    "depth_of_shade",
+    "plies",
+    "fibers_per_ply",
+    "weave",
+    "warps",
+    "wefts",
+}
+
+
 def migrate(data: dict) -> dict:
     """Bring an older preset dict to the current version (a copy); future versions
-    are refused."""
+    are refused. Version 1 fields are checked under their version 1 names."""
     if not isinstance(data, dict):
         raise PresetError(f"preset must be a JSON object, got {type(data).__name__}")
+    _depth(data, MAX_NESTING)
     version = _get(data, "version", "preset", int)
     if version > VERSION:
-        raise PresetError(f"preset.version {version} is newer than this FiberCloth understands "
-                          f"({VERSION}); update the add-on")
+        raise PresetError(
+            f"preset.version {version} is newer than this FiberCloth understands "
+            f"({VERSION}); update the add-on"
+        )
     if version < 1:
         raise PresetError(f"preset.version must be >= 1, got {version}")
     if version == 1:
+        _known_keys(data, "preset (version 1)", _V1_KEYS)
         dos = _get(data, "depth_of_shade", "preset", float, 0.0)
-        data = {"schema": SCHEMA, "version": 2, "name": data.get("name", "migrated"),
-                "fiber": {"type": _get(data, "fiber", "preset", str)},
-                "dye": None if data.get("dye") is None else {"name": data["dye"],
-                                                             "depth_of_shade_percent": dos * 100.0},
-                "yarn": {k: data[k] for k in ("plies", "fibers_per_ply") if k in data},
-                "cloth": {k: data[k] for k in ("weave", "warps", "wefts") if k in data}}
+        if data.get("dye") is not None and not 0.001 <= dos <= 0.04:
+            raise PresetError(
+                f"preset.depth_of_shade (version 1, a fraction) must be in "
+                f"[0.001, 0.04], got {dos!r}"
+            )
+        data = {
+            "schema": SCHEMA,
+            "version": 2,
+            "name": data.get("name", "migrated"),
+            "fiber": {"type": _get(data, "fiber", "preset", str)},
+            "dye": None
+            if data.get("dye") is None
+            else {"name": data["dye"], "depth_of_shade_percent": dos * 100.0},
+            "yarn": {k: data[k] for k in ("plies", "fibers_per_ply") if k in data},
+            "cloth": {k: data[k] for k in ("weave", "warps", "wefts") if k in data},
+        }
+    if data.get("version") == 2:
+        data = {**data, "version": 3}  # v3 only adds optional render fields
     return data
 
 
@@ -114,23 +185,33 @@ def preset_from_dict(raw: dict) -> Preset:
     data = migrate(raw)
     if data.get("schema") != SCHEMA:
         raise PresetError(f"preset.schema must be {SCHEMA!r}, got {data.get('schema')!r}")
+    _known_keys(
+        data, "preset", {"schema", "version", "name", "fiber", "dye", "yarn", "cloth", "render"}
+    )
     name = _get(data, "name", "preset", str)
     fiber = _get(data, "fiber", "preset", dict)
+    _known_keys(fiber, "preset.fiber", {"type", "cross_section"})
     fiber_type = _choice(_get(fiber, "type", "preset.fiber", str), FIBERS, "preset.fiber.type")
-    section = _choice(_get(fiber, "cross_section", "preset.fiber", str, DEFAULT_SECTION[fiber_type]),
-                      cross_sections(), "preset.fiber.cross_section")
+    section = _choice(
+        _get(fiber, "cross_section", "preset.fiber", str, own_cross_section(fiber_type)),
+        cross_sections(),
+        "preset.fiber.cross_section",
+    )
     dye_block = _get(data, "dye", "preset", (dict, type(None)), None)
     dye, dos = None, 0.0
     if dye_block is not None:
+        _known_keys(dye_block, "preset.dye", {"name", "depth_of_shade_percent"})
         dye = _choice(_get(dye_block, "name", "preset.dye", str), DYES, "preset.dye.name")
         percent = _get(dye_block, "depth_of_shade_percent", "preset.dye", float)
         low, high = (100.0 * x for x in DEPTH_OF_SHADE_UI_RANGE)
         if not low <= percent <= high:
-            raise PresetError(f"preset.dye.depth_of_shade_percent must be in [{low:g}, {high:g}], got {percent!r}")
+            raise PresetError(
+                f"preset.dye.depth_of_shade_percent must be in [{low:g}, {high:g}], got {percent!r}"
+            )
         dos = percent / 100.0
     yarn_block = _get(data, "yarn", "preset", dict, {})
     known = {f.name for f in fields(YarnSpec)}
-    for key, value in yarn_block.items():
+    for key in yarn_block:
         if key not in known:
             raise PresetError(f"preset.yarn.{key} is not a yarn parameter (known: {sorted(known)})")
         expected = type(getattr(YarnSpec(), key))
@@ -140,43 +221,82 @@ def preset_from_dict(raw: dict) -> Preset:
     except ValueError as error:
         raise PresetError(f"preset.yarn: {error}") from None
     cloth = _get(data, "cloth", "preset", dict, {})
-    weave = _choice(_get(cloth, "weave", "preset.cloth", str, "plain"), WEAVE_PATTERNS, "preset.cloth.weave")
+    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts"})
+    weave = _choice(
+        _get(cloth, "weave", "preset.cloth", str, "plain"), WEAVE_PATTERNS, "preset.cloth.weave"
+    )
     counts = {}
     for key in ("warps", "wefts"):
         counts[key] = _get(cloth, key, "preset.cloth", int, 4)
         if not 1 <= counts[key] <= 64:
             raise PresetError(f"preset.cloth.{key} must be in [1, 64], got {counts[key]}")
     render = _get(data, "render", "preset", dict, {})
-    representation = _choice(_get(render, "representation", "preset.render", str, "curves"),
-                             REPRESENTATIONS, "preset.render.representation")
-    closure = _choice(_get(render, "closure", "preset.render", str, "fitted"), CLOSURES, "preset.render.closure")
-    quality = _choice(_get(render, "quality", "preset.render", str, "draft"), QUALITIES, "preset.render.quality")
-    return Preset(name, fiber_type, section, dye, dos, yarn, weave, counts["warps"], counts["wefts"],
-                  representation, closure, quality)
+    choices = {}
+    for key, options in RENDER_CHOICES.items():
+        default = getattr(Preset, key)
+        choices[key] = _choice(
+            _get(render, key, "preset.render", str, default), options, f"preset.render.{key}"
+        )
+    _known_keys(render, "preset.render", set(RENDER_CHOICES))
+    return Preset(
+        name,
+        fiber_type,
+        section,
+        dye,
+        dos,
+        yarn,
+        weave,
+        counts["warps"],
+        counts["wefts"],
+        **choices,
+    )
+
+
+RENDER_CHOICES = {
+    "representation": REPRESENTATIONS,
+    "closure": CLOSURES,
+    "quality": QUALITIES,
+    "fiber_shading": FIBER_SHADINGS,
+    "volume_law": VOLUME_LAWS,
+    "volume_shading": VOLUME_SHADINGS,
+}
 
 
 def preset_to_dict(preset: Preset) -> dict:
     """The current-version JSON form (yarn fields that differ from the fiber's default)."""
     base = default_yarn(preset.fiber_type).as_dict()
     yarn = {k: v for k, v in preset.yarn.as_dict().items() if base[k] != v}
-    return {"schema": SCHEMA, "version": VERSION, "name": preset.name,
-            "fiber": {"type": preset.fiber_type, "cross_section": preset.cross_section},
-            "dye": None if preset.dye is None else {"name": preset.dye,
-                                                    "depth_of_shade_percent": round(preset.depth_of_shade * 100, 6)},
-            "yarn": yarn, "cloth": {"weave": preset.weave, "warps": preset.warps, "wefts": preset.wefts},
-            "render": {"representation": preset.representation, "closure": preset.closure,
-                       "quality": preset.quality}}
+    return {
+        "schema": SCHEMA,
+        "version": VERSION,
+        "name": preset.name,
+        "fiber": {"type": preset.fiber_type, "cross_section": preset.cross_section},
+        "dye": None
+        if preset.dye is None
+        else {"name": preset.dye, "depth_of_shade_percent": round(preset.depth_of_shade * 100, 6)},
+        "yarn": yarn,
+        "cloth": {"weave": preset.weave, "warps": preset.warps, "wefts": preset.wefts},
+        "render": {key: getattr(preset, key) for key in RENDER_CHOICES},
+    }
 
 
 def load_preset(path: "str | Path") -> Preset:
     """Read and validate a preset file (errors name the file and the field)."""
     path = Path(path)
+    if path.is_dir():
+        raise PresetError(f"{path}: is a folder, not a preset file")
     try:
         raw = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as error:
         raise PresetError(f"{path.name}: not valid JSON ({error})") from None
+    except UnicodeDecodeError as error:
+        raise PresetError(
+            f"{path.name}: not UTF-8 text ({error.reason} at byte {error.start})"
+        ) from None
+    except RecursionError:
+        raise PresetError(f"{path.name}: JSON nested too deeply") from None
     except OSError as error:
-        raise PresetError(f"{path}: cannot read ({error.strerror})") from None
+        raise PresetError(f"{path}: cannot read ({error.strerror or error})") from None
     try:
         return preset_from_dict(raw)
     except PresetError as error:
@@ -185,18 +305,8 @@ def load_preset(path: "str | Path") -> Preset:
 
 def save_preset(preset: Preset, path: "str | Path") -> Path:
     """Write atomically: the file is either the old one or the complete new one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            json.dump(preset_to_dict(preset), handle, indent=2)
-            handle.write("\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    text = json.dumps(preset_to_dict(preset), indent=2, allow_nan=False) + "\n"
+    return atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
 
 
 def preset_files(*folders: "str | Path") -> dict[str, Path]:
@@ -208,3 +318,18 @@ def preset_files(*folders: "str | Path") -> dict[str, Path]:
             for path in sorted(folder.glob("*.json")):
                 found[path.stem] = path
     return found
+
+
+def resolve_preset(name_or_path: "str | Path", *folders: "str | Path") -> Preset:
+    """A preset by bundled (or ``folders``) name, or from a file: anything with a
+    folder part, a .json suffix or that exists is a path."""
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix == ".json" or len(path.parts) > 1 or path.exists():
+        return load_preset(path)
+    files = preset_files(*folders)
+    if text not in files:
+        raise PresetError(
+            f"no preset called {text!r} (have {sorted(files)}; give a path for a file)"
+        )
+    return load_preset(files[text])

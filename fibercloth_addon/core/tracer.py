@@ -43,8 +43,9 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from .crosssection import CrossSection
+from .fresnel import fresnel_dielectric
 
-EPS_T = 1e-7            # minimum 2-D distance to a next hit (normalized diameters)
+EPS_T = 1e-7  # minimum 2-D distance to a next hit (normalized diameters)
 # With cuticle tilt alpha, every internal reflection lowers d_z (the -2 alpha shift per
 # internal reflection of Marschner et al. 2003), so light moving toward -z turns ever
 # closer to the axis. Inside, |d.m| <= |d_xy| + sin(alpha) for facets m within
@@ -54,7 +55,7 @@ EPS_T = 1e-7            # minimum 2-D distance to a next hit (normalized diamete
 # is counted (a facet beyond 3 sigma, probability ~1e-4 per event, is ignored).
 GUIDED_SIGMAS = 3.0
 MICROSURFACE_TRIES = 16
-ORDERS = 4              # R, TT, TRT, higher
+ORDERS = 4  # R, TT, TRT, higher
 
 
 @dataclass(frozen=True)
@@ -85,12 +86,21 @@ class TraceStats:
     extent: float = 0.0
 
     def add(self, other: "TraceStats") -> None:
-        for name in ("rays", "hits", "segments", "lost", "capped", "microsurface_capped",
-                     "guided", "guided_energy"):
+        for name in (
+            "rays",
+            "hits",
+            "segments",
+            "lost",
+            "capped",
+            "microsurface_capped",
+            "guided",
+            "guided_energy",
+        ):
             setattr(self, name, getattr(self, name) + getattr(other, name))
 
 
 # ------------------------------------------------------------ line-space acceleration
+
 
 @dataclass(frozen=True)
 class LineGrid:
@@ -107,10 +117,10 @@ class LineGrid:
     n_angle: int
     n_offset: int
     radius: float
-    cell_start: np.ndarray      # (n_angle * n_offset,) int32 offsets into ``segments``
-    cell_count: np.ndarray      # (n_angle * n_offset,) int32 candidates per cell
-    segments: np.ndarray        # flat candidate segment indices, cell by cell
-    segment_data: np.ndarray    # (S, 7): p0, p1, p2, w
+    cell_start: np.ndarray  # (n_angle * n_offset,) int32 offsets into ``segments``
+    cell_count: np.ndarray  # (n_angle * n_offset,) int32 candidates per cell
+    segments: np.ndarray  # flat candidate segment indices, cell by cell
+    segment_data: np.ndarray  # (S, 7): p0, p1, p2, w
 
     @cached_property
     def segment_columns(self) -> tuple[np.ndarray, ...]:
@@ -128,9 +138,9 @@ def build_line_grid(section: CrossSection, n_angle: int = 1024, n_offset: int = 
     d_alpha = 2.0 * np.pi / n_angle
     d_rho = 2.0 * radius / n_offset
     alpha = (np.arange(n_angle) + 0.5) * d_alpha
-    normal = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)          # (A, 2)
-    hull = np.stack([section.p0, section.p1, section.p2], axis=1)        # (S, 3, 2)
-    proj = np.einsum("ad,skd->ask", normal, hull)                        # (A, S, 3)
+    normal = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)  # (A, 2)
+    hull = np.stack([section.p0, section.p1, section.p2], axis=1)  # (S, 3, 2)
+    proj = np.einsum("ad,skd->ask", normal, hull)  # (A, S, 3)
     pad = radius * d_alpha / 2.0 + 1e-12
     lo = np.floor((proj.min(axis=2) - pad + radius) / d_rho).astype(np.int64)
     hi = np.floor((proj.max(axis=2) + pad + radius) / d_rho).astype(np.int64)
@@ -144,9 +154,15 @@ def build_line_grid(section: CrossSection, n_angle: int = 1024, n_offset: int = 
     order = np.argsort(cell, kind="stable")
     counts = np.bincount(cell, minlength=n_angle * n_offset)
     data = np.concatenate([section.p0, section.p1, section.p2, section.w[:, None]], axis=1)
-    return LineGrid(n_angle, n_offset, radius, (np.cumsum(counts) - counts).astype(np.int32),
-                    counts.astype(np.int32),
-                    s_idx[order].astype(np.int32), np.ascontiguousarray(data))
+    return LineGrid(
+        n_angle,
+        n_offset,
+        radius,
+        (np.cumsum(counts) - counts).astype(np.int32),
+        counts.astype(np.int32),
+        s_idx[order].astype(np.int32),
+        np.ascontiguousarray(data),
+    )
 
 
 _GRIDS: dict[str, LineGrid] = {}
@@ -160,8 +176,9 @@ def line_grid(section: CrossSection) -> LineGrid:
     return _GRIDS[key]
 
 
-def intersect(grid: LineGrid, origin: np.ndarray, direction: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def intersect(
+    grid: LineGrid, origin: np.ndarray, direction: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest boundary hit ahead of each 2-D ray (unit ``direction``).
 
     Returns (t, segment, u): 2-D distance (inf where the ray leaves), segment index and
@@ -226,17 +243,6 @@ def intersect(grid: LineGrid, origin: np.ndarray, direction: np.ndarray
 
 # ------------------------------------------------------------------ interface physics
 
-def fresnel_dielectric(cos_i: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unpolarized Fresnel reflectance for relative index ``eta`` = n_t / n_i, and the
-    cosine of the refraction angle (0 under total internal reflection)."""
-    sin2_t = (1.0 - cos_i * cos_i) / (eta * eta)
-    tir = sin2_t >= 1.0
-    cos_t = np.sqrt(np.maximum(1.0 - sin2_t, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 only at grazing TIR
-        rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-        rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    return np.where(tir, 1.0, 0.5 * (rs * rs + rp * rp)), cos_t
-
 
 def _orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors completing n (N, 3) to an orthonormal frame (Duff et al. 2017)."""
@@ -248,8 +254,9 @@ def _orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, t2
 
 
-def sample_visible_facet(n: np.ndarray, d: np.ndarray, roughness: float,
-                         rng: np.random.Generator) -> np.ndarray:
+def sample_visible_facet(
+    n: np.ndarray, d: np.ndarray, roughness: float, rng: np.random.Generator
+) -> np.ndarray:
     """V-cavity visible microfacet normals (Beckmann, RMS slope ``roughness``) for rays
     ``d`` arriving at a surface whose normal ``n`` faces them (d.n < 0)."""
     if roughness <= 0.0:
@@ -285,9 +292,15 @@ def vcavity_escape(o: np.ndarray, m: np.ndarray, n: np.ndarray) -> np.ndarray:
     return np.where(o_n > 0.0, np.clip(g1, 0.0, 1.0), 0.0)
 
 
-def scatter_at_interface(d: np.ndarray, n_facing: np.ndarray, g_facing: np.ndarray,
-                         eta_rel: np.ndarray, in_material: np.ndarray, roughness: float,
-                         rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
+def scatter_at_interface(
+    d: np.ndarray,
+    n_facing: np.ndarray,
+    g_facing: np.ndarray,
+    eta_rel: np.ndarray,
+    in_material: np.ndarray,
+    roughness: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, int]:
     """One interface event on a V-cavity microsurface: the ray meets a visible facet,
     reflects (Fresnel probability) or refracts, and leaves if the cavity's other facet
     does not mask it (``vcavity_escape``); otherwise it meets that other facet (the
@@ -306,7 +319,7 @@ def scatter_at_interface(d: np.ndarray, n_facing: np.ndarray, g_facing: np.ndarr
     d, n_f, g_f = d.copy(), n_facing.copy(), g_facing.copy()
     eta, inside = eta_rel.copy(), in_material.copy()
     facet = sample_visible_facet(n_f, d, roughness, rng)
-    pending = None                      # None: every ray (no gather on the first pass)
+    pending = None  # None: every ray (no gather on the first pass)
     for _ in range(MICROSURFACE_TRIES):
         rows = slice(None) if pending is None else pending
         dp, nfp, gfp, etap, m = d[rows], n_f[rows], g_f[rows], eta[rows], facet[rows]
@@ -335,7 +348,9 @@ def scatter_at_interface(d: np.ndarray, n_facing: np.ndarray, g_facing: np.ndarr
         if roughness > 0.0:
             ms, ns = m_side[stay], n_new[stay]
             other = 2.0 * np.einsum("ij,ij->i", ms, ns)[:, None] * ns - ms
-            other = np.where((np.einsum("ij,ij->i", new_d[stay], other) < 0.0)[:, None], other, g_new[stay])
+            other = np.where(
+                (np.einsum("ij,ij->i", new_d[stay], other) < 0.0)[:, None], other, g_new[stay]
+            )
         else:
             other = g_new[stay]
         pending = np.flatnonzero(stay) if pending is None else pending[stay]
@@ -348,6 +363,7 @@ def scatter_at_interface(d: np.ndarray, n_facing: np.ndarray, g_facing: np.ndarr
 
 # ------------------------------------------------------------------------- tracing
 
+
 @dataclass
 class ExitRecords:
     """Directions (world frame), RGB weights and orders of paths leaving the fiber."""
@@ -359,8 +375,11 @@ class ExitRecords:
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not self.direction:
             return np.zeros((0, 3)), np.zeros((0, 3), np.float32), np.zeros(0, np.int64)
-        return (np.concatenate(self.direction), np.concatenate(self.weight),
-                np.concatenate(self.order))
+        return (
+            np.concatenate(self.direction),
+            np.concatenate(self.weight),
+            np.concatenate(self.order),
+        )
 
 
 @lru_cache(maxsize=32)
@@ -402,12 +421,19 @@ class _Paths:
         return _Paths(*(a[mask] for a in self._fields()))
 
     def join(self, other: "_Paths") -> "_Paths":
-        return _Paths(*(np.concatenate([a, b]) for a, b in zip(self._fields(), other._fields())))
+        pairs = zip(self._fields(), other._fields(), strict=True)
+        return _Paths(*(np.concatenate([a, b]) for a, b in pairs))
 
 
-def trace_incidence(section: CrossSection, optics: Optics, theta_i: float, psi: float,
-                    n_rays: int, rng: np.random.Generator, batch: int = 16384
-                    ) -> tuple[ExitRecords, TraceStats]:
+def trace_incidence(
+    section: CrossSection,
+    optics: Optics,
+    theta_i: float,
+    psi: float,
+    n_rays: int,
+    rng: np.random.Generator,
+    batch: int = 16384,
+) -> tuple[ExitRecords, TraceStats]:
     """Trace ``n_rays`` paths of light arriving from direction
     omega_i = (cos theta_i, 0, sin theta_i) at a fiber rotated by ``psi`` about its
     axis (z), with offsets stratified over the fiber's projected width.
@@ -431,9 +457,14 @@ def trace_incidence(section: CrossSection, optics: Optics, theta_i: float, psi: 
     def launch(first: int, count: int) -> _Paths:
         h = lo + (hi - lo) * (first + np.arange(count) + rng.random(count)) / n_rays
         eta = np.where(rng.random(count) < 0.5, optics.eta_parallel, optics.eta_perpendicular)
-        return _Paths(h[:, None] * normal2 - d2 * (grid.radius + 1.0),
-                      np.repeat(travel[None], count, axis=0), np.ones((count, 3), np.float32),
-                      np.zeros(count, bool), np.zeros(count, np.int64), eta)
+        return _Paths(
+            h[:, None] * normal2 - d2 * (grid.radius + 1.0),
+            np.repeat(travel[None], count, axis=0),
+            np.ones((count, 3), np.float32),
+            np.zeros(count, bool),
+            np.zeros(count, np.int64),
+            eta,
+        )
 
     step = _Stepper(section, grid, optics, psi, rng, records, stats)
     paths, launched = launch(0, 0), 0
@@ -490,14 +521,19 @@ class _Stepper:
         eta_rel = np.where(p.inside, 1.0 / p.eta, p.eta)
         g_facing = side * geometric
         n_facing = g_facing if shading is geometric else side * shading
-        p.d, p.inside, forced = scatter_at_interface(p.d, n_facing, g_facing, eta_rel,
-                                                     p.inside, self.optics.roughness, self.rng)
+        p.d, p.inside, forced = scatter_at_interface(
+            p.d, n_facing, g_facing, eta_rel, p.inside, self.optics.roughness, self.rng
+        )
         stats.microsurface_capped += forced
         p.events += 1
         if self.tilt:
             critical = np.arcsin(1.0 / p.eta) + GUIDED_SIGMAS * math.atan(self.optics.roughness)
             bound = np.cos(np.minimum(critical, math.pi / 2)) - self.sin_tilt
-            guided = p.inside & (p.d[:, 2] * self.sin_tilt < 0.0) & (np.hypot(p.d[:, 0], p.d[:, 1]) < bound)
+            guided = (
+                p.inside
+                & (p.d[:, 2] * self.sin_tilt < 0.0)
+                & (np.hypot(p.d[:, 0], p.d[:, 1]) < bound)
+            )
             if np.any(guided):
                 stats.guided += int(np.count_nonzero(guided))
                 stats.guided_energy += float(p.weight[guided].mean(axis=1).sum())

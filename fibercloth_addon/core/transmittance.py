@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .errors import InputError
 from .voxelize import Segments, VoxelGrid, unit_direction
 
 
@@ -27,7 +28,7 @@ def _arrays(**named: object) -> list[np.ndarray]:
     for name, value in named.items():
         array = np.asarray(value, dtype=np.float64)
         if np.any(np.isnan(array)) or np.any(array < 0):
-            raise ValueError(f"{name} must be >= 0 and not NaN")
+            raise InputError(f"{name} must be >= 0 and not NaN")
         out.append(array)
     return out
 
@@ -40,23 +41,40 @@ def beer_lambert(mean: object, d: object) -> np.ndarray:
     return np.exp(-np.where(np.isnan(tau), 0.0, tau))
 
 
+# Below this x, log1p(x)/x is taken from its series 1 - x/2 + x^2/3 (truncation error
+# x^3/4 <= 2.5e-10); above it, directly. One cut-off for this module, the native node
+# group and the OSL shader (float32 there: log(1 + x)/x loses ~1e-7/x relative, 1e-4 at
+# the cut-off, so it must not go lower), compared at the cut-off by a render test.
+SERIES_CUTOFF = 1e-3
+
+
+def log1p_ratio(x: np.ndarray) -> np.ndarray:
+    """log1p(x) / x for x >= 0 (1 at x = 0), through the series below ``SERIES_CUTOFF``."""
+    x = np.asarray(x, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        direct = np.log1p(x) / x
+    return np.where(x < SERIES_CUTOFF, 1.0 - x * (0.5 - x / 3.0), direct)
+
+
 def _gamma_depth(m: np.ndarray, v: np.ndarray, d: np.ndarray, extra_shape: float) -> np.ndarray:
     """-log T = (alpha + extra) log1p(m d / alpha) with alpha = m^2 / v, written as
     m d (1 + extra / alpha) log1p(x) / x with x = v d / m, stable for every regime."""
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        x = v * d / m                                   # = m d / alpha
-        ratio = np.where(x > 1e-8, np.log1p(x) / x, 1.0 - 0.5 * x)   # log1p(x)/x
+        x = v * d / m  # = m d / alpha
+        ratio = log1p_ratio(np.where(np.isfinite(x), x, 0.0))
         ratio = np.where(np.isfinite(x), ratio, 0.0)
-        base = m * d * ratio                            # alpha log1p(x)
+        base = m * d * ratio  # alpha log1p(x)
         base = np.where(np.isfinite(x), base, (m * m / v) * np.log1p(x))
-        extra = extra_shape * np.log1p(x)               # the +1 of the in-medium shape
+        extra = extra_shape * np.log1p(x)  # the +1 of the in-medium shape
         depth = base + extra
     positive = (m > 0) & (d > 0)
     depth = np.where(positive, depth, 0.0)
     return np.where(np.isnan(depth), np.inf, depth)
 
 
-def gamma_transmittance(mean: object, var: object, d: object, from_medium: bool = False) -> np.ndarray:
+def gamma_transmittance(
+    mean: object, var: object, d: object, from_medium: bool = False
+) -> np.ndarray:
     """(1 + m d / alpha)^(-alpha), alpha = m^2 / var (shape alpha + 1 when the path
     starts inside the medium). m in 1/m, var in 1/m^2, d in m; broadcasts."""
     m, v, dist = _arrays(mean=mean, var=var, d=d)
@@ -70,12 +88,13 @@ def effective_extinction(mean: object, var: object, h: object) -> np.ndarray:
     m, v, step = _arrays(mean=mean, var=var, h=h)
     m, v, step = np.broadcast_arrays(m, v, step)
     if np.any(step <= 0):
-        raise ValueError("h must be > 0 m")
+        raise InputError("h must be > 0 m")
     depth = _gamma_depth(m, v, step, 0.0)
     return np.where(np.isfinite(depth), depth / step, m)
 
 
 # --- Ground truth: explicit rays through the fiber capsules -------------------------------
+
 
 def _frame_along(direction: np.ndarray) -> np.ndarray:
     """Rotation (3, 3) whose first row is ``direction``: x' = R x puts it on +x."""
@@ -85,8 +104,13 @@ def _frame_along(direction: np.ndarray) -> np.ndarray:
     return np.stack([direction, u, np.cross(direction, u)])
 
 
-def first_hits(segments: Segments, origins: np.ndarray, direction: Sequence[float],
-               max_distance: float, chunk_pairs: int = 4_000_000) -> np.ndarray:
+def first_hits(
+    segments: Segments,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    max_distance: float,
+    chunk_pairs: int = 4_000_000,
+) -> np.ndarray:
     """Distance (m) from each origin along ``direction`` to the first fiber capsule it
     meets (0 if it starts inside one, inf if none within ``max_distance``).
 
@@ -109,7 +133,7 @@ def first_hits(segments: Segments, origins: np.ndarray, direction: Sequence[floa
     c_lo = np.floor((seg_lo - base) / cell).astype(np.int64)
     c_hi = np.floor((seg_hi - base) / cell).astype(np.int64)
     ny = int(max(c_hi[:, 0].max(), np.floor((o[:, 1] - base[0]) / cell).max())) + 1
-    span = (c_hi - c_lo + 1)
+    span = c_hi - c_lo + 1
     counts = span[:, 0] * span[:, 1]
     seg_of = np.repeat(np.arange(len(r)), counts)
     local = np.arange(len(seg_of)) - np.repeat(np.cumsum(counts) - counts, counts)
@@ -137,7 +161,7 @@ def first_hits(segments: Segments, origins: np.ndarray, direction: Sequence[floa
         seg = seg_of[begin[ray_of] + offset]
         t = _ray_capsule_x(o[ray_of], a[seg], b[seg], r[seg])
         busy = n_pairs > 0
-        if np.any(busy):   # pairs are grouped by ray: one reduction per ray
+        if np.any(busy):  # pairs are grouped by ray: one reduction per ray
             hits[rays[busy]] = np.minimum.reduceat(t, (np.cumsum(n_pairs) - n_pairs)[busy])
         start = stop
     return np.where(hits <= max_distance, hits, np.inf)
@@ -152,8 +176,8 @@ def _ray_capsule_x(o: np.ndarray, a: np.ndarray, b: np.ndarray, r: np.ndarray) -
     nn = np.einsum("ij,ij->i", n, n)
     nd, md = n[:, 0], np.einsum("ij,ij->i", m, n)
     mm = np.einsum("ij,ij->i", m, m)
-    qa = nn - nd * nd                        # t^2 coefficient (times nn)
-    qb = nn * m[:, 0] - md * nd              # half the t coefficient
+    qa = nn - nd * nd  # t^2 coefficient (times nn)
+    qb = nn * m[:, 0] - md * nd  # half the t coefficient
     qc = nn * (mm - r * r) - md * md
     best = np.full(len(o), np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -182,13 +206,14 @@ def explicit_transmittance(hits: np.ndarray, distances: object) -> np.ndarray:
     return (hits[None, :] > d[:, None]).mean(axis=1)
 
 
-def void_origins(segments: Segments, grid: VoxelGrid, count: int, rng: np.random.Generator,
-                 min_mean: float = 0.0) -> np.ndarray:
+def void_origins(
+    segments: Segments, grid: VoxelGrid, count: int, rng: np.random.Generator, min_mean: float = 0.0
+) -> np.ndarray:
     """``count`` ray origins uniform in the occupied voxels whose mean extinction
     exceeds ``min_mean``, outside every fiber (rejection against the capsules)."""
     eligible = grid.ijk[grid.sigma_mean > min_mean]
     if len(eligible) == 0:
-        raise ValueError("no occupied voxel to start rays in")
+        raise InputError("no occupied voxel to start rays in")
     kept: list[np.ndarray] = []
     total = 0
     while total < count:
@@ -203,9 +228,16 @@ def void_origins(segments: Segments, grid: VoxelGrid, count: int, rng: np.random
 
 # --- Model transmittance along the same rays through the voxel grid -----------------------
 
-def grid_transmittance(mean: np.ndarray, var: np.ndarray, grid: VoxelGrid, origins: np.ndarray,
-                       direction: Sequence[float], distances: object,
-                       steps_per_voxel: int = 16) -> dict[str, np.ndarray]:
+
+def grid_transmittance(
+    mean: np.ndarray,
+    var: np.ndarray,
+    grid: VoxelGrid,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    distances: object,
+    steps_per_voxel: int = 16,
+) -> dict[str, np.ndarray]:
     """Mean transmittance over the rays at each distance under three laws, with
     per-voxel (``mean``, ``var``) aligned with ``grid.ijk`` (piecewise constant):
 
@@ -250,7 +282,11 @@ def grid_transmittance(mean: np.ndarray, var: np.ndarray, grid: VoxelGrid, origi
         completed = np.cumsum(np.where(run_end, f, 0.0), axis=1) - np.where(run_end, f, 0.0)
         depth_gamma = completed + f
         at = np.clip(np.round(d / step).astype(int) - 1, 0, n_steps - 1)
-        for name, depth in (("beer_lambert", depth_bl), ("gamma", depth_gamma), ("gamma_cycles", depth_eff)):
+        for name, depth in (
+            ("beer_lambert", depth_bl),
+            ("gamma", depth_gamma),
+            ("gamma_cycles", depth_eff),
+        ):
             tau = np.where(d[None] > 0, depth[:, at], 0.0)
             out[name] += np.exp(-tau).sum(axis=0)
     return {name: total / len(origins) for name, total in out.items()}

@@ -6,11 +6,14 @@ import math
 from collections.abc import Mapping
 from typing import TypeVar
 
+from .errors import InputError
+
 T = TypeVar("T")
 
 
-def check_real(field: str, value: object, low: float, high: float,
-               *, low_open: bool = False) -> float:
+def check_real(
+    field: str, value: object, low: float, high: float, *, low_open: bool = False
+) -> float:
     """Return ``value`` as a float if it is a finite real in [low, high] (or (low, high]).
 
     Raises ``ValueError`` naming ``field``, the value and the allowed range otherwise.
@@ -18,20 +21,20 @@ def check_real(field: str, value: object, low: float, high: float,
     bracket = "(" if low_open else "["
     allowed = f"{bracket}{low:g}, {high:g}]"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{field} must be a real number in {allowed}, got {value!r}")
+        raise InputError(f"{field} must be a real number in {allowed}, got {value!r}")
     number = float(value)
     below = number <= low if low_open else number < low
     if math.isnan(number) or below or number > high:
-        raise ValueError(f"{field} = {number!r} is outside the allowed range {allowed}")
+        raise InputError(f"{field} = {number!r} is outside the allowed range {allowed}")
     return number
 
 
 def check_int(field: str, value: object, low: int, high: int) -> int:
     """Return ``value`` if it is an integer in [low, high]; otherwise raise ``ValueError``."""
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{field} must be an integer in [{low}, {high}], got {value!r}")
+        raise InputError(f"{field} must be an integer in [{low}, {high}], got {value!r}")
     if not low <= value <= high:
-        raise ValueError(f"{field} = {value} is outside the allowed range [{low}, {high}]")
+        raise InputError(f"{field} = {value} is outside the allowed range [{low}, {high}]")
     return value
 
 
@@ -40,4 +43,4 @@ def lookup(field: str, registry: Mapping[str, T], key: object) -> T:
     if isinstance(key, str) and key in registry:
         return registry[key]
     known = ", ".join(sorted(registry))
-    raise ValueError(f"unknown {field} {key!r}; known: {known}")
+    raise InputError(f"unknown {field} {key!r}; known: {known}")

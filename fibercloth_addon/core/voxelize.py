@@ -37,11 +37,12 @@ from typing import Optional
 
 import numpy as np
 
+from .errors import InputError
 from .validation import check_int, check_real
 from .yarn import FiberBundle
 
 ORIENTATION_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
-VOXELIZER_VERSION = 2      # part of cache keys: bump when the voxelization changes
+VOXELIZER_VERSION = 2  # part of cache keys: bump when the voxelization changes
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ def fiber_segments(bundles: Sequence[FiberBundle]) -> Segments:
         ends.append(pts[:, 1:].reshape(-1, 3))
         radii.append(np.repeat(bundle.radius_m.astype(np.float64), pts.shape[1] - 1))
     if not starts:
-        raise ValueError("bundles is empty: give at least one fiber bundle")
+        raise InputError("bundles is empty: give at least one fiber bundle")
     start, end = np.concatenate(starts), np.concatenate(ends)
     keep = np.any(start != end, axis=1)
     return Segments(start[keep], end[keep], np.concatenate(radii)[keep])
@@ -103,30 +104,43 @@ class VoxelGrid:
         """s(w) = sqrt(1 - w^T M w) per voxel for a unit ``direction`` w."""
         w = unit_direction(direction)
         m = self.orientation.astype(np.float64)
-        quad = (m[:, 0] * w[0] ** 2 + m[:, 1] * w[1] ** 2 + m[:, 2] * w[2] ** 2
-                + 2.0 * (m[:, 3] * w[0] * w[1] + m[:, 4] * w[0] * w[2] + m[:, 5] * w[1] * w[2]))
+        quad = (
+            m[:, 0] * w[0] ** 2
+            + m[:, 1] * w[1] ** 2
+            + m[:, 2] * w[2] ** 2
+            + 2.0 * (m[:, 3] * w[0] * w[1] + m[:, 4] * w[0] * w[2] + m[:, 5] * w[1] * w[2])
+        )
         return np.sqrt(np.clip(1.0 - quad, 0.0, 1.0))
 
     def statistics_for(self, direction: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """(mean, variance) of extinction along ``direction`` from the stored
         perpendicular values and the orientation tensor (the shader's approximation)."""
         if self.direction is not None:
-            raise ValueError("this grid was voxelized for one direction; voxelize with direction=None")
+            raise InputError(
+                "this grid was voxelized for one direction; voxelize with direction=None"
+            )
         s = self.directional_factor(direction)
         return self.sigma_mean * s, self.sigma_var * s * s
 
     def mean_direction(self) -> np.ndarray:
         """Principal axis of each voxel's orientation tensor (n, 3), unit, sign arbitrary."""
         m = self.orientation.astype(np.float64)
-        tensor = np.stack([np.stack([m[:, 0], m[:, 3], m[:, 4]], -1),
-                           np.stack([m[:, 3], m[:, 1], m[:, 5]], -1),
-                           np.stack([m[:, 4], m[:, 5], m[:, 2]], -1)], -2)
+        tensor = np.stack(
+            [
+                np.stack([m[:, 0], m[:, 3], m[:, 4]], -1),
+                np.stack([m[:, 3], m[:, 1], m[:, 5]], -1),
+                np.stack([m[:, 4], m[:, 5], m[:, 2]], -1),
+            ],
+            -2,
+        )
         _, vectors = np.linalg.eigh(tensor)
         return vectors[:, :, -1]
 
-    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(min, max) corners of the whole grid (m)."""
-        return self.origin_m, self.origin_m + np.array(self.shape) * self.voxel_size_m
+
+# Work bounds: 2^27 voxels (a 512^3 grid, 4 GiB per dense float32 grid written to a
+# VDB) and 6e7 pieces (~2.5 GB of intermediate arrays).
+MAX_VOXELS = 2**27
+MAX_PIECES = 60_000_000
 
 
 def subvoxels_for(voxel_size_m: float, fiber_diameter_m: float) -> int:
@@ -136,38 +150,66 @@ def subvoxels_for(voxel_size_m: float, fiber_diameter_m: float) -> int:
     return max(1, min(64, round(h / d)))
 
 
-def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolution: Optional[int] = None,
-             subvoxels: int = 4, padding_voxels: int = 1,
-             direction: Optional[Sequence[float]] = None) -> VoxelGrid:
+def voxelize(
+    segments: Segments,
+    voxel_size_m: Optional[float] = None,
+    resolution: Optional[int] = None,
+    subvoxels: Optional[int] = None,
+    padding_voxels: int = 1,
+    direction: Optional[Sequence[float]] = None,
+) -> VoxelGrid:
     """Voxelize fiber segments (see the module docstring).
 
     Give either ``voxel_size_m`` or ``resolution`` (voxels along the longest side of
-    the fibers' bounds). ``subvoxels`` k per axis sets the variance scale h/k;
-    ``padding_voxels`` empty voxels surround the fibers. Vectorized over pieces.
+    the fibers' bounds). ``subvoxels`` k per axis sets the variance scale h/k; by
+    default ``subvoxels_for`` (about one fiber diameter, from the median radius).
+    ``padding_voxels`` empty voxels surround the fibers. Zero-length segments carry no
+    extinction and are dropped. Work is bounded: at most ``MAX_VOXELS`` voxels and
+    ``MAX_PIECES`` sub-voxel pieces. Vectorized over pieces.
     """
     if segments.count == 0:
-        raise ValueError("segments is empty: nothing to voxelize")
-    for name, arr in (("segments.start", segments.start), ("segments.end", segments.end),
-                      ("segments.radius", segments.radius)):
+        raise InputError("segments is empty: nothing to voxelize")
+    for name, arr in (
+        ("segments.start", segments.start),
+        ("segments.end", segments.end),
+        ("segments.radius", segments.radius),
+    ):
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} contains NaN or infinite values")
+            raise InputError(f"{name} contains NaN or infinite values")
     if np.any(segments.radius <= 0):
-        raise ValueError("segments.radius must be > 0 m")
-    k = check_int("subvoxels", subvoxels, 1, 64)
+        raise InputError("segments.radius must be > 0 m")
+    keep = np.any(segments.end != segments.start, axis=1)
+    if not np.any(keep):
+        raise InputError("segments all have zero length: nothing to voxelize")
+    if not np.all(keep):
+        segments = Segments(segments.start[keep], segments.end[keep], segments.radius[keep])
     pad = check_int("padding_voxels", padding_voxels, 0, 64)
     r_max = float(segments.radius.max())
     low = np.minimum(segments.start.min(0), segments.end.min(0)) - r_max
     high = np.maximum(segments.start.max(0), segments.end.max(0)) + r_max
     if (voxel_size_m is None) == (resolution is None):
-        raise ValueError("give exactly one of voxel_size_m or resolution")
+        raise InputError("give exactly one of voxel_size_m or resolution")
     if resolution is not None:
         check_int("resolution", resolution, 1, 4096)
         h = float(np.max(high - low)) / resolution
     else:
         h = check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
-    shape = tuple(int(n) for n in np.maximum(1, np.ceil((high - low) / h - 1e-9)).astype(int) + 2 * pad)
-    if np.prod(np.array(shape, dtype=np.float64) * k) >= 2.0 ** 62:
-        raise ValueError(f"grid of {shape} voxels x {k}^3 sub-voxels is too large")
+    k = check_int(
+        "subvoxels",
+        subvoxels
+        if subvoxels is not None
+        else subvoxels_for(h, 2.0 * float(np.median(segments.radius))),
+        1,
+        64,
+    )
+    cells = np.maximum(1.0, np.ceil((high - low) / h - 1e-9)) + 2 * pad
+    if float(np.prod(cells)) > MAX_VOXELS:
+        raise InputError(
+            f"voxel_size_m = {h:.3g} m gives {int(cells[0])} x {int(cells[1])} x "
+            f"{int(cells[2])} voxels, over the limit of {MAX_VOXELS:.3g} "
+            f"(voxelize.MAX_VOXELS); use larger voxels"
+        )
+    shape = tuple(int(n) for n in cells)
     origin = low - pad * h
     w = None if direction is None else unit_direction(direction)
 
@@ -180,9 +222,16 @@ def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolutio
     # positions are float32 in sub-voxel units.
     pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
     total = int(pieces.sum())
+    if total > MAX_PIECES:
+        raise InputError(
+            f"{total:.3g} sub-voxel pieces (fiber length / sub-voxel size) exceed the "
+            f"limit of {MAX_PIECES:.3g} (voxelize.MAX_PIECES); use larger voxels or "
+            f"fewer fibers"
+        )
     first = np.repeat(np.cumsum(pieces) - pieces, pieces)
     frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
-        pieces.astype(np.float32), pieces)
+        pieces.astype(np.float32), pieces
+    )
     del first
     start_q = ((segments.start - origin) / h_sub).astype(np.float32)
     vec_q = (vec / h_sub).astype(np.float32)
@@ -192,42 +241,52 @@ def voxelize(segments: Segments, voxel_size_m: Optional[float] = None, resolutio
         coord = np.repeat(start_q[:, axis], pieces) + frac * np.repeat(vec_q[:, axis], pieces)
         q[:, axis] = np.clip(np.floor(coord), 0, dims[axis] - 1)
     del frac
-    piece_len = length / pieces                                         # m, per segment
-    width_seg = 2.0 * segments.radius * piece_len                       # m^2 per piece
+    piece_len = length / pieces  # m, per segment
+    width_seg = 2.0 * segments.radius * piece_len  # m^2 per piece
     if w is not None:
         width_seg = width_seg * np.linalg.norm(np.cross(tangent, w), axis=1)
     width = np.repeat(width_seg, pieces)
     sub_key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
     sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
-    sigma_sub = np.bincount(piece_sub, width) / h_sub ** 3           # 1/m per occupied sub-voxel
+    sigma_sub = np.bincount(piece_sub, width) / h_sub**3  # 1/m per occupied sub-voxel
     sub_q = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1)
     vox = sub_q // k
     vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
     vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
-    n_sub = float(k ** 3)
+    n_sub = float(k**3)
     mean = np.bincount(sub_vox, sigma_sub) / n_sub
     occupied_subs = np.bincount(sub_vox).astype(np.float64)
     # Variance over all k^3 sub-voxels, empty ones (sigma = 0) included, without the
     # cancellation of E[s^2] - E[s]^2.
-    var = (np.bincount(sub_vox, (sigma_sub - mean[sub_vox]) ** 2)
-           + (n_sub - occupied_subs) * mean ** 2) / n_sub
+    var = (
+        np.bincount(sub_vox, (sigma_sub - mean[sub_vox]) ** 2) + (n_sub - occupied_subs) * mean**2
+    ) / n_sub
 
     piece_vox = sub_vox[piece_sub]
 
     def per_voxel(per_segment: np.ndarray) -> np.ndarray:
         return np.bincount(piece_vox, np.repeat(per_segment, pieces), minlength=len(vox_ids))
 
-    volume = per_voxel(math.pi * segments.radius ** 2 * piece_len) / h ** 3
+    volume = per_voxel(math.pi * segments.radius**2 * piece_len) / h**3
     weight = per_voxel(piece_len)
     pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-    orientation = np.stack([per_voxel(piece_len * tangent[:, a] * tangent[:, b]) for a, b in pairs], 1)
+    orientation = np.stack(
+        [per_voxel(piece_len * tangent[:, a] * tangent[:, b]) for a, b in pairs], 1
+    )
     orientation /= weight[:, None]
     ijk = np.stack(np.unravel_index(vox_ids, shape), axis=1).astype(np.int32)
-    return VoxelGrid(origin_m=origin, voxel_size_m=h, shape=shape, subvoxels=k, ijk=ijk,
-                     sigma_mean=mean.astype(np.float32), sigma_var=var.astype(np.float32),
-                     volume_fraction=volume.astype(np.float32),
-                     orientation=orientation.astype(np.float32),
-                     direction=None if w is None else tuple(float(x) for x in w))
+    return VoxelGrid(
+        origin_m=origin,
+        voxel_size_m=h,
+        shape=shape,
+        subvoxels=k,
+        ijk=ijk,
+        sigma_mean=mean.astype(np.float32),
+        sigma_var=var.astype(np.float32),
+        volume_fraction=volume.astype(np.float32),
+        orientation=orientation.astype(np.float32),
+        direction=None if w is None else tuple(float(x) for x in w),
+    )
 
 
 def unit_direction(direction: Sequence[float]) -> np.ndarray:
@@ -235,5 +294,5 @@ def unit_direction(direction: Sequence[float]) -> np.ndarray:
     w = np.asarray(direction, dtype=np.float64)
     norm = float(np.linalg.norm(w)) if w.shape == (3,) else 0.0
     if not np.isfinite(norm) or norm == 0.0:
-        raise ValueError(f"direction must be a finite, non-zero 3-vector, got {direction!r}")
+        raise InputError(f"direction must be a finite, non-zero 3-vector, got {direction!r}")
     return w / norm

@@ -44,8 +44,13 @@ WEAVE_PATTERNS: dict[str, np.ndarray] = {
     "twill_3_1": twill(3, 1),
     "satin_5": satin(5, 2),
 }
-WEAVE_LABELS = {"plain": "Plain", "twill_2_1": "Twill 2/1", "twill_2_2": "Twill 2/2",
-                "twill_3_1": "Twill 3/1", "satin_5": "Satin (5-harness)"}
+WEAVE_LABELS = {
+    "plain": "Plain",
+    "twill_2_1": "Twill 2/1",
+    "twill_2_2": "Twill 2/2",
+    "twill_3_1": "Twill 3/1",
+    "satin_5": "Satin (5-harness)",
+}
 
 
 @dataclass(frozen=True)
@@ -78,13 +83,13 @@ class Weave:
         """Positions along a yarn and its heights, from crossing signs (+1 over)."""
         count = len(signs)
         n = count * self.samples_per_crossing + 1
-        s = np.linspace(-0.5, count - 0.5, n)                # in units of the spacing
+        s = np.linspace(-0.5, count - 0.5, n)  # in units of the spacing
         # Heights at the crossings, held flat half a spacing beyond the ends.
         knots = np.concatenate([[signs[0]], signs, [signs[-1]]]).astype(np.float64)
-        position = s + 1.0                                   # knot k sits at s = k - 1
+        position = s + 1.0  # knot k sits at s = k - 1
         k = np.clip(np.floor(position).astype(int), 0, count)
         f = position - k
-        blend = f * f * f * (f * (6.0 * f - 15.0) + 10.0)   # smootherstep: flat to 2nd order
+        blend = f * f * f * (f * (6.0 * f - 15.0) + 10.0)  # smootherstep: flat to 2nd order
         z = self.crimp_m * (knots[k] + (knots[np.minimum(k + 1, count + 1)] - knots[k]) * blend)
         return s * self.spacing_m, z
 

@@ -28,8 +28,11 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .errors import InputError
+from .fibers import FIBER_TYPES
 from .paths import as_polyline, is_closed, resample, rotation_minimizing_frames
 from .validation import check_int, check_real
+
 
 @dataclass(frozen=True)
 class YarnSpec:
@@ -72,7 +75,7 @@ class YarnSpec:
         check_real("packing_fraction", self.packing_fraction, 0.05, 0.9)
         check_int("samples_per_pitch", self.samples_per_pitch, 4, 256)
         if self.handedness not in ("S", "Z"):
-            raise ValueError(f"handedness must be 'S' or 'Z', got {self.handedness!r}")
+            raise InputError(f"handedness must be 'S' or 'Z', got {self.handedness!r}")
         check_real("density_epsilon", self.density_epsilon, 0.0, 0.5)
         check_real("density_beta", self.density_beta, 0.0, 10.0)
         check_real("migration_rho_max", self.migration_rho_max, 0.0, 1.0, low_open=True)
@@ -95,7 +98,7 @@ class YarnSpec:
         """p(R) of [ZLB16] for R in [0, 1] of the ply radius (density per unit area)."""
         e = math.e
         core = np.clip((e - np.exp(r)) / (e - 1.0), 0.0, 1.0)
-        return (1.0 - 2.0 * self.density_epsilon) * core ** self.density_beta + self.density_epsilon
+        return (1.0 - 2.0 * self.density_epsilon) * core**self.density_beta + self.density_epsilon
 
     def ply_radius_m(self, fiber_radius_m: float) -> float:
         """Radius of one ply's fiber bundle (m)."""
@@ -116,38 +119,11 @@ class YarnSpec:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-# Default yarn per fiber type. Counts, pitches and flyaway densities are chosen inside
-# the ranges [ZLB16] fitted on CT scans of real cotton, rayon, silk and polyester
-# yarns (3 plies x 33-75 fibers, eps 0-0.033, beta 0.2-0.46, rho_min 0.85-0.95); the
-# silk thread is the poster's 3 x 90 [AL16]. Filament yarns (silk, polyester) have
-# few flyaways; staple yarns (cotton, wool) are hairy; mercerizing under tension
-# smooths cotton (fewer hairs, flatter migration). These are typical values, not a
-# fit to one specific yarn.
-_FIBER_YARNS: dict[str, dict[str, float | int]] = {
-    "silk": dict(plies=3, fibers_per_ply=90, ply_pitch_m=2.5e-3, fiber_pitch_m=0.8e-3,
-                 density_epsilon=0.02, density_beta=0.3, migration_rho_min=0.9,
-                 loop_density_per_m=60.0, hair_density_per_m=20.0),
-    "polyester": dict(plies=3, fibers_per_ply=60, ply_pitch_m=3.0e-3, fiber_pitch_m=1.0e-3,
-                      density_epsilon=0.01, density_beta=0.25, migration_rho_min=0.95,
-                      loop_density_per_m=40.0, hair_density_per_m=10.0),
-    "cotton": dict(plies=3, fibers_per_ply=50, ply_pitch_m=2.0e-3, fiber_pitch_m=0.7e-3,
-                   density_epsilon=0.03, density_beta=0.4, migration_rho_min=0.85,
-                   loop_density_per_m=300.0, hair_density_per_m=300.0, hair_reach=3.0),
-    "cotton_mercerized": dict(plies=3, fibers_per_ply=50, ply_pitch_m=2.0e-3, fiber_pitch_m=0.7e-3,
-                              density_epsilon=0.02, density_beta=0.35, migration_rho_min=0.9,
-                              loop_density_per_m=150.0, hair_density_per_m=120.0),
-    "wool": dict(plies=2, fibers_per_ply=40, ply_pitch_m=3.0e-3, fiber_pitch_m=1.2e-3,
-                 density_epsilon=0.033, density_beta=0.46, migration_rho_min=0.85,
-                 loop_density_per_m=400.0, hair_density_per_m=500.0, hair_reach=3.5,
-                 hair_length_m=1.5e-3),
-}
-
-
 def default_yarn(fiber_name: str, **overrides: object) -> YarnSpec:
-    """The typical yarn for a fiber type (see ``_FIBER_YARNS``), with ``overrides``."""
-    if fiber_name not in _FIBER_YARNS:
-        raise ValueError(f"fiber_type must be one of {sorted(_FIBER_YARNS)}, got {fiber_name!r}")
-    return YarnSpec(**{**_FIBER_YARNS[fiber_name], **overrides})
+    """The typical yarn for a fiber type (``fibers.FIBER_TYPES``), with ``overrides``."""
+    if fiber_name not in FIBER_TYPES:
+        raise InputError(f"fiber_type must be one of {sorted(FIBER_TYPES)}, got {fiber_name!r}")
+    return YarnSpec(**{**dict(FIBER_TYPES[fiber_name].yarn), **overrides})
 
 
 @dataclass(frozen=True)
@@ -185,11 +161,24 @@ class _YarnAxis:
     closed: bool
 
 
+# Points one yarn may hold (~20 bytes each while it is built, 16 in Blender): 2e7 is
+# ~400 MB, a 30 cm silk thread at the default construction.
+MAX_YARN_POINTS = 20_000_000
+
+
 def _yarn_axis(path: object, spec: YarnSpec) -> _YarnAxis:
     polyline = as_polyline(path)
     length = float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum())
     pitch = min(spec.ply_pitch_m, spec.fiber_pitch_m)
     count = max(2, int(math.ceil(length / pitch * spec.samples_per_pitch)) + 1)
+    points = float(count) * spec.plies * spec.fibers_per_ply
+    if points > MAX_YARN_POINTS:
+        raise InputError(
+            f"a yarn of {length:.3g} m at {pitch:.3g} m twist pitch x "
+            f"{spec.samples_per_pitch} samples and {spec.plies} x {spec.fibers_per_ply} "
+            f"fibers needs {points:.3g} points, over the limit of {MAX_YARN_POINTS:.3g} "
+            f"(yarn.MAX_YARN_POINTS); shorten the path or raise the pitch"
+        )
     axis, s = resample(polyline, count)
     tangent, normal, binormal = rotation_minimizing_frames(axis)
     closed = is_closed(polyline)
@@ -207,8 +196,15 @@ def _ply_angle(spec: YarnSpec, ply: np.ndarray, s: np.ndarray) -> np.ndarray:
     return 2.0 * np.pi * ply / spec.plies + h * 2.0 * np.pi * s / spec.ply_pitch_m
 
 
-def _place(axis: np.ndarray, normal: np.ndarray, binormal: np.ndarray, phi: np.ndarray,
-           local_x: np.ndarray, local_y: np.ndarray, offset: float) -> np.ndarray:
+def _place(
+    axis: np.ndarray,
+    normal: np.ndarray,
+    binormal: np.ndarray,
+    phi: np.ndarray,
+    local_x: np.ndarray,
+    local_y: np.ndarray,
+    offset: float,
+) -> np.ndarray:
     """World points of fiber offsets (local_x, local_y) (m) in the frame of a ply whose
     axis sits ``offset`` m from the yarn axis at angle ``phi``; x is yarn-radial."""
     cos_p, sin_p = np.cos(phi), np.sin(phi)
@@ -232,9 +228,9 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
     n_ply, n_fib = spec.plies, spec.fibers_per_ply
     rng = np.random.default_rng(seed)
     ply_radius = spec.ply_radius_m(radius)
-    r_max = max(ply_radius - radius, 0.0)                   # fiber centres stay inside
+    r_max = max(ply_radius - radius, 0.0)  # fiber centres stay inside
     n = n_ply * n_fib
-    rest = _sample_rest_radii(spec, n, rng)                 # R_i in [0, 1]
+    rest = _sample_rest_radii(spec, n, rng)  # R_i in [0, 1]
     theta0 = rng.uniform(0.0, 2.0 * np.pi, n)
     s_i = rng.uniform(spec.migration_s_min, spec.migration_s_max, n)
     if yarn.closed:  # whole migration periods per loop (closed_loop_spec made the pitch exact)
@@ -243,17 +239,28 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
     phase = rng.uniform(0.0, 2.0 * np.pi, n)
 
     ply = np.repeat(np.arange(n_ply), n_fib)
-    theta = theta0[:, None] + h * 2.0 * np.pi * s[None] / spec.fiber_pitch_m   # (n, n_s)
+    theta = theta0[:, None] + h * 2.0 * np.pi * s[None] / spec.fiber_pitch_m  # (n, n_s)
     span = spec.migration_rho_max - spec.migration_rho_min
-    r = r_max * rest[:, None] * (spec.migration_rho_min
-                                 + span * 0.5 * (np.cos(s_i[:, None] * theta + phase[:, None]) + 1.0))
+    r = (
+        r_max
+        * rest[:, None]
+        * (
+            spec.migration_rho_min
+            + span * 0.5 * (np.cos(s_i[:, None] * theta + phase[:, None]) + 1.0)
+        )
+    )
     flyaway = _add_loops(spec, r, s, ply, ply_radius, length, rng)
     # Ply frame: x along the yarn-radial direction (compressed), y across it; the fiber
     # angle is measured in this frame, which turns with the ply [ZLB16].
-    points = _place(yarn.points[None], yarn.normal[None], yarn.binormal[None],
-                    _ply_angle(spec, ply[:, None], s[None]),
-                    spec.compression_radial * r * np.cos(theta),
-                    spec.compression_tangential * r * np.sin(theta), spec.ply_offset_m(radius))
+    points = _place(
+        yarn.points[None],
+        yarn.normal[None],
+        yarn.binormal[None],
+        _ply_angle(spec, ply[:, None], s[None]),
+        spec.compression_radial * r * np.cos(theta),
+        spec.compression_tangential * r * np.sin(theta),
+        spec.ply_offset_m(radius),
+    )
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(n, radius, dtype=np.float32),
@@ -284,19 +291,28 @@ def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 
     extent = np.minimum(extent, length)
     start = rng.uniform(0.0, 1.0, n) * (length if yarn.closed else length - extent)
     t = np.linspace(0.0, 1.0, m)
-    s = start[:, None] + extent[:, None] * t[None]                      # (n, m)
+    s = start[:, None] + extent[:, None] * t[None]  # (n, m)
     if yarn.closed:
         s = np.mod(s, length)
     ply_radius = spec.ply_radius_m(radius)
     reach = spec.hair_reach * rng.uniform(0.8, 1.2, n)
     r = ply_radius * (spec.hair_start + (reach - spec.hair_start)[:, None] * t[None])
     theta = rng.uniform(0.0, 2.0 * np.pi, n)[:, None] + spec.hair_turn_rad * t[None]
-    axis, normal, binormal = (_interpolate_along(yarn.s, a, s) for a in (yarn.points, yarn.normal, yarn.binormal))
+    axis, normal, binormal = (
+        _interpolate_along(yarn.s, a, s) for a in (yarn.points, yarn.normal, yarn.binormal)
+    )
     normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
     binormal -= np.sum(binormal * normal, axis=-1, keepdims=True) * normal
     binormal /= np.linalg.norm(binormal, axis=-1, keepdims=True)
-    points = _place(axis, normal, binormal, _ply_angle(spec, ply[:, None], s),
-                    r * np.cos(theta), r * np.sin(theta), spec.ply_offset_m(radius))
+    points = _place(
+        axis,
+        normal,
+        binormal,
+        _ply_angle(spec, ply[:, None], s),
+        r * np.cos(theta),
+        r * np.sin(theta),
+        spec.ply_offset_m(radius),
+    )
     return FiberBundle(
         points=points.reshape(n, m, 3).astype(np.float32),
         radius_m=np.full(n, radius, dtype=np.float32),
@@ -306,7 +322,9 @@ def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 
     )
 
 
-def yarn_bundles(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> list[FiberBundle]:
+def yarn_bundles(
+    path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0
+) -> list[FiberBundle]:
     """The yarn's fibers and, when it has any, its hair flyaways."""
     bundles = [yarn_fibers(path, spec, fiber_radius_m, seed)]
     hairs = yarn_hairs(path, spec, fiber_radius_m, seed)
@@ -328,22 +346,38 @@ def closed_loop_spec(spec: YarnSpec, length_m: float) -> YarnSpec:
     # Migration phase s_i * theta must also wrap: s_i * fiber_turns integer.
     s_min = max(1, math.ceil(spec.migration_s_min * fiber_turns)) / fiber_turns
     s_max = max(s_min * fiber_turns, math.floor(spec.migration_s_max * fiber_turns)) / fiber_turns
-    return replace(spec, ply_pitch_m=length_m / ply_turns, fiber_pitch_m=length_m / fiber_turns,
-                   migration_s_min=s_min, migration_s_max=s_max)
+    return replace(
+        spec,
+        ply_pitch_m=length_m / ply_turns,
+        fiber_pitch_m=length_m / fiber_turns,
+        migration_s_min=s_min,
+        migration_s_max=s_max,
+    )
 
 
 def _close_frames(tangent, normal, binormal, fraction):
     """Rotate rotation-minimizing frames about the tangent by a share of the holonomy
     growing linearly along the loop, so the last frame equals the first."""
     end = normal[-1]
-    mismatch = math.atan2(float(np.dot(np.cross(end, normal[0]), tangent[0])), float(np.dot(end, normal[0])))
+    mismatch = math.atan2(
+        float(np.dot(np.cross(end, normal[0]), tangent[0])), float(np.dot(end, normal[0]))
+    )
     angle = (mismatch * fraction)[:, None]
-    return (np.cos(angle) * normal + np.sin(angle) * binormal,
-            np.cos(angle) * binormal - np.sin(angle) * normal)
+    return (
+        np.cos(angle) * normal + np.sin(angle) * binormal,
+        np.cos(angle) * binormal - np.sin(angle) * normal,
+    )
 
 
-def _add_loops(spec: YarnSpec, r: np.ndarray, s: np.ndarray, ply: np.ndarray, ply_radius: float,
-               length: float, rng: np.random.Generator) -> np.ndarray:
+def _add_loops(
+    spec: YarnSpec,
+    r: np.ndarray,
+    s: np.ndarray,
+    ply: np.ndarray,
+    ply_radius: float,
+    length: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """Lift random fibers into loop flyaways in place (r: (n, n_s) radii in m); returns
     the per-fiber flyaway flags."""
     flags = np.zeros(len(r), dtype=np.int32)

@@ -10,8 +10,21 @@ import numpy as np
 
 # Control points of a perceptually ordered dark-to-bright map (black, purple, red,
 # orange, yellow, white), interpolated linearly in sRGB.
-_FALSE_COLOUR = np.array([[0, 0, 0], [40, 11, 84], [136, 34, 106], [212, 72, 66],
-                          [249, 142, 9], [252, 230, 100], [255, 255, 255]], dtype=np.float64) / 255.0
+_FALSE_COLOUR = (
+    np.array(
+        [
+            [0, 0, 0],
+            [40, 11, 84],
+            [136, 34, 106],
+            [212, 72, 66],
+            [249, 142, 9],
+            [252, 230, 100],
+            [255, 255, 255],
+        ],
+        dtype=np.float64,
+    )
+    / 255.0
+)
 
 
 def false_colour(values: np.ndarray) -> np.ndarray:
@@ -38,20 +51,32 @@ def write_png(path: "str | Path", rgb: np.ndarray) -> Path:
     raw = b"".join(b"\x00" + data[y].tobytes() for y in range(h))
 
     def chunk(kind: bytes, payload: bytes) -> bytes:
-        return (struct.pack(">I", len(payload)) + kind + payload
-                + struct.pack(">I", zlib.crc32(kind + payload) & 0xFFFFFFFF))
+        return (
+            struct.pack(">I", len(payload))
+            + kind
+            + payload
+            + struct.pack(">I", zlib.crc32(kind + payload) & 0xFFFFFFFF)
+        )
 
-    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-           + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+    png = (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IEND", b"")
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(png)
     return path
 
 
-def line_chart(curves: "list[tuple[np.ndarray, np.ndarray, tuple[float, float, float]]]",
-               x_range: tuple[float, float], y_range: tuple[float, float] = (0.0, 1.0),
-               size: tuple[int, int] = (160, 220), background: float = 0.08) -> np.ndarray:
+def line_chart(
+    curves: "list[tuple[np.ndarray, np.ndarray, tuple[float, float, float]]]",
+    x_range: tuple[float, float],
+    y_range: tuple[float, float] = (0.0, 1.0),
+    size: tuple[int, int] = (160, 220),
+    background: float = 0.08,
+) -> np.ndarray:
     """Rasterize (x, y, rgb) polylines into an (h, w, 3) image with a frame and grid
     lines at quarters; curves are drawn 2 px wide by dense sampling of each segment."""
     h, w = size

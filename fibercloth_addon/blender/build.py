@@ -1,0 +1,331 @@
+"""Building a look into the scene: yarn along curves, a woven swatch as fiber curves or
+as a structured volume, and ``build`` which chooses among them for a ``Preset``.
+
+Every builder validates its inputs and generates all fibers before it adds anything
+to the scene, so a failure leaves the scene as it was.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Optional
+
+import bpy
+
+from ..core import storage
+from ..core.bcsdf import Quality, discard_entry
+from ..core.closure import physical_hair_params
+from ..core.dyes import Dye
+from ..core.errors import InputError
+from ..core.fibers import FiberSpec, get_fiber, own_cross_section
+from ..core.presets import Preset
+from ..core.swatch import (
+    swatch_bundles,
+    swatch_weave,
+    volume_voxel_size,
+    weave_record,
+    yarn_set_bundles,
+)
+from ..core.validation import check_real
+from ..core.voxelize import VOXELIZER_VERSION, fiber_segments, subvoxels_for, voxelize
+from ..core.weave import Weave
+from ..core.yarn import FiberBundle, YarnSpec, default_yarn
+from . import volume
+from .curves import curves_from_fibers
+from .materials import preset_material, volume_scattering_for
+from .scene import choose_representation
+
+Progress = Optional[Callable[[float], None]]
+
+
+def look(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    yarn: Optional[YarnSpec] = None,
+    closure: str = "physical",
+    quality: "str | Quality" = "draft",
+    cross_section: Optional[str] = None,
+    shading: str = "svm",
+    **more: object,
+) -> Preset:
+    """A ``Preset`` from the builders' keyword arguments (custom fibers and qualities
+    allowed; the dye inputs are validated now)."""
+    spec = get_fiber(fiber)
+    physical_hair_params(spec, dye, depth_of_shade)
+    return Preset(
+        "api",
+        spec.name,
+        cross_section or own_cross_section(spec),
+        dye,
+        depth_of_shade if dye is not None else 0.0,
+        yarn or default_yarn(spec.name),
+        closure=closure,
+        quality=quality,
+        fiber_shading=shading,
+        **more,
+    )
+
+
+def _yarn_object(
+    bundles: Sequence[FiberBundle], name: str, material: bpy.types.Material
+) -> bpy.types.Object:
+    obj = curves_from_fibers(bundles, name)
+    obj.data.materials.append(material)
+    return obj
+
+
+def yarn_from_preset(
+    preset: Preset,
+    paths: Sequence[object],
+    name: str = "FiberYarn",
+    seed: int = 0,
+    progress: Progress = None,
+    cache_dir: "str | None" = None,
+    path_names: Optional[Sequence[str]] = None,
+) -> bpy.types.Object:
+    """One Curves object holding the fibers (and hair flyaways) of the look's yarn
+    along each polyline in ``paths`` (m), with the look's material."""
+    bundles = yarn_set_bundles(
+        paths, get_fiber(preset.fiber_type), preset.yarn, seed, progress, path_names
+    )
+    return _yarn_object(bundles, name, preset_material(preset, cache_dir))
+
+
+def swatch_from_preset(
+    preset: Preset,
+    weave: Optional[Weave] = None,
+    name: str = "FiberSwatch",
+    progress: Progress = None,
+    cache_dir: "str | None" = None,
+) -> list[bpy.types.Object]:
+    """Warp and weft Curves objects of the look's woven swatch, sharing its material."""
+    weave = weave or swatch_weave(
+        preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave
+    )
+    warp, weft = swatch_bundles(preset.fiber_type, preset.yarn, weave, progress)
+    material = preset_material(preset, cache_dir)
+    return [
+        _yarn_object(warp, f"{name}_warp", material),
+        _yarn_object(weft, f"{name}_weft", material),
+    ]
+
+
+def volume_from_preset(
+    preset: Preset,
+    weave: Optional[Weave] = None,
+    directional: bool = True,
+    voxel_size_m: Optional[float] = None,
+    albedo: Optional[Sequence[float]] = None,
+    anisotropy: Optional[float] = None,
+    directory: "str | None" = None,
+    name: str = "FiberSwatchVolume",
+    progress: Progress = None,
+    cache_dir: "str | None" = None,
+) -> bpy.types.Object:
+    """The look's swatch as a structured volume: its fibers voxelized (mean and
+    variance of extinction at the fiber-diameter sub-voxel scale, orientation tensor),
+    written to a VDB and shaded with the look's law and shader.
+
+    The VDB is named by a content hash of its inputs and re-used when present and
+    verified (``obj["fibercloth_cache"]`` says "hit" or "miss"; a corrupt or foreign
+    file is reported and rebuilt). It goes to ``directory``, else
+    ``//fibercloth_volumes`` beside a saved .blend, else the cache folder. Albedo and
+    anisotropy come from the look's baked BCSDF table when one is cached, else from the
+    arguments (default: the absorption of the dye only, isotropic)."""
+    spec = get_fiber(preset.fiber_type)
+    weave = weave or swatch_weave(spec, preset.yarn, preset.warps, preset.wefts, preset.weave)
+    h = (
+        volume_voxel_size(spec, preset.yarn)
+        if voxel_size_m is None
+        else check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
+    )
+    k = subvoxels_for(h, 2.0 * spec.radius_m)
+    names = volume.grids_read(preset.volume_law, directional)
+    key = storage.content_key(
+        {
+            "fiber": spec.name,
+            "fiber_radius_m": spec.radius_m,
+            "yarn": preset.yarn.as_dict(),
+            "weave": weave_record(weave),
+            "voxel_size_m": h,
+            "subvoxels": k,
+            "grids": names,
+            "voxelizer": VOXELIZER_VERSION,
+        },
+        16,
+    )
+    folder = (
+        Path(bpy.path.abspath(directory))
+        if directory
+        else (
+            Path(bpy.path.abspath("//fibercloth_volumes"))
+            if bpy.data.filepath
+            else storage.cache_dir(cache_dir) / "volumes"
+        )
+    )
+    path = folder / f"{name}-{key}.vdb"
+    status = "hit" if _verified_vdb(path, key, names) else "miss"
+    if status == "miss":
+        warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
+        grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
+        volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
+    fallback_albedo, fallback_g = volume_scattering_for(preset, cache_dir)
+    material = volume.volume_material(
+        f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
+        h,
+        preset.volume_law,
+        directional,
+        tuple(albedo) if albedo is not None else fallback_albedo,
+        float(anisotropy) if anisotropy is not None else fallback_g,
+        preset.volume_shading,
+    )
+    obj = volume.volume_object(path, name)
+    obj.data.materials.append(material)
+    obj["fibercloth_cache"] = status
+    obj["fibercloth_voxel_size_m"] = h
+    obj["fibercloth_subvoxels"] = k
+    return obj
+
+
+def _verified_vdb(path: Path, key: str, names: Sequence[str]) -> bool:
+    """True when ``path`` is this key's VDB with exactly the grids the shader reads;
+    an unreadable or foreign file is reported and removed."""
+    if not path.exists():
+        return False
+    try:
+        metadata = volume.grid_metadata(path)
+    except (OSError, RuntimeError, ValueError, KeyError) as error:
+        discard_entry(path, f"{path.name}: unreadable VDB ({error})")
+        return False
+    found = {grid: meta.get("fibercloth_key") for grid, meta in metadata.items()}
+    if set(found) != set(names) or set(found.values()) != {key}:
+        discard_entry(
+            path,
+            f"{path.name}: holds grids {sorted(found)} of key "
+            f"{sorted(set(map(str, found.values())))}, not {key}",
+        )
+        return False
+    return True
+
+
+def build(
+    preset: Preset,
+    paths: Optional[Sequence[object]] = None,
+    path_names: Optional[Sequence[str]] = None,
+    representation: Optional[str] = None,
+    name: Optional[str] = None,
+    directory: "str | None" = None,
+    cache_dir: "str | None" = None,
+    progress: Progress = None,
+) -> tuple[list[bpy.types.Object], str]:
+    """Build ``preset`` into the scene: yarn along ``paths`` (polylines in m; fiber
+    curves) or else its woven swatch as fiber curves, a volume, or, for 'auto', the
+    one that suits the scene camera's distance. ``representation`` overrides the
+    preset's. Returns the new objects and the representation used."""
+    chosen = representation or preset.representation
+    if paths is not None:
+        if not len(paths):
+            raise InputError("paths is empty: give at least one curve or polyline")
+        return [
+            yarn_from_preset(
+                preset,
+                paths,
+                name or "FiberYarn",
+                progress=progress,
+                cache_dir=cache_dir,
+                path_names=path_names,
+            )
+        ], "curves"
+    weave = swatch_weave(preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave)
+    if chosen == "auto":
+        chosen = choose_representation(preset.fiber_type, weave.centre_m())
+    if chosen == "volume":
+        return [
+            volume_from_preset(
+                preset,
+                weave,
+                directory=directory,
+                progress=progress,
+                cache_dir=cache_dir,
+                name=name or "FiberSwatchVolume",
+            )
+        ], chosen
+    if chosen != "curves":
+        raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")
+    return swatch_from_preset(preset, weave, name or "FiberSwatch", progress, cache_dir), chosen
+
+
+# Keyword forms of the builders (the scripting API's first generation, kept stable).
+
+
+def generate_yarn(
+    paths: Sequence[object],
+    fiber: "str | FiberSpec" = "silk",
+    dye: "str | Dye | None" = None,
+    depth_of_shade: float = 0.0,
+    yarn: Optional[YarnSpec] = None,
+    name: str = "FiberYarn",
+    seed: int = 0,
+    progress: Progress = None,
+    closure: str = "physical",
+    quality: "str | Quality" = "draft",
+    cross_section: Optional[str] = None,
+    shading: str = "svm",
+    cache_dir: "str | None" = None,
+) -> bpy.types.Object:
+    """``yarn_from_preset`` with the look given as keywords."""
+    preset = look(fiber, dye, depth_of_shade, yarn, closure, quality, cross_section, shading)
+    return yarn_from_preset(preset, paths, name, seed, progress, cache_dir)
+
+
+def build_swatch(
+    fiber: "str | FiberSpec" = "silk",
+    dye: "str | Dye | None" = "disperse_orange_3",
+    depth_of_shade: float = 0.01,
+    yarn: Optional[YarnSpec] = None,
+    weave: Optional[Weave] = None,
+    name: str = "FiberSwatch",
+    progress: Progress = None,
+    closure: str = "physical",
+    quality: "str | Quality" = "draft",
+    cross_section: Optional[str] = None,
+    shading: str = "svm",
+    cache_dir: "str | None" = None,
+) -> list[bpy.types.Object]:
+    """``swatch_from_preset`` with the look given as keywords (a 4 x 4 plain weave
+    unless ``weave`` says otherwise)."""
+    preset = look(fiber, dye, depth_of_shade, yarn, closure, quality, cross_section, shading)
+    return swatch_from_preset(preset, weave, name, progress, cache_dir)
+
+
+def build_swatch_volume(
+    fiber: "str | FiberSpec" = "silk",
+    dye: "str | Dye | None" = "disperse_orange_3",
+    depth_of_shade: float = 0.01,
+    yarn: Optional[YarnSpec] = None,
+    weave: Optional[Weave] = None,
+    law: str = "gamma",
+    shading: str = "svm",
+    quality: "str | Quality" = "draft",
+    cross_section: Optional[str] = None,
+    **volume_options: object,
+) -> bpy.types.Object:
+    """``volume_from_preset`` with the look given as keywords (``volume_options``: its
+    directional, voxel_size_m, albedo, anisotropy, directory, name, progress and
+    cache_dir); ``quality`` and ``cross_section`` pick the baked table its scattering
+    comes from."""
+    preset = look(
+        fiber,
+        dye,
+        depth_of_shade,
+        yarn,
+        "fitted",
+        quality,
+        cross_section,
+        volume_law=law,
+        volume_shading=shading,
+        representation="volume",
+    )
+    return volume_from_preset(preset, weave, **volume_options)

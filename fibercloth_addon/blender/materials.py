@@ -1,0 +1,256 @@
+"""Fiber materials keyed by every input that shapes them, and the scene's re-bake.
+
+A material's name ends in a content key of its inputs (fiber, dye, depth of shade,
+cross-section, bake quality, closure, shading and the baked table's key), so two looks
+never share (and silently rewrite) one material; the same look finds its material
+again and rebuilds it in place. ``material["fibercloth_bake"]`` keeps the inputs, so
+``bake_scene`` rebuilds exactly what each material was made from.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict
+from typing import Optional
+
+import bpy
+import numpy as np
+
+from ..core import fit
+from ..core.bcsdf import QUALITIES, Quality, Table, bake_steps, cached_table, volume_scattering
+from ..core.closure import physical_hair_params
+from ..core.dyes import Dye, absorption_coefficient, dye_name
+from ..core.errors import InputError
+from ..core.fibers import FiberSpec, get_fiber, own_cross_section
+from ..core.options import CLOSURES, FIBER_SHADINGS
+from ..core.presets import Preset
+from ..core.storage import content_key
+from .shading import fitted_material, hair_material
+
+Progress = Optional[Callable[[float], None]]
+
+
+def quality_record(quality: "str | Quality") -> "str | dict":
+    """A bake quality as stored on a material: its name, or a custom one's fields."""
+    if isinstance(quality, Quality):
+        return asdict(quality)
+    if quality not in QUALITIES:
+        raise InputError(
+            f"quality must be one of {sorted(QUALITIES)} or a Quality, got {quality!r}"
+        )
+    return quality
+
+
+def quality_from_record(record: "str | dict") -> "str | Quality":
+    """The inverse of ``quality_record``."""
+    return record if isinstance(record, str) else Quality(**dict(record))
+
+
+def material_name(
+    fiber: FiberSpec,
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    closure: str,
+    shading: str,
+    key: str,
+) -> str:
+    """e.g. 'FC silk disperse_orange_3 1.00% fitted 3f2a9c' (osl appended for OSL)."""
+    shade = "undyed" if dye is None else f"{dye_name(dye)} {depth_of_shade * 100:.2f}%"
+    variant = closure + (" osl" if closure == "fitted" and shading == "osl" else "")
+    return f"FC {fiber.name} {shade} {variant} {key[:6]}"
+
+
+def fiber_material(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    closure: str = "physical",
+    quality: "str | Quality" = "draft",
+    cross_section: Optional[str] = None,
+    shading: str = "svm",
+    cache_dir: "str | None" = None,
+    progress: Progress = None,
+) -> bpy.types.Material:
+    """The fibers' material. ``closure='physical'``: Principled Hair (Huang) from the
+    measured values. ``'fitted'``: the Chiang closure fitted to the fiber's baked
+    table (``quality`` of the bake; both the table and the fit are cached by their
+    inputs), as native nodes or the OSL shader (``shading``; OSL needs the scene's OSL
+    shading system); the fit's and the physical default's errors are kept on the
+    material."""
+    spec = get_fiber(fiber)
+    if closure not in CLOSURES:
+        raise InputError(f"closure must be one of {sorted(CLOSURES)}, got {closure!r}")
+    if shading not in FIBER_SHADINGS:
+        raise InputError(f"shading must be one of {sorted(FIBER_SHADINGS)}, got {shading!r}")
+    physical = physical_hair_params(spec, dye, depth_of_shade)
+    record = {
+        "fiber": spec.name,
+        "spec": asdict(spec),
+        "dye": dye_name(dye),
+        "depth_of_shade": depth_of_shade,
+        "closure": closure,
+    }
+    if closure == "physical":
+        material = hair_material(
+            material_name(spec, dye, depth_of_shade, closure, shading, content_key(record)),
+            physical,
+        )
+        material["fibercloth_key"] = content_key(record)
+        return material
+    section = cross_section or own_cross_section(spec)
+    table, result = fit.fit_fiber(
+        spec,
+        dye,
+        depth_of_shade,
+        section,
+        quality_from_record(quality_record(quality)),
+        cache_dir=cache_dir,
+        progress=progress,
+    )
+    record.update(
+        cross_section=section,
+        quality=quality_record(quality),
+        shading=shading,
+        table=table.meta["key"],
+    )
+    key = content_key(record)
+    material = fitted_material(
+        material_name(spec, dye, depth_of_shade, closure, shading, key),
+        result.params,
+        shading=shading,
+    )
+    material["fibercloth_key"] = key
+    material["fibercloth_bake"] = {k: v for k, v in record.items() if k != "spec"}
+    material["fibercloth_fit_error"] = result.error
+    material["fibercloth_default_error"] = result.default_error
+    material["fibercloth_bake_cache"] = table.meta["cache"]
+    material["fibercloth_fit_cache"] = result.cache
+    return material
+
+
+def preset_material(
+    preset: Preset, cache_dir: "str | None" = None, progress: Progress = None
+) -> bpy.types.Material:
+    """The fiber material ``preset`` describes."""
+    return fiber_material(
+        preset.fiber_type,
+        preset.dye,
+        preset.depth_of_shade,
+        preset.closure,
+        preset.quality,
+        preset.cross_section,
+        preset.fiber_shading,
+        cache_dir,
+        progress,
+    )
+
+
+class BakeSession:
+    """A cancellable bake of one look, for the modal Bake operator: the inputs are
+    fixed when the session starts, so edits made in the panel during the bake do not
+    change what is built from it. ``steps`` yields the fraction done (closing it
+    early caches nothing); ``finish`` builds the fitted material."""
+
+    def __init__(self, preset: Preset, cache_dir: "str | None" = None) -> None:
+        self.preset = preset
+        self.cache_dir = cache_dir
+        self.steps = bake_steps(
+            preset.fiber_type,
+            preset.dye,
+            preset.depth_of_shade,
+            cross_section=preset.cross_section,
+            quality=preset.quality,
+            cache_dir=cache_dir,
+        )
+
+    def run(self, progress: Progress = None) -> Table:
+        """Drive every step now (headless) and return the table."""
+        while True:
+            try:
+                fraction = next(self.steps)
+            except StopIteration as done:
+                return done.value
+            if progress:
+                progress(fraction)
+
+    def finish(self) -> bpy.types.Material:
+        """The fitted material of the look this session baked."""
+        return fiber_material(
+            self.preset.fiber_type,
+            self.preset.dye,
+            self.preset.depth_of_shade,
+            "fitted",
+            self.preset.quality,
+            self.preset.cross_section,
+            self.preset.fiber_shading,
+            self.cache_dir,
+        )
+
+
+def scene_fitted_materials(scene: "bpy.types.Scene | None" = None) -> list[bpy.types.Material]:
+    """Fitted FiberCloth materials that objects in ``scene`` use (each once)."""
+    scene = scene or bpy.context.scene
+    seen: dict[str, bpy.types.Material] = {}
+    for obj in scene.objects:
+        for material in getattr(obj.data, "materials", []) or []:
+            if material is not None and "fibercloth_bake" in material:
+                seen.setdefault(material.name, material)
+    return list(seen.values())
+
+
+def bake_scene(
+    scene: "bpy.types.Scene | None" = None,
+    progress: Progress = None,
+    cache_dir: "str | None" = None,
+) -> list[dict]:
+    """Bake and refit exactly the tables the scene's fitted materials use (cache hits
+    reported), each from the inputs recorded on it (quality, cross-section, shading
+    included); rebuilds each material in place. Returns one record per material."""
+    materials = scene_fitted_materials(scene)
+    records = []
+    for k, material in enumerate(materials):
+        inputs = material["fibercloth_bake"].to_dict()
+        rebuilt = fiber_material(
+            inputs["fiber"],
+            inputs["dye"],
+            inputs["depth_of_shade"],
+            "fitted",
+            quality_from_record(inputs["quality"]),
+            inputs["cross_section"],
+            inputs.get("shading", "svm"),
+            cache_dir,
+        )
+        records.append(
+            {
+                "material": rebuilt.name,
+                "bake": rebuilt["fibercloth_bake_cache"],
+                "fit": rebuilt["fibercloth_fit_cache"],
+                "fit_error": rebuilt["fibercloth_fit_error"],
+            }
+        )
+        if progress:
+            progress((k + 1) / len(materials))
+    return records
+
+
+def volume_scattering_for(
+    preset: Preset, cache_dir: "str | None" = None
+) -> tuple[tuple[float, float, float], float]:
+    """Albedo and Henyey-Greenstein g of the look's fiber volume: from its baked table
+    (the preset's own quality and cross-section) when cached, else the single-pass
+    survival exp(-mu_a chord) of the dye (1 undyed) and isotropic scattering."""
+    table = cached_table(
+        preset.fiber_type,
+        preset.dye,
+        preset.depth_of_shade,
+        preset.cross_section,
+        preset.quality,
+        cache_dir=cache_dir,
+    )
+    if table is not None:
+        return volume_scattering(table)
+    if preset.dye is None:
+        return (1.0, 1.0, 1.0), 0.0
+    a = absorption_coefficient(preset.dye, preset.depth_of_shade, preset.fiber_type)
+    red, green, blue = (float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m))
+    return (red, green, blue), 0.0

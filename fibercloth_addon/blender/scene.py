@@ -1,0 +1,183 @@
+"""Scene set-up: camera, sun, world and Cycles settings framing what was built; the
+camera distance test for the automatic representation; rendering to a file."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..core.errors import InputError, WorkError
+from ..core.fibers import FiberSpec, get_fiber
+from ..core.options import MAX_RESOLUTION, MAX_SAMPLES
+from ..core.storage import atomic_write_path
+from ..core.validation import check_int, check_real
+
+
+def scene_object(name: str, data: bpy.types.ID) -> bpy.types.Object:
+    """The object ``name`` (created with ``data`` if missing), linked to the scene."""
+    scene = bpy.context.scene
+    obj = bpy.data.objects.get(name) or bpy.data.objects.new(name, data)
+    if obj.name not in scene.collection.objects:
+        scene.collection.objects.link(obj)
+    return obj
+
+
+def set_background(scene: bpy.types.Scene, colour: Sequence[float], strength: float) -> None:
+    """A uniform world of ``colour`` x ``strength``."""
+    world = scene.world or bpy.data.worlds.new("FC World")
+    scene.world = world
+    if world.node_tree is None:
+        world.use_nodes = True
+    background = world.node_tree.nodes.get("Background")
+    if background:
+        background.inputs["Color"].default_value = (*colour, 1.0)
+        background.inputs["Strength"].default_value = strength
+
+
+def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
+    """Cycles CPU, fixed seed, no denoising, round thick curves, ray-marched volumes
+    (on the fiber volumes, extinction ~1e5 /m, they gave the same transmitted light as
+    null scattering, 0.2496 against 0.2495 on the backlit swatch, in 1/20 of the time)."""
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = check_int("samples", samples, 1, MAX_SAMPLES)
+    scene.cycles.use_denoising = False
+    scene.cycles.seed = 0
+    scene.cycles_curves.shape = "THICK"
+    scene.cycles.volume_biased = True
+    scene.cycles.volume_bounces = 4  # fibers scatter many times: one bounce is too dark
+    scene.render.resolution_x = scene.render.resolution_y = check_int(
+        "resolution", resolution, 1, MAX_RESOLUTION
+    )
+    scene.render.resolution_percentage = 100
+
+
+def objects_bounds(objects: Sequence[bpy.types.Object]) -> tuple[np.ndarray, np.ndarray]:
+    """World-space axis-aligned bounds (min, max) of the objects' bounding boxes (m)."""
+    from mathutils import Vector
+
+    bpy.context.view_layer.update()  # fresh matrix_world for new objects
+    corners = np.array(
+        [tuple(obj.matrix_world @ Vector(c)) for obj in objects for c in obj.bound_box]
+    )
+    return corners.min(axis=0), corners.max(axis=0)
+
+
+def setup_render(
+    objects: Sequence[bpy.types.Object],
+    resolution: int = 256,
+    samples: int = 32,
+    elevation_deg: float = 50.0,
+    azimuth_deg: float = -35.0,
+    zoom: float = 1.0,
+) -> bpy.types.Object:
+    """Camera, sun and Cycles CPU settings framing ``objects``: the camera looks at
+    their centre from (elevation, azimuth) and Blender's ``camera_fit_coords`` places
+    it so their bounding box fills the frame; ``zoom`` > 1 moves it closer to the
+    centre. Clipping follows the scene size, so true-scale fibers (micrometres) render.
+    Returns the camera."""
+    from mathutils import Vector
+
+    if not objects:
+        raise InputError("setup_render: no objects to frame")
+    zoom = check_real("zoom", zoom, 0.0, 1e3, low_open=True)
+    scene = bpy.context.scene
+    set_cycles(scene, resolution, samples)
+    low, high = objects_bounds(objects)
+    centre = Vector(0.5 * (low + high))
+    size = float(np.max(high - low))
+
+    cam_data = bpy.data.cameras.get("FC Camera") or bpy.data.cameras.new("FC Camera")
+    cam_data.type, cam_data.lens = "PERSP", 50.0
+    camera = scene_object("FC Camera", cam_data)
+    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
+    direction = Vector((math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)))
+    camera.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
+    camera.location = centre + direction * size
+    bpy.context.view_layer.update()
+    corners = [
+        Vector((x, y, z))
+        for x in (low[0], high[0])
+        for y in (low[1], high[1])
+        for z in (low[2], high[2])
+    ]
+    coords = [c for corner in corners for c in corner]
+    location, _ = camera.camera_fit_coords(bpy.context.evaluated_depsgraph_get(), coords)
+    camera.location = centre + (Vector(location) - centre) / zoom
+    distance = (camera.location - centre).length
+    cam_data.clip_start = size * 1e-3
+    cam_data.clip_end = distance + 10.0 * size
+    scene.camera = camera
+
+    sun_data = bpy.data.lights.get("FC Sun") or bpy.data.lights.new("FC Sun", "SUN")
+    sun_data.energy = 4.0
+    sun_data.angle = math.radians(2.0)
+    scene_object("FC Sun", sun_data).rotation_euler = (math.radians(40.0), 0.0, math.radians(120.0))
+    set_background(scene, (0.08, 0.09, 0.11), 1.0)
+    scene.render.image_settings.file_format = "PNG"
+    return camera
+
+
+def fiber_pixels(
+    fiber: "str | FiberSpec", centre: Sequence[float], scene: "bpy.types.Scene | None" = None
+) -> float:
+    """How many pixels a fiber's diameter covers at ``centre`` (m) seen from the scene
+    camera at the render resolution (inf without a camera)."""
+    scene = scene or bpy.context.scene
+    camera = scene.camera
+    if camera is None:
+        return math.inf
+    bpy.context.view_layer.update()
+    distance = float(
+        np.linalg.norm(np.array(camera.matrix_world.translation) - np.asarray(centre, float))
+    )
+    width_px = scene.render.resolution_x * scene.render.resolution_percentage / 100.0
+    data = camera.data
+    if data.type == "ORTHO":
+        metres_per_pixel = data.ortho_scale / width_px
+    else:
+        metres_per_pixel = 2.0 * distance * math.tan(0.5 * data.angle) / width_px
+    return 2.0 * get_fiber(fiber).radius_m / max(metres_per_pixel, 1e-30)
+
+
+def choose_representation(
+    fiber: "str | FiberSpec",
+    centre: Sequence[float],
+    scene: "bpy.types.Scene | None" = None,
+    threshold_px: float = 0.5,
+) -> str:
+    """'volume' when a fiber covers under ``threshold_px`` pixels from the scene camera
+    (cloth at a distance), else 'curves'."""
+    return "volume" if fiber_pixels(fiber, centre, scene) < threshold_px else "curves"
+
+
+def render_png(filepath: "str | Path") -> Path:
+    """Render the scene camera with Cycles to a PNG at ``filepath`` (written under a
+    temporary name and moved into place when complete); returns the path."""
+    path = Path(filepath)
+    if path.suffix.lower() != ".png":
+        raise InputError(f"render output {path.name} must end in .png")
+    scene = bpy.context.scene
+    if scene.camera is None:
+        raise InputError("the scene has no camera to render from")
+    settings = scene.render.image_settings
+    previous = scene.render.filepath, settings.file_format, scene.render.use_file_extension
+
+    def write(tmp: Path) -> None:
+        scene.render.filepath = str(tmp)
+        settings.file_format = "PNG"
+        scene.render.use_file_extension = False
+        bpy.ops.render.render(write_still=True)
+
+    try:
+        return atomic_write_path(path, write)
+    except RuntimeError as error:  # Blender's render errors arrive as RuntimeError
+        if isinstance(error, WorkError):
+            raise
+        raise WorkError(f"rendering {path} failed: {error}") from None
+    finally:
+        scene.render.filepath, settings.file_format, scene.render.use_file_extension = previous

@@ -1,0 +1,92 @@
+"""A woven swatch from a preset: its weave, its fibers and its volume's voxel size
+(no bpy). Curves and volumes of one swatch use the same fibers (the same seeds)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Optional
+
+import numpy as np
+
+from .errors import InputError
+from .fibers import FiberSpec, get_fiber
+from .paths import as_polyline
+from .weave import Weave
+from .yarn import FiberBundle, YarnSpec, yarn_bundles
+
+Progress = Optional[Callable[[float], None]]
+
+# Seeds of the first warp and weft yarn (yarn i gets seed + i).
+WARP_SEED, WEFT_SEED = 0, 10_000
+
+
+def swatch_weave(
+    fiber: "str | FiberSpec", yarn: YarnSpec, warps: int = 4, wefts: int = 4, pattern: str = "plain"
+) -> Weave:
+    """A weave whose spacing and crimp follow the yarn's radius: yarns 1.75 yarn
+    diameters apart, crimp amplitude 1.05 yarn radii (no interpenetration)."""
+    r = yarn.yarn_radius_m(get_fiber(fiber).radius_m)
+    return Weave(pattern=pattern, warps=warps, wefts=wefts, spacing_m=3.5 * r, crimp_m=1.05 * r)
+
+
+def default_path(length_m: float = 5e-3, origin: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """A straight path along +x of ``length_m`` starting at ``origin`` (m)."""
+    start = np.asarray(origin, dtype=np.float64)
+    return np.stack([start, start + np.array([length_m, 0.0, 0.0])])
+
+
+def yarn_set_bundles(
+    paths: Sequence[object],
+    fiber: FiberSpec,
+    yarn: YarnSpec,
+    seed: int,
+    progress: Progress = None,
+    names: Optional[Sequence[str]] = None,
+) -> list[FiberBundle]:
+    """Fiber bundles of a yarn along each polyline (seed + i for the i-th); validates
+    every path first, naming the bad one (by ``names`` when given, e.g. the Blender
+    objects they came from)."""
+    labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
+    polylines = [as_polyline(p, label) for p, label in zip(paths, labels, strict=True)]
+    if not polylines:
+        raise InputError("paths is empty: give at least one polyline")
+    bundles = []
+    for i, polyline in enumerate(polylines):
+        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed=seed + i))
+        if progress:
+            progress((i + 1) / len(polylines))
+    return bundles
+
+
+def swatch_bundles(
+    fiber: "str | FiberSpec", yarn: YarnSpec, weave: Weave, progress: Progress = None
+) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles of a swatch, both generated before anything is built
+    (a failure leaves nothing)."""
+    spec = get_fiber(fiber)
+
+    def half(offset: float) -> Progress:
+        return (lambda f: progress(offset + 0.5 * f)) if progress else None
+
+    warp = yarn_set_bundles(weave.warp_paths(), spec, yarn, WARP_SEED, half(0.0))
+    weft = yarn_set_bundles(weave.weft_paths(), spec, yarn, WEFT_SEED, half(0.5))
+    return warp, weft
+
+
+def volume_voxel_size(fiber: "str | FiberSpec", yarn: YarnSpec) -> float:
+    """Default voxel size (m): a quarter of the yarn radius, and at least three fiber
+    diameters so every voxel has sub-voxels for the variance (``subvoxels_for``)."""
+    spec = get_fiber(fiber)
+    return max(yarn.yarn_radius_m(spec.radius_m) / 4.0, 3.0 * 2.0 * spec.radius_m)
+
+
+def weave_record(weave: Weave) -> list:
+    """The weave's defining values, for content keys."""
+    return [
+        weave.pattern,
+        weave.warps,
+        weave.wefts,
+        weave.spacing_m,
+        weave.crimp_m,
+        weave.samples_per_crossing,
+    ]
