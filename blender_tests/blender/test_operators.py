@@ -318,3 +318,39 @@ def test_bake_scene_bakes_only_what_materials_use(blender, tmp_path, monkeypatch
     assert [r["bake"] for r in records] == ["hit"] and first.data.materials[0].name == records[0][
         "material"
     ]
+
+
+def test_yarn_follows_the_evaluated_curve_not_its_control_points(blender):
+    """A NURBS circle is followed where Blender evaluates it (its control polygon
+    reaches out to r sqrt(2)); a Bezier curve with a displacement-free Array modifier
+    gives the arrayed length; a mesh is refused naming it, and nothing is left."""
+    bpy = blender
+    from fibercloth_addon.blender.curves import polylines_from_curve_object
+    from fibercloth_addon.core.errors import InputError
+
+    bpy.ops.curve.primitive_nurbs_circle_add(radius=0.01, location=(0.0, 0.0, 0.0))
+    circle = bpy.context.active_object
+    control = np.array([tuple(p.co)[:3] for p in circle.data.splines[0].points])
+    assert np.linalg.norm(control[:, :2], axis=1).max() > 0.0139          # the square's corners
+    (polyline,) = polylines_from_curve_object(circle)
+    radii = np.linalg.norm(polyline[:, :2], axis=1)
+    assert len(polyline) > 4 * len(control)
+    assert np.all(np.abs(radii - 0.01) < 0.0006)     # on the evaluated NURBS circle
+    np.testing.assert_allclose(polyline[0], polyline[-1])                  # closed
+    before = (len(bpy.data.objects), len(bpy.data.curves))
+
+    bpy.ops.curve.primitive_bezier_curve_add(location=(0.0, 0.0, 0.0))
+    line = bpy.context.active_object
+    (single,) = polylines_from_curve_object(line)
+    array = line.modifiers.new("Array", "ARRAY")
+    array.count, array.use_relative_offset, array.use_constant_offset = 2, False, True
+    array.constant_offset_displace = (5.0, 0.0, 0.0)
+    arrayed = polylines_from_curve_object(line)
+    assert len(arrayed) == 2
+    np.testing.assert_allclose(arrayed[1] - arrayed[0], [[5.0, 0.0, 0.0]] * len(arrayed[0]), atol=1e-5)
+    np.testing.assert_allclose(arrayed[0], single, atol=1e-6)
+    assert (len(bpy.data.objects), len(bpy.data.curves)) == (before[0] + 1, before[1] + 1)
+
+    bpy.ops.mesh.primitive_cube_add()
+    with pytest.raises(InputError, match="'Cube' is a mesh object, not a curve"):
+        polylines_from_curve_object(bpy.context.active_object)
