@@ -15,7 +15,6 @@ Each panel: phi_o from -180 (left) to 180 deg (right), sin(theta_o) from 1 (top)
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -24,8 +23,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+from cli_contract import ScriptParser, bounded_int, run_script
 
 from fibercloth_addon.core import bcsdf  # noqa: E402
+from fibercloth_addon.core.bcsdf import MAX_RAYS_PER_INCIDENCE
 from fibercloth_addon.core.crosssection import get_cross_section  # noqa: E402
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
 
@@ -73,9 +74,9 @@ def grid(panels: list[list[np.ndarray]], gap: int = 4) -> np.ndarray:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output-dir", type=Path, default=ROOT / "out")
-    parser.add_argument("--rays", type=int, default=200_000)
+    parser.add_argument("--rays", type=bounded_int(100, MAX_RAYS_PER_INCIDENCE), default=200_000)
     args = parser.parse_args()
     quality = bcsdf.Quality(48, 96, 1, args.rays)
     thetas = np.radians([0.0, 45.0, 80.0])
@@ -112,4 +113,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -13,8 +13,6 @@ deg, psi = 0, log false colour (phi_o across, sin theta_o down).
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import os
 import platform
@@ -26,9 +24,13 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+from cli_contract import ScriptParser, bounded_int, run_script
 
 from fibercloth_addon.core import fit  # noqa: E402
+from fibercloth_addon.core.bcsdf import QUALITIES
 from fibercloth_addon.core.chiang import far_field  # noqa: E402
+from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.storage import write_json
 
 from imaging import false_colour, log_normalize, write_png  # noqa: E402
 from render_helpers import render_linear  # noqa: E402
@@ -121,11 +123,11 @@ def shader_timings(resolution: int, samples: int) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_fit.json")
-    parser.add_argument("--quality", default="default")
-    parser.add_argument("--resolution", type=int, default=200)
-    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--quality", default="default", choices=sorted(QUALITIES))
+    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=200)
+    parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=16)
     args = parser.parse_args()
     rows = []
     for fiber, section, dye in CASES:
@@ -169,10 +171,9 @@ def main() -> None:
         "rows": rows,
         "renders": renders,
     }
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(result, indent=1))
+    write_json(args.output, result)
     print(f"wrote {args.output}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -13,8 +13,6 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import statistics
@@ -26,8 +24,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+from cli_contract import ScriptParser, bounded_int, run_script
 
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
+from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.storage import write_json
 from fibercloth_addon.core.yarn import default_yarn, yarn_bundles  # noqa: E402
 
 
@@ -46,11 +47,11 @@ def median_time(fn, repeats: int) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_geometry.json")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--resolution", type=int, default=320)
-    parser.add_argument("--samples", type=int, default=32)
+    parser.add_argument("--repeats", type=bounded_int(1, 1000), default=5)
+    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=320)
+    parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=32)
     args = parser.parse_args()
     radius = FIBERS["silk"].radius_m
     spec = default_yarn("cotton", fibers_per_ply=90)  # the hairiest default, 3 x 90
@@ -126,10 +127,9 @@ def main() -> None:
             "samples": args.samples,
         },
     }
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(result, indent=2))
+    write_json(args.output, result)
     print(f"wrote {args.output}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

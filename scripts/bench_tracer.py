@@ -16,8 +16,6 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import statistics
@@ -30,10 +28,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+from cli_contract import ScriptParser, bounded_int, int_list, name_list, run_script
 
 from fibercloth_addon.core import bcsdf  # noqa: E402
 from fibercloth_addon.core.crosssection import get_cross_section, trilobal_profile  # noqa: E402
 from fibercloth_addon.core.fibers import FIBERS, own_cross_section  # noqa: E402
+from fibercloth_addon.core.storage import write_json
 from fibercloth_addon.core.tracer import Optics, line_grid  # noqa: E402
 
 
@@ -138,28 +138,33 @@ def time_error(fiber: str, budgets: list[int]) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_tracer.json")
-    parser.add_argument("--fibers", default=",".join(FIBERS))
-    parser.add_argument("--budgets", default="27500,55000,110000,220000")
-    parser.add_argument("--repeats", type=int, default=3, help="throughput repeats (0: skip)")
+    parser.add_argument("--fibers", type=name_list(FIBERS), default=list(FIBERS))
+    parser.add_argument(
+        "--budgets",
+        type=int_list(100, bcsdf.MAX_RAYS_PER_INCIDENCE),
+        default=[27500, 55000, 110000, 220000],
+    )
+    parser.add_argument(
+        "--repeats", type=bounded_int(0, 100), default=3, help="throughput repeats (0: skip)"
+    )
     args = parser.parse_args()
-    budgets = [int(b) for b in args.budgets.split(",")]
+    budgets = args.budgets
     default = bcsdf.QUALITIES["default"]
     print("throughput")
     rows = throughput(args.repeats) if args.repeats > 0 else []
     print("time against error (default quality; exit bins per fiber in the JSON)")
-    curves = [time_error(f, budgets) for f in args.fibers.split(",")]
+    curves = [time_error(f, budgets) for f in args.fibers]
     result = {
         "machine": machine(),
         "throughput": rows,
         "time_error": curves,
         "default_quality": default.__dict__,
     }
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(result, indent=2))
+    write_json(args.output, result)
     print(f"wrote {args.output}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

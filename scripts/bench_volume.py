@@ -26,7 +26,6 @@ scale, voxelization and VDB cost, and Cycles render time against error.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -39,9 +38,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+from cli_contract import ScriptParser, bounded_float, bounded_int, run_script
 
 from fibercloth_addon.core import transmittance as tr  # noqa: E402
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
+from fibercloth_addon.core.options import MAX_RESOLUTION
 from fibercloth_addon.core.voxelize import fiber_segments, subvoxels_for, voxelize  # noqa: E402
 from fibercloth_addon.core.yarn import default_yarn, yarn_bundles  # noqa: E402
 
@@ -316,12 +317,19 @@ def run_experiment(rays: int, rng: np.random.Generator, out_dir: Path):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_volume.json")
-    parser.add_argument("--rays", type=int, default=2000)
-    parser.add_argument("--resolution", type=int, default=128)
-    parser.add_argument("--warps", type=int, default=8, help="swatch size (warps = wefts)")
-    parser.add_argument("--crop", type=float, default=0.9, help="camera width / swatch width")
+    parser.add_argument("--rays", type=bounded_int(1, 10_000_000), default=2000)
+    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=128)
+    parser.add_argument(
+        "--warps", type=bounded_int(1, 64), default=8, help="swatch size (warps = wefts)"
+    )
+    parser.add_argument(
+        "--crop",
+        type=bounded_float(0.0, 1.0, low_open=True),
+        default=0.9,
+        help="camera width / swatch width",
+    )
     parser.add_argument("--skip-render", action="store_true")
     parser.add_argument("--only-render", action="store_true")
     args = parser.parse_args()
@@ -384,4 +392,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

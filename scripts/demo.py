@@ -21,11 +21,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
+from cli_contract import EXIT_OK, ArgumentError, ScriptParser, run_guarded, stdout_to_stderr  # noqa: E402
+
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
 from fibercloth_addon.core.presets import default_preset  # noqa: E402
 from fibercloth_addon.core.validation import check_int, check_real  # noqa: E402
 
-from fibercloth_cli import EXIT_OK, ArgumentError, _Parser, run_guarded, stdout_to_stderr  # noqa: E402
 from look_options import add_look_options, look_from_args  # noqa: E402
 
 
@@ -42,7 +43,7 @@ def demo_look():
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = _Parser(prog="demo.py", description="Render the default FiberCloth swatch.")
+    parser = ScriptParser(prog="demo.py", description="Render the default FiberCloth swatch.")
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "swatch.png")
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=32)

@@ -8,7 +8,6 @@ Chiang closure fitted to its own baked table; 200 x 200 at 32 spp, side by side.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -17,16 +16,20 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
+from cli_contract import ScriptParser, bounded_int, run_script
+
+from fibercloth_addon.core.bcsdf import QUALITIES
+from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
 
 from render_helpers import render_linear  # noqa: E402
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "dos_fitted.png")
-    parser.add_argument("--quality", default="draft")
-    parser.add_argument("--resolution", type=int, default=200)
-    parser.add_argument("--samples", type=int, default=32)
+    parser.add_argument("--quality", default="draft", choices=sorted(QUALITIES))
+    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=200)
+    parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=32)
     args = parser.parse_args()
     import bpy
 
@@ -73,4 +76,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -28,16 +28,15 @@ add-on or its cache.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import os
 import sys
 import time
-import traceback
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+
+from cli_contract import EXIT_OK, ProgressBar, ScriptParser, run_guarded, stdout_to_stderr  # noqa: E402
 
 from fibercloth_addon.core.errors import InputError, WorkError  # noqa: E402
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
@@ -45,44 +44,13 @@ from fibercloth_addon.core.validation import check_int  # noqa: E402
 
 from look_options import add_look_options, look_from_args  # noqa: E402
 
-EXIT_OK, EXIT_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
-
-
-class ProgressBar:
-    """A one-line terminal progress bar on stderr: ``ProgressBar("bake")(0.5)``."""
-
-    def __init__(self, label: str, width: int = 30) -> None:
-        self.label, self.width, self.shown = label, width, -1
-
-    def __call__(self, fraction: float) -> None:
-        filled = int(round(max(0.0, min(1.0, fraction)) * self.width))
-        if filled != self.shown:
-            self.shown = filled
-            sys.stderr.write(
-                f"\r{self.label:8s} [{'#' * filled}{'.' * (self.width - filled)}] "
-                f"{100 * fraction:5.1f} %"
-            )
-            if filled == self.width:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
-class ArgumentError(InputError):
-    """A command line argparse refused (its message is already printed)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.print_usage(sys.stderr)
-        raise ArgumentError(f"{self.prog}: {message}")
-
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = _Parser(prog="fibercloth_cli.py", description=__doc__.splitlines()[0])
+    parser = ScriptParser(prog="fibercloth_cli.py", description=__doc__.splitlines()[0])
     parser.add_argument(
         "--json", action="store_true", help="print one JSON document of results on stdout"
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=ScriptParser)
 
     bake = sub.add_parser(
         "bake", help="bake (or find cached) a look's fiber scattering table and fit"
@@ -301,21 +269,6 @@ def command_render(args: argparse.Namespace) -> dict:
     }
 
 
-@contextlib.contextmanager
-def stdout_to_stderr():
-    """Send everything written to stdout (Python and Blender's C code alike) to stderr,
-    so stdout can carry exactly one JSON document."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    os.dup2(2, 1)
-    try:
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def main(argv: "list[str] | None" = None) -> int:
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
@@ -335,39 +288,6 @@ def main(argv: "list[str] | None" = None) -> int:
         else:
             sys.stderr.write(f"done: {json.dumps(result)}\n")
     return code
-
-
-def run_guarded(work) -> tuple[int, dict]:
-    """Run ``work()`` (which parses its arguments and returns a result dict) under the
-    exit-code contract; returns (exit code, result with total_s). Every failure is one
-    line on stderr."""
-    start = time.perf_counter()
-    try:
-        result = work()
-    except SystemExit as done:  # --help printed its text
-        return (EXIT_OK if not done.code else EXIT_INPUT), {}
-    except KeyboardInterrupt:
-        sys.stderr.write("\ninterrupted\n")
-        return EXIT_INTERRUPTED, {}
-    except InputError as error:
-        sys.stderr.write(f"error: {error}\n")
-        return EXIT_INPUT, {}
-    except (WorkError, OSError) as error:
-        sys.stderr.write(f"failed: {error}\n")
-        return EXIT_FAILED, {}
-    except MemoryError:
-        sys.stderr.write("failed: out of memory (ask for fewer fibers, voxels or pixels)\n")
-        return EXIT_FAILED, {}
-    except Exception as error:  # noqa: BLE001 - the contract: no traceback reaches the user
-        if os.environ.get("FIBERCLOTH_DEBUG"):
-            traceback.print_exc()
-        sys.stderr.write(
-            f"failed: internal error {type(error).__name__}: {error} "
-            f"(FIBERCLOTH_DEBUG=1 shows the traceback; please report it)\n"
-        )
-        return EXIT_FAILED, {}
-    result["total_s"] = time.perf_counter() - start
-    return EXIT_OK, result
 
 
 if __name__ == "__main__":

@@ -331,12 +331,12 @@ def test_yarn_follows_the_evaluated_curve_not_its_control_points(blender):
     bpy.ops.curve.primitive_nurbs_circle_add(radius=0.01, location=(0.0, 0.0, 0.0))
     circle = bpy.context.active_object
     control = np.array([tuple(p.co)[:3] for p in circle.data.splines[0].points])
-    assert np.linalg.norm(control[:, :2], axis=1).max() > 0.0139          # the square's corners
+    assert np.linalg.norm(control[:, :2], axis=1).max() > 0.0139  # the square's corners
     (polyline,) = polylines_from_curve_object(circle)
     radii = np.linalg.norm(polyline[:, :2], axis=1)
     assert len(polyline) > 4 * len(control)
-    assert np.all(np.abs(radii - 0.01) < 0.0006)     # on the evaluated NURBS circle
-    np.testing.assert_allclose(polyline[0], polyline[-1])                  # closed
+    assert np.all(np.abs(radii - 0.01) < 0.0006)  # on the evaluated NURBS circle
+    np.testing.assert_allclose(polyline[0], polyline[-1])  # closed
     before = (len(bpy.data.objects), len(bpy.data.curves))
 
     bpy.ops.curve.primitive_bezier_curve_add(location=(0.0, 0.0, 0.0))
@@ -347,7 +347,9 @@ def test_yarn_follows_the_evaluated_curve_not_its_control_points(blender):
     array.constant_offset_displace = (5.0, 0.0, 0.0)
     arrayed = polylines_from_curve_object(line)
     assert len(arrayed) == 2
-    np.testing.assert_allclose(arrayed[1] - arrayed[0], [[5.0, 0.0, 0.0]] * len(arrayed[0]), atol=1e-5)
+    np.testing.assert_allclose(
+        arrayed[1] - arrayed[0], [[5.0, 0.0, 0.0]] * len(arrayed[0]), atol=1e-5
+    )
     np.testing.assert_allclose(arrayed[0], single, atol=1e-6)
     assert (len(bpy.data.objects), len(bpy.data.curves)) == (before[0] + 1, before[1] + 1)
 

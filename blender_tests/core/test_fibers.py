@@ -32,7 +32,7 @@ def test_all_five_fibers_present_and_mercerized_inherits_cotton_optics():
 
 
 def test_only_cotton_row_satisfies_arctan_ra_over_l():
-    """DESIGN.md §2 erratum: arctan(Ra/l) agrees with the beta column for cotton only."""
+    """Erratum of the poster's table: arctan(Ra/l) agrees with the beta column for cotton only."""
     for name, row in MEASURED.items():
         lo = fibers.microfacet_angle_from_profile(row.roughness_ra_nm[0], row.profile_length_nm)
         hi = fibers.microfacet_angle_from_profile(row.roughness_ra_nm[1], row.profile_length_nm)

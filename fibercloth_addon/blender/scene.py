@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core.errors import InputError, WorkError
 from ..core.fibers import FiberSpec, get_fiber
-from ..core.options import MAX_RESOLUTION, MAX_SAMPLES
+from ..core.options import MAX_RESOLUTION, MAX_SAMPLES, check_render_budget
 from ..core.storage import atomic_write_path
 from ..core.validation import check_int, check_real
 
@@ -164,6 +164,11 @@ def render_png(filepath: "str | Path") -> Path:
     scene = bpy.context.scene
     if scene.camera is None:
         raise InputError("the scene has no camera to render from")
+    percent = scene.render.resolution_percentage / 100.0
+    samples = scene.cycles.samples if scene.render.engine == "CYCLES" else 1
+    check_render_budget(
+        int(scene.render.resolution_x * percent), int(scene.render.resolution_y * percent), samples
+    )
     settings = scene.render.image_settings
     previous = scene.render.filepath, settings.file_format, scene.render.use_file_extension
 

@@ -40,7 +40,7 @@ import numpy as np
 from . import storage
 from .crosssection import CrossSection, get_cross_section
 from .dyes import Dye, absorption_coefficient, dye_name
-from .errors import InputError
+from .errors import InputError, WorkError
 from .fibers import FiberSpec, get_fiber, own_cross_section
 from .storage import atomic_write, content_key
 from .tracer import ORDERS, Optics, TraceStats, trace_incidence
@@ -195,10 +195,14 @@ class Table:
 
         Symmetry folds any psi and negative theta_i onto the stored nodes; incidence is
         interpolated linearly (in sin theta_i and psi), exit directions are binned.
+        NaN or infinite angles are refused (``InputError`` naming the argument).
         """
-        theta_i, psi, theta_o, phi_o = np.broadcast_arrays(
-            *(np.asarray(x, dtype=np.float64) for x in (theta_i, psi, theta_o, phi_o))
-        )
+        named = {"theta_i": theta_i, "psi": psi, "theta_o": theta_o, "phi_o": phi_o}
+        arrays = {k: np.asarray(v, dtype=np.float64) for k, v in named.items()}
+        for name, array in arrays.items():
+            if not np.all(np.isfinite(array)):
+                raise InputError(f"Table.eval: {name} has NaN or infinite angles")
+        theta_i, psi, theta_o, phi_o = np.broadcast_arrays(*arrays.values())
         if self.meta["z_symmetric"]:
             flip = theta_i < 0.0
             theta_i, theta_o = np.abs(theta_i), np.where(flip, -theta_o, theta_o)
@@ -254,10 +258,10 @@ class Table:
         )
 
     def check_finite(self) -> None:
-        """Raise ``FloatingPointError`` if any array holds NaN or inf."""
+        """Raise ``WorkError`` if any array holds NaN or inf (nothing non-finite is cached)."""
         for name, array in self.arrays().items():
             if not np.all(np.isfinite(array)):
-                raise FloatingPointError(f"non-finite value in the table's {name}")
+                raise WorkError(f"non-finite value in the table's {name}")
 
     @staticmethod
     def load(path: "str | Path", key: Optional[str] = None) -> "Table":
@@ -290,7 +294,7 @@ class Table:
             raise CorruptEntry(f"{Path(path).name}: inconsistent array shapes")
         try:
             table.check_finite()
-        except FloatingPointError as error:
+        except WorkError as error:
             raise CorruptEntry(f"{Path(path).name}: {error}") from None
         return table
 

@@ -19,7 +19,7 @@ anthraquinone dyes), not measured.
 Sources:
   [MW]  molar masses: Reactive Black 5 991.8, Reactive Blue 19 626.5, Disperse Red 1
         314.3, Disperse Orange 3 242.2 g/mol (PubChem / Wikipedia compound pages, as
-        collected in the project's DESIGN.md).
+        collected in the design notes the project started from).
   [LMAX] band maxima as listed by the suppliers' catalogues (Sigma-Aldrich): RB5 597 nm,
         RB19 592 nm, DR1 502 nm, DO3 443 nm (aqueous for the reactive dyes, ethanol
         or methanol for the disperse dyes).

@@ -32,6 +32,7 @@ from .chiang import ChiangParams, far_field
 from .closure import physical_hair_params
 from .crosssection import get_cross_section
 from .dyes import Dye
+from .errors import WorkError
 from .fibers import FiberSpec, get_fiber, own_cross_section
 
 FIT_VERSION = 4  # part of the cache key: bump when the fit changes
@@ -252,7 +253,7 @@ def fit_table(
     seconds = time.perf_counter() - start
     result = FitResult(params, error, default, default_error, evaluations, seconds)
     if not (math.isfinite(error) and math.isfinite(default_error)):
-        raise FloatingPointError("the fit produced a non-finite error")
+        raise WorkError("the fit produced a non-finite error (is the table finite?)")
     storage.write_json(
         path,
         {

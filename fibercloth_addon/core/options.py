@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .errors import InputError
+
 
 @dataclass(frozen=True)
 class Option:
@@ -48,6 +50,21 @@ VOLUME_SHADINGS = {
 # raise them here for a poster print).
 MAX_RESOLUTION = 16_384
 MAX_SAMPLES = 65_536
+# Pixels x samples one render may ask for: 1e11 is a 4K frame at ~12 000 spp, days of
+# CPU time; more is almost surely a typo.
+MAX_PIXEL_SAMPLES = 1e11
+
+
+def check_render_budget(width: int, height: int, samples: int) -> None:
+    """Refuse a render whose pixels x samples exceed ``MAX_PIXEL_SAMPLES``, saying what
+    was asked and where the limit lives."""
+    work = float(width) * float(height) * float(samples)
+    if work > MAX_PIXEL_SAMPLES:
+        raise InputError(
+            f"a {width} x {height} render at {samples} samples is {work:.3g} "
+            f"pixel samples, over the limit of {MAX_PIXEL_SAMPLES:.3g} "
+            "(options.MAX_PIXEL_SAMPLES); lower the resolution or samples"
+        )
 
 
 def enum_items(registry: dict[str, Option]) -> list[tuple[str, str, str]]:

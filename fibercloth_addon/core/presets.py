@@ -142,6 +142,27 @@ _V1_KEYS = {
 }
 
 
+def _check_version_1(data: dict) -> None:
+    """Validate a version 1 preset in its own terms (its flat field names, depth of
+    shade as a fraction), so errors name the field the file has."""
+    where = "preset (version 1)"
+    _known_keys(data, where, _V1_KEYS)
+    _choice(_get(data, "fiber", where, str), FIBERS, f"{where}.fiber")
+    dye = _get(data, "dye", where, (str, type(None)), None)
+    if dye is not None:
+        _choice(dye, DYES, f"{where}.dye")
+        dos = _get(data, "depth_of_shade", where, float)
+        low, high = DEPTH_OF_SHADE_UI_RANGE
+        if not low <= dos <= high:
+            raise PresetError(
+                f"{where}.depth_of_shade (a fraction) must be in [{low:g}, {high:g}], got {dos!r}"
+            )
+    for key in ("plies", "fibers_per_ply", "warps", "wefts"):
+        _get(data, key, where, int, 0)
+    if "weave" in data:
+        _choice(_get(data, "weave", where, str), WEAVE_PATTERNS, f"{where}.weave")
+
+
 def migrate(data: dict) -> dict:
     """Bring an older preset dict to the current version (a copy); future versions
     are refused. Version 1 fields are checked under their version 1 names."""
@@ -157,13 +178,8 @@ def migrate(data: dict) -> dict:
     if version < 1:
         raise PresetError(f"preset.version must be >= 1, got {version}")
     if version == 1:
-        _known_keys(data, "preset (version 1)", _V1_KEYS)
-        dos = _get(data, "depth_of_shade", "preset", float, 0.0)
-        if data.get("dye") is not None and not 0.001 <= dos <= 0.04:
-            raise PresetError(
-                f"preset.depth_of_shade (version 1, a fraction) must be in "
-                f"[0.001, 0.04], got {dos!r}"
-            )
+        _check_version_1(data)
+        dos = data.get("depth_of_shade", 0.0)
         data = {
             "schema": SCHEMA,
             "version": 2,

@@ -12,10 +12,12 @@ from .errors import InputError
 from .fibers import FiberSpec, get_fiber
 from .paths import as_polyline
 from .weave import Weave
-from .yarn import FiberBundle, YarnSpec, yarn_bundles
+from .yarn import FiberBundle, YarnSpec, estimated_points, yarn_bundles
 
 Progress = Optional[Callable[[float], None]]
 
+# Points one build may create: 5e7 is ~0.8 GB in Blender (position and radius).
+MAX_BUILD_POINTS = 50_000_000
 # Seeds of the first warp and weft yarn (yarn i gets seed + i).
 WARP_SEED, WEFT_SEED = 0, 10_000
 
@@ -50,6 +52,13 @@ def yarn_set_bundles(
     polylines = [as_polyline(p, label) for p, label in zip(paths, labels, strict=True)]
     if not polylines:
         raise InputError("paths is empty: give at least one polyline")
+    total = sum(estimated_points(p, yarn) for p in polylines)
+    if total > MAX_BUILD_POINTS:
+        raise InputError(
+            f"{len(polylines)} yarn(s) of {yarn.plies} x {yarn.fibers_per_ply} fibers need "
+            f"{total:.3g} points, over the limit of {MAX_BUILD_POINTS:.3g} "
+            f"(swatch.MAX_BUILD_POINTS, ~16 bytes each in Blender); use fewer yarns or fibers"
+        )
     bundles = []
     for i, polyline in enumerate(polylines):
         bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed=seed + i))

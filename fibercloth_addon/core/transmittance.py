@@ -4,7 +4,8 @@ If the extinction mu seen along a path is Gamma distributed with mean m and vari
 v (shape alpha = m^2 / v, rate m / v), the expected transmittance over a distance d is
     T(d) = E[exp(-mu d)] = (1 + m d / alpha)^(-alpha)
 (the Aliaga et al. poster prints the rate as m v^(-1/2), which does not return
-Beer-Lambert as v -> 0; DESIGN.md section 2). Paths that start at a scattering event
+Beer-Lambert as v -> 0: with shape alpha and rate alpha / m the Laplace transform of
+the Gamma law gives the form above). Paths that start at a scattering event
 inside the medium use the shape alpha + 1 (Davis & Xu 2014; Bitterli et al. 2018:
 T_medium = -T'(d) / m). Cycles multiplies exp(-sigma dt), so over a voxel of size h
 the law is matched by sigma_eff = (alpha / h) log1p(m h / alpha).

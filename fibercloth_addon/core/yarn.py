@@ -166,18 +166,29 @@ class _YarnAxis:
 MAX_YARN_POINTS = 20_000_000
 
 
-def _yarn_axis(path: object, spec: YarnSpec) -> _YarnAxis:
-    polyline = as_polyline(path)
+def axis_samples(polyline: np.ndarray, spec: YarnSpec) -> tuple[int, float]:
+    """(samples along the yarn axis, axis length in m) for a validated polyline:
+    ``spec.samples_per_pitch`` per shortest twist pitch."""
     length = float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum())
     pitch = min(spec.ply_pitch_m, spec.fiber_pitch_m)
-    count = max(2, int(math.ceil(length / pitch * spec.samples_per_pitch)) + 1)
-    points = float(count) * spec.plies * spec.fibers_per_ply
+    return max(2, int(math.ceil(length / pitch * spec.samples_per_pitch)) + 1), length
+
+
+def estimated_points(polyline: np.ndarray, spec: YarnSpec) -> int:
+    """Points of the regular fibers of a yarn along ``polyline`` (flyaways aside)."""
+    return axis_samples(polyline, spec)[0] * spec.plies * spec.fibers_per_ply
+
+
+def _yarn_axis(path: object, spec: YarnSpec) -> _YarnAxis:
+    polyline = as_polyline(path)
+    count, length = axis_samples(polyline, spec)
+    points = estimated_points(polyline, spec)
     if points > MAX_YARN_POINTS:
         raise InputError(
-            f"a yarn of {length:.3g} m at {pitch:.3g} m twist pitch x "
-            f"{spec.samples_per_pitch} samples and {spec.plies} x {spec.fibers_per_ply} "
-            f"fibers needs {points:.3g} points, over the limit of {MAX_YARN_POINTS:.3g} "
-            f"(yarn.MAX_YARN_POINTS); shorten the path or raise the pitch"
+            f"a yarn of {length:.3g} m at {min(spec.ply_pitch_m, spec.fiber_pitch_m):.3g} m "
+            f"twist pitch x {spec.samples_per_pitch} samples and {spec.plies} x "
+            f"{spec.fibers_per_ply} fibers needs {points:.3g} points, over the limit of "
+            f"{MAX_YARN_POINTS:.3g} (yarn.MAX_YARN_POINTS); shorten the path or raise the pitch"
         )
     axis, s = resample(polyline, count)
     tangent, normal, binormal = rotation_minimizing_frames(axis)
