@@ -1,0 +1,321 @@
+"""Fault corpus, command line and operators: every bad input exits 2 naming the
+option, field, object or file; failed work exits 3; no traceback; stdout holds exactly
+one JSON document; outputs are complete or untouched, with no .blend1 litter."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPTS = ROOT / "scripts"
+
+
+def run(script: str, *args, cwd: Path, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(SCRIPTS / script), *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def assert_clean_refusal(done, code: int, *needles: str) -> None:
+    """Exit ``code``, every needle in stderr, no traceback, nothing on stdout."""
+    assert done.returncode == code, (done.returncode, done.stderr[-1500:])
+    for needle in needles:
+        assert needle in done.stderr, (needle, done.stderr[-1500:])
+    assert "Traceback" not in done.stderr and done.stdout == "", done.stderr[-1500:]
+
+
+@pytest.fixture(scope="module")
+def layout(tmp_path_factory) -> Path:
+    """A layout .blend with a curve, a mesh and an empty, saved by a fresh process."""
+    path = tmp_path_factory.mktemp("layout") / "layout.blend"
+    script = (
+        "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True);"
+        "bpy.ops.curve.primitive_bezier_curve_add(); bpy.context.active_object.name = 'Path';"
+        "bpy.context.active_object.scale = (0.002, 0.002, 0.002);"
+        "bpy.ops.mesh.primitive_cube_add(); bpy.context.active_object.name = 'Box';"
+        "bpy.ops.object.empty_add(); bpy.context.active_object.name = 'Marker';"
+        f"bpy.ops.wm.save_as_mainfile(filepath={str(path)!r})"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-1500:]
+    return path
+
+
+def small(*extra) -> list:
+    """A quick build: 2 x 2 plain silk, physical shading, 4 fibers per ply."""
+    return [
+        "--preset",
+        "silk_thread_orange",
+        "--closure",
+        "physical",
+        "--warps",
+        "2",
+        "--wefts",
+        "2",
+        "--fibers-per-ply",
+        "4",
+        "--resolution",
+        "16",
+        "--samples",
+        "1",
+        *extra,
+    ]
+
+
+# (case, arguments, exit code, needles); "{layout}" and "{tmp}" are filled in.
+CASES = [
+    (
+        "render resolution 100000",
+        [
+            "render",
+            "--preset",
+            "silk_thread_orange",
+            "--resolution",
+            "100000",
+            "--output",
+            "{tmp}/x.png",
+        ],
+        2,
+        ["--resolution", "100000"],
+    ),
+    (
+        "render samples 0",
+        ["render", "--input", "{layout}", "--samples", "0", "--output", "{tmp}/x.png"],
+        2,
+        ["--samples"],
+    ),
+    (
+        "render resolution 0",
+        ["render", "--input", "{layout}", "--resolution", "0", "--output", "{tmp}/x.png"],
+        2,
+        ["--resolution"],
+    ),
+    (
+        "render samples -4",
+        ["render", "--input", "{layout}", "--samples", "-4", "--output", "{tmp}/x.png"],
+        2,
+        ["--samples"],
+    ),
+    (
+        "render to .jpg",
+        ["render", "--input", "{layout}", "--output", "{tmp}/x.jpg"],
+        2,
+        ["x.jpg", ".png"],
+    ),
+    ("build to .png", ["build", "--output", "{tmp}/x.png"], 2, [".blend"]),
+    (
+        "curves names a mesh",
+        ["build", "--input", "{layout}", "--curves", "Box", "--output", "{tmp}/s.blend"],
+        2,
+        ["'Box' is a mesh object, not a curve"],
+    ),
+    (
+        "curves names an empty",
+        ["build", "--input", "{layout}", "--curves", "Marker", "--output", "{tmp}/s.blend"],
+        2,
+        ["'Marker' is an empty object"],
+    ),
+    (
+        "curves names nothing there",
+        ["build", "--input", "{layout}", "--curves", "Nope", "--output", "{tmp}/s.blend"],
+        2,
+        ["no object 'Nope' in layout.blend"],
+    ),
+    (
+        "curves without input",
+        ["build", "--curves", "Path", "--output", "{tmp}/s.blend"],
+        2,
+        ["--input"],
+    ),
+    (
+        "curves with no names",
+        ["build", "--input", "{layout}", "--curves", "--output", "{tmp}/s.blend"],
+        2,
+        ["--curves"],
+    ),
+    (
+        "input is not a .blend",
+        ["render", "--input", "{tmp}/notes.blend", "--output", "{tmp}/x.png"],
+        2,
+        ["notes.blend", "not a readable .blend"],
+    ),
+    (
+        "input does not exist",
+        ["render", "--input", "{tmp}/none.blend", "--output", "{tmp}/x.png"],
+        2,
+        ["none.blend: no such file"],
+    ),
+    ("preset nested too deeply", ["bake", "--preset", "{tmp}/nested.json"], 2, ["nested.json"]),
+    ("preset not UTF-8", ["bake", "--preset", "{tmp}/latin.json"], 2, ["latin.json", "not UTF-8"]),
+    ("preset is a zip", ["bake", "--preset", "{tmp}/zipped.json"], 2, ["zipped.json"]),
+    (
+        "preset twist pitch 1e-9",
+        ["build", "--preset", "{tmp}/fine.json", "--output", "{tmp}/s.blend"],
+        2,
+        ["points, over the limit"],
+    ),
+    (
+        "every count at its maximum",
+        ["build", "--preset", "{tmp}/huge.json", "--output", "{tmp}/s.blend"],
+        2,
+        ["MAX_BUILD_POINTS"],
+    ),
+    ("unknown preset key", ["bake", "--preset", "{tmp}/extra.json"], 2, ["preset has unknown key"]),
+    ("unknown fiber", ["bake", "--fiber", "kevlar"], 2, ["--fiber", "'kevlar'"]),
+    ("depth of shade 9 %", ["bake", "--dos", "9"], 2, ["--dos"]),
+    ("no command", [], 2, ["required"]),
+]
+
+
+def _corpus_files(tmp: Path) -> None:
+    (tmp / "notes.blend").write_text("these are notes, not a blend file")
+    (tmp / "nested.json").write_text("[" * 50_000 + "]" * 50_000)
+    (tmp / "latin.json").write_bytes('{"name": "caf\xe9"}'.encode("latin-1"))
+    (tmp / "zipped.json").write_bytes(b"PK\x03\x04\x14\x00\x00\x00binary")
+    base = json.loads((ROOT / "presets" / "silk_thread_orange.json").read_text())
+    (tmp / "fine.json").write_text(json.dumps({**base, "yarn": {"fiber_pitch_m": 1e-9}}))
+    (tmp / "huge.json").write_text(
+        json.dumps(
+            {
+                **base,
+                "yarn": {"plies": 16, "fibers_per_ply": 2000},
+                "cloth": {"weave": "plain", "warps": 64, "wefts": 64},
+            }
+        )
+    )
+    (tmp / "extra.json").write_text(json.dumps({**base, "colour": "red"}))
+
+
+@pytest.mark.parametrize("case, args, code, needles", CASES, ids=[c[0] for c in CASES])
+def test_cli_refuses_bad_input_cleanly(tmp_path, layout, case, args, code, needles):
+    _corpus_files(tmp_path)
+    filled = [a.format(layout=layout, tmp=tmp_path) for a in args]
+    done = run(
+        "fibercloth_cli.py", *filled, cwd=tmp_path, env={"FIBERCLOTH_CACHE": str(tmp_path / "c")}
+    )
+    assert_clean_refusal(done, code, *needles)
+    assert not list(tmp_path.glob("s.blend*")) and not list(tmp_path.glob("x.*"))
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
+
+
+def test_failed_build_leaves_the_previous_scene_untouched(tmp_path):
+    """A good build, then a failing one over it: the first file is byte-for-byte the
+    same, no temporary file and no .blend1 are left; --json stdout is one document."""
+    env = {"FIBERCLOTH_CACHE": str(tmp_path / "c")}
+    out = tmp_path / "shot" / "scene.blend"
+    first = run(
+        "fibercloth_cli.py", "--json", "build", *small(), "--output", out, cwd=tmp_path, env=env
+    )
+    assert first.returncode == 0, first.stderr[-1500:]
+    summary = json.loads(first.stdout)  # exactly one JSON document
+    assert summary["output"] == str(out) and "Info:" not in first.stdout
+    again = run("fibercloth_cli.py", "build", *small(), "--output", out, cwd=tmp_path, env=env)
+    assert again.returncode == 0 and sorted(p.name for p in out.parent.iterdir()) == ["scene.blend"]
+    good = out.read_bytes()
+    base = json.loads((ROOT / "presets" / "silk_thread_orange.json").read_text())
+    (tmp_path / "fine.json").write_text(json.dumps({**base, "yarn": {"fiber_pitch_m": 1e-9}}))
+    failing = run(
+        "fibercloth_cli.py",
+        "build",
+        "--preset",
+        tmp_path / "fine.json",
+        "--output",
+        out,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert_clean_refusal(failing, 2, "points, over the limit")
+    assert out.read_bytes() == good and sorted(p.name for p in out.parent.iterdir()) == [
+        "scene.blend"
+    ]
+
+
+def test_build_points_the_farm_render_beside_the_scene(tmp_path, blender):
+    bpy = blender
+    out = tmp_path / "scene.blend"
+    done = run(
+        "fibercloth_cli.py",
+        "build",
+        *small(),
+        "--output",
+        out,
+        cwd=tmp_path,
+        env={"FIBERCLOTH_CACHE": str(tmp_path / "c")},
+    )
+    assert done.returncode == 0, done.stderr[-1500:]
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    assert bpy.context.scene.render.filepath == "//render/"
+
+
+def test_corrupt_cache_entry_is_rebuilt_by_the_cli(tmp_path):
+    """A 0-byte table in the cache: the bake reports it, rebuilds it, and prints strict
+    JSON with a finite fit error."""
+    env = {"FIBERCLOTH_CACHE": str(tmp_path)}
+    args = ["--json", "bake", "--fiber", "polyester", "--dye", "disperse_red_1", "--dos", "1"]
+    first = run("fibercloth_cli.py", *args, cwd=tmp_path, env=env)
+    assert first.returncode == 0, first.stderr[-1500:]
+    key = json.loads(first.stdout)["key"]
+    (tmp_path / f"bcsdf-{key}.npz").write_bytes(b"")
+    for fit in tmp_path.glob("fit-*.json"):
+        fit.write_text("{broken")
+    second = run("fibercloth_cli.py", *args, cwd=tmp_path, env=env)
+    assert second.returncode == 0 and "Traceback" not in second.stderr, second.stderr[-1500:]
+    assert second.stderr.count("rebuilding it") == 2  # the table and the fit, once each
+    result = json.loads(second.stdout)
+    assert (
+        result["bake_cache"] == "miss" and result["key"] == key and np.isfinite(result["fit_error"])
+    )
+
+
+@pytest.mark.parametrize(
+    "script, args",
+    [
+        ("bench_tracer.py", ["--budgets", "0"]),
+        ("bench_tracer.py", ["--fibers", "kevlar"]),
+        ("bench_geometry.py", ["--repeats", "0"]),
+        ("bench_volume.py", ["--rays", "0"]),
+        ("bcsdf_pictures.py", ["--rays", "-10"]),
+        ("bench_fit.py", ["--quality", "ultra"]),
+        ("dos_renders.py", ["--samples", "0"]),
+        ("demo.py", ["--dos", "9"]),
+        ("demo.py", ["--output", "x.jpg"]),
+        ("demo.py", ["--zoom", "0"]),
+    ],
+)
+def test_scripts_refuse_bad_options_cleanly(tmp_path, script, args):
+    done = run(script, *args, cwd=tmp_path)
+    assert_clean_refusal(done, 2, args[0])
+
+
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        (b"\xff\xfe{", "not UTF-8"),
+        (b"[" * 50_000 + b"]" * 50_000, "nested"),
+        (b"PK\x03\x04", "shared.json"),
+        (b'{"schema": "fibercloth.preset", "version": 3}', "preset.name"),
+    ],
+)
+def test_import_preset_operator_reports_bad_files_without_a_traceback(
+    blender, tmp_path, monkeypatch, capsys, content, needle
+):
+    bpy = blender
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "shared.json"
+    path.write_bytes(content)
+    with pytest.raises(RuntimeError, match="Import Preset: ") as error:
+        bpy.ops.fibercloth.preset_import(filepath=str(path))
+    assert needle in str(error.value) and "Traceback" not in str(error.value)
+    assert not (tmp_path / "cache" / "presets" / "shared.json").exists()
