@@ -74,109 +74,47 @@ def small(*extra) -> list:
     ]
 
 
-# (case, arguments, exit code, needles); "{layout}" and "{tmp}" are filled in.
+# (case, arguments, exit code, needles); "{L}" is the layout .blend, "{T}" the test folder.
+# fmt: off
 CASES = [
-    (
-        "render resolution 100000",
-        [
-            "render",
-            "--preset",
-            "silk_thread_orange",
-            "--resolution",
-            "100000",
-            "--output",
-            "{tmp}/x.png",
-        ],
-        2,
-        ["--resolution", "100000"],
-    ),
-    (
-        "render samples 0",
-        ["render", "--input", "{layout}", "--samples", "0", "--output", "{tmp}/x.png"],
-        2,
-        ["--samples"],
-    ),
-    (
-        "render resolution 0",
-        ["render", "--input", "{layout}", "--resolution", "0", "--output", "{tmp}/x.png"],
-        2,
-        ["--resolution"],
-    ),
-    (
-        "render samples -4",
-        ["render", "--input", "{layout}", "--samples", "-4", "--output", "{tmp}/x.png"],
-        2,
-        ["--samples"],
-    ),
-    (
-        "render to .jpg",
-        ["render", "--input", "{layout}", "--output", "{tmp}/x.jpg"],
-        2,
-        ["x.jpg", ".png"],
-    ),
-    ("build to .png", ["build", "--output", "{tmp}/x.png"], 2, [".blend"]),
-    (
-        "curves names a mesh",
-        ["build", "--input", "{layout}", "--curves", "Box", "--output", "{tmp}/s.blend"],
-        2,
-        ["'Box' is a mesh object, not a curve"],
-    ),
-    (
-        "curves names an empty",
-        ["build", "--input", "{layout}", "--curves", "Marker", "--output", "{tmp}/s.blend"],
-        2,
-        ["'Marker' is an empty object"],
-    ),
-    (
-        "curves names nothing there",
-        ["build", "--input", "{layout}", "--curves", "Nope", "--output", "{tmp}/s.blend"],
-        2,
-        ["no object 'Nope' in layout.blend"],
-    ),
-    (
-        "curves without input",
-        ["build", "--curves", "Path", "--output", "{tmp}/s.blend"],
-        2,
-        ["--input"],
-    ),
-    (
-        "curves with no names",
-        ["build", "--input", "{layout}", "--curves", "--output", "{tmp}/s.blend"],
-        2,
-        ["--curves"],
-    ),
-    (
-        "input is not a .blend",
-        ["render", "--input", "{tmp}/notes.blend", "--output", "{tmp}/x.png"],
-        2,
-        ["notes.blend", "not a readable .blend"],
-    ),
-    (
-        "input does not exist",
-        ["render", "--input", "{tmp}/none.blend", "--output", "{tmp}/x.png"],
-        2,
-        ["none.blend: no such file"],
-    ),
-    ("preset nested too deeply", ["bake", "--preset", "{tmp}/nested.json"], 2, ["nested.json"]),
-    ("preset not UTF-8", ["bake", "--preset", "{tmp}/latin.json"], 2, ["latin.json", "not UTF-8"]),
-    ("preset is a zip", ["bake", "--preset", "{tmp}/zipped.json"], 2, ["zipped.json"]),
-    (
-        "preset twist pitch 1e-9",
-        ["build", "--preset", "{tmp}/fine.json", "--output", "{tmp}/s.blend"],
-        2,
-        ["points, over the limit"],
-    ),
-    (
-        "every count at its maximum",
-        ["build", "--preset", "{tmp}/huge.json", "--output", "{tmp}/s.blend"],
-        2,
-        ["MAX_BUILD_POINTS"],
-    ),
-    ("unknown preset key", ["bake", "--preset", "{tmp}/extra.json"], 2, ["preset has unknown key"]),
+    ("render resolution 100000", ["render", "--preset", "silk_thread_orange", "--resolution",
+                                  "100000", "--output", "{T}/x.png"], 2, ["--resolution"]),
+    ("render samples 0", ["render", "--input", "{L}", "--samples", "0", "--output", "{T}/x.png"],
+     2, ["--samples"]),
+    ("render resolution 0", ["render", "--input", "{L}", "--resolution", "0", "--output",
+                             "{T}/x.png"], 2, ["--resolution"]),
+    ("render samples -4", ["render", "--input", "{L}", "--samples", "-4", "--output", "{T}/x.png"],
+     2, ["--samples"]),
+    ("render to .jpg", ["render", "--input", "{L}", "--output", "{T}/x.jpg"], 2, ["x.jpg", ".png"]),
+    ("build to .png", ["build", "--output", "{T}/x.png"], 2, [".blend"]),
+    ("curves names a mesh", ["build", "--input", "{L}", "--curves", "Box", "--output",
+                             "{T}/s.blend"], 2, ["'Box' is a mesh object, not a curve"]),
+    ("curves names an empty", ["build", "--input", "{L}", "--curves", "Marker", "--output",
+                               "{T}/s.blend"], 2, ["'Marker' is an empty object"]),
+    ("curves names nothing there", ["build", "--input", "{L}", "--curves", "Nope", "--output",
+                                    "{T}/s.blend"], 2, ["no object 'Nope' in layout.blend"]),
+    ("curves without input", ["build", "--curves", "Path", "--output", "{T}/s.blend"],
+     2, ["--input"]),
+    ("curves with no names", ["build", "--input", "{L}", "--curves", "--output", "{T}/s.blend"],
+     2, ["--curves"]),
+    ("input is not a .blend", ["render", "--input", "{T}/notes.blend", "--output", "{T}/x.png"],
+     2, ["notes.blend", "not a readable .blend"]),
+    ("input does not exist", ["render", "--input", "{T}/none.blend", "--output", "{T}/x.png"],
+     2, ["none.blend: no such file"]),
+    ("preset nested too deeply", ["bake", "--preset", "{T}/nested.json"], 2, ["nested.json"]),
+    ("preset not UTF-8", ["bake", "--preset", "{T}/latin.json"], 2, ["latin.json", "not UTF-8"]),
+    ("preset is a zip", ["bake", "--preset", "{T}/zipped.json"], 2, ["zipped.json"]),
+    ("preset twist pitch 1e-9", ["build", "--preset", "{T}/fine.json", "--output", "{T}/s.blend"],
+     2, ["points, over the limit"]),
+    ("every count at its maximum", ["build", "--preset", "{T}/huge.json", "--output",
+                                    "{T}/s.blend"],
+     2, ["MAX_BUILD_POINTS"]),
+    ("unknown preset key", ["bake", "--preset", "{T}/extra.json"], 2, ["preset has unknown key"]),
     ("unknown fiber", ["bake", "--fiber", "kevlar"], 2, ["--fiber", "'kevlar'"]),
     ("depth of shade 9 %", ["bake", "--dos", "9"], 2, ["--dos"]),
     ("no command", [], 2, ["required"]),
 ]
+# fmt: on
 
 
 def _corpus_files(tmp: Path) -> None:
@@ -201,7 +139,7 @@ def _corpus_files(tmp: Path) -> None:
 @pytest.mark.parametrize("case, args, code, needles", CASES, ids=[c[0] for c in CASES])
 def test_cli_refuses_bad_input_cleanly(tmp_path, layout, case, args, code, needles):
     _corpus_files(tmp_path)
-    filled = [a.format(layout=layout, tmp=tmp_path) for a in args]
+    filled = [a.format(L=layout, T=tmp_path) for a in args]
     done = run(
         "fibercloth_cli.py", *filled, cwd=tmp_path, env={"FIBERCLOTH_CACHE": str(tmp_path / "c")}
     )

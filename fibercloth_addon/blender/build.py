@@ -269,14 +269,12 @@ def generate_yarn(
     name: str = "FiberYarn",
     seed: int = 0,
     progress: Progress = None,
-    closure: str = "physical",
-    quality: "str | Quality" = "draft",
-    cross_section: Optional[str] = None,
-    shading: str = "svm",
     cache_dir: "str | None" = None,
+    **shading: object,
 ) -> bpy.types.Object:
-    """``yarn_from_preset`` with the look given as keywords."""
-    preset = look(fiber, dye, depth_of_shade, yarn, closure, quality, cross_section, shading)
+    """``yarn_from_preset`` with the look given as keywords (``shading``: the closure,
+    quality, cross_section and shading of ``look``)."""
+    preset = look(fiber, dye, depth_of_shade, yarn, **shading)
     return yarn_from_preset(preset, paths, name, seed, progress, cache_dir)
 
 
@@ -288,15 +286,12 @@ def build_swatch(
     weave: Optional[Weave] = None,
     name: str = "FiberSwatch",
     progress: Progress = None,
-    closure: str = "physical",
-    quality: "str | Quality" = "draft",
-    cross_section: Optional[str] = None,
-    shading: str = "svm",
     cache_dir: "str | None" = None,
+    **shading: object,
 ) -> list[bpy.types.Object]:
     """``swatch_from_preset`` with the look given as keywords (a 4 x 4 plain weave
-    unless ``weave`` says otherwise)."""
-    preset = look(fiber, dye, depth_of_shade, yarn, closure, quality, cross_section, shading)
+    unless ``weave`` says otherwise; ``shading`` as for ``generate_yarn``)."""
+    preset = look(fiber, dye, depth_of_shade, yarn, **shading)
     return swatch_from_preset(preset, weave, name, progress, cache_dir)
 
 
