@@ -196,3 +196,42 @@ def test_gamma_series_cutoff_agrees_in_python_nodes_and_osl(blender, tmp_path):
     assert found["osl", "below"] / found["osl", "above"] == pytest.approx(
         math.exp(python_ratio), abs=3e-4
     ), found
+
+
+@pytest.mark.parametrize("corruption", ["garbage", "another key's VDB", "missing grid"])
+def test_corrupt_or_foreign_vdb_is_reported_and_rebuilt(blender, tmp_path, corruption):
+    """The swatch volume's VDB is named by its content key and verified (key and grid
+    names in its metadata) before reuse: a garbage file, another swatch's VDB copied
+    over it, or one lacking a grid the shader reads is reported once and rebuilt."""
+    from fibercloth_addon.core.bcsdf import CacheWarning
+
+    yarn = default_yarn("silk", plies=1, fibers_per_ply=4)
+    weave = api.swatch_weave("silk", yarn, 2, 2, "plain")
+    first = api.build_swatch_volume("silk", None, 0.0, yarn, weave, directory=str(tmp_path))
+    (path,) = tmp_path.glob("*.vdb")
+    if corruption == "garbage":
+        path.write_bytes(b"not a vdb")
+    elif corruption == "another key's VDB":
+        other = api.swatch_weave("silk", yarn, 3, 2, "plain")
+        api.build_swatch_volume("silk", None, 0.0, yarn, other, directory=str(tmp_path / "o"))
+        (foreign,) = (tmp_path / "o").glob("*.vdb")
+        path.write_bytes(foreign.read_bytes())
+    else:
+        api.build_swatch_volume(
+            "silk",
+            None,
+            0.0,
+            yarn,
+            weave,
+            law="beer_lambert",
+            directional=False,
+            directory=str(tmp_path / "o"),
+        )
+        (fewer,) = (tmp_path / "o").glob("*.vdb")
+        path.write_bytes(fewer.read_bytes())
+    with pytest.warns(CacheWarning, match="rebuilding it"):
+        again = api.build_swatch_volume("silk", None, 0.0, yarn, weave, directory=str(tmp_path))
+    assert first["fibercloth_cache"] == "miss" and again["fibercloth_cache"] == "miss"
+    assert {g.name for g in again.data.grids} == set(volume.grids_read("gamma", True))
+    third = api.build_swatch_volume("silk", None, 0.0, yarn, weave, directory=str(tmp_path))
+    assert third["fibercloth_cache"] == "hit"
