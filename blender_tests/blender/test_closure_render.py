@@ -91,6 +91,14 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
         (PARAMS, 0.0, 0.1, math.pi),
         (TILTED, 0.4, -0.52, 0.3),
         (TILTED, 0.4, -0.28, 0.3),
+        # Grazing light (60 and 69 deg): which direction the cuticle tilt rotates matters
+        # here (rotating the light direction instead would be off by 7-24 % on these four
+        # tilted pairs); the evaluator's convention is pinned by them.
+        (TILTED, 1.2, -1.1, 0.3),
+        (TILTED, 1.2, -1.0, 2.5),
+        (TILTED, 1.05, -1.0, 2.5),
+        (TILTED, 1.05, -0.9, 0.3),
+        (PARAMS, 1.2, -1.1, 0.3),
         (COATED, 0.3, -0.3, 0.2),
     ],
 )

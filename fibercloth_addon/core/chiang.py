@@ -174,7 +174,10 @@ def far_field(
     cos_gt = np.cos(gamma_t)
     fresnel = fresnel_dielectric(np.clip(cos_o * cos_gamma_o, 0.0, 1.0), eta)[0]
 
-    # Cuticle tilt: rotate theta_o per lobe (R by 2 alpha one way, TT by alpha, TRT by 4 alpha).
+    # Cuticle tilt: rotate theta_o per lobe (R by 2 alpha one way, TT by alpha, TRT by 4
+    # alpha), the direction Fresnel and the offset h use. This is what Cycles computes in
+    # our frame (Offset = -alpha): goniometric renders agree to 0.4 % up to theta_i = 69
+    # deg, where rotating theta_i instead would be off by up to 24 % (test_closure_render).
     alpha = params.tilt_rad
     tilts = (-2.0 * alpha, alpha, 4.0 * alpha)
     out = np.zeros(theta_i.shape + (3,))
