@@ -34,10 +34,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-from .colour import spectral_absorption_to_rgb, wavelengths_nm
+from .colour import spectral_absorption_to_rgb_over_paths, wavelengths_nm
 from .fibers import FiberSpec, get_fiber
 from .validation import check_real, lookup
 
@@ -147,16 +148,24 @@ def absorption_coefficient(
     """mu_a = ln(10) * eps * 100 * rho * zeta / w, per wavelength and as RGB (1/m).
 
     ``depth_of_shade`` is a fraction (0.001 = 0.1 %), valid in [0, 0.1]. The RGB value
-    reproduces, under D65, the colour of the spectral transmittance over the fiber's
-    mean chord (``mean_chord_length_m``).
+    reproduces, under D65 and in CIEDE2000, the colour of the spectral transmittance
+    over 1 to 40 mean chords (``mean_chord_length_m``; ``colour.CHORD_COUNTS``): the
+    path lengths light takes through the fibers of a yarn, not one fiber only.
     """
-    dye_rec = get_dye(dye)
-    fiber_rec = get_fiber(fiber)
     zeta = check_real("depth_of_shade", depth_of_shade, *DEPTH_OF_SHADE_RANGE)
+    return _absorption(get_dye(dye), zeta, get_fiber(fiber))
+
+
+@lru_cache(maxsize=256)
+def _absorption(dye_rec: Dye, zeta: float, fiber_rec: FiberSpec) -> Absorption:
+    """``absorption_coefficient`` for validated records (cached: the colour fit takes
+    ~20-50 ms and the panel asks on every redraw)."""
     lam = wavelengths_nm()
     kappa = fiber_rec.density_g_l * zeta  # g/L
     extinction_per_gram = dye_rec.molar_extinction(lam) / dye_rec.molar_mass_g_mol  # L/(g cm)
     spectral = LN10 * CM_PER_M * kappa * extinction_per_gram  # 1/m
     path = mean_chord_length_m(fiber_rec)
-    rgb = spectral_absorption_to_rgb(spectral, path)
+    rgb = spectral_absorption_to_rgb_over_paths(spectral, path)
+    for array in (spectral, rgb):
+        array.setflags(write=False)
     return Absorption(lam, spectral, rgb, path)

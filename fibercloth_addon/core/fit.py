@@ -2,16 +2,17 @@
 
 Error: the relative L1 distance of the exit energy over the sphere,
     E = sum |S_c - S_t| cos(theta_o) dw  /  sum S_t cos(theta_o) dw,
-summed over RGB, exit bins, the table's psi nodes and its theta_i nodes weighted by
-cos(theta_i) (the irradiance a fiber receives from there). The closure is averaged
+summed over RGB and exit bins against the table's psi average (mirror images included,
+trapezoidal over the stored psi nodes: a cloth fiber's rotation is random), its theta_i
+nodes weighted by cos(theta_i) (the irradiance a fiber receives from there). The closure is averaged
 over each exit bin like the table: exactly in azimuth (the logistic's integral), at 3
 points uniform in sin theta_o, with 32 offsets h; the search runs on a coarser copy
 (12 offsets, 2 points, 6 incidences) and both the fit's and the default's errors are
-reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR and coat
-(the R lobe's own roughness factor); the absorption stays the dye's physical value
-(sigma = mu_a r). Optimizer: Nelder-Mead on bounded (logistic) coordinates,
-deterministic from the physical starting point. Results are cached as JSON by the
-table's key.
+reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR (held within
+0.02 of the measured indices) and coat (the R lobe's own roughness factor); the
+absorption stays the dye's physical value (sigma = mu_a r). Optimizer: Nelder-Mead on
+bounded (logistic) coordinates, deterministic from the physical starting point. Results
+are cached as JSON by the table's key.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -28,14 +28,15 @@ import numpy as np
 
 from . import storage
 from .bcsdf import Quality, Table, bake, discard_entry, sin_theta_centres
-from .chiang import ChiangParams, far_field
+from .chiang import ChiangParams, far_field, longitudinal_variance
 from .closure import physical_hair_params
 from .crosssection import get_cross_section
 from .dyes import Dye
 from .errors import WorkError
 from .fibers import FiberSpec, get_fiber, own_cross_section
+from .optimize import nelder_mead
 
-FIT_VERSION = 4  # part of the cache key: bump when the fit changes
+FIT_VERSION = 5  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -44,6 +45,10 @@ BOUNDS = (
     ("ior", 1.2, 2.0),
     ("coat", 0.0, 0.9),
 )
+# The fitted IOR stays within this margin of the fiber's two measured indices: left free
+# (1.2-2.0) it drifted to 1.78-2.0, standing in for energy redistribution the closure
+# family lacks, with twice the specular energy at normal incidence.
+IOR_MARGIN = 0.02
 
 
 @dataclass(frozen=True)
@@ -57,11 +62,38 @@ class FitResult:
     evaluations: int
     seconds: float
     cache: str = "miss"
+    floor: float = 0.0  # the psi-average target's own error against the psi-resolved table
+
+
+def psi_weights(table: Table) -> tuple[np.ndarray, bool]:
+    """Weights of the table's psi nodes in an average over the fiber's rotation, and
+    whether mirror images enter it: mirror-symmetric profiles store psi in [0, pi/k],
+    so the average is trapezoidal over those nodes and includes each node's mirror
+    image (phi_o -> -phi_o); other profiles store one period uniformly."""
+    n = len(table.psi)
+    if n == 1:
+        return np.ones(1), False
+    if table.meta.get("mirror", True):
+        weights = np.ones(n)
+        weights[[0, -1]] = 0.5
+        return weights / weights.sum(), True
+    return np.full(n, 1.0 / n), False
+
+
+def psi_average(table: Table) -> np.ndarray:
+    """The table averaged over the fiber's rotation psi (``psi_weights``): in cloth a
+    fiber's rotation about its axis is random, so this is what a rotation-independent
+    closure should match. Shape (n_theta_i, 1, n_theta_o, n_phi_o, 3)."""
+    values = table.values.astype(np.float64)
+    weights, mirror = psi_weights(table)
+    if mirror:  # exit bins are symmetric about phi_o = 0: bin p mirrors to n - 1 - p
+        values = 0.5 * (values + values[:, :, :, ::-1])
+    return np.einsum("j,ijtpc->itpc", weights, values)[:, None]
 
 
 class TableErrorModel:
     """Precomputed evaluation grid of a table: the closure at sub-bin exit directions
-    for every theta_i node, against the table values over all psi nodes."""
+    for every theta_i node, against the table's psi average (``psi_average``)."""
 
     def __init__(
         self, table: Table, n_h: int = 32, sub: int = 3, max_incidences: Optional[int] = None
@@ -93,8 +125,18 @@ class TableErrorModel:
         cos_o = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
         w_inc = np.cos(table.theta_i)[:, None, None, None, None]
         self.weight = w_inc * cos_o  # (n_ti, 1, n_t, 1, 1)
-        self.values = table.values.astype(np.float64)  # (n_ti, n_psi, n_t, n_p, 3)
+        self.resolved = table.values.astype(np.float64)  # (n_ti, n_psi, n_t, n_p, 3)
+        self.psi_weights = psi_weights(table)[0][None, :, None, None, None]
+        self.values = psi_average(table)  # (n_ti, 1, n_t, n_p, 3)
         self.total = float(np.sum(self.values * self.weight))
+
+    def floor(self) -> float:
+        """Relative L1 of the psi average against the psi-resolved table (weighted
+        alike): the part of the table no rotation-independent closure represents."""
+        diff = np.abs(self.values - self.resolved) * self.psi_weights
+        return float(
+            np.sum(diff * self.weight) / np.sum(self.resolved * self.psi_weights * self.weight)
+        )
 
     def closure(self, params: ChiangParams) -> np.ndarray:
         """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3)."""
@@ -117,17 +159,36 @@ def physical_default(
     depth_of_shade: float,
     cross_section: "str | None" = None,
 ) -> ChiangParams:
-    """What an artist gets from the fiber's physical values: roughness tan(beta) for
-    both directions, the mean IOR, the dye's sigma, the profile's cuticle tilt."""
+    """What an artist gets from the fiber's physical values: the longitudinal roughness
+    whose R lobe has the width Beckmann facets of RMS slope tan(beta) give (standard
+    deviation sqrt(2) tan(beta): reflection doubles the facet tilt, in both slope
+    components), through Chiang's roughness map; radial roughness tan(beta); the mean
+    IOR, the dye's sigma, the profile's cuticle tilt."""
     spec = get_fiber(fiber)
     physical = physical_hair_params(spec, dye, depth_of_shade)
     tilt = math.radians(
         get_cross_section(cross_section or own_cross_section(spec)).cuticle_tilt_deg
     )
-    r = float(np.clip(physical.roughness, 0.0, 1.0))
+    slope = float(np.clip(physical.roughness, 0.0, 1.0))
+    longitudinal = roughness_for_lobe_width(math.sqrt(2.0) * slope)
     return ChiangParams(
-        r, r, tilt, float(physical.ior), tuple(float(a) for a in physical.absorption)
+        longitudinal, slope, tilt, float(physical.ior), tuple(float(a) for a in physical.absorption)
     )
+
+
+def roughness_for_lobe_width(std_rad: float) -> float:
+    """Chiang's longitudinal roughness b with sqrt(v(b)) = ``std_rad`` (eq. 7 of Chiang
+    et al. 2016 inverted by bisection; v is increasing in b), clipped to [0, 1]."""
+    low, high = 0.0, 1.0
+    if math.sqrt(longitudinal_variance(high)) <= std_rad:
+        return high
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        if math.sqrt(longitudinal_variance(mid)) < std_rad:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
 
 
 def fit_fiber(
@@ -152,67 +213,34 @@ def fit_fiber(
         cache_dir=cache_dir,
         progress=progress,
     )
-    return table, fit_table(table, physical_default(spec, dye, depth_of_shade, section), cache_dir)
+    default = physical_default(spec, dye, depth_of_shade, section)
+    return table, fit_table(table, default, cache_dir, ior_range=ior_bounds(spec))
 
 
-def _to_params(x: np.ndarray, absorption) -> ChiangParams:
+def ior_bounds(fiber: FiberSpec) -> tuple[float, float]:
+    """The fitted IOR's range: the fiber's two measured indices +- ``IOR_MARGIN``."""
+    low = min(fiber.ior_parallel, fiber.ior_perpendicular) - IOR_MARGIN
+    return low, max(fiber.ior_parallel, fiber.ior_perpendicular) + IOR_MARGIN
+
+
+def _bounds(ior_range: tuple[float, float]) -> tuple:
+    return tuple((n, *ior_range) if n == "ior" else (n, lo, hi) for n, lo, hi in BOUNDS)
+
+
+def _to_params(x: np.ndarray, absorption, bounds=BOUNDS) -> ChiangParams:
     values = {}
-    for xi, (name, lo, hi) in zip(x, BOUNDS, strict=True):
+    for xi, (name, lo, hi) in zip(x, bounds, strict=True):
         values[name] = lo + (hi - lo) / (1.0 + math.exp(-float(xi)))
     return ChiangParams(absorption=absorption, **values)
 
 
-def _to_x(params: ChiangParams) -> np.ndarray:
+def _to_x(params: ChiangParams, bounds=BOUNDS) -> np.ndarray:
     out = []
-    for name, lo, hi in BOUNDS:
+    for name, lo, hi in bounds:
         f = (min(max(getattr(params, name), lo), hi) - lo) / (hi - lo)
         f = min(max(f, 0.05), 0.95)  # start inside the box, where the simplex can move
         out.append(math.log(f / (1 - f)))
     return np.array(out)
-
-
-def nelder_mead(
-    fn: Callable[[np.ndarray], float],
-    x0: np.ndarray,
-    step: float = 0.6,
-    max_evaluations: int = 160,
-    tolerance: float = 1e-4,
-) -> tuple[np.ndarray, float, int]:
-    """Minimize ``fn`` from ``x0`` (standard reflection/expansion/contraction/shrink);
-    returns (x, f(x), evaluations)."""
-    n = len(x0)
-    simplex = [x0] + [x0 + step * np.eye(n)[i] for i in range(n)]
-    values = [fn(x) for x in simplex]
-    evaluations = n + 1
-    while evaluations < max_evaluations:
-        order = np.argsort(values)
-        simplex = [simplex[i] for i in order]
-        values = [values[i] for i in order]
-        if values[-1] - values[0] < tolerance:
-            break
-        centroid = np.mean(simplex[:-1], axis=0)
-        reflected = centroid + (centroid - simplex[-1])
-        f_r = fn(reflected)
-        evaluations += 1
-        if f_r < values[0]:
-            expanded = centroid + 2.0 * (centroid - simplex[-1])
-            f_e = fn(expanded)
-            evaluations += 1
-            simplex[-1], values[-1] = (expanded, f_e) if f_e < f_r else (reflected, f_r)
-        elif f_r < values[-2]:
-            simplex[-1], values[-1] = reflected, f_r
-        else:
-            contracted = centroid + 0.5 * (simplex[-1] - centroid)
-            f_c = fn(contracted)
-            evaluations += 1
-            if f_c < values[-1]:
-                simplex[-1], values[-1] = contracted, f_c
-            else:
-                simplex = [simplex[0] + 0.5 * (x - simplex[0]) for x in simplex]
-                values = [values[0]] + [fn(x) for x in simplex[1:]]
-                evaluations += n
-    best = int(np.argmin(values))
-    return simplex[best], values[best], evaluations
 
 
 def fit_table(
@@ -220,15 +248,20 @@ def fit_table(
     default: ChiangParams,
     cache_dir: "str | Path | None" = None,
     max_evaluations: int = 160,
+    ior_range: Optional[tuple[float, float]] = None,
 ) -> FitResult:
-    """Fit the closure to ``table`` starting from ``default`` (see the module
-    docstring); cached by the table's key and the default."""
+    """Fit the closure to the psi average of ``table`` starting from ``default`` (see
+    the module docstring), the IOR within ``ior_range`` (default: the default's +-
+    0.1); cached by the table's key, the default and the range."""
+    ior_range = ior_range or (default.ior - 0.1, default.ior + 0.1)
+    bounds = _bounds(ior_range)
     key = "fit-" + storage.content_key(
         {
             "v": FIT_VERSION,
             "table": table.meta.get("key"),
             "default": default.as_dict(),
             "max_evaluations": max_evaluations,
+            "ior_range": list(ior_range),
         },
         24,
     )
@@ -241,17 +274,18 @@ def fit_table(
     coarse = TableErrorModel(table, n_h=12, sub=2, max_incidences=6)
     absorption = default.absorption
     x, _, evaluations = nelder_mead(
-        lambda x: coarse.error(_to_params(x, absorption)),
-        _to_x(default),
+        lambda x: coarse.error(_to_params(x, absorption, bounds)),
+        _to_x(default, bounds),
         max_evaluations=max_evaluations,
     )
-    params = _to_params(x, absorption)
+    params = _to_params(x, absorption, bounds)
     model = TableErrorModel(table)
     default_error, error = model.error(default), model.error(params)
     if default_error < error:  # never return something worse than the start
         params, error = default, default_error
     seconds = time.perf_counter() - start
-    result = FitResult(params, error, default, default_error, evaluations, seconds)
+    floor = model.floor()
+    result = FitResult(params, error, default, default_error, evaluations, seconds, "miss", floor)
     if not (math.isfinite(error) and math.isfinite(default_error)):
         raise WorkError("the fit produced a non-finite error (is the table finite?)")
     storage.write_json(
@@ -263,6 +297,7 @@ def fit_table(
             "default_error": default_error,
             "evaluations": evaluations,
             "seconds": seconds,
+            "floor": floor,
             "table_key": table.meta.get("key"),
         },
     )
@@ -289,6 +324,7 @@ def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
             evaluations=int(data["evaluations"]),
             seconds=float(data["seconds"]),
             cache="hit",
+            floor=float(data["floor"]),
         )
         if not (math.isfinite(result.error) and math.isfinite(result.default_error)):
             raise ValueError("non-finite errors")  # parameters are range-checked
