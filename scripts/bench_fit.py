@@ -5,9 +5,11 @@ physical default, with the time per material.
 
 For every fiber type and cross-section variant (dyed: Disperse Orange 3 on polyester
 and silk, Reactive Blue 19 on the cottons and wool, 1 %), bakes (or loads) the table,
-fits (``core.fit.fit_table``), and reports the relative L1 energy error of the fit and
-of the physical default (roughness tan(beta) both ways, mean IOR, the dye's sigma,
-the cuticle tilt). Writes out/fit_<section>.png: table | fit | default, theta_i = 45
+fits (``core.fit.fit_table``), and reports the relative L1 energy error, against the
+table's psi average, of the fit and of the physical default (``fit.physical_default``:
+an R lobe as wide as the facets make it, radial roughness tan(beta), mean IOR, the
+dye's sigma, the cuticle tilt), and the psi floor (the psi average's own error against
+the psi-resolved table). Writes out/fit_<section>.png: table | fit | default, theta_i = 45
 deg, psi = 0, log false colour (phi_o across, sin theta_o down).
 """
 
@@ -146,6 +148,7 @@ def main() -> None:
             "fit_error": result.error,
             "default_error": result.default_error,
             "ratio": result.error / result.default_error,
+            "psi_floor": result.floor,
             "fit_seconds": result.seconds,
             "evaluations": result.evaluations,
             "fit_cache": result.cache,
@@ -155,7 +158,8 @@ def main() -> None:
         p = result.params
         print(
             f"{section:20s} fit {result.error:.3f}  default {result.default_error:.3f}  "
-            f"ratio {row['ratio']:.2f}  ({result.seconds:.1f} s, {result.evaluations} evals, "
+            f"ratio {row['ratio']:.2f}  psi floor {result.floor:.3f}  "
+            f"({result.seconds:.1f} s, {result.evaluations} evals, "
             f"bake {bake_s:.1f} s {table.meta['cache']})  b_m {p.roughness:.3f} "
             f"b_n {p.radial_roughness:.3f} "
             f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f} coat {p.coat:.2f}"
