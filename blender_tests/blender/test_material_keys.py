@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.bcsdf import Quality, bake, volume_scattering
+from fibercloth_addon.core.phase import volume_phase
 from fibercloth_addon.core.yarn import YarnSpec
 
 TINY = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=2_000)
@@ -71,14 +72,17 @@ def test_volume_scattering_comes_from_the_draft_table_just_baked(blender, tmp_pa
     from fibercloth_addon.blender import api
 
     table = bake("polyester", "disperse_red_1", 0.01, quality="draft")
-    albedo, g = volume_scattering(table)
+    albedo, _ = volume_scattering(table)
+    expected_phase = volume_phase(table)
     weave = api.swatch_weave("polyester", YARN, 2, 2, "plain")
     obj = api.build_swatch_volume("polyester", "disperse_red_1", 0.01, YARN, weave)
-    scatter = next(
-        n for n in obj.data.materials[0].node_tree.nodes if n.bl_idname == "ShaderNodeVolumeScatter"
-    )
-    np.testing.assert_allclose(tuple(scatter.inputs["Color"].default_value)[:3], albedo, rtol=1e-6)
-    assert scatter.inputs["Anisotropy"].default_value == pytest.approx(g, rel=1e-6)
+    material = obj.data.materials[0]
+    scatters = [n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeVolumeScatter"]
+    colour = np.sum([tuple(n.inputs["Color"].default_value)[:3] for n in scatters], axis=0)
+    np.testing.assert_allclose(colour, albedo, rtol=1e-6)
+    recorded = material["fibercloth_volume"]["phase"].to_dict()
+    assert recorded == pytest.approx(expected_phase.__dict__ | {"kind": recorded["kind"]})
+    assert recorded["kind"] == expected_phase.kind
 
 
 def test_a_bake_builds_the_look_it_started_with(blender, tmp_path, monkeypatch):

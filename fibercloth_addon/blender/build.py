@@ -133,7 +133,8 @@ def volume_from_preset(
     file is reported and rebuilt). It goes to ``directory``, else
     ``//fibercloth_volumes`` beside a saved .blend, else the cache folder. Albedo and
     anisotropy come from the look's baked BCSDF table when one is cached, else from the
-    arguments (default: the absorption of the dye only, isotropic)."""
+    arguments (default: the absorption of the dye only, isotropic); with the table, the
+    phase function is the best fit of ``core.phase`` (HG, Draine or two-lobe HG)."""
     spec = get_fiber(preset.fiber_type)
     weave = weave or swatch_weave(spec, preset.yarn, preset.warps, preset.wefts, preset.weave)
     h = (
@@ -171,14 +172,14 @@ def volume_from_preset(
         warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
         volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
-    fallback_albedo, fallback_g = volume_scattering_for(preset, cache_dir)
+    fallback_albedo, fallback_phase = volume_scattering_for(preset, cache_dir)
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
         h,
         preset.volume_law,
         directional,
         tuple(albedo) if albedo is not None else fallback_albedo,
-        float(anisotropy) if anisotropy is not None else fallback_g,
+        float(anisotropy) if anisotropy is not None else fallback_phase,
         preset.volume_shading,
     )
     obj = volume.volume_object(path, name)

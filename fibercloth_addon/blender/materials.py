@@ -23,6 +23,7 @@ from ..core.dyes import Dye, absorption_coefficient, dye_name
 from ..core.errors import InputError
 from ..core.fibers import FiberSpec, get_fiber, own_cross_section
 from ..core.options import CLOSURES, FIBER_SHADINGS
+from ..core.phase import Phase, volume_phase
 from ..core.presets import Preset
 from ..core.storage import content_key
 from .shading import fitted_material, hair_material
@@ -235,10 +236,11 @@ def bake_scene(
 
 def volume_scattering_for(
     preset: Preset, cache_dir: "str | None" = None
-) -> tuple[tuple[float, float, float], float]:
-    """Albedo and Henyey-Greenstein g of the look's fiber volume: from its baked table
-    (the preset's own quality and cross-section) when cached, else the single-pass
-    survival exp(-mu_a chord) of the dye (1 undyed) and isotropic scattering."""
+) -> tuple[tuple[float, float, float], Phase]:
+    """Albedo and phase function of the look's fiber volume: from its baked table (the
+    preset's own quality and cross-section) when cached (the orientation-averaged phase
+    fitted by ``core.phase``), else the single-pass survival exp(-mu_a chord) of the dye
+    (1 undyed) and isotropic scattering."""
     table = cached_table(
         preset.fiber_type,
         preset.dye,
@@ -248,9 +250,9 @@ def volume_scattering_for(
         cache_dir=cache_dir,
     )
     if table is not None:
-        return volume_scattering(table)
+        return volume_scattering(table)[0], volume_phase(table)
     if preset.dye is None:
-        return (1.0, 1.0, 1.0), 0.0
+        return (1.0, 1.0, 1.0), Phase("hg", 0.0)
     a = absorption_coefficient(preset.dye, preset.depth_of_shade, preset.fiber_type)
     red, green, blue = (float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m))
-    return (red, green, blue), 0.0
+    return (red, green, blue), Phase("hg", 0.0)

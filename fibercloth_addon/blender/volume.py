@@ -12,6 +12,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.options import VOLUME_LAWS
+from ..core.phase import Phase
 from ..core.storage import atomic_write_path
 from ..core.transmittance import SERIES_CUTOFF
 from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
@@ -148,17 +149,21 @@ def volume_material(
     law: str = "gamma",
     directional: bool = True,
     albedo: Sequence[float] = (0.0, 0.0, 0.0),
-    anisotropy: float = 0.0,
+    phase: "Phase | float" = 0.0,
     shading: str = "svm",
 ) -> bpy.types.Material:
     """A volume material applying ``law`` ('gamma' or 'beer_lambert') to the fiber
     grids, as an OSL script node (``shading='osl'``) or native nodes ('svm'). Albedo
-    (RGB) and the Henyey-Greenstein anisotropy shape the scattering.
+    (RGB) and the phase function (a ``core.phase.Phase``, or a Henyey-Greenstein g)
+    shape the scattering: the nodes build HG, Draine or a two-lobe HG (Draine needs
+    Blender 4.3+; before, its mean cosine as HG); the OSL shader uses HG with the
+    phase's mean cosine.
 
     The material of that name is rebuilt if it exists.
     """
     if shading not in ("svm", "osl"):
         raise InputError(f"shading must be 'svm' or 'osl', got {shading!r}")
+    phase = phase if isinstance(phase, Phase) else Phase("hg", float(phase))
     names = grids_read(law, directional)
     material, tree = fresh_material(name)
     attrs = {grid: _attribute(tree, grid, 300 - 150 * i) for i, grid in enumerate(names)}
@@ -173,7 +178,7 @@ def volume_material(
         node.inputs["UseGamma"].default_value = int(law == "gamma")
         node.inputs["Directional"].default_value = int(directional)
         node.inputs["Albedo"].default_value = (*albedo, 1.0)
-        node.inputs["Anisotropy"].default_value = anisotropy
+        node.inputs["Anisotropy"].default_value = phase.mean_cosine()
         tree.links.new(node.outputs["Volume"], output.inputs["Volume"])
     else:
         group = tree.nodes.new("ShaderNodeGroup")
@@ -181,7 +186,7 @@ def volume_material(
         for grid, attr in attrs.items():
             tree.links.new(attr.outputs["Fac"], group.inputs[grid])
         group.inputs["voxel_size"].default_value = voxel_size_m
-        closure = _svm_closure(tree, group.outputs["extinction"], albedo, anisotropy)
+        closure = _svm_closure(tree, group.outputs["extinction"], albedo, phase)
         tree.links.new(closure, output.inputs["Volume"])
     material["fibercloth_volume"] = {
         "law": law,
@@ -189,6 +194,7 @@ def volume_material(
         "shading": shading,
         "voxel_size_m": voxel_size_m,
         "grids": list(names),
+        "phase": {k: v for k, v in phase.__dict__.items()},
     }
     return material
 
@@ -197,22 +203,38 @@ def _svm_closure(
     tree: bpy.types.NodeTree,
     extinction: bpy.types.NodeSocket,
     albedo: Sequence[float],
-    anisotropy: float,
+    phase: Phase,
 ) -> bpy.types.NodeSocket:
-    """Absorption (sigma (1 - albedo)) plus Henyey-Greenstein scattering (sigma albedo)."""
-    colour = (*albedo, 1.0)
+    """Absorption (sigma (1 - albedo)) plus scattering (sigma albedo) with ``phase``:
+    one Volume Scatter node (HG or Draine), or two HG nodes sharing the albedo by the
+    lobes' weights."""
     absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
-    absorb.inputs["Color"].default_value = colour  # absorbs density * (1 - color)
-    scatter = tree.nodes.new("ShaderNodeVolumeScatter")
-    scatter.inputs["Color"].default_value = colour  # scatters density * color
-    scatter.inputs["Anisotropy"].default_value = anisotropy
-    add = tree.nodes.new("ShaderNodeAddShader")
-    absorb.location, scatter.location, add.location = (100, 100), (100, -100), (300, 0)
+    absorb.inputs["Color"].default_value = (*albedo, 1.0)  # absorbs density * (1 - color)
     tree.links.new(extinction, absorb.inputs["Density"])
-    tree.links.new(extinction, scatter.inputs["Density"])
-    tree.links.new(absorb.outputs[0], add.inputs[0])
-    tree.links.new(scatter.outputs[0], add.inputs[1])
-    return add.outputs[0]
+    lobes = (
+        [(phase.g, 1.0)]
+        if phase.kind != "hg2"
+        else [(phase.g, phase.weight), (phase.g2, 1.0 - phase.weight)]
+    )
+    total = absorb.outputs[0]
+    for k, (g, share) in enumerate(lobes):
+        scatter = tree.nodes.new("ShaderNodeVolumeScatter")
+        scatter.location = (100, -100 - 150 * k)
+        scatter.inputs["Color"].default_value = (*(share * a for a in albedo), 1.0)
+        scatter.inputs["Anisotropy"].default_value = g
+        if phase.kind == "draine":
+            if hasattr(scatter, "phase"):  # Blender 4.3+
+                scatter.phase = "DRAINE"
+                scatter.inputs["Alpha"].default_value = phase.alpha
+            else:
+                scatter.inputs["Anisotropy"].default_value = phase.mean_cosine()
+        tree.links.new(extinction, scatter.inputs["Density"])
+        add = tree.nodes.new("ShaderNodeAddShader")
+        add.location = (300 + 150 * k, 0)
+        tree.links.new(total, add.inputs[0])
+        tree.links.new(scatter.outputs[0], add.inputs[1])
+        total = add.outputs[0]
+    return total
 
 
 def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTree:
