@@ -149,7 +149,8 @@ def test_backlit_swatch_gamma_volume_halves_beer_lamberts_error(tmp_path):
 def test_gamma_series_cutoff_agrees_in_python_nodes_and_osl(blender, tmp_path):
     """Python, the node group and the OSL shader share one series cut-off for
     log1p(x)/x. A uniform slab (mean 1e5 /m, no orientation, 10 voxels of 2 um) with
-    x = v h / m just below and just above SERIES_CUTOFF: the node group's transmittance
+    x = v h / m just below and just above SERIES_CUTOFF (the directional shaders, with
+    the fibers across the view so s = 1): the node group's transmittance
     equals exp(-sigma_eff L_eff) from ``effective_extinction`` to 2e-4 relative (float32
     rounding at the cut-off is ~1e-4; L_eff is measured by a Beer-Lambert render of the
     same slab, which absorbs the interpolated faces). The OSL shader is continuous
@@ -168,17 +169,20 @@ def test_gamma_series_cutoff_agrees_in_python_nodes_and_osl(blender, tmp_path):
             path = volume.write_vdb(
                 uniform_slab(mean, x * mean / H, 0.0),
                 tmp_path / f"{shading}-{label}.vdb",
-                volume.grids_read("gamma", False),
+                volume.grids_read("gamma", True),
             )
             obj = volume.volume_object(path, f"Slab {shading} {label}")
             law = "beer_lambert" if label == "beer" else "gamma"
-            obj.data.materials.append(
+            obj.data.materials.append(  # directional: the shaders evaluate the series (s = 1)
                 volume.volume_material(
-                    f"slab {shading} {label}", H, law, False, (0.0, 0.0, 0.0), 0.0, shading
+                    f"slab {shading} {label}", H, law, True, (0.0, 0.0, 0.0), 0.0, shading
                 )
             )
             bpy.context.view_layer.update()
             setup_backlit([obj], resolution=16, samples=16, crop=0.3)
+            # Ray-marched for both: deterministic enough to compare at 1e-4 (OSL renders
+            # are null-scattered by default, which is unbiased but noisy).
+            bpy.context.scene.cycles.volume_biased = True
             found[shading, label] = float(np.mean(render_linear()[..., 0], dtype=np.float64))
             bpy.data.objects.remove(obj)
     length = -math.log(found["svm", "beer"]) / mean
@@ -235,3 +239,49 @@ def test_corrupt_or_foreign_vdb_is_reported_and_rebuilt(blender, tmp_path, corru
     assert {g.name for g in again.data.grids} == set(volume.grids_read("gamma", True))
     third = api.build_swatch_volume("silk", None, 0.0, yarn, weave, directory=str(tmp_path))
     assert third["fibercloth_cache"] == "hit"
+
+
+@pytest.mark.usefixtures("blender")
+def test_precomputed_gamma_volume_reads_agree_between_osl_and_nodes(tmp_path):
+    """Without direction the gamma law is one precomputed grid, so both shaders only
+    scale a read value; OSL volumes are null-scattered (``set_cycles``), because ray
+    marching exp(-sigma dt) of OSL's stochastic reads is biased bright (0.291 against
+    0.267 here). On a backlit close-up of a 3 x 3 swatch (black fibers, where the
+    shaders used to differ by 0.320 against 0.286) the ray-marched node render and the
+    null-scattered OSL render agree within 4 standard errors of their per-pixel
+    difference."""
+    import bpy
+
+    yarn = default_yarn("silk", fibers_per_ply=30)
+    weave = api.swatch_weave("silk", yarn, 3, 3, "plain")
+    images = {}
+    for shading in ("svm", "osl"):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.context.scene.cycles.shading_system = shading == "osl"
+        vol = api.build_swatch_volume(
+            "silk",
+            None,
+            0.0,
+            yarn,
+            weave,
+            law="gamma",
+            shading=shading,
+            directional=False,
+            albedo=(0, 0, 0),
+            anisotropy=0.0,
+            directory=str(tmp_path),
+        )
+        assert {g.name for g in vol.data.grids} == {"sigma_eff"}
+        setup_backlit([vol], resolution=64, samples=16, crop=0.3)
+        images[shading] = render_linear()[..., 0].astype(np.float64)
+    difference = images["svm"] - images["osl"]  # the image structure cancels, noise stays
+    tolerance = 4 * difference.std() / math.sqrt(difference.size)
+    print(
+        "precomputed gamma close-up: nodes",
+        images["svm"].mean(),
+        "OSL",
+        images["osl"].mean(),
+        "4 SE",
+        tolerance,
+    )
+    assert abs(difference.mean()) <= tolerance

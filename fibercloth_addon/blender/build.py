@@ -225,6 +225,24 @@ def build(
     curves) or else its woven swatch as fiber curves, a volume, or, for 'auto', the
     one that suits the scene camera's distance. ``representation`` overrides the
     preset's. Returns the new objects and the representation used."""
+    objects, chosen = _build_objects(
+        preset, paths, path_names, representation, name, directory, cache_dir, progress
+    )
+    if uses_osl(preset, chosen):
+        bpy.context.scene.cycles.shading_system = True
+    return objects, chosen
+
+
+def uses_osl(preset: Preset, representation: str) -> bool:
+    """Whether the look's shader for ``representation`` is an OSL script (the scene
+    then needs Cycles' OSL shading system)."""
+    if representation == "volume":
+        return preset.volume_shading == "osl"
+    return preset.closure == "fitted" and preset.fiber_shading == "osl"
+
+
+def _build_objects(preset, paths, path_names, representation, name, directory, cache_dir, progress):
+    """``build`` without the scene settings."""
     chosen = representation or preset.representation
     if paths is not None:
         if not len(paths):

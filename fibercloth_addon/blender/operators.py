@@ -60,15 +60,6 @@ class FiberClothOperator:
         return {"CANCELLED"}
 
 
-def _use_osl_if_needed(context: bpy.types.Context, representation: str) -> None:
-    """Switch the scene to OSL when the chosen shader is an OSL script."""
-    s = context.scene.fibercloth
-    if (s.volume_shading if representation == "volume" else s.fiber_shading) == "osl" and (
-        representation == "volume" or s.closure == "fitted"
-    ):
-        context.scene.cycles.shading_system = True
-
-
 class FIBERCLOTH_OT_generate_yarn(FiberClothOperator, bpy.types.Operator):
     """Build fiber-level yarn along the selected curve objects (or a straight default path
     at the 3D cursor) from the FiberCloth panel settings"""
@@ -96,7 +87,6 @@ class FIBERCLOTH_OT_generate_yarn(FiberClothOperator, bpy.types.Operator):
                     preset, paths, labels, name=name, progress=step, cache_dir=cache_folder()
                 )
                 created.extend(objects)
-        _use_osl_if_needed(context, "curves")
         points = sum(len(o.data.points) for o in created)
         return (
             f"Generated {len(created)} yarn object(s), "
@@ -115,7 +105,6 @@ class FIBERCLOTH_OT_generate_swatch(FiberClothOperator, bpy.types.Operator):
         preset = context.scene.fibercloth.to_preset()
         with _ProgressReporter(context) as progress:
             objects, chosen = api.build(preset, progress=progress, cache_dir=cache_folder())
-        _use_osl_if_needed(context, chosen)
         fibers = sum(len(o.data.curves) for o in objects if o.type == "CURVES")
         how = f"{chosen} (automatic)" if preset.representation == "auto" else chosen
         cache = f", VDB cache {objects[0]['fibercloth_cache']}" if chosen == "volume" else ""

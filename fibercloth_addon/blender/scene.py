@@ -39,16 +39,20 @@ def set_background(scene: bpy.types.Scene, colour: Sequence[float], strength: fl
 
 
 def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
-    """Cycles CPU, fixed seed, no denoising, round thick curves, ray-marched volumes
-    (on the fiber volumes, extinction ~1e5 /m, they gave the same transmitted light as
-    null scattering, 0.2496 against 0.2495 on the backlit swatch, in 1/20 of the time)."""
+    """Cycles CPU, fixed seed, no denoising, round thick curves; volumes ray-marched with
+    the node shaders (on the fiber volumes, extinction ~1e5 /m, they gave the same
+    transmitted light as null scattering, 0.2496 against 0.2495 on the backlit swatch,
+    in 1/20 of the time) but null-scattered with OSL: Cycles reads OSL volume attributes
+    by one-tap stochastic interpolation, and ray marching's exp(-sigma dt) of a random
+    sigma is biased bright (Jensen): a backlit close-up transmitted 0.291 ray-marched
+    against 0.267 null-scattered and 0.266 with the nodes (test_volume.py)."""
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
     scene.cycles.samples = check_int("samples", samples, 1, MAX_SAMPLES)
     scene.cycles.use_denoising = False
     scene.cycles.seed = 0
     scene.cycles_curves.shape = "THICK"
-    scene.cycles.volume_biased = True
+    scene.cycles.volume_biased = not scene.cycles.shading_system
     scene.cycles.volume_bounces = 4  # fibers scatter many times: one bounce is too dark
     scene.render.resolution_x = scene.render.resolution_y = check_int(
         "resolution", resolution, 1, MAX_RESOLUTION

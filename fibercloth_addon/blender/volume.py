@@ -14,24 +14,38 @@ from ..core.errors import InputError
 from ..core.options import VOLUME_LAWS
 from ..core.phase import Phase
 from ..core.storage import atomic_write_path
-from ..core.transmittance import SERIES_CUTOFF
+from ..core.transmittance import SERIES_CUTOFF, effective_extinction
 from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
 from .osl import expose_bundled_modules, script_node
 from .shading import fresh_material
 
-MEAN, VAR = "sigma_mean", "sigma_var"
+MEAN, VAR, EFFECTIVE = "sigma_mean", "sigma_var", "sigma_eff"
 ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)  # orient_xx ... orient_yz
-OSL_SOCKETS = {MEAN: "Mean", VAR: "Variance", **{g: f"M{g[-2:]}" for g in ORIENT}}
+# The precomputed effective extinction enters the OSL shader as its Mean (UseGamma off).
+OSL_SOCKETS = {
+    MEAN: "Mean",
+    EFFECTIVE: "Mean",
+    VAR: "Variance",
+    **{g: f"M{g[-2:]}" for g in ORIENT},
+}
 SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "gamma_volume.osl"
 SHADER_TEXT = "fibercloth_gamma_volume.osl"
 
 
 def grids_read(law: str, directional: bool) -> tuple[str, ...]:
-    """Names of the grids the shader reads for ``law`` (only these are written)."""
+    """Names of the grids the shader reads for ``law`` (only these are written).
+
+    Without direction the gamma law is precomputed per voxel in float64
+    (``transmittance.effective_extinction`` at the voxel size) into one grid, so the
+    shader only scales what it reads: Cycles 5.0 reads volume attributes by one-tap
+    stochastic interpolation (OSL always; SVM unless only linear maths follows), and
+    nonlinear maths on such reads is biased. The directional law still combines mean,
+    variance and tensor nonlinearly in the shader."""
     if law not in VOLUME_LAWS:
         raise InputError(f"law must be one of {sorted(VOLUME_LAWS)}, got {law!r}")
-    names = (MEAN, VAR) if law == "gamma" else (MEAN,)
-    return names + (ORIENT if directional else ())
+    if not directional:
+        return (EFFECTIVE,) if law == "gamma" else (MEAN,)
+    return ((MEAN, VAR) if law == "gamma" else (MEAN,)) + ORIENT
 
 
 def _openvdb():
@@ -65,6 +79,13 @@ def write_vdb(
     arrays = {
         MEAN: (grid.sigma_mean, "1/m", "mean extinction perpendicular to the fibers"),
         VAR: (grid.sigma_var, "1/m^2", "variance of the sub-voxel extinction"),
+        EFFECTIVE: (
+            effective_extinction(grid.sigma_mean, grid.sigma_var, h)
+            if EFFECTIVE in names
+            else None,
+            "1/m",
+            "gamma-law effective extinction over one voxel, perpendicular to the fibers",
+        ),
         **{
             g: (grid.orientation[:, i], "1", f"orientation tensor M{c}")
             for i, (g, c) in enumerate(zip(ORIENT, ORIENTATION_COMPONENTS, strict=True))
@@ -175,7 +196,7 @@ def volume_material(
             tree.links.new(attr.outputs["Fac"], node.inputs[OSL_SOCKETS[grid]])
         node.inputs["VoxelSize"].default_value = voxel_size_m
         node.inputs["SeriesCutoff"].default_value = SERIES_CUTOFF
-        node.inputs["UseGamma"].default_value = int(law == "gamma")
+        node.inputs["UseGamma"].default_value = int(law == "gamma" and directional)
         node.inputs["Directional"].default_value = int(directional)
         node.inputs["Albedo"].default_value = (*albedo, 1.0)
         node.inputs["Anisotropy"].default_value = phase.mean_cosine()
@@ -267,6 +288,9 @@ def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTr
                 links.new(value, node.inputs[i])
         return node.outputs[0]
 
+    if EFFECTIVE in grids_read(law, directional):  # precomputed: the reads stay linear
+        links.new(math("MAXIMUM", inp.outputs[EFFECTIVE], 0.0), out.inputs["extinction"])
+        return group
     mean = inp.outputs[MEAN]
     s = None
     if directional:
