@@ -685,18 +685,26 @@ def volume_scattering(table: Table) -> tuple[tuple[float, float, float], float]:
     energy leaving through an exit bin is S cos(theta_o) dw; g is its mean of
     cos(scattering angle) = -w_i . w_o (w_i points to the light, at phi_i = 0).
     """
-    theta_o, phi_o = table.exit_bin_centres()
-    ct_i, st_i = np.cos(table.theta_i), np.sin(table.theta_i)
-    # -w_i . w_o for every (theta_i, theta_o, phi_o).
-    cos_scatter = -(
-        ct_i[:, None, None] * np.cos(theta_o)[None, :, None] * np.cos(phi_o)[None, None, :]
-        + st_i[:, None, None] * np.sin(theta_o)[None, :, None]
-    )
-    energy = table.values.astype(np.float64).mean(axis=-1) * np.cos(theta_o)[None, None, :, None]
-    weight = table.width * ct_i[:, None]  # (n_theta_i, n_psi)
+    cos_scatter, energy, weight = scattering_geometry(table)
     total = energy.sum(axis=(2, 3))
     forward = (energy * cos_scatter[:, None]).sum(axis=(2, 3))
     g = float(np.sum(weight * forward) / max(np.sum(weight * total), 1e-300))
     albedo = np.sum(weight[..., None] * table.albedo, axis=(0, 1)) / np.sum(weight)
     albedo = np.clip(albedo, 0.0, 1.0)
     return (float(albedo[0]), float(albedo[1]), float(albedo[2])), float(np.clip(g, -0.999, 0.999))
+
+
+def scattering_geometry(table: Table) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What a volume of the table's fibers sees: cos(scattering angle) -w_i . w_o for
+    every (theta_i, theta_o, phi_o) (w_i points to the light, at phi_i = 0), the energy
+    S cos(theta_o) leaving each exit bin (n_theta_i, n_psi, n_theta_o, n_phi_o; mean of
+    RGB), and each incidence node's weight, how often light meets a fiber from there:
+    the projected width times cos(theta_i) (n_theta_i, n_psi)."""
+    theta_o, phi_o = table.exit_bin_centres()
+    ct_i, st_i = np.cos(table.theta_i), np.sin(table.theta_i)
+    cos_scatter = -(
+        ct_i[:, None, None] * np.cos(theta_o)[None, :, None] * np.cos(phi_o)[None, None, :]
+        + st_i[:, None, None] * np.sin(theta_o)[None, :, None]
+    )
+    energy = table.values.astype(np.float64).mean(axis=-1) * np.cos(theta_o)[None, None, :, None]
+    return cos_scatter, energy, table.width * ct_i[:, None]

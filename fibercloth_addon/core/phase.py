@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bcsdf import scattering_geometry
 from .optimize import nelder_mead
 
 PHASE_BINS = 64  # uniform in mu over [-1, 1]
@@ -85,14 +86,7 @@ def table_phase(table, bins: int = PHASE_BINS) -> np.ndarray:
     """The orientation-averaged phase function of ``table`` (a ``bcsdf.Table``) as a
     density per steradian in each mu bin (``bin_edges``), normalized to 1 over the
     sphere. mu = -w_i . w_o, w_i pointing to the light (at phi_i = 0)."""
-    theta_o, phi_o = table.exit_bin_centres()
-    ct_i, st_i = np.cos(table.theta_i), np.sin(table.theta_i)
-    mu = -(
-        ct_i[:, None, None] * np.cos(theta_o)[None, :, None] * np.cos(phi_o)[None, None, :]
-        + st_i[:, None, None] * np.sin(theta_o)[None, :, None]
-    )
-    energy = table.values.astype(np.float64).mean(axis=-1) * np.cos(theta_o)[None, None, :, None]
-    weight = table.width * ct_i[:, None]  # (n_theta_i, n_psi)
+    mu, energy, weight = scattering_geometry(table)
     per_incidence = np.einsum("ij,ijtp->itp", weight, energy)  # (n_theta_i, n_t, n_p)
     mu_all = np.broadcast_to(mu, per_incidence.shape)
     index = np.clip(((mu_all + 1.0) * 0.5 * bins).astype(int), 0, bins - 1)
