@@ -195,6 +195,7 @@ def command_build(args: argparse.Namespace) -> dict:
     try:
         paths, labels = _curve_paths(args.curves, args.input) if args.curves else (None, None)
         bpy.context.preferences.filepaths.save_version = 0  # no .blend1 beside the output
+        summary: dict = {}
 
         def write(tmp: Path) -> None:
             _save(bpy, tmp)  # a saved file first: paths beside it can be //
@@ -212,7 +213,6 @@ def command_build(args: argparse.Namespace) -> dict:
             bpy.ops.file.make_paths_relative()
             _save(bpy, tmp)
 
-        summary: dict = {}
         atomic_write_path(output, write)
         if args.render:
             start = time.perf_counter()

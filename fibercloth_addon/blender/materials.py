@@ -92,27 +92,19 @@ def fiber_material(
         "closure": closure,
     }
     if closure == "physical":
+        key = content_key(record)
         material = hair_material(
-            material_name(spec, dye, depth_of_shade, closure, shading, content_key(record)),
-            physical,
+            material_name(spec, dye, depth_of_shade, closure, shading, key), physical
         )
-        material["fibercloth_key"] = content_key(record)
+        material["fibercloth_key"] = key
         return material
     section = cross_section or own_cross_section(spec)
+    stored_quality = quality_record(quality)  # validates the name before any bake
     table, result = fit.fit_fiber(
-        spec,
-        dye,
-        depth_of_shade,
-        section,
-        quality_from_record(quality_record(quality)),
-        cache_dir=cache_dir,
-        progress=progress,
+        spec, dye, depth_of_shade, section, quality, cache_dir=cache_dir, progress=progress
     )
     record.update(
-        cross_section=section,
-        quality=quality_record(quality),
-        shading=shading,
-        table=table.meta["key"],
+        cross_section=section, quality=stored_quality, shading=shading, table=table.meta["key"]
     )
     key = content_key(record)
     material = fitted_material(

@@ -184,9 +184,9 @@ def render_png(filepath: "str | Path") -> Path:
 
     try:
         return atomic_write_path(path, write)
+    except WorkError:
+        raise
     except RuntimeError as error:  # Blender's render errors arrive as RuntimeError
-        if isinstance(error, WorkError):
-            raise
         raise WorkError(f"rendering {path} failed: {error}") from None
     finally:
         scene.render.filepath, settings.file_format, scene.render.use_file_extension = previous

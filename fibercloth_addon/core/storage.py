@@ -13,7 +13,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO, Optional
+from typing import BinaryIO
 
 from .errors import InputError, WorkError
 
@@ -37,41 +37,16 @@ def cache_dir(folder: "str | os.PathLike | None" = None) -> Path:
     return chosen
 
 
-def atomic_write(path: "str | os.PathLike", write: Callable[[BinaryIO], None]) -> Path:
-    """Call ``write(handle)`` on a temporary file beside ``path`` and move it into
-    place when ``write`` returns; on any failure the temporary file is removed and
-    ``path`` keeps its previous content. I/O failures raise ``WorkError`` naming the
-    file."""
+def atomic_write_path(path: "str | os.PathLike", write: Callable[[Path], None]) -> Path:
+    """Call ``write(tmp)`` with a temporary file name beside ``path`` (same suffix, so
+    format-by-extension writers such as VDB, .blend and PNG work) and move the file
+    into place once ``write`` returns and has written something; on any failure the
+    temporary file is removed and ``path`` keeps its previous content. I/O failures
+    raise ``WorkError`` naming the file."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".tmp")
-    except OSError as error:
-        raise WorkError(f"cannot write {path}: {error.strerror or error}") from None
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-        os.replace(tmp, path)
-    except OSError as error:
-        raise WorkError(f"cannot write {path}: {error.strerror or error}") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
-
-
-def atomic_write_path(
-    path: "str | os.PathLike", write: Callable[[Path], None], suffix: Optional[str] = None
-) -> Path:
-    """Like ``atomic_write`` for writers that take a file name (VDB, .blend, PNG):
-    ``write(tmp)`` writes a temporary path beside ``path`` (with ``suffix``, default
-    ``path``'s, so format-by-extension writers work), then it is moved into place."""
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(
-            dir=path.parent, prefix=f".{path.stem}-", suffix=suffix or path.suffix
-        )
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
         os.close(fd)
     except OSError as error:
         raise WorkError(f"cannot write {path}: {error.strerror or error}") from None
@@ -87,6 +62,16 @@ def atomic_write_path(
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def atomic_write(path: "str | os.PathLike", write: Callable[[BinaryIO], None]) -> Path:
+    """``atomic_write_path`` for writers that take an open binary handle."""
+
+    def to_file(tmp: Path) -> None:
+        with open(tmp, "wb") as handle:
+            write(handle)
+
+    return atomic_write_path(path, to_file)
 
 
 def write_json(path: "str | os.PathLike", payload: object) -> Path:
