@@ -1,11 +1,16 @@
-"""Appearance time against error, Cycles only: fitted and physical fiber curves and
-gamma / Beer-Lambert volumes of the same swatch, front-lit as the demo, close up and at
-the distance where the automatic representation switches (a fiber ~ half a pixel).
-The reference is the fitted curves at many samples (the Mitsuba reference renderer of
-the exact tables is not built yet): mean-colour CIEDE2000 and pixel RMS against it,
-noise (RMS difference of two seeds / sqrt 2) and render time per variant.
+"""Appearance time against error, against the exact reference: the swatch front-lit as
+the demo, close up and at the distance where the automatic representation switches (a
+fiber ~ half a pixel), rendered by the reference renderer with the baked table itself
+(scripts/reference_renderer.py) and by Cycles as the add-on builds it: fitted and
+physical curves, gamma and Beer-Lambert volumes. The fitted closure is also rendered
+by the reference, which splits the curves' error into the fit's part (same renderer,
+closure instead of table) and the renderer's (Cycles' near-field closure and bounce
+limits against the far-field reference, same closure). Mean-colour CIEDE2000, mean
+radiance ratio per channel and pixel RMS against the reference; noise (RMS difference
+of two seeds / sqrt 2) and render time per variant. Every Cycles render uses a 1-pixel
+box filter, as the reference does.
 
-    python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 160]
+    python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 96]
 """
 
 from __future__ import annotations
@@ -20,27 +25,31 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np
-from cli_contract import ScriptParser, bounded_int, int_list, name_list, run_script
+from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
+from reference_renderer import TableBCSDF, render_in_subprocess
 
 from fibercloth_addon.core import colour
+from fibercloth_addon.core.bcsdf import cached_table
+from fibercloth_addon.core.chiang import ChiangParams
 from fibercloth_addon.core.fibers import FIBERS
 from fibercloth_addon.core.options import MAX_RESOLUTION
 from fibercloth_addon.core.presets import default_preset
 from fibercloth_addon.core.storage import write_json
 
-from render_helpers import render_linear
+from render_helpers import match_reference_settings, reference_scene, render_linear
 
-VARIANTS = {  # name: (representation, closure, volume law)
-    "curves fitted": ("curves", "fitted", "gamma"),
-    "curves physical": ("curves", "physical", "gamma"),
-    "volume gamma": ("volume", "fitted", "gamma"),
-    "volume Beer-Lambert": ("volume", "fitted", "beer_lambert"),
+VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)
+    "curves fitted": ("curves", "fitted", "gamma", None),
+    "curves fitted, 64 bounces": ("curves", "fitted", "gamma", 64),
+    "curves physical": ("curves", "physical", "gamma", None),
+    "volume gamma": ("volume", "fitted", "gamma", None),
+    "volume Beer-Lambert": ("volume", "fitted", "beer_lambert", None),
 }
 
 
-def render(preset, zoom: float, resolution: int, samples: int, seed: int) -> tuple:
-    """A fresh scene of ``preset``, framed like the demo; (linear RGB, render seconds,
-    pixels a fiber's diameter covers at the swatch centre)."""
+def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces):
+    """A fresh scene of ``preset`` framed like the demo (box filter; ``bounces`` of
+    every kind when given); returns the built objects."""
     import bpy
 
     import fibercloth_addon
@@ -48,21 +57,92 @@ def render(preset, zoom: float, resolution: int, samples: int, seed: int) -> tup
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
+    objects, _ = api.build(preset)
+    api.setup_render(objects, resolution=resolution, samples=samples, zoom=zoom)
+    scene = bpy.context.scene
+    if bounces is not None:
+        match_reference_settings(scene, bounces)
+    scene.cycles.pixel_filter_type, scene.cycles.filter_width = "BOX", 1.0
+    return objects
+
+
+def cycles_render(preset, zoom: float, resolution: int, samples: int, seed: int, bounces):
+    """(linear RGB, render seconds) of a fresh build."""
+    import bpy
+
+    import fibercloth_addon
+
     try:
-        objects, _ = api.build(preset)
-        api.setup_render(objects, resolution=resolution, samples=samples, zoom=zoom)
+        fresh_build(preset, zoom, resolution, samples, bounces)
         bpy.context.scene.cycles.seed = seed
-        low, high = api.objects_bounds(objects)
-        fiber_px = api.fiber_pixels(preset.fiber_type, 0.5 * (low + high))
         start = time.perf_counter()
         pixels = render_linear()[..., :3].astype(np.float64)
-        return pixels, time.perf_counter() - start, fiber_px
+        return pixels, time.perf_counter() - start
     finally:
         fibercloth_addon.unregister()
 
 
+def reference_renders(preset, zoom: float, args, folder: Path) -> tuple[dict, dict, float]:
+    """The reference of the exact table and of the fitted closure, and the pixels a
+    fiber's diameter covers at the swatch centre."""
+    import fibercloth_addon
+    from fibercloth_addon.blender import api
+
+    try:
+        objects = fresh_build(preset, zoom, args.resolution, 1, None)
+        low, high = api.objects_bounds(objects)
+        fiber_px = api.fiber_pixels(preset.fiber_type, 0.5 * (low + high))
+        table = cached_table(
+            preset.fiber_type,
+            preset.dye,
+            preset.depth_of_shade,
+            preset.cross_section,
+            preset.quality,
+        )
+        materials = {o.data.materials[0] for o in objects if o.type == "CURVES"}
+        fits = {m.name: fit_params(m["fibercloth_fit"].to_dict()) for m in materials}
+        exact = {name: TableBCSDF.from_table(table) for name in fits}
+        fitted = {name: TableBCSDF.from_closure(params) for name, params in fits.items()}
+        scenes = [
+            reference_scene(tables, samples=args.reference_samples, max_depth=args.max_depth)
+            for tables in (exact, fitted)
+        ]
+        start = time.perf_counter()
+        truth, closure = render_in_subprocess(scenes, folder)
+        print(f"  reference: {time.perf_counter() - start:.0f} s for both")
+        return truth, closure, fiber_px
+    finally:
+        fibercloth_addon.unregister()
+
+
+def fit_params(record: dict) -> ChiangParams:
+    """The ChiangParams a fitted material records (``fibercloth_fit``)."""
+    return ChiangParams(**{**record, "absorption": tuple(record["absorption"])})
+
+
 def mean_lab(pixels: np.ndarray) -> np.ndarray:
     return colour.xyz_to_lab(colour.rgb_to_xyz(pixels.reshape(-1, 3).mean(axis=0)))
+
+
+def errors(image: np.ndarray, reference: np.ndarray) -> dict:
+    """Mean-colour CIEDE2000, per-channel mean ratio and pixel RMS against ``reference``."""
+    return {
+        "mean_colour_de2000": float(colour.ciede2000(mean_lab(image), mean_lab(reference))),
+        "mean_ratio": (image.mean(axis=(0, 1)) / reference.mean(axis=(0, 1))).tolist(),
+        "pixel_rms": float(np.sqrt(np.mean((image - reference) ** 2))),
+    }
+
+
+def report(fiber: str, zoom: float, fiber_px: float, row: dict) -> None:
+    ratio = ", ".join(f"{x:.2f}" for x in row["mean_ratio"])
+    samples = f"{row['samples']:4d} spp" if "samples" in row else "        "
+    timing = f"{row['seconds']:6.2f} s, " if "seconds" in row else " " * 10
+    print(
+        f"  {fiber:10s} zoom {zoom:g} ({fiber_px:.2f} px) {row['variant']:26s} {samples}: "
+        f"{timing}dE00 {row['mean_colour_de2000']:5.2f}, ratio ({ratio}), "
+        f"pixel RMS {row['pixel_rms']:.4f}"
+        + (f", noise {row['noise_rms']:.4f}" if "noise_rms" in row else "")
+    )
 
 
 def case(fiber: str, zoom: float, args) -> dict:
@@ -73,44 +153,49 @@ def case(fiber: str, zoom: float, args) -> dict:
         warps=5,
         wefts=5,
         quality="draft",
+        closure="fitted",
+        representation="curves",
         yarn=replace(base.yarn, fibers_per_ply=60),
     )
-    reference, _, fiber_px = render(base, zoom, args.resolution, args.reference_samples, 0)
-    rows = []
-    for name, (representation, closure, law) in VARIANTS.items():
-        preset = replace(base, representation=representation, closure=closure, volume_law=law)
+    folder = args.output.parent / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
+    truth, closure, fiber_px = reference_renders(base, zoom, args, folder)
+    reference = truth["mean"]
+    rows = [{"variant": "reference, fitted closure", **errors(closure["mean"], reference)}]
+    report(fiber, zoom, fiber_px, rows[-1])
+    for name, (representation, closure_name, law, bounces) in VARIANTS.items():
+        preset = replace(base, representation=representation, closure=closure_name, volume_law=law)
         for samples in args.samples:
-            first, seconds, _ = render(preset, zoom, args.resolution, samples, 0)
-            second, _, _ = render(preset, zoom, args.resolution, samples, 1)
+            first, seconds = cycles_render(preset, zoom, args.resolution, samples, 0, bounces)
+            second, _ = cycles_render(preset, zoom, args.resolution, samples, 1, bounces)
             rows.append(
                 {
                     "variant": name,
                     "samples": samples,
                     "seconds": seconds,
                     "noise_rms": float(np.sqrt(np.mean((first - second) ** 2) / 2.0)),
-                    "pixel_rms": float(np.sqrt(np.mean((first - reference) ** 2))),
-                    "mean_colour_de2000": float(
-                        colour.ciede2000(mean_lab(first), mean_lab(reference))
-                    ),
+                    **errors(0.5 * (first + second), reference),
                 }
             )
-            r = rows[-1]
-            print(
-                f"  {fiber:10s} zoom {zoom:g} ({fiber_px:.2f} px) {name:20s} {samples:4d} spp: "
-                f"{seconds:6.2f} s, "
-                f"dE00 {r['mean_colour_de2000']:5.2f}, pixel RMS {r['pixel_rms']:.4f}, "
-                f"noise {r['noise_rms']:.4f}"
-            )
-    return {"fiber": fiber, "zoom": zoom, "fiber_pixels": fiber_px, "rows": rows}
+            report(fiber, zoom, fiber_px, rows[-1])
+    reference_noise = float(np.sqrt(np.mean(truth["stderr"] ** 2)))
+    return {
+        "fiber": fiber,
+        "zoom": zoom,
+        "fiber_pixels": fiber_px,
+        "reference_noise_rms": reference_noise,
+        "reference_mean": reference.mean(axis=(0, 1)).tolist(),
+        "rows": rows,
+    }
 
 
-def main() -> dict:
+def main() -> None:
     parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_appearance.json")
     parser.add_argument("--fibers", type=name_list(FIBERS), default=["silk", "cotton", "polyester"])
-    parser.add_argument("--resolution", type=bounded_int(8, MAX_RESOLUTION), default=160)
-    parser.add_argument("--samples", type=int_list(1, 4096), default=[8, 32])
-    parser.add_argument("--reference-samples", type=bounded_int(1, 65536), default=256)
+    parser.add_argument("--resolution", type=bounded_int(8, MAX_RESOLUTION), default=96)
+    parser.add_argument("--samples", type=int_list(1, 4096), default=[32])
+    parser.add_argument("--reference-samples", type=bounded_int(1, 65536), default=64)
+    parser.add_argument("--max-depth", type=bounded_int(1, 1024), default=64)
     parser.add_argument(
         "--zooms",
         type=int_list(1, 100),
@@ -119,14 +204,16 @@ def main() -> dict:
     )
     args = parser.parse_args()
     cases = [case(fiber, float(zoom), args) for fiber in args.fibers for zoom in args.zooms]
-    summary = statistics.median(r["seconds"] for c in cases for r in c["rows"])
+    summary = statistics.median(r["seconds"] for c in cases for r in c["rows"] if "seconds" in r)
     write_json(
         args.output,
         {
+            "machine": machine_facts(),
             "cases": cases,
             "median_render_s": summary,
             "resolution": args.resolution,
             "reference_samples": args.reference_samples,
+            "reference_max_depth": args.max_depth,
         },
     )
     print(f"wrote {args.output}")

@@ -16,8 +16,6 @@ deg, psi = 0, log false colour (phi_o across, sin theta_o down).
 from __future__ import annotations
 
 import math
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -26,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, run_script
+from cli_contract import ScriptParser, bounded_int, machine_facts, run_script
 
 from fibercloth_addon.core import fit  # noqa: E402
 from fibercloth_addon.core.bcsdf import QUALITIES
@@ -165,16 +163,7 @@ def main() -> None:
             f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f} coat {p.coat:.2f}"
         )
     renders = shader_timings(args.resolution, args.samples)
-    result = {
-        "machine": {
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-        },
-        "quality": args.quality,
-        "rows": rows,
-        "renders": renders,
-    }
+    result = {"machine": machine_facts(), "quality": args.quality, "rows": rows, "renders": renders}
     write_json(args.output, result)
     print(f"wrote {args.output}")
 

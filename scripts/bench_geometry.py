@@ -13,8 +13,6 @@
 
 from __future__ import annotations
 
-import os
-import platform
 import statistics
 import sys
 import time
@@ -24,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, run_script
+from cli_contract import ScriptParser, bounded_int, machine_facts, run_script
 
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
@@ -107,12 +105,7 @@ def main() -> None:
     fibercloth_addon.unregister()
 
     result = {
-        "machine": {
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "blender": bpy.app.version_string,
-        },
+        "machine": machine_facts(),
         "yarn_points": yarn_points,
         "yarn_fibers": yarn_fibers,
         "yarn_seconds_median": gen_s,

@@ -16,8 +16,6 @@
 
 from __future__ import annotations
 
-import os
-import platform
 import statistics
 import sys
 import time
@@ -28,22 +26,13 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, int_list, name_list, run_script
+from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
 
 from fibercloth_addon.core import bcsdf  # noqa: E402
 from fibercloth_addon.core.crosssection import get_cross_section, trilobal_profile  # noqa: E402
 from fibercloth_addon.core.fibers import FIBERS, own_cross_section  # noqa: E402
 from fibercloth_addon.core.storage import write_json
 from fibercloth_addon.core.tracer import Optics, line_grid  # noqa: E402
-
-
-def machine() -> dict:
-    return {
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "cpus": os.cpu_count(),
-    }
 
 
 def throughput(repeats: int) -> list[dict]:
@@ -157,7 +146,7 @@ def main() -> None:
     print("time against error (default quality; exit bins per fiber in the JSON)")
     curves = [time_error(f, budgets) for f in args.fibers]
     result = {
-        "machine": machine(),
+        "machine": machine_facts(),
         "throughput": rows,
         "time_error": curves,
         "default_quality": default.__dict__,

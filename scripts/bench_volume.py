@@ -27,8 +27,6 @@ scale, voxelization and VDB cost, and Cycles render time against error.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -38,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_float, bounded_int, run_script
+from cli_contract import ScriptParser, bounded_float, bounded_int, machine_facts, run_script
 
 from fibercloth_addon.core import transmittance as tr  # noqa: E402
 from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
@@ -376,11 +374,7 @@ def main() -> None:
             )
 
     result = {
-        "machine": {
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-        },
+        "machine": machine_facts(),
         "experiment": experiment,
         "average_rms": average,
         "subvoxel_scale": scale_table,

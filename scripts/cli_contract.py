@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import platform
 import sys
 import time
 import traceback
@@ -155,3 +156,20 @@ def run_guarded(work: Callable[[], Optional[dict]]) -> tuple[int, dict]:
 def run_script(main: Callable[[], Optional[dict]]) -> int:
     """Exit code of a script's ``main`` under the contract (its own output as is)."""
     return run_guarded(main)[0]
+
+
+def machine_facts() -> dict:
+    """What a benchmark ran on: platform, CPU count, Python, numpy and (when loaded) the
+    Blender version."""
+    import numpy
+
+    facts = {
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+    }
+    bpy = sys.modules.get("bpy")
+    if bpy is not None:
+        facts["blender"] = bpy.app.version_string
+    return facts

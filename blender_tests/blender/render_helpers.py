@@ -102,3 +102,73 @@ def setup_backlit(objects: Sequence, resolution: int = 128, samples: int = 16, c
     set_cycles(scene, resolution, samples)
     scene.view_settings.view_transform = "Standard"
     return camera
+
+
+def match_reference_settings(scene, bounces: int = 64) -> None:
+    """Cycles settings the reference renderer shares: a 1-pixel box filter and
+    ``bounces`` of every kind (the reference follows paths until Russian roulette)."""
+    scene.cycles.pixel_filter_type = "BOX"
+    scene.cycles.filter_width = 1.0
+    for kind in ("max", "diffuse", "glossy", "transmission", "transparent_max", "volume"):
+        setattr(scene.cycles, f"{kind}_bounces", bounces)
+    scene.cycles.caustics_reflective = scene.cycles.caustics_refractive = True
+    scene.cycles.blur_glossy = 0.0
+    scene.cycles.sample_clamp_direct = scene.cycles.sample_clamp_indirect = 0.0
+
+
+def reference_scene(tables: dict, samples: int = 64, max_depth: int = 64, seed: int = 0):
+    """The Blender scene as the reference renderer's ``ReferenceScene``: every Curves
+    object (world-space points and radii), its material's BCSDF from ``tables``
+    (material name -> ``TableBCSDF``), the scene camera and resolution, the first sun
+    and the world's uniform colour; rendered with ``samples`` per pixel and at most
+    ``max_depth`` scattering events (``match_reference_settings`` bounces + 1)."""
+    import bpy
+    from reference_renderer import ReferenceScene
+
+    scene = bpy.context.scene
+    bpy.context.view_layer.update()
+    points, radius, sizes, curve_table, order = [], [], [], [], []
+    for obj in scene.objects:
+        if obj.type != "CURVES" or obj.hide_render:
+            continue
+        data = obj.data
+        local = np.empty(len(data.points) * 3, np.float32)
+        data.position_data.foreach_get("vector", local)
+        m = np.array(obj.matrix_world)
+        points.append(local.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3])
+        r = np.empty(len(data.points), np.float32)
+        data.attributes["radius"].data.foreach_get("value", r)
+        radius.append(r * float(np.cbrt(abs(np.linalg.det(m[:3, :3])))))
+        offsets = np.empty(len(data.curves) + 1, np.int32)
+        data.curve_offset_data.foreach_get("value", offsets)
+        sizes.append(np.diff(offsets))
+        name = data.materials[0].name
+        if name not in order:
+            order.append(name)
+        curve_table.append(np.full(len(data.curves), order.index(name)))
+    if not points:
+        raise ValueError("reference_scene: the scene has no Curves objects")
+    camera = scene.camera
+    sun = next(o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN")
+    sun_matrix = np.array(sun.matrix_world)[:3, :3]
+    background = scene.world.node_tree.nodes["Background"].inputs
+    world = np.array(background["Color"].default_value[:3]) * background["Strength"].default_value
+    return ReferenceScene(
+        points=np.concatenate(points).astype(np.float64),
+        radius=np.concatenate(radius).astype(np.float64),
+        curve_sizes=np.concatenate(sizes),
+        curve_table=np.concatenate(curve_table),
+        tables=[tables[name] for name in order],
+        camera_to_world=np.array(camera.matrix_world.normalized()),
+        camera_type=camera.data.type,
+        camera_size=camera.data.ortho_scale if camera.data.type == "ORTHO" else camera.data.angle,
+        width=scene.render.resolution_x,
+        height=scene.render.resolution_y,
+        sun_direction=sun_matrix[:, 2] / np.linalg.norm(sun_matrix[:, 2]),
+        sun_irradiance=np.array(sun.data.color) * sun.data.energy,
+        sun_angle=0.5 * sun.data.angle,
+        background=world,
+        samples=samples,
+        max_depth=max_depth,
+        seed=seed,
+    )

@@ -151,3 +151,79 @@ def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
     assert deep[2] > 10 * pale[2] and deep[2] > deep[0]
     again = api.fiber_material("polyester", "disperse_orange_3", 0.04, "fitted", quality)
     assert again["fibercloth_bake_cache"] == "hit" and again["fibercloth_fit_cache"] == "hit"
+
+
+def incident_integral(evaluate, theta_o: float, n: int = 96) -> np.ndarray:
+    """integral of S(w_i -> theta_o) cos(theta_i) dw_i over the sphere (midpoint rule,
+    uniform in sin(theta_i) and phi): the fiber's radiance in a white world."""
+    s = -1.0 + (np.arange(n) + 0.5) * 2.0 / n
+    phi = -math.pi + (np.arange(2 * n) + 0.5) * math.pi / n
+    ti, pp = np.meshgrid(np.arcsin(s), phi, indexing="ij")
+    values = evaluate(ti, np.full_like(ti, theta_o), pp) * np.cos(ti)[..., None]
+    return values.sum(axis=(0, 1)) * (2.0 / n) * (math.pi / n)
+
+
+@pytest.mark.parametrize(
+    "params, theta_i, theta_o, phi_o, world",
+    [
+        (PARAMS, 0.3, -0.3, 0.4, 0.0),
+        (PARAMS, 0.0, 0.1, math.pi, 0.0),
+        (TILTED, 1.05, -1.0, 2.5, 0.0),
+        (TILTED, 0.4, 0.6, 0.7, 1.0),  # sun off, white world: light from every side
+    ],
+)
+def test_reference_renderer_agrees_with_cycles_on_the_same_closure(
+    blender, tmp_path, params, theta_i, theta_o, phi_o, world
+):
+    """The Chiang closure on a table grid (reference_renderer.TableBCSDF.from_closure)
+    rendered by the reference renderer against Cycles' Principled Hair with the same
+    parameters, same fiber, camera, sun and world (``reference_scene`` reads them from
+    the Blender scene). Tolerance: 5 standard errors of each render plus the table
+    grid's own error at these angles (the grid's value against the closure's, or for
+    the white world their incident integrals), computed here."""
+    from reference_renderer import TableBCSDF, render_in_subprocess
+
+    from fibercloth_addon.blender.scene import set_background
+
+    from render_helpers import match_reference_settings, reference_scene
+
+    bpy = blender
+
+    def material():
+        made = fitted_material("gonio", params, random_roughness=0.0, ply_shade=0.0)
+        if world:
+            bpy.data.lights["sun"].energy = 0.0
+            set_background(bpy.context.scene, (world,) * 3, 1.0)
+        match_reference_settings(bpy.context.scene, 0)
+        return made
+
+    measured, lit, coverage = gonio_scene(bpy, theta_i, theta_o, phi_o, material, samples=128)
+    cycles = (lit.sum(axis=(0, 1)) - world * (1.0 - coverage).sum()) / coverage.sum()
+    columns = lit.sum(axis=0) / np.maximum(coverage.sum(axis=0)[:, None], 1e-9)
+    valid = coverage.sum(axis=0) > 0.5 * coverage.sum(axis=0).max()
+    se_cycles = columns[valid].std(axis=0) / math.sqrt(valid.sum())
+    table = TableBCSDF.from_closure(params, 48, 96)
+    scene = reference_scene({"gonio": table}, samples=128, max_depth=1)
+    (result,) = render_in_subprocess([scene], tmp_path)
+    cover = result["coverage"]
+    reference = (result["mean"].sum(axis=(0, 1)) - world * (1.0 - cover).sum()) / cover.sum()
+    se_reference = np.sqrt((result["stderr"] ** 2).sum(axis=(0, 1))) / cover.sum()
+
+    def on_grid(ti, to, po):
+        shape = np.shape(ti)
+        flat = [np.sin(np.ravel(ti)), np.sin(np.ravel(to)), np.ravel(po)]
+        return table.eval(*flat).reshape(*shape, 3)
+
+    def closure(ti, to, po):
+        return far_field(params, ti, to, po)
+
+    if world:
+        grid_error = np.abs(
+            incident_integral(on_grid, theta_o) - incident_integral(closure, theta_o)
+        )
+    else:
+        angles = (np.array(theta_i), np.array(theta_o), np.array(phi_o))
+        grid_error = math.cos(theta_i) * np.abs(on_grid(*angles) - closure(*angles))
+    print(f"Cycles {cycles} reference {reference} grid error {grid_error}")
+    tolerance = 5.0 * (se_cycles + se_reference) + grid_error
+    assert np.all(np.abs(cycles - reference) <= tolerance), (cycles, reference, tolerance)

@@ -209,12 +209,12 @@ class Table:
         psi, mirrored = fold_psi(psi, self.meta["rotation_order"], self.meta["mirror"])
         phi_o = np.where(mirrored, -phi_o, phi_o)
         to, po = exit_bins(np.sin(theta_o), phi_o, self.n_theta_o, self.n_phi_o)
-        ti0, ti1, fti = _bracket(np.sin(self.theta_i), np.sin(theta_i))
+        ti0, ti1, fti = bracket(np.sin(self.theta_i), np.sin(theta_i))
         if len(self.psi) == 1:
             pj0 = pj1 = np.zeros_like(ti0)
             fpj = np.zeros(theta_i.shape)
         else:
-            pj0, pj1, fpj = _bracket(self.psi, psi)
+            pj0, pj1, fpj = bracket(self.psi, psi)
         v = self.values
         out = (
             ((1 - fti) * (1 - fpj))[..., None] * v[ti0, pj0, to, po]
@@ -319,7 +319,7 @@ def fold_psi(psi: np.ndarray, rotation_order: int, mirror: bool) -> tuple[np.nda
     return np.where(mirrored, period - folded, folded), mirrored
 
 
-def _bracket(nodes: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bracket(nodes: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Indices i0, i1 and weight f for linear interpolation on sorted ``nodes`` (clamped)."""
     x = np.clip(x, nodes[0], nodes[-1])
     i1 = (
