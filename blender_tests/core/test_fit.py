@@ -126,3 +126,42 @@ def test_fitted_ior_stays_near_the_measured_indices(tmp_path):
     assert (low, high) == pytest.approx((1.518, 1.611))
     result = fit_table(table, start, tmp_path, max_evaluations=60, ior_range=(low, high))
     assert low <= result.params.ior <= high
+
+
+def test_fitted_closure_scatters_the_tables_energy(tmp_path):
+    """The fit sets each channel's absorption so the closure scatters what the traced
+    table scatters. Checked by an independent quadrature: the closure on a 64 x 128
+    midpoint grid (in sin theta_o, phi_o) against the table's bins, S cos(theta_o) dw
+    summed and averaged over theta_i with cos(theta_i) weights; within 1 % (the grids'
+    quadrature difference), where the physical absorption (a round fiber's path
+    lengths) misses by more."""
+    import math
+
+    from fibercloth_addon.core.bcsdf import Quality, bake
+    from fibercloth_addon.core.chiang import far_field
+
+    q = Quality(8, 16, 3, 4000)
+    table = bake("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path, workers=1)
+    default = physical_default("silk", "disperse_orange_3", 0.01)
+    result = fit_table(table, default, tmp_path, max_evaluations=40)
+    cos_i = np.cos(table.theta_i)
+    cos_o = np.sqrt(1.0 - (-1.0 + (np.arange(table.n_theta_o) + 0.5) * 2.0 / table.n_theta_o) ** 2)
+    per_node = (psi_average(table)[:, 0] * cos_o[None, :, None, None]).sum(axis=(1, 2))
+    target = (cos_i[:, None] * per_node).sum(axis=0) * table.bin_solid_angle() / cos_i.sum()
+
+    def energy(params):
+        s = -1.0 + (np.arange(64) + 0.5) * 2.0 / 64
+        phi = -math.pi + (np.arange(128) + 0.5) * 2.0 * math.pi / 128
+        to, po = np.meshgrid(np.arcsin(s), phi, indexing="ij")
+        nodes = [
+            (far_field(params, ti, to, po) * np.cos(to)[..., None]).sum(axis=(0, 1))
+            * (2.0 / 64)
+            * (2.0 * math.pi / 128)
+            for ti in table.theta_i
+        ]
+        return (cos_i[:, None] * np.array(nodes)).sum(axis=0) / cos_i.sum()
+
+    fitted, physical = energy(result.params), energy(default)
+    print(f"table {target} fitted {fitted} physical {physical}")
+    np.testing.assert_allclose(fitted, target, rtol=0.01)
+    assert np.max(np.abs(physical / target - 1.0)) > 0.01

@@ -168,6 +168,7 @@ def test_one_fiber_renders_its_table(tmp_path, trilobal_table):
         (TableBCSDF.from_closure(WOOL_LIKE, 24, 48), -0.5, 0.2, 2.5),
         (TableBCSDF.from_closure(WOOL_LIKE, 24, 48), 1.05, -1.0, 2.5),
         (TableBCSDF.from_table(trilobal_table), 0.4, -0.2, math.pi - 0.1),
+        (TableBCSDF.from_table(trilobal_table), -0.45, -0.3, 0.5),  # folded: z-symmetry
     ]
     scenes = [
         straight_fiber_scene(

@@ -9,10 +9,19 @@ over each exit bin like the table: exactly in azimuth (the logistic's integral),
 points uniform in sin theta_o, with 32 offsets h; the search runs on a coarser copy
 (12 offsets, 2 points, 6 incidences) and both the fit's and the default's errors are
 reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR (held within
-0.02 of the measured indices) and coat (the R lobe's own roughness factor); the
-absorption stays the dye's physical value (sigma = mu_a r). Optimizer: Nelder-Mead on
-bounded (logistic) coordinates, deterministic from the physical starting point. Results
-are cached as JSON by the table's key.
+0.02 of the measured indices) and coat (the R lobe's own roughness factor). Optimizer:
+Nelder-Mead on bounded (logistic) coordinates, deterministic from the physical starting
+point.
+
+Energy last: the absorption starts at the dye's physical value (sigma = mu_a r, a round
+fiber's path lengths) and is then set, per channel, so that the closure scatters the
+table's energy (sum of S cos(theta_o) dw, weighted over theta_i as the error is). The
+image needs this more than any lobe shape: light in a yarn scatters ten or more times,
+so a 4 % lower single-scattering albedo (0.93 against 0.97, silk's red) rendered the
+reference swatch 41 % darker (scripts/bench_appearance.py). Where the table scatters
+more than the closure can at zero absorption (a profile wider than its diameter,
+undyed), the absorption is 0 and the shortfall stays. Results are cached as JSON by
+the table's key.
 """
 
 from __future__ import annotations
@@ -20,7 +29,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Optional
 
@@ -36,7 +45,7 @@ from .errors import WorkError
 from .fibers import FiberSpec, get_fiber, own_cross_section
 from .optimize import nelder_mead
 
-FIT_VERSION = 5  # part of the cache key: bump when the fit changes
+FIT_VERSION = 6  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -122,9 +131,10 @@ class TableErrorModel:
         self.sub = sub
         self.n_h = n_h
         self.theta_i = table.theta_i
-        cos_o = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
-        w_inc = np.cos(table.theta_i)[:, None, None, None, None]
-        self.weight = w_inc * cos_o  # (n_ti, 1, n_t, 1, 1)
+        self.exit_cosine = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
+        self.incidence_weight = np.cos(table.theta_i)
+        self.weight = self.incidence_weight[:, None, None, None, None] * self.exit_cosine
+        self.bin_solid_angle = table.bin_solid_angle()
         self.resolved = table.values.astype(np.float64)  # (n_ti, n_psi, n_t, n_p, 3)
         self.psi_weights = psi_weights(table)[0][None, :, None, None, None]
         self.values = psi_average(table)  # (n_ti, 1, n_t, n_p, 3)
@@ -138,19 +148,51 @@ class TableErrorModel:
             np.sum(diff * self.weight) / np.sum(self.resolved * self.psi_weights * self.weight)
         )
 
-    def closure(self, params: ChiangParams) -> np.ndarray:
-        """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3)."""
+    def closure(self, params: ChiangParams, cosine: bool = False) -> np.ndarray:
+        """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3); with ``cosine`` the
+        bin average of S cos(theta_o) instead."""
+        weight = np.cos(self.theta_o)[..., None] if cosine else 1.0
         out = []
         for theta_i in self.theta_i:
             s = far_field(
                 params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin
             )
-            out.append(s.mean(axis=(2, 3)))
+            out.append((s * weight).mean(axis=(2, 3)))
         return np.stack(out)[:, None]
 
     def error(self, params: ChiangParams) -> float:
         diff = np.abs(self.closure(params) - self.values)
         return float(np.sum(diff * self.weight) / self.total)
+
+    def _incidence_mean(self, per_bin: np.ndarray) -> np.ndarray:
+        w = self.incidence_weight[:, None, None, None, None]
+        return np.sum(per_bin * w, axis=(0, 1, 2, 3)) * self.bin_solid_angle / w.sum()
+
+    def table_energy(self) -> np.ndarray:
+        """RGB energy the table scatters, sum of S cos(theta_o) dw over its exit bins
+        (the tracer normalised each bin by its centre's cosine), averaged over the
+        incidence nodes with the error's cos(theta_i) weights."""
+        return self._incidence_mean(self.values * self.exit_cosine)
+
+    def closure_energy(self, params: ChiangParams) -> np.ndarray:
+        """The same for the closure, S cos(theta_o) integrated within each bin."""
+        return self._incidence_mean(self.closure(params, cosine=True))
+
+
+def match_energy(model: TableErrorModel, params: ChiangParams, steps: int = 24) -> ChiangParams:
+    """``params`` with each channel's absorption set (bisection in log sigma, over
+    [1e-6, 1e3] per unit radius; 0 where even 1e-6 scatters too little) so that the
+    closure's energy equals the table's (``TableErrorModel.table_energy``)."""
+    target = model.table_energy()
+    low, high = np.full(3, math.log(1e-6)), np.full(3, math.log(1e3))
+    for _ in range(steps):
+        mid = 0.5 * (low + high)
+        trial = replace(params, absorption=tuple(float(x) for x in np.exp(mid)))
+        too_bright = model.closure_energy(trial) > target
+        low, high = np.where(too_bright, mid, low), np.where(too_bright, high, mid)
+    sigma = np.exp(0.5 * (low + high))
+    sigma = np.where(low <= math.log(1e-6) + 1e-9, 0.0, sigma)
+    return replace(params, absorption=tuple(float(x) for x in sigma))
 
 
 def physical_default(
@@ -281,8 +323,10 @@ def fit_table(
     params = _to_params(x, absorption, bounds)
     model = TableErrorModel(table)
     default_error, error = model.error(default), model.error(params)
-    if default_error < error:  # never return something worse than the start
-        params, error = default, default_error
+    if default_error < error:  # never a worse shape than the start
+        params = default
+    params = match_energy(model, params)
+    error = model.error(params)
     seconds = time.perf_counter() - start
     floor = model.floor()
     result = FitResult(params, error, default, default_error, evaluations, seconds, "miss", floor)
