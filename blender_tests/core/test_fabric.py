@@ -1,0 +1,118 @@
+"""Woven fabric in textile units: yarn diameter from tex against Peirce's empirical
+rule, the generated thread paths against Peirce's closed-form crimp and thickness, the
+classic jamming limit, contact without interpenetration at every crossing."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.core.errors import InputError
+from fibercloth_addon.core.fabric import (
+    Fabric,
+    fabric_paths,
+    fibers_in_yarn,
+    peirce_angle,
+    peirce_crimp,
+    yarn_diameter_m,
+)
+from fibercloth_addon.core.fibers import get_fiber
+from fibercloth_addon.core.weave import WEAVE_PATTERNS
+
+
+@pytest.mark.parametrize("tex", [5.0, 20.0, 60.0])
+def test_cotton_yarn_diameter_follows_peirces_rule(tex):
+    """Peirce's empirical cotton rule d = 1 / (28 sqrt(Ne)) inch (Ne = 590.5 / tex), i.e.
+    d = 0.0373 sqrt(tex) mm, corresponds to a yarn of 1.1 cm3/g: cotton (1.52 g/cm3)
+    at a packing fraction of 0.6. Within 2 %."""
+    peirce_mm = 25.4 / (28.0 * math.sqrt(590.5 / tex))
+    assert yarn_diameter_m(tex, "cotton", 0.6) * 1e3 == pytest.approx(peirce_mm, rel=0.02)
+
+
+def test_fiber_count_fills_the_yarn_at_its_packing():
+    """N fibers of radius r in a yarn of diameter d: N r^2 / (d / 2)^2 = packing."""
+    spec = get_fiber("silk")
+    n = fibers_in_yarn(12.0, "silk")
+    d = yarn_diameter_m(12.0, "silk", 0.6)
+    assert n * spec.radius_m**2 / (0.5 * d) ** 2 == pytest.approx(0.6, rel=1e-9)
+
+
+def test_jamming_limit_of_round_balanced_threads():
+    """Peirce's jammed plain weave of equal round threads: the straight part vanishes,
+    h = D / 2 gives theta = 60 deg and p = D sin 60 = 0.866 D. At that spacing (plus
+    1e-9) the angle is 60 deg; below it the fabric is refused as jammed."""
+    d = 1.0
+    theta = peirce_angle(math.sin(math.pi / 3) * (1 + 1e-9) * d, 0.5 * d, d, "ends_per_cm")
+    assert math.degrees(theta) == pytest.approx(60.0, abs=0.05)
+    with pytest.raises(InputError, match="ends_per_cm: the yarns are jammed"):
+        peirce_angle(0.85 * d, 0.5 * d, d, "ends_per_cm")
+
+
+@pytest.mark.parametrize("pattern", sorted(WEAVE_PATTERNS))
+def test_paths_have_peirces_crimp_thickness_and_no_interpenetration(pattern):
+    """On every pattern: (1) each plain interlacing of the generated path has Peirce's
+    crimp (arc length over spacing, summed numerically on a fine polyline, against
+    the closed form) within 0.2 %; (2) the swatch's thickness is the geometry's
+    within 0.5 %; (3) at every crossing and 0.3 spacings either side, warp and weft
+    centrelines (round yarns) stay at least D/2 apart, the contact distance, within
+    1e-6 relative."""
+    fabric = Fabric(pattern, 36.0, 30.0, 14.0, 14.0, flattening=1.0)
+    g = fabric.geometry("cotton")
+    warps, wefts = fabric_paths(fabric, "cotton", 6, 6, samples_per_crossing=400)
+    if pattern == "plain":
+        warp = warps[0]
+        p = fabric.weft_spacing_m
+        inside = (warp[:, 0] >= 0.0) & (warp[:, 0] <= p * 5 + 1e-12)
+        seg = np.diff(warp[inside], axis=0)
+        crimp = np.linalg.norm(seg, axis=1).sum() / (5 * p) - 1.0
+        assert crimp == pytest.approx(g.warp_crimp, rel=2e-3)
+        assert g.warp_crimp == pytest.approx(peirce_crimp(p, g.contact_m, g.warp_angle))
+    warp_section, weft_section = fabric.sections("cotton")
+    top = max(
+        max(w[:, 2].max() for w in warps) + 0.5 * warp_section.height_m,
+        max(w[:, 2].max() for w in wefts) + 0.5 * weft_section.height_m,
+    )
+    bottom = min(
+        min(w[:, 2].min() for w in warps) - 0.5 * warp_section.height_m,
+        min(w[:, 2].min() for w in wefts) - 0.5 * weft_section.height_m,
+    )
+    assert top - bottom == pytest.approx(g.thickness_m, rel=5e-3)
+    for j, warp in enumerate(warps):
+        for i, weft in enumerate(wefts):
+            x0, y0 = i * fabric.weft_spacing_m, j * fabric.warp_spacing_m
+            near_x = np.abs(warp[:, 0] - x0) <= 0.3 * fabric.weft_spacing_m
+            z_weft = np.interp(y0, weft[:, 1], weft[:, 2])
+            # the weft's centreline near the crossing: a line along y at x = x0
+            gap = np.hypot(warp[near_x, 0] - x0, warp[near_x, 2] - z_weft)
+            assert gap.min() >= 0.5 * g.contact_m * (1 - 1e-6), (pattern, i, j)
+
+
+def test_flattened_sections_keep_their_area_and_fit_their_spacing():
+    """Flattening keeps pi w h / 4 = pi d^2 / 4; a set packed tighter than its free
+    width is as wide as its spacing (cover 1) and taller instead."""
+    loose = Fabric("plain", 20.0, 20.0, 20.0, 20.0, flattening=1.5)
+    dense = Fabric("plain", 70.0, 20.0, 20.0, 20.0, flattening=1.5)
+    d = yarn_diameter_m(20.0, "cotton")
+    for fabric in (loose, dense):
+        for section in fabric.sections("cotton"):
+            assert section.width_m * section.height_m == pytest.approx(d * d)
+    assert loose.sections("cotton")[0].width_m == pytest.approx(d * math.sqrt(1.5))
+    assert dense.sections("cotton")[0].width_m == pytest.approx(dense.warp_spacing_m)
+    c1, c2, total = dense.cover("cotton")
+    assert c1 == pytest.approx(1.0) and total == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("pattern", "basket"),
+        ("ends_per_cm", 0.0),
+        ("picks_per_cm", 500.0),
+        ("warp_tex", -1.0),
+        ("packing", 0.95),
+        ("flattening", 0.5),
+    ],
+)
+def test_bad_fabric_values_are_refused_by_name(field, value):
+    with pytest.raises(InputError, match=field):
+        Fabric(**{field: value})

@@ -1,0 +1,274 @@
+"""Woven fabric in textile units (no bpy): thread densities in ends and picks per cm,
+yarn linear density in tex (denier / 9 for filaments), the yarn diameter and fiber
+count they give, the yarns' flattened cross-sections, cover factors, and crimp and
+thickness from Peirce's geometry, whose arc-and-line thread path is also the yarn
+centreline this module builds for every weave.
+
+Peirce (1937, "The geometry of cloth structure", J. Textile Inst. 28, T45-T96): at a
+crossing the two threads' centres are D/2 apart (D = the sum of their thicknesses);
+between two crossings where a thread changes side its centreline wraps each crossing
+thread on an arc of radius D/2 through the angle theta and runs straight between, so
+over one crossing spacing p with modular length l and crimp height h:
+
+    p = (l - D theta) cos(theta) + D sin(theta)
+    h = (l - D theta) sin(theta) + D (1 - cos(theta))
+    h_warp + h_weft = D,    crimp c = l / p - 1.
+
+Floats (a thread staying on one side) are straight and level. Flattened threads enter
+through their heights (D = sum of the heights); their width sets the cover.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .fibers import FiberSpec, get_fiber
+from .validation import check_real
+from .weave import WEAVE_PATTERNS
+
+# Fiber volume fraction of a twisted yarn: 0.5-0.7 for staple and filament yarns
+# (Hearle, Grosberg & Backer 1969, "Structural Mechanics of Fibers, Yarns, and Fabrics").
+DEFAULT_PACKING = 0.6
+# Width / height of a yarn in a fabric before neighbours limit it: woven yarns flatten
+# to 1.2-2 (Kemp 1958, "An extension of Peirce's cloth geometry to the treatment of
+# non-circular threads", J. Textile Inst. 49, T44).
+DEFAULT_FLATTENING = 1.4
+
+
+def yarn_diameter_m(
+    tex: float, fiber: "str | FiberSpec", packing: float = DEFAULT_PACKING
+) -> float:
+    """Diameter (m) of a round yarn of linear density ``tex`` (g per km) whose fibers
+    fill the fraction ``packing`` of its cross-section: pi d^2 / 4 = (tex 1e-6 / rho) /
+    packing, rho the fiber density (kg/m3)."""
+    tex = check_real("tex", tex, 0.1, 1000.0)
+    packing = check_real("packing", packing, 0.1, 0.91)
+    rho = get_fiber(fiber).density_g_cm3 * 1000.0
+    return math.sqrt(4.0 * tex * 1e-6 / (math.pi * rho * packing))
+
+
+def fibers_in_yarn(tex: float, fiber: "str | FiberSpec") -> float:
+    """How many fibers a yarn of ``tex`` holds: its linear density over one fiber's
+    (rho pi r^2)."""
+    spec = get_fiber(fiber)
+    fiber_tex = spec.density_g_cm3 * 1000.0 * math.pi * spec.radius_m**2 * 1e6
+    return check_real("tex", tex, 0.1, 1000.0) / fiber_tex
+
+
+@dataclass(frozen=True)
+class YarnSection:
+    """A yarn's cross-section in the fabric (m): width in the fabric plane, height
+    along its normal; area pi width height / 4 = pi d^2 / 4 (an ellipse of the round
+    yarn's area)."""
+
+    width_m: float
+    height_m: float
+
+
+@dataclass(frozen=True)
+class Fabric:
+    """A woven fabric: ``pattern`` (a ``weave.WEAVE_PATTERNS`` name), thread densities
+    (per cm), yarn linear densities (tex), the yarns' fiber packing fraction and free
+    flattening (width / height)."""
+
+    pattern: str = "plain"
+    ends_per_cm: float = 40.0
+    picks_per_cm: float = 30.0
+    warp_tex: float = 15.0
+    weft_tex: float = 15.0
+    packing: float = DEFAULT_PACKING
+    flattening: float = DEFAULT_FLATTENING
+
+    def __post_init__(self) -> None:
+        if self.pattern not in WEAVE_PATTERNS:
+            raise InputError(
+                f"pattern must be one of {sorted(WEAVE_PATTERNS)}, got {self.pattern!r}"
+            )
+        check_real("ends_per_cm", self.ends_per_cm, 1.0, 300.0)
+        check_real("picks_per_cm", self.picks_per_cm, 1.0, 300.0)
+        check_real("warp_tex", self.warp_tex, 0.1, 1000.0)
+        check_real("weft_tex", self.weft_tex, 0.1, 1000.0)
+        check_real("packing", self.packing, 0.1, 0.91)
+        check_real("flattening", self.flattening, 1.0, 4.0)
+
+    @property
+    def warp_spacing_m(self) -> float:
+        """Distance between neighbouring warp yarns (m)."""
+        return 0.01 / self.ends_per_cm
+
+    @property
+    def weft_spacing_m(self) -> float:
+        """Distance between neighbouring weft yarns (m)."""
+        return 0.01 / self.picks_per_cm
+
+    def sections(self, fiber: "str | FiberSpec") -> tuple[YarnSection, YarnSection]:
+        """Warp and weft cross-sections: flattened by ``flattening`` at constant area,
+        and no wider than the spacing of their own set (neighbours touch, the yarn
+        grows taller instead)."""
+        out = []
+        for tex, spacing in (
+            (self.warp_tex, self.warp_spacing_m),
+            (self.weft_tex, self.weft_spacing_m),
+        ):
+            d = yarn_diameter_m(tex, fiber, self.packing)
+            width = min(d * math.sqrt(self.flattening), spacing)
+            out.append(YarnSection(width, d * d / width))
+        return out[0], out[1]
+
+    def cover(self, fiber: "str | FiberSpec") -> tuple[float, float, float]:
+        """Warp, weft and fabric cover: the fraction of the plane each set's yarn widths
+        cover, and 1 - (1 - c1)(1 - c2) for the fabric."""
+        warp, weft = self.sections(fiber)
+        c1 = warp.width_m / self.warp_spacing_m
+        c2 = weft.width_m / self.weft_spacing_m
+        return c1, c2, c1 + c2 - c1 * c2
+
+    def geometry(self, fiber: "str | FiberSpec") -> "FabricGeometry":
+        """Crimp heights, Peirce angles, crimps and thickness (``FabricGeometry``)."""
+        warp, weft = self.sections(fiber)
+        contact = warp.height_m + weft.height_m  # Peirce's D
+        # Each set bends around the other: its crimp height shares D in proportion to
+        # the other set's spacing squared (a thread bends more over wider crossings);
+        # equal spacings give Peirce's balanced h1 = h2 = D / 2.
+        share = self.weft_spacing_m**2 / (self.weft_spacing_m**2 + self.warp_spacing_m**2)
+        warp_h, weft_h = contact * share, contact * (1.0 - share)
+        warp_theta = peirce_angle(self.weft_spacing_m, warp_h, contact, "picks_per_cm")
+        weft_theta = peirce_angle(self.warp_spacing_m, weft_h, contact, "ends_per_cm")
+        return FabricGeometry(
+            contact_m=contact,
+            warp_crimp_height_m=warp_h,
+            weft_crimp_height_m=weft_h,
+            warp_angle=warp_theta,
+            weft_angle=weft_theta,
+            warp_crimp=peirce_crimp(self.weft_spacing_m, contact, warp_theta),
+            weft_crimp=peirce_crimp(self.warp_spacing_m, contact, weft_theta),
+            thickness_m=max(warp_h + warp.height_m, weft_h + weft.height_m),
+        )
+
+
+@dataclass(frozen=True)
+class FabricGeometry:
+    """Peirce's geometry of a fabric: D (m), each set's crimp height (m, peak to peak of
+    its centreline) and angle (rad), crimp (fraction, l / p - 1) and the thickness (m,
+    the thicker set's crimp height plus its yarn height)."""
+
+    contact_m: float
+    warp_crimp_height_m: float
+    weft_crimp_height_m: float
+    warp_angle: float
+    weft_angle: float
+    warp_crimp: float
+    weft_crimp: float
+    thickness_m: float
+
+
+def peirce_angle(spacing_m: float, crimp_height_m: float, contact_m: float, field: str) -> float:
+    """theta of Peirce's equations for crossings ``spacing_m`` apart, crimp height h
+    and contact D: the root in (0, pi/2) of (p - D sin t) tan t + D (1 - cos t) = h, by
+    bisection (the left side grows with t). Raises ``InputError`` naming ``field`` when
+    the threads cannot bend that far in that spacing (the fabric is jammed)."""
+    p, h, d = spacing_m, crimp_height_m, contact_m
+
+    def rise(t: float) -> float:
+        return (p - d * math.sin(t)) * math.tan(t) + d * (1.0 - math.cos(t))
+
+    high = math.asin(min(p / d, 1.0)) if d > 0 else 0.5 * math.pi
+    high = min(high, 0.5 * math.pi - 1e-9)
+    if h <= 0.0:
+        return 0.0
+    if rise(high) < h:
+        raise InputError(
+            f"{field}: the yarns are jammed (crossings {p * 1e3:.3g} mm apart cannot take "
+            f"a crimp height of {h * 1e3:.3g} mm with threads {d * 1e3:.3g} mm thick "
+            "together); lower the thread density or the tex"
+        )
+    low = 0.0
+    for _ in range(80):
+        mid = 0.5 * (low + high)
+        if rise(mid) < h:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+def peirce_crimp(spacing_m: float, contact_m: float, theta: float) -> float:
+    """Crimp l / p - 1 from Peirce's first equation solved for l."""
+    p, d = spacing_m, contact_m
+    straight = (p - d * math.sin(theta)) / math.cos(theta)
+    return (straight + d * theta) / p - 1.0
+
+
+def crossing_profile(
+    over: np.ndarray,
+    spacing_m: float,
+    crimp_height_m: float,
+    contact_m: float,
+    theta: float,
+    samples_per_crossing: int = 16,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A thread's centreline over crossings ``spacing_m`` apart (``over``: True where it
+    passes over the crossing thread): positions along it (m, crossing k at k p) and
+    heights (m): +-h/2 at the crossings, Peirce's arc (radius D/2, through theta) and
+    straight line where it changes side, level along floats; half a spacing of level
+    thread beyond each end."""
+    n_cross = len(over)
+    s = np.linspace(-0.5, n_cross - 0.5, n_cross * samples_per_crossing + 1) * spacing_m
+    side = np.where(np.asarray(over, bool), 1.0, -1.0)
+    half, radius = 0.5 * crimp_height_m, 0.5 * contact_m
+    k = np.clip(np.floor(s / spacing_m).astype(int), 0, max(n_cross - 2, 0))
+    u = s - k * spacing_m  # distance past crossing k
+    z = side[np.clip(np.round(s / spacing_m).astype(int), 0, n_cross - 1)] * half
+    if n_cross < 2:
+        return s, z
+    a, b = side[k], side[np.minimum(k + 1, n_cross - 1)]
+    change = (a != b) & (u >= 0.0) & (u <= spacing_m)
+    arc_x = radius * math.sin(theta)
+    slope = math.tan(theta)
+    near = np.minimum(u, spacing_m - u)  # distance to the nearer crossing
+    from_near = np.where(u <= 0.5 * spacing_m, a, b)  # the side at the nearer crossing
+    on_arc = near <= arc_x
+    arc = from_near * (half - radius + np.sqrt(np.maximum(radius**2 - near**2, 0.0)))
+    line_drop = radius * (1.0 - math.cos(theta)) + (near - arc_x) * slope
+    line = from_near * (half - line_drop)
+    z = np.where(change, np.where(on_arc, arc, line), z)
+    return s, z
+
+
+def fabric_paths(
+    fabric: Fabric, fiber: "str | FiberSpec", warps: int, wefts: int, samples_per_crossing: int = 16
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Warp (along +x, ``warp_spacing_m`` apart in y) and weft (along +y) centrelines
+    (each (n, 3), m) of ``warps`` x ``wefts`` yarns of ``fabric``, the fabric's mid-plane
+    at z = 0."""
+    matrix = WEAVE_PATTERNS[fabric.pattern]
+    rows, cols = matrix.shape
+    g = fabric.geometry(fiber)
+    warp_paths, weft_paths = [], []
+    for j in range(warps):
+        over = np.array([matrix[i % rows, j % cols] for i in range(wefts)], bool)
+        x, z = crossing_profile(
+            over,
+            fabric.weft_spacing_m,
+            g.warp_crimp_height_m,
+            g.contact_m,
+            g.warp_angle,
+            samples_per_crossing,
+        )
+        warp_paths.append(np.stack([x, np.full_like(x, j * fabric.warp_spacing_m), z], 1))
+    for i in range(wefts):
+        over = np.array([not matrix[i % rows, j % cols] for j in range(warps)], bool)
+        y, z = crossing_profile(
+            over,
+            fabric.warp_spacing_m,
+            g.weft_crimp_height_m,
+            g.contact_m,
+            g.weft_angle,
+            samples_per_crossing,
+        )
+        weft_paths.append(np.stack([np.full_like(y, i * fabric.weft_spacing_m), y, z], 1))
+    return warp_paths, weft_paths
