@@ -64,11 +64,33 @@ class TableBCSDF:
     z_symmetric: bool
 
     @classmethod
-    def from_table(cls, table: Table) -> "TableBCSDF":
-        """The table averaged over psi as a rotation-independent closure should see it."""
+    def from_table(cls, table: Table, reciprocal: bool = True) -> "TableBCSDF":
+        """The table averaged over psi as a rotation-independent closure should see it;
+        with ``reciprocal`` also averaged with S(w_o -> w_i) (``TableBCSDF.reciprocal``)."""
         from fibercloth_addon.core.fit import psi_average
 
-        return cls(np.sin(table.theta_i), psi_average(table)[:, 0], bool(table.meta["z_symmetric"]))
+        z_symmetric = bool(table.meta["z_symmetric"])
+        averaged = cls(np.sin(table.theta_i), psi_average(table)[:, 0], z_symmetric)
+        return averaged.reciprocal() if reciprocal else averaged
+
+    def reciprocal(self) -> "TableBCSDF":
+        """0.5 (S(w_i -> w_o) + S(w_o -> w_i)) on the full grid of incidences (both signs
+        of theta_i): a BCSDF is reciprocal, a traced table only up to its Monte-Carlo
+        noise, and the asymmetric part turned into fireflies when exits are sampled
+        from one ordering and weighted by the other (a reference of the cotton swatch at
+        96 spp had a pixel RMS 4.5 times its mean). Needs the incidence nodes at the
+        exit-bin centres, as a bake puts them."""
+        n_t, n_p = self.exit_shape
+        centres = sin_theta_centres(n_t)
+        folded = np.round(self._fold(centres, centres)[0], 9)
+        if not set(folded) <= set(np.round(self.sin_theta_i, 9)):
+            raise InputError("reciprocal: the incidence nodes are not the exit-bin centres")
+        a, b, p = np.meshgrid(np.arange(n_t), np.arange(n_t), np.arange(n_p), indexing="ij")
+        phi = -math.pi + (p + 0.5) * 2.0 * math.pi / n_p
+        full = self.eval(centres[a].ravel(), centres[b].ravel(), phi.ravel())
+        full = full.reshape(n_t, n_t, n_p, 3)  # S(centre a -> bin b, azimuth bin p)
+        swapped = full.transpose(1, 0, 2, 3)[:, :, ::-1]  # S(b -> a) at azimuth -phi
+        return TableBCSDF(centres, 0.5 * (full + swapped), False)
 
     @classmethod
     def from_closure(cls, params, n_theta: int = 48, n_phi: int = 96) -> "TableBCSDF":

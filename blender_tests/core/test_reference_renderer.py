@@ -88,7 +88,7 @@ def test_table_bcsdf_is_the_rotation_average_of_the_baked_table(trilobal_table):
     ``Table.eval`` over the stored psi nodes (trapezoid weights) and their mirror
     images phi_o -> -phi_o, computed here from ``Table.eval`` itself."""
     table = trilobal_table
-    bcsdf = TableBCSDF.from_table(table)
+    bcsdf = TableBCSDF.from_table(table, reciprocal=False)
     theta_o, phi_o = table.exit_bin_centres()
     ti, to, po = np.meshgrid(table.theta_i, theta_o, phi_o, indexing="ij")
     weights, mirror = psi_weights(table)
@@ -99,6 +99,25 @@ def test_table_bcsdf_is_the_rotation_average_of_the_baked_table(trilobal_table):
     )
     got = bcsdf.eval(np.sin(ti).ravel(), np.sin(to).ravel(), po.ravel()).reshape(expected.shape)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_reciprocal_table_is_symmetric_and_the_mean_of_both_orderings(trilobal_table):
+    """S(a -> b, phi) = S(b -> a, -phi) at every pair of bin centres, equal to the mean
+    of the table's two orderings there; and the traced table itself is reciprocal to
+    within a few of its standard errors on average (what the symmetrising removes is
+    noise, not physics)."""
+    plain = TableBCSDF.from_table(trilobal_table, reciprocal=False)
+    sym = TableBCSDF.from_table(trilobal_table)
+    n_t, n_p = sym.exit_shape
+    c = sin_theta_centres(n_t)
+    phi = -math.pi + (np.arange(n_p) + 0.5) * 2.0 * math.pi / n_p
+    a, b, p = (x.ravel() for x in np.meshgrid(c, c, phi, indexing="ij"))
+    np.testing.assert_allclose(sym.eval(a, b, p), sym.eval(b, a, -p), rtol=1e-12, atol=1e-15)
+    mean = 0.5 * (plain.eval(a, b, p) + plain.eval(b, a, -p))
+    np.testing.assert_allclose(sym.eval(a, b, p), mean, rtol=1e-12, atol=1e-15)
+    asymmetry = np.abs(plain.eval(a, b, p) - plain.eval(b, a, -p)).mean()
+    stderr = float(trilobal_table.stderr.mean())
+    assert asymmetry < 4.0 * stderr, (asymmetry, stderr)
 
 
 @pytest.mark.parametrize("make", ["closure", "table"])
