@@ -116,3 +116,63 @@ def test_flattened_sections_keep_their_area_and_fit_their_spacing():
 def test_bad_fabric_values_are_refused_by_name(field, value):
     with pytest.raises(InputError, match=field):
         Fabric(**{field: value})
+
+
+def closest_fiber_distance(warp, weft, x0: float, y0: float, window: float) -> float:
+    """Smallest distance (m) from a warp fiber point to a weft fiber segment near the
+    crossing at (x0, y0), over the regular fibers (no loop flyaways)."""
+    points = warp.points[warp.flyaway == 0].reshape(-1, 3).astype(np.float64)
+    points = points[np.abs(points[:, 0] - x0) < window]
+    fibers = weft.points[weft.flyaway == 0].astype(np.float64)
+    a, b = fibers[:, :-1].reshape(-1, 3), fibers[:, 1:].reshape(-1, 3)
+    near = np.abs(a[:, 1] - y0) < window
+    a, ab = a[near], (b - a)[near]
+    t = (points @ ab.T - np.einsum("qk,qk->q", a, ab)[None]) / np.einsum("qk,qk->q", ab, ab)[None]
+    closest = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    return float(np.linalg.norm(points[:, None] - closest, axis=2).min())
+
+
+@pytest.mark.parametrize("pattern", sorted(WEAVE_PATTERNS))
+def test_woven_fibers_do_not_interpenetrate(pattern):
+    """Fiber level, 4 x 4 yarns of 14 tex cotton at 36 x 30 /cm, flattened 1.4: at every
+    crossing no warp fiber comes closer to a weft fiber than two fiber radii (point to
+    segment, all regular fibers; loop flyaways and hairs, which leave the yarn, are not
+    counted). Tolerance 0. Measured: the closest pair is 2.7-3.1 radii apart."""
+    from fibercloth_addon.core.swatch import fabric_bundles
+    from fibercloth_addon.core.yarn import default_yarn
+
+    fabric = Fabric(pattern, 36.0, 30.0, 14.0, 14.0, flattening=1.4)
+    warps, wefts = fabric_bundles("cotton", default_yarn("cotton"), fabric, 4, 4)
+    r = get_fiber("cotton").radius_m
+    yarn_warps = [b for b in warps if not np.all(b.flyaway == 2)]
+    yarn_wefts = [b for b in wefts if not np.all(b.flyaway == 2)]
+    assert len(yarn_warps) == len(yarn_wefts) == 4
+    closest = min(
+        closest_fiber_distance(
+            warp,
+            weft,
+            i * fabric.weft_spacing_m,
+            j * fabric.warp_spacing_m,
+            0.6 * max(fabric.weft_spacing_m, fabric.warp_spacing_m),
+        )
+        for j, warp in enumerate(yarn_warps)
+        for i, weft in enumerate(yarn_wefts)
+    )
+    assert closest >= 2.0 * r, closest / r
+
+
+def test_flattened_paths_have_kemps_crimp():
+    """With racetrack yarns the thread lies level over the crossing yarn's flat top:
+    the generated plain-weave path's crimp (numerical arc length) is ``kemp_crimp``
+    within 0.2 %."""
+    from fibercloth_addon.core.fabric import kemp_crimp
+
+    fabric = Fabric("plain", 36.0, 30.0, 14.0, 14.0, flattening=1.6)
+    g = fabric.geometry("cotton")
+    warp = fabric_paths(fabric, "cotton", 1, 6, samples_per_crossing=400)[0][0]
+    p = fabric.weft_spacing_m
+    inside = (warp[:, 0] >= 0.0) & (warp[:, 0] <= 5 * p + 1e-12)
+    crimp = np.linalg.norm(np.diff(warp[inside], axis=0), axis=1).sum() / (5 * p) - 1.0
+    assert g.warp_flat_m > 0.0
+    assert crimp == pytest.approx(g.warp_crimp, rel=2e-3)
+    assert g.warp_crimp == pytest.approx(kemp_crimp(p, g.contact_m, g.warp_angle, g.warp_flat_m))

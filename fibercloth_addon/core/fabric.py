@@ -14,8 +14,12 @@ over one crossing spacing p with modular length l and crimp height h:
     h = (l - D theta) sin(theta) + D (1 - cos(theta))
     h_warp + h_weft = D,    crimp c = l / p - 1.
 
-Floats (a thread staying on one side) are straight and level. Flattened threads enter
-through their heights (D = sum of the heights); their width sets the cover.
+Floats (a thread staying on one side) are straight and level. Flattened threads are
+Kemp's racetracks (1958: a flat top of width - height between round ends of the
+height's diameter): D is the sum of the heights, and a thread crossing a racetrack lies
+level over its flat top before the arcs, which wrap its round ends; Peirce's spacing
+loses that flat width, p - f = (l - f - D theta) cos(theta) + D sin(theta). The fibers
+fill the ellipse of the same width and height, which lies inside the racetrack.
 """
 
 from __future__ import annotations
@@ -136,16 +140,20 @@ class Fabric:
         # equal spacings give Peirce's balanced h1 = h2 = D / 2.
         share = self.weft_spacing_m**2 / (self.weft_spacing_m**2 + self.warp_spacing_m**2)
         warp_h, weft_h = contact * share, contact * (1.0 - share)
-        warp_theta = peirce_angle(self.weft_spacing_m, warp_h, contact, "picks_per_cm")
-        weft_theta = peirce_angle(self.warp_spacing_m, weft_h, contact, "ends_per_cm")
+        warp_flat = weft.width_m - weft.height_m  # the warp lies on the weft's flat top
+        weft_flat = warp.width_m - warp.height_m
+        warp_theta = peirce_angle(self.weft_spacing_m - warp_flat, warp_h, contact, "picks_per_cm")
+        weft_theta = peirce_angle(self.warp_spacing_m - weft_flat, weft_h, contact, "ends_per_cm")
         return FabricGeometry(
             contact_m=contact,
             warp_crimp_height_m=warp_h,
             weft_crimp_height_m=weft_h,
             warp_angle=warp_theta,
             weft_angle=weft_theta,
-            warp_crimp=peirce_crimp(self.weft_spacing_m, contact, warp_theta),
-            weft_crimp=peirce_crimp(self.warp_spacing_m, contact, weft_theta),
+            warp_flat_m=warp_flat,
+            weft_flat_m=weft_flat,
+            warp_crimp=kemp_crimp(self.weft_spacing_m, contact, warp_theta, warp_flat),
+            weft_crimp=kemp_crimp(self.warp_spacing_m, contact, weft_theta, weft_flat),
             thickness_m=max(warp_h + warp.height_m, weft_h + weft.height_m),
         )
 
@@ -153,14 +161,17 @@ class Fabric:
 @dataclass(frozen=True)
 class FabricGeometry:
     """Peirce's geometry of a fabric: D (m), each set's crimp height (m, peak to peak of
-    its centreline) and angle (rad), crimp (fraction, l / p - 1) and the thickness (m,
-    the thicker set's crimp height plus its yarn height)."""
+    its centreline), angle (rad) and the flat top it lies on at each crossing (m, the
+    other set's width - height), crimp (fraction, l / p - 1) and the thickness (m, the
+    thicker set's crimp height plus its yarn height)."""
 
     contact_m: float
     warp_crimp_height_m: float
     weft_crimp_height_m: float
     warp_angle: float
     weft_angle: float
+    warp_flat_m: float
+    weft_flat_m: float
     warp_crimp: float
     weft_crimp: float
     thickness_m: float
@@ -203,19 +214,28 @@ def peirce_crimp(spacing_m: float, contact_m: float, theta: float) -> float:
     return (straight + d * theta) / p - 1.0
 
 
+def kemp_crimp(spacing_m: float, contact_m: float, theta: float, flat_m: float) -> float:
+    """Crimp l / p - 1 of a thread crossing racetracks with a flat top ``flat_m`` wide:
+    Peirce's length over the spacing less the flat, plus the flat."""
+    reduced = spacing_m - flat_m
+    return (reduced * (1.0 + peirce_crimp(reduced, contact_m, theta)) + flat_m) / spacing_m - 1.0
+
+
 def crossing_profile(
     over: np.ndarray,
     spacing_m: float,
     crimp_height_m: float,
     contact_m: float,
     theta: float,
+    flat_m: float = 0.0,
     samples_per_crossing: int = 16,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A thread's centreline over crossings ``spacing_m`` apart (``over``: True where it
     passes over the crossing thread): positions along it (m, crossing k at k p) and
-    heights (m): +-h/2 at the crossings, Peirce's arc (radius D/2, through theta) and
-    straight line where it changes side, level along floats; half a spacing of level
-    thread beyond each end."""
+    heights (m): +-h/2 at the crossings and level over the crossing thread's flat top
+    (``flat_m`` wide), then Peirce's arc (radius D/2, through theta) and straight line
+    where it changes side, level along floats; half a spacing of level thread beyond
+    each end."""
     n_cross = len(over)
     s = np.linspace(-0.5, n_cross - 0.5, n_cross * samples_per_crossing + 1) * spacing_m
     side = np.where(np.asarray(over, bool), 1.0, -1.0)
@@ -229,7 +249,7 @@ def crossing_profile(
     change = (a != b) & (u >= 0.0) & (u <= spacing_m)
     arc_x = radius * math.sin(theta)
     slope = math.tan(theta)
-    near = np.minimum(u, spacing_m - u)  # distance to the nearer crossing
+    near = np.maximum(np.minimum(u, spacing_m - u) - 0.5 * flat_m, 0.0)  # past the flat top
     from_near = np.where(u <= 0.5 * spacing_m, a, b)  # the side at the nearer crossing
     on_arc = near <= arc_x
     arc = from_near * (half - radius + np.sqrt(np.maximum(radius**2 - near**2, 0.0)))
@@ -257,6 +277,7 @@ def fabric_paths(
             g.warp_crimp_height_m,
             g.contact_m,
             g.warp_angle,
+            g.warp_flat_m,
             samples_per_crossing,
         )
         warp_paths.append(np.stack([x, np.full_like(x, j * fabric.warp_spacing_m), z], 1))
@@ -268,6 +289,7 @@ def fabric_paths(
             g.weft_crimp_height_m,
             g.contact_m,
             g.weft_angle,
+            g.weft_flat_m,
             samples_per_crossing,
         )
         weft_paths.append(np.stack([np.full_like(y, i * fabric.weft_spacing_m), y, z], 1))

@@ -4,11 +4,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
 
 from .errors import InputError
+from .fabric import Fabric, fabric_paths, fibers_in_yarn
 from .fibers import FiberSpec, get_fiber
 from .paths import as_polyline
 from .weave import Weave
@@ -44,10 +46,11 @@ def yarn_set_bundles(
     seed: int,
     progress: Progress = None,
     names: Optional[Sequence[str]] = None,
+    section: Optional[tuple[float, float]] = None,
 ) -> list[FiberBundle]:
-    """Fiber bundles of a yarn along each polyline (seed + i for the i-th); validates
-    every path first, naming the bad one (by ``names`` when given, e.g. the Blender
-    objects they came from)."""
+    """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
+    ``section`` (width, height in m) when given; validates every path first, naming
+    the bad one (by ``names`` when given, e.g. the Blender objects they came from)."""
     labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
     polylines = [as_polyline(p, label) for p, label in zip(paths, labels, strict=True)]
     if not polylines:
@@ -61,7 +64,7 @@ def yarn_set_bundles(
         )
     bundles = []
     for i, polyline in enumerate(polylines):
-        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed=seed + i))
+        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed + i, section))
         if progress:
             progress((i + 1) / len(polylines))
     return bundles
@@ -80,6 +83,46 @@ def swatch_bundles(
     warp = yarn_set_bundles(weave.warp_paths(), spec, yarn, WARP_SEED, half(0.0))
     weft = yarn_set_bundles(weave.weft_paths(), spec, yarn, WEFT_SEED, half(0.5))
     return warp, weft
+
+
+def fabric_yarn(fabric: Fabric, fiber: "str | FiberSpec", yarn: YarnSpec, tex: float) -> YarnSpec:
+    """``yarn`` with as many fibers per ply as ``tex`` holds (``fabric.fibers_in_yarn``)."""
+    per_ply = max(1, round(fibers_in_yarn(tex, fiber) / yarn.plies))
+    return replace(yarn, fibers_per_ply=per_ply)
+
+
+def fabric_bundles(
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    fabric: Fabric,
+    warps: int,
+    wefts: int,
+    progress: Progress = None,
+) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles of ``warps`` x ``wefts`` yarns of ``fabric``: paths
+    from ``fabric_paths``, each set's fiber count from its tex (``yarn``'s plies, twist
+    and hair kept), its fibers squeezed into its section."""
+    spec = get_fiber(fiber)
+    warp_paths, weft_paths = fabric_paths(fabric, spec, warps, wefts)
+    warp_section, weft_section = fabric.sections(spec)
+    sets = []
+    for k, (paths, tex, section, seed) in enumerate(
+        (
+            (warp_paths, fabric.warp_tex, warp_section, WARP_SEED),
+            (weft_paths, fabric.weft_tex, weft_section, WEFT_SEED),
+        )
+    ):
+        sets.append(
+            yarn_set_bundles(
+                paths,
+                spec,
+                fabric_yarn(fabric, spec, yarn, tex),
+                seed,
+                (lambda f, k=k: progress(0.5 * (k + f))) if progress else None,
+                section=(section.width_m, section.height_m),
+            )
+        )
+    return sets[0], sets[1]
 
 
 def volume_voxel_size(fiber: "str | FiberSpec", yarn: YarnSpec) -> float:

@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import Optional
 
 import numpy as np
 
 from .errors import InputError
 from .fibers import FIBER_TYPES
-from .paths import as_polyline, is_closed, resample, rotation_minimizing_frames
+from .paths import as_polyline, is_closed, path_tangents, resample, rotation_minimizing_frames
 from .validation import check_int, check_real
 
 
@@ -224,13 +225,22 @@ def _place(
     return axis + u[..., None] * normal + v[..., None] * binormal
 
 
-def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> FiberBundle:
+def yarn_fibers(
+    path: object,
+    spec: YarnSpec,
+    fiber_radius_m: float,
+    seed: int = 0,
+    section: Optional[tuple[float, float]] = None,
+) -> FiberBundle:
     """Fibers of a plied yarn whose axis follows the polyline ``path`` (m), loop
     flyaways included (hair flyaways: ``yarn_hairs``).
 
     Ply j turns by phi_j(s) about the yarn axis; fiber i by theta_i(s) = theta_i0 +
     h * 2 pi s / fiber_pitch about its ply axis, at the migrating radius r_i(theta) of
     [ZLB16]; h = +1 for S twist, -1 for Z, s arc length. Deterministic for a ``seed``.
+    ``section`` = (width, height) in m squeezes the round envelope into that ellipse
+    (a yarn in a fabric: height along +z made perpendicular to the yarn, width across
+    it), scaling each fiber's offset from the axis (``flatten_offsets``).
     """
     radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
     yarn = _yarn_axis(path, spec)
@@ -272,6 +282,9 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
         spec.compression_tangential * r * np.sin(theta),
         spec.ply_offset_m(radius),
     )
+    if section is not None:
+        envelope = 2.0 * spec.yarn_radius_m(radius)
+        points = flatten_offsets(points, yarn.points, section[0] / envelope, section[1] / envelope)
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(n, radius, dtype=np.float32),
@@ -279,6 +292,24 @@ def yarn_fibers(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int =
         random=rng.random(n).astype(np.float32),
         flyaway=flyaway,
     )
+
+
+def flatten_offsets(
+    points: np.ndarray, axis: np.ndarray, width_scale: float, height_scale: float
+) -> np.ndarray:
+    """Fiber points (n, n_s, 3) with their offsets from the ``axis`` samples (n_s, 3)
+    scaled by ``height_scale`` along the fabric normal (+z made perpendicular to the
+    axis) and by ``width_scale`` across the yarn in the fabric plane; along the axis
+    unchanged."""
+    tangent = path_tangents(axis)
+    up = np.array([0.0, 0.0, 1.0]) - tangent[:, 2:3] * tangent
+    up /= np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-12)
+    across = np.cross(tangent, up)
+    offset = points - axis[None]
+    along = np.einsum("fsk,sk->fs", offset, tangent)[..., None] * tangent[None]
+    height = np.einsum("fsk,sk->fs", offset, up)[..., None] * up[None]
+    width = np.einsum("fsk,sk->fs", offset, across)[..., None] * across[None]
+    return axis[None] + along + height_scale * height + width_scale * width
 
 
 def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> FiberBundle:
@@ -334,10 +365,15 @@ def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 
 
 
 def yarn_bundles(
-    path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0
+    path: object,
+    spec: YarnSpec,
+    fiber_radius_m: float,
+    seed: int = 0,
+    section: Optional[tuple[float, float]] = None,
 ) -> list[FiberBundle]:
-    """The yarn's fibers and, when it has any, its hair flyaways."""
-    bundles = [yarn_fibers(path, spec, fiber_radius_m, seed)]
+    """The yarn's fibers (flattened to ``section``, see ``yarn_fibers``) and, when it
+    has any, its hair flyaways."""
+    bundles = [yarn_fibers(path, spec, fiber_radius_m, seed, section)]
     hairs = yarn_hairs(path, spec, fiber_radius_m, seed)
     if hairs.fiber_count:
         bundles.append(hairs)
