@@ -57,20 +57,34 @@ class TableBCSDF:
     1/sr for light from the incidence nodes ``sin_theta_i`` (n_i, increasing) into exit
     bins uniform in sin(theta_o) over [-1, 1] and phi_o over [-pi, pi) (phi_o measured
     from the light's azimuth about the fiber axis); ``z_symmetric``: only theta_i >= 0
-    is stored and S(-theta_i, -theta_o) = S(theta_i, theta_o)."""
+    is stored and S(-theta_i, -theta_o) = S(theta_i, theta_o); ``width``: the fiber's
+    mean projected width over its nominal diameter, by which the renderer widens the
+    curves that use it (``values`` are per unit of that width)."""
 
     sin_theta_i: np.ndarray
     values: np.ndarray
     z_symmetric: bool
+    width: float = 1.0
 
     @classmethod
     def from_table(cls, table: Table, reciprocal: bool = True) -> "TableBCSDF":
         """The table averaged over psi as a rotation-independent closure should see it;
-        with ``reciprocal`` also averaged with S(w_o -> w_i) (``TableBCSDF.reciprocal``)."""
-        from fibercloth_addon.core.fit import psi_average
+        with ``reciprocal`` also averaged with S(w_o -> w_i) (``TableBCSDF.reciprocal``).
 
+        A bake's S is per unit nominal diameter D, and a non-round profile intercepts
+        its projected width W(theta_i, psi): S integrates to W / D x albedo, over 1 for
+        a wide profile, so curves of diameter D would create light at every bounce
+        (the cotton swatch's blue, albedo 0.99, rendered 5x too bright with pixels of
+        500). The BCSDF is therefore S D / W (psi-averaged W, at each incidence), and
+        the curves are widened to the mean W (``width``)."""
+        from fibercloth_addon.core.fit import psi_average, psi_weights
+
+        weights, _ = psi_weights(table)
+        width = table.width @ weights  # (n_ti,) W / D averaged over psi
+        values = psi_average(table)[:, 0] / width[:, None, None, None]
+        mean_width = float(np.sum(width * np.cos(table.theta_i)) / np.sum(np.cos(table.theta_i)))
         z_symmetric = bool(table.meta["z_symmetric"])
-        averaged = cls(np.sin(table.theta_i), psi_average(table)[:, 0], z_symmetric)
+        averaged = cls(np.sin(table.theta_i), values, z_symmetric, mean_width)
         return averaged.reciprocal() if reciprocal else averaged
 
     def reciprocal(self) -> "TableBCSDF":
@@ -90,7 +104,7 @@ class TableBCSDF:
         full = self.eval(centres[a].ravel(), centres[b].ravel(), phi.ravel())
         full = full.reshape(n_t, n_t, n_p, 3)  # S(centre a -> bin b, azimuth bin p)
         swapped = full.transpose(1, 0, 2, 3)[:, :, ::-1]  # S(b -> a) at azimuth -phi
-        return TableBCSDF(centres, 0.5 * (full + swapped), False)
+        return TableBCSDF(centres, 0.5 * (full + swapped), False, self.width)
 
     @classmethod
     def from_closure(cls, params, n_theta: int = 48, n_phi: int = 96) -> "TableBCSDF":
@@ -217,9 +231,8 @@ class ReferenceScene:
         """Write the scene to an .npz (tables flattened by index)."""
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "tables"}
         for k, table in enumerate(self.tables):
-            arrays[f"table{k}_sin_theta_i"] = table.sin_theta_i
-            arrays[f"table{k}_values"] = table.values
-            arrays[f"table{k}_z_symmetric"] = table.z_symmetric
+            for f in fields(TableBCSDF):
+                arrays[f"table{k}_{f.name}"] = getattr(table, f.name)
         arrays["table_count"] = len(self.tables)
         np.savez(path, **arrays)
         return Path(path)
@@ -232,6 +245,7 @@ class ReferenceScene:
                     data[f"table{k}_sin_theta_i"],
                     data[f"table{k}_values"],
                     bool(data[f"table{k}_z_symmetric"]),
+                    float(data[f"table{k}_width"]),
                 )
                 for k in range(int(data["table_count"]))
             ]
@@ -296,12 +310,14 @@ class _Geometry:
 
         mi.set_variant("llvm_ad_rgb")
         self.mi = mi
+        widths = np.array([table.width for table in scene.tables])  # the tables' W / D
+        radius = scene.radius * np.repeat(widths[scene.curve_table], scene.curve_sizes)
         if scene.curve_basis == "catmull_rom":
             points, radius, sizes = catmull_rom_polylines(
-                scene.points, scene.radius, scene.curve_sizes, subdivisions
+                scene.points, radius, scene.curve_sizes, subdivisions
             )
         else:
-            points, radius, sizes = scene.points, scene.radius, scene.curve_sizes
+            points, sizes = scene.points, scene.curve_sizes
         low, high = points.min(axis=0), points.max(axis=0)
         self.centre = 0.5 * (low + high)
         self.scale = float(np.max(high - low + 2 * radius.max())) or 1.0

@@ -12,6 +12,7 @@ from fibercloth_addon.core.fit import (
     ior_bounds,
     physical_default,
     psi_average,
+    psi_weights,
     roughness_for_lobe_width,
 )
 from fibercloth_addon.core.optimize import nelder_mead
@@ -130,11 +131,11 @@ def test_fitted_ior_stays_near_the_measured_indices(tmp_path):
 
 def test_fitted_closure_scatters_the_tables_energy(tmp_path):
     """The fit sets each channel's absorption so the closure scatters what the traced
-    table scatters. Checked by an independent quadrature: the closure on a 64 x 128
-    midpoint grid (in sin theta_o, phi_o) against the table's bins, S cos(theta_o) dw
-    summed and averaged over theta_i with cos(theta_i) weights; within 1 % (the grids'
-    quadrature difference), where the physical absorption (a round fiber's path
-    lengths) misses by more."""
+    table scatters per unit of the width it intercepts. Checked by an independent
+    quadrature: the closure on a 64 x 128 midpoint grid (in sin theta_o, phi_o) against
+    the table's bins, S cos(theta_o) dw summed and averaged over theta_i with
+    cos(theta_i) weights; within 1 % (the grids' quadrature difference), where the
+    physical absorption (a round fiber's path lengths) misses by more."""
     import math
 
     from fibercloth_addon.core.bcsdf import Quality, bake
@@ -146,7 +147,9 @@ def test_fitted_closure_scatters_the_tables_energy(tmp_path):
     result = fit_table(table, default, tmp_path, max_evaluations=40)
     cos_i = np.cos(table.theta_i)
     cos_o = np.sqrt(1.0 - (-1.0 + (np.arange(table.n_theta_o) + 0.5) * 2.0 / table.n_theta_o) ** 2)
-    per_node = (psi_average(table)[:, 0] * cos_o[None, :, None, None]).sum(axis=(1, 2))
+    width = table.width @ psi_weights(table)[0]  # per unit of the intercepted width
+    per_intercepted = psi_average(table)[:, 0] / width[:, None, None, None]
+    per_node = (per_intercepted * cos_o[None, :, None, None]).sum(axis=(1, 2))
     target = (cos_i[:, None] * per_node).sum(axis=0) * table.bin_solid_angle() / cos_i.sum()
 
     def energy(params):

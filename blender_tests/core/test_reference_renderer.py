@@ -86,7 +86,8 @@ def trilobal_table(tmp_path_factory):
 def test_table_bcsdf_is_the_rotation_average_of_the_baked_table(trilobal_table):
     """At every incidence node and exit-bin centre the renderer's S is the average of
     ``Table.eval`` over the stored psi nodes (trapezoid weights) and their mirror
-    images phi_o -> -phi_o, computed here from ``Table.eval`` itself."""
+    images phi_o -> -phi_o, computed here from ``Table.eval`` itself, per unit of the
+    psi-averaged projected width (``Table.width``); ``width`` is its mean."""
     table = trilobal_table
     bcsdf = TableBCSDF.from_table(table, reciprocal=False)
     theta_o, phi_o = table.exit_bin_centres()
@@ -97,8 +98,34 @@ def test_table_bcsdf_is_the_rotation_average_of_the_baked_table(trilobal_table):
         w * 0.5 * (table.eval(ti, psi, to, po) + table.eval(ti, psi, to, -po))
         for w, psi in zip(weights, table.psi, strict=True)
     )
+    width = table.width @ weights
+    expected /= width[:, None, None, None]
     got = bcsdf.eval(np.sin(ti).ravel(), np.sin(to).ravel(), po.ravel()).reshape(expected.shape)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+    assert width.min() <= bcsdf.width <= width.max() and bcsdf.width > 1.0
+
+
+def test_table_bcsdf_scatters_the_traced_albedo_per_intercepted_width(tmp_path):
+    """Per unit of the width it intercepts, a fiber scatters its albedo: for an undyed
+    (non-absorbing) polyester trilobal bake the renderer's sum of S cos(theta_o) dw at
+    every incidence equals the width-weighted psi mean of the tracer's own albedo
+    (counted leaving rays) to 1e-5, and never exceeds 1 (the raw table, per unit
+    nominal diameter, exceeds it by W / D)."""
+    q = Quality(8, 16, 3, 3000)
+    table = bake("polyester", None, 0.0, "polyester_trilobal", quality=q, cache_dir=tmp_path)
+    bcsdf = TableBCSDF.from_table(table, reciprocal=False)
+    n_t, n_p = bcsdf.exit_shape
+    cos_o = np.sqrt(1.0 - sin_theta_centres(n_t) ** 2)
+    energy = (bcsdf.values * cos_o[None, :, None, None]).sum(axis=(1, 2)) * table.bin_solid_angle()
+    weights, _ = psi_weights(table)
+    albedo = (
+        np.einsum("j,ij,ijc->ic", weights, table.width, table.albedo)
+        / (table.width @ weights)[:, None]
+    )
+    np.testing.assert_allclose(energy, albedo, rtol=1e-5)
+    assert energy.max() <= 1.0 + 1e-6  # the table stores float32
+    raw = TableBCSDF.from_table(table, reciprocal=False).values * bcsdf.width
+    assert (raw * cos_o[None, :, None, None]).sum(axis=(1, 2)).max() * table.bin_solid_angle() > 1.0
 
 
 def test_reciprocal_table_is_symmetric_and_the_mean_of_both_orderings(trilobal_table):

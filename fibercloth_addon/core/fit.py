@@ -1,6 +1,8 @@
 """Fit the Chiang closure to a baked BCSDF table (no bpy).
 
-Error: the relative L1 distance of the exit energy over the sphere,
+Target: the table per unit of the width the fiber intercepts (S D / W: a bake's S is per
+unit nominal diameter), averaged over the fiber's rotation psi. Error: the relative L1
+distance of the exit energy over the sphere,
     E = sum |S_c - S_t| cos(theta_o) dw  /  sum S_t cos(theta_o) dw,
 summed over RGB and exit bins against the table's psi average (mirror images included,
 trapezoidal over the stored psi nodes: a cloth fiber's rotation is random), its theta_i
@@ -45,7 +47,7 @@ from .errors import WorkError
 from .fibers import FiberSpec, get_fiber, own_cross_section
 from .optimize import nelder_mead
 
-FIT_VERSION = 6  # part of the cache key: bump when the fit changes
+FIT_VERSION = 7  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -135,9 +137,14 @@ class TableErrorModel:
         self.incidence_weight = np.cos(table.theta_i)
         self.weight = self.incidence_weight[:, None, None, None, None] * self.exit_cosine
         self.bin_solid_angle = table.bin_solid_angle()
-        self.resolved = table.values.astype(np.float64)  # (n_ti, n_psi, n_t, n_p, 3)
+        # Per unit of the width the fiber intercepts (a bake's S is per unit nominal
+        # diameter and integrates to W / D x albedo): the closure on curves conserves
+        # energy only against this, S D / W (the reference renderer uses the same).
+        width = np.maximum(table.width, 1e-6)[:, :, None, None, None]
+        self.resolved = table.values.astype(np.float64) / width  # (n_ti, n_psi, n_t, n_p, 3)
         self.psi_weights = psi_weights(table)[0][None, :, None, None, None]
-        self.values = psi_average(table)  # (n_ti, 1, n_t, n_p, 3)
+        mean_width = np.maximum(table.width @ psi_weights(table)[0], 1e-6)
+        self.values = psi_average(table) / mean_width[:, None, None, None, None]
         self.total = float(np.sum(self.values * self.weight))
 
     def floor(self) -> float:
