@@ -3,6 +3,7 @@
 
     --preset NAME|PATH  --fiber silk  --cross-section ...  --dye NAME|none  --dos 1 (%)
     --weave twill_2_2  --warps 5  --wefts 5  --plies 3  --fibers-per-ply 60
+    --ends-per-cm 40  --picks-per-cm 30  --tex 15 (textile units)  --no-fabric
     --closure fitted|physical  --quality draft|default|high  --shading svm|osl
     --representation curves|volume|auto  --volume-law gamma|beer_lambert  --volume-shading svm|osl
 """
@@ -17,6 +18,7 @@ from fibercloth_addon.core.bcsdf import QUALITIES
 from fibercloth_addon.core.crosssection import cross_sections
 from fibercloth_addon.core.dyes import DYES
 from fibercloth_addon.core.errors import InputError
+from fibercloth_addon.core.fabric import Fabric
 from fibercloth_addon.core.fibers import FIBERS, own_cross_section
 from fibercloth_addon.core.options import (
     CLOSURES,
@@ -43,6 +45,10 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--weave", choices=sorted(WEAVE_PATTERNS))
     group.add_argument("--warps", type=int)
     group.add_argument("--wefts", type=int)
+    group.add_argument("--ends-per-cm", type=float, help="warp density: textile units")
+    group.add_argument("--picks-per-cm", type=float, help="weft density: textile units")
+    group.add_argument("--tex", type=float, help="warp and weft linear density, g/km")
+    group.add_argument("--no-fabric", action="store_true", help="space yarns by their radius")
     group.add_argument("--plies", type=int)
     group.add_argument("--fibers-per-ply", type=int)
     group.add_argument("--closure", choices=sorted(CLOSURES))
@@ -53,6 +59,27 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--representation", choices=sorted(REPRESENTATIONS))
     group.add_argument("--volume-law", choices=sorted(VOLUME_LAWS))
     group.add_argument("--volume-shading", choices=sorted(VOLUME_SHADINGS))
+
+
+def fabric_from_args(args: argparse.Namespace, fabric: Optional[Fabric]) -> Optional[Fabric]:
+    """The look's fabric with ``--ends-per-cm``, ``--picks-per-cm`` and ``--tex`` applied
+    (any of them switches textile units on, from ``Fabric``'s defaults when the look
+    had none); ``--no-fabric`` switches them off."""
+    if args.no_fabric:
+        return None
+    values = {
+        k: v
+        for k, v in (
+            ("ends_per_cm", args.ends_per_cm),
+            ("picks_per_cm", args.picks_per_cm),
+            ("warp_tex", args.tex),
+            ("weft_tex", args.tex),
+        )
+        if v is not None
+    }
+    if not values:
+        return fabric
+    return replace(fabric or Fabric(), **values)
 
 
 def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> Preset:
@@ -90,6 +117,9 @@ def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> P
         "volume_shading": args.volume_shading,
     }
     changes = {k: v for k, v in changes.items() if v is not None}
+    fabric = fabric_from_args(args, preset.fabric)
+    if fabric is not preset.fabric:
+        changes["fabric"] = fabric
     if args.dye is not None:
         changes["dye"] = None if args.dye == NO_DYE else args.dye
         if changes["dye"] is not None and preset.dye is None and args.dos is None:

@@ -176,3 +176,34 @@ def test_flattened_paths_have_kemps_crimp():
     assert g.warp_flat_m > 0.0
     assert crimp == pytest.approx(g.warp_crimp, rel=2e-3)
     assert g.warp_crimp == pytest.approx(kemp_crimp(p, g.contact_m, g.warp_angle, g.warp_flat_m))
+
+
+def test_every_bundled_preset_lays_out_its_fabric_at_its_densities():
+    """Each bundled preset's fabric closes Peirce's equations (dense ones by packing
+    their yarns tighter, never past MAX_PACKING) and its swatch layout spaces the warps
+    1 / ends_per_cm and the wefts 1 / picks_per_cm apart (measured on the paths)."""
+    from fibercloth_addon.core.fabric import MAX_PACKING
+    from fibercloth_addon.core.presets import load_preset, preset_files
+    from fibercloth_addon.core.swatch import preset_weave
+
+    for name, path in preset_files().items():
+        preset = load_preset(path)
+        layout = preset_weave(preset)
+        g = preset.fabric.geometry(preset.fiber_type)
+        assert preset.fabric.packing <= g.packing <= MAX_PACKING, name
+        warps, wefts = layout.paths()
+        ends = 0.01 / np.diff([w[0, 1] for w in warps]).mean()
+        picks = 0.01 / np.diff([w[0, 0] for w in wefts]).mean()
+        assert ends == pytest.approx(preset.fabric.ends_per_cm, rel=1e-9), name
+        assert picks == pytest.approx(preset.fabric.picks_per_cm, rel=1e-9), name
+
+
+def test_a_fabric_denser_than_its_yarns_can_pack_is_refused():
+    """Dense: the yarns pack tighter than their nominal 0.6 to fit; denser than
+    hexagonal packing allows: refused, naming the density."""
+    dense = Fabric("plain", 56.7, 29.9, 14.8, 14.8)
+    assert dense.geometry("cotton").packing > 0.6
+    with pytest.raises(
+        InputError, match="ends_per_cm 120 x picks_per_cm 100: the yarns are jammed.*0.907"
+    ):
+        Fabric("plain", 120.0, 100.0, 30.0, 30.0).geometry("cotton")

@@ -128,3 +128,21 @@ def test_interrupted_write_leaves_the_old_file(tmp_path, monkeypatch):
         save_preset(preset, target)
     assert target.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["mine.json"]
+
+
+def test_fabric_block_loads_validates_and_is_optional():
+    """cloth.fabric gives the cloth in textile units (its pattern the preset's weave);
+    a version 3 file has none; unknown keys and bad values are refused by name."""
+    base = preset_to_dict(load_preset(preset_files()["cotton_twill_blue"]))
+    preset = preset_from_dict(base)
+    assert preset.fabric is not None and preset.fabric.pattern == preset.weave == "twill_3_1"
+    assert (preset.fabric.ends_per_cm, preset.fabric.warp_tex) == (25.2, 59.0)
+    old = {**base, "version": 3, "cloth": {"weave": "plain", "warps": 4, "wefts": 4}}
+    assert preset_from_dict(old).fabric is None
+    unknown = {**base, "cloth": {**base["cloth"], "fabric": {"ends": 30}}}
+    with pytest.raises(PresetError, match=r"preset\.cloth\.fabric has unknown key"):
+        preset_from_dict(unknown)
+    bad = {**base, "cloth": {**base["cloth"], "fabric": {"ends_per_cm": 0.5}}}
+    with pytest.raises(PresetError, match=r"preset\.cloth\.fabric: ends_per_cm"):
+        preset_from_dict(bad)
+    assert preset.replace(weave="plain").fabric.pattern == "plain"

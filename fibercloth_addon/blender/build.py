@@ -21,8 +21,8 @@ from ..core.errors import InputError
 from ..core.fibers import FiberSpec, get_fiber, own_cross_section
 from ..core.presets import Preset
 from ..core.swatch import (
+    preset_weave,
     swatch_bundles,
-    swatch_weave,
     volume_voxel_size,
     weave_record,
     yarn_set_bundles,
@@ -101,9 +101,7 @@ def swatch_from_preset(
     cache_dir: "str | None" = None,
 ) -> list[bpy.types.Object]:
     """Warp and weft Curves objects of the look's woven swatch, sharing its material."""
-    weave = weave or swatch_weave(
-        preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave
-    )
+    weave = weave or preset_weave(preset)
     warp, weft = swatch_bundles(preset.fiber_type, preset.yarn, weave, progress)
     material = preset_material(preset, cache_dir)
     return [
@@ -136,7 +134,7 @@ def volume_from_preset(
     arguments (default: the absorption of the dye only, isotropic); with the table, the
     phase function is the best fit of ``core.phase`` (HG, Draine or two-lobe HG)."""
     spec = get_fiber(preset.fiber_type)
-    weave = weave or swatch_weave(spec, preset.yarn, preset.warps, preset.wefts, preset.weave)
+    weave = weave or preset_weave(preset)
     h = (
         volume_voxel_size(spec, preset.yarn)
         if voxel_size_m is None
@@ -257,7 +255,7 @@ def _build_objects(preset, paths, path_names, representation, name, directory, c
                 path_names=path_names,
             )
         ], "curves"
-    weave = swatch_weave(preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave)
+    weave = preset_weave(preset)
     if chosen == "auto":
         chosen = choose_representation(preset.fiber_type, weave.centre_m())
     if chosen == "volume":

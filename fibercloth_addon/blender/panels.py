@@ -67,6 +67,14 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         row = box.row(align=True)
         row.prop(s, "warps")
         row.prop(s, "wefts")
+        box.prop(s, "use_fabric")
+        if s.use_fabric:
+            col = box.column(align=True)
+            for name in ("ends_per_cm", "picks_per_cm", "warp_tex", "weft_tex"):
+                col.prop(s, name)
+            row = box.row(align=True)
+            row.prop(s, "yarn_packing")
+            row.prop(s, "flattening")
 
         box = layout.box()
         box.label(text="Representation", icon="VOLUME_DATA")

@@ -5,6 +5,7 @@ import json
 import bpy
 import numpy as np
 from bpy.props import (
+    BoolProperty,
     EnumProperty,
     FloatProperty,
     FloatVectorProperty,
@@ -15,6 +16,7 @@ from bpy.props import (
 
 from ..core.crosssection import cross_sections
 from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
+from ..core.fabric import Fabric
 from ..core.fibers import FIBER_TYPES, own_cross_section
 from ..core.options import (
     CLOSURES,
@@ -65,6 +67,17 @@ def _apply_fiber_yarn(settings: "FiberClothSettings", _context: bpy.types.Contex
     settings.yarn_overrides = "{}"
     settings.plies, settings.fibers_per_ply = yarn.plies, yarn.fibers_per_ply
     settings.ply_pitch, settings.fiber_pitch = yarn.ply_pitch_m, yarn.fiber_pitch_m
+
+
+# Panel property -> Fabric field.
+FABRIC_PROPERTIES = {
+    "ends_per_cm": "ends_per_cm",
+    "picks_per_cm": "picks_per_cm",
+    "warp_tex": "warp_tex",
+    "weft_tex": "weft_tex",
+    "yarn_packing": "packing",
+    "flattening": "flattening",
+}
 
 
 def _single(value: float) -> float:
@@ -158,6 +171,54 @@ class FiberClothSettings(bpy.types.PropertyGroup):
     )
     warps: IntProperty(name="Warp Yarns", default=4, min=1, max=64)
     wefts: IntProperty(name="Weft Yarns", default=4, min=1, max=64)
+    use_fabric: BoolProperty(
+        name="Textile Units",
+        default=False,
+        description="Lay the cloth out from thread densities and yarn tex (Peirce's "
+        "geometry) instead of spacing the yarns by their own radius",
+    )
+    ends_per_cm: FloatProperty(
+        name="Ends/cm",
+        default=Fabric.ends_per_cm,
+        min=1.0,
+        max=300.0,
+        description="Warp yarns per cm",
+    )
+    picks_per_cm: FloatProperty(
+        name="Picks/cm",
+        default=Fabric.picks_per_cm,
+        min=1.0,
+        max=300.0,
+        description="Weft yarns per cm",
+    )
+    warp_tex: FloatProperty(
+        name="Warp tex",
+        default=Fabric.warp_tex,
+        min=0.1,
+        max=1000.0,
+        description="Warp yarn linear density, g per km (denier / 9)",
+    )
+    weft_tex: FloatProperty(
+        name="Weft tex",
+        default=Fabric.weft_tex,
+        min=0.1,
+        max=1000.0,
+        description="Weft yarn linear density, g per km (denier / 9)",
+    )
+    yarn_packing: FloatProperty(
+        name="Packing",
+        default=Fabric.packing,
+        min=0.1,
+        max=0.91,
+        description="Fraction of a yarn's cross-section its fibers fill",
+    )
+    flattening: FloatProperty(
+        name="Flattening",
+        default=Fabric.flattening,
+        min=1.0,
+        max=4.0,
+        description="Width / height of a yarn in the fabric before neighbours limit it",
+    )
     dye_preview: FloatVectorProperty(
         name="Colour",
         subtype="COLOR",
@@ -230,6 +291,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
             weave=self.weave_pattern,
             warps=self.warps,
             wefts=self.wefts,
+            fabric=self.fabric(),
             representation=self.representation,
             closure=self.closure,
             quality=self.bake_quality(),
@@ -259,6 +321,10 @@ class FiberClothSettings(bpy.types.PropertyGroup):
             y.handedness,
         )
         self.weave_pattern, self.warps, self.wefts = preset.weave, preset.warps, preset.wefts
+        self.use_fabric = preset.fabric is not None
+        if preset.fabric is not None:
+            for prop, field in FABRIC_PROPERTIES.items():
+                setattr(self, prop, getattr(preset.fabric, field))
         self.representation, self.closure, self.quality = (
             preset.representation,
             preset.closure,
@@ -266,6 +332,13 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         )
         self.fiber_shading, self.volume_law = preset.fiber_shading, preset.volume_law
         self.volume_shading = preset.volume_shading
+
+    def fabric(self) -> "Fabric | None":
+        """The fabric in textile units these settings describe (None unless enabled)."""
+        if not self.use_fabric:
+            return None
+        values = {field: _single(getattr(self, prop)) for prop, field in FABRIC_PROPERTIES.items()}
+        return Fabric(self.weave_pattern, **values)
 
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's

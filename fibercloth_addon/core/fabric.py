@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -41,6 +42,8 @@ DEFAULT_PACKING = 0.6
 # to 1.2-2 (Kemp 1958, "An extension of Peirce's cloth geometry to the treatment of
 # non-circular threads", J. Textile Inst. 49, T44).
 DEFAULT_FLATTENING = 1.4
+# The densest a yarn is squeezed in a dense fabric: hexagonal packing of round fibers.
+MAX_PACKING = 0.907
 
 
 def yarn_diameter_m(
@@ -109,16 +112,18 @@ class Fabric:
         """Distance between neighbouring weft yarns (m)."""
         return 0.01 / self.picks_per_cm
 
-    def sections(self, fiber: "str | FiberSpec") -> tuple[YarnSection, YarnSection]:
-        """Warp and weft cross-sections: flattened by ``flattening`` at constant area,
-        and no wider than the spacing of their own set (neighbours touch, the yarn
-        grows taller instead)."""
+    def sections(
+        self, fiber: "str | FiberSpec", packing: Optional[float] = None
+    ) -> tuple[YarnSection, YarnSection]:
+        """Warp and weft cross-sections at ``packing`` (default the fabric's): flattened
+        by ``flattening`` at constant area, and no wider than the spacing of their own
+        set (neighbours touch, the yarn grows taller instead)."""
         out = []
         for tex, spacing in (
             (self.warp_tex, self.warp_spacing_m),
             (self.weft_tex, self.weft_spacing_m),
         ):
-            d = yarn_diameter_m(tex, fiber, self.packing)
+            d = yarn_diameter_m(tex, fiber, packing or self.packing)
             width = min(d * math.sqrt(self.flattening), spacing)
             out.append(YarnSection(width, d * d / width))
         return out[0], out[1]
@@ -126,14 +131,36 @@ class Fabric:
     def cover(self, fiber: "str | FiberSpec") -> tuple[float, float, float]:
         """Warp, weft and fabric cover: the fraction of the plane each set's yarn widths
         cover, and 1 - (1 - c1)(1 - c2) for the fabric."""
-        warp, weft = self.sections(fiber)
+        g = self.geometry(fiber)
+        warp, weft = g.warp_section, g.weft_section
         c1 = warp.width_m / self.warp_spacing_m
         c2 = weft.width_m / self.weft_spacing_m
         return c1, c2, c1 + c2 - c1 * c2
 
     def geometry(self, fiber: "str | FiberSpec") -> "FabricGeometry":
-        """Crimp heights, Peirce angles, crimps and thickness (``FabricGeometry``)."""
-        warp, weft = self.sections(fiber)
+        """Crimp heights, Peirce angles, crimps and thickness (``FabricGeometry``). A
+        fabric too dense for its yarns at their packing compresses them: the packing
+        rises (bisection) to the least that lets Peirce's equations close, up to
+        ``MAX_PACKING``; denser than that is refused as jammed, naming the density."""
+        try:
+            return self._geometry(fiber, self.packing)
+        except InputError:
+            try:
+                self._geometry(fiber, MAX_PACKING)
+            except InputError as error:
+                raise InputError(f"{error} (even with the yarns packed at {MAX_PACKING})") from None
+        low, high = self.packing, MAX_PACKING
+        for _ in range(40):
+            mid = 0.5 * (low + high)
+            try:
+                self._geometry(fiber, mid)
+                high = mid
+            except InputError:
+                low = mid
+        return self._geometry(fiber, high)
+
+    def _geometry(self, fiber: "str | FiberSpec", packing: float) -> "FabricGeometry":
+        warp, weft = self.sections(fiber, packing)
         contact = warp.height_m + weft.height_m  # Peirce's D
         # Each set bends around the other: its crimp height shares D in proportion to
         # the other set's spacing squared (a thread bends more over wider crossings);
@@ -142,8 +169,10 @@ class Fabric:
         warp_h, weft_h = contact * share, contact * (1.0 - share)
         warp_flat = weft.width_m - weft.height_m  # the warp lies on the weft's flat top
         weft_flat = warp.width_m - warp.height_m
-        warp_theta = peirce_angle(self.weft_spacing_m - warp_flat, warp_h, contact, "picks_per_cm")
-        weft_theta = peirce_angle(self.warp_spacing_m - weft_flat, weft_h, contact, "ends_per_cm")
+        # Either set's yarns can jam the other's bends: the message names both densities.
+        field = f"ends_per_cm {self.ends_per_cm:g} x picks_per_cm {self.picks_per_cm:g}"
+        warp_theta = peirce_angle(self.weft_spacing_m - warp_flat, warp_h, contact, field)
+        weft_theta = peirce_angle(self.warp_spacing_m - weft_flat, weft_h, contact, field)
         return FabricGeometry(
             contact_m=contact,
             warp_crimp_height_m=warp_h,
@@ -155,6 +184,9 @@ class Fabric:
             warp_crimp=kemp_crimp(self.weft_spacing_m, contact, warp_theta, warp_flat),
             weft_crimp=kemp_crimp(self.warp_spacing_m, contact, weft_theta, weft_flat),
             thickness_m=max(warp_h + warp.height_m, weft_h + weft.height_m),
+            packing=packing,
+            warp_section=warp,
+            weft_section=weft,
         )
 
 
@@ -162,8 +194,9 @@ class Fabric:
 class FabricGeometry:
     """Peirce's geometry of a fabric: D (m), each set's crimp height (m, peak to peak of
     its centreline), angle (rad) and the flat top it lies on at each crossing (m, the
-    other set's width - height), crimp (fraction, l / p - 1) and the thickness (m, the
-    thicker set's crimp height plus its yarn height)."""
+    other set's width - height), crimp (fraction, l / p - 1), the thickness (m, the
+    thicker set's crimp height plus its yarn height), and the packing and sections the
+    yarns have in it (compressed beyond the fabric's packing where it is dense)."""
 
     contact_m: float
     warp_crimp_height_m: float
@@ -175,6 +208,9 @@ class FabricGeometry:
     warp_crimp: float
     weft_crimp: float
     thickness_m: float
+    packing: float
+    warp_section: YarnSection
+    weft_section: YarnSection
 
 
 def peirce_angle(spacing_m: float, crimp_height_m: float, contact_m: float, field: str) -> float:
@@ -294,3 +330,28 @@ def fabric_paths(
         )
         weft_paths.append(np.stack([np.full_like(y, i * fabric.weft_spacing_m), y, z], 1))
     return warp_paths, weft_paths
+
+
+@dataclass(frozen=True)
+class FabricSwatch:
+    """``warps`` x ``wefts`` yarns of ``fabric`` in ``fiber``: what a swatch builder
+    lays out (the textile-unit counterpart of ``weave.Weave``)."""
+
+    fabric: Fabric
+    fiber: str
+    warps: int
+    wefts: int
+
+    @property
+    def pattern(self) -> str:
+        return self.fabric.pattern
+
+    def paths(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Warp and weft centrelines (``fabric_paths``)."""
+        return fabric_paths(self.fabric, self.fiber, self.warps, self.wefts)
+
+    def centre_m(self) -> tuple[float, float, float]:
+        """Centre of the bounds of all yarn paths (m)."""
+        warp, weft = self.paths()
+        points = np.concatenate(warp + weft)
+        return tuple(float(x) for x in 0.5 * (points.min(axis=0) + points.max(axis=0)))

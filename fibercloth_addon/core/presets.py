@@ -1,16 +1,21 @@
 """Preset library: a versioned JSON schema for a whole cloth look (no bpy).
 
-Schema ``fibercloth.preset`` version 3:
+Schema ``fibercloth.preset`` version 4:
 
-    {"schema": "fibercloth.preset", "version": 2, "name": "...",
+    {"schema": "fibercloth.preset", "version": 4, "name": "...",
      "fiber": {"type": "silk", "cross_section": "silk_triangular"},
      "dye": {"name": "disperse_orange_3", "depth_of_shade_percent": 1.0},   (or null)
      "yarn": {"plies": 3, "fibers_per_ply": 90, ...any YarnSpec field...},
-     "cloth": {"weave": "twill_2_2", "warps": 5, "wefts": 5},
+     "cloth": {"weave": "twill_2_2", "warps": 5, "wefts": 5,
+               "fabric": {"ends_per_cm": 40, "picks_per_cm": 30, "warp_tex": 15,
+                          "weft_tex": 15, "packing": 0.6, "flattening": 1.4}},   (optional)
      "render": {"representation": "curves", "closure": "fitted", "quality": "draft",
                 "fiber_shading": "svm", "volume_law": "gamma", "volume_shading": "svm"}}
 
-Version 2 (no shading fields in "render": the defaults above) and version 1 (flat:
+"cloth.fabric" gives the cloth in textile units (``fabric.Fabric``, its pattern the
+weave); without it the yarns are spaced by their own radius (``swatch.swatch_weave``).
+Version 3 (no fabric), version 2 (no shading fields in "render": the defaults above)
+and version 1 (flat:
 fiber, dye, depth_of_shade as a fraction, plies, fibers_per_ply, weave, warps, wefts)
 are migrated on load. Every error names the field that is wrong, in the file's own
 version's terms; unknown keys are refused. Writes are atomic (``storage``).
@@ -28,6 +33,7 @@ from .bcsdf import QUALITIES
 from .crosssection import cross_sections
 from .dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
 from .errors import InputError
+from .fabric import Fabric
 from .fibers import FIBERS, own_cross_section
 from .options import CLOSURES, FIBER_SHADINGS, REPRESENTATIONS, VOLUME_LAWS, VOLUME_SHADINGS
 from .storage import atomic_write
@@ -35,7 +41,7 @@ from .weave import WEAVE_PATTERNS
 from .yarn import YarnSpec, default_yarn
 
 SCHEMA = "fibercloth.preset"
-VERSION = 3
+VERSION = 4
 MAX_NESTING = 8  # presets are 3 levels deep; deeper JSON is refused, not recursed
 _PACKAGE = Path(__file__).resolve().parent.parent
 # The extension zip carries the library inside the package; the source tree keeps it
@@ -66,6 +72,7 @@ class Preset:
     fiber_shading: str = "svm"
     volume_law: str = "gamma"
     volume_shading: str = "svm"
+    fabric: Optional[Fabric] = None
 
     def replace(self, **changes: object) -> "Preset":
         """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""
@@ -193,6 +200,8 @@ def migrate(data: dict) -> dict:
         }
     if data.get("version") == 2:
         data = {**data, "version": 3}  # v3 only adds optional render fields
+    if data.get("version") == 3:
+        data = {**data, "version": 4}  # v4 only adds the optional cloth.fabric
     return data
 
 
@@ -237,10 +246,11 @@ def preset_from_dict(raw: dict) -> Preset:
     except ValueError as error:
         raise PresetError(f"preset.yarn: {error}") from None
     cloth = _get(data, "cloth", "preset", dict, {})
-    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts"})
+    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts", "fabric"})
     weave = _choice(
         _get(cloth, "weave", "preset.cloth", str, "plain"), WEAVE_PATTERNS, "preset.cloth.weave"
     )
+    fabric = _fabric(_get(cloth, "fabric", "preset.cloth", (dict, type(None)), None), weave)
     counts = {}
     for key in ("warps", "wefts"):
         counts[key] = _get(cloth, key, "preset.cloth", int, 4)
@@ -265,7 +275,24 @@ def preset_from_dict(raw: dict) -> Preset:
         counts["warps"],
         counts["wefts"],
         **choices,
+        fabric=fabric,
     )
+
+
+FABRIC_FIELDS = ("ends_per_cm", "picks_per_cm", "warp_tex", "weft_tex", "packing", "flattening")
+
+
+def _fabric(block: Optional[dict], weave: str) -> Optional[Fabric]:
+    """The ``cloth.fabric`` block as a ``Fabric`` of the preset's weave (None if absent)."""
+    if block is None:
+        return None
+    where = "preset.cloth.fabric"
+    _known_keys(block, where, set(FABRIC_FIELDS))
+    values = {key: _get(block, key, where, float, getattr(Fabric, key)) for key in FABRIC_FIELDS}
+    try:
+        return Fabric(weave, **values)
+    except InputError as error:
+        raise PresetError(f"{where}: {error}") from None
 
 
 RENDER_CHOICES = {
@@ -291,7 +318,16 @@ def preset_to_dict(preset: Preset) -> dict:
         if preset.dye is None
         else {"name": preset.dye, "depth_of_shade_percent": round(preset.depth_of_shade * 100, 6)},
         "yarn": yarn,
-        "cloth": {"weave": preset.weave, "warps": preset.warps, "wefts": preset.wefts},
+        "cloth": {
+            "weave": preset.weave,
+            "warps": preset.warps,
+            "wefts": preset.wefts,
+            **(
+                {}
+                if preset.fabric is None
+                else {"fabric": {k: getattr(preset.fabric, k) for k in FABRIC_FIELDS}}
+            ),
+        },
         "render": {key: getattr(preset, key) for key in RENDER_CHOICES},
     }
 

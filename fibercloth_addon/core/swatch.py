@@ -4,13 +4,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import asdict, replace
 from typing import Optional
 
 import numpy as np
 
 from .errors import InputError
-from .fabric import Fabric, fabric_paths, fibers_in_yarn
+from .fabric import Fabric, FabricSwatch, fabric_paths, fibers_in_yarn
 from .fibers import FiberSpec, get_fiber
 from .paths import as_polyline
 from .weave import Weave
@@ -71,10 +71,15 @@ def yarn_set_bundles(
 
 
 def swatch_bundles(
-    fiber: "str | FiberSpec", yarn: YarnSpec, weave: Weave, progress: Progress = None
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    weave: "Weave | FabricSwatch",
+    progress: Progress = None,
 ) -> tuple[list[FiberBundle], list[FiberBundle]]:
     """Warp and weft fiber bundles of a swatch, both generated before anything is built
-    (a failure leaves nothing)."""
+    (a failure leaves nothing); a ``FabricSwatch`` goes through ``fabric_bundles``."""
+    if isinstance(weave, FabricSwatch):
+        return fabric_bundles(fiber, yarn, weave.fabric, weave.warps, weave.wefts, progress)
     spec = get_fiber(fiber)
 
     def half(offset: float) -> Progress:
@@ -104,7 +109,8 @@ def fabric_bundles(
     and hair kept), its fibers squeezed into its section."""
     spec = get_fiber(fiber)
     warp_paths, weft_paths = fabric_paths(fabric, spec, warps, wefts)
-    warp_section, weft_section = fabric.sections(spec)
+    geometry = fabric.geometry(spec)
+    warp_section, weft_section = geometry.warp_section, geometry.weft_section
     sets = []
     for k, (paths, tex, section, seed) in enumerate(
         (
@@ -132,8 +138,18 @@ def volume_voxel_size(fiber: "str | FiberSpec", yarn: YarnSpec) -> float:
     return max(yarn.yarn_radius_m(spec.radius_m) / 4.0, 3.0 * 2.0 * spec.radius_m)
 
 
-def weave_record(weave: Weave) -> list:
-    """The weave's defining values, for content keys."""
+def preset_weave(preset) -> "Weave | FabricSwatch":
+    """The swatch layout a ``presets.Preset`` describes: its fabric in textile units
+    when it has one, else the weave that follows its yarn (``swatch_weave``)."""
+    if preset.fabric is not None:
+        return FabricSwatch(preset.fabric, preset.fiber_type, preset.warps, preset.wefts)
+    return swatch_weave(preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave)
+
+
+def weave_record(weave: "Weave | FabricSwatch") -> list:
+    """The layout's defining values, for content keys."""
+    if isinstance(weave, FabricSwatch):
+        return ["fabric", asdict(weave.fabric), weave.fiber, weave.warps, weave.wefts]
     return [
         weave.pattern,
         weave.warps,
