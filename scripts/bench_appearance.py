@@ -8,7 +8,9 @@ closure instead of table) and the renderer's (Cycles' near-field closure and bou
 limits against the far-field reference, same closure). Mean-colour CIEDE2000, mean
 radiance ratio per channel and pixel RMS against the reference; noise (RMS difference
 of two seeds / sqrt 2) and render time per variant. Every Cycles render uses a 1-pixel
-box filter, as the reference does.
+box filter, as the reference does; "reference settings" also turns Cycles' clamping and
+glossy filter off. out/appearance_<fiber>_zoom<z>.png: reference (table) | reference
+(fitted closure) | Cycles curves fitted | Cycles volume gamma.
 
     python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 96]
 """
@@ -36,11 +38,12 @@ from fibercloth_addon.core.options import MAX_RESOLUTION
 from fibercloth_addon.core.presets import default_preset
 from fibercloth_addon.core.storage import write_json
 
+from imaging import write_png
 from render_helpers import match_reference_settings, reference_scene, render_linear
 
 VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)
     "curves fitted": ("curves", "fitted", "gamma", None),
-    "curves fitted, 64 bounces": ("curves", "fitted", "gamma", 64),
+    "curves fitted, reference settings": ("curves", "fitted", "gamma", 64),
     "curves physical": ("curves", "physical", "gamma", None),
     "volume gamma": ("volume", "fitted", "gamma", None),
     "volume Beer-Lambert": ("volume", "fitted", "beer_lambert", None),
@@ -108,7 +111,7 @@ def reference_renders(preset, zoom: float, args, folder: Path) -> tuple[dict, di
             for tables in (exact, fitted)
         ]
         start = time.perf_counter()
-        truth, closure = render_in_subprocess(scenes, folder)
+        truth, closure = render_in_subprocess(scenes, folder, reuse=args.reuse_references)
         print(f"  reference: {time.perf_counter() - start:.0f} s for both")
         return truth, closure, fiber_px
     finally:
@@ -162,11 +165,14 @@ def case(fiber: str, zoom: float, args) -> dict:
     reference = truth["mean"]
     rows = [{"variant": "reference, fitted closure", **errors(closure["mean"], reference)}]
     report(fiber, zoom, fiber_px, rows[-1])
+    pictures = [reference, closure["mean"]]
     for name, (representation, closure_name, law, bounces) in VARIANTS.items():
         preset = replace(base, representation=representation, closure=closure_name, volume_law=law)
         for samples in args.samples:
             first, seconds = cycles_render(preset, zoom, args.resolution, samples, 0, bounces)
             second, _ = cycles_render(preset, zoom, args.resolution, samples, 1, bounces)
+            if samples == args.samples[-1] and name in ("curves fitted", "volume gamma"):
+                pictures.append(0.5 * (first + second))
             rows.append(
                 {
                     "variant": name,
@@ -177,6 +183,8 @@ def case(fiber: str, zoom: float, args) -> dict:
                 }
             )
             report(fiber, zoom, fiber_px, rows[-1])
+    strip = np.concatenate(pictures, axis=1)[::-1]  # rows were bottom-up
+    write_png(args.output.parent / f"appearance_{fiber}_zoom{zoom:g}.png", strip ** (1 / 2.2))
     reference_noise = float(np.sqrt(np.mean(truth["stderr"] ** 2)))
     return {
         "fiber": fiber,
@@ -196,6 +204,11 @@ def main() -> None:
     parser.add_argument("--samples", type=int_list(1, 4096), default=[32])
     parser.add_argument("--reference-samples", type=bounded_int(1, 65536), default=64)
     parser.add_argument("--max-depth", type=bounded_int(1, 1024), default=64)
+    parser.add_argument(
+        "--reuse-references",
+        action="store_true",
+        help="keep reference renders whose scene is unchanged (out/bench_appearance_reference)",
+    )
     parser.add_argument(
         "--zooms",
         type=int_list(1, 100),

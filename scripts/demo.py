@@ -5,7 +5,8 @@
 
 The look options are those of ``fibercloth_cli.py`` (``--preset``, ``--fiber``,
 ``--dye``, ``--dos`` in %, ``--weave``, ...); without ``--preset`` the demo's look is
-a 5 x 5 twill 2/2 of silk (3 plies x 60 fibers) with 1 % Disperse Orange 3, fitted.
+a silk twill 2/2 in textile units (90 ends and 40 picks per cm of 5.5 tex, single-ply filament
+yarns, 8 x 8 yarns) with 1 % Disperse Orange 3, fitted.
 Exit codes as the CLI's: 0 done, 2 bad options, 3 the work failed.
 """
 
@@ -23,6 +24,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
 from cli_contract import EXIT_OK, ArgumentError, ScriptParser, run_guarded, stdout_to_stderr  # noqa: E402
 
+from fibercloth_addon.core.fabric import Fabric  # noqa: E402
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
 from fibercloth_addon.core.presets import default_preset  # noqa: E402
 from fibercloth_addon.core.validation import check_int, check_real  # noqa: E402
@@ -33,12 +35,9 @@ from look_options import add_look_options, look_from_args  # noqa: E402
 def demo_look():
     """The demo's own look (when no --preset is given)."""
     silk = default_preset("silk", "demo")
+    fabric = Fabric("twill_2_2", 90.0, 40.0, 5.5, 5.5, packing=0.7, flattening=2.6)
     return replace(
-        silk,
-        weave="twill_2_2",
-        warps=5,
-        wefts=5,
-        yarn=replace(silk.yarn, plies=3, fibers_per_ply=60),
+        silk, weave="twill_2_2", warps=8, wefts=8, yarn=replace(silk.yarn, plies=1), fabric=fabric
     )
 
 

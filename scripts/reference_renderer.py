@@ -643,18 +643,48 @@ def result_path(scene_path: Path) -> Path:
     return scene_path.with_name(scene_path.name.removesuffix(".npz") + ".reference.npz")
 
 
-def render_in_subprocess(scenes: "list[ReferenceScene]", folder: Path) -> list[dict]:
+def same_scene(a: ReferenceScene, b: ReferenceScene) -> bool:
+    """Whether two scenes hold the same values (tables included)."""
+    for f in fields(ReferenceScene):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "tables":
+            if len(x) != len(y) or not all(
+                np.array_equal(getattr(p, g.name), getattr(q, g.name))
+                for p, q in zip(x, y, strict=True)
+                for g in fields(TableBCSDF)
+            ):
+                return False
+        elif not np.array_equal(x, y):
+            return False
+    return True
+
+
+def render_in_subprocess(
+    scenes: "list[ReferenceScene]", folder: Path, reuse: bool = False
+) -> list[dict]:
     """Render ``scenes`` (each with its own samples, depth and seed) in one separate
     Python process (one Mitsuba start; no LLVM beside Blender's in the caller) and
-    return each one's {'mean', 'stderr', 'coverage'}."""
+    return each one's {'mean', 'stderr', 'coverage'}. With ``reuse``, a scene whose
+    file in ``folder`` holds the same values and has a result is not rendered again."""
     import subprocess
 
     folder.mkdir(parents=True, exist_ok=True)
-    paths = [scene.save(folder / f"scene{k}.npz") for k, scene in enumerate(scenes)]
-    done = subprocess.run(
-        [sys.executable, str(Path(__file__).resolve()), *map(str, paths)],
-        capture_output=True,
-        text=True,
+    paths, todo = [], []
+    for k, scene in enumerate(scenes):
+        path = folder / f"scene{k}.npz"
+        kept = reuse and path.exists() and result_path(path).exists()
+        if not (kept and same_scene(ReferenceScene.load(path), scene)):
+            scene.save(path)
+            todo.append(path)
+        paths.append(path)
+    done = (
+        subprocess.run(
+            [sys.executable, str(Path(__file__).resolve()), *map(str, todo)],
+            capture_output=True,
+            text=True,
+        )
+        if todo
+        else subprocess.CompletedProcess([], 0, "", "")
     )
     if done.returncode != 0:
         raise WorkError(f"the reference renderer failed: {done.stderr.strip()[-2000:]}")

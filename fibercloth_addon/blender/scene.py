@@ -38,8 +38,13 @@ def set_background(scene: bpy.types.Scene, colour: Sequence[float], strength: fl
         background.inputs["Strength"].default_value = strength
 
 
+FIBER_BOUNCES = 64  # Russian roulette ends most paths well before
+VOLUME_BOUNCES = 16
+
+
 def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
-    """Cycles CPU, fixed seed, no denoising, round thick curves; volumes ray-marched with
+    """Cycles CPU, fixed seed, no denoising, round thick curves, ``FIBER_BOUNCES`` for
+    curves and ``VOLUME_BOUNCES`` for volumes (below); volumes ray-marched with
     the node shaders (on the fiber volumes, extinction ~1e5 /m, they gave the same
     transmitted light as null scattering, 0.2496 against 0.2495 on the backlit swatch,
     in 1/20 of the time) but null-scattered with OSL: Cycles reads OSL volume attributes
@@ -53,7 +58,12 @@ def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
     scene.cycles.seed = 0
     scene.cycles_curves.shape = "THICK"
     scene.cycles.volume_biased = not scene.cycles.shading_system
-    scene.cycles.volume_bounces = 4  # fibers scatter many times: one bounce is too dark
+    # Light in a yarn scatters ten or more times: Cycles' default limits (12 in all, 4
+    # glossy, where hair lobes count) rendered the cotton swatch's blue at 0.58 of the
+    # reference renderer's, 64 at 0.99 (scripts/bench_appearance.py).
+    for kind in ("max", "glossy", "transmission"):
+        setattr(scene.cycles, f"{kind}_bounces", FIBER_BOUNCES)
+    scene.cycles.volume_bounces = VOLUME_BOUNCES
     scene.render.resolution_x = scene.render.resolution_y = check_int(
         "resolution", resolution, 1, MAX_RESOLUTION
     )
