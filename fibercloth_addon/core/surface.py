@@ -1,0 +1,180 @@
+"""A UV-mapped triangle mesh as a cloth surface (no bpy): flat fabric coordinates
+(x along U, y along V, z along the normal, in metres) mapped onto the mesh.
+
+The UV map sets directions and the surface scale: metres per UV unit along U and V
+are the medians over the triangles of |dP/du| and |dP/dv| (each triangle's affine map
+solved from its corners), so a fabric laid at ``n`` ends per metre gets UV spacing
+1 / (n s_v). Where the map stretches, a triangle's own |dP/dv| / s_v is the factor by
+which the density measured along the surface departs from the request
+(``UVSurface.stretch`` reports the spread). A point maps through the triangle whose UV
+image holds it (barycentric interpolation of positions and of the vertex normals);
+points outside every UV triangle (across a seam, between islands) are invalid, so
+yarns end there instead of spanning the gap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+
+MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
+
+
+@dataclass
+class UVSurface:
+    """``positions`` (V, 3) m, ``triangles`` (T, 3) vertex indices, ``uv`` (T, 3, 2) the
+    UV of each triangle corner (UVs live on face corners, so seams are allowed)."""
+
+    positions: np.ndarray
+    triangles: np.ndarray
+    uv: np.ndarray
+    normals: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.positions = np.asarray(self.positions, dtype=np.float64)
+        self.triangles = np.asarray(self.triangles, dtype=np.int64)
+        self.uv = np.asarray(self.uv, dtype=np.float64)
+        if self.triangles.ndim != 2 or self.triangles.shape[1:] != (3,) or not len(self.triangles):
+            raise InputError("the mesh has no faces: nothing to weave onto")
+        if self.uv.shape != (len(self.triangles), 3, 2):
+            raise InputError("the mesh has no UV map: unwrap it (UV > Unwrap) first")
+        for name, array in (("positions", self.positions), ("uv", self.uv)):
+            if not np.all(np.isfinite(array)):
+                raise InputError(f"the mesh's {name} hold NaN or infinite values")
+        if self.triangles.min() < 0 or self.triangles.max() >= len(self.positions):
+            raise InputError("the mesh's faces name vertices it does not have")
+        corners = self.positions[self.triangles]
+        cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        area = 0.5 * np.linalg.norm(cross, axis=1)
+        uv_area = 0.5 * np.abs(
+            _cross2(self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0])
+        )
+        for what, values in (("zero-area faces", area), ("faces with zero UV area", uv_area)):
+            bad = int(np.sum(values <= MIN_AREA_RATIO * max(float(values.mean()), 1e-300)))
+            if bad:
+                raise InputError(
+                    f"the mesh has {bad} {what} of {len(values)}: merge by distance or "
+                    "re-unwrap before weaving"
+                )
+        vertex_normals = np.zeros_like(self.positions)
+        np.add.at(vertex_normals, self.triangles.ravel(), np.repeat(cross, 3, axis=0))
+        self.normals = vertex_normals / np.maximum(
+            np.linalg.norm(vertex_normals, axis=1, keepdims=True), 1e-300
+        )
+        self._jacobians()
+        self._grid()
+
+    def _jacobians(self) -> None:
+        """Per triangle dP/du and dP/dv (m per UV unit) from its corners."""
+        p = self.positions[self.triangles]
+        e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+        d1, d2 = self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]
+        det = _cross2(d1, d2)
+        self.dp_du = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) / det[:, None]
+        self.dp_dv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
+        self.scale_u = float(np.median(np.linalg.norm(self.dp_du, axis=1)))
+        self.scale_v = float(np.median(np.linalg.norm(self.dp_dv, axis=1)))
+
+    @property
+    def stretch(self) -> tuple[float, float]:
+        """Smallest and largest ratio of a triangle's metres per UV unit (along U and V)
+        to the surface's: 1, 1 for a map without stretch."""
+        ratios = np.concatenate(
+            [
+                np.linalg.norm(self.dp_du, axis=1) / self.scale_u,
+                np.linalg.norm(self.dp_dv, axis=1) / self.scale_v,
+            ]
+        )
+        return float(ratios.min()), float(ratios.max())
+
+    def _grid(self) -> None:
+        """A uniform grid over the UV bounds listing the triangles whose UV box meets
+        each cell (about one triangle per cell)."""
+        low, high = self.uv.min(axis=1), self.uv.max(axis=1)
+        self.uv_low = low.min(axis=0)
+        span = np.maximum(high.max(axis=0) - self.uv_low, 1e-12)
+        cells = max(1, int(np.sqrt(len(self.triangles))))
+        self.cell = span / cells
+        self.dims = np.array([cells, cells])
+        first = np.clip(((low - self.uv_low) / self.cell).astype(np.int64), 0, cells - 1)
+        last = np.clip(((high - self.uv_low) / self.cell).astype(np.int64), 0, cells - 1)
+        size = last - first + 1
+        count = size[:, 0] * size[:, 1]
+        owner = np.repeat(np.arange(len(first)), count)
+        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        cx = first[owner, 0] + k % size[owner, 0]
+        cy = first[owner, 1] + k // size[owner, 0]
+        ids = cx * cells + cy
+        order = np.argsort(ids, kind="stable")
+        self.grid_ids, self.grid_triangles = ids[order], owner[order]
+
+    def locate(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For UV points (N, 2): the triangle holding each (-1 outside every one) and
+        its barycentric coordinates (N, 3)."""
+        uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        c = np.floor((uv - self.uv_low) / self.cell).astype(np.int64)
+        inside_box = np.all((c >= 0) & (c < self.dims), axis=1)
+        ids = np.clip(c[:, 0], 0, self.dims[0] - 1) * self.dims[1] + np.clip(
+            c[:, 1], 0, self.dims[1] - 1
+        )
+        start = np.searchsorted(self.grid_ids, ids, "left")
+        count = np.where(inside_box, np.searchsorted(self.grid_ids, ids, "right") - start, 0)
+        point = np.repeat(np.arange(len(uv)), count)
+        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        tri = self.grid_triangles[np.repeat(start, count) + k]
+        bary = _barycentric(self.uv[tri], uv[point])
+        hit = np.all(bary >= -1e-9, axis=1)
+        found = np.full(len(uv), -1)
+        weights = np.zeros((len(uv), 3))
+        found[point[hit]] = tri[hit]
+        weights[point[hit]] = bary[hit]
+        return found, weights
+
+    def map(
+        self, u: np.ndarray, v: np.ndarray, height: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Points at UV (u, v), ``height`` m along the interpolated normal: (N, 3) and
+        whether each landed on the mesh (invalid points are NaN-free zeros)."""
+        found, weights = self.locate(np.stack([np.ravel(u), np.ravel(v)], axis=1))
+        valid = found >= 0
+        corners = self.triangles[np.maximum(found, 0)]
+        position = np.einsum("nk,nkc->nc", weights, self.positions[corners])
+        normal = np.einsum("nk,nkc->nc", weights, self.normals[corners])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        points = position + np.ravel(height)[:, None] * normal
+        return np.where(valid[:, None], points, 0.0), valid
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _barycentric(triangle_uv: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates (N, 3) of points (N, 2) in UV triangles (N, 3, 2)."""
+    a, b, c = triangle_uv[:, 0], triangle_uv[:, 1], triangle_uv[:, 2]
+    det = _cross2(b - a, c - a)
+    w1 = _cross2(point - a, c - a) / det
+    w2 = _cross2(b - a, point - a) / det
+    return np.stack([1.0 - w1 - w2, w1, w2], axis=1)
+
+
+def surface_paths(
+    surface: UVSurface, paths: list[np.ndarray], origin_uv: tuple[float, float] = (0.0, 0.0)
+) -> list[np.ndarray]:
+    """Flat fabric polylines (x along U, y along V, z up; m) laid on the surface from
+    ``origin_uv``: u = u0 + x / s_u, v = v0 + y / s_v, z along the normal. A polyline
+    leaving the UV chart is cut there: each run of at least two points on the mesh is
+    one yarn."""
+    out = []
+    for path in paths:
+        u = origin_uv[0] + path[:, 0] / surface.scale_u
+        v = origin_uv[1] + path[:, 1] / surface.scale_v
+        points, valid = surface.map(u, v, path[:, 2])
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            if stop - start >= 2:
+                out.append(points[start:stop])
+    return out
