@@ -147,3 +147,32 @@ def test_bad_meshes_are_refused_by_name(change, message):
         pos[0, 0] = np.nan
     with pytest.raises(InputError, match=message):
         UVSurface(pos, tri, uv)
+
+
+def test_fabric_fibers_wrap_a_cylinder_within_the_fabric_thickness():
+    """A 14 tex cotton plain weave at 36 x 30 /cm over a cylinder patch (r = 3 mm, a
+    quarter turn, 3 mm tall): as many warps and wefts as the chart holds at those
+    densities along the surface, and every fiber centre within half the fabric's
+    thickness (plus the facets' chord error) of the cylinder."""
+    from fibercloth_addon.core.fabric import Fabric
+    from fibercloth_addon.core.surface import fabric_on_surface
+    from fibercloth_addon.core.yarn import default_yarn
+
+    r, h, n = 0.003, 0.003, 64
+
+    def place(s, t):
+        a = 0.5 * math.pi * s
+        return r * np.cos(a), r * np.sin(a), h * t
+
+    surface = UVSurface(*grid_mesh(n, 8, place, lambda s, t: (s, t)))
+    fabric = Fabric("plain", 36.0, 30.0, 14.0, 14.0)
+    warp, weft, summary = fabric_on_surface(surface, fabric, "cotton", default_yarn("cotton"))
+    arc = 0.5 * math.pi * r
+    assert summary["warps"] == int(h * 3600) and summary["wefts"] == int(surface.scale_u * 3000)
+    assert surface.scale_u == pytest.approx(arc, rel=1e-3)
+    thickness = fabric.geometry("cotton").thickness_m
+    chord = r * (1 - math.cos(0.25 * math.pi / n))
+    for bundle in warp + weft:
+        core = bundle.points[bundle.flyaway == 0].reshape(-1, 3)
+        radial = np.hypot(core[:, 0], core[:, 1])
+        assert np.all(np.abs(radial - r) <= 0.5 * thickness + chord + 1e-9)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
+from .fibers import get_fiber
 
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
 
@@ -168,13 +169,108 @@ def surface_paths(
     ``origin_uv``: u = u0 + x / s_u, v = v0 + y / s_v, z along the normal. A polyline
     leaving the UV chart is cut there: each run of at least two points on the mesh is
     one yarn."""
+    origin = np.asarray(origin_uv, dtype=np.float64)
     out = []
-    for path in paths:
-        u = origin_uv[0] + path[:, 0] / surface.scale_u
-        v = origin_uv[1] + path[:, 1] / surface.scale_v
-        points, valid = surface.map(u, v, path[:, 2])
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
-        for start, stop in zip(edges[::2], edges[1::2], strict=True):
-            if stop - start >= 2:
-                out.append(points[start:stop])
+    for run in _runs_on_surface(surface, paths, origin):
+        points, _ = surface.map(
+            origin[0] + run[:, 0] / surface.scale_u,
+            origin[1] + run[:, 1] / surface.scale_v,
+            run[:, 2],
+        )
+        out.append(points)
     return out
+
+
+def fabric_on_surface(
+    surface: UVSurface, fabric, fiber, yarn, progress=None
+) -> tuple[list, list, dict]:
+    """Warp (along U) and weft (along V) fiber bundles of ``fabric`` covering the
+    surface's UV chart at its ends and picks per cm measured along the surface (at the
+    median scale), generated flat and mapped point by point; a yarn is cut where its
+    centreline leaves the chart, and fibers of a cut yarn that run off the mesh are
+    dropped. Returns the bundles and a summary (yarn counts, scales, stretch)."""
+    from .fabric import fabric_paths
+    from .swatch import MAX_BUILD_POINTS, fabric_yarn, yarn_set_bundles
+    from .yarn import FiberBundle, estimated_points
+
+    span = surface.uv.reshape(-1, 2).max(axis=0) - surface.uv_low
+    warps = int(span[1] * surface.scale_v * fabric.ends_per_cm * 100.0)
+    wefts = int(span[0] * surface.scale_u * fabric.picks_per_cm * 100.0)
+    if warps < 1 or wefts < 1:
+        raise InputError(
+            f"the mesh is smaller than one thread spacing ({span[0] * surface.scale_u:.3g} x "
+            f"{span[1] * surface.scale_v:.3g} m at {fabric.ends_per_cm:g} x "
+            f"{fabric.picks_per_cm:g} /cm)"
+        )
+    warp_paths, weft_paths = fabric_paths(fabric, fiber, warps, wefts)
+    half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
+    origin = surface.uv_low + half / np.array([surface.scale_u, surface.scale_v])
+    geometry = fabric.geometry(fiber)
+    sets = []
+    for k, (paths, tex, section) in enumerate(
+        (
+            (warp_paths, fabric.warp_tex, geometry.warp_section),
+            (weft_paths, fabric.weft_tex, geometry.weft_section),
+        )
+    ):
+        runs = _runs_on_surface(surface, paths, origin)
+        spec = fabric_yarn(fabric, fiber, yarn, tex)
+        total = sum(estimated_points(run, spec) for run in runs)
+        if total > MAX_BUILD_POINTS:
+            raise InputError(
+                f"{len(runs)} yarns of {spec.plies} x {spec.fibers_per_ply} fibers on this mesh "
+                f"need {total:.3g} points, over the limit of {MAX_BUILD_POINTS:.3g}: use a "
+                "smaller mesh or a lower density"
+            )
+        flat = yarn_set_bundles(
+            runs,
+            get_fiber(fiber),
+            spec,
+            10_000 * k,
+            None,
+            section=(section.width_m, section.height_m),
+        )
+        mapped = []
+        for bundle in flat:
+            pts = bundle.points.reshape(-1, 3).astype(np.float64)
+            points, valid = surface.map(
+                origin[0] + pts[:, 0] / surface.scale_u,
+                origin[1] + pts[:, 1] / surface.scale_v,
+                pts[:, 2],
+            )
+            shape = bundle.points.shape
+            keep = valid.reshape(shape[:2]).all(axis=1)
+            if keep.any():
+                mapped.append(
+                    FiberBundle(
+                        points.reshape(shape)[keep].astype(np.float32),
+                        bundle.radius_m[keep],
+                        bundle.ply[keep],
+                        bundle.random[keep],
+                        bundle.flyaway[keep],
+                    )
+                )
+        sets.append(mapped)
+        if progress:
+            progress(0.5 * (k + 1))
+    summary = {
+        "warps": warps,
+        "wefts": wefts,
+        "metres_per_uv": [surface.scale_u, surface.scale_v],
+        "stretch": list(surface.stretch),
+    }
+    return sets[0], sets[1], summary
+
+
+def _runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:
+    """The flat polylines cut to the runs whose centreline lies on the UV chart."""
+    runs = []
+    for path in paths:
+        _, valid = surface.map(
+            origin[0] + path[:, 0] / surface.scale_u,
+            origin[1] + path[:, 1] / surface.scale_v,
+            np.zeros(len(path)),
+        )
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+        runs += [path[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+    return runs
