@@ -5,6 +5,7 @@
 
     bake    [look options]                     e.g. --fiber silk --dye disperse_orange_3 --dos 1
     build   [look options] --output shot/scene.blend [--input layout.blend --curves Curve Curve.001]
+            [--input garment.blend --mesh Scarf]   (weave the fabric onto a UV-mapped mesh)
             [--render shot/check.png]
     render  --input shot/scene.blend --output shot/frame.png [--samples 32] [--resolution 320]
             [--frame 1]     or   render [look options] --output frame.png
@@ -64,6 +65,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "--input", type=Path, default=None, help=".blend holding the curves to follow"
     )
     build.add_argument("--curves", nargs="+", default=None, help="curve object names in --input")
+    build.add_argument(
+        "--mesh", default=None, help="a UV-mapped mesh object in --input to weave the fabric onto"
+    )
     build.add_argument("--resolution", type=int, default=320)
     build.add_argument("--samples", type=int, default=32)
     build.add_argument(
@@ -80,6 +84,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.command == "build" and args.curves and args.input is None:
         parser.error("--curves names objects in --input: give --input too")
+    if args.command == "build" and args.mesh and args.input is None:
+        parser.error("--mesh names an object in --input: give --input too")
+    if args.command == "build" and args.mesh and args.curves:
+        parser.error("--mesh and --curves: weave onto a mesh or follow curves, not both")
     if args.command == "render" and args.input is not None and args.preset is not None:
         parser.error("render takes --input or a look (--preset ...), not both")
     for name, high in (("samples", MAX_SAMPLES), ("resolution", MAX_RESOLUTION)):
@@ -160,16 +168,26 @@ def _curve_paths(curve_names: list[str], input_blend: Path) -> tuple[list, list[
     return paths, labels
 
 
-def _build_scene(preset, paths, labels, resolution: int, samples: int, volume_dir) -> dict:
-    """Build ``preset`` into the current (fresh or loaded) scene; returns a summary."""
+def _build_scene(
+    preset, paths, labels, resolution: int, samples: int, volume_dir, mesh=None
+) -> dict:
+    """Build ``preset`` into the current (fresh or loaded) scene, woven onto ``mesh``
+    when given; returns a summary."""
     bpy, _ = _blender()
     from fibercloth_addon.blender import api
 
     progress = ProgressBar("build")
     start = time.perf_counter()
-    objects, chosen = api.build(
-        preset, paths, labels, directory=str(volume_dir) if volume_dir else None, progress=progress
-    )
+    if mesh is not None:
+        objects, chosen = api.weave_onto_mesh(preset, mesh, progress=progress), "curves"
+    else:
+        objects, chosen = api.build(
+            preset,
+            paths,
+            labels,
+            directory=str(volume_dir) if volume_dir else None,
+            progress=progress,
+        )
     progress(1.0)
     build_s = time.perf_counter() - start
     if bpy.context.scene.camera is None:
@@ -194,6 +212,11 @@ def command_build(args: argparse.Namespace) -> dict:
     addon.register()
     try:
         paths, labels = _curve_paths(args.curves, args.input) if args.curves else (None, None)
+        mesh = None
+        if args.mesh:
+            mesh = bpy.data.objects.get(args.mesh)
+            if mesh is None:
+                raise InputError(f"--mesh: no object {args.mesh!r} in {args.input.name}")
         bpy.context.preferences.filepaths.save_version = 0  # no .blend1 beside the output
         summary: dict = {}
 
@@ -207,6 +230,7 @@ def command_build(args: argparse.Namespace) -> dict:
                     args.resolution,
                     args.samples,
                     output.parent / "fibercloth_volumes",
+                    mesh,
                 )
             )
             bpy.context.scene.render.filepath = "//render/"

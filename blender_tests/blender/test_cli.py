@@ -146,3 +146,40 @@ def test_every_bundled_preset_builds_and_renders(blender, tmp_path, monkeypatch)
         pixels = render_linear()[..., :3]
         background = pixels[0, 0]
         assert np.abs(pixels - background).max() > 0.05, name
+
+
+def test_cli_weaves_onto_a_mesh_in_a_blend(tmp_path):
+    """build --input garment.blend --mesh Patch: the saved scene holds the warp and
+    weft of the look's fabric over the 4 mm plane, with the layout recorded."""
+    garment = tmp_path / "garment.blend"
+    script = (
+        "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True);"
+        "bpy.ops.mesh.primitive_plane_add(size=0.004); bpy.context.active_object.name = 'Patch';"
+        f"bpy.ops.wm.save_as_mainfile(filepath={str(garment)!r})"
+    )
+    made = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert made.returncode == 0, made.stderr[-1500:]
+    out = tmp_path / "shot" / "woven.blend"
+    done = run_cli(
+        "build",
+        "--preset",
+        "cotton_mercerized_black",
+        "--input",
+        garment,
+        "--mesh",
+        "Patch",
+        "--output",
+        out,
+        cwd=tmp_path,
+        env={"FIBERCLOTH_CACHE": str(tmp_path / "cache")},
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    check = (
+        "import bpy, json;"
+        f"bpy.ops.wm.open_mainfile(filepath={str(out)!r});"
+        "o = bpy.data.objects['FiberCloth_warp'];"
+        "print(json.loads(o['fibercloth_surface'])['warps'], len(o.data.curves))"
+    )
+    read = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True)
+    warps, fibers = read.stdout.split()[-2:]
+    assert int(warps) == int(0.004 * 5670) and int(fibers) > 100

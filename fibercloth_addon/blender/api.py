@@ -31,6 +31,7 @@ from .build import (
 )
 from .curves import polylines_from_curve_object
 from .materials import bake_scene, fiber_material, preset_material, scene_fitted_materials
+from .mesh import surface_from_mesh, weave_onto_mesh
 from .scene import choose_representation, fiber_pixels, objects_bounds, render_png, setup_render
 
 __all__ = [
@@ -53,7 +54,9 @@ __all__ = [
     "swatch_from_preset",
     "swatch_weave",
     "volume_from_preset",
+    "surface_from_mesh",
     "volume_voxel_size",
+    "weave_onto_mesh",
     "yarn_from_preset",
     "yarn_set_bundles",
 ]

@@ -55,7 +55,7 @@ def polylines_from_curve_object(obj: bpy.types.Object) -> list[np.ndarray]:
 
     Evaluates a temporary copy, so the user's object is never touched."""
     if obj is None or obj.type != "CURVE":
-        kind = "nothing" if obj is None else f"{_article(obj.type)} {obj.type.lower()} object"
+        kind = "nothing" if obj is None else f"{article(obj.type)} {obj.type.lower()} object"
         name = "" if obj is None else f" {obj.name!r}"
         raise InputError(f"object{name} is {kind}, not a curve: yarn follows curve objects")
     probe = obj.copy()
@@ -83,7 +83,7 @@ def polylines_from_curve_object(obj: bpy.types.Object) -> list[np.ndarray]:
     return [points[chain] for chain in edge_chains(edges.reshape(-1, 2), len(points))]
 
 
-def _article(word: str) -> str:
+def article(word: str) -> str:
     return "an" if word[:1].lower() in "aeiou" else "a"
 
 

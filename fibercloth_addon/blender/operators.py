@@ -12,6 +12,7 @@ from ..core.swatch import default_path
 from . import api
 from .curves import polylines_from_curve_object
 from .materials import BakeSession
+from .mesh import weave_onto_mesh
 from .preferences import cache_folder
 
 
@@ -109,6 +110,23 @@ class FIBERCLOTH_OT_generate_swatch(FiberClothOperator, bpy.types.Operator):
         how = f"{chosen} (automatic)" if preset.representation == "auto" else chosen
         cache = f", VDB cache {objects[0]['fibercloth_cache']}" if chosen == "volume" else ""
         return f"Generated swatch as {how}: {len(objects)} object(s), {fibers} fibers{cache}"
+
+
+class FIBERCLOTH_OT_weave_onto_mesh(FiberClothOperator, bpy.types.Operator):
+    """Weave the panel's fabric over the active mesh: warp along U and weft along V of
+    its UV map, at the ends and picks per cm measured along the surface, following the
+    evaluated mesh (modifiers, shape keys, the cloth simulation's frame)"""
+
+    bl_idname = "fibercloth.weave_onto_mesh"
+    bl_label = "Weave onto Mesh"
+
+    def run(self, context: bpy.types.Context) -> str:
+        preset = context.scene.fibercloth.to_preset()
+        target = context.active_object
+        with _ProgressReporter(context) as progress:
+            objects = weave_onto_mesh(preset, target, progress=progress, cache_dir=cache_folder())
+        fibers = sum(len(o.data.curves) for o in objects)
+        return f"Wove {preset.weave} onto {target.name!r}: {fibers} fibers"
 
 
 class FIBERCLOTH_OT_bake(FiberClothOperator, bpy.types.Operator):
@@ -217,6 +235,7 @@ class FIBERCLOTH_OT_setup_render(FiberClothOperator, bpy.types.Operator):
 CLASSES = (
     FIBERCLOTH_OT_generate_yarn,
     FIBERCLOTH_OT_generate_swatch,
+    FIBERCLOTH_OT_weave_onto_mesh,
     FIBERCLOTH_OT_bake,
     FIBERCLOTH_OT_bake_scene,
     FIBERCLOTH_OT_setup_render,

@@ -75,6 +75,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row = box.row(align=True)
             row.prop(s, "yarn_packing")
             row.prop(s, "flattening")
+        box.operator("fibercloth.weave_onto_mesh", icon="MOD_CLOTH")
 
         box = layout.box()
         box.label(text="Representation", icon="VOLUME_DATA")

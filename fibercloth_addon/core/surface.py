@@ -202,6 +202,7 @@ def fabric_on_surface(
             f"{span[1] * surface.scale_v:.3g} m at {fabric.ends_per_cm:g} x "
             f"{fabric.picks_per_cm:g} /cm)"
         )
+    _check_size(surface, fabric, fiber, yarn, warps, wefts)
     warp_paths, weft_paths = fabric_paths(fabric, fiber, warps, wefts)
     half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
     origin = surface.uv_low + half / np.array([surface.scale_u, surface.scale_v])
@@ -260,6 +261,28 @@ def fabric_on_surface(
         "stretch": list(surface.stretch),
     }
     return sets[0], sets[1], summary
+
+
+def _check_size(surface: UVSurface, fabric, fiber, yarn, warps: int, wefts: int) -> None:
+    """Refuse, before any geometry exists, a fabric whose fibers would pass
+    ``swatch.MAX_BUILD_POINTS`` on this surface (every yarn spanning the chart)."""
+    from .swatch import MAX_BUILD_POINTS, fabric_yarn
+    from .yarn import estimated_points
+
+    span = surface.uv.reshape(-1, 2).max(axis=0) - surface.uv_low
+    total = 0
+    for count, length, tex in (
+        (warps, span[0] * surface.scale_u, fabric.warp_tex),
+        (wefts, span[1] * surface.scale_v, fabric.weft_tex),
+    ):
+        straight = np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0]])
+        total += count * estimated_points(straight, fabric_yarn(fabric, fiber, yarn, tex))
+    if total > MAX_BUILD_POINTS:
+        raise InputError(
+            f"{warps} x {wefts} yarns over a {span[0] * surface.scale_u:.3g} x "
+            f"{span[1] * surface.scale_v:.3g} m mesh need about {total:.3g} fiber points, over "
+            f"the limit of {MAX_BUILD_POINTS:.3g}: weave a smaller mesh or a lower density"
+        )
 
 
 def _runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:

@@ -1,0 +1,113 @@
+"""Weave onto Mesh: a look's fabric over a UV-mapped Blender mesh as evaluated
+(modifiers included), at its densities along the surface; bad meshes refused with
+nothing added to the scene."""
+
+import json
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.blender import api
+from fibercloth_addon.core.fabric import Fabric
+from fibercloth_addon.core.presets import default_preset
+
+FABRIC = Fabric("plain", 36.0, 30.0, 14.0, 14.0)
+
+
+def look():
+    return default_preset("cotton", "mesh").replace(fabric=FABRIC, quality="draft")
+
+
+def plane(bpy, size: float = 0.004):
+    bpy.ops.mesh.primitive_plane_add(size=size)
+    return bpy.context.active_object
+
+
+def core_points(objects) -> np.ndarray:
+    """Positions of the regular fibers' points (no loop flyaways, no hairs), world m."""
+    out = []
+    for obj in objects:
+        data = obj.data
+        pos = np.empty(len(data.points) * 3, np.float32)
+        data.position_data.foreach_get("vector", pos)
+        flags = np.empty(len(data.curves), np.int32)
+        data.attributes["fiber_flyaway"].data.foreach_get("value", flags)
+        offsets = np.empty(len(data.curves) + 1, np.int32)
+        data.curve_offset_data.foreach_get("value", offsets)
+        keep = np.repeat(flags == 0, np.diff(offsets))
+        out.append(pos.reshape(-1, 3)[keep])
+    return np.concatenate(out)
+
+
+def test_weave_onto_a_plane_at_the_requested_density(blender, tmp_path, monkeypatch):
+    """A 4 mm plane (UV 0-1): 36 ends/cm give 14 warps and 30 picks/cm 12 wefts; every
+    fiber centre lies within half the fabric's thickness of the plane."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    target = plane(bpy)
+    objects = api.weave_onto_mesh(look(), target)
+    summary = json.loads(objects[0]["fibercloth_surface"])
+    assert (summary["warps"], summary["wefts"]) == (14, 12)
+    assert summary["metres_per_uv"] == pytest.approx([0.004, 0.004])
+    half = 0.5 * FABRIC.geometry("cotton").thickness_m
+    points = core_points(objects)
+    assert np.all(np.abs(points[:, 2]) <= half + 1e-9)
+    assert points[:, 0].min() >= -0.002 - half and points[:, 0].max() <= 0.002 + half
+
+
+def test_weave_follows_the_evaluated_mesh(blender, tmp_path, monkeypatch):
+    """A shape key curving the plane (z = 200 x^2, 0.8 mm deep at the edges): the
+    fibers follow the evaluated, curved surface - their height span is the evaluated
+    mesh's within the fabric's thickness, far from the flat mesh's 0."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    target = plane(bpy)
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.subdivide(number_cuts=15)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    target.shape_key_add(name="Basis")
+    key = target.shape_key_add(name="curved")
+    for point in key.data:
+        point.co.z = 200.0 * point.co.x**2
+    key.value = 1.0
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    mesh = target.evaluated_get(depsgraph).to_mesh()
+    z = np.array([v.co.z for v in mesh.vertices])
+    target.evaluated_get(depsgraph).to_mesh_clear()
+    objects = api.weave_onto_mesh(look(), target)
+    points = core_points(objects)
+    thickness = FABRIC.geometry("cotton").thickness_m
+    span = float(z.max() - z.min())
+    assert span > 5e-4 and all(abs(v.co.z) < 1e-12 for v in target.data.vertices)
+    assert abs(float(np.ptp(points[:, 2])) - span) <= thickness + 1e-6
+
+
+@pytest.mark.parametrize("case", ["no uv map", "no faces", "curve object", "nothing active"])
+def test_bad_meshes_are_refused_and_nothing_is_added(blender, tmp_path, monkeypatch, case):
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    if case == "no uv map":
+        target = plane(bpy)
+        target.data.uv_layers.remove(target.data.uv_layers[0])
+        target.data.update()  # as the UI tags it, so the evaluated mesh follows
+        message = "has no UV map"
+    elif case == "no faces":
+        target = bpy.data.objects.new("empty mesh", bpy.data.meshes.new("empty mesh"))
+        bpy.context.scene.collection.objects.link(target)
+        message = "has no faces"
+    elif case == "curve object":
+        bpy.ops.curve.primitive_bezier_curve_add()
+        target = bpy.context.active_object
+        message = "is a curve object, not a mesh"
+    else:
+        target = None
+        message = "is nothing, not a mesh"
+    if target is not None:
+        bpy.context.view_layer.objects.active = target
+    else:
+        bpy.context.view_layer.objects.active = None
+    before = (len(bpy.data.objects), len(bpy.data.hair_curves))
+    with pytest.raises(RuntimeError, match=message):
+        bpy.ops.fibercloth.weave_onto_mesh()
+    assert (len(bpy.data.objects), len(bpy.data.hair_curves)) == before

@@ -1,0 +1,83 @@
+"""Cloth on a user's mesh: the evaluated mesh (modifiers, shape keys, a cloth
+simulation's current frame) as a ``core.surface.UVSurface``, and a look's fabric woven
+over it as Curves objects (warp along U, weft along V of the active UV map)."""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+import numpy as np
+
+from ..core.errors import InputError
+from ..core.fabric import Fabric
+from ..core.presets import Preset
+from ..core.surface import UVSurface, fabric_on_surface
+from .curves import article, curves_from_fibers
+from .materials import preset_material
+
+
+def surface_from_mesh(obj: "bpy.types.Object | None") -> UVSurface:
+    """The object's evaluated mesh, in world space, with its active UV map. Refuses
+    (``InputError``, naming the object) anything but a mesh with faces and a UV map."""
+    if obj is None or obj.type != "MESH":
+        kind = "nothing" if obj is None else f"{article(obj.type)} {obj.type.lower()} object"
+        name = "" if obj is None else f" {obj.name!r}"
+        raise InputError(f"object{name} is {kind}, not a mesh: cloth is woven onto meshes")
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    depsgraph.update()  # edits since the last evaluation (a removed UV map, a new key)
+    evaluated = obj.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        if not mesh.polygons:
+            raise InputError(f"mesh {obj.name!r} has no faces: nothing to weave onto")
+        uv_layer = mesh.uv_layers.active
+        if uv_layer is None:
+            raise InputError(f"mesh {obj.name!r} has no UV map: unwrap it (UV > Unwrap) first")
+        mesh.calc_loop_triangles()
+        co = np.empty(len(mesh.vertices) * 3)
+        mesh.vertices.foreach_get("co", co)
+        tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
+        mesh.loop_triangles.foreach_get("vertices", tris)
+        loops = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
+        mesh.loop_triangles.foreach_get("loops", loops)
+        uv = np.empty(len(mesh.loops) * 2)
+        uv_layer.data.foreach_get("uv", uv)
+    finally:
+        evaluated.to_mesh_clear()
+    m = np.array(obj.matrix_world)
+    world = co.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3]
+    try:
+        return UVSurface(world, tris.reshape(-1, 3), uv.reshape(-1, 2)[loops.reshape(-1, 3)])
+    except InputError as error:
+        raise InputError(f"mesh {obj.name!r}: {error}") from None
+
+
+def weave_onto_mesh(
+    preset: Preset,
+    obj: "bpy.types.Object | None",
+    name: str = "FiberCloth",
+    progress=None,
+    cache_dir: "str | None" = None,
+) -> list[bpy.types.Object]:
+    """Warp and weft Curves objects of the look's fabric (its ``fabric``, else the
+    textile defaults of ``Fabric`` in its weave) over the mesh: ends and picks per cm
+    measured along the surface, yarns ending at UV seams and island edges, fibers at
+    their height along the surface normal. Everything is checked and generated before
+    anything is added to the scene; each object records the layout
+    (``fibercloth_surface``: yarn counts, metres per UV unit, stretch)."""
+    surface = surface_from_mesh(obj)
+    fabric = preset.fabric or Fabric(preset.weave)
+    warp, weft, summary = fabric_on_surface(
+        surface, fabric, preset.fiber_type, preset.yarn, progress
+    )
+    if not warp or not weft:
+        raise InputError(f"mesh {obj.name!r}: no whole yarn fits on its UV chart")
+    material = preset_material(preset, cache_dir)
+    objects = []
+    for bundles, part in ((warp, "warp"), (weft, "weft")):
+        made = curves_from_fibers(bundles, f"{name}_{part}")
+        made.data.materials.append(material)
+        made["fibercloth_surface"] = json.dumps({**summary, "mesh": obj.name})
+        objects.append(made)
+    return objects
