@@ -30,8 +30,8 @@ import numpy as np
 from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
 from reference_renderer import TableBCSDF, render_in_subprocess
 
+from fibercloth_addon.blender.materials import preset_table
 from fibercloth_addon.core import colour
-from fibercloth_addon.core.bcsdf import cached_table
 from fibercloth_addon.core.chiang import ChiangParams
 from fibercloth_addon.core.fibers import FIBERS
 from fibercloth_addon.core.options import MAX_RESOLUTION
@@ -95,13 +95,7 @@ def reference_renders(preset, zoom: float, args, folder: Path) -> tuple[dict, di
         objects = fresh_build(preset, zoom, args.resolution, 1, None)
         low, high = api.objects_bounds(objects)
         fiber_px = api.fiber_pixels(preset.fiber_type, 0.5 * (low + high))
-        table = cached_table(
-            preset.fiber_type,
-            preset.dye,
-            preset.depth_of_shade,
-            preset.cross_section,
-            preset.quality,
-        )
+        table = preset_table(preset)
         materials = {o.data.materials[0] for o in objects if o.type == "CURVES"}
         fits = {m.name: fit_params(m["fibercloth_fit"].to_dict()) for m in materials}
         exact = {name: TableBCSDF.from_table(table) for name in fits}

@@ -226,14 +226,9 @@ def bake_scene(
     return records
 
 
-def volume_scattering_for(
-    preset: Preset, cache_dir: "str | None" = None
-) -> tuple[tuple[float, float, float], Phase]:
-    """Albedo and phase function of the look's fiber volume: from its baked table (the
-    preset's own quality and cross-section) when cached (the orientation-averaged phase
-    fitted by ``core.phase``), else the single-pass survival exp(-mu_a chord) of the dye
-    (1 undyed) and isotropic scattering."""
-    table = cached_table(
+def preset_table(preset: Preset, cache_dir: "str | None" = None) -> Optional[Table]:
+    """The look's baked table (its quality and cross-section) if it is cached, else None."""
+    return cached_table(
         preset.fiber_type,
         preset.dye,
         preset.depth_of_shade,
@@ -241,6 +236,16 @@ def volume_scattering_for(
         preset.quality,
         cache_dir=cache_dir,
     )
+
+
+def volume_scattering_for(
+    preset: Preset, cache_dir: "str | None" = None
+) -> tuple[tuple[float, float, float], Phase]:
+    """Albedo and phase function of the look's fiber volume: from its baked table (the
+    preset's own quality and cross-section) when cached (the orientation-averaged phase
+    fitted by ``core.phase``), else the single-pass survival exp(-mu_a chord) of the dye
+    (1 undyed) and isotropic scattering."""
+    table = preset_table(preset, cache_dir)
     if table is not None:
         return volume_scattering(table)[0], volume_phase(table)
     if preset.dye is None:
