@@ -35,6 +35,7 @@ import os
 import sys
 import tempfile
 from dataclasses import dataclass, fields
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +44,15 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from fibercloth_addon.core.bcsdf import Table, bracket, exit_bins, sin_theta_centres  # noqa: E402
+from fibercloth_addon.core.bcsdf import (  # noqa: E402
+    Table,
+    bracket,
+    exit_bin_solid_angle,
+    exit_bins,
+    phi_centres,
+    sin_theta_centres,
+)
+from fibercloth_addon.core.boxgrid import BoxGrid  # noqa: E402
 from fibercloth_addon.core.errors import InputError, WorkError  # noqa: E402
 
 UNIFORM_FRACTION = 0.1  # share of exit directions drawn uniformly over the sphere
@@ -99,9 +108,8 @@ class TableBCSDF:
         folded = np.round(self._fold(centres, centres)[0], 9)
         if not set(folded) <= set(np.round(self.sin_theta_i, 9)):
             raise InputError("reciprocal: the incidence nodes are not the exit-bin centres")
-        a, b, p = np.meshgrid(np.arange(n_t), np.arange(n_t), np.arange(n_p), indexing="ij")
-        phi = -math.pi + (p + 0.5) * 2.0 * math.pi / n_p
-        full = self.eval(centres[a].ravel(), centres[b].ravel(), phi.ravel())
+        a, b, phi = np.meshgrid(centres, centres, phi_centres(n_p), indexing="ij")
+        full = self.eval(a.ravel(), b.ravel(), phi.ravel())
         full = full.reshape(n_t, n_t, n_p, 3)  # S(centre a -> bin b, azimuth bin p)
         swapped = full.transpose(1, 0, 2, 3)[:, :, ::-1]  # S(b -> a) at azimuth -phi
         return TableBCSDF(centres, 0.5 * (full + swapped), False, self.width)
@@ -114,8 +122,7 @@ class TableBCSDF:
 
         sin_nodes = sin_theta_centres(n_theta)
         theta = np.arcsin(sin_nodes)
-        phi = -math.pi + (np.arange(n_phi) + 0.5) * 2.0 * math.pi / n_phi
-        ti, to, po = np.meshgrid(theta, theta, phi, indexing="ij")
+        ti, to, po = np.meshgrid(theta, theta, phi_centres(n_phi), indexing="ij")
         values = far_field(params, ti, to, po, phi_bin=2.0 * math.pi / n_phi)
         return cls(sin_nodes, values, False)
 
@@ -136,22 +143,19 @@ class TableBCSDF:
         to, po = exit_bins(sin_o, phi, *self.exit_shape)
         return (1.0 - f)[:, None] * self.values[i0, to, po] + f[:, None] * self.values[i1, to, po]
 
+    @cached_property
     def _exit_cdf(self) -> np.ndarray:
-        """Per incidence node, the CDF over flattened exit bins of S cos(theta_o)."""
-        cached = getattr(self, "_cdf", None)
-        if cached is None:
-            n_t, _ = self.exit_shape
-            cos_o = np.sqrt(1.0 - sin_theta_centres(n_t) ** 2)
-            energy = self.values.mean(axis=-1) * cos_o[None, :, None]
-            flat = np.maximum(energy.reshape(len(self.sin_theta_i), -1), 0.0)
-            cached = np.cumsum(flat, axis=1)
-            totals = cached[:, -1:]
-            cached = np.where(totals > 0, cached / np.where(totals > 0, totals, 1.0), np.nan)
-            object.__setattr__(self, "_cdf", cached)
-        return cached
+        """Per incidence node, the CDF over flattened exit bins of S cos(theta_o) (NaN
+        for a node that scatters nothing)."""
+        n_t, _ = self.exit_shape
+        cos_o = np.sqrt(1.0 - sin_theta_centres(n_t) ** 2)
+        energy = self.values.mean(axis=-1) * cos_o[None, :, None]
+        cdf = np.cumsum(np.maximum(energy.reshape(len(self.sin_theta_i), -1), 0.0), axis=1)
+        totals = cdf[:, -1:]
+        return np.where(totals > 0, cdf / np.where(totals > 0, totals, 1.0), np.nan)
 
     def _bin_probability(self, node: np.ndarray, flat_bin: np.ndarray) -> np.ndarray:
-        cdf = self._exit_cdf()
+        cdf = self._exit_cdf
         upper = cdf[node, flat_bin]
         lower = np.where(flat_bin > 0, cdf[node, np.maximum(flat_bin - 1, 0)], 0.0)
         return np.nan_to_num(upper - lower, nan=0.0)
@@ -165,13 +169,13 @@ class TableBCSDF:
         to, po = exit_bins(sin_w, phi_w, n_t, n_p)
         flat = to * n_p + po
         table = (1.0 - f) * self._bin_probability(i0, flat) + f * self._bin_probability(i1, flat)
-        solid_angle = (2.0 / n_t) * (2.0 * math.pi / n_p)
+        solid_angle = exit_bin_solid_angle(n_t, n_p)
         usable = self._usable(i0, i1, f)
         table_share = np.where(usable, 1.0 - UNIFORM_FRACTION, 0.0)
         return table_share * table / solid_angle + (1.0 - table_share) / (4.0 * math.pi)
 
     def _usable(self, i0: np.ndarray, i1: np.ndarray, f: np.ndarray) -> np.ndarray:
-        ok = np.isfinite(self._exit_cdf()[:, -1])
+        ok = np.isfinite(self._exit_cdf[:, -1])
         return np.where(f > 0.0, ok[i1], True) & np.where(f < 1.0, ok[i0], True)
 
     def sample(self, sin_known: np.ndarray, rng: np.random.Generator) -> tuple:
@@ -182,7 +186,7 @@ class TableBCSDF:
         flip = (sin_known < 0.0) & self.z_symmetric
         i0, i1, f = bracket(self.sin_theta_i, np.where(flip, -sin_known, sin_known))
         node = np.where(rng.random(n) < f, i1, i0)
-        cdf = self._exit_cdf()
+        cdf = self._exit_cdf
         u = rng.random(n)
         flat = np.zeros(n, np.int64)
         for k in np.unique(node):
@@ -346,40 +350,18 @@ class _Geometry:
             )
 
     def _build_grid(self) -> None:
-        """A uniform grid (cell: the median segment box) listing every segment
-        in each cell its bounding box overlaps, for the inside-another-fiber queries."""
-        r = np.maximum(self.ra, self.rb)
-        low = np.minimum(self.a, self.b) - r[:, None]
-        high = np.maximum(self.a, self.b) + r[:, None]
-        self.cell = float(np.median(np.max(high - low, axis=1)))
-        self.origin = low.min(axis=0)
-        first = np.floor((low - self.origin) / self.cell).astype(np.int64)
-        span = np.floor((high - self.origin) / self.cell).astype(np.int64) - first + 1
-        self.dims = (first + span).max(axis=0) + 1
-        count = span.prod(axis=1)
-        owners = np.repeat(np.arange(len(first)), count)
-        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        sx, sy = span[owners, 0], span[owners, 1]
-        offset = np.stack([k % sx, (k // sx) % sy, k // (sx * sy)], axis=1)
-        cells = self._cell_id(first[owners] + offset)
-        order = np.argsort(cells, kind="stable")
-        self.grid_cells, self.grid_segments = cells[order], owners[order]
-
-    def _cell_id(self, c: np.ndarray) -> np.ndarray:
-        return (c[:, 0] * self.dims[1] + c[:, 1]) * self.dims[2] + c[:, 2]
+        """The segments' boxes on a grid (cell: the median box) for the
+        inside-another-fiber queries."""
+        r = np.maximum(self.ra, self.rb)[:, None]
+        low, high = np.minimum(self.a, self.b) - r, np.maximum(self.a, self.b) + r
+        self.grid = BoxGrid(low, high, float(np.median(np.max(high - low, axis=1))))
 
     def containing(self, o: np.ndarray, d: np.ndarray, fiber: np.ndarray) -> tuple:
         """For origins o (unit scene) inside a fiber other than ``fiber`` (where the
         yarn model lets fibers overlap): (inside, segment, distance along d to that
         fiber's wall). Cycles reports such a wall as a hit; Mitsuba's curves ignore
         hits from inside, so the reference finds them here."""
-        c = np.floor((o - self.origin) / self.cell).astype(np.int64)
-        ids = self._cell_id(np.clip(c, 0, self.dims - 1))
-        start = np.searchsorted(self.grid_cells, ids, "left")
-        count = np.searchsorted(self.grid_cells, ids, "right") - start
-        ray = np.repeat(np.arange(len(o)), count)
-        offsets = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        seg = self.grid_segments[np.repeat(start, count) + offsets]
+        ray, seg = self.grid.candidates(o)
         a, b = self.a[seg], self.b[seg]
         axis = b - a
         length2 = np.maximum(_dot(axis, axis), 1e-30)
@@ -406,18 +388,20 @@ class _Geometry:
     def to_unit(self, p: np.ndarray) -> np.ndarray:
         return (p - self.centre) / self.scale
 
+    def _rays(self, o: np.ndarray, d: np.ndarray):
+        mi = self.mi
+        origin = mi.Point3f(*[mi.Float(o[:, k]) for k in range(3)])
+        return mi.Ray3f(origin, mi.Vector3f(*[mi.Float(d[:, k]) for k in range(3)]))
+
     def intersect(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(hit, distance, segment) for rays (N, 3) in unit-scene coordinates."""
-        mi = self.mi
-        ray = mi.Ray3f(mi.Point3f(*[mi.Float(o[:, k]) for k in range(3)]), _vector(mi, d))
-        si = self.scene.ray_intersect(ray)
+        si = self.scene.ray_intersect(self._rays(o, d))
         hit = np.array(si.is_valid(), dtype=bool)
         return hit, np.array(si.t, dtype=np.float64), np.array(si.prim_index, dtype=np.int64)
 
     def occluded(self, o: np.ndarray, d: np.ndarray) -> np.ndarray:
-        mi = self.mi
-        ray = mi.Ray3f(mi.Point3f(*[mi.Float(o[:, k]) for k in range(3)]), _vector(mi, d))
-        return np.array(self.scene.ray_test(ray), dtype=bool)
+        """Whether rays (N, 3) in unit-scene coordinates meet any fiber."""
+        return np.array(self.scene.ray_test(self._rays(o, d)), dtype=bool)
 
     def surface(self, p: np.ndarray, segment: np.ndarray) -> tuple:
         """Tangent, outward normal, radius and the point moved onto the tube surface."""
@@ -425,17 +409,13 @@ class _Geometry:
         axis = b - a
         length = np.linalg.norm(axis, axis=1)
         t = axis / np.maximum(length, 1e-30)[:, None]
-        s = np.clip(np.einsum("ij,ij->i", p - a, t) / np.maximum(length, 1e-30), 0.0, 1.0)
+        s = np.clip(_dot(p - a, t) / np.maximum(length, 1e-30), 0.0, 1.0)
         centre = a + s[:, None] * axis
         r = self.ra[segment] * (1 - s) + self.rb[segment] * s
         radial = p - centre
-        radial -= np.einsum("ij,ij->i", radial, t)[:, None] * t
+        radial -= _dot(radial, t)[:, None] * t
         n = radial / np.maximum(np.linalg.norm(radial, axis=1), 1e-30)[:, None]
         return t, n, r, centre + n * r[:, None]
-
-
-def _vector(mi, d: np.ndarray):
-    return mi.Vector3f(*[mi.Float(d[:, k]) for k in range(3)])
 
 
 def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -55,9 +55,7 @@ def polylines_from_curve_object(obj: bpy.types.Object) -> list[np.ndarray]:
 
     Evaluates a temporary copy, so the user's object is never touched."""
     if obj is None or obj.type != "CURVE":
-        kind = "nothing" if obj is None else f"{article(obj.type)} {obj.type.lower()} object"
-        name = "" if obj is None else f" {obj.name!r}"
-        raise InputError(f"object{name} is {kind}, not a curve: yarn follows curve objects")
+        raise wrong_object(obj, "a curve", "yarn follows curve objects")
     probe = obj.copy()
     probe.data = obj.data.copy()
     probe.data.bevel_depth, probe.data.extrude, probe.data.bevel_object = 0.0, 0.0, None
@@ -83,8 +81,14 @@ def polylines_from_curve_object(obj: bpy.types.Object) -> list[np.ndarray]:
     return [points[chain] for chain in edge_chains(edges.reshape(-1, 2), len(points))]
 
 
-def article(word: str) -> str:
-    return "an" if word[:1].lower() in "aeiou" else "a"
+def wrong_object(obj: "bpy.types.Object | None", wanted: str, why: str) -> InputError:
+    """The error for ``obj`` (possibly None) not being ``wanted``: it names the object
+    and what it is ("object 'Box' is a mesh object, not a curve: ...")."""
+    if obj is None:
+        return InputError(f"object is nothing, not {wanted}: {why}")
+    kind = obj.type.lower()
+    article = "an" if kind[:1] in "aeiou" else "a"
+    return InputError(f"object {obj.name!r} is {article} {kind} object, not {wanted}: {why}")
 
 
 def edge_chains(edges: np.ndarray, count: int) -> list[list[int]]:

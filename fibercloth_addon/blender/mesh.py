@@ -13,7 +13,7 @@ from ..core.errors import InputError
 from ..core.fabric import Fabric
 from ..core.presets import Preset
 from ..core.surface import UVSurface, fabric_on_surface
-from .curves import article, curves_from_fibers
+from .curves import curves_from_fibers, wrong_object
 from .materials import preset_material
 
 
@@ -21,9 +21,7 @@ def surface_from_mesh(obj: "bpy.types.Object | None") -> UVSurface:
     """The object's evaluated mesh, in world space, with its active UV map. Refuses
     (``InputError``, naming the object) anything but a mesh with faces and a UV map."""
     if obj is None or obj.type != "MESH":
-        kind = "nothing" if obj is None else f"{article(obj.type)} {obj.type.lower()} object"
-        name = "" if obj is None else f" {obj.name!r}"
-        raise InputError(f"object{name} is {kind}, not a mesh: cloth is woven onto meshes")
+        raise wrong_object(obj, "a mesh", "cloth is woven onto meshes")
     depsgraph = bpy.context.evaluated_depsgraph_get()
     depsgraph.update()  # edits since the last evaluation (a removed UV map, a new key)
     evaluated = obj.evaluated_get(depsgraph)

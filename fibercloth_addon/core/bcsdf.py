@@ -127,6 +127,16 @@ def sin_theta_centres(n_theta_o: int) -> np.ndarray:
     return -1.0 + (np.arange(n_theta_o) + 0.5) * 2.0 / n_theta_o
 
 
+def phi_centres(n_phi_o: int) -> np.ndarray:
+    """phi_o (rad) at the centres of ``n_phi_o`` bins uniform in [-pi, pi)."""
+    return -math.pi + (np.arange(n_phi_o) + 0.5) * 2.0 * math.pi / n_phi_o
+
+
+def exit_bin_solid_angle(n_theta_o: int, n_phi_o: int) -> float:
+    """Solid angle of one exit bin (sr); bins are equal-area."""
+    return (2.0 / n_theta_o) * (2.0 * math.pi / n_phi_o)
+
+
 def exit_bins(
     sin_theta: np.ndarray, phi: np.ndarray, n_theta_o: int, n_phi_o: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -182,13 +192,11 @@ class Table:
 
     def exit_bin_centres(self) -> tuple[np.ndarray, np.ndarray]:
         """theta_o and phi_o at the exit bin centres (rad)."""
-        s = sin_theta_centres(self.n_theta_o)
-        phi = -math.pi + (np.arange(self.n_phi_o) + 0.5) * 2.0 * math.pi / self.n_phi_o
-        return np.arcsin(s), phi
+        return np.arcsin(sin_theta_centres(self.n_theta_o)), phi_centres(self.n_phi_o)
 
     def bin_solid_angle(self) -> float:
         """Solid angle of one exit bin (sr); bins are equal-area."""
-        return (2.0 / self.n_theta_o) * (2.0 * math.pi / self.n_phi_o)
+        return exit_bin_solid_angle(self.n_theta_o, self.n_phi_o)
 
     def eval(self, theta_i, psi, theta_o, phi_o) -> np.ndarray:
         """S(w_i, w_o) in 1/sr (RGB, shape (..., 3)) for broadcastable angle arrays (rad).

@@ -18,8 +18,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .boxgrid import BoxGrid
 from .errors import InputError
-from .fibers import get_fiber
+from .fabric import fabric_paths
+from .swatch import MAX_BUILD_POINTS, fabric_set_bundles, fabric_yarn
+from .yarn import FiberBundle, estimated_points
 
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
 
@@ -92,40 +95,17 @@ class UVSurface:
         return float(ratios.min()), float(ratios.max())
 
     def _grid(self) -> None:
-        """A uniform grid over the UV bounds listing the triangles whose UV box meets
-        each cell (about one triangle per cell)."""
+        """The triangles' UV boxes on a grid of about one triangle per cell."""
         low, high = self.uv.min(axis=1), self.uv.max(axis=1)
         self.uv_low = low.min(axis=0)
         span = np.maximum(high.max(axis=0) - self.uv_low, 1e-12)
-        cells = max(1, int(np.sqrt(len(self.triangles))))
-        self.cell = span / cells
-        self.dims = np.array([cells, cells])
-        first = np.clip(((low - self.uv_low) / self.cell).astype(np.int64), 0, cells - 1)
-        last = np.clip(((high - self.uv_low) / self.cell).astype(np.int64), 0, cells - 1)
-        size = last - first + 1
-        count = size[:, 0] * size[:, 1]
-        owner = np.repeat(np.arange(len(first)), count)
-        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        cx = first[owner, 0] + k % size[owner, 0]
-        cy = first[owner, 1] + k // size[owner, 0]
-        ids = cx * cells + cy
-        order = np.argsort(ids, kind="stable")
-        self.grid_ids, self.grid_triangles = ids[order], owner[order]
+        self.grid = BoxGrid(low, high, span / max(1, int(np.sqrt(len(self.triangles)))))
 
     def locate(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For UV points (N, 2): the triangle holding each (-1 outside every one) and
         its barycentric coordinates (N, 3)."""
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
-        c = np.floor((uv - self.uv_low) / self.cell).astype(np.int64)
-        inside_box = np.all((c >= 0) & (c < self.dims), axis=1)
-        ids = np.clip(c[:, 0], 0, self.dims[0] - 1) * self.dims[1] + np.clip(
-            c[:, 1], 0, self.dims[1] - 1
-        )
-        start = np.searchsorted(self.grid_ids, ids, "left")
-        count = np.where(inside_box, np.searchsorted(self.grid_ids, ids, "right") - start, 0)
-        point = np.repeat(np.arange(len(uv)), count)
-        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        tri = self.grid_triangles[np.repeat(start, count) + k]
+        point, tri = self.grid.candidates(uv)
         bary = _barycentric(self.uv[tri], uv[point])
         hit = np.all(bary >= -1e-9, axis=1)
         found = np.full(len(uv), -1)
@@ -133,6 +113,20 @@ class UVSurface:
         found[point[hit]] = tri[hit]
         weights[point[hit]] = bary[hit]
         return found, weights
+
+    @property
+    def uv_span(self) -> np.ndarray:
+        """Width and height of the UV chart's bounds (UV units)."""
+        return self.uv.reshape(-1, 2).max(axis=0) - self.uv_low
+
+    def map_flat(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat fabric points (N, 3: x along U, y along V, z up; m) placed from UV
+        ``origin`` at the surface's scale (``map``)."""
+        return self.map(
+            origin[0] + points[:, 0] / self.scale_u,
+            origin[1] + points[:, 1] / self.scale_v,
+            points[:, 2],
+        )
 
     def map(
         self, u: np.ndarray, v: np.ndarray, height: np.ndarray
@@ -170,15 +164,7 @@ def surface_paths(
     leaving the UV chart is cut there: each run of at least two points on the mesh is
     one yarn."""
     origin = np.asarray(origin_uv, dtype=np.float64)
-    out = []
-    for run in _runs_on_surface(surface, paths, origin):
-        points, _ = surface.map(
-            origin[0] + run[:, 0] / surface.scale_u,
-            origin[1] + run[:, 1] / surface.scale_v,
-            run[:, 2],
-        )
-        out.append(points)
-    return out
+    return [mapped for _, mapped in _runs_on_surface(surface, paths, origin)]
 
 
 def fabric_on_surface(
@@ -186,114 +172,86 @@ def fabric_on_surface(
 ) -> tuple[list, list, dict]:
     """Warp (along U) and weft (along V) fiber bundles of ``fabric`` covering the
     surface's UV chart at its ends and picks per cm measured along the surface (at the
-    median scale), generated flat and mapped point by point; a yarn is cut where its
-    centreline leaves the chart, and fibers of a cut yarn that run off the mesh are
-    dropped. Returns the bundles and a summary (yarn counts, scales, stretch)."""
-    from .fabric import fabric_paths
-    from .swatch import MAX_BUILD_POINTS, fabric_yarn, yarn_set_bundles
-    from .yarn import FiberBundle, estimated_points
-
-    span = surface.uv.reshape(-1, 2).max(axis=0) - surface.uv_low
-    warps = int(span[1] * surface.scale_v * fabric.ends_per_cm * 100.0)
-    wefts = int(span[0] * surface.scale_u * fabric.picks_per_cm * 100.0)
+    median scale), generated flat (``swatch.fabric_set_bundles``) and mapped point by
+    point; a yarn is cut where its centreline leaves the chart, and fibers of a cut
+    yarn that run off the mesh are dropped. Returns the bundles and a summary (yarn
+    counts, scales, stretch)."""
+    width_m, height_m = surface.uv_span * np.array([surface.scale_u, surface.scale_v])
+    warps = int(height_m * fabric.ends_per_cm * 100.0)
+    wefts = int(width_m * fabric.picks_per_cm * 100.0)
     if warps < 1 or wefts < 1:
         raise InputError(
-            f"the mesh is smaller than one thread spacing ({span[0] * surface.scale_u:.3g} x "
-            f"{span[1] * surface.scale_v:.3g} m at {fabric.ends_per_cm:g} x "
-            f"{fabric.picks_per_cm:g} /cm)"
+            f"the mesh is smaller than one thread spacing ({width_m:.3g} x {height_m:.3g} m "
+            f"at {fabric.ends_per_cm:g} x {fabric.picks_per_cm:g} /cm)"
         )
-    _check_size(surface, fabric, fiber, yarn, warps, wefts)
+    _check_size(fabric, fiber, yarn, warps, wefts, width_m, height_m)
     warp_paths, weft_paths = fabric_paths(fabric, fiber, warps, wefts)
     half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
     origin = surface.uv_low + half / np.array([surface.scale_u, surface.scale_v])
-    geometry = fabric.geometry(fiber)
-    sets = []
-    for k, (paths, tex, section) in enumerate(
-        (
-            (warp_paths, fabric.warp_tex, geometry.warp_section),
-            (weft_paths, fabric.weft_tex, geometry.weft_section),
-        )
-    ):
-        runs = _runs_on_surface(surface, paths, origin)
-        spec = fabric_yarn(fabric, fiber, yarn, tex)
-        total = sum(estimated_points(run, spec) for run in runs)
-        if total > MAX_BUILD_POINTS:
-            raise InputError(
-                f"{len(runs)} yarns of {spec.plies} x {spec.fibers_per_ply} fibers on this mesh "
-                f"need {total:.3g} points, over the limit of {MAX_BUILD_POINTS:.3g}: use a "
-                "smaller mesh or a lower density"
-            )
-        flat = yarn_set_bundles(
-            runs,
-            get_fiber(fiber),
-            spec,
-            10_000 * k,
-            None,
-            section=(section.width_m, section.height_m),
-        )
-        mapped = []
-        for bundle in flat:
-            pts = bundle.points.reshape(-1, 3).astype(np.float64)
-            points, valid = surface.map(
-                origin[0] + pts[:, 0] / surface.scale_u,
-                origin[1] + pts[:, 1] / surface.scale_v,
-                pts[:, 2],
-            )
-            shape = bundle.points.shape
-            keep = valid.reshape(shape[:2]).all(axis=1)
-            if keep.any():
-                mapped.append(
-                    FiberBundle(
-                        points.reshape(shape)[keep].astype(np.float32),
-                        bundle.radius_m[keep],
-                        bundle.ply[keep],
-                        bundle.random[keep],
-                        bundle.flyaway[keep],
-                    )
-                )
-        sets.append(mapped)
-        if progress:
-            progress(0.5 * (k + 1))
+    flat_warps, flat_wefts = (
+        [run for run, _ in _runs_on_surface(surface, paths, origin)]
+        for paths in (warp_paths, weft_paths)
+    )
+    sets = fabric_set_bundles(fabric, fiber, yarn, flat_warps, flat_wefts, progress)
+    warp, weft = (
+        [m for m in (_on_surface(surface, b, origin) for b in bundles) if m is not None]
+        for bundles in sets
+    )
     summary = {
         "warps": warps,
         "wefts": wefts,
         "metres_per_uv": [surface.scale_u, surface.scale_v],
         "stretch": list(surface.stretch),
     }
-    return sets[0], sets[1], summary
+    return warp, weft, summary
 
 
-def _check_size(surface: UVSurface, fabric, fiber, yarn, warps: int, wefts: int) -> None:
+def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
+    """A flat bundle mapped onto the surface, less the fibers with a point off the mesh
+    (None when none is left)."""
+    points, valid = surface.map_flat(bundle.points.reshape(-1, 3).astype(np.float64), origin)
+    shape = bundle.points.shape
+    keep = valid.reshape(shape[:2]).all(axis=1)
+    if not keep.any():
+        return None
+    return FiberBundle(
+        points.reshape(shape)[keep].astype(np.float32),
+        bundle.radius_m[keep],
+        bundle.ply[keep],
+        bundle.random[keep],
+        bundle.flyaway[keep],
+    )
+
+
+def _check_size(fabric, fiber, yarn, warps: int, wefts: int, width_m: float, height_m: float):
     """Refuse, before any geometry exists, a fabric whose fibers would pass
-    ``swatch.MAX_BUILD_POINTS`` on this surface (every yarn spanning the chart)."""
-    from .swatch import MAX_BUILD_POINTS, fabric_yarn
-    from .yarn import estimated_points
-
-    span = surface.uv.reshape(-1, 2).max(axis=0) - surface.uv_low
+    ``swatch.MAX_BUILD_POINTS`` on a ``width_m`` x ``height_m`` chart (every yarn
+    spanning it; ``yarn_set_bundles`` checks the cut yarns again)."""
     total = 0
     for count, length, tex in (
-        (warps, span[0] * surface.scale_u, fabric.warp_tex),
-        (wefts, span[1] * surface.scale_v, fabric.weft_tex),
+        (warps, width_m, fabric.warp_tex),
+        (wefts, height_m, fabric.weft_tex),
     ):
         straight = np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0]])
         total += count * estimated_points(straight, fabric_yarn(fabric, fiber, yarn, tex))
     if total > MAX_BUILD_POINTS:
         raise InputError(
-            f"{warps} x {wefts} yarns over a {span[0] * surface.scale_u:.3g} x "
-            f"{span[1] * surface.scale_v:.3g} m mesh need about {total:.3g} fiber points, over "
-            f"the limit of {MAX_BUILD_POINTS:.3g}: weave a smaller mesh or a lower density"
+            f"{warps} x {wefts} yarns over a {width_m:.3g} x {height_m:.3g} m mesh need about "
+            f"{total:.3g} fiber points, over the limit of {MAX_BUILD_POINTS:.3g}: weave a "
+            "smaller mesh or a lower density"
         )
 
 
 def _runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:
-    """The flat polylines cut to the runs whose centreline lies on the UV chart."""
+    """(flat run, the run on the surface) for each run of at least two points of a flat
+    polyline whose centreline lies on the UV chart."""
     runs = []
     for path in paths:
-        _, valid = surface.map(
-            origin[0] + path[:, 0] / surface.scale_u,
-            origin[1] + path[:, 1] / surface.scale_v,
-            np.zeros(len(path)),
-        )
+        points, valid = surface.map_flat(path, origin)
         edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
-        runs += [path[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+        runs += [
+            (path[a:b], points[a:b])
+            for a, b in zip(edges[::2], edges[1::2], strict=True)
+            if b - a >= 2
+        ]
     return runs

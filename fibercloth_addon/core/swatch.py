@@ -105,17 +105,30 @@ def fabric_bundles(
     progress: Progress = None,
 ) -> tuple[list[FiberBundle], list[FiberBundle]]:
     """Warp and weft fiber bundles of ``warps`` x ``wefts`` yarns of ``fabric``: paths
-    from ``fabric_paths``, each set's fiber count from its tex (``yarn``'s plies, twist
-    and hair kept), its fibers squeezed into its section."""
+    from ``fabric_paths``, fibers from ``fabric_set_bundles``."""
     spec = get_fiber(fiber)
     warp_paths, weft_paths = fabric_paths(fabric, spec, warps, wefts)
+    return fabric_set_bundles(fabric, spec, yarn, warp_paths, weft_paths, progress)
+
+
+def fabric_set_bundles(
+    fabric: Fabric,
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    warp_paths: Sequence[np.ndarray],
+    weft_paths: Sequence[np.ndarray],
+    progress: Progress = None,
+) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles along the given (flat fabric) centrelines: each
+    set's fiber count from its tex (``yarn``'s plies, twist and hair kept), its fibers
+    squeezed into its section of ``fabric.geometry``."""
+    spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
-    warp_section, weft_section = geometry.warp_section, geometry.weft_section
     sets = []
     for k, (paths, tex, section, seed) in enumerate(
         (
-            (warp_paths, fabric.warp_tex, warp_section, WARP_SEED),
-            (weft_paths, fabric.weft_tex, weft_section, WEFT_SEED),
+            (warp_paths, fabric.warp_tex, geometry.warp_section, WARP_SEED),
+            (weft_paths, fabric.weft_tex, geometry.weft_section, WEFT_SEED),
         )
     ):
         sets.append(

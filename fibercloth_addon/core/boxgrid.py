@@ -1,0 +1,48 @@
+"""A uniform grid over axis-aligned boxes (no bpy): for each query point, the boxes
+whose cell it falls in, so exact tests run on a few candidates instead of all boxes.
+Used by the mesh surface (triangles' UV boxes) and the reference renderer (fiber
+segments' boxes)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def ranges(start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """The indices start[i], ..., start[i] + count[i] - 1 of every i, concatenated."""
+    offsets = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    return np.repeat(start, count) + offsets
+
+
+class BoxGrid:
+    """Boxes ``low``..``high`` (N, D) listed in every cell (size ``cell``, a number or
+    one per axis) their extent overlaps."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, cell) -> None:
+        low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+        self.cell = np.broadcast_to(np.asarray(cell, np.float64), low.shape[1:]).copy()
+        self.origin = low.min(axis=0)
+        first = np.floor((low - self.origin) / self.cell).astype(np.int64)
+        last = np.floor((high - self.origin) / self.cell).astype(np.int64)
+        self.dims = last.max(axis=0) + 1
+        span = last - first + 1
+        count = span.prod(axis=1)
+        owner = np.repeat(np.arange(len(low)), count)
+        rest = ranges(np.zeros(len(low), np.int64), count)  # index within the box's cells
+        cells = first[owner].copy()
+        for axis in range(low.shape[1]):
+            cells[:, axis] += rest % span[owner, axis]
+            rest = rest // span[owner, axis]
+        ids = np.ravel_multi_index(cells.T, self.dims)
+        order = np.argsort(ids, kind="stable")
+        self.ids, self.boxes = ids[order], owner[order]
+
+    def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(point index, box index) pairs: every box listed in each point's cell
+        (points outside the grid have none)."""
+        c = np.floor((np.asarray(points, np.float64) - self.origin) / self.cell).astype(np.int64)
+        inside = np.all((c >= 0) & (c < self.dims), axis=1)
+        ids = np.ravel_multi_index(np.clip(c, 0, self.dims - 1).T, self.dims)
+        start = np.searchsorted(self.ids, ids, "left")
+        count = np.where(inside, np.searchsorted(self.ids, ids, "right") - start, 0)
+        return np.repeat(np.arange(len(c)), count), self.boxes[ranges(start, count)]
