@@ -207,7 +207,7 @@ def test_work_that_scales_is_bounded_before_it_starts():
         swatch_bundles("silk", biggest, swatch_weave("silk", biggest, 64, 64))
     segs = Segments(np.zeros((1, 3)), np.full((1, 3), 1e-3), np.full(1, 5e-6))
     with pytest.raises(InputError, match="MAX_VOXELS"):
-        voxelize(segs, voxel_size_m=1e-9)
+        voxelize(segs, voxel_size_m=1e-10)
     with pytest.raises(InputError, match="MAX_PIXEL_SAMPLES"):
         check_render_budget(100_000, 100_000, 32)
     check_render_budget(320, 320, 32)

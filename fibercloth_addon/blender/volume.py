@@ -30,6 +30,7 @@ OSL_SOCKETS = {
 }
 SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "gamma_volume.osl"
 SHADER_TEXT = "fibercloth_gamma_volume.osl"
+BLOCK = 8  # voxels per side of the blocks a grid is written in (an OpenVDB leaf)
 
 
 def grids_read(law: str, directional: bool) -> tuple[str, ...]:
@@ -72,7 +73,8 @@ def write_vdb(
     0.1 / (grid dimension) in the grid's own space (``face_overlap_avoidance``): with
     a metre-based transform and micrometre voxels that moves the mesh off the fibers
     and the volume renders empty; in index space it is a fraction of a voxel.
-    Metadata names the units, the voxel size and origin and the voxelization.
+    Metadata names the units, the voxel size and origin and the voxelization. Only
+    blocks holding occupied voxels are written (``occupied_blocks``).
     """
     vdb = _openvdb()
     h = grid.voxel_size_m
@@ -94,9 +96,9 @@ def write_vdb(
     out = []
     for name in names:
         values, units, meaning = arrays[name]
-        dense = np.ascontiguousarray(grid.dense(values.astype(np.float32)))
         vdb_grid = vdb.FloatGrid()
-        vdb_grid.copyFromArray(dense)
+        for corner, block in occupied_blocks(grid, values.astype(np.float32)):
+            vdb_grid.copyFromArray(block, ijk=corner)
         vdb_grid.name = name
         vdb_grid.gridClass = vdb.GridClass.FOG_VOLUME
         vdb_grid["units"] = units
@@ -108,6 +110,19 @@ def write_vdb(
             vdb_grid[key] = value
         out.append(vdb_grid)
     return atomic_write_path(filepath, lambda tmp: vdb.write(str(tmp), grids=out))
+
+
+def occupied_blocks(grid: VoxelGrid, values: np.ndarray, size: int = BLOCK):
+    """(first voxel (i, j, k), dense ``size``^3 float32 block) for each block of the
+    grid holding an occupied voxel, empty voxels 0: a sparse grid is written block by
+    block (``copyFromArray`` leaves zeros inactive), never as its dense bounds."""
+    block = grid.ijk // size
+    ids, inverse = np.unique(block, axis=0, return_inverse=True)
+    local = grid.ijk - block * size
+    dense = np.zeros((len(ids), size, size, size), dtype=np.float32)
+    dense[inverse.ravel(), local[:, 0], local[:, 1], local[:, 2]] = values
+    for corner, values_block in zip(ids * size, dense, strict=True):
+        yield tuple(int(c) for c in corner), values_block
 
 
 def grid_metadata(filepath: "str | os.PathLike") -> dict[str, dict]:

@@ -14,6 +14,9 @@ def ranges(start: np.ndarray, count: np.ndarray) -> np.ndarray:
     return np.repeat(start, count) + offsets
 
 
+EDGE = 1e-9  # cells: a box this near a cell boundary stays out of the cell beyond it
+
+
 class BoxGrid:
     """Boxes ``low``..``high`` (N, D) listed in every cell (size ``cell``, a number or
     one per axis) their extent overlaps."""
@@ -22,9 +25,14 @@ class BoxGrid:
         low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
         self.cell = np.broadcast_to(np.asarray(cell, np.float64), low.shape[1:]).copy()
         self.origin = low.min(axis=0)
-        first = np.floor((low - self.origin) / self.cell).astype(np.int64)
-        last = np.floor((high - self.origin) / self.cell).astype(np.int64)
+        first = np.floor((low - self.origin) / self.cell + EDGE).astype(np.int64)
+        # A box starting or ending on a cell boundary stays out of the cell beyond it
+        # (aligned boxes, e.g. a regular UV grid, would otherwise be in 2^D cells each).
+        last = np.maximum(
+            first, np.ceil((high - self.origin) / self.cell - EDGE).astype(np.int64) - 1
+        )
         self.dims = last.max(axis=0) + 1
+        self.high = high.max(axis=0)
         span = last - first + 1
         count = span.prod(axis=1)
         owner = np.repeat(np.arange(len(low)), count)
@@ -39,9 +47,11 @@ class BoxGrid:
 
     def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point index, box index) pairs: every box listed in each point's cell
-        (points outside the grid have none)."""
-        c = np.floor((np.asarray(points, np.float64) - self.origin) / self.cell).astype(np.int64)
-        inside = np.all((c >= 0) & (c < self.dims), axis=1)
+        (points outside the boxes' bounds have none; those on the far bound count in
+        the last cell)."""
+        points = np.asarray(points, np.float64)
+        c = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        inside = np.all((points >= self.origin) & (points <= self.high), axis=1)
         ids = np.ravel_multi_index(np.clip(c, 0, self.dims - 1).T, self.dims)
         start = np.searchsorted(self.ids, ids, "left")
         count = np.where(inside, np.searchsorted(self.ids, ids, "right") - start, 0)

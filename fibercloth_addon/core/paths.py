@@ -79,6 +79,14 @@ def rotation_minimizing_frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarr
     helper = np.array([0.0, 0.0, 1.0]) if abs(tangents[0, 2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     first = np.cross(tangents[0], helper)
     normals[0] = first / np.linalg.norm(first)
+    plane = _plane_normal(points, tangents[0], normals[0])
+    if plane is not None:
+        # A planar open path (every woven thread): the plane's normal m is parallel
+        # transported, so the normal keeps its components along m and m x t.
+        a, b = normals[0] @ plane, normals[0] @ np.cross(plane, tangents[0])
+        normals = a * plane + b * np.cross(plane, tangents)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        return tangents, normals, np.cross(tangents, normals)
     for i in range(n - 1):
         v1 = points[i + 1] - points[i]
         c1 = v1 @ v1
@@ -94,3 +102,19 @@ def rotation_minimizing_frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarr
         normals[i + 1] = r_next / np.linalg.norm(r_next)
     binormals = np.cross(tangents, normals)
     return tangents, normals, binormals
+
+
+def _plane_normal(points: np.ndarray, tangent: np.ndarray, normal: np.ndarray):
+    """Unit normal of the plane an open polyline lies in (within 1e-9 of its extent),
+    None for a closed or non-planar one; a straight one gets tangent x normal."""
+    if len(points) < 3 or is_closed(points):
+        return None
+    centred = points - points.mean(axis=0)
+    extent = float(np.abs(centred).max())
+    _, singular, axes = np.linalg.svd(centred, full_matrices=False)
+    if singular[1] <= 1e-9 * extent * np.sqrt(len(points)):
+        m = np.cross(tangent, normal)
+        return m / np.linalg.norm(m)
+    if np.abs(centred @ axes[2]).max() > 1e-9 * extent:
+        return None
+    return axes[2]

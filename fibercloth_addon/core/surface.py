@@ -14,7 +14,7 @@ yarns end there instead of spanning the gap.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from .fabric import fabric_paths
 from .swatch import MAX_BUILD_POINTS, fabric_set_bundles, fabric_yarn
 from .yarn import FiberBundle, estimated_points
 
+LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
 
 
@@ -95,18 +96,22 @@ class UVSurface:
         return float(ratios.min()), float(ratios.max())
 
     def _grid(self) -> None:
-        """The triangles' UV boxes on a grid of about one triangle per cell."""
+        """The triangles' UV boxes on a grid of cells the median box's size, and each
+        triangle's inverse UV edge matrix (for barycentric coordinates)."""
         low, high = self.uv.min(axis=1), self.uv.max(axis=1)
         self.uv_low = low.min(axis=0)
         span = np.maximum(high.max(axis=0) - self.uv_low, 1e-12)
-        self.grid = BoxGrid(low, high, span / max(1, int(np.sqrt(len(self.triangles)))))
+        self.grid = BoxGrid(low, high, np.maximum(np.median(high - low, axis=0), 1e-6 * span))
+        edges = np.stack([self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]], axis=2)
+        self._uv_inverse = np.linalg.inv(edges)  # (T, 2, 2): uv offset -> (w1, w2)
 
     def locate(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For UV points (N, 2): the triangle holding each (-1 outside every one) and
         its barycentric coordinates (N, 3)."""
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
         point, tri = self.grid.candidates(uv)
-        bary = _barycentric(self.uv[tri], uv[point])
+        w = np.einsum("nij,nj->ni", self._uv_inverse[tri], uv[point] - self.uv[tri, 0])
+        bary = np.stack([1.0 - w[:, 0] - w[:, 1], w[:, 0], w[:, 1]], axis=1)
         hit = np.all(bary >= -1e-9, axis=1)
         found = np.full(len(uv), -1)
         weights = np.zeros((len(uv), 3))
@@ -128,6 +133,32 @@ class UVSurface:
             points[:, 2],
         )
 
+    def map_yarn(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat fibers (F, S, 3) sharing S axis samples (one yarn's), mapped by the
+        surface's first-order map at each sample's fiber centroid c: S(c) + J (p - c),
+        J = [dP/du / s_u, dP/dv / s_v, normal] of c's triangle - exact inside that
+        triangle (up to the normal's interpolation), and ~ offset^2 / (2 R) off across
+        an edge of a surface bent to radius R (a yarn radius on a 1 cm bend: 1 um).
+        Returns the points and whether each sample's centroid is on the mesh."""
+        centre = points.mean(axis=0).astype(np.float64)
+        uv = origin + centre[:, :2] / np.array([self.scale_u, self.scale_v])
+        found, weights = self.locate(uv)
+        valid = found >= 0
+        tri = np.maximum(found, 0)
+        corners = self.triangles[tri]
+        position = np.einsum("nk,nkc->nc", weights, self.positions[corners])
+        normal = np.einsum("nk,nkc->nc", weights, self.normals[corners])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        base = position + centre[:, 2:3] * normal
+        offset = points - centre[None].astype(points.dtype)
+        mapped = (
+            base[None]
+            + offset[..., 0:1] * (self.dp_du[tri] / self.scale_u)[None]
+            + offset[..., 1:2] * (self.dp_dv[tri] / self.scale_v)[None]
+            + offset[..., 2:3] * normal[None]
+        )
+        return np.where(valid[None, :, None], mapped, 0.0), valid
+
     def map(
         self, u: np.ndarray, v: np.ndarray, height: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -147,15 +178,6 @@ def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _barycentric(triangle_uv: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """Barycentric coordinates (N, 3) of points (N, 2) in UV triangles (N, 3, 2)."""
-    a, b, c = triangle_uv[:, 0], triangle_uv[:, 1], triangle_uv[:, 2]
-    det = _cross2(b - a, c - a)
-    w1 = _cross2(point - a, c - a) / det
-    w2 = _cross2(b - a, point - a) / det
-    return np.stack([1.0 - w1 - w2, w1, w2], axis=1)
-
-
 def surface_paths(
     surface: UVSurface, paths: list[np.ndarray], origin_uv: tuple[float, float] = (0.0, 0.0)
 ) -> list[np.ndarray]:
@@ -164,18 +186,35 @@ def surface_paths(
     leaving the UV chart is cut there: each run of at least two points on the mesh is
     one yarn."""
     origin = np.asarray(origin_uv, dtype=np.float64)
-    return [mapped for _, mapped in _runs_on_surface(surface, paths, origin)]
+    return [surface.map_flat(run, origin)[0] for run in runs_on_surface(surface, paths, origin)]
 
 
-def fabric_on_surface(
-    surface: UVSurface, fabric, fiber, yarn, progress=None
-) -> tuple[list, list, dict]:
-    """Warp (along U) and weft (along V) fiber bundles of ``fabric`` covering the
-    surface's UV chart at its ends and picks per cm measured along the surface (at the
-    median scale), generated flat (``swatch.fabric_set_bundles``) and mapped point by
-    point; a yarn is cut where its centreline leaves the chart, and fibers of a cut
-    yarn that run off the mesh are dropped. Returns the bundles and a summary (yarn
-    counts, scales, stretch)."""
+@dataclass(frozen=True)
+class SurfaceLayout:
+    """A fabric laid over a surface's whole UV chart: yarn counts, the flat centrelines
+    (``fabric_paths``), the UV origin of flat (0, 0) and the chart's size in metres."""
+
+    warps: int
+    wefts: int
+    warp_paths: list
+    weft_paths: list
+    origin: np.ndarray
+    width_m: float
+    height_m: float
+
+    def summary(self, surface: UVSurface) -> dict:
+        """Yarn counts, metres per UV unit and stretch (recorded on built objects)."""
+        return {
+            "warps": self.warps,
+            "wefts": self.wefts,
+            "metres_per_uv": [surface.scale_u, surface.scale_v],
+            "stretch": list(surface.stretch),
+        }
+
+
+def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
+    """Warps (along U) and wefts (along V) covering the UV chart at the fabric's ends
+    and picks per cm measured along the surface (at the median scale)."""
     width_m, height_m = surface.uv_span * np.array([surface.scale_u, surface.scale_v])
     warps = int(height_m * fabric.ends_per_cm * 100.0)
     wefts = int(width_m * fabric.picks_per_cm * 100.0)
@@ -184,33 +223,49 @@ def fabric_on_surface(
             f"the mesh is smaller than one thread spacing ({width_m:.3g} x {height_m:.3g} m "
             f"at {fabric.ends_per_cm:g} x {fabric.picks_per_cm:g} /cm)"
         )
-    _check_size(fabric, fiber, yarn, warps, wefts, width_m, height_m)
     warp_paths, weft_paths = fabric_paths(fabric, fiber, warps, wefts)
     half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
     origin = surface.uv_low + half / np.array([surface.scale_u, surface.scale_v])
+    return SurfaceLayout(
+        warps, wefts, warp_paths, weft_paths, origin, float(width_m), float(height_m)
+    )
+
+
+def fabric_on_surface(
+    surface: UVSurface, fabric, fiber, yarn, progress=None
+) -> tuple[list, list, dict]:
+    """Warp (along U) and weft (along V) fiber bundles of ``fabric`` covering the
+    surface's UV chart (``surface_layout``), generated flat
+    (``swatch.fabric_set_bundles``) and mapped point by point; a yarn is cut where its
+    centreline leaves the chart, and fibers of a cut yarn that run off the mesh are
+    dropped. Returns the bundles and a summary (yarn counts, scales, stretch)."""
+    layout = surface_layout(surface, fabric, fiber)
+    _check_size(fabric, fiber, yarn, layout)
     flat_warps, flat_wefts = (
-        [run for run, _ in _runs_on_surface(surface, paths, origin)]
-        for paths in (warp_paths, weft_paths)
+        runs_on_surface(surface, paths, layout.origin)
+        for paths in (layout.warp_paths, layout.weft_paths)
     )
     sets = fabric_set_bundles(fabric, fiber, yarn, flat_warps, flat_wefts, progress)
-    warp, weft = (
-        [m for m in (_on_surface(surface, b, origin) for b in bundles) if m is not None]
-        for bundles in sets
-    )
-    summary = {
-        "warps": warps,
-        "wefts": wefts,
-        "metres_per_uv": [surface.scale_u, surface.scale_v],
-        "stretch": list(surface.stretch),
-    }
-    return warp, weft, summary
+    warp, weft = (bundles_on_surface(surface, bundles, layout.origin) for bundles in sets)
+    return warp, weft, layout.summary(surface)
+
+
+def bundles_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> list:
+    """Flat bundles mapped onto the surface (``_on_surface``), the emptied ones dropped."""
+    return [m for m in (_on_surface(surface, b, origin) for b in bundles) if m is not None]
 
 
 def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
     """A flat bundle mapped onto the surface, less the fibers with a point off the mesh
-    (None when none is left)."""
-    points, valid = surface.map_flat(bundle.points.reshape(-1, 3).astype(np.float64), origin)
+    (None when none is left): a yarn's fibers by ``UVSurface.map_yarn`` while all
+    its axis samples are on the mesh, hairs and yarns at the chart's edge point by
+    point (``map_flat``)."""
     shape = bundle.points.shape
+    if shape[0] > 1 and not np.all(bundle.flyaway == 2):
+        points, on_mesh = surface.map_yarn(bundle.points, origin)
+        if on_mesh.all():
+            return replace(bundle, points=points.astype(np.float32))
+    points, valid = surface.map_flat(bundle.points.reshape(-1, 3).astype(np.float64), origin)
     keep = valid.reshape(shape[:2]).all(axis=1)
     if not keep.any():
         return None
@@ -223,10 +278,11 @@ def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
     )
 
 
-def _check_size(fabric, fiber, yarn, warps: int, wefts: int, width_m: float, height_m: float):
-    """Refuse, before any geometry exists, a fabric whose fibers would pass
-    ``swatch.MAX_BUILD_POINTS`` on a ``width_m`` x ``height_m`` chart (every yarn
-    spanning it; ``yarn_set_bundles`` checks the cut yarns again)."""
+def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
+    """Refuse, before any fiber exists, a fabric whose fibers would pass
+    ``swatch.MAX_BUILD_POINTS`` on the layout's chart (every yarn spanning it;
+    ``yarn_set_bundles`` checks the cut yarns again)."""
+    warps, wefts, width_m, height_m = layout.warps, layout.wefts, layout.width_m, layout.height_m
     total = 0
     for count, length, tex in (
         (warps, width_m, fabric.warp_tex),
@@ -238,20 +294,26 @@ def _check_size(fabric, fiber, yarn, warps: int, wefts: int, width_m: float, hei
         raise InputError(
             f"{warps} x {wefts} yarns over a {width_m:.3g} x {height_m:.3g} m mesh need about "
             f"{total:.3g} fiber points, over the limit of {MAX_BUILD_POINTS:.3g}: weave a "
-            "smaller mesh or a lower density"
+            "smaller mesh or a lower density, or build with level of detail (lod=True)"
         )
 
 
-def _runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:
-    """(flat run, the run on the surface) for each run of at least two points of a flat
-    polyline whose centreline lies on the UV chart."""
-    runs = []
-    for path in paths:
-        points, valid = surface.map_flat(path, origin)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
-        runs += [
-            (path[a:b], points[a:b])
-            for a, b in zip(edges[::2], edges[1::2], strict=True)
-            if b - a >= 2
-        ]
+def runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:
+    """Each run of at least two points of the flat polylines whose centreline lies on
+    the UV chart (located in batches of about ``LOCATE_BATCH`` points)."""
+    runs, batch, size = [], [], 0
+    for index, path in enumerate(paths):
+        batch.append(path)
+        size += len(path)
+        if size < LOCATE_BATCH and index + 1 < len(paths):
+            continue
+        flat = np.concatenate(batch)
+        uv = origin + flat[:, :2] / np.array([surface.scale_u, surface.scale_v])
+        found, _ = surface.locate(uv)
+        for part, valid in zip(
+            batch, np.split(found >= 0, np.cumsum([len(b) for b in batch])[:-1]), strict=True
+        ):
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+            runs += [part[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+        batch, size = [], 0
     return runs

@@ -137,9 +137,10 @@ class VoxelGrid:
         return vectors[:, :, -1]
 
 
-# Work bounds: 2^27 voxels (a 512^3 grid, 4 GiB per dense float32 grid written to a
-# VDB) and 6e7 pieces (~2.5 GB of intermediate arrays).
-MAX_VOXELS = 2**27
+# Work bounds: 2^44 voxels in the fibers' bounds (sub-voxel keys of up to 64^3 per voxel
+# then fit int64; only occupied voxels are stored or written) and 6e7 pieces (~2.5 GB
+# of intermediate arrays).
+MAX_VOXELS = 2**44
 MAX_PIECES = 60_000_000
 
 
@@ -164,7 +165,8 @@ def voxelize(
     the fibers' bounds). ``subvoxels`` k per axis sets the variance scale h/k; by
     default ``subvoxels_for`` (about one fiber diameter, from the median radius).
     ``padding_voxels`` empty voxels surround the fibers. Zero-length segments carry no
-    extinction and are dropped. Work is bounded: at most ``MAX_VOXELS`` voxels and
+    extinction and are dropped. Work is bounded: at most ``MAX_VOXELS`` voxels in the
+    bounds and
     ``MAX_PIECES`` sub-voxel pieces. Vectorized over pieces.
     """
     if segments.count == 0:

@@ -1,0 +1,329 @@
+"""Level of detail for cloth on a mesh (no bpy): fibers only where the camera resolves
+them, a structured volume of coarser voxels further away, nothing the camera cannot
+see (or a coarse shadow-casting volume there).
+
+The UV chart is cut into square tiles (``LevelPolicy.tile_m`` of flat fabric). Each
+tile's bounding sphere on the surface is tested against the camera's frustum and its
+pixel footprint is taken at its nearest point (metres per pixel at that depth):
+
+* level ``FIBERS`` where a fiber's diameter covers at least ``fiber_px`` pixels (the
+  rule ``blender.scene.choose_representation`` applies to a whole swatch);
+* else volume level j >= 0: the largest j whose voxel h_j = h_0 2^j spans at most
+  ``voxel_px`` pixels, h_0 the finest voxel (a quarter of the yarn height, at least
+  three fiber diameters, as ``swatch.volume_voxel_size``);
+* outside the frustum: a volume whose voxels are as thick as the cloth, or the
+  coarsest level in use if that is coarser (it still casts shadows), or nothing
+  (``offscreen="drop"``: level ``OFFSCREEN``); ``OFF_MESH`` where no surface lies.
+
+Volumes voxelize proxy fibers: one per (h_j / 2)^2 of each ply's cross-section, at
+most the real count (``proxy_count``), each as many times wider as it stands for
+fibers, so the projected width per volume - the mean extinction - is the real
+fibers' (segments carry extinction 2 r L |w x t| / V, linear in r); the sub-voxel scale
+follows the proxies' diameter as a swatch volume's follows the fibers'
+(``subvoxels_for``); twist is sampled at ``VOLUME_SAMPLES`` per pitch. Flyaways (loops,
+hairs) are kept where the proxies are the real fibers. Cost per pixel then falls with
+distance instead of growing with the area a pixel covers. A yarn is split into runs
+of one level each, meeting at a shared centreline point, so every piece of yarn is in
+exactly one representation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import InputError
+from .fibers import get_fiber
+from .surface import UVSurface, bundles_on_surface, runs_on_surface, surface_layout
+from .swatch import WARP_SEED, WEFT_SEED, fabric_set_bundles, fabric_yarn, yarn_set_bundles
+from .validation import check_int, check_real
+from .voxelize import Segments, fiber_segments, subvoxels_for
+from .yarn import FiberBundle
+
+FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
+OFFSCREEN_CHOICES = ("volume", "drop")
+VOLUME_SAMPLES = 8  # axis samples per twist pitch of volume fibers (24 for fiber curves)
+NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """A camera: ``position`` (3,) m, ``rotation`` (3, 3) world-from-camera (columns:
+    right, up, backwards; it looks along -z), ``frame`` (x_min, x_max, y_min, y_max)
+    of the image on the plane at unit depth (perspective) or in metres
+    (orthographic), and the image size in pixels."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+    frame: tuple[float, float, float, float]
+    width_px: int
+    height_px: int
+    orthographic: bool = False
+
+    def __post_init__(self) -> None:
+        x0, x1, y0, y1 = (float(v) for v in self.frame)
+        if not (x1 > x0 and y1 > y0) or not all(map(math.isfinite, (x0, x1, y0, y1))):
+            raise InputError(f"camera frame must have x_min < x_max, y_min < y_max: {self.frame}")
+        check_int("width_px", self.width_px, 1, 65536)
+        check_int("height_px", self.height_px, 1, 65536)
+
+    def to_camera(self, points: np.ndarray) -> np.ndarray:
+        """World points (N, 3) in camera space (x right, y up, depth = -z)."""
+        return (np.asarray(points, np.float64) - self.position) @ np.asarray(self.rotation)
+
+    def metres_per_pixel(self, depth: np.ndarray) -> np.ndarray:
+        """Width of one pixel (m) at ``depth`` (m) in front of the camera."""
+        x0, x1 = self.frame[:2]
+        scale = (x1 - x0) / self.width_px
+        return np.full_like(depth, scale) if self.orthographic else scale * depth
+
+    def sees(self, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Whether each sphere (centres (N, 3), radii (N,) m) reaches into the frustum
+        (its side planes and the camera's front)."""
+        p = self.to_camera(centres)
+        depth = -p[:, 2]
+        inside = depth >= -radii
+        x0, x1, y0, y1 = self.frame
+        for coord, low, high in ((p[:, 0], x0, x1), (p[:, 1], y0, y1)):
+            if self.orthographic:
+                inside &= (coord >= low - radii) & (coord <= high + radii)
+            else:  # signed distance to the plane coord = bound * depth
+                inside &= (low * depth - coord) / math.hypot(1.0, low) <= radii
+                inside &= (coord - high * depth) / math.hypot(1.0, high) <= radii
+        return inside
+
+
+@dataclass(frozen=True)
+class LevelPolicy:
+    """How detail is chosen: tile size (m of flat fabric), the pixels a fiber's
+    diameter must cover to be built as fibers, the most pixels a voxel may span, the
+    coarsest volume level, and what happens outside the frustum ('volume': the
+    coarsest level in use; 'drop')."""
+
+    tile_m: float = 5e-3
+    fiber_px: float = 0.5
+    voxel_px: float = 2.0
+    max_level: int = 6
+    offscreen: str = "volume"
+
+    def __post_init__(self) -> None:
+        check_real("tile_m", self.tile_m, 1e-4, 1.0)
+        check_real("fiber_px", self.fiber_px, 1e-3, 1e3)
+        check_real("voxel_px", self.voxel_px, 0.1, 100.0)
+        check_int("max_level", self.max_level, 0, 12)
+        if self.offscreen not in OFFSCREEN_CHOICES:
+            raise InputError(
+                f"offscreen must be one of {OFFSCREEN_CHOICES}, got {self.offscreen!r}"
+            )
+
+
+@dataclass
+class TilePlan:
+    """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``FIBERS``, a volume
+    level >= 0, ``OFFSCREEN`` or ``OFF_MESH``), ``footprint_m`` (nx, ny) metres per
+    pixel at each tile's nearest point (inf where unseen), ``tile_m`` and the finest
+    voxel ``voxel_m``."""
+
+    level: np.ndarray
+    footprint_m: np.ndarray
+    tile_m: float
+    voxel_m: float
+    policy: LevelPolicy = field(repr=False)
+
+    def levels_at(self, flat: np.ndarray) -> np.ndarray:
+        """Level of the tile holding each flat point (N, 2+) (x along U, y along V, m)."""
+        i = np.clip((flat[:, 0] // self.tile_m).astype(np.int64), 0, self.level.shape[0] - 1)
+        j = np.clip((flat[:, 1] // self.tile_m).astype(np.int64), 0, self.level.shape[1] - 1)
+        return self.level[i, j]
+
+    def counts(self) -> dict[str, int]:
+        """Tiles per level name ('fibers', 'volume 0', ..., 'offscreen', 'off mesh')."""
+        names = {FIBERS: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}
+        values, counts = np.unique(self.level, return_counts=True)
+        return {
+            names.get(int(v), f"volume {int(v)}"): int(c)
+            for v, c in zip(values, counts, strict=True)
+        }
+
+    def voxel_size(self, level: int) -> float:
+        """Voxel size (m) of volume ``level``."""
+        return self.voxel_m * 2.0**level
+
+
+def finest_voxel_m(section_height_m: float, fiber_radius_m: float) -> float:
+    """Volume level 0's voxel (m): a quarter of the yarn height and at least three
+    fiber diameters (so a voxel has sub-voxels for the variance)."""
+    return max(section_height_m / 4.0, 6.0 * fiber_radius_m)
+
+
+def plan_tiles(
+    surface: UVSurface,
+    origin: np.ndarray,
+    size_m: tuple[float, float],
+    thickness_m: float,
+    camera: CameraView,
+    fiber_radius_m: float,
+    voxel_m: float,
+    policy: LevelPolicy,
+) -> TilePlan:
+    """Levels of the tiles covering a flat ``size_m`` (x, y) fabric laid from UV
+    ``origin`` on ``surface`` (``thickness_m`` thick), seen by ``camera``."""
+    t = policy.tile_m
+    nx, ny = (max(1, math.ceil(s / t)) for s in size_m)
+    # Each tile's corners, edge midpoints and centre on the surface bound it.
+    steps = np.arange(2 * max(nx, ny) + 1) * 0.5 * t
+    gx, gy = np.meshgrid(steps[: 2 * nx + 1], steps[: 2 * ny + 1], indexing="ij")
+    nodes, on_mesh = surface.map_flat(
+        np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], 1), origin
+    )
+    nodes = nodes.reshape(2 * nx + 1, 2 * ny + 1, 3)
+    on_mesh = on_mesh.reshape(2 * nx + 1, 2 * ny + 1)
+    offsets = [(a, b) for a in range(3) for b in range(3)]
+    stack = np.stack([nodes[a : a + 2 * nx : 2, b : b + 2 * ny : 2] for a, b in offsets], 2)
+    valid = np.stack([on_mesh[a : a + 2 * nx : 2, b : b + 2 * ny : 2] for a, b in offsets], 2)
+    count = valid.sum(axis=2)
+    centre = (stack * valid[..., None]).sum(axis=2) / np.maximum(count, 1)[..., None]
+    reach = np.where(valid, np.linalg.norm(stack - centre[:, :, None], axis=3), 0.0).max(axis=2)
+    radius = reach + 0.5 * thickness_m
+    flat_centre, flat_radius = centre.reshape(-1, 3), radius.ravel()
+    seen = camera.sees(flat_centre, flat_radius).reshape(nx, ny)
+    depth = -camera.to_camera(flat_centre)[:, 2] - flat_radius
+    footprint = camera.metres_per_pixel(np.maximum(depth, NEAREST_M)).reshape(nx, ny)
+    footprint = np.where(seen, footprint, np.inf)
+    fiber_px = 2.0 * fiber_radius_m / footprint
+    ratio = np.where(np.isfinite(footprint), footprint * policy.voxel_px, voxel_m) / voxel_m
+    volume_level = np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level)
+    level = np.where(fiber_px >= policy.fiber_px, FIBERS, volume_level).astype(np.int64)
+    level[~seen] = OFFSCREEN
+    if policy.offscreen == "volume":  # voxels as thick as the cloth: its shadow
+        sheet = math.floor(math.log2(max(thickness_m / voxel_m, 1.0)))
+        used = level[level >= 0]
+        level[~seen] = min(policy.max_level, max(sheet, int(used.max(initial=0))))
+    level[count == 0] = OFF_MESH
+    return TilePlan(level, footprint, t, voxel_m, policy)
+
+
+def split_by_level(path: np.ndarray, levels: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """A polyline (N, 3) cut where the level of its points changes: (level, run)
+    pairs whose runs share their end points, so together they are the whole path."""
+    change = np.flatnonzero(levels[1:] != levels[:-1]) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(path) - 1]])
+    return [
+        (int(levels[a]), path[a : b + 1])
+        for a, b in zip(starts, ends, strict=True)
+        if b > a or len(path) == 1
+    ]
+
+
+def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
+    """Proxy fibers per ply in voxels of ``voxel_m``: one per half voxel squared of the
+    ply's cross-section (``ply_area_m2``), at most the real count."""
+    return int(min(fibers_per_ply, max(1, math.ceil(ply_area_m2 / (0.5 * voxel_m) ** 2))))
+
+
+@dataclass
+class GarmentParts:
+    """What a camera needs of cloth on a surface: warp and weft fiber bundles (mapped,
+    world m) and per volume level the segments to voxelize with its voxel size and
+    sub-voxels; ``plan`` and a ``summary`` (yarn counts, tiles per level, points)."""
+
+    warp: list[FiberBundle]
+    weft: list[FiberBundle]
+    volumes: dict[int, tuple[Segments, float, int]]
+    plan: TilePlan
+    summary: dict
+
+
+def garment_on_surface(
+    surface: UVSurface,
+    fabric,
+    fiber,
+    yarn,
+    camera: CameraView,
+    policy: LevelPolicy = LevelPolicy(),
+    progress=None,
+    skip_levels: "set[int] | None" = None,
+) -> GarmentParts:
+    """``surface.fabric_on_surface`` at the detail ``camera`` needs: the fabric's
+    yarn runs split by tile level (``plan_tiles``); fiber runs built as fibers, volume
+    runs as the level's (proxy) fibers and returned as segments. ``skip_levels`` names
+    volume levels whose segments are not needed (their VDB is already cached)."""
+    spec = get_fiber(fiber)
+    geometry = fabric.geometry(spec)
+    layout = surface_layout(surface, fabric, spec)
+    sections = (geometry.warp_section, geometry.weft_section)
+    voxel_m = finest_voxel_m(min(s.height_m for s in sections), spec.radius_m)
+    plan = plan_tiles(
+        surface,
+        layout.origin,
+        (layout.width_m, layout.height_m),
+        geometry.thickness_m,
+        camera,
+        spec.radius_m,
+        voxel_m,
+        policy,
+    )
+    runs: dict[int, tuple[list, list]] = {}
+    for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
+        for run in runs_on_surface(surface, paths, layout.origin):
+            for level, piece in split_by_level(run, plan.levels_at(run)):
+                if level in (OFFSCREEN, OFF_MESH) or level in (skip_levels or ()):
+                    continue
+                runs.setdefault(level, ([], []))[k].append(piece)
+    total = max(1, len(runs))
+
+    def stage(index: int):
+        return (lambda f: progress((index + f) / total)) if progress else None
+
+    warp, weft, volumes = [], [], {}
+    for index, level in enumerate(sorted(runs)):
+        warp_runs, weft_runs = runs[level]
+        if level == FIBERS:
+            sets = fabric_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, stage(index))
+            warp, weft = (bundles_on_surface(surface, b, layout.origin) for b in sets)
+            continue
+        h = plan.voxel_size(level)
+        bundles = _level_bundles(
+            fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, stage(index)
+        )
+        mapped = bundles_on_surface(surface, bundles, layout.origin)
+        if mapped:
+            proxy_d = 2.0 * float(np.median(np.concatenate([b.radius_m for b in mapped])))
+            volumes[level] = (fiber_segments(mapped), h, subvoxels_for(h, proxy_d))
+    summary = {
+        **layout.summary(surface),
+        "tiles": plan.counts(),
+        "tile_m": plan.tile_m,
+        "finest_voxel_m": voxel_m,
+        "fiber_points": sum(b.point_count for b in warp + weft),
+        "volume_segments": {str(j): v[0].count for j, v in volumes.items()},
+    }
+    return GarmentParts(warp, weft, volumes, plan, summary)
+
+
+def _level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress):
+    """Flat fibers of volume ``level`` (voxel ``h``): ``proxy_count`` proxies per ply
+    widened to the real fibers' projected width; flyaways only when the proxies are
+    the real fibers."""
+    out = []
+    for runs, tex, section, seed in (
+        (warp_runs, fabric.warp_tex, sections[0], WARP_SEED),
+        (weft_runs, fabric.weft_tex, sections[1], WEFT_SEED),
+    ):
+        if not runs:
+            continue
+        real = fabric_yarn(fabric, spec, yarn, tex)
+        area = math.pi * section.width_m * section.height_m / 4.0 / real.plies
+        proxies = proxy_count(real.fibers_per_ply, area, h)
+        proxy_spec = replace(real, fibers_per_ply=proxies, samples_per_pitch=VOLUME_SAMPLES)
+        if proxies < real.fibers_per_ply:
+            proxy_spec = replace(proxy_spec, loop_density_per_m=0.0, hair_density_per_m=0.0)
+        widen = real.fibers_per_ply / proxies
+        for bundle in yarn_set_bundles(
+            runs, spec, proxy_spec, seed, progress, section=(section.width_m, section.height_m)
+        ):
+            out.append(replace(bundle, radius_m=(bundle.radius_m * widen).astype(np.float32)))
+    return out
