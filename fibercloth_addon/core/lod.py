@@ -15,36 +15,35 @@ pixel footprint is taken at its nearest point (metres per pixel at that depth):
   coarsest level in use if that is coarser (it still casts shadows), or nothing
   (``offscreen="drop"``: level ``OFFSCREEN``); ``OFF_MESH`` where no surface lies.
 
-Volumes voxelize proxy fibers: one per (h_j / 2)^2 of each ply's cross-section, at
-most the real count (``proxy_count``), each as many times wider as it stands for
-fibers, so the projected width per volume - the mean extinction - is the real
-fibers' (segments carry extinction 2 r L |w x t| / V, linear in r); the sub-voxel scale
-follows the proxies' diameter as a swatch volume's follows the fibers'
-(``subvoxels_for``); twist is sampled at ``VOLUME_SAMPLES`` per pitch. Flyaways (loops,
-hairs) are kept where the proxies are the real fibers. Cost per pixel then falls with
-distance instead of growing with the area a pixel covers. A yarn is split into runs
-of one level each, meeting at a shared centreline point, so every piece of yarn is in
-exactly one representation.
+Volumes voxelize proxy fibers: every m-th real fiber and hair of each yarn, widened
+to the projected width of all, m = fibers per ply / (the ply's cross-section over
+(h_j / 2)^2), at least 1 (``proxy_count``). The proxies are an unbiased subset of
+the real fibers, so their projected width per volume - the mean extinction - is the
+real fibers' (segments carry extinction 2 r L |w x t| / V, linear in r); the sub-voxel
+scale follows the proxies' diameter as a swatch volume's follows the fibers'
+(``subvoxels_for``). Cost per pixel then falls with distance instead of growing with
+the area a pixel covers.
+A yarn is split into runs of one level each, meeting at a shared centreline point, so
+every piece of yarn is in exactly one representation.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import InputError
 from .fibers import get_fiber
 from .surface import UVSurface, bundles_on_surface, runs_on_surface, surface_layout
-from .swatch import WARP_SEED, WEFT_SEED, fabric_set_bundles, fabric_yarn, yarn_set_bundles
+from .swatch import fabric_set_bundles, fabric_yarn
 from .validation import check_int, check_real
 from .voxelize import Segments, fiber_segments, subvoxels_for
 from .yarn import FiberBundle
 
 FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
 OFFSCREEN_CHOICES = ("volume", "drop")
-VOLUME_SAMPLES = 8  # axis samples per twist pitch of volume fibers (24 for fiber curves)
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
 
 
@@ -305,25 +304,14 @@ def garment_on_surface(
 
 
 def _level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress):
-    """Flat fibers of volume ``level`` (voxel ``h``): ``proxy_count`` proxies per ply
-    widened to the real fibers' projected width; flyaways only when the proxies are
-    the real fibers."""
-    out = []
-    for runs, tex, section, seed in (
-        (warp_runs, fabric.warp_tex, sections[0], WARP_SEED),
-        (weft_runs, fabric.weft_tex, sections[1], WEFT_SEED),
-    ):
-        if not runs:
-            continue
-        real = fabric_yarn(fabric, spec, yarn, tex)
-        area = math.pi * section.width_m * section.height_m / 4.0 / real.plies
-        proxies = proxy_count(real.fibers_per_ply, area, h)
-        proxy_spec = replace(real, fibers_per_ply=proxies, samples_per_pitch=VOLUME_SAMPLES)
-        if proxies < real.fibers_per_ply:
-            proxy_spec = replace(proxy_spec, loop_density_per_m=0.0, hair_density_per_m=0.0)
-        widen = real.fibers_per_ply / proxies
-        for bundle in yarn_set_bundles(
-            runs, spec, proxy_spec, seed, progress, section=(section.width_m, section.height_m)
-        ):
-            out.append(replace(bundle, radius_m=(bundle.radius_m * widen).astype(np.float32)))
-    return out
+    """Flat fibers of volume ``level`` (voxel ``h``): every m-th real fiber (and hair)
+    of each yarn, m from ``proxy_count``, widened to the same projected width."""
+    every = []
+    for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
+        real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
+        area = math.pi * section.width_m * section.height_m / 4.0 / yarn.plies
+        every.append(real // proxy_count(real, area, h))
+    warp, weft = fabric_set_bundles(
+        fabric, spec, yarn, warp_runs, weft_runs, progress, (every[0], every[1])
+    )
+    return warp + weft

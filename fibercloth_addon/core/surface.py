@@ -136,9 +136,10 @@ class UVSurface:
     def map_yarn(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat fibers (F, S, 3) sharing S axis samples (one yarn's), mapped by the
         surface's first-order map at each sample's fiber centroid c: S(c) + J (p - c),
-        J = [dP/du / s_u, dP/dv / s_v, normal] of c's triangle - exact inside that
-        triangle (up to the normal's interpolation), and ~ offset^2 / (2 R) off across
-        an edge of a surface bent to radius R (a yarn radius on a 1 cm bend: 1 um).
+        J = [dP/du / s_u, dP/dv / s_v, normal] of c's triangle. It differs from ``map``
+        by at most about offset x the angle the normal turns across one face (faceting)
+        plus offset^2 / R on a surface bent to radius R: 2 um for a wool yarn on a 5 mm
+        cylinder of 1.4 degree facets (``test_lod``).
         Returns the points and whether each sample's centroid is on the mesh."""
         centre = points.mean(axis=0).astype(np.float64)
         uv = origin + centre[:, :2] / np.array([self.scale_u, self.scale_v])

@@ -47,15 +47,17 @@ def yarn_set_bundles(
     progress: Progress = None,
     names: Optional[Sequence[str]] = None,
     section: Optional[tuple[float, float]] = None,
+    every: int = 1,
 ) -> list[FiberBundle]:
     """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
-    ``section`` (width, height in m) when given; validates every path first, naming
-    the bad one (by ``names`` when given, e.g. the Blender objects they came from)."""
+    ``section`` (width, height in m) when given, every ``every``-th fiber only
+    (``yarn.yarn_bundles``); validates every path first, naming the bad one (by
+    ``names`` when given, e.g. the Blender objects they came from)."""
     labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
     polylines = [as_polyline(p, label) for p, label in zip(paths, labels, strict=True)]
     if not polylines:
         raise InputError("paths is empty: give at least one polyline")
-    total = sum(estimated_points(p, yarn) for p in polylines)
+    total = sum(estimated_points(p, yarn) for p in polylines) // every
     if total > MAX_BUILD_POINTS:
         raise InputError(
             f"{len(polylines)} yarn(s) of {yarn.plies} x {yarn.fibers_per_ply} fibers need "
@@ -64,7 +66,7 @@ def yarn_set_bundles(
         )
     bundles = []
     for i, polyline in enumerate(polylines):
-        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed + i, section))
+        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed + i, section, every))
         if progress:
             progress((i + 1) / len(polylines))
     return bundles
@@ -118,10 +120,12 @@ def fabric_set_bundles(
     warp_paths: Sequence[np.ndarray],
     weft_paths: Sequence[np.ndarray],
     progress: Progress = None,
+    every: tuple[int, int] = (1, 1),
 ) -> tuple[list[FiberBundle], list[FiberBundle]]:
     """Warp and weft fiber bundles along the given (flat fabric) centrelines: each
     set's fiber count from its tex (``yarn``'s plies, twist and hair kept), its fibers
-    squeezed into its section of ``fabric.geometry``."""
+    squeezed into its section of ``fabric.geometry``, every ``every[set]``-th fiber
+    only (``yarn.yarn_bundles``); an empty set gives no bundles."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     sets = []
@@ -139,7 +143,10 @@ def fabric_set_bundles(
                 seed,
                 (lambda f, k=k: progress(0.5 * (k + f))) if progress else None,
                 section=(section.width_m, section.height_m),
+                every=every[k],
             )
+            if len(paths)
+            else []
         )
     return sets[0], sets[1]
 

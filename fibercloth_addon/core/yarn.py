@@ -231,9 +231,12 @@ def yarn_fibers(
     fiber_radius_m: float,
     seed: int = 0,
     section: Optional[tuple[float, float]] = None,
+    every: int = 1,
 ) -> FiberBundle:
     """Fibers of a plied yarn whose axis follows the polyline ``path`` (m), loop
-    flyaways included (hair flyaways: ``yarn_hairs``).
+    flyaways included (hair flyaways: ``yarn_hairs``); with ``every`` = m > 1 only
+    every m-th fiber (the same fibers, a subset: level-of-detail proxies), each as
+    much wider as keeps the bundle's projected width (radius x n / kept).
 
     Ply j turns by phi_j(s) about the yarn axis; fiber i by theta_i(s) = theta_i0 +
     h * 2 pi s / fiber_pitch about its ply axis, at the migrating radius r_i(theta) of
@@ -260,6 +263,9 @@ def yarn_fibers(
     phase = rng.uniform(0.0, 2.0 * np.pi, n)
 
     ply = np.repeat(np.arange(n_ply), n_fib)
+    loops = _draw_loops(spec, s, ply, ply_radius, length, rng)
+    chosen = np.arange(0, n, check_int("every", every, 1, n))
+    rest, theta0, s_i, phase, ply = (a[chosen] for a in (rest, theta0, s_i, phase, ply))
     theta = theta0[:, None] + h * 2.0 * np.pi * s[None] / spec.fiber_pitch_m  # (n, n_s)
     span = spec.migration_rho_max - spec.migration_rho_min
     r = (
@@ -270,7 +276,7 @@ def yarn_fibers(
             + span * 0.5 * (np.cos(s_i[:, None] * theta + phase[:, None]) + 1.0)
         )
     )
-    flyaway = _add_loops(spec, r, s, ply, ply_radius, length, rng)
+    flyaway = loops.lift(r, chosen)
     # Ply frame: x along the yarn-radial direction (compressed), y across it; the fiber
     # angle is measured in this frame, which turns with the ply [ZLB16].
     points = _place(
@@ -287,9 +293,9 @@ def yarn_fibers(
         points = flatten_offsets(points, yarn.points, section[0] / envelope, section[1] / envelope)
     return FiberBundle(
         points=points.astype(np.float32),
-        radius_m=np.full(n, radius, dtype=np.float32),
+        radius_m=np.full(len(chosen), radius * n / len(chosen), dtype=np.float32),
         ply=ply.astype(np.int32),
-        random=rng.random(n).astype(np.float32),
+        random=rng.random(n)[chosen].astype(np.float32),
         flyaway=flyaway,
     )
 
@@ -370,13 +376,17 @@ def yarn_bundles(
     fiber_radius_m: float,
     seed: int = 0,
     section: Optional[tuple[float, float]] = None,
+    every: int = 1,
 ) -> list[FiberBundle]:
     """The yarn's fibers (flattened to ``section``, see ``yarn_fibers``) and, when it
-    has any, its hair flyaways."""
-    bundles = [yarn_fibers(path, spec, fiber_radius_m, seed, section)]
+    has any, its hair flyaways; every ``every``-th of each only, widened to the same
+    projected width."""
+    bundles = [yarn_fibers(path, spec, fiber_radius_m, seed, section, every)]
     hairs = yarn_hairs(path, spec, fiber_radius_m, seed)
     if hairs.fiber_count:
-        bundles.append(hairs)
+        kept = FiberBundle(*(getattr(hairs, f.name)[::every] for f in fields(FiberBundle)))
+        widen = hairs.fiber_count / kept.fiber_count
+        bundles.append(replace(kept, radius_m=(kept.radius_m * widen).astype(np.float32)))
     return bundles
 
 
@@ -416,28 +426,58 @@ def _close_frames(tangent, normal, binormal, fraction):
     )
 
 
-def _add_loops(
+@dataclass(frozen=True)
+class _Loops:
+    """Loop flyaways drawn for a yarn of ``count`` fibers sampled at arc lengths ``s``
+    (m): (fiber, centre in m) pairs, the loop length and reach (m)."""
+
+    fibers: np.ndarray
+    centres: np.ndarray
+    length_m: float
+    reach_m: float
+    count: int
+    s: np.ndarray
+
+    def lift(self, r: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+        """Lift the chosen fibers' radii (r: (len(chosen), n_s), m) into their loops in
+        place; returns their flyaway flags (1 where a loop was lifted)."""
+        flags = np.zeros(self.count, dtype=np.int32)
+        row = np.full(self.count, -1)
+        row[chosen] = np.arange(len(chosen))
+        for fiber, centre in zip(self.fibers, self.centres, strict=True):
+            if row[fiber] < 0:
+                continue
+            x = (self.s - centre) / self.length_m
+            window = np.where(np.abs(x) < 0.5, np.cos(np.pi * x) ** 2, 0.0)
+            r[row[fiber]] += (self.reach_m - r[row[fiber]]) * window
+            flags[fiber] = 1
+        return flags[chosen]
+
+
+def _draw_loops(
     spec: YarnSpec,
-    r: np.ndarray,
     s: np.ndarray,
     ply: np.ndarray,
     ply_radius: float,
     length: float,
     rng: np.random.Generator,
-) -> np.ndarray:
-    """Lift random fibers into loop flyaways in place (r: (n, n_s) radii in m); returns
-    the per-fiber flyaway flags."""
-    flags = np.zeros(len(r), dtype=np.int32)
+) -> _Loops:
+    """Draw the yarn's loop flyaways: per ply a Poisson number of (random member,
+    uniform centre) pairs."""
+    fibers, centres = [], []
     for p in range(spec.plies):
         members = np.flatnonzero(ply == p)
         for _ in range(rng.poisson(spec.loop_density_per_m * length)):
-            fiber = members[rng.integers(len(members))]
-            centre = rng.uniform(0.0, length)
-            x = (s - centre) / spec.loop_length_m
-            window = np.where(np.abs(x) < 0.5, np.cos(np.pi * x) ** 2, 0.0)
-            r[fiber] += (spec.loop_reach * ply_radius - r[fiber]) * window
-            flags[fiber] = 1
-    return flags
+            fibers.append(members[rng.integers(len(members))])
+            centres.append(rng.uniform(0.0, length))
+    return _Loops(
+        np.array(fibers, dtype=np.int64),
+        np.array(centres),
+        spec.loop_length_m,
+        spec.loop_reach * ply_radius,
+        len(ply),
+        s,
+    )
 
 
 def _sample_rest_radii(spec: YarnSpec, count: int, rng: np.random.Generator) -> np.ndarray:

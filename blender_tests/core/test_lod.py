@@ -1,0 +1,223 @@
+"""Level of detail for cloth on a mesh: the frustum and pixel footprint against their
+closed forms, tiles' levels following distance, yarn runs partitioning each yarn,
+the proxies' extinction equal to the real fibers', the first-order surface map
+against the exact one, and the levels' pieces staying in their own tiles."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from meshes import grid_mesh
+
+from fibercloth_addon.core.errors import InputError
+from fibercloth_addon.core.fabric import Fabric
+from fibercloth_addon.core.fibers import get_fiber
+from fibercloth_addon.core.lod import (
+    FIBERS,
+    OFF_MESH,
+    OFFSCREEN,
+    CameraView,
+    LevelPolicy,
+    _level_bundles,
+    garment_on_surface,
+    plan_tiles,
+    split_by_level,
+)
+from fibercloth_addon.core.surface import UVSurface, surface_layout
+from fibercloth_addon.core.swatch import fabric_set_bundles
+from fibercloth_addon.core.yarn import default_yarn
+
+TAN20 = math.tan(math.radians(20.0))
+
+
+def look_at(eye, target, width_px=256, height_px=256, up=(0.0, 0.0, 1.0)) -> CameraView:
+    """A 40-degree perspective camera at ``eye`` looking at ``target``."""
+    eye, target = np.asarray(eye, float), np.asarray(target, float)
+    back = (eye - target) / np.linalg.norm(eye - target)
+    right = np.cross(up, back)
+    right /= np.linalg.norm(right)
+    rotation = np.stack([right, np.cross(back, right), back], axis=1)
+    return CameraView(eye, rotation, (-TAN20, TAN20, -TAN20, TAN20), width_px, height_px)
+
+
+def plane(size_m: float, quads: int = 16) -> UVSurface:
+    pos, tri, uv = grid_mesh(
+        quads, quads, lambda s, t: (size_m * s, size_m * t, 0 * s), lambda s, t: (s, t)
+    )
+    return UVSurface(pos, tri, uv)
+
+
+def test_camera_frustum_and_footprint_match_their_closed_forms():
+    """A camera at the origin looking down -z: a pixel at depth d is 2 d tan(20 deg) /
+    256 wide; a sphere is seen iff its distance to each side plane (or the camera's
+    front) is at most its radius - checked against the plane distances computed here."""
+    camera = CameraView(np.zeros(3), np.eye(3), (-TAN20, TAN20, -TAN20, TAN20), 256, 256)
+    depth = np.array([0.01, 0.1, 1.0])
+    np.testing.assert_allclose(camera.metres_per_pixel(depth), 2 * depth * TAN20 / 256, 1e-12)
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(-1.0, 1.0, (4000, 3))
+    radii = rng.uniform(0.0, 0.3, 4000)
+    normal = np.array([math.cos(math.radians(20.0)), math.sin(math.radians(20.0))])
+    x, y, d = centres[:, 0], centres[:, 1], -centres[:, 2]
+    # Outward distances to the four side planes through the origin.
+    sides = [normal[0] * c * sign - normal[1] * d for c in (x, y) for sign in (1.0, -1.0)]
+    expected = (d >= -radii) & np.all(np.stack(sides) <= radii, axis=0)
+    np.testing.assert_array_equal(camera.sees(centres, radii), expected)
+    with pytest.raises(InputError, match="frame"):
+        CameraView(np.zeros(3), np.eye(3), (1.0, -1.0, -1.0, 1.0), 256, 256)
+
+
+def test_tile_levels_follow_distance_and_skip_what_is_unseen():
+    """A 10 x 10 cm plane seen at a grazing angle: the level never decreases with a
+    tile's nearest depth; tiles with fibers have a fiber of at least fiber_px pixels
+    (and the next level's do not); volume level j has voxels of at most voxel_px
+    pixels; tiles outside the view are OFFSCREEN ('drop') or one shadow level."""
+    surface = plane(0.1)
+    camera = look_at([0.05, -0.005, 0.006], [0.05, 0.03, 0.0])
+    radius = get_fiber("wool").radius_m
+    policy = LevelPolicy(tile_m=2.5e-3, offscreen="drop")
+    plan = plan_tiles(surface, np.zeros(2), (0.1, 0.1), 5e-4, camera, radius, 1e-4, policy)
+    seen = plan.level != OFFSCREEN
+    assert {FIBERS, OFFSCREEN} <= set(np.unique(plan.level)) and (plan.level >= 1).any()
+    assert not (plan.level == OFF_MESH).any()
+    order = np.argsort(plan.footprint_m[seen])
+    levels = plan.level[seen][order]
+    assert np.all(np.diff(levels) >= 0)
+    fibers = plan.level == FIBERS
+    assert np.all(2 * radius / plan.footprint_m[fibers] >= policy.fiber_px)
+    assert np.all(2 * radius / plan.footprint_m[seen & ~fibers] < policy.fiber_px)
+    volume = plan.level >= 1
+    voxel = np.array([plan.voxel_size(j) for j in plan.level[volume]])
+    assert np.all(voxel <= policy.voxel_px * plan.footprint_m[volume] * (1 + 1e-12))
+    shadow = plan_tiles(
+        surface,
+        np.zeros(2),
+        (0.1, 0.1),
+        5e-4,
+        camera,
+        radius,
+        1e-4,
+        replace(policy, offscreen="volume"),
+    )
+    unseen = shadow.level[~seen]
+    assert len(np.unique(unseen)) == 1 and unseen[0] >= max(2, plan.level.max())
+
+
+def test_yarn_runs_partition_the_yarn():
+    """Runs cut where the level changes share their end points and together are the
+    path: no piece of yarn is in two representations or in none."""
+    path = np.stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)], 1)
+    levels = np.array([FIBERS] * 10 + [0] * 5 + [1] * 1 + [0] * 20 + [FIBERS] * 14)
+    runs = split_by_level(path, levels)
+    assert [level for level, _ in runs] == [FIBERS, 0, 1, 0, FIBERS]
+    for (_, a), (_, b) in zip(runs, runs[1:], strict=False):
+        np.testing.assert_array_equal(a[-1], b[0])
+    joined = np.concatenate([runs[0][1]] + [r[1:] for _, r in runs[1:]])
+    np.testing.assert_array_equal(joined, path)
+
+
+@pytest.mark.parametrize("voxel_m", [2e-4, 4e-4, 8e-4])
+def test_proxies_keep_the_real_fibers_extinction(voxel_m):
+    """Projected width per yarn length, sum 2 r L, of the proxies of a level equals
+    the real fibers' (the mean extinction a voxel holds), within 5 standard errors of
+    the proxies' mean helix length (estimated from the real fibers' own spread)."""
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    spec, yarn = (
+        get_fiber("wool"),
+        default_yarn("wool", hair_density_per_m=0.0, loop_density_per_m=0.0),
+    )
+    layout = surface_layout(plane(0.02, 4), fabric, spec)
+    warp_runs, weft_runs = layout.warp_paths[:6], layout.weft_paths[:6]
+    geometry = fabric.geometry(spec)
+    sections = (geometry.warp_section, geometry.weft_section)
+    real = sum(fabric_set_bundles(fabric, spec, yarn, warp_runs, weft_runs), [])
+    proxies = _level_bundles(fabric, spec, yarn, sections, 1, voxel_m, warp_runs, weft_runs, None)
+
+    def widths(bundles):
+        out = []
+        for b in bundles:
+            length = np.linalg.norm(np.diff(b.points.astype(np.float64), axis=1), axis=2).sum(1)
+            out.append(2.0 * b.radius_m.astype(np.float64) * length)
+        return np.concatenate(out)
+
+    real_w, proxy_w = widths(real), widths(proxies)
+    assert len(proxy_w) < len(real_w)
+    stderr = real_w.std() / real_w.mean() / math.sqrt(len(proxy_w) / len(real_w) * len(real_w))
+    ratio = proxy_w.sum() / real_w.sum()
+    assert abs(ratio - 1.0) <= 5.0 * stderr + 0.005, (ratio, stderr)
+
+
+def test_first_order_map_follows_a_curved_surface():
+    """Yarn fibers on a half cylinder of radius 5 mm (128 facets) mapped by map_yarn
+    agree with the exact point-by-point map (interpolated normals) within offset x the
+    facet angle + offset^2 / R (offset: the fiber's distance from its sample's
+    centroid)."""
+    r, n = 5e-3, 128
+    pos, tri, uv = grid_mesh(
+        n,
+        8,
+        lambda s, t: (r * np.cos(math.pi * s), 0.01 * t, r * np.sin(math.pi * s)),
+        lambda s, t: (s, t),
+    )
+    surface = UVSurface(pos, tri, uv)
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    layout = surface_layout(surface, fabric, "wool")
+    bundles = fabric_set_bundles(fabric, "wool", default_yarn("wool"), layout.warp_paths[2:3], [])[
+        0
+    ]
+    main = bundles[0]
+    fast, valid = surface.map_yarn(main.points, layout.origin)
+    exact, exact_valid = surface.map_flat(main.points.reshape(-1, 3).astype(float), layout.origin)
+    keep = valid[None, :] & exact_valid.reshape(main.points.shape[:2])
+    offset = np.linalg.norm(main.points - main.points.mean(axis=0)[None], axis=2)
+    error = np.linalg.norm(fast - exact.reshape(fast.shape), axis=2)
+    assert keep.mean() > 0.95
+    assert np.all(error[keep] <= offset[keep] * math.pi / n + offset[keep] ** 2 / r)
+
+
+def test_garment_pieces_stay_in_their_tiles():
+    """A 3 x 3 cm wool plane seen close at a grazing angle: fiber curves only over
+    FIBERS tiles and volume segments only over their level's tiles (within two yarn
+    widths or a hair's length of the tile, where a yarn's run ends), fewer segments
+    per tile at coarser levels, and the summary counts what was built."""
+    surface = plane(0.03, 12)
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    camera = look_at([0.015, -0.002, 0.004], [0.015, 0.01, 0.0])
+    parts = garment_on_surface(
+        surface, fabric, "wool", default_yarn("wool"), camera, LevelPolicy(tile_m=2.5e-3)
+    )
+    plan = parts.plan
+    assert parts.warp and parts.weft and parts.volumes
+    yarn = default_yarn("wool")
+    slack = max(2 * fabric.geometry("wool").warp_section.width_m, yarn.hair_length_m)
+    origin = surface_layout(surface, fabric, "wool").origin * 0.03  # flat (0, 0) in m
+
+    def levels_near(points):
+        """Levels of the tiles within ``slack`` of each point (on this plane flat
+        coordinates are world ones less the layout's origin)."""
+        found = [
+            plan.levels_at(points[:, :2] - origin + d)
+            for d in np.stack(np.meshgrid(*[[-slack, 0.0, slack]] * 2), -1).reshape(-1, 2)
+        ]
+        return np.stack(found, 1)
+
+    fiber_points = np.concatenate([b.points.reshape(-1, 3) for b in parts.warp + parts.weft])
+    assert np.all((levels_near(fiber_points) == FIBERS).any(axis=1))
+    per_tile = []
+    for level, (segments, h, k) in parts.volumes.items():
+        near = levels_near(segments.start)
+        assert np.all((near == level).any(axis=1)), level
+        per_tile.append(segments.count / max(1, int((plan.level == level).sum())))
+        assert h == pytest.approx(plan.voxel_size(level)) and k >= 1
+    assert np.all(np.diff(per_tile) < 0)
+    assert parts.summary["fiber_points"] == len(fiber_points)
+    assert sum(parts.summary["tiles"].values()) == plan.level.size
+
+
+def test_bad_policies_are_refused_by_name():
+    for field, value in (("tile_m", 0.0), ("fiber_px", -1.0), ("voxel_px", 0.0), ("max_level", 99)):
+        with pytest.raises(InputError, match=field):
+            LevelPolicy(**{field: value})
+    with pytest.raises(InputError, match="offscreen"):
+        LevelPolicy(offscreen="hide")
