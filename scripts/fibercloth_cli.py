@@ -179,7 +179,10 @@ def _build_scene(
     progress = ProgressBar("build")
     start = time.perf_counter()
     if mesh is not None:
-        objects, chosen = api.weave_onto_mesh(preset, mesh, progress=progress), "curves"
+        objects = api.weave_onto_mesh(
+            preset, mesh, progress=progress, directory=str(volume_dir) if volume_dir else None
+        )
+        chosen = preset.representation
     else:
         objects, chosen = api.build(
             preset,

@@ -8,13 +8,12 @@ to the scene, so a failure leaves the scene as it was.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Optional
 
 import bpy
 
 from ..core import storage
-from ..core.bcsdf import Quality, discard_entry
+from ..core.bcsdf import Quality
 from ..core.closure import physical_hair_params
 from ..core.dyes import Dye
 from ..core.errors import InputError
@@ -155,17 +154,9 @@ def volume_from_preset(
         },
         16,
     )
-    folder = (
-        Path(bpy.path.abspath(directory))
-        if directory
-        else (
-            Path(bpy.path.abspath("//fibercloth_volumes"))
-            if bpy.data.filepath
-            else storage.cache_dir(cache_dir) / "volumes"
-        )
-    )
+    folder = volume.volume_folder(directory, cache_dir)
     path = folder / f"{name}-{key}.vdb"
-    status = "hit" if _verified_vdb(path, key, names) else "miss"
+    status = "hit" if volume.verified_vdb(path, key, names) else "miss"
     if status == "miss":
         warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
@@ -186,27 +177,6 @@ def volume_from_preset(
     obj["fibercloth_voxel_size_m"] = h
     obj["fibercloth_subvoxels"] = k
     return obj
-
-
-def _verified_vdb(path: Path, key: str, names: Sequence[str]) -> bool:
-    """True when ``path`` is this key's VDB with exactly the grids the shader reads;
-    an unreadable or foreign file is reported and removed."""
-    if not path.exists():
-        return False
-    try:
-        metadata = volume.grid_metadata(path)
-    except (OSError, RuntimeError, ValueError, KeyError) as error:
-        discard_entry(path, f"{path.name}: unreadable VDB ({error})")
-        return False
-    found = {grid: meta.get("fibercloth_key") for grid, meta in metadata.items()}
-    if set(found) != set(names) or set(found.values()) != {key}:
-        discard_entry(
-            path,
-            f"{path.name}: holds grids {sorted(found)} of key "
-            f"{sorted(set(map(str, found.values())))}, not {key}",
-        )
-        return False
-    return True
 
 
 def build(

@@ -5,16 +5,21 @@ over it as Curves objects (warp along U, weft along V of the active UV map)."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import bpy
 import numpy as np
 
 from ..core.errors import InputError
 from ..core.fabric import Fabric
+from ..core.lod import LevelPolicy
 from ..core.presets import Preset
 from ..core.surface import UVSurface, fabric_on_surface
 from .curves import curves_from_fibers, wrong_object
+from .garment import garment_on_mesh
 from .materials import preset_material
+
+NEVER_PX = 1e3  # fiber_px no camera reaches: 'volume' builds no fiber curves
 
 
 def surface_from_mesh(obj: "bpy.types.Object | None") -> UVSurface:
@@ -57,15 +62,34 @@ def weave_onto_mesh(
     name: str = "FiberCloth",
     progress=None,
     cache_dir: "str | None" = None,
+    representation: "str | None" = None,
+    policy: "LevelPolicy | None" = None,
+    directory: "str | None" = None,
 ) -> list[bpy.types.Object]:
-    """Warp and weft Curves objects of the look's fabric (its ``fabric``, else the
-    textile defaults of ``Fabric`` in its weave) over the mesh: ends and picks per cm
-    measured along the surface, yarns ending at UV seams and island edges, fibers at
-    their height along the surface normal. Everything is checked and generated before
-    anything is added to the scene; each object records the layout
-    (``fibercloth_surface``: yarn counts, metres per UV unit, stretch)."""
+    """The look's fabric (its ``fabric``, else the textile defaults of ``Fabric`` in
+    its weave) woven over the mesh: ends and picks per cm measured along the surface,
+    yarns ending at UV seams and island edges, fibers at their height along the
+    surface normal.
+
+    ``representation`` (default the preset's): 'curves' builds every fiber as warp and
+    weft Curves objects; 'auto' builds what the scene camera needs (``core.lod``:
+    fibers where it resolves them, volume levels further away, a shadow volume or
+    nothing off screen; ``policy`` tunes it); 'volume' the same without fiber curves.
+    Everything is checked and generated before anything is added to the scene; each
+    object records the layout (``fibercloth_surface``: yarn counts, metres per UV
+    unit, stretch)."""
+    chosen = representation or preset.representation
+    if chosen not in ("curves", "auto", "volume"):
+        raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")
     surface = surface_from_mesh(obj)
     fabric = preset.fabric or Fabric(preset.weave)
+    if chosen != "curves":
+        policy = policy or LevelPolicy()
+        if chosen == "volume":
+            policy = replace(policy, fiber_px=NEVER_PX)
+        return garment_on_mesh(
+            preset, surface, obj.name, policy, name, progress, cache_dir, directory
+        )
     warp, weft, summary = fabric_on_surface(
         surface, fabric, preset.fiber_type, preset.yarn, progress
     )

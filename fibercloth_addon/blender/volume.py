@@ -10,6 +10,8 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..core import storage
+from ..core.bcsdf import discard_entry
 from ..core.errors import InputError
 from ..core.options import VOLUME_LAWS
 from ..core.phase import Phase
@@ -123,6 +125,16 @@ def occupied_blocks(grid: VoxelGrid, values: np.ndarray, size: int = BLOCK):
     dense[inverse.ravel(), local[:, 0], local[:, 1], local[:, 2]] = values
     for corner, values_block in zip(ids * size, dense, strict=True):
         yield tuple(int(c) for c in corner), values_block
+
+
+def volume_folder(directory: "str | None", cache_dir: "str | None") -> Path:
+    """Where VDBs go: ``directory`` when given, else ``//fibercloth_volumes`` beside a
+    saved .blend, else the cache folder's ``volumes``."""
+    if directory:
+        return Path(bpy.path.abspath(directory))
+    if bpy.data.filepath:
+        return Path(bpy.path.abspath("//fibercloth_volumes"))
+    return storage.cache_dir(cache_dir) / "volumes"
 
 
 def grid_metadata(filepath: "str | os.PathLike") -> dict[str, dict]:
@@ -349,3 +361,24 @@ def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTr
         sigma = math("MULTIPLY", mean_w, ratio)
     links.new(sigma, out.inputs["extinction"])
     return group
+
+
+def verified_vdb(path: Path, key: str, names: Sequence[str]) -> bool:
+    """True when ``path`` is this key's VDB with exactly the grids the shader reads;
+    an unreadable or foreign file is reported and removed."""
+    if not path.exists():
+        return False
+    try:
+        metadata = grid_metadata(path)
+    except (OSError, RuntimeError, ValueError, KeyError) as error:
+        discard_entry(path, f"{path.name}: unreadable VDB ({error})")
+        return False
+    found = {grid: meta.get("fibercloth_key") for grid, meta in metadata.items()}
+    if set(found) != set(names) or set(found.values()) != {key}:
+        discard_entry(
+            path,
+            f"{path.name}: holds grids {sorted(found)} of key "
+            f"{sorted(set(map(str, found.values())))}, not {key}",
+        )
+        return False
+    return True

@@ -223,6 +223,27 @@ def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
     return int(min(fibers_per_ply, max(1, math.ceil(ply_area_m2 / (0.5 * voxel_m) ** 2))))
 
 
+def plan_for(
+    surface: UVSurface, fabric, fiber, camera: CameraView, policy: LevelPolicy, layout=None
+) -> TilePlan:
+    """The tile plan of ``fabric`` over the surface's chart (``surface_layout``) seen by
+    ``camera``: its thickness and finest voxel from the fabric's geometry."""
+    spec = get_fiber(fiber)
+    geometry = fabric.geometry(spec)
+    layout = layout or surface_layout(surface, fabric, spec)
+    height = min(geometry.warp_section.height_m, geometry.weft_section.height_m)
+    return plan_tiles(
+        surface,
+        layout.origin,
+        (layout.width_m, layout.height_m),
+        geometry.thickness_m,
+        camera,
+        spec.radius_m,
+        finest_voxel_m(height, spec.radius_m),
+        policy,
+    )
+
+
 @dataclass
 class GarmentParts:
     """What a camera needs of cloth on a surface: warp and weft fiber bundles (mapped,
@@ -254,17 +275,7 @@ def garment_on_surface(
     geometry = fabric.geometry(spec)
     layout = surface_layout(surface, fabric, spec)
     sections = (geometry.warp_section, geometry.weft_section)
-    voxel_m = finest_voxel_m(min(s.height_m for s in sections), spec.radius_m)
-    plan = plan_tiles(
-        surface,
-        layout.origin,
-        (layout.width_m, layout.height_m),
-        geometry.thickness_m,
-        camera,
-        spec.radius_m,
-        voxel_m,
-        policy,
-    )
+    plan = plan_for(surface, fabric, spec, camera, policy, layout)
     runs: dict[int, tuple[list, list]] = {}
     for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
         for run in runs_on_surface(surface, paths, layout.origin):
@@ -296,7 +307,7 @@ def garment_on_surface(
         **layout.summary(surface),
         "tiles": plan.counts(),
         "tile_m": plan.tile_m,
-        "finest_voxel_m": voxel_m,
+        "finest_voxel_m": plan.voxel_m,
         "fiber_points": sum(b.point_count for b in warp + weft),
         "volume_segments": {str(j): v[0].count for j, v in volumes.items()},
     }

@@ -1,0 +1,171 @@
+"""A whole garment at the camera's detail: the scene camera read as Blender projects
+it, a cloth-simulated drape followed, fiber curves near and sparse VDB levels far,
+VDB levels reused when nothing changed, no camera refused with the scene unchanged."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.blender import api
+from fibercloth_addon.blender.garment import camera_view
+from fibercloth_addon.blender.mesh import surface_from_mesh
+from fibercloth_addon.blender.volume import grid_metadata
+from fibercloth_addon.core.fabric import Fabric
+from fibercloth_addon.core.fibers import get_fiber
+from fibercloth_addon.core.presets import default_preset
+from fibercloth_addon.core.surface import surface_layout, surface_paths
+from fibercloth_addon.core.swatch import fabric_yarn
+
+FABRIC = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+
+
+def look(representation: str = "auto"):
+    return default_preset("wool", "garment").replace(
+        fabric=FABRIC, quality="draft", representation=representation
+    )
+
+
+def add_camera(bpy, location, rotation_deg, lens=35.0, size=(160, 120)):
+    camera = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    bpy.context.scene.collection.objects.link(camera)
+    bpy.context.scene.camera = camera
+    camera.location = location
+    camera.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
+    camera.data.lens = lens
+    camera.data.clip_start = 1e-4
+    render = bpy.context.scene.render
+    render.resolution_x, render.resolution_y = size
+    render.resolution_percentage = 100
+    return camera
+
+
+def test_camera_view_projects_as_blender_does(blender):
+    """Points projected with the CameraView land where Blender's own
+    world_to_camera_view puts them (normalised image coordinates), for a landscape
+    frame with shift and for an orthographic camera."""
+    bpy = blender
+    from bpy_extras.object_utils import world_to_camera_view
+
+    camera = add_camera(bpy, (0.1, -0.3, 0.2), (70.0, 0.0, 15.0))
+    camera.data.shift_x = 0.1
+    rng = np.random.default_rng(1)
+    points = rng.uniform(-0.2, 0.2, (50, 3))
+    for kind in ("PERSP", "ORTHO"):
+        camera.data.type = kind
+        camera.data.ortho_scale = 0.5
+        view = camera_view(bpy.context.scene)
+        p = view.to_camera(points)
+        depth = -p[:, 2]
+        xy = p[:, :2] if view.orthographic else p[:, :2] / depth[:, None]
+        x0, x1, y0, y1 = view.frame
+        ours = np.stack([(xy[:, 0] - x0) / (x1 - x0), (xy[:, 1] - y0) / (y1 - y0)], 1)
+        import mathutils
+
+        theirs = np.array(
+            [
+                tuple(world_to_camera_view(bpy.context.scene, camera, mathutils.Vector(q)))[:2]
+                for q in points
+            ]
+        )
+        np.testing.assert_allclose(ours, theirs, atol=1e-6)
+        assert (view.width_px, view.height_px) == (160, 120)
+
+
+def drape(bpy, frames: int = 24):
+    """A 30 cm grid (24 x 24 quads, UV mapped) dropped by Blender's cloth simulation
+    over a sphere of radius 8 cm, stepped to ``frames``."""
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.08)
+    bpy.ops.object.modifier_add(type="COLLISION")
+    bpy.ops.mesh.primitive_grid_add(
+        x_subdivisions=24, y_subdivisions=24, size=0.3, location=(0, 0, 0.1)
+    )
+    cloth = bpy.context.active_object
+    bpy.ops.object.modifier_add(type="CLOTH")
+    for frame in range(1, frames + 1):
+        bpy.context.scene.frame_set(frame)
+    return cloth
+
+
+def test_a_cloth_simulated_drape_is_followed(blender, tmp_path, monkeypatch):
+    """After 24 frames of Blender's cloth simulation the evaluated grid is draped (its
+    height spans > 5 cm while the rest mesh stays flat); warp centrelines laid on it
+    follow the drape (every point within one grid spacing of an evaluated vertex) and
+    neighbouring warps are 1 / ends_per_cm apart along the draped surface within 2 %
+    (median over the warps)."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    cloth = drape(bpy)
+    surface = surface_from_mesh(cloth)
+    assert np.ptp(surface.positions[:, 2]) > 0.05
+    assert all(abs(v.co.z) < 1e-12 for v in cloth.data.vertices)
+    layout = surface_layout(surface, FABRIC, "wool")
+    warps = surface_paths(surface, layout.warp_paths[100:140], layout.origin)
+    assert len(warps) == 40
+    spacing = []
+    for a, b in zip(warps, warps[2:], strict=False):  # same crimp phase: 2 spacings apart
+        n = min(len(a), len(b))
+        spacing.append(0.5 * np.median(np.linalg.norm(a[:n] - b[:n], axis=1)))
+    assert np.median(spacing) == pytest.approx(0.01 / FABRIC.ends_per_cm, rel=0.02)
+    grid_step = 0.3 / 24
+    for path in warps:
+        nearest = np.min(
+            np.linalg.norm(path[:, None, :] - surface.positions[None, :, :], axis=2), axis=1
+        )
+        assert nearest.max() <= grid_step
+
+
+def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, monkeypatch):
+    """A 10 cm plane seen from 3 cm at a grazing angle with representation 'auto':
+    fiber curves and one Volume object per level; each VDB holds only the grids the
+    shader reads, every occupied voxel centre lies within a voxel plus half the
+    fabric's thickness and a hair's reach of the plane (the file holds occupied blocks
+    only: its active voxels are its non-zero ones); a second build reuses every VDB
+    ('hit') without generating a segment."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    bpy.ops.mesh.primitive_plane_add(size=0.1)
+    plane = bpy.context.active_object
+    add_camera(bpy, (0.0, -0.035, 0.012), (72.0, 0.0, 0.0), size=(320, 240))
+    objects = api.weave_onto_mesh(look(), plane)
+    kinds = [o.type for o in objects]
+    assert kinds.count("CURVES") == 2 and kinds.count("VOLUME") >= 3
+    summary = json.loads(objects[0]["fibercloth_lod"])
+    assert summary["tiles"]["fibers"] >= 1 and summary["fiber_points"] > 0
+    yarn = fabric_yarn(FABRIC, "wool", look().yarn, FABRIC.warp_tex)
+    hair = yarn.hair_reach * yarn.ply_radius_m(get_fiber("wool").radius_m)  # hairs stand out
+    half = 0.5 * FABRIC.geometry("wool").thickness_m + hair
+    import openvdb  # exposed by the add-on's VDB writer
+
+    for obj in objects[2:]:
+        path = bpy.path.abspath(obj.data.filepath)
+        assert set(grid_metadata(path)) == {"sigma_mean", "sigma_var"} | {
+            f"orient_{c}" for c in ("xx", "yy", "zz", "xy", "xz", "yz")
+        }
+        grid = openvdb.read(path, "sigma_mean")
+        h = obj["fibercloth_voxel_size_m"]
+        low, high = (np.array(c) for c in grid.evalActiveVoxelBoundingBox())
+        dense = np.zeros(tuple(high - low + 1), np.float32)
+        grid.copyToArray(dense, ijk=tuple(int(c) for c in low))
+        active = np.argwhere(dense > 0) + low
+        assert len(active) == grid.activeVoxelCount()
+        centres = active * h + np.array(obj.location)
+        assert np.all(np.abs(centres[:, 2]) <= half + h * 1.8)
+        assert obj["fibercloth_cache"] == "miss"
+    again = api.weave_onto_mesh(look(), plane)
+    assert [o["fibercloth_cache"] for o in again if o.type == "VOLUME"] == ["hit"] * (
+        kinds.count("VOLUME")
+    )
+    assert json.loads(again[0]["fibercloth_lod"])["volume_segments"] == {}
+
+
+def test_level_of_detail_without_a_camera_is_refused(blender, tmp_path, monkeypatch):
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    bpy.ops.mesh.primitive_plane_add(size=0.01)
+    plane = bpy.context.active_object
+    before = len(bpy.data.objects)
+    with pytest.raises(Exception, match="needs a scene camera"):
+        api.weave_onto_mesh(look(), plane)
+    assert len(bpy.data.objects) == before

@@ -1,0 +1,145 @@
+"""A whole garment at the detail the camera needs: ``core.lod`` plans fibers, volume
+levels and what to skip from the scene camera; this module reads the camera, builds
+the fiber curves and writes one sparse VDB per volume level (content-keyed: a level
+whose inputs did not change is read back, not rebuilt)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..core import storage
+from ..core.errors import InputError
+from ..core.fabric import Fabric
+from ..core.lod import CameraView, LevelPolicy, garment_on_surface, plan_for
+from ..core.presets import Preset
+from ..core.surface import UVSurface
+from ..core.voxelize import VOXELIZER_VERSION, voxelize
+from . import volume
+from .curves import curves_from_fibers
+from .materials import preset_material, volume_scattering_for
+
+
+def camera_view(scene: bpy.types.Scene) -> CameraView:
+    """The scene camera as a ``core.lod.CameraView`` (its frame from ``view_frame``:
+    sensor fit, shift and orthographic scale included; the render size in pixels)."""
+    camera = scene.camera
+    if camera is None:
+        raise InputError(
+            "level of detail needs a scene camera: add one, or weave with representation curves"
+        )
+    bpy.context.view_layer.update()
+    matrix = np.array(camera.matrix_world)
+    rotation = matrix[:3, :3] / np.linalg.norm(matrix[:3, :3], axis=0)
+    corners = np.array([tuple(c) for c in camera.data.view_frame(scene=scene)])
+    ortho = camera.data.type == "ORTHO"
+    xy = corners[:, :2] if ortho else corners[:, :2] / -corners[:, 2:3]
+    percent = scene.render.resolution_percentage / 100.0
+    return CameraView(
+        matrix[:3, 3],
+        rotation,
+        (xy[:, 0].min(), xy[:, 0].max(), xy[:, 1].min(), xy[:, 1].max()),
+        max(1, int(scene.render.resolution_x * percent)),
+        max(1, int(scene.render.resolution_y * percent)),
+        ortho,
+    )
+
+
+def surface_digest(surface: UVSurface) -> str:
+    """SHA-256 of the surface's positions, triangles and UVs (part of VDB keys)."""
+    digest = hashlib.sha256()
+    for array in (surface.positions, surface.triangles, surface.uv):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()
+
+
+def garment_on_mesh(
+    preset: Preset,
+    surface: UVSurface,
+    mesh_name: str,
+    policy: LevelPolicy,
+    name: str,
+    progress=None,
+    cache_dir: "str | None" = None,
+    directory: "str | None" = None,
+) -> list[bpy.types.Object]:
+    """Fiber curves where the scene camera resolves fibers, a Volume object per
+    coarser level (gamma law of the look, its VDB cached by content) and nothing or a
+    shadow volume off screen (``core.lod``). Every file is written before any object
+    is added; each object records the plan (``fibercloth_lod``)."""
+    fabric = preset.fabric or Fabric(preset.weave)
+    camera = camera_view(bpy.context.scene)
+    names = volume.grids_read(preset.volume_law, True)
+    folder = volume.volume_folder(directory, cache_dir)
+    record = {
+        "surface": surface_digest(surface),
+        "fabric": fabric.__dict__,
+        "fiber": preset.fiber_type,
+        "yarn": preset.yarn.as_dict(),
+        "grids": names,
+        "voxelizer": VOXELIZER_VERSION,
+    }
+
+    def vdb_path(level: int, plan) -> tuple[Path, str]:
+        mask = hashlib.sha256((plan.level == level).tobytes()).hexdigest()
+        tiles = {
+            "level": level,
+            "tiles": mask,
+            "shape": list(plan.level.shape),
+            "tile": plan.tile_m,
+        }
+        key = storage.content_key({**record, **tiles}, 16)
+        return folder / f"{name}-L{level}-{key}.vdb", key
+
+    plan = plan_for(surface, fabric, preset.fiber_type, camera, policy)
+    cached = {
+        int(j)
+        for j in np.unique(plan.level)
+        if j >= 0 and volume.verified_vdb(*vdb_path(int(j), plan), names)
+    }
+    parts = garment_on_surface(
+        surface, fabric, preset.fiber_type, preset.yarn, camera, policy, progress, cached
+    )
+    written = {}
+    for level in sorted(set(parts.volumes) | cached):
+        path, key = vdb_path(level, parts.plan)
+        if level not in cached:
+            segments, h, k = parts.volumes[level]
+            grid = voxelize(segments, voxel_size_m=h, subvoxels=k)
+            volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": preset.fiber_type})
+        written[level] = (path, "hit" if level in cached else "miss")
+    summary = json.dumps({**parts.summary, "mesh": mesh_name})
+    objects = []
+    if parts.warp or parts.weft:
+        material = preset_material(preset, cache_dir)
+        for bundles, part in ((parts.warp, "warp"), (parts.weft, "weft")):
+            if bundles:
+                made = curves_from_fibers(bundles, f"{name}_{part}")
+                made.data.materials.append(material)
+                objects.append(made)
+    albedo, phase = volume_scattering_for(preset, cache_dir)
+    for level, (path, status) in written.items():
+        h = parts.plan.voxel_size(level)
+        obj = volume.volume_object(path, f"{name}_volume_L{level}")
+        obj.data.materials.append(
+            volume.volume_material(
+                f"FC garment {preset.volume_law} {preset.fiber_type} L{level} {path.stem[-6:]}",
+                h,
+                preset.volume_law,
+                True,
+                albedo,
+                phase,
+                preset.volume_shading,
+            )
+        )
+        obj["fibercloth_cache"] = status
+        obj["fibercloth_voxel_size_m"] = h
+        objects.append(obj)
+    for obj in objects:
+        obj["fibercloth_lod"] = summary
+        obj["fibercloth_surface"] = summary
+    return objects
