@@ -30,7 +30,7 @@ every piece of yarn is in exactly one representation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -44,6 +44,7 @@ from .yarn import FiberBundle
 
 FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
 OFFSCREEN_CHOICES = ("volume", "drop")
+CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
 
 
@@ -316,13 +317,42 @@ def garment_on_surface(
 
 def _level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress):
     """Flat fibers of volume ``level`` (voxel ``h``): every m-th real fiber (and hair)
-    of each yarn, m from ``proxy_count``, widened to the same projected width."""
+    of each yarn, m from ``proxy_count``, widened to the same projected width, its
+    twist sampled about twice per voxel (``volume_sampling``)."""
     every = []
     for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
         real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
         area = math.pi * section.width_m * section.height_m / 4.0 / yarn.plies
         every.append(real // proxy_count(real, area, h))
+    coarse, widen = volume_sampling(fabric, spec, yarn, h, warp_runs or weft_runs, every)
     warp, weft = fabric_set_bundles(
-        fabric, spec, yarn, warp_runs, weft_runs, progress, (every[0], every[1])
+        fabric, spec, coarse, warp_runs, weft_runs, progress, (every[0], every[1])
     )
-    return warp + weft
+    return [replace(b, radius_m=(b.radius_m * widen).astype(np.float32)) for b in warp + weft]
+
+
+def volume_sampling(fabric, spec, yarn, h: float, runs: list, every) -> tuple:
+    """``yarn`` with its twist sampled about twice per voxel ``h`` (at least 4 and at
+    most its own samples per pitch), and the factor restoring the extinction a coarser
+    polyline loses (a helix of k samples per turn is sin(pi/k) / (pi/k) shorter): the
+    ratio of projected width, sum 2 r L, of the fine and the coarse fibers over a short
+    stretch (``CALIBRATION_PITCHES``) of the first run."""
+    pitch = min(yarn.ply_pitch_m, yarn.fiber_pitch_m)
+    samples = int(min(yarn.samples_per_pitch, max(4, math.ceil(pitch / (0.5 * h)))))
+    if samples == yarn.samples_per_pitch or not runs:
+        return yarn, 1.0
+    coarse = replace(yarn, samples_per_pitch=samples)
+    run = runs[0]
+    stretch = np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(run, axis=0), axis=1)])
+    piece = run[: max(2, int(np.searchsorted(stretch, CALIBRATION_PITCHES * pitch)) + 1)]
+    widths = []
+    for spec_used in (yarn, coarse):
+        bundles = fabric_set_bundles(fabric, spec, spec_used, [piece], [], None, (every[0], 1))[0]
+        widths.append(sum(_projected_width(b) for b in bundles))
+    return coarse, widths[0] / widths[1]
+
+
+def _projected_width(bundle: FiberBundle) -> float:
+    """sum 2 r L over the bundle's fibers (m^2)."""
+    steps = np.linalg.norm(np.diff(bundle.points.astype(np.float64), axis=1), axis=2)
+    return float(np.sum(2.0 * bundle.radius_m * steps.sum(axis=1)))

@@ -181,6 +181,9 @@ def estimated_points(polyline: np.ndarray, spec: YarnSpec) -> int:
 
 
 def _yarn_axis(path: object, spec: YarnSpec) -> _YarnAxis:
+    """The yarn axis of ``path`` (a polyline, or an axis already made for ``spec``)."""
+    if isinstance(path, _YarnAxis):
+        return path
     polyline = as_polyline(path)
     count, length = axis_samples(polyline, spec)
     points = estimated_points(polyline, spec)
@@ -381,8 +384,9 @@ def yarn_bundles(
     """The yarn's fibers (flattened to ``section``, see ``yarn_fibers``) and, when it
     has any, its hair flyaways; every ``every``-th of each only, widened to the same
     projected width."""
-    bundles = [yarn_fibers(path, spec, fiber_radius_m, seed, section, every)]
-    hairs = yarn_hairs(path, spec, fiber_radius_m, seed)
+    axis = _yarn_axis(path, spec)  # shared by the fibers and the hairs
+    bundles = [yarn_fibers(axis, spec, fiber_radius_m, seed, section, every)]
+    hairs = yarn_hairs(axis, spec, fiber_radius_m, seed)
     if hairs.fiber_count:
         kept = FiberBundle(*(getattr(hairs, f.name)[::every] for f in fields(FiberBundle)))
         widen = hairs.fiber_count / kept.fiber_count
@@ -444,12 +448,14 @@ class _Loops:
         flags = np.zeros(self.count, dtype=np.int32)
         row = np.full(self.count, -1)
         row[chosen] = np.arange(len(chosen))
+        half = 0.5 * self.length_m
         for fiber, centre in zip(self.fibers, self.centres, strict=True):
             if row[fiber] < 0:
                 continue
-            x = (self.s - centre) / self.length_m
+            lo, hi = np.searchsorted(self.s, [centre - half, centre + half])  # s ascends
+            x = (self.s[lo:hi] - centre) / self.length_m
             window = np.where(np.abs(x) < 0.5, np.cos(np.pi * x) ** 2, 0.0)
-            r[row[fiber]] += (self.reach_m - r[row[fiber]]) * window
+            r[row[fiber], lo:hi] += (self.reach_m - r[row[fiber], lo:hi]) * window
             flags[fiber] = 1
         return flags[chosen]
 
