@@ -10,7 +10,7 @@ import pytest
 from meshes import grid_mesh
 
 from fibercloth_addon.core.errors import InputError
-from fibercloth_addon.core.surface import UVSurface, surface_paths
+from fibercloth_addon.core.surface import UVSurface, on_chart, surface_paths
 
 
 def lines_along_u(count: int, spacing: float, length: float, height: float):
@@ -105,6 +105,27 @@ def test_yarns_end_at_a_gap_between_uv_islands():
     yarns = surface_paths(surface, lines_along_u(1, 0.0, 0.025, 0.0), (0.0, 0.5))
     assert len(yarns) == 2
     assert all(np.max(np.linalg.norm(np.diff(y, axis=0), axis=1)) < 0.001 for y in yarns)
+
+
+def test_chart_cuts_by_probes_equal_locating_every_point():
+    """on_chart (every 8th point and each polyline's ends located, the rest only
+    between probes that disagree) gives exactly what locating every point gives, for
+    straight polylines in random directions over two UV islands whose gap is wider
+    than 8 samples."""
+    pos, tri, uv = grid_mesh(8, 4, lambda s, t: (0.02 * s, 0.01 * t, 0 * s), lambda s, t: (s, t))
+    uv[uv[:, :, 0].mean(axis=1) > 0.5, :, 0] += 0.2
+    surface = UVSurface(pos, tri, uv)
+    rng = np.random.default_rng(5)
+    paths = []
+    for _ in range(80):  # straight polylines like threads, 0.002 UV apart, any direction
+        start, angle = rng.uniform([-0.1, -0.1], [1.3, 1.1]), rng.uniform(0, 2 * np.pi)
+        steps = np.arange(int(rng.integers(2, 600)))[:, None] * 0.002
+        paths.append(start + steps * [np.cos(angle), np.sin(angle)])
+    starts = np.cumsum([len(p) for p in paths])[:-1]
+    points = np.concatenate(paths)
+    expected = surface.locate(points)[0] >= 0
+    assert 0.2 < expected.mean() < 0.9
+    np.testing.assert_array_equal(on_chart(surface, points, starts), expected)
 
 
 @pytest.mark.parametrize(

@@ -301,7 +301,8 @@ def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
 
 def runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:
     """Each run of at least two points of the flat polylines whose centreline lies on
-    the UV chart (located in batches of about ``LOCATE_BATCH`` points)."""
+    the UV chart (located in batches of about ``LOCATE_BATCH`` points, see
+    ``on_chart``)."""
     runs, batch, size = [], [], 0
     for index, path in enumerate(paths):
         batch.append(path)
@@ -309,12 +310,32 @@ def runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list
         if size < LOCATE_BATCH and index + 1 < len(paths):
             continue
         flat = np.concatenate(batch)
+        cuts = np.cumsum([len(b) for b in batch])[:-1]
         uv = origin + flat[:, :2] / np.array([surface.scale_u, surface.scale_v])
-        found, _ = surface.locate(uv)
-        for part, valid in zip(
-            batch, np.split(found >= 0, np.cumsum([len(b) for b in batch])[:-1]), strict=True
-        ):
+        on = on_chart(surface, uv, cuts)
+        for part, valid in zip(batch, np.split(on, cuts), strict=True):
             edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
             runs += [part[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
         batch, size = [], 0
     return runs
+
+
+def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int = 8) -> np.ndarray:
+    """Whether each UV point (N, 2) of polylines (concatenated; each after the first
+    begins at an index in ``starts``) lies on the chart: every ``stride``-th point and
+    each polyline's ends are located, and the points between two that agree take
+    their answer (the rest are located one by one), so a chart edge is found exactly
+    and a gap in the chart narrower than ``stride`` samples may be missed."""
+    ends = np.r_[np.arange(0, len(uv), stride), starts, np.asarray(starts) - 1, len(uv) - 1]
+    probe = np.unique(ends.astype(np.int64))
+    inside = surface.locate(uv[probe])[0] >= 0
+    valid = np.repeat(inside[:-1], np.diff(probe))
+    valid = np.r_[valid, inside[-1]]
+    differ = np.flatnonzero(inside[:-1] != inside[1:])
+    if len(differ):
+        starts, counts = probe[differ], np.diff(probe)[differ]
+        between = np.concatenate(
+            [np.arange(a, a + c + 1) for a, c in zip(starts, counts, strict=True)]
+        )
+        valid[between] = surface.locate(uv[between])[0] >= 0
+    return valid
