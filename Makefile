@@ -1,10 +1,10 @@
-# FiberCloth: `make demo` renders the default swatch, `make test` runs the whole suite
+# FiberCloth: `make demo` renders the draped demo cloth, `make test` runs the whole suite
 # (lint first). Both create the virtual environment first if it is missing; set
 # FIBERCLOTH_VENV (or VENV) to keep it elsewhere, PYTHON to build it from another python3.11.
 VENV ?= $(or $(FIBERCLOTH_VENV),.venv)
 export FIBERCLOTH_VENV := $(VENV)
 PY := $(VENV)/bin/python
-DEMO_OUT ?= out/swatch.png
+DEMO_OUT ?= out/drape.png
 
 .PHONY: env demo test lint zip
 env:

@@ -1,12 +1,16 @@
-"""Render the default FiberCloth swatch headless and report each stage's time.
+"""Render the FiberCloth demo headless and report each stage's time: a 10 cm cloth
+hanging over a rail, woven at the detail each camera needs (representation auto:
+fiber curves where fibers resolve, volume levels beyond), seen whole (--output) and
+close up over the rail where its fibers resolve (<output>_closeup.png); --swatch
+renders the woven swatch alone instead (--zoom > 1 for its centre).
 
-    python scripts/demo.py --output out/swatch.png          (bpy module)
-    blender --background --python scripts/demo.py -- --output out/swatch.png
+    python scripts/demo.py --output out/drape.png          (bpy module)
+    blender --background --python scripts/demo.py -- --output out/drape.png
 
 The look options are those of ``fibercloth_cli.py`` (``--preset``, ``--fiber``,
 ``--dye``, ``--dos`` in %, ``--weave``, ...); without ``--preset`` the demo's look is
-a silk twill 2/2 in textile units (90 ends and 40 picks per cm of 5.5 tex, single-ply filament
-yarns, 8 x 8 yarns) with 1 % Disperse Orange 3, fitted.
+a silk twill 2/2 in textile units (90 ends and 40 picks per cm of 5.5 tex, single-ply
+filament yarns; 8 x 8 yarns for --swatch) with 1 % Disperse Orange 3, fitted.
 Exit codes as the CLI's: 0 done, 2 bad options, 3 the work failed.
 """
 
@@ -42,11 +46,12 @@ def demo_look():
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = ScriptParser(prog="demo.py", description="Render the default FiberCloth swatch.")
-    parser.add_argument("--output", type=Path, default=ROOT / "out" / "swatch.png")
+    parser = ScriptParser(prog="demo.py", description="Render the FiberCloth demo.")
+    parser.add_argument("--output", type=Path, default=ROOT / "out" / "drape.png")
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=32)
-    parser.add_argument("--zoom", type=float, default=1.0, help="> 1 for a close-up of the centre")
+    parser.add_argument("--swatch", action="store_true", help="the woven swatch alone")
+    parser.add_argument("--zoom", type=float, default=1.0, help="--swatch: > 1 for its centre")
     add_look_options(parser)
     args = parser.parse_args(argv)
     check_int("--resolution", args.resolution, 1, MAX_RESOLUTION)
@@ -55,6 +60,66 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     if args.output.suffix.lower() != ".png":
         raise ArgumentError(f"--output {args.output} must end in .png")
     return args
+
+
+# The demo's two cameras: (eye, target) in m, the hanging cloth's rail along x.
+DRAPE_VIEWS = {
+    "": ((0.09, -0.17, 0.07), (0.0, 0.0, -0.02)),
+    "_closeup": ((0.004, -0.016, 0.02), (0.0, -0.004, 0.009)),
+}
+
+
+def drape_demo(args: argparse.Namespace, preset) -> dict:
+    """The hanging cloth from each camera: woven for that camera, rendered, removed."""
+    import bpy
+    from garment_scene import aim_camera, hanging_cloth, light_scene
+
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import set_cycles
+
+    preset = replace(preset, representation="auto")
+    cloth, rail = hanging_cloth()
+    rail.data.materials.append(_rail_material())
+    light_scene()
+    cloth.hide_render = True
+    timings, images, built = {}, [], {}
+    for suffix, (eye, target) in DRAPE_VIEWS.items():
+        output = args.output.with_name(args.output.stem + suffix + args.output.suffix)
+        aim_camera(eye, target, 50.0, args.resolution)
+        t = time.perf_counter()
+        objects = api.weave_onto_mesh(preset, cloth)
+        timings[f"build{suffix}_s"] = time.perf_counter() - t
+        lod = json.loads(objects[0]["fibercloth_lod"])
+        built[suffix or "_whole"] = {"tiles": lod["tiles"], "fiber_points": lod["fiber_points"]}
+        sys.stderr.write(
+            f"built {preset.fiber_type} {preset.weave} cloth for camera{suffix or ' (whole)'}: "
+            f"{lod['warps']} x {lod['wefts']} yarns, tiles {lod['tiles']}, "
+            f"{lod['fiber_points']} fiber points ({timings[f'build{suffix}_s']:.1f} s)\n"
+        )
+        set_cycles(bpy.context.scene, args.resolution, args.samples)
+        t = time.perf_counter()
+        api.render_png(output.resolve())
+        timings[f"render{suffix}_s"] = time.perf_counter() - t
+        images.append(str(output))
+        sys.stderr.write(
+            f"rendered {args.resolution}x{args.resolution} at {args.samples} spp -> {output} "
+            f"({timings[f'render{suffix}_s']:.1f} s)\n"
+        )
+        for obj in objects:
+            bpy.data.objects.remove(obj)
+    return {"outputs": images, "representation": "auto", "levels": built, "timings": timings}
+
+
+def _rail_material():
+    """A plain grey rail."""
+    from fibercloth_addon.blender.shading import fresh_material
+
+    material, tree = fresh_material("FC demo rail")
+    diffuse = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    diffuse.inputs["Color"].default_value = (0.5, 0.5, 0.52, 1.0)
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    tree.links.new(diffuse.outputs["BSDF"], output.inputs["Surface"])
+    return material
 
 
 def demo(args: argparse.Namespace) -> dict:
@@ -69,6 +134,14 @@ def demo(args: argparse.Namespace) -> dict:
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     timings["start_blender_s"] = time.perf_counter() - t0
+    if not args.swatch:
+        try:
+            result = drape_demo(args, preset)
+        finally:
+            fibercloth_addon.unregister()
+        result["timings"] = {k: round(v, 3) for k, v in {**timings, **result["timings"]}.items()}
+        result["timings"]["total_s"] = round(time.perf_counter() - t0, 3)
+        return result
     try:
         t = time.perf_counter()
         objects, chosen = api.build(preset)

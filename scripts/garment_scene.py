@@ -1,6 +1,5 @@
-"""Scenes for the garment demo and benchmark (bpy): a piece of cloth draped by Blender's
-cloth simulation over a sphere, a folded scarf-sized sheet, a camera aimed at a point,
-and the lights."""
+"""Scenes for the garment demo and benchmark (bpy): a cloth hanging over a rail, a
+folded scarf-sized sheet, a camera aimed at a point, and the lights."""
 
 from __future__ import annotations
 
@@ -9,37 +8,56 @@ import math
 import numpy as np
 
 
-def draped_cloth(size_m: float = 0.15, sphere_radius_m: float = 0.045, frames: int = 40):
-    """A square grid of ``size_m`` (40 x 40 quads, UV mapped) dropped by the cloth
-    simulation onto a sphere (collision distances 1 mm, fitting the scale) and stepped
-    to ``frames``; returns (cloth, sphere) objects."""
+def hanging_cloth(width_m: float = 0.1, drop_m: float = 0.06, rail_radius_m: float = 0.01):
+    """A cloth hanging over a round rail (its axis along x through the origin): over
+    the rail, then ``drop_m`` down each side in folds that deepen towards the hem
+    (amplitude 0.22 x depth^2 / drop, 2.5 cm wavelength). UV: u along the profile
+    (arc length), v along the rail; returns (cloth, rail) objects."""
     import bpy
 
-    bpy.ops.mesh.primitive_uv_sphere_add(radius=sphere_radius_m, segments=48, ring_count=24)
-    sphere = bpy.context.active_object
-    bpy.ops.object.shade_smooth()
-    bpy.ops.object.modifier_add(type="COLLISION")
-    sphere.collision.thickness_outer = 1e-3
-    bpy.ops.mesh.primitive_grid_add(
-        x_subdivisions=40, y_subdivisions=40, size=size_m, location=(0, 0, sphere_radius_m * 1.2)
+    nu, nv = 120, 80
+    a, t = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1), indexing="ij")
+    length = 2 * drop_m + math.pi * rail_radius_m
+    arc = a * length
+    x = (t - 0.5) * width_m
+    theta = np.clip((arc - drop_m) / rail_radius_m, 0.0, math.pi)
+    y = -rail_radius_m * np.cos(theta)
+    z = rail_radius_m * np.sin(theta)
+    for side, depth in ((-1.0, drop_m - arc), (1.0, arc - drop_m - math.pi * rail_radius_m)):
+        hang = depth > 0
+        fold = 0.22 * depth**2 / drop_m * np.sin(2 * np.pi * x / 0.025 + (side > 0))
+        y = np.where(hang, side * rail_radius_m + side * np.abs(fold) * 0.3 + fold * 0.7, y)
+        z = np.where(hang, -depth, z)
+    vertices = np.stack([x, y, z], -1).reshape(-1, 3)
+    index = np.arange(a.size).reshape(a.shape)
+    faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1).reshape(
+        -1, 4
     )
-    cloth = bpy.context.active_object
-    cloth.rotation_euler = (0.0, 0.0, math.radians(30.0))
+    cloth = _mesh_object("Drape", vertices, faces, np.stack([a.ravel(), t.ravel()], 1))
+    bpy.ops.mesh.primitive_cylinder_add(
+        radius=rail_radius_m * 0.97, depth=width_m * 1.6, rotation=(0.0, math.pi / 2, 0.0)
+    )
+    rail = bpy.context.active_object
     bpy.ops.object.shade_smooth()
-    bpy.ops.object.modifier_add(type="CLOTH")
-    settings = cloth.modifiers["Cloth"]
-    settings.collision_settings.distance_min = 1e-3
-    settings.collision_settings.self_distance_min = 1e-3
-    settings.point_cache.frame_end = frames
-    for frame in range(1, frames + 1):
-        bpy.context.scene.frame_set(frame)
-    return cloth, sphere
+    return cloth, rail
+
+
+def _mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, uv_vertex: np.ndarray):
+    """A mesh object from quads with per-vertex UVs, linked to the scene."""
+    import bpy
+
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(vertices.tolist(), [], faces.tolist())
+    uv = mesh.uv_layers.new(name="UVMap")
+    uv.data.foreach_set("uv", uv_vertex[faces.ravel()].ravel())
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
 
 
 def folded_scarf(width_m: float, length_m: float, quads_per_m: float = 200.0):
     """A ``width_m`` x ``length_m`` sheet (UV 0-1) in soft folds: height 1.5 cm x
     sin(2 pi x / 8 cm) across, sagging 4 % of its length along y; returns the object."""
-    import bpy
 
     nx = max(2, round(width_m * quads_per_m))
     ny = max(2, round(length_m * quads_per_m))
@@ -51,14 +69,7 @@ def folded_scarf(width_m: float, length_m: float, quads_per_m: float = 200.0):
     faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1).reshape(
         -1, 4
     )
-    mesh = bpy.data.meshes.new("Scarf")
-    mesh.from_pydata(vertices.tolist(), [], faces.tolist())
-    uv = mesh.uv_layers.new(name="UVMap")
-    loops = np.array([v for face in faces for v in face])
-    uv.data.foreach_set("uv", np.stack([s.ravel(), t.ravel()], 1)[loops].ravel())
-    obj = bpy.data.objects.new("Scarf", mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj
+    return _mesh_object("Scarf", vertices, faces, np.stack([s.ravel(), t.ravel()], 1))
 
 
 def aim_camera(eye, target, lens_mm: float = 50.0, resolution: int = 512):

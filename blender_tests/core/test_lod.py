@@ -24,8 +24,8 @@ from fibercloth_addon.core.lod import (
     plan_tiles,
     split_by_level,
 )
-from fibercloth_addon.core.surface import UVSurface, surface_layout
-from fibercloth_addon.core.swatch import fabric_set_bundles
+from fibercloth_addon.core.surface import UVSurface, fabric_on_surface, surface_layout
+from fibercloth_addon.core.swatch import fabric_set_bundles, fabric_yarn
 from fibercloth_addon.core.yarn import default_yarn
 
 TAN20 = math.tan(math.radians(20.0))
@@ -221,3 +221,16 @@ def test_bad_policies_are_refused_by_name():
             LevelPolicy(**{field: value})
     with pytest.raises(InputError, match="offscreen"):
         LevelPolicy(offscreen="hide")
+
+
+def test_yarns_on_the_charts_edge_keep_every_fiber():
+    """Warps start and end on the UV chart's edge (u = 0 and 1, where float32 fiber
+    centroids round to just outside): every yarn keeps all plies x fibers_per_ply
+    fibers (a regression: they were dropped as off the mesh)."""
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    yarn = default_yarn("wool")
+    warp, weft, _ = fabric_on_surface(plane(0.01, 4), fabric, "wool", yarn)
+    expected = [fabric_yarn(fabric, "wool", yarn, t) for t in (fabric.warp_tex, fabric.weft_tex)]
+    for bundles, spec in zip((warp, weft), expected, strict=True):
+        main = [b for b in bundles if not np.all(b.flyaway == 2)]
+        assert main and all(b.fiber_count == spec.plies * spec.fibers_per_ply for b in main)

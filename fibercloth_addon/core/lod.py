@@ -11,9 +11,11 @@ pixel footprint is taken at its nearest point (metres per pixel at that depth):
 * else volume level j >= 0: the largest j whose voxel h_j = h_0 2^j spans at most
   ``voxel_px`` pixels, h_0 the finest voxel (a quarter of the yarn height, at least
   three fiber diameters, as ``swatch.volume_voxel_size``);
-* outside the frustum: a volume whose voxels are as thick as the cloth, or the
-  coarsest level in use if that is coarser (it still casts shadows), or nothing
-  (``offscreen="drop"``: level ``OFFSCREEN``); ``OFF_MESH`` where no surface lies.
+* outside the frustum: a volume of voxels about a tile in size, or the coarsest
+  level in use if that is coarser - it still casts the cloth's shadow, whose optical
+  depth through the sheet a coarse voxel keeps (extinction x voxel per unit area) -
+  or nothing (``offscreen="drop"``: level ``OFFSCREEN``); ``OFF_MESH`` where no
+  surface lies.
 
 Volumes voxelize proxy fibers: every m-th real fiber and hair of each yarn, widened
 to the projected width of all, m = fibers per ply / (the ply's cross-section over
@@ -197,10 +199,10 @@ def plan_tiles(
     volume_level = np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level)
     level = np.where(fiber_px >= policy.fiber_px, FIBERS, volume_level).astype(np.int64)
     level[~seen] = OFFSCREEN
-    if policy.offscreen == "volume":  # voxels as thick as the cloth: its shadow
-        sheet = math.floor(math.log2(max(thickness_m / voxel_m, 1.0)))
+    if policy.offscreen == "volume":  # voxels as big as a tile: the cloth's shadow
+        shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))
         used = level[level >= 0]
-        level[~seen] = min(policy.max_level, max(sheet, int(used.max(initial=0))))
+        level[~seen] = min(policy.max_level, max(shadow, int(used.max(initial=0))))
     level[count == 0] = OFF_MESH
     return TilePlan(level, footprint, t, voxel_m, policy)
 

@@ -26,6 +26,7 @@ from .yarn import FiberBundle, estimated_points
 
 LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
+UV_TOLERANCE = 1e-6  # of the chart's span: float32 fiber points on its edge stay on it
 
 
 @dataclass
@@ -107,8 +108,12 @@ class UVSurface:
 
     def locate(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For UV points (N, 2): the triangle holding each (-1 outside every one) and
-        its barycentric coordinates (N, 3)."""
+        its barycentric coordinates (N, 3). Points within ``UV_TOLERANCE`` of the
+        chart's bounds (float32 fibers on its edge) count as on them."""
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        low, high = self.uv_low, self.uv_low + self.uv_span
+        edge = UV_TOLERANCE * np.maximum(self.uv_span, 1e-12)
+        uv = np.where((uv >= low - edge) & (uv <= high + edge), np.clip(uv, low, high), uv)
         point, tri = self.grid.candidates(uv)
         w = np.einsum("nij,nj->ni", self._uv_inverse[tri], uv[point] - self.uv[tri, 0])
         bary = np.stack([1.0 - w[:, 0] - w[:, 1], w[:, 0], w[:, 1]], axis=1)

@@ -1,0 +1,212 @@
+"""A whole garment on this machine: a wool twill scarf (20 x 60 cm at 30 ends and 30
+picks per cm of 30 tex, in soft folds) woven with level of detail from two cameras -
+the whole scarf in frame, and a close-up 4 cm from its middle where fibers resolve -
+at x1, x4 and x16 its area. Each case runs in its own process and reports build time
+(weave_onto_mesh: layout, plan, fibers, proxies, voxelization, VDB writing, objects),
+peak memory (RSS of that process), fiber points built against all of them, VDB bytes,
+tiles per level and the Cycles render time at 512^2. A seam case renders a 3 cm patch
+close up with every fiber and with level of detail, and reports the mean-colour
+CIEDE2000 between the two in bands of distance (where the levels change).
+
+    python scripts/bench_garment.py [--scales 1,2,4] [--resolution 512] [--samples 8]
+
+Writes out/bench_garment.json and out/garment_<view>_x<area>.png.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+
+import numpy as np
+from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
+
+from fibercloth_addon.core import colour
+from fibercloth_addon.core.fabric import Fabric
+from fibercloth_addon.core.presets import resolve_preset
+from fibercloth_addon.core.storage import write_json
+
+SCARF = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
+VIEWS = ("overview", "closeup")
+OUT = ROOT / "out"
+
+
+def scarf_look(representation: str = "auto"):
+    """Undyed wool in the scarf's fabric, fitted closure (draft tables)."""
+    preset = resolve_preset("wool_plain_undyed")
+    return preset.replace(
+        fabric=SCARF, weave=SCARF.pattern, representation=representation, quality="draft"
+    )
+
+
+def all_fiber_points(surface) -> int:
+    """Fiber points of every yarn over the chart, as a build without LOD would make."""
+    from fibercloth_addon.core.surface import surface_layout
+    from fibercloth_addon.core.swatch import fabric_yarn
+    from fibercloth_addon.core.yarn import estimated_points
+
+    look = scarf_look()
+    layout = surface_layout(surface, SCARF, look.fiber_type)
+    total = 0
+    for count, length, tex in (
+        (layout.warps, layout.width_m, SCARF.warp_tex),
+        (layout.wefts, layout.height_m, SCARF.weft_tex),
+    ):
+        yarn = fabric_yarn(SCARF, look.fiber_type, look.yarn, tex)
+        total += count * estimated_points(np.array([[0, 0, 0], [length, 0, 0]], float), yarn)
+    return int(total)
+
+
+def run_case(view: str, scale: int, resolution: int, samples: int, render: bool) -> dict:
+    """One garment case in this process (see the module docstring)."""
+    import bpy
+    from garment_scene import aim_camera, folded_scarf, light_scene
+
+    import fibercloth_addon
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import set_cycles
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    fibercloth_addon.register()
+    scarf = folded_scarf(0.2 * scale, 0.6 * scale)
+    if view == "overview":
+        aim_camera((0.3 * scale, -0.75 * scale, 0.5 * scale), (0.0, 0.0, 0.0), 50.0, resolution)
+    else:
+        aim_camera((0.0, -0.03, 0.025), (0.0, 0.0, 0.0), 50.0, resolution)
+    light_scene()
+    start = time.perf_counter()
+    objects = api.weave_onto_mesh(scarf_look(), scarf, directory=str(OUT / "garment_vdb"))
+    build_s = time.perf_counter() - start
+    summary = json.loads(objects[0]["fibercloth_lod"])
+    vdb_bytes = sum(
+        Path(bpy.path.abspath(o.data.filepath)).stat().st_size
+        for o in objects
+        if o.type == "VOLUME"
+    )
+    row = {
+        "view": view,
+        "area_factor": scale * scale,
+        "yarns": summary["warps"] + summary["wefts"],
+        "all_fiber_points": all_fiber_points(api.surface_from_mesh(scarf)),
+        "fiber_points": summary["fiber_points"],
+        "volume_segments": summary["volume_segments"],
+        "tiles": summary["tiles"],
+        "vdb_bytes": vdb_bytes,
+        "build_s": build_s,
+    }
+    if render:
+        scarf.hide_render = True
+        set_cycles(bpy.context.scene, resolution, samples)
+        path = OUT / f"garment_{view}_x{scale * scale}.png"
+        start = time.perf_counter()
+        api.render_png(path)
+        row["render_s"] = time.perf_counter() - start
+        row["image"] = str(path.relative_to(ROOT))
+    row["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
+    fibercloth_addon.unregister()
+    return row
+
+
+def seam_case(resolution: int, samples: int) -> dict:
+    """Mean-colour CIEDE2000 between every fiber and level of detail, per band of
+    image rows (near at the bottom, far at the top), on a 3 cm patch seen at 40 deg."""
+    import bpy
+    from garment_scene import aim_camera, folded_scarf, light_scene
+
+    import fibercloth_addon
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import set_cycles
+
+    from render_helpers import render_linear
+
+    images, timings = {}, {}
+    for representation in ("curves", "auto"):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        fibercloth_addon.register()
+        patch = folded_scarf(0.03, 0.03, 2000.0)
+        aim_camera((0.0, -0.028, 0.018), (0.0, 0.004, 0.0), 50.0, resolution)
+        light_scene()
+        start = time.perf_counter()
+        objects = api.weave_onto_mesh(
+            scarf_look(representation), patch, directory=str(OUT / "garment_vdb")
+        )
+        timings[f"{representation}_build_s"] = time.perf_counter() - start
+        patch.hide_render = True
+        set_cycles(bpy.context.scene, resolution, samples)
+        start = time.perf_counter()
+        images[representation] = render_linear()[..., :3].astype(np.float64)
+        timings[f"{representation}_render_s"] = time.perf_counter() - start
+        if representation == "auto":
+            tiles = json.loads(objects[0]["fibercloth_lod"])["tiles"]
+        fibercloth_addon.unregister()
+    bands = []
+    for rows in np.array_split(np.arange(resolution), 8):
+        lab = [
+            colour.xyz_to_lab(colour.rgb_to_xyz(images[k][rows].reshape(-1, 3).mean(axis=0)))
+            for k in ("curves", "auto")
+        ]
+        bands.append(float(colour.ciede2000(lab[0], lab[1])))
+    side = np.concatenate([images["curves"], images["auto"]], axis=1)
+    from imaging import write_png
+
+    write_png(OUT / "garment_seam.png", np.clip(side, 0, 1) ** (1 / 2.2))
+    return {"view": "seam", "tiles": tiles, "de2000_by_band_top_to_bottom": bands, **timings}
+
+
+def child(args) -> int:
+    view, scale = args.case.split(":")
+    if view == "seam":
+        row = seam_case(args.resolution // 2, args.samples)
+    else:
+        row = run_case(view, int(scale), args.resolution, args.samples, args.render)
+    print("CASE " + json.dumps(row))
+    return 0
+
+
+def main() -> dict:
+    parser = ScriptParser(prog="bench_garment.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scales", type=int_list(1, 8), default=[1, 2, 4])
+    parser.add_argument("--views", type=name_list(list(VIEWS)), default=list(VIEWS))
+    parser.add_argument("--resolution", type=bounded_int(16, 2048), default=512)
+    parser.add_argument("--samples", type=bounded_int(1, 4096), default=8)
+    parser.add_argument("--no-seam", action="store_true")
+    parser.add_argument("--case", default=None, help=argparse_hidden())
+    parser.add_argument("--render", action="store_true", help=argparse_hidden())
+    args = parser.parse_args()
+    if args.case:
+        sys.exit(child(args))
+    cases = [(v, s) for v in args.views for s in args.scales]
+    if not args.no_seam:
+        cases.append(("seam", 1))
+    rows = []
+    for view, scale in cases:
+        command = [sys.executable, __file__, "--case", f"{view}:{scale}", "--render"]
+        command += ["--resolution", str(args.resolution), "--samples", str(args.samples)]
+        done = subprocess.run(command, capture_output=True, text=True)
+        lines = [x for x in done.stdout.splitlines() if x.startswith("CASE ")]
+        if done.returncode or not lines:
+            rows.append({"view": view, "area_factor": scale * scale, "error": done.stderr[-800:]})
+        else:
+            rows.append(json.loads(lines[-1][5:]))
+        print(json.dumps(rows[-1]), flush=True)
+    result = {"machine": machine_facts(), "resolution": args.resolution, "samples": args.samples}
+    result["cases"] = rows
+    write_json(OUT / "bench_garment.json", result)
+    return result
+
+
+def argparse_hidden() -> str:
+    import argparse
+
+    return argparse.SUPPRESS
+
+
+if __name__ == "__main__":
+    sys.exit(run_script(main))
