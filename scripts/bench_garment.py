@@ -8,7 +8,8 @@ tiles per level and the Cycles render time at 512^2. A seam case renders a 3 cm 
 close up with every fiber and with level of detail, and reports the mean-colour
 CIEDE2000 between the two in bands of distance (where the levels change).
 
-    python scripts/bench_garment.py [--scales 1,2,4] [--resolution 512] [--samples 8]
+    python scripts/bench_garment.py [--scales 1,2,4] [--render-scales 1] [--resolution 512]
+                                    [--samples 8]
 
 Writes out/bench_garment.json and out/garment_<view>_x<area>.png.
 """
@@ -176,6 +177,9 @@ def main() -> dict:
     parser.add_argument("--views", type=name_list(list(VIEWS)), default=list(VIEWS))
     parser.add_argument("--resolution", type=bounded_int(16, 2048), default=512)
     parser.add_argument("--samples", type=bounded_int(1, 4096), default=8)
+    parser.add_argument(
+        "--render-scales", type=int_list(1, 8), default=[1], help="scales also rendered"
+    )
     parser.add_argument("--no-seam", action="store_true")
     parser.add_argument("--case", default=None, help=argparse_hidden())
     parser.add_argument("--render", action="store_true", help=argparse_hidden())
@@ -187,7 +191,8 @@ def main() -> dict:
         cases.append(("seam", 1))
     rows = []
     for view, scale in cases:
-        command = [sys.executable, __file__, "--case", f"{view}:{scale}", "--render"]
+        command = [sys.executable, __file__, "--case", f"{view}:{scale}"]
+        command += ["--render"] if view == "seam" or scale in args.render_scales else []
         command += ["--resolution", str(args.resolution), "--samples", str(args.samples)]
         done = subprocess.run(command, capture_output=True, text=True)
         lines = [x for x in done.stdout.splitlines() if x.startswith("CASE ")]

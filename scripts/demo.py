@@ -49,7 +49,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = ScriptParser(prog="demo.py", description="Render the FiberCloth demo.")
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "drape.png")
     parser.add_argument("--resolution", type=int, default=320)
-    parser.add_argument("--samples", type=int, default=32)
+    parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--swatch", action="store_true", help="the woven swatch alone")
     parser.add_argument("--zoom", type=float, default=1.0, help="--swatch: > 1 for its centre")
     add_look_options(parser)
@@ -65,7 +65,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 # The demo's two cameras: (eye, target) in m, the hanging cloth's rail along x.
 DRAPE_VIEWS = {
     "": ((0.09, -0.17, 0.07), (0.0, 0.0, -0.02)),
-    "_closeup": ((0.004, -0.016, 0.02), (0.0, -0.004, 0.009)),
+    "_closeup": ((0.002, -0.006, 0.0155), (0.0, -0.001, 0.0102)),
 }
 
 

@@ -22,8 +22,8 @@ to the projected width of all, m = fibers per ply / (the ply's cross-section ove
 (h_j / 2)^2), at least 1 (``proxy_count``). The proxies are an unbiased subset of
 the real fibers, so their projected width per volume - the mean extinction - is the
 real fibers' (segments carry extinction 2 r L |w x t| / V, linear in r); the sub-voxel
-scale follows the proxies' diameter as a swatch volume's follows the fibers'
-(``subvoxels_for``). Cost per pixel then falls with distance instead of growing with
+scale follows the proxies' diameter (hairs aside) as a swatch volume's follows the
+fibers' (``subvoxels_for``). Cost per pixel then falls with distance instead of growing with
 the area a pixel covers.
 A yarn is split into runs of one level each, meeting at a shared centreline point, so
 every piece of yarn is in exactly one representation.
@@ -304,7 +304,9 @@ def garment_on_surface(
         )
         mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:
-            proxy_d = 2.0 * float(np.median(np.concatenate([b.radius_m for b in mapped])))
+            proxy_d = 2.0 * float(
+                np.median(np.concatenate([b.radius_m[b.flyaway != 2] for b in mapped]))
+            )
             volumes[level] = (fiber_segments(mapped), h, subvoxels_for(h, proxy_d))
     summary = {
         **layout.summary(surface),
