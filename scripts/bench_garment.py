@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -186,6 +187,7 @@ def main() -> dict:
     args = parser.parse_args()
     if args.case:
         sys.exit(child(args))
+    shutil.rmtree(OUT / "garment_vdb", ignore_errors=True)  # cold builds: no level reused
     cases = [(v, s) for v in args.views for s in args.scales]
     if not args.no_seam:
         cases.append(("seam", 1))

@@ -15,7 +15,7 @@ import numpy as np
 from ..core import storage
 from ..core.errors import InputError
 from ..core.fabric import Fabric
-from ..core.lod import CameraView, LevelPolicy, garment_on_surface, plan_for
+from ..core.lod import LOD_VERSION, CameraView, LevelPolicy, garment_on_surface, plan_for
 from ..core.presets import Preset
 from ..core.surface import UVSurface
 from ..core.voxelize import VOXELIZER_VERSION, voxelize
@@ -82,6 +82,7 @@ def garment_on_mesh(
         "yarn": preset.yarn.as_dict(),
         "grids": names,
         "voxelizer": VOXELIZER_VERSION,
+        "lod": LOD_VERSION,
     }
 
     def vdb_path(level: int, plan) -> tuple[Path, str]:

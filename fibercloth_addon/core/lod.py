@@ -45,6 +45,7 @@ from .voxelize import Segments, fiber_segments, subvoxels_for
 from .yarn import FiberBundle
 
 FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
+LOD_VERSION = 1  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
