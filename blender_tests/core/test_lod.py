@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from meshes import grid_mesh
 
+from fibercloth_addon.core import lod
 from fibercloth_addon.core.errors import InputError
 from fibercloth_addon.core.fabric import Fabric
 from fibercloth_addon.core.fibers import get_fiber
@@ -23,6 +24,7 @@ from fibercloth_addon.core.lod import (
     garment_on_surface,
     plan_tiles,
     split_by_level,
+    yarn_stride,
 )
 from fibercloth_addon.core.surface import UVSurface, fabric_on_surface, surface_layout
 from fibercloth_addon.core.swatch import fabric_set_bundles, fabric_yarn
@@ -234,3 +236,32 @@ def test_yarns_on_the_charts_edge_keep_every_fiber():
     for bundles, spec in zip((warp, weft), expected, strict=True):
         main = [b for b in bundles if not np.all(b.flyaway == 2)]
         assert main and all(b.fiber_count == spec.plies * spec.fibers_per_ply for b in main)
+
+
+def test_far_levels_keep_the_fabrics_extinction_with_fewer_yarns(monkeypatch):
+    """A 4 cm wool plane seen from 1.2 m: one coarse volume level keeps every q-th
+    yarn (q >= 2), its proxies sampled at 4 points per stretched pitch; the projected
+    width of its segments, sum 2 r L, equals that of the same level built from every
+    yarn at the yarn's own sampling within (q - 1) / N (the last kept yarn of N stands
+    for up to q) + 2 % (the sampling's calibration), with a fifth of the segments."""
+    surface = plane(0.04, 8)
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    yarn = default_yarn("wool")
+    camera = look_at([0.02, 0.02 - 1e-3, 1.2], [0.02, 0.02, 0.0])
+    policy = LevelPolicy(tile_m=0.01)
+
+    def level_width():
+        parts = garment_on_surface(surface, fabric, "wool", yarn, camera, policy)
+        ((_, (segments, h, _k)),) = parts.volumes.items()
+        steps = np.linalg.norm(segments.end - segments.start, axis=1)
+        return float(np.sum(2 * segments.radius * steps)), segments.count, h, parts.summary
+
+    got, count, h, summary = level_width()
+    q = yarn_stride(h, fabric.warp_spacing_m)
+    assert q >= 2
+    monkeypatch.setattr(lod, "yarn_stride", lambda voxel, spacing: 1)
+    monkeypatch.setattr(lod, "volume_sampling", lambda *args: (yarn, 1.0))
+    full, full_count, _, _ = level_width()
+    tolerance = (q - 1) / min(summary["warps"], summary["wefts"]) + 0.02
+    assert got == pytest.approx(full, rel=tolerance)
+    assert count < 0.2 * full_count

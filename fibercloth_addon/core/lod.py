@@ -25,6 +25,9 @@ real fibers' (segments carry extinction 2 r L |w x t| / V, linear in r); the sub
 scale follows the proxies' diameter (hairs aside) as a swatch volume's follows the
 fibers' (``subvoxels_for``). Cost per pixel then falls with distance instead of growing with
 the area a pixel covers.
+Voxels wider than two yarn spacings keep every q-th yarn of a set, widened q times,
+q = voxel / (2 spacing) (``yarn_stride``), and yarns are sampled about twice per voxel
+(``volume_sampling``), so a far level's cost follows its voxels, not its yarns.
 A yarn is split into runs of one level each, meeting at a shared centreline point, so
 every piece of yarn is in exactly one representation.
 """
@@ -45,7 +48,7 @@ from .voxelize import Segments, fiber_segments, subvoxels_for
 from .yarn import FiberBundle
 
 FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
-LOD_VERSION = 1  # part of the level VDBs' content keys: bump when what a level holds changes
+LOD_VERSION = 2  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
@@ -280,13 +283,16 @@ def garment_on_surface(
     layout = surface_layout(surface, fabric, spec)
     sections = (geometry.warp_section, geometry.weft_section)
     plan = plan_for(surface, fabric, spec, camera, policy, layout)
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
     runs: dict[int, tuple[list, list]] = {}
     for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
-        for run in runs_on_surface(surface, paths, layout.origin):
+        for yarn_index, run in runs_on_surface(surface, paths, layout.origin, True):
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if level in (OFFSCREEN, OFF_MESH) or level in (skip_levels or ()):
                     continue
-                runs.setdefault(level, ([], []))[k].append(piece)
+                keep = yarn_stride(plan.voxel_size(level), spacings[k]) if level >= 0 else 1
+                if yarn_index % keep == 0:
+                    runs.setdefault(level, ([], []))[k].append(piece)
     total = max(1, len(runs))
 
     def stage(index: int):
@@ -330,26 +336,46 @@ def _level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs,
         area = math.pi * section.width_m * section.height_m / 4.0 / yarn.plies
         every.append(real // proxy_count(real, area, h))
     coarse, widen = volume_sampling(fabric, spec, yarn, h, warp_runs or weft_runs, every)
-    warp, weft = fabric_set_bundles(
+    sets = fabric_set_bundles(
         fabric, spec, coarse, warp_runs, weft_runs, progress, (every[0], every[1])
     )
-    return [replace(b, radius_m=(b.radius_m * widen).astype(np.float32)) for b in warp + weft]
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    return [
+        replace(b, radius_m=(b.radius_m * widen * yarn_stride(h, spacing)).astype(np.float32))
+        for bundles, spacing in zip(sets, spacings, strict=True)
+        for b in bundles
+    ]
+
+
+def yarn_stride(voxel_m: float, spacing_m: float) -> int:
+    """Every how many yarns of a set a volume of ``voxel_m`` voxels keeps (widened as
+    many times): yarns at least two per voxel, so a voxel still averages several."""
+    return max(1, math.floor(voxel_m / (2.0 * spacing_m)))
 
 
 def volume_sampling(fabric, spec, yarn, h: float, runs: list, every) -> tuple:
-    """``yarn`` with its twist sampled about twice per voxel ``h`` (at least 4 and at
-    most its own samples per pitch), and the factor restoring the extinction a coarser
-    polyline loses (a helix of k samples per turn is sin(pi/k) / (pi/k) shorter): the
-    ratio of projected width, sum 2 r L, of the fine and the coarse fibers over a short
-    stretch (``CALIBRATION_PITCHES``) of the first run."""
+    """``yarn`` sampled about twice per voxel ``h`` along its length (fewer samples per
+    twist pitch, at least 4; beyond that, pitches stretched by the factor still
+    needed - twist is invisible in such voxels), and the factor restoring the
+    extinction the coarser polyline loses (a helix of k samples per turn is
+    sin(pi/k) / (pi/k) shorter): the ratio of projected width, sum 2 r L, of the real
+    and the coarse fibers over ``CALIBRATION_PITCHES`` coarse pitches of the first
+    run."""
     pitch = min(yarn.ply_pitch_m, yarn.fiber_pitch_m)
     samples = int(min(yarn.samples_per_pitch, max(4, math.ceil(pitch / (0.5 * h)))))
     if samples == yarn.samples_per_pitch or not runs:
         return yarn, 1.0
-    coarse = replace(yarn, samples_per_pitch=samples)
+    stretch_pitch = max(1.0, 0.5 * h * samples / pitch)
+    coarse = replace(
+        yarn,
+        samples_per_pitch=samples,
+        ply_pitch_m=yarn.ply_pitch_m * stretch_pitch,
+        fiber_pitch_m=yarn.fiber_pitch_m * stretch_pitch,
+    )
     run = runs[0]
-    stretch = np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(run, axis=0), axis=1)])
-    piece = run[: max(2, int(np.searchsorted(stretch, CALIBRATION_PITCHES * pitch)) + 1)]
+    along = np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(run, axis=0), axis=1)])
+    span = CALIBRATION_PITCHES * pitch * stretch_pitch
+    piece = run[: max(2, int(np.searchsorted(along, span)) + 1)]
     widths = []
     for spec_used in (yarn, coarse):
         bundles = fabric_set_bundles(fabric, spec, spec_used, [piece], [], None, (every[0], 1))[0]

@@ -145,18 +145,26 @@ class UVSurface:
         by at most about offset x the angle the normal turns across one face (faceting)
         plus offset^2 / R on a surface bent to radius R: 2 um for a wool yarn on a 5 mm
         cylinder of 1.4 degree facets (``test_lod``).
-        Returns the points and whether each sample's centroid is on the mesh."""
+        Samples whose centroid lies off the chart only at the yarn's ends (a cut yarn's
+        last fraction of a yarn width) are mapped about the nearest sample on it.
+        Returns the points and whether each sample is mapped."""
         centre = points.mean(axis=0).astype(np.float64)
         uv = origin + centre[:, :2] / np.array([self.scale_u, self.scale_v])
         found, weights = self.locate(uv)
         valid = found >= 0
-        tri = np.maximum(found, 0)
+        inside = np.flatnonzero(valid)
+        if len(inside) and np.all(valid[inside[0] : inside[-1] + 1]):
+            anchor = np.clip(np.arange(len(valid)), inside[0], inside[-1])
+            valid = np.ones_like(valid)
+        else:
+            anchor = np.arange(len(valid))
+        tri = np.maximum(found[anchor], 0)
         corners = self.triangles[tri]
-        position = np.einsum("nk,nkc->nc", weights, self.positions[corners])
-        normal = np.einsum("nk,nkc->nc", weights, self.normals[corners])
+        position = np.einsum("nk,nkc->nc", weights[anchor], self.positions[corners])
+        normal = np.einsum("nk,nkc->nc", weights[anchor], self.normals[corners])
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
-        base = position + centre[:, 2:3] * normal
-        offset = points - centre[None].astype(points.dtype)
+        base = position + centre[anchor, 2:3] * normal
+        offset = points - centre[anchor][None].astype(points.dtype)
         mapped = (
             base[None]
             + offset[..., 0:1] * (self.dp_du[tri] / self.scale_u)[None]
@@ -304,11 +312,13 @@ def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
         )
 
 
-def runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list:
+def runs_on_surface(
+    surface: UVSurface, paths: list, origin: np.ndarray, with_index: bool = False
+) -> list:
     """Each run of at least two points of the flat polylines whose centreline lies on
     the UV chart (located in batches of about ``LOCATE_BATCH`` points, see
-    ``on_chart``)."""
-    runs, batch, size = [], [], 0
+    ``on_chart``); with ``with_index``, (index of its polyline, run) pairs."""
+    runs, batch, size, first = [], [], 0, 0
     for index, path in enumerate(paths):
         batch.append(path)
         size += len(path)
@@ -318,9 +328,14 @@ def runs_on_surface(surface: UVSurface, paths: list, origin: np.ndarray) -> list
         cuts = np.cumsum([len(b) for b in batch])[:-1]
         uv = origin + flat[:, :2] / np.array([surface.scale_u, surface.scale_v])
         on = on_chart(surface, uv, cuts)
-        for part, valid in zip(batch, np.split(on, cuts), strict=True):
+        for number, (part, valid) in enumerate(zip(batch, np.split(on, cuts), strict=True)):
             edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
-            runs += [part[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+            runs += [
+                (first + number, part[a:b]) if with_index else part[a:b]
+                for a, b in zip(edges[::2], edges[1::2], strict=True)
+                if b - a >= 2
+            ]
+        first += len(batch)
         batch, size = [], 0
     return runs
 
