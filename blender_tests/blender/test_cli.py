@@ -148,81 +148,68 @@ def test_every_bundled_preset_builds_and_renders(blender, tmp_path, monkeypatch)
         assert np.abs(pixels - background).max() > 0.05, name
 
 
-def test_cli_weaves_onto_a_mesh_in_a_blend(tmp_path):
-    """build --input garment.blend --mesh Patch: the saved scene holds the warp and
-    weft of the look's fabric over the 4 mm plane, with the layout recorded."""
+def build_on_saved_mesh(tmp_path, scene: str, mesh: str, *options) -> Path:
+    """Save a .blend made by the python ``scene`` (statements after a factory reset),
+    run ``build --input it --mesh mesh *options``; returns the written .blend."""
     garment = tmp_path / "garment.blend"
     script = (
-        "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True);"
-        "bpy.ops.mesh.primitive_plane_add(size=0.004); bpy.context.active_object.name = 'Patch';"
-        f"bpy.ops.wm.save_as_mainfile(filepath={str(garment)!r})"
+        "import bpy, math; bpy.ops.wm.read_factory_settings(use_empty=True);"
+        f"{scene}; bpy.ops.wm.save_as_mainfile(filepath={str(garment)!r})"
     )
     made = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert made.returncode == 0, made.stderr[-1500:]
     out = tmp_path / "shot" / "woven.blend"
     done = run_cli(
         "build",
-        "--preset",
-        "cotton_mercerized_black",
+        *options,
         "--input",
         garment,
         "--mesh",
-        "Patch",
+        mesh,
         "--output",
         out,
         cwd=tmp_path,
         env={"FIBERCLOTH_CACHE": str(tmp_path / "cache")},
     )
     assert done.returncode == 0, done.stderr[-2000:]
-    check = (
-        "import bpy, json;"
-        f"bpy.ops.wm.open_mainfile(filepath={str(out)!r});"
-        "o = bpy.data.objects['FiberCloth_warp'];"
-        "print(json.loads(o['fibercloth_surface'])['warps'], len(o.data.curves))"
-    )
+    return out
+
+
+def read_back(out: Path, expression: str) -> str:
+    """The last line ``expression`` prints in a process that opened ``out``."""
+    check = f"import bpy, json; bpy.ops.wm.open_mainfile(filepath={str(out)!r}); {expression}"
     read = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True)
-    warps, fibers = read.stdout.split()[-2:]
+    return read.stdout.strip().splitlines()[-1]
+
+
+def test_cli_weaves_onto_a_mesh_in_a_blend(tmp_path):
+    """build --input garment.blend --mesh Patch: the saved scene holds the warp and
+    weft of the look's fabric over the 4 mm plane, with the layout recorded."""
+    plane = "bpy.ops.mesh.primitive_plane_add(size=0.004); bpy.context.active_object.name = 'Patch'"
+    out = build_on_saved_mesh(tmp_path, plane, "Patch", "--preset", "cotton_mercerized_black")
+    warps, fibers = read_back(
+        out,
+        "o = bpy.data.objects['FiberCloth_warp'];"
+        "print(json.loads(o['fibercloth_surface'])['warps'], len(o.data.curves))",
+    ).split()
     assert int(warps) == int(0.004 * 5670) and int(fibers) > 100
 
 
 def test_cli_builds_a_garment_at_the_cameras_detail(tmp_path):
     """build --mesh Scarf --representation auto on a saved scene with a camera: fiber
     curves near the camera and volume levels beyond, their VDBs beside the output."""
-    garment = tmp_path / "garment.blend"
-    script = (
-        "import bpy, math; bpy.ops.wm.read_factory_settings(use_empty=True);"
+    scene = (
         "bpy.ops.mesh.primitive_plane_add(size=0.06); bpy.context.active_object.name = 'Scarf';"
         "cam = bpy.data.objects.new('Cam', bpy.data.cameras.new('Cam'));"
         "bpy.context.scene.collection.objects.link(cam); bpy.context.scene.camera = cam;"
         "cam.location = (0, -0.03, 0.01); cam.rotation_euler = (math.radians(72), 0, 0);"
-        "cam.data.clip_start = 1e-4; bpy.context.scene.render.resolution_x = 320;"
-        f"bpy.ops.wm.save_as_mainfile(filepath={str(garment)!r})"
+        "cam.data.clip_start = 1e-4; bpy.context.scene.render.resolution_x = 320"
     )
-    made = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
-    assert made.returncode == 0, made.stderr[-1500:]
-    out = tmp_path / "shot" / "scarf.blend"
-    done = run_cli(
-        "build",
-        "--preset",
-        "wool_plain_undyed",
-        "--representation",
-        "auto",
-        "--input",
-        garment,
-        "--mesh",
-        "Scarf",
-        "--output",
-        out,
-        cwd=tmp_path,
-        env={"FIBERCLOTH_CACHE": str(tmp_path / "cache")},
+    out = build_on_saved_mesh(
+        tmp_path, scene, "Scarf", "--preset", "wool_plain_undyed", "--representation", "auto"
     )
-    assert done.returncode == 0, done.stderr[-2000:]
-    check = (
-        "import bpy;"
-        f"bpy.ops.wm.open_mainfile(filepath={str(out)!r});"
-        "print(sorted(o.type for o in bpy.data.objects if o.name.startswith('FiberCloth')))"
+    kinds = read_back(
+        out, "print(sorted(o.type for o in bpy.data.objects if o.name.startswith('FiberCloth')))"
     )
-    read = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True)
-    kinds = read.stdout.strip().splitlines()[-1]
     assert "'CURVES'" in kinds and "'VOLUME'" in kinds, kinds
     assert list((out.parent / "fibercloth_volumes").glob("FiberCloth-L*.vdb"))

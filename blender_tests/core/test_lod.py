@@ -265,3 +265,12 @@ def test_far_levels_keep_the_fabrics_extinction_with_fewer_yarns(monkeypatch):
     tolerance = (q - 1) / min(summary["warps"], summary["wefts"]) + 0.02
     assert got == pytest.approx(full, rel=tolerance)
     assert count < 0.2 * full_count
+
+
+def test_a_garment_too_big_for_its_centrelines_is_refused_before_any_is_made():
+    """A 3 m plane at 90 x 40 /cm (27 000 x 12 000 yarns) would need ~1e10 centreline
+    points: refused by name at once, with level of detail or without."""
+    fabric = Fabric("twill_2_2", 90.0, 40.0, 5.5, 5.5, packing=0.7, flattening=2.6)
+    camera = look_at([1.5, -1.0, 1.0], [1.5, 1.5, 0.0])
+    with pytest.raises(InputError, match="MAX_PATH_POINTS"):
+        garment_on_surface(plane(3.0, 4), fabric, "silk", default_yarn("silk"), camera)

@@ -15,6 +15,7 @@ yarns end there instead of spanning the gap.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from .fabric import fabric_paths
 from .swatch import MAX_BUILD_POINTS, fabric_set_bundles, fabric_yarn
 from .yarn import FiberBundle, estimated_points
 
+PATH_SAMPLES = 16  # centreline samples per crossing (fabric_paths' default)
+# Centreline points one layout may hold: 1e9 is ~24 GB (float64), a scarf at 16x its area.
+MAX_PATH_POINTS = 1_000_000_000
 LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
 UV_TOLERANCE = 1e-6  # of the chart's span: float32 fiber points on its edge stay on it
@@ -203,18 +207,39 @@ def surface_paths(
     return [surface.map_flat(run, origin)[0] for run in runs_on_surface(surface, paths, origin)]
 
 
-@dataclass(frozen=True)
+@dataclass
 class SurfaceLayout:
-    """A fabric laid over a surface's whole UV chart: yarn counts, the flat centrelines
-    (``fabric_paths``), the UV origin of flat (0, 0) and the chart's size in metres."""
+    """A fabric laid over a surface's whole UV chart: yarn counts, the UV origin of flat
+    (0, 0), the chart's size in metres, and the flat centrelines (``fabric_paths``,
+    made on first use - after size checks - and refused beyond ``MAX_PATH_POINTS``)."""
 
     warps: int
     wefts: int
-    warp_paths: list
-    weft_paths: list
     origin: np.ndarray
     width_m: float
     height_m: float
+    fabric: object = field(repr=False)
+    fiber: object = field(repr=False)
+
+    @cached_property
+    def paths(self) -> tuple[list, list]:
+        points = 2 * self.warps * self.wefts * PATH_SAMPLES
+        if points > MAX_PATH_POINTS:
+            raise InputError(
+                f"{self.warps} x {self.wefts} yarns over a {self.width_m:.3g} x "
+                f"{self.height_m:.3g} m mesh need {points:.3g} centreline points, over the "
+                f"limit of {MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS, ~24 bytes each): "
+                "weave a smaller mesh or a lower density"
+            )
+        return fabric_paths(self.fabric, self.fiber, self.warps, self.wefts, PATH_SAMPLES)
+
+    @property
+    def warp_paths(self) -> list:
+        return self.paths[0]
+
+    @property
+    def weft_paths(self) -> list:
+        return self.paths[1]
 
     def summary(self, surface: UVSurface) -> dict:
         """Yarn counts, metres per UV unit and stretch (recorded on built objects)."""
@@ -237,12 +262,9 @@ def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
             f"the mesh is smaller than one thread spacing ({width_m:.3g} x {height_m:.3g} m "
             f"at {fabric.ends_per_cm:g} x {fabric.picks_per_cm:g} /cm)"
         )
-    warp_paths, weft_paths = fabric_paths(fabric, fiber, warps, wefts)
     half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
     origin = surface.uv_low + half / np.array([surface.scale_u, surface.scale_v])
-    return SurfaceLayout(
-        warps, wefts, warp_paths, weft_paths, origin, float(width_m), float(height_m)
-    )
+    return SurfaceLayout(warps, wefts, origin, float(width_m), float(height_m), fabric, fiber)
 
 
 def fabric_on_surface(
