@@ -16,6 +16,7 @@ Writes out/bench_garment.json and out/garment_<view>_x<area>.png.
 
 from __future__ import annotations
 
+import argparse
 import json
 import resource
 import shutil
@@ -182,8 +183,8 @@ def main() -> dict:
         "--render-scales", type=int_list(1, 8), default=[1], help="scales also rendered"
     )
     parser.add_argument("--no-seam", action="store_true")
-    parser.add_argument("--case", default=None, help=argparse_hidden())
-    parser.add_argument("--render", action="store_true", help=argparse_hidden())
+    parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--render", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
         sys.exit(child(args))
@@ -207,12 +208,6 @@ def main() -> dict:
     result["cases"] = rows
     write_json(OUT / "bench_garment.json", result)
     return result
-
-
-def argparse_hidden() -> str:
-    import argparse
-
-    return argparse.SUPPRESS
 
 
 if __name__ == "__main__":

@@ -103,11 +103,11 @@ def garment_on_mesh(
         if j >= 0 and volume.verified_vdb(*vdb_path(int(j), plan), names)
     }
     parts = garment_on_surface(
-        surface, fabric, preset.fiber_type, preset.yarn, camera, policy, progress, cached
+        surface, fabric, preset.fiber_type, preset.yarn, camera, policy, progress, cached, plan
     )
     written = {}
     for level in sorted(set(parts.volumes) | cached):
-        path, key = vdb_path(level, parts.plan)
+        path, key = vdb_path(level, plan)
         if level not in cached:
             segments, h, k = parts.volumes[level]
             grid = voxelize(segments, voxel_size_m=h, subvoxels=k)
@@ -124,7 +124,7 @@ def garment_on_mesh(
                 objects.append(made)
     albedo, phase = volume_scattering_for(preset, cache_dir)
     for level, (path, status) in written.items():
-        h = parts.plan.voxel_size(level)
+        h = plan.voxel_size(level)
         obj = volume.volume_object(path, f"{name}_volume_L{level}")
         obj.data.materials.append(
             volume.volume_material(

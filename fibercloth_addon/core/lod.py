@@ -273,16 +273,18 @@ def garment_on_surface(
     policy: LevelPolicy = LevelPolicy(),
     progress=None,
     skip_levels: "set[int] | None" = None,
+    plan: "TilePlan | None" = None,
 ) -> GarmentParts:
     """``surface.fabric_on_surface`` at the detail ``camera`` needs: the fabric's
-    yarn runs split by tile level (``plan_tiles``); fiber runs built as fibers, volume
-    runs as the level's (proxy) fibers and returned as segments. ``skip_levels`` names
-    volume levels whose segments are not needed (their VDB is already cached)."""
+    yarn runs split by tile level (``plan``, by default ``plan_for``); fiber runs
+    built as fibers, volume runs as the level's (proxy) fibers and returned as
+    segments. ``skip_levels`` names volume levels whose segments are not needed (their
+    VDB is already cached)."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     layout = surface_layout(surface, fabric, spec)
     sections = (geometry.warp_section, geometry.weft_section)
-    plan = plan_for(surface, fabric, spec, camera, policy, layout)
+    plan = plan or plan_for(surface, fabric, spec, camera, policy, layout)
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
     runs: dict[int, tuple[list, list]] = {}
     for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):

@@ -163,10 +163,7 @@ class UVSurface:
         else:
             anchor = np.arange(len(valid))
         tri = np.maximum(found[anchor], 0)
-        corners = self.triangles[tri]
-        position = np.einsum("nk,nkc->nc", weights[anchor], self.positions[corners])
-        normal = np.einsum("nk,nkc->nc", weights[anchor], self.normals[corners])
-        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        position, normal = self._interpolate(tri, weights[anchor])
         base = position + centre[anchor, 2:3] * normal
         offset = points - centre[anchor][None].astype(points.dtype)
         mapped = (
@@ -177,6 +174,15 @@ class UVSurface:
         )
         return np.where(valid[None, :, None], mapped, 0.0), valid
 
+    def _interpolate(self, tri: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position (N, 3) and unit interpolated normal at barycentric ``weights`` (N, 3)
+        of triangles ``tri`` (N,)."""
+        corners = self.triangles[tri]
+        position = np.einsum("nk,nkc->nc", weights, self.positions[corners])
+        normal = np.einsum("nk,nkc->nc", weights, self.normals[corners])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        return position, normal
+
     def map(
         self, u: np.ndarray, v: np.ndarray, height: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -184,10 +190,7 @@ class UVSurface:
         whether each landed on the mesh (invalid points are NaN-free zeros)."""
         found, weights = self.locate(np.stack([np.ravel(u), np.ravel(v)], axis=1))
         valid = found >= 0
-        corners = self.triangles[np.maximum(found, 0)]
-        position = np.einsum("nk,nkc->nc", weights, self.positions[corners])
-        normal = np.einsum("nk,nkc->nc", weights, self.normals[corners])
-        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        position, normal = self._interpolate(np.maximum(found, 0), weights)
         points = position + np.ravel(height)[:, None] * normal
         return np.where(valid[:, None], points, 0.0), valid
 
