@@ -169,3 +169,31 @@ def test_level_of_detail_without_a_camera_is_refused(blender, tmp_path, monkeypa
     with pytest.raises(Exception, match="needs a scene camera"):
         api.weave_onto_mesh(look(), plane)
     assert len(bpy.data.objects) == before
+
+
+def test_a_non_absorbing_cloth_volume_returns_all_light_in_a_white_furnace(
+    blender, tmp_path, monkeypatch
+):
+    """Undyed wool absorbs nothing (its fiber table keeps every hit's energy, part of
+    it guided along the fiber), so its cloth volume under a uniform white sky must
+    look white: conservation of energy. Levels 0 and 1 of a 12 mm patch, 48^2 at 16
+    samples, the central half: within 0.03 of 1 (Cycles' VOLUME_BOUNCES = 16 truncate
+    paths; measured 0.995). With guided light counted as absorbed it was 0.77."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    from fibercloth_addon.blender.scene import set_background, set_cycles
+    from fibercloth_addon.core.lod import LevelPolicy
+
+    from render_helpers import render_linear
+
+    bpy.ops.mesh.primitive_plane_add(size=0.012)
+    plane = bpy.context.active_object
+    add_camera(bpy, (0.0, -0.009, 0.009), (45.0, 0.0, 0.0), lens=50.0, size=(48, 48))
+    undyed = look("volume").replace(dye=None)
+    objects = api.weave_onto_mesh(undyed, plane, policy=LevelPolicy(voxel_px=2.0))
+    assert {o.type for o in objects} == {"VOLUME"}
+    plane.hide_render = True
+    set_background(bpy.context.scene, (1.0, 1.0, 1.0), 1.0)
+    set_cycles(bpy.context.scene, 48, 16)
+    image = render_linear()[12:-12, 12:-12, :3]
+    assert abs(float(image.mean()) - 1.0) <= 0.03, float(image.mean())

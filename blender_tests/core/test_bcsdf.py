@@ -160,6 +160,12 @@ def synthetic_table(exit_phi_bin: int) -> Table:
     )
 
 
+def clear_table(section: str, eta_parallel: float, eta_perp: float, roughness: float) -> Table:
+    """A small table of a non-absorbing fiber (8 x 16 exit bins, 20 000 rays a node)."""
+    optics = Optics(eta_parallel, eta_perp, roughness, (0.0, 0.0, 0.0))
+    return trace_table(cross_sections()[section], optics, Quality(8, 16, 1, 20_000), 1, 1)
+
+
 def test_volume_scattering_mean_cosine_and_albedo():
     """Light from +x (phi_i = 0): exit straight through (phi_o ~ pi) is forward
     scattering, g = cos of the bin centre's offset; exit back toward the light gives the
@@ -171,16 +177,27 @@ def test_volume_scattering_mean_cosine_and_albedo():
     assert g == pytest.approx(math.cos(theta_c) * math.cos(math.pi / n_p), rel=1e-9)
     assert albedo == pytest.approx((0.7, 0.7, 0.7))
     assert bcsdf.volume_scattering(synthetic_table(n_p // 2))[1] == pytest.approx(-g, rel=1e-9)
-    clear = trace_table(
-        cross_sections()["polyester_round"],
-        Optics(1.55, 1.55, 0.1, (0.0, 0.0, 0.0)),
-        Quality(8, 16, 1, 20_000),
-        seed=1,
-        workers=1,
-    )
+    clear = clear_table("polyester_round", 1.55, 1.55, 0.1)
     albedo, g = bcsdf.volume_scattering(clear)
     np.testing.assert_allclose(albedo, 1.0, atol=1e-6)
     assert 0.0 < g < 1.0  # fibers scatter mostly forward (TT)
+
+
+def test_a_clear_scaled_fiber_keeps_every_hit_s_energy_far_field_or_guided():
+    """Conservation: a non-absorbing wool fiber (cuticle tilt) loses no energy, so per
+    incidence the far field's albedo plus the energy guided along the fiber is 1 but
+    for the paths the tracer reports lost to round-off (``stats.lost``, each 1 / hits
+    of an incidence; none capped here); the guided share is real (grazing light is
+    ratcheted along the axis), and the volume's albedo, which counts it, is 1."""
+    clear = clear_table("wool", 1.553, 1.542, 0.09)
+    stats = clear.meta["stats"]
+    assert stats["capped"] == 0
+    per_incidence = stats["hits"] / clear.guided.size
+    deficit = (1.0 - (clear.albedo + clear.guided[..., None])) * per_incidence
+    assert np.all(deficit >= -1e-3) and deficit[..., 0].sum() <= stats["lost"] + 1e-2
+    assert clear.guided.max() > 0.05 and clear.albedo.min() < 0.95
+    albedo, _ = bcsdf.volume_scattering(clear)
+    np.testing.assert_allclose(albedo, 1.0, atol=(stats["lost"] + 1) / stats["hits"])
 
 
 def test_cached_table_never_traces(tmp_path):

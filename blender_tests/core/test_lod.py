@@ -207,11 +207,11 @@ def test_garment_pieces_stay_in_their_tiles():
     fiber_points = np.concatenate([b.points.reshape(-1, 3) for b in parts.warp + parts.weft])
     assert np.all((levels_near(fiber_points) == FIBERS).any(axis=1))
     per_tile = []
-    for level, (segments, h, k) in parts.volumes.items():
-        near = levels_near(segments.start)
+    for level, part in parts.volumes.items():
+        near = levels_near(part.segments.start)
         assert np.all((near == level).any(axis=1)), level
-        per_tile.append(segments.count / max(1, int((plan.level == level).sum())))
-        assert h == pytest.approx(plan.voxel_size(level)) and k >= 1
+        per_tile.append(part.segments.count / max(1, int((plan.level == level).sum())))
+        assert part.voxel_m == pytest.approx(plan.voxel_size(level)) and part.subvoxels >= 1
     assert np.all(np.diff(per_tile) < 0)
     assert parts.summary["fiber_points"] == len(fiber_points)
     assert sum(parts.summary["tiles"].values()) == plan.level.size
@@ -252,7 +252,8 @@ def test_far_levels_keep_the_fabrics_extinction_with_fewer_yarns(monkeypatch):
 
     def level_width():
         parts = garment_on_surface(surface, fabric, "wool", yarn, camera, policy)
-        ((_, (segments, h, _k)),) = parts.volumes.items()
+        ((_, part),) = parts.volumes.items()
+        segments, h = part.segments, part.voxel_m
         steps = np.linalg.norm(segments.end - segments.start, axis=1)
         return float(np.sum(2 * segments.radius * steps)), segments.count, h, parts.summary
 

@@ -18,7 +18,7 @@ from ..core.fabric import Fabric
 from ..core.lod import LOD_VERSION, CameraView, LevelPolicy, garment_on_surface, plan_for
 from ..core.presets import Preset
 from ..core.surface import UVSurface
-from ..core.voxelize import VOXELIZER_VERSION, voxelize
+from ..core.voxelize import VOXELIZER_VERSION
 from . import volume
 from .curves import curves_from_fibers
 from .materials import preset_material, volume_scattering_for
@@ -109,9 +109,12 @@ def garment_on_mesh(
     for level in sorted(set(parts.volumes) | cached):
         path, key = vdb_path(level, plan)
         if level not in cached:
-            segments, h, k = parts.volumes[level]
-            grid = voxelize(segments, voxel_size_m=h, subvoxels=k)
-            volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": preset.fiber_type})
+            volume.write_vdb(
+                parts.volumes[level].grid(),
+                path,
+                names,
+                {"fibercloth_key": key, "fiber": preset.fiber_type},
+            )
         written[level] = (path, "hit" if level in cached else "miss")
     summary = json.dumps({**parts.summary, "mesh": mesh_name})
     objects = []

@@ -14,12 +14,11 @@ from dataclasses import asdict
 from typing import Optional
 
 import bpy
-import numpy as np
 
 from ..core import fit
-from ..core.bcsdf import QUALITIES, Quality, Table, bake_steps, cached_table, volume_scattering
+from ..core.bcsdf import QUALITIES, Quality, Table, bake, bake_steps, volume_scattering
 from ..core.closure import physical_hair_params
-from ..core.dyes import Dye, absorption_coefficient, dye_name
+from ..core.dyes import Dye, dye_name
 from ..core.errors import InputError
 from ..core.fibers import FiberSpec, get_fiber, own_cross_section
 from ..core.options import CLOSURES, FIBER_SHADINGS
@@ -226,30 +225,29 @@ def bake_scene(
     return records
 
 
-def preset_table(preset: Preset, cache_dir: "str | None" = None) -> Optional[Table]:
-    """The look's baked table (its quality and cross-section) if it is cached, else None."""
-    return cached_table(
+def preset_table(
+    preset: Preset, cache_dir: "str | None" = None, progress: Progress = None
+) -> Table:
+    """The look's baked table (its quality and cross-section): read from the cache, or
+    baked (and cached) when it is not there."""
+    return bake(
         preset.fiber_type,
         preset.dye,
         preset.depth_of_shade,
         preset.cross_section,
         preset.quality,
         cache_dir=cache_dir,
+        progress=progress,
     )
 
 
 def volume_scattering_for(
-    preset: Preset, cache_dir: "str | None" = None
+    preset: Preset, cache_dir: "str | None" = None, progress: Progress = None
 ) -> tuple[tuple[float, float, float], Phase]:
-    """Albedo and phase function of the look's fiber volume: from its baked table (the
-    preset's own quality and cross-section) when cached (the orientation-averaged phase
-    fitted by ``core.phase``), else the single-pass survival exp(-mu_a chord) of the dye
-    (1 undyed) and isotropic scattering."""
-    table = preset_table(preset, cache_dir)
-    if table is not None:
-        return volume_scattering(table)[0], volume_phase(table)
-    if preset.dye is None:
-        return (1.0, 1.0, 1.0), Phase("hg", 0.0)
-    a = absorption_coefficient(preset.dye, preset.depth_of_shade, preset.fiber_type)
-    red, green, blue = (float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m))
-    return (red, green, blue), Phase("hg", 0.0)
+    """Albedo and phase function of the look's fiber volume from its baked table (the
+    preset's own quality and cross-section; baked if not cached): the energy each
+    interaction keeps (guided light included, ``bcsdf.volume_scattering``) and the
+    orientation-averaged phase fitted by ``core.phase``. Always the table, so a
+    volume looks the same whether or not its table happened to be cached before."""
+    table = preset_table(preset, cache_dir, progress)
+    return volume_scattering(table)[0], volume_phase(table)

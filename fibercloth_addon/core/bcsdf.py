@@ -170,7 +170,10 @@ class Table:
     ``orders`` (4, ...) the same split by scattering order, ``stderr`` the Monte-Carlo
     standard error of ``values``, ``albedo`` (n_theta_i, n_psi, 3) and its split
     ``albedo_orders`` (4, n_theta_i, n_psi, 3), ``width`` (n_theta_i, n_psi) the
-    projected width W / D; ``meta`` records every input."""
+    projected width W / D; ``meta`` records every input. ``guided`` (n_theta_i, n_psi)
+    is the energy per hit that leaves the far field guided along the fiber (wool's
+    cuticle ratchet, ``tracer.GUIDED_SIGMAS``; mean of RGB): not absorbed, but carried
+    down the fiber - what a volume of such fibers still scatters (zeros if none)."""
 
     theta_i: np.ndarray
     psi: np.ndarray
@@ -181,6 +184,11 @@ class Table:
     albedo_orders: np.ndarray
     width: np.ndarray
     meta: dict
+    guided: Optional[np.ndarray] = None
+
+    def __post_init__(self) -> None:
+        if self.guided is None:
+            self.guided = np.zeros(np.shape(self.width), dtype=np.float32)
 
     @property
     def n_theta_o(self) -> int:
@@ -298,6 +306,7 @@ class Table:
             or table.values.shape[:2] != (n_ti, n_psi)
             or table.orders.shape[1:] != table.values.shape
             or table.width.shape != (n_ti, n_psi)
+            or table.guided.shape != (n_ti, n_psi)
         ):
             raise CorruptEntry(f"{Path(path).name}: inconsistent array shapes")
         try:
@@ -307,7 +316,18 @@ class Table:
         return table
 
 
-TABLE_ARRAYS = ("theta_i", "psi", "values", "orders", "stderr", "albedo", "albedo_orders", "width")
+TABLE_ARRAYS = (
+    "theta_i",
+    "psi",
+    "values",
+    "orders",
+    "stderr",
+    "albedo",
+    "albedo_orders",
+    "width",
+    "guided",
+)
+TABLE_FORMAT = 2  # part of bake keys (not of trace seeds): 2 added ``guided``
 
 
 class CorruptEntry(Exception):
@@ -472,6 +492,7 @@ def assemble_table(
     stderr = np.zeros((len(theta), len(psi), nt, npo, 3))
     albedo_orders = np.zeros((ORDERS, len(theta), len(psi), 3))
     width = np.zeros((len(theta), len(psi)))
+    guided = np.zeros((len(theta), len(psi)))
     total = TraceStats()
     for job_index, (hist, squares, stats) in enumerate(results):
         i, j = divmod(job_index, len(psi))
@@ -484,6 +505,7 @@ def assemble_table(
         stderr[i, j] = np.sqrt(var) * n * scale
         albedo_orders[:, i, j] = hist.sum(axis=(1, 2)) / max(stats.hits, 1)
         width[i, j] = stats.extent * stats.hits / n
+        guided[i, j] = stats.guided_energy / max(stats.hits, 1)
         total.add(stats)
     meta = dict(meta or {})
     meta.update(
@@ -511,6 +533,7 @@ def assemble_table(
         albedo_orders.astype(np.float32),
         width,
         meta,
+        guided.astype(np.float32),
     )
     table.check_finite()
     return table
@@ -534,6 +557,7 @@ def bake_key(section: CrossSection, optics: Optics, quality: Quality, seed: int)
     return content_key(
         {
             "v": TRACER_VERSION,
+            "format": TABLE_FORMAT,
             "section": section.digest(),
             "optics": asdict(optics),
             "quality": asdict(quality),
@@ -691,13 +715,19 @@ def volume_scattering(table: Table) -> tuple[tuple[float, float, float], float]:
     projected width (``table.width``) times cos(theta_i) (the |w x t| of the fiber's
     extinction); nodes are uniform in sin(theta_i), i.e. uniform over the sphere. The
     energy leaving through an exit bin is S cos(theta_o) dw; g is its mean of
-    cos(scattering angle) = -w_i . w_o (w_i points to the light, at phi_i = 0).
+    cos(scattering angle) = -w_i . w_o (w_i points to the light, at phi_i = 0). The
+    albedo counts the light guided along the fiber (``Table.guided``) as scattered: in
+    a cloth it leaves the fiber further along, it is not absorbed (undyed wool's table
+    keeps 0.90 of the light in its far field, all of it with what it guides; as absorption,
+    the lost tenth made a wool volume in a white furnace return 0.73 of the light
+    against its fibers' 0.99); its direction is taken as the far field's (g).
     """
     cos_scatter, energy, weight = scattering_geometry(table)
     total = energy.sum(axis=(2, 3))
     forward = (energy * cos_scatter[:, None]).sum(axis=(2, 3))
     g = float(np.sum(weight * forward) / max(np.sum(weight * total), 1e-300))
-    albedo = np.sum(weight[..., None] * table.albedo, axis=(0, 1)) / np.sum(weight)
+    kept = table.albedo + table.guided[..., None]  # guided light is carried, not absorbed
+    albedo = np.sum(weight[..., None] * kept, axis=(0, 1)) / np.sum(weight)
     albedo = np.clip(albedo, 0.0, 1.0)
     return (float(albedo[0]), float(albedo[1]), float(albedo[2])), float(np.clip(g, -0.999, 0.999))
 

@@ -124,6 +124,7 @@ class TableErrorModel:
                 albedo_orders=table.albedo_orders[:, keep],
                 width=table.width[keep],
                 meta=table.meta,
+                guided=table.guided[keep],
             )
         offsets = (np.arange(sub) + 0.5) / sub
         sin_edges = -1.0 + np.arange(n_t)[:, None] * 2.0 / n_t + offsets[None] * 2.0 / n_t

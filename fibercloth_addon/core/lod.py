@@ -30,6 +30,10 @@ q = voxel / (2 spacing) (``yarn_stride``), and yarns are sampled about twice per
 (``volume_sampling``), so a far level's cost follows its voxels, not its yarns.
 A yarn is split into runs of one level each, meeting at a shared centreline point, so
 every piece of yarn is in exactly one representation.
+The proxies keep the mean extinction but not the real fibers' variance (fewer, wider
+fibers; at one sub-voxel none): each level's variance is matched so that it passes
+the light the real fibers pass through the cloth (``level_match``, measured on a
+flat patch of the fabric, ``MatchPatch``, and recorded in the summary).
 """
 
 from __future__ import annotations
@@ -41,17 +45,27 @@ import numpy as np
 
 from .errors import InputError
 from .fibers import get_fiber
+from .level_match import (
+    MATCH_DIRECTIONS,
+    MATCH_RAYS,
+    LevelMatch,
+    fibers_transmittance,
+    match_level,
+    matched_grid,
+    ray_origins,
+)
 from .surface import UVSurface, bundles_on_surface, runs_on_surface, surface_layout
 from .swatch import fabric_set_bundles, fabric_yarn
 from .validation import check_int, check_real
-from .voxelize import Segments, fiber_segments, subvoxels_for
+from .voxelize import Segments, VoxelGrid, fiber_segments, subvoxels_for, voxelize
 from .yarn import FiberBundle
 
 FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
-LOD_VERSION = 2  # part of the level VDBs' content keys: bump when what a level holds changes
+LOD_VERSION = 3  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
+MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
 
 
 @dataclass(frozen=True)
@@ -251,15 +265,31 @@ def plan_for(
     )
 
 
+@dataclass(frozen=True)
+class LevelVolume:
+    """One volume level: its proxy ``segments`` (world m), voxel size ``voxel_m``,
+    ``subvoxels`` per axis and the ``match`` of its transmittance to the fibers'."""
+
+    segments: Segments
+    voxel_m: float
+    subvoxels: int
+    match: LevelMatch
+
+    def grid(self) -> VoxelGrid:
+        """The level voxelized, its variance offset by the match (``level_match``)."""
+        grid = voxelize(self.segments, voxel_size_m=self.voxel_m, subvoxels=self.subvoxels)
+        return matched_grid(grid, self.match.offset)
+
+
 @dataclass
 class GarmentParts:
     """What a camera needs of cloth on a surface: warp and weft fiber bundles (mapped,
-    world m) and per volume level the segments to voxelize with its voxel size and
-    sub-voxels; ``plan`` and a ``summary`` (yarn counts, tiles per level, points)."""
+    world m) and per volume level a ``LevelVolume``; ``plan`` and a ``summary`` (yarn
+    counts, tiles per level, points, each level's transmittance match)."""
 
     warp: list[FiberBundle]
     weft: list[FiberBundle]
-    volumes: dict[int, tuple[Segments, float, int]]
+    volumes: dict[int, "LevelVolume"]
     plan: TilePlan
     summary: dict
 
@@ -301,6 +331,7 @@ def garment_on_surface(
         return (lambda f: progress((index + f) / total)) if progress else None
 
     warp, weft, volumes = [], [], {}
+    patch = MatchPatch(fabric, spec, yarn)
     for index, level in enumerate(sorted(runs)):
         warp_runs, weft_runs = runs[level]
         if level == FIBERS:
@@ -313,17 +344,18 @@ def garment_on_surface(
         )
         mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:
-            proxy_d = 2.0 * float(
-                np.median(np.concatenate([b.radius_m[b.flyaway != 2] for b in mapped]))
+            match = patch.match(level, h)
+            volumes[level] = LevelVolume(
+                fiber_segments(mapped), h, proxy_subvoxels(mapped, h), match
             )
-            volumes[level] = (fiber_segments(mapped), h, subvoxels_for(h, proxy_d))
     summary = {
         **layout.summary(surface),
         "tiles": plan.counts(),
         "tile_m": plan.tile_m,
         "finest_voxel_m": plan.voxel_m,
         "fiber_points": sum(b.point_count for b in warp + weft),
-        "volume_segments": {str(j): v[0].count for j, v in volumes.items()},
+        "volume_segments": {str(j): v.segments.count for j, v in volumes.items()},
+        "level_match": {str(j): v.match.as_dict() for j, v in volumes.items()},
     }
     return GarmentParts(warp, weft, volumes, plan, summary)
 
@@ -347,6 +379,92 @@ def _level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs,
         for bundles, spacing in zip(sets, spacings, strict=True)
         for b in bundles
     ]
+
+
+def proxy_subvoxels(bundles: list[FiberBundle], voxel_m: float) -> int:
+    """Sub-voxels per axis of a level: about one diameter of its regular proxies (the
+    median; hair flyaways, which are not widened as much, aside)."""
+    radii = np.concatenate([b.radius_m[b.flyaway != 2] for b in bundles])
+    return subvoxels_for(voxel_m, 2.0 * float(np.median(radii)))
+
+
+class MatchPatch:
+    """A flat square of the fabric (``MATCH_PATCH_SPACINGS`` yarn spacings, more for
+    voxels that need it) on which each volume level's transmittance is matched to the
+    real fibers' (``level_match``): the fibers are traced once, each level's proxies
+    are laid like the garment's (yarn stride, sampling) and voxelized."""
+
+    def __init__(self, fabric, spec, yarn) -> None:
+        self.fabric, self.spec, self.yarn = fabric, spec, yarn
+        geometry = fabric.geometry(spec)
+        self.sections = (geometry.warp_section, geometry.weft_section)
+        self.spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
+        self.thickness = geometry.thickness_m
+        self._segments: "Segments | None" = None
+        self._reference: "tuple[float, float] | None" = None
+
+    def _layout(self, side_m: float):
+        corners = np.array([[0, 0, 0], [side_m, 0, 0], [side_m, side_m, 0], [0, side_m, 0]])
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], float).reshape(2, 3, 2)
+        square = UVSurface(corners.astype(float), np.array([[0, 1, 2], [0, 2, 3]]), uv)
+        return surface_layout(square, self.fabric, self.spec)
+
+    def _margin(self, voxel_m: float) -> float:
+        """Rays start this far inside the patch: past its cut yarn ends, a voxel and
+        the widest sideways travel through the cloth (cos theta = 1/4)."""
+        return 2.0 * self.spacing + voxel_m + 4.0 * self.thickness
+
+    def rays(
+        self, side_m: float, voxel_m: float, directions=MATCH_DIRECTIONS, rays=MATCH_RAYS, seed=0
+    ) -> tuple[list, float]:
+        """Ray origins per direction over a patch of ``side_m`` (crossing its mid-plane
+        inside the margin) and a reach (m) that takes every ray through the cloth."""
+        margin = self._margin(voxel_m)
+        top = 2.0 * self.thickness + voxel_m
+        low, high = np.full(2, margin), np.full(2, side_m - margin)
+        origins = ray_origins(low, high, 0.5 * self.thickness, top, directions, rays, seed)
+        return origins, 4.0 * (top + self.thickness + 2.0 * voxel_m)
+
+    def fiber_transmittance(
+        self, directions=MATCH_DIRECTIONS, rays=MATCH_RAYS, seed=0
+    ) -> tuple[float, float]:
+        """The real fibers' transmittance over ``directions`` and its stderr."""
+        side = MATCH_PATCH_SPACINGS * self.spacing + 2.0 * self._margin(0.0)
+        if self._segments is None:
+            layout = self._layout(side)
+            sets = fabric_set_bundles(
+                self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths
+            )
+            self._segments = fiber_segments(sum(sets, []))
+        origins, reach = self.rays(side, 0.0, directions, rays, seed)
+        return fibers_transmittance(self._segments, origins, directions, reach)
+
+    def level_grid(self, level: int, voxel_m: float) -> tuple[VoxelGrid, float]:
+        """Level ``level``'s proxies over the patch, voxelized (unmatched), and the
+        patch's side (m): yarn stride, sampling and sub-voxels as on a garment."""
+        side = MATCH_PATCH_SPACINGS * self.spacing + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+        layout = self._layout(side)
+        runs = []
+        for paths, spacing in (
+            (layout.warp_paths, self.fabric.warp_spacing_m),
+            (layout.weft_paths, self.fabric.weft_spacing_m),
+        ):
+            keep = yarn_stride(voxel_m, spacing)
+            runs.append([p for i, p in enumerate(paths) if i % keep == 0])
+        bundles = _level_bundles(
+            self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
+        )
+        segments = fiber_segments(bundles)
+        k = proxy_subvoxels(bundles, voxel_m)
+        return voxelize(segments, voxel_size_m=voxel_m, subvoxels=k), side
+
+    def match(self, level: int, voxel_m: float) -> LevelMatch:
+        """Level ``level``'s (voxel ``voxel_m``) offset matching the fibers over
+        ``MATCH_DIRECTIONS`` (the fibers traced once per patch)."""
+        if self._reference is None:
+            self._reference = self.fiber_transmittance()
+        grid, side = self.level_grid(level, voxel_m)
+        return match_level(grid, self._reference, self.rays(side, voxel_m)[0], MATCH_DIRECTIONS)
 
 
 def yarn_stride(voxel_m: float, spacing_m: float) -> int:
