@@ -1,12 +1,15 @@
 # FiberCloth: `make demo` renders the draped demo cloth, `make test` runs the whole suite
-# (lint first). Both create the virtual environment first if it is missing; set
-# FIBERCLOTH_VENV (or VENV) to keep it elsewhere, PYTHON to build it from another python3.11.
+# (lint first), `make test-lts` runs it again on bpy 4.2 and 4.5 (the version matrix).
+# They create the virtual environment first if it is missing; set FIBERCLOTH_VENV (or
+# VENV) to keep it elsewhere, PYTHON to build it from another python3.11.
 VENV ?= $(or $(FIBERCLOTH_VENV),.venv)
 export FIBERCLOTH_VENV := $(VENV)
 PY := $(VENV)/bin/python
 DEMO_OUT ?= out/drape.png
 
-.PHONY: env demo test lint zip
+LTS ?= 4.2.23,4.5.15
+
+.PHONY: env demo test test-lts lint zip
 env:
 	@bash scripts/setup_env.sh
 
@@ -19,6 +22,10 @@ lint: env
 
 test: lint
 	$(PY) -m pytest blender_tests -q
+
+# The suite on the LTS lines too (one environment per pinned bpy; see the README's table).
+test-lts: env
+	$(PY) scripts/version_matrix.py --versions $(LTS)
 
 zip: env
 	$(PY) scripts/build_extension.py

@@ -27,7 +27,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np
-from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
+from cli_contract import (
+    ScriptParser,
+    bounded_int,
+    exit_script,
+    int_list,
+    machine_facts,
+    name_list,
+    run_script,
+)
 from reference_renderer import TableBCSDF, render_in_subprocess
 
 from fibercloth_addon.blender.materials import preset_table
@@ -227,4 +235,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

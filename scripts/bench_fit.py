@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, machine_facts, run_script
+from cli_contract import ScriptParser, bounded_int, exit_script, machine_facts, run_script
 
 from fibercloth_addon.core import fit  # noqa: E402
 from fibercloth_addon.core.bcsdf import QUALITIES
@@ -169,4 +169,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

@@ -29,7 +29,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np
-from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
+from cli_contract import (
+    ScriptParser,
+    bounded_int,
+    exit_script,
+    int_list,
+    machine_facts,
+    name_list,
+    run_script,
+)
 
 from fibercloth_addon.core import colour
 from fibercloth_addon.core.fabric import Fabric
@@ -187,7 +195,7 @@ def main() -> dict:
     parser.add_argument("--render", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
-        sys.exit(child(args))
+        exit_script(child(args))
     shutil.rmtree(OUT / "garment_vdb", ignore_errors=True)  # cold builds: no level reused
     cases = [(v, s) for v in args.views for s in args.scales]
     if not args.no_seam:
@@ -211,4 +219,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

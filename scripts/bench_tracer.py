@@ -26,7 +26,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, int_list, machine_facts, name_list, run_script
+from cli_contract import (
+    ScriptParser,
+    bounded_int,
+    exit_script,
+    int_list,
+    machine_facts,
+    name_list,
+    run_script,
+)
 
 from fibercloth_addon.core import bcsdf  # noqa: E402
 from fibercloth_addon.core.crosssection import get_cross_section, trilobal_profile  # noqa: E402
@@ -156,4 +164,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

@@ -158,6 +158,17 @@ def run_script(main: Callable[[], Optional[dict]]) -> int:
     return run_guarded(main)[0]
 
 
+def exit_script(code: int) -> None:
+    """Leave a script with ``code`` (through ``blender.compat.exit_process`` once bpy is
+    loaded: the bpy 4.2 wheel would otherwise crash at shutdown and turn the code into
+    SIGSEGV)."""
+    if "bpy" in sys.modules:
+        from fibercloth_addon.blender.compat import exit_process
+
+        exit_process(code)
+    sys.exit(code)
+
+
 def machine_facts() -> dict:
     """What a benchmark ran on: platform, CPU count, Python, numpy and (when loaded) the
     Blender version."""

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
 import numpy as np
-from cli_contract import ScriptParser, run_script
+from cli_contract import ScriptParser, exit_script, run_script
 
 from fibercloth_addon.core import colour
 from fibercloth_addon.core.dyes import DYES, absorption_coefficient
@@ -91,4 +91,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

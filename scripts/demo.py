@@ -26,7 +26,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
-from cli_contract import EXIT_OK, ArgumentError, ScriptParser, run_guarded, stdout_to_stderr  # noqa: E402
+from cli_contract import (
+    EXIT_OK,
+    ArgumentError,
+    ScriptParser,
+    exit_script,
+    run_guarded,
+    stdout_to_stderr,
+)  # noqa: E402
 
 from fibercloth_addon.core.fabric import Fabric  # noqa: E402
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
@@ -200,4 +207,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_script(main())

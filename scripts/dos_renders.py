@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
 
 import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, run_script
+from cli_contract import ScriptParser, bounded_int, exit_script, run_script
 
 from fibercloth_addon.core.bcsdf import QUALITIES
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
@@ -76,4 +76,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

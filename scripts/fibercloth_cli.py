@@ -37,7 +37,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
-from cli_contract import EXIT_OK, ProgressBar, ScriptParser, run_guarded, stdout_to_stderr  # noqa: E402
+from cli_contract import (
+    EXIT_OK,
+    ProgressBar,
+    ScriptParser,
+    exit_script,
+    run_guarded,
+    stdout_to_stderr,
+)  # noqa: E402
 
 from fibercloth_addon.core.errors import InputError, WorkError  # noqa: E402
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
@@ -318,4 +325,4 @@ def main(argv: "list[str] | None" = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_script(main())

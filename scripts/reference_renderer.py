@@ -701,6 +701,6 @@ def main() -> None:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT / "scripts"))
-    from cli_contract import run_script
+    from cli_contract import exit_script, run_script
 
-    sys.exit(run_script(main))
+    exit_script(run_script(main))

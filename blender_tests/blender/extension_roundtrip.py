@@ -3,6 +3,7 @@
 BLENDER_USER_RESOURCES=<tmp> python extension_roundtrip.py <zip>   -> JSON on the last line
 """
 
+import importlib
 import json
 import os
 import sys
@@ -35,3 +36,4 @@ result["disabled"] = module not in prefs.addons
 result["operator_gone"] = not hasattr(bpy.types, "FIBERCLOTH_OT_generate_yarn")
 result["settings_gone"] = not hasattr(bpy.types.Scene, "fibercloth")
 print(json.dumps(result))
+importlib.import_module(module + ".blender.compat").exit_process(0)  # bpy 4.2 wheel: no crash

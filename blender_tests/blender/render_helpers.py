@@ -151,8 +151,12 @@ def reference_scene(tables: dict, samples: int = 64, max_depth: int = 64, seed: 
     camera = scene.camera
     sun = next(o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN")
     sun_matrix = np.array(sun.matrix_world)[:3, :3]
-    background = scene.world.node_tree.nodes["Background"].inputs
-    world = np.array(background["Color"].default_value[:3]) * background["Strength"].default_value
+    if scene.world.node_tree is None:  # a world without nodes (4.2 makes new ones so)
+        world = np.array(scene.world.color[:3])
+    else:
+        background = scene.world.node_tree.nodes["Background"].inputs
+        strength = background["Strength"].default_value
+        world = np.array(background["Color"].default_value[:3]) * strength
     return ReferenceScene(
         points=np.concatenate(points).astype(np.float64),
         radius=np.concatenate(radius).astype(np.float64),

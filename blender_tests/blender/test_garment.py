@@ -136,21 +136,17 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     yarn = fabric_yarn(FABRIC, "wool", look().yarn, FABRIC.warp_tex)
     hair = yarn.hair_reach * yarn.ply_radius_m(get_fiber("wool").radius_m)  # hairs stand out
     half = 0.5 * FABRIC.geometry("wool").thickness_m + hair
-    import openvdb  # exposed by the add-on's VDB writer
+    from fibercloth_addon.core.vdb_format import read_vdb_grid
 
     for obj in objects[2:]:
         path = bpy.path.abspath(obj.data.filepath)
         assert set(grid_metadata(path)) == {"sigma_mean", "sigma_var"} | {
             f"orient_{c}" for c in ("xx", "yy", "zz", "xy", "xz", "yz")
         }
-        grid = openvdb.read(path, "sigma_mean")
+        grid = read_vdb_grid(path, "sigma_mean")
         h = obj["fibercloth_voxel_size_m"]
-        low, high = (np.array(c) for c in grid.evalActiveVoxelBoundingBox())
-        dense = np.zeros(tuple(high - low + 1), np.float32)
-        grid.copyToArray(dense, ijk=tuple(int(c) for c in low))
-        active = np.argwhere(dense > 0) + low
-        assert len(active) == grid.activeVoxelCount()
-        centres = active * h + np.array(obj.location)
+        assert len(grid.ijk) and np.all(grid.values > 0)  # only occupied voxels are active
+        centres = grid.ijk * h + np.array(obj.location)
         assert np.all(np.abs(centres[:, 2]) <= half + h * 1.8)
         assert obj["fibercloth_cache"] == "miss"
     again = api.weave_onto_mesh(look(), plane)

@@ -193,6 +193,8 @@ bpy.context.scene.fibercloth.closure = "physical"
 assert bpy.ops.fibercloth.generate_yarn() == {"FINISHED"}
 print(len([o for o in bpy.data.objects if o.type == "CURVES"][0].data.curves))
 fibercloth_addon.unregister()
+from fibercloth_addon.blender.compat import exit_process
+exit_process(0)  # the bpy 4.2 wheel would crash in shutdown (compat.crashes_at_exit)
 """
 
 

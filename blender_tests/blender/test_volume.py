@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.blender import api, volume
+from fibercloth_addon.blender.compat import set_volume_biased
 from fibercloth_addon.core import transmittance
 from fibercloth_addon.core.transmittance import effective_extinction
 from fibercloth_addon.core.voxelize import VoxelGrid
@@ -48,14 +49,16 @@ def test_vdb_holds_only_the_grids_read_with_units_and_placement(blender, tmp_pat
     path = volume.write_vdb(grid, tmp_path / "slab.vdb", volume.grids_read("beer_lambert", False))
     obj = volume.volume_object(path, "Slab")
     assert [g.name for g in obj.data.grids] == ["sigma_mean"]
-    import openvdb
-
-    (meta,) = openvdb.readAllGridMetadata(str(path))
-    assert meta.metadata["units"] == "1/m" and meta.metadata["voxel_size_m"] == pytest.approx(H)
-    assert meta.gridClass == openvdb.GridClass.FOG_VOLUME
+    (meta,) = volume.grid_metadata(path).values()
+    assert meta["units"] == "1/m" and meta["voxel_size_m"] == H  # a double, exactly
+    assert meta["class"] == "fog volume"
     bpy.context.view_layer.update()
+    # Voxel ijk's value sits at index ijk (cell centred): world origin + (ijk + 1/2) h.
+    np.testing.assert_allclose(np.array(obj.matrix_world)[:3, 3], grid.origin_m + 0.5 * H)
+    np.testing.assert_allclose(np.diag(np.array(obj.matrix_world))[:3], H)
     low, _ = api.objects_bounds([obj])
-    np.testing.assert_allclose(low, grid.origin_m, atol=1e-3 * H)  # voxel (0,0,0) min corner
+    # Blender's bounds: 5.0 from voxel (0,0,0)'s min corner, 4.2 and 4.5 from its centre.
+    assert np.all(np.abs(low - grid.origin_m) <= 0.5 * H * (1 + 1e-3))
     assert obj.data.render.space == "WORLD"
     names = volume.grids_read("gamma", True)
     assert names[:2] == ("sigma_mean", "sigma_var") and len(names) == 8
@@ -181,8 +184,8 @@ def test_gamma_series_cutoff_agrees_in_python_nodes_and_osl(blender, tmp_path):
             bpy.context.view_layer.update()
             setup_backlit([obj], resolution=16, samples=16, crop=0.3)
             # Ray-marched for both: deterministic enough to compare at 1e-4 (OSL renders
-            # are null-scattered by default, which is unbiased but noisy).
-            bpy.context.scene.cycles.volume_biased = True
+            # are null-scattered by default in 5.0, which is unbiased but noisy).
+            set_volume_biased(bpy.context.scene, True)
             found[shading, label] = float(np.mean(render_linear()[..., 0], dtype=np.float64))
             bpy.data.objects.remove(obj)
     length = -math.log(found["svm", "beer"]) / mean

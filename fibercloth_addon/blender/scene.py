@@ -15,6 +15,7 @@ from ..core.fibers import FiberSpec, get_fiber
 from ..core.options import MAX_RESOLUTION, MAX_SAMPLES, check_render_budget
 from ..core.storage import atomic_write_path
 from ..core.validation import check_int, check_real
+from .compat import set_volume_biased
 
 
 def scene_object(name: str, data: bpy.types.ID) -> bpy.types.Object:
@@ -57,7 +58,7 @@ def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
     scene.cycles.use_denoising = False
     scene.cycles.seed = 0
     scene.cycles_curves.shape = "THICK"
-    scene.cycles.volume_biased = not scene.cycles.shading_system
+    set_volume_biased(scene, not scene.cycles.shading_system)
     # Light in a yarn scatters ten or more times: Cycles' default limits (12 in all, 4
     # glossy, where hair lobes count) rendered the cotton swatch's blue at 0.58 of the
     # reference renderer's, 64 at 0.99 (scripts/bench_appearance.py).

@@ -15,10 +15,11 @@ from ..core.bcsdf import discard_entry
 from ..core.errors import InputError
 from ..core.options import VOLUME_LAWS
 from ..core.phase import Phase
-from ..core.storage import atomic_write_path
 from ..core.transmittance import SERIES_CUTOFF, effective_extinction
+from ..core.vdb_format import FloatGrid, read_vdb_metadata, write_vdb_file
 from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
-from .osl import expose_bundled_modules, script_node
+from .compat import has_phase_functions
+from .osl import script_node
 from .shading import fresh_material
 
 MEAN, VAR, EFFECTIVE = "sigma_mean", "sigma_var", "sigma_eff"
@@ -32,7 +33,6 @@ OSL_SOCKETS = {
 }
 SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "gamma_volume.osl"
 SHADER_TEXT = "fibercloth_gamma_volume.osl"
-BLOCK = 8  # voxels per side of the blocks a grid is written in (an OpenVDB leaf)
 
 
 def grids_read(law: str, directional: bool) -> tuple[str, ...]:
@@ -51,15 +51,6 @@ def grids_read(law: str, directional: bool) -> tuple[str, ...]:
     return ((MEAN, VAR) if law == "gamma" else (MEAN,)) + ORIENT
 
 
-def _openvdb():
-    expose_bundled_modules()
-    try:
-        import openvdb
-    except ImportError:  # Blender before 4.4 bundles it as pyopenvdb
-        import pyopenvdb as openvdb
-    return openvdb
-
-
 def write_vdb(
     grid: VoxelGrid,
     filepath: "str | os.PathLike",
@@ -67,7 +58,13 @@ def write_vdb(
     metadata: "dict[str, object] | None" = None,
 ) -> Path:
     """Write the named grids of ``grid`` to an OpenVDB file (atomically: a temporary
-    file renamed into place).
+    file renamed into place) with ``core.vdb_format``: one writer on every Blender,
+    whether or not its build bundles an OpenVDB Python module (the bpy 4.2 wheel has
+    none; 4.5's stores Python floats as 32-bit metadata: a 1e-6 m voxel came back as
+    9.99999997e-07), every metadata value stored at its own type (voxel size as a
+    double). Only occupied voxels are
+    written (8^3 leaves); the tests read the files back with Blender's own OpenVDB
+    module where it has one, and render them with Cycles.
 
     The grids are stored in voxel index space (unit transform); ``volume_object``
     places them with an object transform (scale = voxel size, location = the centre
@@ -75,10 +72,8 @@ def write_vdb(
     0.1 / (grid dimension) in the grid's own space (``face_overlap_avoidance``): with
     a metre-based transform and micrometre voxels that moves the mesh off the fibers
     and the volume renders empty; in index space it is a fraction of a voxel.
-    Metadata names the units, the voxel size and origin and the voxelization. Only
-    blocks holding occupied voxels are written (``occupied_blocks``).
+    Metadata names the units, the voxel size and origin and the voxelization.
     """
-    vdb = _openvdb()
     h = grid.voxel_size_m
     arrays = {
         MEAN: (grid.sigma_mean, "1/m", "mean extinction perpendicular to the fibers"),
@@ -95,36 +90,22 @@ def write_vdb(
             for i, (g, c) in enumerate(zip(ORIENT, ORIENTATION_COMPONENTS, strict=True))
         },
     }
-    out = []
-    for name in names:
-        values, units, meaning = arrays[name]
-        vdb_grid = vdb.FloatGrid()
-        for corner, block in occupied_blocks(grid, values.astype(np.float32)):
-            vdb_grid.copyFromArray(block, ijk=corner)
-        vdb_grid.name = name
-        vdb_grid.gridClass = vdb.GridClass.FOG_VOLUME
-        vdb_grid["units"] = units
-        vdb_grid["meaning"] = meaning
-        vdb_grid["voxel_size_m"] = float(h)
-        vdb_grid["origin_m"] = ",".join(f"{x:.9e}" for x in grid.origin_m)
-        vdb_grid["subvoxels"] = int(grid.subvoxels)
-        for key, value in (metadata or {}).items():
-            vdb_grid[key] = value
-        out.append(vdb_grid)
-    return atomic_write_path(filepath, lambda tmp: vdb.write(str(tmp), grids=out))
-
-
-def occupied_blocks(grid: VoxelGrid, values: np.ndarray, size: int = BLOCK):
-    """(first voxel (i, j, k), dense ``size``^3 float32 block) for each block of the
-    grid holding an occupied voxel, empty voxels 0: a sparse grid is written block by
-    block (``copyFromArray`` leaves zeros inactive), never as its dense bounds."""
-    block = grid.ijk // size
-    ids, inverse = np.unique(block, axis=0, return_inverse=True)
-    local = grid.ijk - block * size
-    dense = np.zeros((len(ids), size, size, size), dtype=np.float32)
-    dense[inverse.ravel(), local[:, 0], local[:, 1], local[:, 2]] = values
-    for corner, values_block in zip(ids * size, dense, strict=True):
-        yield tuple(int(c) for c in corner), values_block
+    shared = {
+        "voxel_size_m": float(h),
+        "origin_m": ",".join(f"{x:.9e}" for x in grid.origin_m),
+        "subvoxels": int(grid.subvoxels),
+        **(metadata or {}),
+    }
+    grids = [
+        FloatGrid(
+            name,
+            grid.ijk,
+            arrays[name][0].astype(np.float32),
+            {"units": arrays[name][1], "meaning": arrays[name][2], **shared},
+        )
+        for name in names
+    ]
+    return write_vdb_file(filepath, grids)
 
 
 def volume_folder(directory: "str | None", cache_dir: "str | None") -> Path:
@@ -138,18 +119,17 @@ def volume_folder(directory: "str | None", cache_dir: "str | None") -> Path:
 
 
 def grid_metadata(filepath: "str | os.PathLike") -> dict[str, dict]:
-    """Each grid's metadata by grid name, read without loading the voxels."""
-    vdb = _openvdb()
-    return {grid.name: dict(grid.metadata) for grid in vdb.readAllGridMetadata(str(filepath))}
+    """Each grid's metadata by grid name, read without loading the voxels (the file's
+    headers, ``core.vdb_format``: the same with or without an OpenVDB module)."""
+    return read_vdb_metadata(filepath)
 
 
 def read_placement(filepath: "str | os.PathLike") -> tuple[np.ndarray, float]:
     """(origin_m, voxel_size_m) recorded by ``write_vdb`` in the file's metadata."""
-    vdb = _openvdb()
-    grids = vdb.readAllGridMetadata(str(filepath))
-    if not grids or "voxel_size_m" not in grids[0].metadata:
+    grids = list(grid_metadata(filepath).values())
+    if not grids or "voxel_size_m" not in grids[0]:
         raise InputError(f"{filepath} was not written by FiberCloth (no voxel_size_m metadata)")
-    meta = grids[0].metadata
+    meta = grids[0]
     origin = np.array([float(x) for x in str(meta["origin_m"]).split(",")])
     return origin, float(meta["voxel_size_m"])
 
@@ -271,10 +251,10 @@ def _svm_closure(
         scatter.inputs["Color"].default_value = (*(share * a for a in albedo), 1.0)
         scatter.inputs["Anisotropy"].default_value = g
         if phase.kind == "draine":
-            if hasattr(scatter, "phase"):  # Blender 4.3+
+            if has_phase_functions():
                 scatter.phase = "DRAINE"
                 scatter.inputs["Alpha"].default_value = phase.alpha
-            else:
+            else:  # Blender 4.2: HG of the same mean cosine
                 scatter.inputs["Anisotropy"].default_value = phase.mean_cosine()
         tree.links.new(extinction, scatter.inputs["Density"])
         add = tree.nodes.new("ShaderNodeAddShader")

@@ -1,0 +1,116 @@
+"""The whole test suite on every Blender line studios run: one virtual environment per
+pinned bpy wheel (built by scripts/setup_env.sh with FIBERCLOTH_BPY, reused while its
+requirements are unchanged), the suite run in each, and per version the tests passed,
+failed, errored and skipped, the failing tests and the time.
+
+    python scripts/version_matrix.py [--versions 4.2.23,4.5.15,5.0.1]
+
+Prints one line per version and writes out/version_matrix.json (and each run's JUnit
+XML in out/matrix/). Exit code 0 when every version passed, 3 when any failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+
+from cli_contract import EXIT_FAILED, ScriptParser, machine_facts, run_guarded
+
+from fibercloth_addon.core.errors import InputError
+from fibercloth_addon.core.storage import write_json
+
+VERSIONS = ("4.2.23", "4.5.15", "5.0.1")  # the two LTS lines and the newest, for Python 3.11
+OUT = ROOT / "out"
+
+
+def pinned_bpy() -> str:
+    """The bpy version requirements.txt pins (the project's main environment)."""
+    match = re.search(r"^bpy==(\S+)", (ROOT / "requirements.txt").read_text(), re.MULTILINE)
+    if not match:
+        raise InputError("requirements.txt pins no bpy version")
+    return match.group(1)
+
+
+def environment(version: str) -> Path:
+    """The virtual environment for ``version``: the main one for requirements.txt's own
+    pin, else ``.venv-bpy-<version>`` beside it."""
+    main = Path(os.environ.get("FIBERCLOTH_VENV", ROOT / ".venv"))
+    return main if version == pinned_bpy() else main.parent / f".venv-bpy-{version}"
+
+
+def version_list(text: str) -> list[str]:
+    names = [v.strip() for v in text.split(",") if v.strip()]
+    unknown = [v for v in names if v not in VERSIONS]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"versions must be among {', '.join(VERSIONS)}")
+    return names
+
+
+def run_version(version: str) -> dict:
+    """Build (or reuse) the version's environment and run the suite in it."""
+    venv = environment(version)
+    env = {**os.environ, "FIBERCLOTH_BPY": version, "FIBERCLOTH_VENV": str(venv)}
+    setup = subprocess.run(["bash", str(ROOT / "scripts" / "setup_env.sh")], env=env)
+    if setup.returncode:
+        return {"bpy": version, "error": f"setup_env.sh exited {setup.returncode}"}
+    report = OUT / "matrix" / f"bpy-{version}.xml"
+    report.parent.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    done = subprocess.run(
+        [str(venv / "bin" / "python"), "-m", "pytest", "blender_tests", "-q"]
+        + ["-p", "no:cacheprovider", f"--junitxml={report}"],
+        cwd=ROOT,
+        env={k: v for k, v in env.items() if k != "FIBERCLOTH_BPY"},
+    )
+    row = {"bpy": version, "returncode": done.returncode, "seconds": time.perf_counter() - start}
+    if report.exists():
+        row.update(junit_counts(report))
+    return row
+
+
+def junit_counts(path: Path) -> dict:
+    """Tests, failures, errors, skips and the failing test ids of a JUnit report."""
+    root = ElementTree.parse(path).getroot()
+    suite = root if root.tag == "testsuite" else root.find("testsuite")
+    failing = [
+        f"{case.get('classname')}::{case.get('name')}"
+        for case in suite.iter("testcase")
+        if case.find("failure") is not None or case.find("error") is not None
+    ]
+    counts = {k: int(suite.get(k, 0)) for k in ("tests", "failures", "errors", "skipped")}
+    counts["passed"] = counts["tests"] - counts["failures"] - counts["errors"] - counts["skipped"]
+    return {**counts, "failing": failing}
+
+
+def main() -> dict:
+    parser = ScriptParser(prog="version_matrix.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--versions", type=version_list, default=list(VERSIONS))
+    args = parser.parse_args()
+    rows = []
+    for version in args.versions:
+        row = run_version(version)
+        rows.append(row)
+        summary = row.get("error") or (
+            f"{row.get('passed', 0)} passed, {row.get('failures', 0)} failed, "
+            f"{row.get('errors', 0)} errors, {row.get('skipped', 0)} skipped "
+            f"in {row['seconds']:.0f} s (exit {row['returncode']})"
+        )
+        print(f"bpy {version}: {summary}", flush=True)
+    result = {"machine": machine_facts(), "versions": rows}
+    write_json(OUT / "version_matrix.json", result)
+    return result
+
+
+if __name__ == "__main__":
+    code, result = run_guarded(main)
+    failed = any(r.get("error") or r.get("returncode") for r in result.get("versions", []))
+    sys.exit(EXIT_FAILED if code == 0 and failed else code)
