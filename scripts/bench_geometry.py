@@ -9,6 +9,10 @@
    (``curves_from_fibers``: add_curves + foreach_set), median of the repeats.
 3. The default demo swatch: curves, points, memory of the point data, and the Cycles
    render time at the demo resolution.
+4. Knits (the wool_jersey_blue preset's stockinette, 5 x 7 /cm of 60 tex): relaxing
+   the loop, the course centrelines of a beanie (52 x 22 cm: points per second), the
+   fibers of a 6 x 6 cm patch (points per second, peak memory added), and the fiber
+   points the whole beanie would need.
 """
 
 from __future__ import annotations
@@ -44,6 +48,50 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def knit_figures(repeats: int) -> dict:
+    """Section 4 of the module docstring (core only, no bpy)."""
+    import resource
+
+    from fibercloth_addon.core.knit import course_paths, knit_bundles, stitch_types
+    from fibercloth_addon.core.presets import resolve_preset
+
+    look = resolve_preset("wool_jersey_blue")
+    knit = look.knit
+    relax_s = median_time(lambda: knit.geometry("wool"), repeats)
+    shape = knit.geometry("wool")
+    wales, courses = round(52 * knit.wales_per_cm), round(22 * knit.courses_per_cm)
+    types = stitch_types(knit.pattern, wales, courses + 1)
+    paths_s = median_time(lambda: course_paths(knit, shape, types), repeats)
+    paths = course_paths(knit, shape, types)
+    path_points = sum(len(p) for p in paths)
+    patch = course_paths(knit, shape, stitch_types(knit.pattern, 30, 43))
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    start = time.perf_counter()
+    bundles = knit_bundles(knit, "wool", look.yarn, patch)
+    fibers_s = time.perf_counter() - start
+    added = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    fiber_points = sum(b.point_count for b in bundles)
+    one = knit_bundles(knit, "wool", look.yarn, patch[:1])
+    beanie = int(sum(b.point_count for b in one) / len(patch[0]) * path_points)  # per point
+    print(
+        f"knit: relax {relax_s:.2f} s; beanie {wales} x {courses} stitches, "
+        f"{path_points:,d} centreline points in {paths_s:.2f} s "
+        f"({path_points / paths_s / 1e6:.2f} M/s); 6 x 6 cm patch of fibers: "
+        f"{fiber_points:,d} points in {fibers_s:.1f} s ({fiber_points / fibers_s / 1e6:.2f} M/s, "
+        f"+{added:.0f} MB peak); the whole beanie as fibers: ~{beanie / 1e6:.0f} M points"
+    )
+    return {
+        "relax_seconds_median": relax_s,
+        "beanie_stitches": [wales, courses],
+        "beanie_centreline_points": path_points,
+        "beanie_centreline_seconds_median": paths_s,
+        "patch_fiber_points": fiber_points,
+        "patch_fiber_seconds": fibers_s,
+        "patch_peak_added_mb": added,
+        "beanie_fiber_points_estimate": beanie,
+    }
+
+
 def main() -> None:
     parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_geometry.json")
@@ -63,6 +111,7 @@ def main() -> None:
         f"{yarn_points:,d} points in {gen_s * 1e3:.1f} ms -> {points_per_s / 1e6:.2f} M points/s"
     )
 
+    knit_result = knit_figures(args.repeats)
     import bpy
 
     import fibercloth_addon
@@ -112,6 +161,7 @@ def main() -> None:
         "points_per_second": points_per_s,
         "curves_points": million,
         "curves_build_seconds_median": build_s,
+        "knit": knit_result,
         "swatch": {
             "curves": curves,
             "points": points,

@@ -2,7 +2,9 @@
 hanging over a rail, woven at the detail each camera needs (representation auto:
 fiber curves where fibers resolve, volume levels beyond), seen whole (--output) and
 close up over the rail where its fibers resolve (<output>_closeup.png); --swatch
-renders the woven swatch alone instead (--zoom > 1 for its centre).
+renders the woven swatch alone instead (--zoom > 1 for its centre); --knit a knitted
+sleeve (the wool_jersey_blue preset, or a --preset with a knit) close up
+(<output>_knit_closeup.png) and at a distance (<output>_knit.png).
 
     python scripts/demo.py --output out/drape.png          (bpy module)
     blender --background --python scripts/demo.py -- --output out/drape.png
@@ -37,7 +39,7 @@ from cli_contract import (
 
 from fibercloth_addon.core.fabric import Fabric  # noqa: E402
 from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
-from fibercloth_addon.core.presets import default_preset  # noqa: E402
+from fibercloth_addon.core.presets import default_preset, resolve_preset  # noqa: E402
 from fibercloth_addon.core.validation import check_int, check_real  # noqa: E402
 
 from look_options import add_look_options, look_from_args  # noqa: E402
@@ -59,6 +61,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--swatch", action="store_true", help="the woven swatch alone")
     parser.add_argument("--zoom", type=float, default=1.0, help="--swatch: > 1 for its centre")
+    parser.add_argument("--knit", action="store_true", help="a knitted sleeve, near and far")
     add_look_options(parser)
     args = parser.parse_args(argv)
     check_int("--resolution", args.resolution, 1, MAX_RESOLUTION)
@@ -117,6 +120,47 @@ def drape_demo(args: argparse.Namespace, preset) -> dict:
     return {"outputs": images, "representation": "auto", "levels": built, "timings": timings}
 
 
+# The knit demo's cameras on the sleeve (apex at the origin, 2 cm along +y).
+KNIT_VIEWS = {
+    "_knit_closeup": ((0.0, 0.004, 0.009), (0.0, 0.01, 0.0)),
+    "_knit": ((0.0, -0.03, 0.05), (0.0, 0.01, -0.003)),
+}
+
+
+def knit_demo(args: argparse.Namespace, preset) -> dict:
+    """The look's knit over a sleeve, rendered from near and far (fiber curves)."""
+    import bpy
+    from garment_scene import aim_camera, light_scene, sleeve
+
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import set_cycles
+
+    if preset.knit is None:
+        raise ArgumentError("--knit: the look has no knit (use a preset with cloth.knit)")
+    cloth = sleeve()
+    light_scene()
+    timings, images = {}, []
+    t = time.perf_counter()
+    (knit,) = api.weave_onto_mesh(replace(preset, representation="curves"), cloth)
+    timings["build_s"] = time.perf_counter() - t
+    cloth.hide_render = True
+    layout = json.loads(knit["fibercloth_surface"])
+    sys.stderr.write(
+        f"knitted {layout['pattern']}: {layout['wales']} wales x {layout['courses']} courses, "
+        f"{len(knit.data.points)} fiber points ({timings['build_s']:.1f} s)\n"
+    )
+    for suffix, (eye, target) in KNIT_VIEWS.items():
+        output = args.output.with_name(args.output.stem + suffix + args.output.suffix)
+        aim_camera(eye, target, 50.0, args.resolution)
+        set_cycles(bpy.context.scene, args.resolution, args.samples)
+        t = time.perf_counter()
+        api.render_png(output.resolve())
+        timings[f"render{suffix}_s"] = time.perf_counter() - t
+        images.append(str(output))
+        sys.stderr.write(f"rendered -> {output} ({timings[f'render{suffix}_s']:.1f} s)\n")
+    return {"outputs": images, "knit": layout, "timings": timings}
+
+
 def _rail_material():
     """A plain grey rail."""
     from fibercloth_addon.blender.shading import fresh_material
@@ -137,13 +181,14 @@ def demo(args: argparse.Namespace) -> dict:
     import fibercloth_addon
     from fibercloth_addon.blender import api
 
-    preset = look_from_args(args, demo_look())
+    default = resolve_preset("wool_jersey_blue") if args.knit else demo_look()
+    preset = look_from_args(args, default)
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     timings["start_blender_s"] = time.perf_counter() - t0
     if not args.swatch:
         try:
-            result = drape_demo(args, preset)
+            result = (knit_demo if args.knit else drape_demo)(args, preset)
         finally:
             fibercloth_addon.unregister()
         result["timings"] = {k: round(v, 3) for k, v in {**timings, **result["timings"]}.items()}

@@ -72,6 +72,21 @@ def folded_scarf(width_m: float, length_m: float, quads_per_m: float = 200.0):
     return _mesh_object("Scarf", vertices, faces, np.stack([s.ravel(), t.ravel()], 1))
 
 
+def sleeve(width_m: float = 0.03, length_m: float = 0.02, radius_m: float = 0.02):
+    """A ``width_m`` arc of a ``radius_m`` cylinder (a sleeve's top), ``length_m`` along y,
+    its apex at the origin facing +z; UV u around, v along; returns the object."""
+    nu, nv = 60, 8
+    s, t = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1), indexing="ij")
+    angle = (s - 0.5) * width_m / radius_m
+    x, z = radius_m * np.sin(angle), radius_m * (np.cos(angle) - 1.0)
+    vertices = np.stack([x, length_m * t, z], -1).reshape(-1, 3)
+    index = np.arange(s.size).reshape(s.shape)
+    faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1).reshape(
+        -1, 4
+    )
+    return _mesh_object("Sleeve", vertices, faces, np.stack([s.ravel(), t.ravel()], 1))
+
+
 def aim_camera(eye, target, lens_mm: float = 50.0, resolution: int = 512):
     """The scene camera at ``eye`` looking at ``target`` (m), square ``resolution``."""
     import bpy

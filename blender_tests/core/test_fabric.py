@@ -179,7 +179,7 @@ def test_flattened_paths_have_kemps_crimp():
 
 
 def test_every_bundled_preset_lays_out_its_fabric_at_its_densities():
-    """Each bundled preset's fabric closes Peirce's equations (dense ones by packing
+    """Each bundled woven preset's fabric closes Peirce's equations (dense ones by packing
     their yarns tighter, never past MAX_PACKING) and its swatch layout spaces the warps
     1 / ends_per_cm and the wefts 1 / picks_per_cm apart (measured on the paths)."""
     from fibercloth_addon.core.fabric import MAX_PACKING
@@ -188,6 +188,8 @@ def test_every_bundled_preset_lays_out_its_fabric_at_its_densities():
 
     for name, path in preset_files().items():
         preset = load_preset(path)
+        if preset.knit is not None:  # knitted: test_knit.py
+            continue
         layout = preset_weave(preset)
         g = preset.fabric.geometry(preset.fiber_type)
         assert preset.fabric.packing <= g.packing <= MAX_PACKING, name

@@ -14,7 +14,7 @@ from ..core.errors import InputError
 from ..core.fabric import Fabric
 from ..core.lod import LevelPolicy
 from ..core.presets import Preset
-from ..core.surface import UVSurface, fabric_on_surface
+from ..core.surface import UVSurface, fabric_on_surface, knit_on_surface
 from .curves import curves_from_fibers, wrong_object
 from .garment import garment_on_mesh
 from .materials import preset_material
@@ -66,8 +66,9 @@ def weave_onto_mesh(
     policy: "LevelPolicy | None" = None,
     directory: "str | None" = None,
 ) -> list[bpy.types.Object]:
-    """The look's fabric (its ``fabric``, else the textile defaults of ``Fabric`` in
-    its weave) woven over the mesh: ends and picks per cm measured along the surface,
+    """The look's cloth over the mesh: its ``knit`` (courses along U, ``_knit_onto_mesh``)
+    when it has one, else its fabric (its ``fabric``, else the textile defaults of
+    ``Fabric`` in its weave) woven: ends and picks per cm measured along the surface,
     yarns ending at UV seams and island edges, fibers at their height along the
     surface normal.
 
@@ -81,7 +82,14 @@ def weave_onto_mesh(
     chosen = representation or preset.representation
     if chosen not in ("curves", "auto", "volume"):
         raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")
+    if preset.knit is not None and chosen != "curves":
+        raise InputError(
+            f"representation {chosen!r}: knits are built as fiber curves (level of detail "
+            "for knits is not implemented yet); use representation curves"
+        )
     surface = surface_from_mesh(obj)
+    if preset.knit is not None:
+        return _knit_onto_mesh(preset, surface, obj.name, name, progress, cache_dir)
     fabric = preset.fabric or Fabric(preset.weave)
     if chosen != "curves":
         policy = policy or LevelPolicy()
@@ -103,3 +111,17 @@ def weave_onto_mesh(
         made["fibercloth_surface"] = json.dumps({**summary, "mesh": obj.name})
         objects.append(made)
     return objects
+
+
+def _knit_onto_mesh(preset: Preset, surface, mesh_name: str, name: str, progress, cache_dir):
+    """The look's knit over the surface as one Curves object of its fiber material
+    (``core.surface.knit_on_surface``), recording the layout (``fibercloth_surface``)."""
+    bundles, summary = knit_on_surface(
+        surface, preset.knit, preset.fiber_type, preset.yarn, progress
+    )
+    if not bundles:
+        raise InputError(f"mesh {mesh_name!r}: no whole course fits on its UV chart")
+    made = curves_from_fibers(bundles, f"{name}_knit")
+    made.data.materials.append(preset_material(preset, cache_dir))
+    made["fibercloth_surface"] = json.dumps({**summary, "mesh": mesh_name})
+    return [made]

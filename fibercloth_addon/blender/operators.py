@@ -115,8 +115,9 @@ class FIBERCLOTH_OT_generate_swatch(FiberClothOperator, bpy.types.Operator):
 class FIBERCLOTH_OT_weave_onto_mesh(FiberClothOperator, bpy.types.Operator):
     """Weave the panel's fabric over the active mesh: warp along U and weft along V of
     its UV map, at the ends and picks per cm measured along the surface, following the
-    evaluated mesh (modifiers, shape keys, the cloth simulation's frame). Representation
-    Automatic builds what the scene camera needs: fibers near, volumes far"""
+    evaluated mesh (modifiers, shape keys, the cloth simulation's frame); or, with
+    Knitted on, knit it (courses along U). Representation Automatic builds what the
+    scene camera needs: fibers near, volumes far"""
 
     bl_idname = "fibercloth.weave_onto_mesh"
     bl_label = "Weave onto Mesh"
@@ -129,7 +130,8 @@ class FIBERCLOTH_OT_weave_onto_mesh(FiberClothOperator, bpy.types.Operator):
         fibers = sum(len(o.data.curves) for o in objects if o.type == "CURVES")
         volumes = sum(o.type == "VOLUME" for o in objects)
         levels = f", {volumes} volume level(s)" if volumes else ""
-        return f"Wove {preset.weave} onto {target.name!r}: {fibers} fibers{levels}"
+        made = f"Knitted {preset.knit.pattern}" if preset.knit else f"Wove {preset.weave}"
+        return f"{made} onto {target.name!r}: {fibers} fibers{levels}"
 
 
 class FIBERCLOTH_OT_bake(FiberClothOperator, bpy.types.Operator):

@@ -75,6 +75,17 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row = box.row(align=True)
             row.prop(s, "yarn_packing")
             row.prop(s, "flattening")
+        box.prop(s, "use_knit")
+        if s.use_knit:
+            col = box.column(align=True)
+            for name in (
+                "knit_pattern",
+                "wales_per_cm",
+                "courses_per_cm",
+                "knit_tex",
+                "knit_packing",
+            ):
+                col.prop(s, name)
         box.operator("fibercloth.weave_onto_mesh", icon="MOD_CLOTH")
 
         box = layout.box()

@@ -18,6 +18,7 @@ from ..core.crosssection import cross_sections
 from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
 from ..core.fabric import Fabric
 from ..core.fibers import FIBER_TYPES, own_cross_section
+from ..core.knit import KNIT_PATTERNS, Knit
 from ..core.options import (
     CLOSURES,
     FIBER_SHADINGS,
@@ -77,6 +78,15 @@ FABRIC_PROPERTIES = {
     "weft_tex": "weft_tex",
     "yarn_packing": "packing",
     "flattening": "flattening",
+}
+
+
+# Panel property -> Knit field.
+KNIT_PROPERTIES = {
+    "wales_per_cm": "wales_per_cm",
+    "courses_per_cm": "courses_per_cm",
+    "knit_tex": "tex",
+    "knit_packing": "packing",
 }
 
 
@@ -219,6 +229,45 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         max=4.0,
         description="Width / height of a yarn in the fabric before neighbours limit it",
     )
+    use_knit: BoolProperty(
+        name="Knitted",
+        default=False,
+        description="Knit the cloth (weft knit, courses along the mesh's U) instead of "
+        "weaving it when it is laid on a mesh",
+    )
+    knit_pattern: EnumProperty(
+        name="Stitch",
+        items=[(p, p.replace("_", " ").capitalize(), f"{p} knit") for p in KNIT_PATTERNS],
+        default="stockinette",
+    )
+    wales_per_cm: FloatProperty(
+        name="Wales/cm",
+        default=Knit.wales_per_cm,
+        min=0.5,
+        max=60.0,
+        description="Loop columns per cm",
+    )
+    courses_per_cm: FloatProperty(
+        name="Courses/cm",
+        default=Knit.courses_per_cm,
+        min=0.5,
+        max=80.0,
+        description="Loop rows per cm",
+    )
+    knit_tex: FloatProperty(
+        name="Knit tex",
+        default=Knit.tex,
+        min=0.1,
+        max=1000.0,
+        description="Knitting yarn linear density, g per km",
+    )
+    knit_packing: FloatProperty(
+        name="Knit Packing",
+        default=Knit.packing,
+        min=0.1,
+        max=0.91,
+        description="Fraction of the knitting yarn's cross-section its fibers fill",
+    )
     dye_preview: FloatVectorProperty(
         name="Colour",
         subtype="COLOR",
@@ -292,6 +341,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
             warps=self.warps,
             wefts=self.wefts,
             fabric=self.fabric(),
+            knit=self.knit(),
             representation=self.representation,
             closure=self.closure,
             quality=self.bake_quality(),
@@ -325,6 +375,11 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         if preset.fabric is not None:
             for prop, field in FABRIC_PROPERTIES.items():
                 setattr(self, prop, getattr(preset.fabric, field))
+        self.use_knit = preset.knit is not None
+        if preset.knit is not None:
+            self.knit_pattern = preset.knit.pattern
+            for prop, field in KNIT_PROPERTIES.items():
+                setattr(self, prop, getattr(preset.knit, field))
         self.representation, self.closure, self.quality = (
             preset.representation,
             preset.closure,
@@ -339,6 +394,13 @@ class FiberClothSettings(bpy.types.PropertyGroup):
             return None
         values = {field: _single(getattr(self, prop)) for prop, field in FABRIC_PROPERTIES.items()}
         return Fabric(self.weave_pattern, **values)
+
+    def knit(self) -> "Knit | None":
+        """The weft knit these settings describe (None unless enabled)."""
+        if not self.use_knit:
+            return None
+        values = {field: _single(getattr(self, prop)) for prop, field in KNIT_PROPERTIES.items()}
+        return Knit(self.knit_pattern, **values)
 
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's

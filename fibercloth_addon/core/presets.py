@@ -1,22 +1,25 @@
 """Preset library: a versioned JSON schema for a whole cloth look (no bpy).
 
-Schema ``fibercloth.preset`` version 4:
+Schema ``fibercloth.preset`` version 5:
 
-    {"schema": "fibercloth.preset", "version": 4, "name": "...",
+    {"schema": "fibercloth.preset", "version": 5, "name": "...",
      "fiber": {"type": "silk", "cross_section": "silk_triangular"},
      "dye": {"name": "disperse_orange_3", "depth_of_shade_percent": 1.0},   (or null)
      "yarn": {"plies": 3, "fibers_per_ply": 90, ...any YarnSpec field...},
      "cloth": {"weave": "twill_2_2", "warps": 5, "wefts": 5,
                "fabric": {"ends_per_cm": 40, "picks_per_cm": 30, "warp_tex": 15,
-                          "weft_tex": 15, "packing": 0.6, "flattening": 1.4}},   (optional)
+                          "weft_tex": 15, "packing": 0.6, "flattening": 1.4},   (optional)
+               "knit": {"pattern": "stockinette", "wales_per_cm": 5, "courses_per_cm": 7,
+                        "tex": 60, "packing": 0.6}},   (optional: the cloth is knitted)
      "render": {"representation": "curves", "closure": "fitted", "quality": "draft",
                 "fiber_shading": "svm", "volume_law": "gamma", "volume_shading": "svm"}}
 
 "cloth.fabric" gives the cloth in textile units (``fabric.Fabric``, its pattern the
 weave); without it the yarns are spaced by their own radius (``swatch.swatch_weave``).
-Version 3 (no fabric), version 2 (no shading fields in "render": the defaults above)
-and version 1 (flat:
-fiber, dye, depth_of_shade as a fraction, plies, fibers_per_ply, weave, warps, wefts)
+"cloth.knit" makes the cloth a weft knit (``knit.Knit``) wherever it is laid on a mesh.
+Version 4 (no knit), version 3 (no fabric), version 2 (no shading fields in "render":
+the defaults above) and version 1 (flat: fiber, dye, depth_of_shade as a fraction,
+plies, fibers_per_ply, weave, warps, wefts)
 are migrated on load. Every error names the field that is wrong, in the file's own
 version's terms; unknown keys are refused. Writes are atomic (``storage``).
 """
@@ -35,13 +38,14 @@ from .dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
 from .errors import InputError
 from .fabric import Fabric
 from .fibers import FIBERS, own_cross_section
+from .knit import KNIT_PATTERNS, Knit
 from .options import CLOSURES, FIBER_SHADINGS, REPRESENTATIONS, VOLUME_LAWS, VOLUME_SHADINGS
 from .storage import atomic_write
 from .weave import WEAVE_PATTERNS
 from .yarn import YarnSpec, default_yarn
 
 SCHEMA = "fibercloth.preset"
-VERSION = 4
+VERSION = 5
 MAX_NESTING = 8  # presets are 3 levels deep; deeper JSON is refused, not recursed
 _PACKAGE = Path(__file__).resolve().parent.parent
 # The extension zip carries the library inside the package; the source tree keeps it
@@ -73,6 +77,7 @@ class Preset:
     volume_law: str = "gamma"
     volume_shading: str = "svm"
     fabric: Optional[Fabric] = None
+    knit: Optional[Knit] = None
 
     def replace(self, **changes: object) -> "Preset":
         """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""
@@ -202,6 +207,8 @@ def migrate(data: dict) -> dict:
         data = {**data, "version": 3}  # v3 only adds optional render fields
     if data.get("version") == 3:
         data = {**data, "version": 4}  # v4 only adds the optional cloth.fabric
+    if data.get("version") == 4:
+        data = {**data, "version": 5}  # v5 only adds the optional cloth.knit
     return data
 
 
@@ -246,11 +253,12 @@ def preset_from_dict(raw: dict) -> Preset:
     except ValueError as error:
         raise PresetError(f"preset.yarn: {error}") from None
     cloth = _get(data, "cloth", "preset", dict, {})
-    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts", "fabric"})
+    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts", "fabric", "knit"})
     weave = _choice(
         _get(cloth, "weave", "preset.cloth", str, "plain"), WEAVE_PATTERNS, "preset.cloth.weave"
     )
     fabric = _fabric(_get(cloth, "fabric", "preset.cloth", (dict, type(None)), None), weave)
+    knit = _knit(_get(cloth, "knit", "preset.cloth", (dict, type(None)), None))
     counts = {}
     for key in ("warps", "wefts"):
         counts[key] = _get(cloth, key, "preset.cloth", int, 4)
@@ -276,7 +284,27 @@ def preset_from_dict(raw: dict) -> Preset:
         counts["wefts"],
         **choices,
         fabric=fabric,
+        knit=knit,
     )
+
+
+KNIT_FIELDS = ("wales_per_cm", "courses_per_cm", "tex", "packing")
+
+
+def _knit(block: Optional[dict]) -> Optional[Knit]:
+    """The ``cloth.knit`` block as a ``Knit`` (None if absent)."""
+    if block is None:
+        return None
+    where = "preset.cloth.knit"
+    _known_keys(block, where, {"pattern", *KNIT_FIELDS})
+    pattern = _choice(
+        _get(block, "pattern", where, str, "stockinette"), KNIT_PATTERNS, f"{where}.pattern"
+    )
+    values = {key: _get(block, key, where, float, getattr(Knit, key)) for key in KNIT_FIELDS}
+    try:
+        return Knit(pattern, **values)
+    except InputError as error:
+        raise PresetError(f"{where}: {error}") from None
 
 
 FABRIC_FIELDS = ("ends_per_cm", "picks_per_cm", "warp_tex", "weft_tex", "packing", "flattening")
@@ -326,6 +354,16 @@ def preset_to_dict(preset: Preset) -> dict:
                 {}
                 if preset.fabric is None
                 else {"fabric": {k: getattr(preset.fabric, k) for k in FABRIC_FIELDS}}
+            ),
+            **(
+                {}
+                if preset.knit is None
+                else {
+                    "knit": {
+                        "pattern": preset.knit.pattern,
+                        **{k: getattr(preset.knit, k) for k in KNIT_FIELDS},
+                    }
+                }
             ),
         },
         "render": {key: getattr(preset, key) for key in RENDER_CHOICES},

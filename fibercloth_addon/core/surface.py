@@ -22,6 +22,8 @@ import numpy as np
 from .boxgrid import BoxGrid
 from .errors import InputError
 from .fabric import fabric_paths
+from .fibers import get_fiber
+from .knit import SAMPLES_PER_LOOP, course_paths, knit_bundles, stitch_types
 from .swatch import MAX_BUILD_POINTS, fabric_set_bundles, fabric_yarn
 from .yarn import FiberBundle, estimated_points
 
@@ -287,6 +289,45 @@ def fabric_on_surface(
     sets = fabric_set_bundles(fabric, fiber, yarn, flat_warps, flat_wefts, progress)
     warp, weft = (bundles_on_surface(surface, bundles, layout.origin) for bundles in sets)
     return warp, weft, layout.summary(surface)
+
+
+def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tuple[list, dict]:
+    """Course bundles of a weft ``knit`` covering the surface's UV chart: courses run
+    along U (wales counted along U, courses along V, per cm measured along the surface
+    at the median scale), the loops' depth along the interpolated normal about the
+    surface; a course is cut where it leaves the chart. Returns the bundles and a
+    summary (wale and course counts, scales, stretch, the loop shape)."""
+    spec = get_fiber(fiber)
+    shape = knit.geometry(spec)
+    width_m, height_m = surface.uv_span * np.array([surface.scale_u, surface.scale_v])
+    wales = int(width_m * knit.wales_per_cm * 100.0)
+    reach = 0.5 * shape.loop_height_m + shape.diameter_m  # a loop's fibers above and below
+    courses = int((height_m - 2.0 * reach) / knit.course_spacing_m) + 1
+    if wales < 1 or courses < 1:
+        raise InputError(
+            f"the mesh is smaller than one stitch ({width_m:.3g} x {height_m:.3g} m at "
+            f"{knit.wales_per_cm:g} wales x {knit.courses_per_cm:g} courses /cm)"
+        )
+    points = wales * courses * SAMPLES_PER_LOOP
+    if points > MAX_PATH_POINTS:
+        raise InputError(
+            f"{wales} x {courses} stitches need {points:.3g} centreline points, over the "
+            f"limit of {MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS): knit a smaller mesh "
+            "or a lower density"
+        )
+    paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
+    origin = surface.uv_low + np.array([0.0, reach]) / np.array([surface.scale_u, surface.scale_v])
+    runs = runs_on_surface(surface, paths, origin)
+    bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
+    summary = {
+        "pattern": knit.pattern,
+        "wales": wales,
+        "courses": courses,
+        "metres_per_uv": [surface.scale_u, surface.scale_v],
+        "stretch": list(surface.stretch),
+        "loop": {k: float(v) for k, v in shape.__dict__.items()},
+    }
+    return bundles, summary
 
 
 def bundles_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> list:
