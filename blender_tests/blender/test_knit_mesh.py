@@ -7,6 +7,7 @@ import pytest
 from test_cli import build_on_saved_mesh, read_back
 
 from fibercloth_addon.blender import api
+from fibercloth_addon.core.fabric import fibers_in_yarn
 from fibercloth_addon.core.presets import resolve_preset
 
 
@@ -62,3 +63,18 @@ def test_the_panel_carries_the_knit_and_the_operator_knits(blender, tmp_path, mo
     assert bpy.ops.fibercloth.weave_onto_mesh() == {"FINISHED"}
     (knit,) = [o for o in bpy.data.objects if o.type == "CURVES"]
     assert json.loads(knit["fibercloth_surface"])["pattern"] == "garter"
+
+
+def test_a_knit_preset_builds_a_knitted_swatch(blender, tmp_path, monkeypatch):
+    """api.build of a knit look: a flat swatch of warps wales x wefts courses (not a
+    woven swatch that would drop the knit); volume refused by name."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    look = resolve_preset("wool_jersey_blue").replace(warps=3, wefts=2)
+    (swatch,), chosen = api.build(look)
+    assert chosen == "curves" and swatch.name == "FiberKnit"
+    yarn_fibers = look.yarn.plies * round(
+        fibers_in_yarn(look.knit.tex, "wool") / look.yarn.plies
+    )  # each of the 2 courses holds the tex's fibers (hairs besides)
+    assert len(swatch.data.curves) >= 2 * yarn_fibers
+    with pytest.raises(Exception, match="knits are built as fiber curves"):
+        api.build(look, representation="volume")

@@ -18,6 +18,7 @@ from ..core.closure import physical_hair_params
 from ..core.dyes import Dye
 from ..core.errors import InputError
 from ..core.fibers import FiberSpec, get_fiber, own_cross_section
+from ..core.knit import knit_bundles, knit_paths
 from ..core.presets import Preset
 from ..core.swatch import (
     preset_weave,
@@ -225,6 +226,13 @@ def _build_objects(preset, paths, path_names, representation, name, directory, c
                 path_names=path_names,
             )
         ], "curves"
+    if preset.knit is not None:
+        if chosen != "curves":
+            raise InputError(
+                f"representation {chosen!r}: knits are built as fiber curves (level of "
+                "detail for knits is not implemented yet); use representation curves"
+            )
+        return [knit_swatch_from_preset(preset, name or "FiberKnit", progress, cache_dir)], chosen
     weave = preset_weave(preset)
     if chosen == "auto":
         chosen = choose_representation(preset.fiber_type, weave.centre_m())
@@ -242,6 +250,18 @@ def _build_objects(preset, paths, path_names, representation, name, directory, c
     if chosen != "curves":
         raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")
     return swatch_from_preset(preset, weave, name or "FiberSwatch", progress, cache_dir), chosen
+
+
+def knit_swatch_from_preset(
+    preset: Preset, name: str, progress: Progress = None, cache_dir: "str | None" = None
+) -> bpy.types.Object:
+    """A flat knitted swatch of the look's knit: ``warps`` wales x ``wefts`` courses
+    (``core.knit``), one Curves object of the look's fiber material."""
+    paths, _ = knit_paths(preset.knit, preset.fiber_type, preset.warps, preset.wefts)
+    bundles = knit_bundles(preset.knit, preset.fiber_type, preset.yarn, paths, progress)
+    obj = curves_from_fibers(bundles, name)
+    obj.data.materials.append(preset_material(preset, cache_dir))
+    return obj
 
 
 # Keyword forms of the builders (the scripting API's first generation, kept stable).
