@@ -36,10 +36,12 @@ with s = +1 knit, -1 purl.
 
 The shape is relaxed so neighbouring loops touch but do not pass through each other:
 H = c + k d (the head overlaps the next course by k yarn diameters d: 2, else the
-first of 1.5, 2.5, 1, 3 that works), and D is the smallest depth at
-which every pair of yarn points more than half a turn apart along the yarn is at least
-a yarn diameter apart (bisection, over a patch with the pattern's own stitches). A
-density too high for the yarn (no depth works) is refused as jammed.
+first of 1.5, 2.5, 1, 3 that works), and D is the smallest depth at which every pair
+of yarn points more than half a turn apart along the yarn is at least a yarn diameter
+apart (a scan, then bisection below its first clearing depth: the clearance is not
+monotone in D), over a 4 x 4 patch with the pattern's own stitches. Where no depth
+clears a full diameter, the one that clears most is kept if the yarn is squeezed by
+at most ``CONTACT_SQUEEZE`` there; a density too high for that is refused as jammed.
 """
 
 from __future__ import annotations
