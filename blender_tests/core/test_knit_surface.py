@@ -52,3 +52,18 @@ def test_a_mesh_smaller_than_a_stitch_is_refused():
     pos, tri, uv = grid_mesh(2, 2, lambda s, t: (1e-3 * s, 1e-3 * t, 0 * s), lambda s, t: (s, t))
     with pytest.raises(InputError, match="smaller than one stitch"):
         knit_on_surface(UVSurface(pos, tri, uv), Knit(), "wool", default_yarn("wool"))
+
+
+def test_a_gap_between_uv_islands_cuts_every_course():
+    """A 2 x 2 cm plane whose right half's UVs are shifted by 0.2 (two islands): every
+    course is cut in two at the gap, and no piece of yarn spans it (no step between
+    neighbouring fiber points longer than a loop's height)."""
+    pos, tri, uv = grid_mesh(8, 8, lambda s, t: (0.02 * s, 0.02 * t, 0 * s), lambda s, t: (s, t))
+    uv[uv[:, :, 0].mean(axis=1) > 0.5, :, 0] += 0.2
+    knit = Knit("rib_1x1", 5.0, 7.0, 60.0)
+    yarn = default_yarn("wool", hair_density_per_m=0.0, loop_density_per_m=0.0, plies=2)
+    bundles, summary = knit_on_surface(UVSurface(pos, tri, uv), knit, "wool", yarn)
+    assert len(bundles) == 2 * summary["courses"]
+    for bundle in bundles:
+        steps = np.linalg.norm(np.diff(bundle.points.astype(np.float64), axis=1), axis=2)
+        assert steps.max() < summary["loop"]["loop_height_m"]
