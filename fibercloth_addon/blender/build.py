@@ -162,7 +162,8 @@ def volume_from_preset(
         warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
         volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
-    fallback_albedo, fallback_phase = volume_scattering_for(preset, cache_dir)
+    if albedo is None or anisotropy is None:  # the table's (baked if missing)
+        fallback_albedo, fallback_phase = volume_scattering_for(preset, cache_dir, progress)
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
         h,

@@ -125,7 +125,8 @@ def garment_on_mesh(
                 made = curves_from_fibers(bundles, f"{name}_{part}")
                 made.data.materials.append(material)
                 objects.append(made)
-    albedo, phase = volume_scattering_for(preset, cache_dir)
+    if written:  # the look's table, baked if missing
+        albedo, phase = volume_scattering_for(preset, cache_dir, progress)
     for level, (path, status) in written.items():
         h = plan.voxel_size(level)
         obj = volume.volume_object(path, f"{name}_volume_L{level}")
