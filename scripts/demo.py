@@ -85,7 +85,6 @@ def drape_demo(args: argparse.Namespace, preset) -> dict:
     from garment_scene import aim_camera, hanging_cloth, light_scene
 
     from fibercloth_addon.blender import api
-    from fibercloth_addon.blender.scene import set_cycles
 
     preset = replace(preset, representation="auto")
     cloth, rail = hanging_cloth()
@@ -94,7 +93,6 @@ def drape_demo(args: argparse.Namespace, preset) -> dict:
     cloth.hide_render = True
     timings, images, built = {}, [], {}
     for suffix, (eye, target) in DRAPE_VIEWS.items():
-        output = args.output.with_name(args.output.stem + suffix + args.output.suffix)
         aim_camera(eye, target, 50.0, args.resolution)
         t = time.perf_counter()
         objects = api.weave_onto_mesh(preset, cloth)
@@ -106,15 +104,7 @@ def drape_demo(args: argparse.Namespace, preset) -> dict:
             f"{lod['warps']} x {lod['wefts']} yarns, tiles {lod['tiles']}, "
             f"{lod['fiber_points']} fiber points ({timings[f'build{suffix}_s']:.1f} s)\n"
         )
-        set_cycles(bpy.context.scene, args.resolution, args.samples)
-        t = time.perf_counter()
-        api.render_png(output.resolve())
-        timings[f"render{suffix}_s"] = time.perf_counter() - t
-        images.append(str(output))
-        sys.stderr.write(
-            f"rendered {args.resolution}x{args.resolution} at {args.samples} spp -> {output} "
-            f"({timings[f'render{suffix}_s']:.1f} s)\n"
-        )
+        images.append(_render(args, suffix, timings))
         for obj in objects:
             bpy.data.objects.remove(obj)
     return {"outputs": images, "representation": "auto", "levels": built, "timings": timings}
@@ -129,11 +119,9 @@ KNIT_VIEWS = {
 
 def knit_demo(args: argparse.Namespace, preset) -> dict:
     """The look's knit over a sleeve, rendered from near and far (fiber curves)."""
-    import bpy
     from garment_scene import aim_camera, light_scene, sleeve
 
     from fibercloth_addon.blender import api
-    from fibercloth_addon.blender.scene import set_cycles
 
     if preset.knit is None:
         raise ArgumentError("--knit: the look has no knit (use a preset with cloth.knit)")
@@ -150,15 +138,29 @@ def knit_demo(args: argparse.Namespace, preset) -> dict:
         f"{len(knit.data.points)} fiber points ({timings['build_s']:.1f} s)\n"
     )
     for suffix, (eye, target) in KNIT_VIEWS.items():
-        output = args.output.with_name(args.output.stem + suffix + args.output.suffix)
         aim_camera(eye, target, 50.0, args.resolution)
-        set_cycles(bpy.context.scene, args.resolution, args.samples)
-        t = time.perf_counter()
-        api.render_png(output.resolve())
-        timings[f"render{suffix}_s"] = time.perf_counter() - t
-        images.append(str(output))
-        sys.stderr.write(f"rendered -> {output} ({timings[f'render{suffix}_s']:.1f} s)\n")
+        images.append(_render(args, suffix, timings))
     return {"outputs": images, "knit": layout, "timings": timings}
+
+
+def _render(args: argparse.Namespace, suffix: str, timings: dict) -> str:
+    """Render the scene camera with Cycles to ``<output stem><suffix>.png``, timed into
+    ``timings[render<suffix>_s]``; returns the path."""
+    import bpy
+
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import set_cycles
+
+    output = args.output.with_name(args.output.stem + suffix + args.output.suffix)
+    set_cycles(bpy.context.scene, args.resolution, args.samples)
+    t = time.perf_counter()
+    api.render_png(output.resolve())
+    timings[f"render{suffix}_s"] = time.perf_counter() - t
+    sys.stderr.write(
+        f"rendered {args.resolution}x{args.resolution} at {args.samples} spp -> {output} "
+        f"({timings[f'render{suffix}_s']:.1f} s)\n"
+    )
+    return str(output)
 
 
 def _rail_material():

@@ -29,17 +29,21 @@ def hanging_cloth(width_m: float = 0.1, drop_m: float = 0.06, rail_radius_m: flo
         y = np.where(hang, side * rail_radius_m + side * np.abs(fold) * 0.3 + fold * 0.7, y)
         z = np.where(hang, -depth, z)
     vertices = np.stack([x, y, z], -1).reshape(-1, 3)
-    index = np.arange(a.size).reshape(a.shape)
-    faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1).reshape(
-        -1, 4
-    )
-    cloth = _mesh_object("Drape", vertices, faces, np.stack([a.ravel(), t.ravel()], 1))
+    cloth = _grid_object("Drape", vertices, a, t)
     bpy.ops.mesh.primitive_cylinder_add(
         radius=rail_radius_m * 0.97, depth=width_m * 1.6, rotation=(0.0, math.pi / 2, 0.0)
     )
     rail = bpy.context.active_object
     bpy.ops.object.shade_smooth()
     return cloth, rail
+
+
+def _grid_object(name: str, vertices: np.ndarray, s: np.ndarray, t: np.ndarray):
+    """The quad grid over the ij-indexed parameters (s, t), UV (s, t), with one vertex
+    per parameter pair (``vertices`` (N, 3) in the same order)."""
+    index = np.arange(s.size).reshape(s.shape)
+    faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1)
+    return _mesh_object(name, vertices, faces.reshape(-1, 4), np.stack([s.ravel(), t.ravel()], 1))
 
 
 def _mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, uv_vertex: np.ndarray):
@@ -65,11 +69,7 @@ def folded_scarf(width_m: float, length_m: float, quads_per_m: float = 200.0):
     x, y = (s - 0.5) * width_m, (t - 0.5) * length_m
     z = 0.015 * np.sin(2 * np.pi * x / 0.08) + 0.04 * length_m * (2 * t - 1) ** 2
     vertices = np.stack([x, y, z], -1).reshape(-1, 3)
-    index = np.arange(s.size).reshape(s.shape)
-    faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1).reshape(
-        -1, 4
-    )
-    return _mesh_object("Scarf", vertices, faces, np.stack([s.ravel(), t.ravel()], 1))
+    return _grid_object("Scarf", vertices, s, t)
 
 
 def sleeve(width_m: float = 0.03, length_m: float = 0.02, radius_m: float = 0.02):
@@ -80,11 +80,7 @@ def sleeve(width_m: float = 0.03, length_m: float = 0.02, radius_m: float = 0.02
     angle = (s - 0.5) * width_m / radius_m
     x, z = radius_m * np.sin(angle), radius_m * (np.cos(angle) - 1.0)
     vertices = np.stack([x, length_m * t, z], -1).reshape(-1, 3)
-    index = np.arange(s.size).reshape(s.shape)
-    faces = np.stack([index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]], -1).reshape(
-        -1, 4
-    )
-    return _mesh_object("Sleeve", vertices, faces, np.stack([s.ravel(), t.ravel()], 1))
+    return _grid_object("Sleeve", vertices, s, t)
 
 
 def aim_camera(eye, target, lens_mm: float = 50.0, resolution: int = 512):

@@ -18,7 +18,7 @@ from ..core.closure import physical_hair_params
 from ..core.dyes import Dye
 from ..core.errors import InputError
 from ..core.fibers import FiberSpec, get_fiber, own_cross_section
-from ..core.knit import knit_bundles, knit_paths
+from ..core.knit import check_knit_representation, knit_bundles, knit_paths
 from ..core.presets import Preset
 from ..core.swatch import (
     preset_weave,
@@ -228,11 +228,7 @@ def _build_objects(preset, paths, path_names, representation, name, directory, c
             )
         ], "curves"
     if preset.knit is not None:
-        if chosen != "curves":
-            raise InputError(
-                f"representation {chosen!r}: knits are built as fiber curves (level of "
-                "detail for knits is not implemented yet); use representation curves"
-            )
+        check_knit_representation(chosen)
         return [knit_swatch_from_preset(preset, name or "FiberKnit", progress, cache_dir)], chosen
     weave = preset_weave(preset)
     if chosen == "auto":

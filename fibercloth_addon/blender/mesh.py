@@ -12,6 +12,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.fabric import Fabric
+from ..core.knit import check_knit_representation
 from ..core.lod import LevelPolicy
 from ..core.presets import Preset
 from ..core.surface import UVSurface, fabric_on_surface, knit_on_surface
@@ -82,11 +83,8 @@ def weave_onto_mesh(
     chosen = representation or preset.representation
     if chosen not in ("curves", "auto", "volume"):
         raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")
-    if preset.knit is not None and chosen != "curves":
-        raise InputError(
-            f"representation {chosen!r}: knits are built as fiber curves (level of detail "
-            "for knits is not implemented yet); use representation curves"
-        )
+    if preset.knit is not None:
+        check_knit_representation(chosen)
     surface = surface_from_mesh(obj)
     if preset.knit is not None:
         return _knit_onto_mesh(preset, surface, obj.name, name, progress, cache_dir)

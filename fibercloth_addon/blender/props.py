@@ -371,15 +371,10 @@ class FiberClothSettings(bpy.types.PropertyGroup):
             y.handedness,
         )
         self.weave_pattern, self.warps, self.wefts = preset.weave, preset.warps, preset.wefts
-        self.use_fabric = preset.fabric is not None
-        if preset.fabric is not None:
-            for prop, field in FABRIC_PROPERTIES.items():
-                setattr(self, prop, getattr(preset.fabric, field))
-        self.use_knit = preset.knit is not None
+        self.use_fabric = self._load(FABRIC_PROPERTIES, preset.fabric)
+        self.use_knit = self._load(KNIT_PROPERTIES, preset.knit)
         if preset.knit is not None:
             self.knit_pattern = preset.knit.pattern
-            for prop, field in KNIT_PROPERTIES.items():
-                setattr(self, prop, getattr(preset.knit, field))
         self.representation, self.closure, self.quality = (
             preset.representation,
             preset.closure,
@@ -392,15 +387,25 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         """The fabric in textile units these settings describe (None unless enabled)."""
         if not self.use_fabric:
             return None
-        values = {field: _single(getattr(self, prop)) for prop, field in FABRIC_PROPERTIES.items()}
-        return Fabric(self.weave_pattern, **values)
+        return Fabric(self.weave_pattern, **self._read(FABRIC_PROPERTIES))
 
     def knit(self) -> "Knit | None":
         """The weft knit these settings describe (None unless enabled)."""
         if not self.use_knit:
             return None
-        values = {field: _single(getattr(self, prop)) for prop, field in KNIT_PROPERTIES.items()}
-        return Knit(self.knit_pattern, **values)
+        return Knit(self.knit_pattern, **self._read(KNIT_PROPERTIES))
+
+    def _read(self, properties: dict[str, str]) -> dict[str, float]:
+        """The fields ``properties`` (panel property -> field) name, at 7 digits."""
+        return {field: _single(getattr(self, prop)) for prop, field in properties.items()}
+
+    def _load(self, properties: dict[str, str], value: object) -> bool:
+        """Set the panel properties from ``value``'s fields; whether there was one."""
+        if value is None:
+            return False
+        for prop, field in properties.items():
+            setattr(self, prop, getattr(value, field))
+        return True
 
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's

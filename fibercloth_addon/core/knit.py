@@ -54,6 +54,7 @@ import numpy as np
 from .errors import InputError
 from .fabric import DEFAULT_PACKING, fibers_in_yarn, yarn_diameter_m
 from .fibers import FiberSpec, get_fiber
+from .paths import arc_lengths, resample
 from .swatch import Progress, yarn_set_bundles
 from .validation import check_int, check_real
 from .yarn import FiberBundle, YarnSpec
@@ -67,6 +68,16 @@ OVERLAPS = (2.0, 1.5, 2.5, 1.0, 3.0)  # how far a head reaches into the next cou
 # A yarn pressed by a neighbouring loop may flatten to this fraction less than its free
 # diameter at the contact (woven yarns flatten far more: width / height 1.2-2, Kemp 1958).
 CONTACT_SQUEEZE = 0.1
+
+
+def check_knit_representation(representation: str) -> None:
+    """Knits are built as fiber curves (no volume levels yet): refuse any other
+    ``representation`` by name."""
+    if representation != "curves":
+        raise InputError(
+            f"representation {representation!r}: knits are built as fiber curves (level of "
+            "detail for knits is not implemented yet); use representation curves"
+        )
 
 
 def stitch_types(pattern: str, wales: int, courses: int) -> np.ndarray:
@@ -191,13 +202,13 @@ def _hermite(a: np.ndarray, knots, values, slopes) -> np.ndarray:
     return out
 
 
-def _blend_weights(t: np.ndarray, keys: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """For z over t in [-pi, pi], C1 cosine blends through the head (t = 0), the upper
-    legs (|t| = keys[0]), the feet (|t| = keys[1]) and the sinkers (+-pi): per sample,
-    the index of the value it starts from in (head, upper, feet, left sinker, right
-    sinker) and the easing weight towards the next (z = v[k] + (v[next] - v[k]) e)."""
+def _blend_weights(t: np.ndarray, knots: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """For z over t in [-pi, pi], C1 cosine blends through the ``knots`` in |t|: the
+    head (0), the upper legs, the feet and the sinkers (pi): per sample, the index of
+    the value it starts from in (head, upper, feet, left sinker, right sinker) and the
+    easing weight towards the next (z = v[k] + (v[next] - v[k]) e)."""
     a = np.abs(t)
-    knots = np.array([0.0, keys[0], keys[1], math.pi])
+    knots = np.asarray(knots)
     interval = np.clip(np.searchsorted(knots, a, side="right") - 1, 0, 2)
     u = (a - knots[interval]) / (knots[interval + 1] - knots[interval])
     return interval, (1.0 - np.cos(math.pi * u)) / 2.0
@@ -215,7 +226,6 @@ def course_paths(
     t = np.linspace(-math.pi, math.pi, samples_per_loop + 1)[:-1]
     # Where the next course's sinker and the last course's head cross the legs.
     upper = math.acos(min(1.0, max(0.0, 2.0 * c / shape.loop_height_m - 1.0)))
-    keys = (upper, math.pi - upper)
     knots = (0.0, upper, math.pi - upper, math.pi)
     outline = (0.0, shape.head_m, shape.neck_m, 0.5 * w)
     slopes = (
@@ -225,7 +235,7 @@ def course_paths(
         0.5 * math.pi * (0.5 * w - shape.neck_m) / upper,
     )
     side = np.sign(t) * _hermite(np.abs(t), knots, outline, slopes)
-    interval, ease = _blend_weights(t, keys)
+    interval, ease = _blend_weights(t, knots)
     target = np.where(interval < 2, interval + 1, np.where(t < 0, 3, 4))  # the value eased to
     y_loop = 0.5 * shape.loop_height_m * np.cos(t)
     x_loop = w * (np.arange(wales)[:, None] + 0.5) + side[None, :]
@@ -238,21 +248,9 @@ def course_paths(
         z = values[:, interval] + (values[:, target] - values[:, interval]) * ease
         loops = np.stack([x_loop, np.broadcast_to(c * j + y_loop, x_loop.shape), z], axis=2)
         end = np.array([[w * wales, c * j - 0.5 * shape.loop_height_m, -s[-1] * shape.depth_m]])
-        out.append(
-            _resample(np.concatenate([loops.reshape(-1, 3), end]), wales * samples_per_loop + 1)
-        )
+        course = np.concatenate([loops.reshape(-1, 3), end])
+        out.append(resample(course, wales * samples_per_loop + 1)[0])
     return out
-
-
-def _resample(path: np.ndarray, count: int) -> np.ndarray:
-    """``count`` points at equal arc length along a polyline (its ends kept), measured
-    on the polyline refined 8 times."""
-    fractions = np.arange(8)[None, :, None] / 8.0
-    dense = path[:-1, None, :] + (path[1:] - path[:-1])[:, None, :] * fractions
-    dense = np.concatenate([dense.reshape(-1, 3), path[-1:]])
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
-    at = np.linspace(0.0, arc[-1], count)
-    return np.stack([np.interp(at, arc, dense[:, k]) for k in range(3)], axis=1)
 
 
 def min_clearance(paths: list[np.ndarray], diameter_m: float) -> float:
@@ -260,9 +258,7 @@ def min_clearance(paths: list[np.ndarray], diameter_m: float) -> float:
     more than half a turn (pi d) apart along it."""
     points = np.concatenate(paths)
     course = np.concatenate([np.full(len(p), k) for k, p in enumerate(paths)])
-    arc = np.concatenate(
-        [np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))] for p in paths]
-    )
+    arc = np.concatenate([arc_lengths(p) for p in paths])
     best = math.inf
     for start in range(0, len(points), 512):
         block = slice(start, start + 512)

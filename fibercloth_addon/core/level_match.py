@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .transmittance import first_hits
+from .transmittance import first_hits, log1p_ratio
 from .voxelize import Segments, VoxelGrid
 
 MATCH_RAYS = 2500  # rays per direction: binomial stderr <= 0.5 / sqrt(2500 x 8) = 0.0035
@@ -142,10 +142,10 @@ def _level_transmittance(grid: VoxelGrid, samples: _Samples, offset: float) -> f
     ):
         m = np.sum(weight * np.append(s * mean, 0.0)[corner], axis=1)
         v = np.sum(weight * np.append(s * s * var, 0.0)[corner], axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(m > 0, v * h / np.maximum(m, 1e-300), 0.0)  # m h / alpha
-            ratio = np.where(x > 1e-9, np.log1p(x) / np.maximum(x, 1e-300), 1.0 - 0.5 * x)
-        depth = np.bincount(ray, weights=m * ratio * samples.step_m, minlength=samples.rays)
+        x = np.where(m > 0, v * h / np.maximum(m, 1e-300), 0.0)  # m h / alpha
+        depth = np.bincount(
+            ray, weights=m * log1p_ratio(x) * samples.step_m, minlength=samples.rays
+        )
         total += float(np.exp(-depth).mean())
     return total / len(samples.corner)
 

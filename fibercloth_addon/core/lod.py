@@ -322,8 +322,7 @@ def garment_on_surface(
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if level in (OFFSCREEN, OFF_MESH) or level in (skip_levels or ()):
                     continue
-                keep = yarn_stride(plan.voxel_size(level), spacings[k]) if level >= 0 else 1
-                if yarn_index % keep == 0:
+                if level == FIBERS or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
                     runs.setdefault(level, ([], []))[k].append(piece)
     total = max(1, len(runs))
 
@@ -444,13 +443,13 @@ class MatchPatch:
         patch's side (m): yarn stride, sampling and sub-voxels as on a garment."""
         side = MATCH_PATCH_SPACINGS * self.spacing + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
         layout = self._layout(side)
-        runs = []
-        for paths, spacing in (
-            (layout.warp_paths, self.fabric.warp_spacing_m),
-            (layout.weft_paths, self.fabric.weft_spacing_m),
-        ):
-            keep = yarn_stride(voxel_m, spacing)
-            runs.append([p for i, p in enumerate(paths) if i % keep == 0])
+        runs = [
+            [p for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
+            for paths, spacing in (
+                (layout.warp_paths, self.fabric.warp_spacing_m),
+                (layout.weft_paths, self.fabric.weft_spacing_m),
+            )
+        ]
         bundles = _level_bundles(
             self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
         )
@@ -471,6 +470,12 @@ def yarn_stride(voxel_m: float, spacing_m: float) -> int:
     """Every how many yarns of a set a volume of ``voxel_m`` voxels keeps (widened as
     many times): yarns at least two per voxel, so a voxel still averages several."""
     return max(1, math.floor(voxel_m / (2.0 * spacing_m)))
+
+
+def keeps_yarn(index: int, voxel_m: float, spacing_m: float) -> bool:
+    """Whether a volume of ``voxel_m`` voxels keeps the ``index``-th yarn of a set
+    (every ``yarn_stride``-th)."""
+    return index % yarn_stride(voxel_m, spacing_m) == 0
 
 
 def volume_sampling(fabric, spec, yarn, h: float, runs: list, every) -> tuple:

@@ -135,14 +135,24 @@ class UVSurface:
         """Width and height of the UV chart's bounds (UV units)."""
         return self.uv.reshape(-1, 2).max(axis=0) - self.uv_low
 
+    @property
+    def metres_per_uv(self) -> np.ndarray:
+        """The surface's median scale along U and V (m per UV unit)."""
+        return np.array([self.scale_u, self.scale_v])
+
+    def uv_of_flat(self, xy_m: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """UV of flat fabric coordinates (x along U, y along V; m) laid from ``origin``."""
+        return origin + np.asarray(xy_m) / self.metres_per_uv
+
+    def scale_summary(self) -> dict:
+        """Metres per UV unit and stretch, as built objects record them."""
+        return {"metres_per_uv": self.metres_per_uv.tolist(), "stretch": list(self.stretch)}
+
     def map_flat(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat fabric points (N, 3: x along U, y along V, z up; m) placed from UV
         ``origin`` at the surface's scale (``map``)."""
-        return self.map(
-            origin[0] + points[:, 0] / self.scale_u,
-            origin[1] + points[:, 1] / self.scale_v,
-            points[:, 2],
-        )
+        uv = self.uv_of_flat(points[:, :2], origin)
+        return self.map(uv[:, 0], uv[:, 1], points[:, 2])
 
     def map_yarn(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat fibers (F, S, 3) sharing S axis samples (one yarn's), mapped by the
@@ -155,7 +165,7 @@ class UVSurface:
         last fraction of a yarn width) are mapped about the nearest sample on it.
         Returns the points and whether each sample is mapped."""
         centre = points.mean(axis=0).astype(np.float64)
-        uv = origin + centre[:, :2] / np.array([self.scale_u, self.scale_v])
+        uv = self.uv_of_flat(centre[:, :2], origin)
         found, weights = self.locate(uv)
         valid = found >= 0
         inside = np.flatnonzero(valid)
@@ -248,18 +258,13 @@ class SurfaceLayout:
 
     def summary(self, surface: UVSurface) -> dict:
         """Yarn counts, metres per UV unit and stretch (recorded on built objects)."""
-        return {
-            "warps": self.warps,
-            "wefts": self.wefts,
-            "metres_per_uv": [surface.scale_u, surface.scale_v],
-            "stretch": list(surface.stretch),
-        }
+        return {"warps": self.warps, "wefts": self.wefts, **surface.scale_summary()}
 
 
 def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
     """Warps (along U) and wefts (along V) covering the UV chart at the fabric's ends
     and picks per cm measured along the surface (at the median scale)."""
-    width_m, height_m = surface.uv_span * np.array([surface.scale_u, surface.scale_v])
+    width_m, height_m = surface.uv_span * surface.metres_per_uv
     warps = int(height_m * fabric.ends_per_cm * 100.0)
     wefts = int(width_m * fabric.picks_per_cm * 100.0)
     if warps < 1 or wefts < 1:
@@ -268,7 +273,7 @@ def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
             f"at {fabric.ends_per_cm:g} x {fabric.picks_per_cm:g} /cm)"
         )
     half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
-    origin = surface.uv_low + half / np.array([surface.scale_u, surface.scale_v])
+    origin = surface.uv_of_flat(half, surface.uv_low)
     return SurfaceLayout(warps, wefts, origin, float(width_m), float(height_m), fabric, fiber)
 
 
@@ -299,7 +304,7 @@ def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tup
     summary (wale and course counts, scales, stretch, the loop shape)."""
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
-    width_m, height_m = surface.uv_span * np.array([surface.scale_u, surface.scale_v])
+    width_m, height_m = surface.uv_span * surface.metres_per_uv
     wales = int(width_m * knit.wales_per_cm * 100.0)
     reach = 0.5 * shape.loop_height_m + shape.diameter_m  # a loop's fibers above and below
     courses = int((height_m - 2.0 * reach) / knit.course_spacing_m) + 1
@@ -316,15 +321,14 @@ def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tup
             "or a lower density"
         )
     paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
-    origin = surface.uv_low + np.array([0.0, reach]) / np.array([surface.scale_u, surface.scale_v])
+    origin = surface.uv_of_flat(np.array([0.0, reach]), surface.uv_low)
     runs = runs_on_surface(surface, paths, origin)
     bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
     summary = {
         "pattern": knit.pattern,
         "wales": wales,
         "courses": courses,
-        "metres_per_uv": [surface.scale_u, surface.scale_v],
-        "stretch": list(surface.stretch),
+        **surface.scale_summary(),
         "loop": {k: float(v) for k, v in shape.__dict__.items()},
     }
     return bundles, summary
@@ -392,7 +396,7 @@ def runs_on_surface(
             continue
         flat = np.concatenate(batch)
         cuts = np.cumsum([len(b) for b in batch])[:-1]
-        uv = origin + flat[:, :2] / np.array([surface.scale_u, surface.scale_v])
+        uv = surface.uv_of_flat(flat[:, :2], origin)
         on = on_chart(surface, uv, cuts)
         for number, (part, valid) in enumerate(zip(batch, np.split(on, cuts), strict=True)):
             edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))

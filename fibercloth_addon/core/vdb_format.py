@@ -61,13 +61,17 @@ def _string(text: str) -> bytes:
     return struct.pack("<I", len(data)) + data
 
 
+# Metadata type names of the format and their binary layout (strings are their bytes).
+META_FORMATS = {"bool": "<?", "int32": "<i", "int64": "<q", "float": "<f", "double": "<d"}
+
+
 def _meta_value(value) -> tuple[str, bytes]:
     if isinstance(value, bool):
-        return "bool", struct.pack("<?", value)
+        return "bool", struct.pack(META_FORMATS["bool"], value)
     if isinstance(value, (int, np.integer)):
-        return "int64", struct.pack("<q", int(value))
+        return "int64", struct.pack(META_FORMATS["int64"], int(value))
     if isinstance(value, (float, np.floating)):
-        return "double", struct.pack("<d", float(value))
+        return "double", struct.pack(META_FORMATS["double"], float(value))
     if isinstance(value, str):
         return "string", value.encode("utf-8")
     raise InputError(f"VDB metadata: {type(value).__name__} values are not supported")
@@ -196,22 +200,22 @@ def write_vdb_file(path: "str | os.PathLike", grids: Sequence[FloatGrid]) -> Pat
 
 
 class _Reader:
-    def __init__(self, data: bytes, name: str) -> None:
-        self.data, self.at, self.name = data, 0, name
+    """Sequential reads from an open VDB file (only what is asked for is read)."""
+
+    def __init__(self, handle, name: str) -> None:
+        self.handle, self.name = handle, name
+
+    def seek(self, position: int) -> None:
+        self.handle.seek(position)
 
     def take(self, fmt: str):
-        size = struct.calcsize(fmt)
-        if self.at + size > len(self.data):
-            raise InputError(f"{self.name}: truncated VDB file")
-        values = struct.unpack_from(fmt, self.data, self.at)
-        self.at += size
+        values = struct.unpack(fmt, self.bytes(struct.calcsize(fmt)))
         return values if len(values) > 1 else values[0]
 
     def bytes(self, size: int) -> bytes:
-        if self.at + size > len(self.data):
+        out = self.handle.read(size) if size >= 0 else b""
+        if size < 0 or len(out) != size:
             raise InputError(f"{self.name}: truncated VDB file")
-        out = self.data[self.at : self.at + size]
-        self.at += size
         return out
 
     def values(self, count: int) -> np.ndarray:
@@ -231,22 +235,20 @@ class _Reader:
         for _ in range(self.take("<I")):
             name, kind = self.string(), self.string()
             raw = self.bytes(self.take("<I"))
-            decoders = {
-                "bool": lambda r: struct.unpack("<?", r)[0],
-                "int32": lambda r: struct.unpack("<i", r)[0],
-                "int64": lambda r: struct.unpack("<q", r)[0],
-                "float": lambda r: struct.unpack("<f", r)[0],
-                "double": lambda r: struct.unpack("<d", r)[0],
-                "string": lambda r: r.decode("utf-8"),
-            }
-            out[name] = decoders[kind](raw) if kind in decoders else raw
+            if kind == "string":
+                out[name] = raw.decode("utf-8")
+            elif kind in META_FORMATS:
+                if len(raw) != struct.calcsize(META_FORMATS[kind]):
+                    raise InputError(f"{self.name}: metadata {name!r} is not a {kind}")
+                out[name] = struct.unpack(META_FORMATS[kind], raw)[0]
+            else:
+                out[name] = raw
         return out
 
 
-def _open(path: "str | os.PathLike") -> tuple[_Reader, list[tuple[str, str, int, int, int]]]:
-    """The file's reader and its grid descriptors (name, type, grid, block, end)."""
-    name = Path(path).name
-    reader = _Reader(Path(path).read_bytes(), name)
+def _descriptors(reader: _Reader) -> list[tuple[str, str, int, int, int]]:
+    """The file's grid descriptors (name, type, grid, block, end offsets)."""
+    name = reader.name
     if reader.take("<q") != MAGIC:
         raise InputError(f"{name}: not an OpenVDB file")
     version = reader.take("<I")
@@ -260,32 +262,38 @@ def _open(path: "str | os.PathLike") -> tuple[_Reader, list[tuple[str, str, int,
         grid_name, grid_type, _parent = reader.string(), reader.string(), reader.string()
         positions = reader.take("<3q")
         descriptors.append((grid_name, grid_type, *positions))
-        reader.at = positions[2]
-    return reader, descriptors
+        reader.seek(positions[2])
+    return descriptors
 
 
 def read_vdb_metadata(path: "str | os.PathLike") -> dict[str, dict]:
     """Each grid's metadata by grid name (any OpenVDB file with grid offsets)."""
-    reader, descriptors = _open(path)
-    out = {}
-    for grid_name, _type, grid_pos, _block, _end in descriptors:
-        reader.at = grid_pos
-        reader.take("<I")
-        out[grid_name.split("\x1e")[0]] = reader.meta_map()
+    with open(path, "rb") as handle:
+        reader = _Reader(handle, Path(path).name)
+        out = {}
+        for grid_name, _type, grid_pos, _block, _end in _descriptors(reader):
+            reader.seek(grid_pos)
+            reader.take("<I")
+            out[grid_name.split("\x1e")[0]] = reader.meta_map()
     return out
 
 
 def read_vdb_grid(path: "str | os.PathLike", name: str) -> FloatGrid:
     """The voxels of the float grid ``name`` written by ``write_vdb_file``
     (zipped ``Tree_float_5_4_3``, no tiles)."""
-    reader, descriptors = _open(path)
+    with open(path, "rb") as handle:
+        return _read_grid(_Reader(handle, Path(path).name), name)
+
+
+def _read_grid(reader: _Reader, name: str) -> FloatGrid:
+    descriptors = _descriptors(reader)
     found = [d for d in descriptors if d[0].split("\x1e")[0] == name]
     if not found:
-        raise InputError(f"{Path(path).name}: no grid named {name!r}")
+        raise InputError(f"{reader.name}: no grid named {name!r}")
     _, grid_type, grid_pos, block_pos, _ = found[0]
-    reader.at = grid_pos
+    reader.seek(grid_pos)
     if grid_type != GRID_TYPE or reader.take("<I") != COMPRESS_ZIP:
-        raise InputError(f"{Path(path).name}: grid {name!r} is not a zipped float grid")
+        raise InputError(f"{reader.name}: grid {name!r} is not a zipped float grid")
     metadata = reader.meta_map()
     reader.string()
     reader.bytes(15 * 8)  # the unit map
@@ -293,7 +301,7 @@ def read_vdb_grid(path: "str | os.PathLike", name: str) -> FloatGrid:
     reader.take("<f")
     tiles, children = reader.take("<II")
     if tiles:
-        raise InputError(f"{Path(path).name}: root tiles are not supported")
+        raise InputError(f"{reader.name}: root tiles are not supported")
     leaf_origins = []
     for _ in range(children):
         origin = np.array(reader.take("<3i"))
@@ -308,15 +316,13 @@ def read_vdb_grid(path: "str | os.PathLike", name: str) -> FloatGrid:
             for leaf in leaf_mask:
                 reader.bytes(64)
                 leaf_origins.append(mid_origin + _unpack(leaf, 4) * 8)
-    reader.at = block_pos
-    ijk, values = [], []
+    reader.seek(block_pos)
+    ijk, values = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.float32)]
     for origin in leaf_origins:
         bits = _bits(reader.bytes(64))
         dense = reader.values(512)
-        ijk.append(origin + np.stack([_unpack(b, 3) for b in bits]) if len(bits) else [])
+        ijk.append(origin + _unpack(bits, 3))
         values.append(dense[bits])
-    if not leaf_origins:
-        return FloatGrid(name, np.zeros((0, 3), np.int64), np.zeros(0, np.float32), metadata)
     return FloatGrid(name, np.concatenate(ijk).astype(np.int64), np.concatenate(values), metadata)
 
 
@@ -324,6 +330,10 @@ def _bits(mask: bytes) -> np.ndarray:
     return np.flatnonzero(np.unpackbits(np.frombuffer(mask, np.uint8), bitorder="little"))
 
 
-def _unpack(offset: int, log2: int) -> np.ndarray:
+def _unpack(offset, log2: int) -> np.ndarray:
+    """Node-local (x, y, z) of bit offsets (the inverse of ``_offsets``): (3,) for one,
+    (n, 3) for an array."""
     size = 1 << log2
-    return np.array([offset >> (2 * log2), (offset >> log2) & (size - 1), offset & (size - 1)])
+    return np.stack(
+        [offset >> (2 * log2), (offset >> log2) & (size - 1), offset & (size - 1)], axis=-1
+    )
