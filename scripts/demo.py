@@ -81,28 +81,41 @@ DRAPE_VIEWS = {
 
 def drape_demo(args: argparse.Namespace, preset) -> dict:
     """The hanging cloth from each camera: woven for that camera, rendered, removed."""
+    from garment_scene import hanging_cloth, light_scene
+
+    cloth, rail = hanging_cloth()
+    rail.data.materials.append(_rail_material())
+    light_scene()
+    return _per_view(args, preset, cloth, DRAPE_VIEWS)
+
+
+def _per_view(args: argparse.Namespace, preset, cloth, views: dict) -> dict:
+    """The look over ``cloth`` for each camera of ``views`` (suffix: (eye, target)):
+    built with level of detail for that camera, rendered, removed."""
     import bpy
-    from garment_scene import aim_camera, hanging_cloth, light_scene
+    from garment_scene import aim_camera
 
     from fibercloth_addon.blender import api
 
     preset = replace(preset, representation="auto")
-    cloth, rail = hanging_cloth()
-    rail.data.materials.append(_rail_material())
-    light_scene()
     cloth.hide_render = True
     timings, images, built = {}, [], {}
-    for suffix, (eye, target) in DRAPE_VIEWS.items():
+    for suffix, (eye, target) in views.items():
         aim_camera(eye, target, 50.0, args.resolution)
         t = time.perf_counter()
         objects = api.weave_onto_mesh(preset, cloth)
         timings[f"build{suffix}_s"] = time.perf_counter() - t
         lod = json.loads(objects[0]["fibercloth_lod"])
         built[suffix or "_whole"] = {"tiles": lod["tiles"], "fiber_points": lod["fiber_points"]}
+        layout = (
+            f"{lod['pattern']}: {lod['wales']} wales x {lod['courses']} courses"
+            if "wales" in lod
+            else f"{preset.weave}: {lod['warps']} x {lod['wefts']} yarns"
+        )
         sys.stderr.write(
-            f"built {preset.fiber_type} {preset.weave} cloth for camera{suffix or ' (whole)'}: "
-            f"{lod['warps']} x {lod['wefts']} yarns, tiles {lod['tiles']}, "
-            f"{lod['fiber_points']} fiber points ({timings[f'build{suffix}_s']:.1f} s)\n"
+            f"built {preset.fiber_type} {layout} for camera{suffix or ' (whole)'}: tiles "
+            f"{lod['tiles']}, {lod['fiber_points']} fiber points "
+            f"({timings[f'build{suffix}_s']:.1f} s)\n"
         )
         images.append(_render(args, suffix, timings))
         for obj in objects:
@@ -118,29 +131,14 @@ KNIT_VIEWS = {
 
 
 def knit_demo(args: argparse.Namespace, preset) -> dict:
-    """The look's knit over a sleeve, rendered from near and far (fiber curves)."""
-    from garment_scene import aim_camera, light_scene, sleeve
-
-    from fibercloth_addon.blender import api
+    """The look's knit over a sleeve from near and far, with level of detail."""
+    from garment_scene import light_scene, sleeve
 
     if preset.knit is None:
         raise ArgumentError("--knit: the look has no knit (use a preset with cloth.knit)")
     cloth = sleeve()
     light_scene()
-    timings, images = {}, []
-    t = time.perf_counter()
-    (knit,) = api.weave_onto_mesh(replace(preset, representation="curves"), cloth)
-    timings["build_s"] = time.perf_counter() - t
-    cloth.hide_render = True
-    layout = json.loads(knit["fibercloth_surface"])
-    sys.stderr.write(
-        f"knitted {layout['pattern']}: {layout['wales']} wales x {layout['courses']} courses, "
-        f"{len(knit.data.points)} fiber points ({timings['build_s']:.1f} s)\n"
-    )
-    for suffix, (eye, target) in KNIT_VIEWS.items():
-        aim_camera(eye, target, 50.0, args.resolution)
-        images.append(_render(args, suffix, timings))
-    return {"outputs": images, "knit": layout, "timings": timings}
+    return _per_view(args, preset, cloth, KNIT_VIEWS)
 
 
 def _render(args: argparse.Namespace, suffix: str, timings: dict) -> str:

@@ -17,32 +17,18 @@ def render_pixels(bpy, path: Path) -> np.ndarray:
 
 def load_pixels(bpy, path: Path) -> np.ndarray:
     """The pixels of an image file, (h, w, 4) in [0, 1], read with Blender's loader."""
-    image = bpy.data.images.load(str(path))
-    try:
-        w, h = image.size
-        pixels = np.empty(w * h * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(h, w, 4)
+    from fibercloth_addon.blender.scene import image_pixels
+
+    return image_pixels(path)
 
 
 def render_linear() -> np.ndarray:
-    """Render the scene camera and return the linear RGBA pixels (h, w, 4) float32
-    (through an EXR in Blender's temporary folder)."""
+    """Render the scene camera and return the linear RGBA pixels (h, w, 4) float32."""
     import bpy
 
-    scene = bpy.context.scene
-    bpy.ops.render.render()
-    path = str(Path(bpy.app.tempdir) / "fibercloth_render.exr")
-    settings = scene.render.image_settings
-    previous = settings.file_format
-    settings.file_format = "OPEN_EXR"
-    try:
-        bpy.data.images["Render Result"].save_render(path)
-    finally:
-        settings.file_format = previous
-    return load_pixels(bpy, Path(path))
+    from fibercloth_addon.blender.scene import render_linear as render_scene
+
+    return render_scene(bpy.context.scene)
 
 
 def emission_material(name: str, strength: float):

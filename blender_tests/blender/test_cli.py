@@ -197,7 +197,8 @@ def test_cli_weaves_onto_a_mesh_in_a_blend(tmp_path):
 
 def test_cli_builds_a_garment_at_the_cameras_detail(tmp_path):
     """build --mesh Scarf --representation auto on a saved scene with a camera: fiber
-    curves near the camera and volume levels beyond, their VDBs beside the output."""
+    curves near the camera and volume levels beyond, their VDBs beside the output,
+    the volume's look fitted to the fibers' (``look_fit``) and recorded."""
     scene = (
         "bpy.ops.mesh.primitive_plane_add(size=0.06); bpy.context.active_object.name = 'Scarf';"
         "cam = bpy.data.objects.new('Cam', bpy.data.cameras.new('Cam'));"
@@ -213,3 +214,9 @@ def test_cli_builds_a_garment_at_the_cameras_detail(tmp_path):
     )
     assert "'CURVES'" in kinds and "'VOLUME'" in kinds, kinds
     assert list((out.parent / "fibercloth_volumes").glob("FiberCloth-L*.vdb"))
+    fitted = read_back(
+        out,
+        "import json; o = next(o for o in bpy.data.objects if o.type == 'VOLUME');"
+        "print(json.loads(o['fibercloth_lod'])['volume_look'])",
+    )
+    assert "'fitted': True" in fitted, fitted  # the volume fitted to the fibers' look

@@ -14,6 +14,7 @@ from fibercloth_addon.blender.mesh import surface_from_mesh
 from fibercloth_addon.blender.volume import grid_metadata
 from fibercloth_addon.core.fabric import Fabric
 from fibercloth_addon.core.fibers import get_fiber
+from fibercloth_addon.core.lod import LevelPolicy
 from fibercloth_addon.core.presets import default_preset
 from fibercloth_addon.core.surface import surface_layout, surface_paths
 from fibercloth_addon.core.swatch import fabric_yarn
@@ -128,7 +129,8 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     bpy.ops.mesh.primitive_plane_add(size=0.1)
     plane = bpy.context.active_object
     add_camera(bpy, (0.0, -0.035, 0.012), (72.0, 0.0, 0.0), size=(320, 240))
-    objects = api.weave_onto_mesh(look(), plane)
+    table_look = LevelPolicy(fit_look=False)  # the fitted look: test_look_fit, test_cli
+    objects = api.weave_onto_mesh(look(), plane, policy=table_look)
     kinds = [o.type for o in objects]
     assert kinds.count("CURVES") == 2 and kinds.count("VOLUME") >= 3
     summary = json.loads(objects[0]["fibercloth_lod"])
@@ -149,7 +151,8 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
         centres = grid.ijk * h + np.array(obj.location)
         assert np.all(np.abs(centres[:, 2]) <= half + h * 1.8)
         assert obj["fibercloth_cache"] == "miss"
-    again = api.weave_onto_mesh(look(), plane)
+    assert summary["volume_look"]["fitted"] is False
+    again = api.weave_onto_mesh(look(), plane, policy=table_look)
     assert [o["fibercloth_cache"] for o in again if o.type == "VOLUME"] == ["hit"] * (
         kinds.count("VOLUME")
     )
@@ -178,7 +181,6 @@ def test_a_non_absorbing_cloth_volume_returns_all_light_in_a_white_furnace(
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     from fibercloth_addon.blender.scene import set_background, set_cycles
-    from fibercloth_addon.core.lod import LevelPolicy
 
     from render_helpers import render_linear
 
@@ -186,7 +188,8 @@ def test_a_non_absorbing_cloth_volume_returns_all_light_in_a_white_furnace(
     plane = bpy.context.active_object
     add_camera(bpy, (0.0, -0.009, 0.009), (45.0, 0.0, 0.0), lens=50.0, size=(48, 48))
     undyed = look("volume").replace(dye=None)
-    objects = api.weave_onto_mesh(undyed, plane, policy=LevelPolicy(voxel_px=2.0))
+    policy = LevelPolicy(voxel_px=2.0, fit_look=False)  # the table's energy, not a fit's
+    objects = api.weave_onto_mesh(undyed, plane, policy=policy)
     assert {o.type for o in objects} == {"VOLUME"}
     plane.hide_render = True
     set_background(bpy.context.scene, (1.0, 1.0, 1.0), 1.0)

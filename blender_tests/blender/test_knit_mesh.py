@@ -1,10 +1,12 @@
-"""Knits on a Blender mesh: the knit preset through Weave onto Mesh and the CLI, and
-the representations knits do not have yet refused with the scene unchanged."""
+"""Knits on a Blender mesh: the knit preset through Weave onto Mesh and the CLI, with
+level of detail (fibers near, volume levels far), and a knitted swatch as fibers."""
 
 import json
 
+import numpy as np
 import pytest
 from test_cli import build_on_saved_mesh, read_back
+from test_garment import add_camera
 
 from fibercloth_addon.blender import api
 from fibercloth_addon.core.fabric import fibers_in_yarn
@@ -29,14 +31,40 @@ def test_the_knit_preset_knits_onto_a_mesh(blender, tmp_path, monkeypatch):
     assert len(knit.data.curves) > 100 and knit.data.materials[0] is not None
 
 
-def test_knits_refuse_level_of_detail_and_leave_the_scene_unchanged(blender, tmp_path):
+def test_a_knit_gets_fibers_near_and_volume_levels_far(blender, tmp_path, monkeypatch):
+    """The jersey over a 6 cm plane seen at a grazing angle with representation 'auto'
+    (``core.knit_lod``): one Curves object of course fibers near the camera and a
+    Volume object per level beyond; every level's transmittance matched to the
+    fibers'; every occupied voxel centre within half the knit's thickness, a hair's
+    reach and two voxels of the plane; a second build reads every VDB back."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
-    bpy.ops.mesh.primitive_plane_add(size=0.015)
+    from fibercloth_addon.core.fibers import get_fiber
+    from fibercloth_addon.core.lod import LevelPolicy
+    from fibercloth_addon.core.vdb_format import read_vdb_grid
+
+    bpy.ops.mesh.primitive_plane_add(size=0.06)
     plane = bpy.context.active_object
-    before = len(bpy.data.objects)
-    with pytest.raises(Exception, match="knits are built as fiber curves"):
-        api.weave_onto_mesh(resolve_preset("wool_jersey_blue"), plane, representation="auto")
-    assert len(bpy.data.objects) == before
+    add_camera(bpy, (0.0, -0.03, 0.01), (72.0, 0.0, 0.0), size=(320, 240))
+    look = resolve_preset("wool_jersey_blue")
+    policy = LevelPolicy(fit_look=False)  # the fitted look: test_look_fit
+    objects = api.weave_onto_mesh(look, plane, representation="auto", policy=policy)
+    kinds = [o.type for o in objects]
+    assert kinds.count("CURVES") == 1 and kinds.count("VOLUME") >= 2, kinds
+    summary = json.loads(objects[0]["fibercloth_lod"])
+    assert summary["pattern"] == "stockinette" and summary["tiles"]["fibers"] >= 1
+    for match in summary["level_match"].values():
+        assert abs(match["after"] - match["fibers"]) <= 3 * match["stderr"] + 1e-3
+    hair = look.yarn.hair_reach * look.yarn.ply_radius_m(get_fiber("wool").radius_m)
+    loop = summary["loop"]
+    half = loop["depth_m"] + 0.5 * loop["diameter_m"] + hair  # half the knit's thickness
+    for obj in objects[1:]:
+        grid = read_vdb_grid(bpy.path.abspath(obj.data.filepath), "sigma_mean")
+        h = obj["fibercloth_voxel_size_m"]
+        centres = grid.ijk * h + np.array(obj.location)
+        assert len(grid.ijk) and np.all(np.abs(centres[:, 2]) <= half + 2.0 * h)
+    again = api.weave_onto_mesh(look, plane, representation="auto", policy=policy)
+    assert {o["fibercloth_cache"] for o in again if o.type == "VOLUME"} == {"hit"}
 
 
 def test_cli_knits_onto_a_mesh_in_a_blend(tmp_path):
@@ -76,5 +104,5 @@ def test_a_knit_preset_builds_a_knitted_swatch(blender, tmp_path, monkeypatch):
         fibers_in_yarn(look.knit.tex, "wool") / look.yarn.plies
     )  # each of the 2 courses holds the tex's fibers (hairs besides)
     assert len(swatch.data.curves) >= 2 * yarn_fibers
-    with pytest.raises(Exception, match="knits are built as fiber curves"):
+    with pytest.raises(Exception, match="knitted swatches are built as fiber curves"):
         api.build(look, representation="volume")

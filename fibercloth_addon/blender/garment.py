@@ -15,12 +15,16 @@ import numpy as np
 from ..core import storage
 from ..core.errors import InputError
 from ..core.fabric import Fabric
+from ..core.knit import Knit
+from ..core.knit_lod import knit_garment_on_surface, knit_plan
 from ..core.lod import LOD_VERSION, CameraView, LevelPolicy, garment_on_surface, plan_for
+from ..core.phase import Phase
 from ..core.presets import Preset
 from ..core.surface import UVSurface
 from ..core.voxelize import VOXELIZER_VERSION
 from . import volume
 from .curves import curves_from_fibers
+from .look_fit import fitted_volume_look
 from .materials import preset_material, volume_scattering_for
 
 
@@ -57,6 +61,19 @@ def surface_digest(surface: UVSurface) -> str:
     return digest.hexdigest()
 
 
+def volume_look(
+    preset: Preset, cloth: "Fabric | Knit", policy: LevelPolicy, cache_dir=None, progress=None
+) -> tuple[tuple[float, float, float], Phase, dict]:
+    """Albedo and phase of the garment's volume levels and what they came from: fitted
+    to its fibers' rendered look (``look_fit``, cached) when ``policy.fit_look``, else
+    the table's (``volume_scattering_for``)."""
+    if policy.fit_look:
+        fitted = fitted_volume_look(preset, cloth, cache_dir, progress)
+        return fitted.albedo, Phase("hg", fitted.g), {"fitted": True, **fitted.as_dict()}
+    albedo, phase = volume_scattering_for(preset, cache_dir, progress)
+    return albedo, phase, {"fitted": False, "albedo": albedo, "g": phase.mean_cosine()}
+
+
 def garment_on_mesh(
     preset: Preset,
     surface: UVSurface,
@@ -69,15 +86,17 @@ def garment_on_mesh(
 ) -> list[bpy.types.Object]:
     """Fiber curves where the scene camera resolves fibers, a Volume object per
     coarser level (gamma law of the look, its VDB cached by content) and nothing or a
-    shadow volume off screen (``core.lod``). Every file is written before any object
-    is added; each object records the plan (``fibercloth_lod``)."""
-    fabric = preset.fabric or Fabric(preset.weave)
+    shadow volume off screen (``core.lod``; a knit's courses by ``core.knit_lod``).
+    Every file is written before any object is added; each object records the plan
+    (``fibercloth_lod``)."""
+    cloth = preset.knit or preset.fabric or Fabric(preset.weave)
+    knit = isinstance(cloth, Knit)
     camera = camera_view(bpy.context.scene)
     names = volume.grids_read(preset.volume_law, True)
     folder = volume.volume_folder(directory, cache_dir)
     record = {
         "surface": surface_digest(surface),
-        "fabric": fabric.__dict__,
+        "knit" if knit else "fabric": cloth.__dict__,
         "fiber": preset.fiber_type,
         "yarn": preset.yarn.as_dict(),
         "grids": names,
@@ -96,14 +115,14 @@ def garment_on_mesh(
         key = storage.content_key({**record, **tiles}, 16)
         return folder / f"{name}-L{level}-{key}.vdb", key
 
-    plan = plan_for(surface, fabric, preset.fiber_type, camera, policy)
+    plan = (knit_plan if knit else plan_for)(surface, cloth, preset.fiber_type, camera, policy)
     cached = {
         int(j)
         for j in np.unique(plan.level)
         if j >= 0 and volume.verified_vdb(*vdb_path(int(j), plan), names)
     }
-    parts = garment_on_surface(
-        surface, fabric, preset.fiber_type, preset.yarn, camera, policy, progress, cached, plan
+    parts = (knit_garment_on_surface if knit else garment_on_surface)(
+        surface, cloth, preset.fiber_type, preset.yarn, camera, policy, progress, cached, plan
     )
     written = {}
     for level in sorted(set(parts.volumes) | cached):
@@ -116,17 +135,19 @@ def garment_on_mesh(
                 {"fibercloth_key": key, "fiber": preset.fiber_type},
             )
         written[level] = (path, "hit" if level in cached else "miss")
-    summary = json.dumps({**parts.summary, "mesh": mesh_name})
+    made = {**parts.summary, "mesh": mesh_name}
+    if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
+        albedo, phase, made["volume_look"] = volume_look(preset, cloth, policy, cache_dir, progress)
+    summary = json.dumps(made)
     objects = []
     if parts.warp or parts.weft:
         material = preset_material(preset, cache_dir)
-        for bundles, part in ((parts.warp, "warp"), (parts.weft, "weft")):
+        sets = [(parts.warp, "knit")] if knit else [(parts.warp, "warp"), (parts.weft, "weft")]
+        for bundles, part in sets:
             if bundles:
                 made = curves_from_fibers(bundles, f"{name}_{part}")
                 made.data.materials.append(material)
                 objects.append(made)
-    if written:  # the look's table, baked if missing
-        albedo, phase = volume_scattering_for(preset, cache_dir, progress)
     for level, (path, status) in written.items():
         h = plan.voxel_size(level)
         obj = volume.volume_object(path, f"{name}_volume_L{level}")

@@ -12,7 +12,6 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.fabric import Fabric
-from ..core.knit import check_knit_representation
 from ..core.lod import LevelPolicy
 from ..core.presets import Preset
 from ..core.surface import UVSurface, fabric_on_surface, knit_on_surface
@@ -74,19 +73,18 @@ def weave_onto_mesh(
     surface normal.
 
     ``representation`` (default the preset's): 'curves' builds every fiber as warp and
-    weft Curves objects; 'auto' builds what the scene camera needs (``core.lod``:
-    fibers where it resolves them, volume levels further away, a shadow volume or
-    nothing off screen; ``policy`` tunes it); 'volume' the same without fiber curves.
+    weft (or knit) Curves objects; 'auto' builds what the scene camera needs
+    (``core.lod``, for knits ``core.knit_lod``: fibers where it resolves them, volume
+    levels further away, a shadow volume or nothing off screen; ``policy`` tunes it);
+    'volume' the same without fiber curves.
     Everything is checked and generated before anything is added to the scene; each
     object records the layout (``fibercloth_surface``: yarn counts, metres per UV
     unit, stretch)."""
     chosen = representation or preset.representation
     if chosen not in ("curves", "auto", "volume"):
         raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")
-    if preset.knit is not None:
-        check_knit_representation(chosen)
     surface = surface_from_mesh(obj)
-    if preset.knit is not None:
+    if preset.knit is not None and chosen == "curves":
         return _knit_onto_mesh(preset, surface, obj.name, name, progress, cache_dir)
     fabric = preset.fabric or Fabric(preset.weave)
     if chosen != "curves":

@@ -4,6 +4,7 @@ camera distance test for the automatic representation; rendering to a file."""
 from __future__ import annotations
 
 import math
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -201,3 +202,33 @@ def render_png(filepath: "str | Path") -> Path:
         raise WorkError(f"rendering {path} failed: {error}") from None
     finally:
         scene.render.filepath, settings.file_format, scene.render.use_file_extension = previous
+
+
+def render_linear(scene: bpy.types.Scene) -> np.ndarray:
+    """Render ``scene`` (not necessarily the context's) from its camera and return the
+    linear RGBA pixels (h, w, 4) float32, through an EXR in a temporary folder (in
+    background Blender the Render Result holds no readable pixels)."""
+    bpy.ops.render.render(scene=scene.name)
+    settings = scene.render.image_settings
+    previous = settings.file_format
+    settings.file_format = "OPEN_EXR"
+    with tempfile.TemporaryDirectory() as folder:
+        path = str(Path(folder) / "render.exr")
+        try:
+            bpy.data.images["Render Result"].save_render(path, scene=scene)
+        finally:
+            settings.file_format = previous
+        return image_pixels(path)
+
+
+def image_pixels(path: "str | Path") -> np.ndarray:
+    """The pixels of an image file, (h, w, 4) float32, read with Blender's loader (the
+    image is removed again)."""
+    image = bpy.data.images.load(str(path))
+    try:
+        w, h = image.size
+        pixels = np.empty(w * h * 4, dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return pixels.reshape(h, w, 4)

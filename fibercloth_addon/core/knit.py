@@ -71,12 +71,13 @@ CONTACT_SQUEEZE = 0.1
 
 
 def check_knit_representation(representation: str) -> None:
-    """Knits are built as fiber curves (no volume levels yet): refuse any other
-    ``representation`` by name."""
+    """A knitted swatch (``api.build``) is built as fiber curves: refuse any other
+    ``representation`` by name (knits get volume levels on a mesh: Weave onto Mesh)."""
     if representation != "curves":
         raise InputError(
-            f"representation {representation!r}: knits are built as fiber curves (level of "
-            "detail for knits is not implemented yet); use representation curves"
+            f"representation {representation!r}: knitted swatches are built as fiber "
+            "curves; level of detail for knits works on a mesh (weave_onto_mesh with "
+            "representation auto or volume)"
         )
 
 

@@ -120,13 +120,16 @@ class LevelPolicy:
     """How detail is chosen: tile size (m of flat fabric), the pixels a fiber's
     diameter must cover to be built as fibers, the most pixels a voxel may span, the
     coarsest volume level, and what happens outside the frustum ('volume': the
-    coarsest level in use; 'drop')."""
+    coarsest level in use; 'drop'), and whether the volume's albedo and phase are
+    fitted to the fibers' rendered look (``fit_look``, ``core.volume_look``; else the
+    table's)."""
 
     tile_m: float = 5e-3
     fiber_px: float = 0.5
     voxel_px: float = 2.0
     max_level: int = 6
     offscreen: str = "volume"
+    fit_look: bool = True
 
     def __post_init__(self) -> None:
         check_real("tile_m", self.tile_m, 1e-4, 1.0)
@@ -343,20 +346,29 @@ def garment_on_surface(
         )
         mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:
-            match = patch.match(level, h)
-            volumes[level] = LevelVolume(
-                fiber_segments(mapped), h, proxy_subvoxels(mapped, h), match
-            )
-    summary = {
-        **layout.summary(surface),
+            volumes[level] = level_volume(mapped, level, h, patch)
+    summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes)}
+    return GarmentParts(warp, weft, volumes, plan, summary)
+
+
+def level_volume(proxies: list[FiberBundle], level: int, voxel_m: float, patch) -> LevelVolume:
+    """Volume ``level`` of mapped ``proxies``: their segments, sub-voxels and the
+    level's transmittance match on ``patch`` (a ``FlatPatch``)."""
+    match = patch.match(level, voxel_m)
+    return LevelVolume(fiber_segments(proxies), voxel_m, proxy_subvoxels(proxies, voxel_m), match)
+
+
+def parts_summary(plan: TilePlan, fibers: list[FiberBundle], volumes: dict) -> dict:
+    """What a garment's plan built: tiles per level, tile and finest voxel sizes, fiber
+    points, segments and the transmittance match per volume level."""
+    return {
         "tiles": plan.counts(),
         "tile_m": plan.tile_m,
         "finest_voxel_m": plan.voxel_m,
-        "fiber_points": sum(b.point_count for b in warp + weft),
+        "fiber_points": sum(b.point_count for b in fibers),
         "volume_segments": {str(j): v.segments.count for j, v in volumes.items()},
         "level_match": {str(j): v.match.as_dict() for j, v in volumes.items()},
     }
-    return GarmentParts(warp, weft, volumes, plan, summary)
 
 
 def _level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress):
@@ -387,26 +399,29 @@ def proxy_subvoxels(bundles: list[FiberBundle], voxel_m: float) -> int:
     return subvoxels_for(voxel_m, 2.0 * float(np.median(radii)))
 
 
-class MatchPatch:
-    """A flat square of the fabric (``MATCH_PATCH_SPACINGS`` yarn spacings, more for
-    voxels that need it) on which each volume level's transmittance is matched to the
-    real fibers' (``level_match``): the fibers are traced once, each level's proxies
-    are laid like the garment's (yarn stride, sampling) and voxelized."""
+class FlatPatch:
+    """A flat square of cloth (``spacings`` repeats of ``spacing`` inside its margins,
+    more for voxels that need it) on which each volume level's transmittance is
+    matched to the real fibers' (``level_match``): the fibers are traced once, each
+    level's proxies are laid as on a garment and voxelized. Subclasses give the
+    fibers and a level's proxies over a square from (0, 0) of a given side
+    (``fibers_over``, ``proxies_over``) and the finest voxel (``finest_voxel_m``)."""
 
-    def __init__(self, fabric, spec, yarn) -> None:
-        self.fabric, self.spec, self.yarn = fabric, spec, yarn
-        geometry = fabric.geometry(spec)
-        self.sections = (geometry.warp_section, geometry.weft_section)
-        self.spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
-        self.thickness = geometry.thickness_m
+    spacings = MATCH_PATCH_SPACINGS
+
+    def __init__(self, spacing_m: float, thickness_m: float) -> None:
+        self.spacing, self.thickness = spacing_m, thickness_m
         self._segments: "Segments | None" = None
         self._reference: "tuple[float, float] | None" = None
 
-    def _layout(self, side_m: float):
-        corners = np.array([[0, 0, 0], [side_m, 0, 0], [side_m, side_m, 0], [0, side_m, 0]])
-        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], float).reshape(2, 3, 2)
-        square = UVSurface(corners.astype(float), np.array([[0, 1, 2], [0, 2, 3]]), uv)
-        return surface_layout(square, self.fabric, self.spec)
+    def finest_voxel_m(self) -> float:
+        raise NotImplementedError
+
+    def fibers_over(self, side_m: float) -> list[FiberBundle]:
+        raise NotImplementedError
+
+    def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
+        raise NotImplementedError
 
     def _margin(self, voxel_m: float) -> float:
         """Rays start this far inside the patch: past its cut yarn ends, a voxel and
@@ -424,35 +439,32 @@ class MatchPatch:
         origins = ray_origins(low, high, 0.5 * self.thickness, top, directions, rays, seed)
         return origins, 4.0 * (top + self.thickness + 2.0 * voxel_m)
 
+    def inner_side(self) -> float:
+        """Side (m) of the square inside the fibers' margins: ``spacings`` spacings."""
+        return self.spacings * self.spacing
+
+    def fiber_side(self) -> float:
+        """Side (m) of the patch of real fibers."""
+        return self.inner_side() + 2.0 * self._margin(0.0)
+
+    def fibers(self) -> list[FiberBundle]:
+        """The real fibers of the patch (flat, from (0, 0) to ``fiber_side()``)."""
+        return self.fibers_over(self.fiber_side())
+
     def fiber_transmittance(
         self, directions=MATCH_DIRECTIONS, rays=MATCH_RAYS, seed=0
     ) -> tuple[float, float]:
         """The real fibers' transmittance over ``directions`` and its stderr."""
-        side = MATCH_PATCH_SPACINGS * self.spacing + 2.0 * self._margin(0.0)
         if self._segments is None:
-            layout = self._layout(side)
-            sets = fabric_set_bundles(
-                self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths
-            )
-            self._segments = fiber_segments(sum(sets, []))
-        origins, reach = self.rays(side, 0.0, directions, rays, seed)
+            self._segments = fiber_segments(self.fibers())
+        origins, reach = self.rays(self.fiber_side(), 0.0, directions, rays, seed)
         return fibers_transmittance(self._segments, origins, directions, reach)
 
     def level_grid(self, level: int, voxel_m: float) -> tuple[VoxelGrid, float]:
         """Level ``level``'s proxies over the patch, voxelized (unmatched), and the
-        patch's side (m): yarn stride, sampling and sub-voxels as on a garment."""
-        side = MATCH_PATCH_SPACINGS * self.spacing + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
-        layout = self._layout(side)
-        runs = [
-            [p for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
-            for paths, spacing in (
-                (layout.warp_paths, self.fabric.warp_spacing_m),
-                (layout.weft_paths, self.fabric.weft_spacing_m),
-            )
-        ]
-        bundles = _level_bundles(
-            self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
-        )
+        patch's side (m), sub-voxels as on a garment."""
+        side = self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+        bundles = self.proxies_over(level, voxel_m, side)
         segments = fiber_segments(bundles)
         k = proxy_subvoxels(bundles, voxel_m)
         return voxelize(segments, voxel_size_m=voxel_m, subvoxels=k), side
@@ -460,10 +472,59 @@ class MatchPatch:
     def match(self, level: int, voxel_m: float) -> LevelMatch:
         """Level ``level``'s (voxel ``voxel_m``) offset matching the fibers over
         ``MATCH_DIRECTIONS`` (the fibers traced once per patch)."""
+        return self.matched_level(level, voxel_m)[1]
+
+    def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
+        """Level ``level``'s grid over the patch with its variance matched, and the match."""
         if self._reference is None:
             self._reference = self.fiber_transmittance()
         grid, side = self.level_grid(level, voxel_m)
-        return match_level(grid, self._reference, self.rays(side, voxel_m)[0], MATCH_DIRECTIONS)
+        rays = self.rays(side, voxel_m)[0]
+        match = match_level(grid, self._reference, rays, MATCH_DIRECTIONS)
+        return matched_grid(grid, match.offset), match
+
+
+class MatchPatch(FlatPatch):
+    """A woven fabric's ``FlatPatch``: its yarns laid over a flat square
+    (``surface_layout``), a level's proxies with the garment's yarn stride and
+    sampling."""
+
+    def __init__(self, fabric, spec, yarn) -> None:
+        self.fabric, self.spec, self.yarn = fabric, get_fiber(spec), yarn
+        geometry = fabric.geometry(self.spec)
+        self.sections = (geometry.warp_section, geometry.weft_section)
+        spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
+        super().__init__(spacing, geometry.thickness_m)
+
+    def finest_voxel_m(self) -> float:
+        height = min(section.height_m for section in self.sections)
+        return finest_voxel_m(height, self.spec.radius_m)
+
+    def _layout(self, side_m: float):
+        corners = np.array([[0, 0, 0], [side_m, 0, 0], [side_m, side_m, 0], [0, side_m, 0]])
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], float).reshape(2, 3, 2)
+        square = UVSurface(corners.astype(float), np.array([[0, 1, 2], [0, 2, 3]]), uv)
+        return surface_layout(square, self.fabric, self.spec)
+
+    def fibers_over(self, side_m: float) -> list[FiberBundle]:
+        layout = self._layout(side_m)
+        sets = fabric_set_bundles(
+            self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths
+        )
+        return sum(sets, [])
+
+    def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
+        layout = self._layout(side_m)
+        runs = [
+            [p for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
+            for paths, spacing in (
+                (layout.warp_paths, self.fabric.warp_spacing_m),
+                (layout.weft_paths, self.fabric.weft_spacing_m),
+            )
+        ]
+        return _level_bundles(
+            self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
+        )
 
 
 def yarn_stride(voxel_m: float, spacing_m: float) -> int:

@@ -296,14 +296,11 @@ def fabric_on_surface(
     return warp, weft, layout.summary(surface)
 
 
-def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tuple[list, dict]:
-    """Course bundles of a weft ``knit`` covering the surface's UV chart: courses run
-    along U (wales counted along U, courses along V, per cm measured along the surface
-    at the median scale), the loops' depth along the interpolated normal about the
-    surface; a course is cut where it leaves the chart. Returns the bundles and a
-    summary (wale and course counts, scales, stretch, the loop shape)."""
-    spec = get_fiber(fiber)
-    shape = knit.geometry(spec)
+def knit_extent(surface: UVSurface, knit, shape) -> tuple[int, int, float]:
+    """Wales and courses of ``knit`` (loop ``shape``) over the surface's chart (per cm
+    along the surface at its median scale, wales along U) and how far (m) a loop's
+    fibers reach above and below its course's line; a chart smaller than one stitch,
+    or one needing more than ``MAX_PATH_POINTS`` centreline points, is refused."""
     width_m, height_m = surface.uv_span * surface.metres_per_uv
     wales = int(width_m * knit.wales_per_cm * 100.0)
     reach = 0.5 * shape.loop_height_m + shape.diameter_m  # a loop's fibers above and below
@@ -320,18 +317,40 @@ def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tup
             f"limit of {MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS): knit a smaller mesh "
             "or a lower density"
         )
-    paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
-    origin = surface.uv_of_flat(np.array([0.0, reach]), surface.uv_low)
-    runs = runs_on_surface(surface, paths, origin)
-    bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
-    summary = {
+    return wales, courses, reach
+
+
+def knit_origin(surface: UVSurface, reach: float) -> np.ndarray:
+    """UV of a knit's flat origin: its first course's line ``reach`` above the chart's
+    lower edge."""
+    return surface.uv_of_flat(np.array([0.0, reach]), surface.uv_low)
+
+
+def knit_summary(surface: UVSurface, knit, shape, wales: int, courses: int) -> dict:
+    """A knit's layout on the surface: pattern, wale and course counts, scales and
+    stretch, the loop shape."""
+    return {
         "pattern": knit.pattern,
         "wales": wales,
         "courses": courses,
         **surface.scale_summary(),
         "loop": {k: float(v) for k, v in shape.__dict__.items()},
     }
-    return bundles, summary
+
+
+def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tuple[list, dict]:
+    """Course bundles of a weft ``knit`` covering the surface's UV chart: courses run
+    along U (``knit_extent``), the loops' depth along the interpolated normal about the
+    surface; a course is cut where it leaves the chart. Returns the bundles and a
+    summary (``knit_summary``)."""
+    spec = get_fiber(fiber)
+    shape = knit.geometry(spec)
+    wales, courses, reach = knit_extent(surface, knit, shape)
+    paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
+    origin = knit_origin(surface, reach)
+    runs = runs_on_surface(surface, paths, origin)
+    bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
+    return bundles, knit_summary(surface, knit, shape, wales, courses)
 
 
 def bundles_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> list:

@@ -1,0 +1,96 @@
+"""A cloth volume fitted to its fibers' look (blender.look_fit): in a view and light
+the fit never saw it renders closer to the fibers than the table's volume does, the
+user's scene is left as it was, and the fit is read back from the cache without a
+render."""
+
+from contextlib import nullcontext
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.blender import look_fit
+from fibercloth_addon.blender.materials import volume_scattering_for
+from fibercloth_addon.core.fabric import Fabric
+from fibercloth_addon.core.phase import Phase
+from fibercloth_addon.core.presets import default_preset
+from fibercloth_addon.core.volume_look import colour_error
+
+FABRIC = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+HELD_OUT = ((50.0, 300.0), (25.0, 120.0))  # views not in FIT_VIEWS
+# The fit's floor in unseen views: a scattering-angle phase cannot follow the fibers'
+# oriented lobes everywhere; measured 2.6 and 3.3 (the table's volume: 7.0 and 4.1).
+HELD_OUT_DELTA_E = 4.0
+
+
+def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(
+    blender, tmp_path, monkeypatch
+):
+    """Blue-dyed wool in a plain weave: fitted in two views, the volume's colour error
+    against its fibers in two other views is below the table volume's in each, at
+    most half of its squared sum, and within HELD_OUT_DELTA_E. Nothing of the fit
+    stays in the file (objects, materials, scenes); a second call reads the fit back
+    without rendering."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    bpy = blender
+    preset = default_preset("wool", "garment").replace(fabric=FABRIC, quality="draft")
+    before = {k: {b.name for b in getattr(bpy.data, k)} for k in ("objects", "materials", "scenes")}
+    look = look_fit.fitted_volume_look(preset, FABRIC)
+    after = {k: {b.name for b in getattr(bpy.data, k)} for k in ("objects", "materials", "scenes")}
+    assert after == before
+    assert 0.0 <= min(look.albedo) and max(look.albedo) <= 1.0 and abs(look.g) < 1.0
+
+    table_albedo, table_phase = volume_scattering_for(preset)
+    with look_fit.fit_patch(preset, FABRIC) as patch:
+        fibers = patch.fiber_rgb(HELD_OUT)
+        fitted = patch.volume_rgb(look.albedo, Phase("hg", look.g), HELD_OUT)
+        table = patch.volume_rgb(table_albedo, table_phase, HELD_OUT)
+    fitted_error, table_error = colour_error(fitted, fibers), colour_error(table, fibers)
+    print("held-out dE fitted", fitted_error, "table", table_error, "fit", look.delta_e)
+    assert np.all(fitted_error <= HELD_OUT_DELTA_E), fitted_error
+    assert np.all(fitted_error < table_error), (fitted_error, table_error)
+    assert np.sum(fitted_error**2) <= 0.5 * np.sum(table_error**2)
+
+    def no_render(scene):
+        raise AssertionError("a cached fit rendered")
+
+    monkeypatch.setattr(look_fit, "render_linear", no_render)
+    assert look_fit.fitted_volume_look(preset, FABRIC) == look
+
+
+def test_a_corrupt_fit_in_the_cache_is_refitted(blender, tmp_path, monkeypatch):
+    """A truncated cache entry is not trusted: the fit runs again (on a stand-in
+    patch that counts its renders) and the entry is rewritten whole."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    preset = default_preset("wool", "garment").replace(fabric=FABRIC, quality="draft")
+    path = tmp_path / "volume_looks" / f"{look_fit.fit_key(preset, FABRIC)}.json"
+    path.parent.mkdir(parents=True)
+    path.write_text('{"albedo": [1, 1')
+    calls = []
+
+    class GreyPatch:
+        def fiber_rgb(self, views=look_fit.FIT_VIEWS):
+            calls.append("fibers")
+            return np.full((len(views), 3), 0.5)
+
+        def volume_rgb(self, albedo, phase, views=look_fit.FIT_VIEWS):
+            calls.append("volume")
+            return np.full((len(views), 3), 0.4) * np.asarray(albedo)
+
+    monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch()))
+    look = look_fit.fitted_volume_look(preset, FABRIC)
+    assert calls.count("fibers") == 1 and calls.count("volume") == look.renders
+    assert look_fit.fitted_volume_look(preset, FABRIC) == look  # now read back
+    assert len(calls) == 1 + look.renders and '"renders"' in path.read_text()
+
+
+@pytest.mark.parametrize("field", ["depth_of_shade", "fabric"])
+def test_the_fit_key_follows_what_the_renders_depend_on(field):
+    preset = default_preset("wool", "garment").replace(fabric=FABRIC, quality="draft")
+    changed = (
+        preset.replace(depth_of_shade=0.02)
+        if field == "depth_of_shade"
+        else preset.replace(fabric=Fabric("plain", 24.0, 20.0, 41.7, 41.7))
+    )
+    fabric = changed.fabric
+    assert look_fit.fit_key(preset, FABRIC) != look_fit.fit_key(changed, fabric)
+    assert look_fit.fit_key(preset, FABRIC) == look_fit.fit_key(preset.replace(name="x"), FABRIC)

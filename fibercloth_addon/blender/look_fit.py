@@ -1,0 +1,203 @@
+"""The renders behind a cloth volume's fitted look (``core.volume_look``): a flat
+patch of the cloth (``core.knit_lod.cloth_patch``: a weave's or a knit's) as the
+look's fiber curves and as its finest volume level, in a scene of its own (nothing
+of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` under one sun and a grey sky, at
+``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by content (the look, the
+cloth, the fit's settings, the Blender line), so each look renders it once."""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import bpy
+import numpy as np
+from mathutils import Vector
+
+from ..core import storage
+from ..core.errors import InputError
+from ..core.fabric import Fabric
+from ..core.knit import Knit
+from ..core.knit_lod import cloth_patch
+from ..core.lod import LOD_VERSION
+from ..core.phase import Phase
+from ..core.presets import Preset, preset_to_dict
+from ..core.volume_look import FIT_VERSION, VolumeLook, fit_volume_look
+from ..core.voxelize import VOXELIZER_VERSION
+from . import volume
+from .build import uses_osl
+from .curves import curves_from_fibers
+from .materials import preset_material, volume_scattering_for
+from .scene import render_linear, set_cycles
+
+FIT_VIEWS = ((35.0, 30.0), (65.0, 200.0))  # camera elevation, azimuth from the warp (deg)
+FIT_SUN = (45.0, 110.0, 3.0)  # elevation, azimuth (deg), irradiance (W/m^2)
+FIT_SKY = 0.25  # grey world radiance
+FIT_RESOLUTION = 32
+FIT_SAMPLES = 16
+FIT_DISTANCE_M = 0.05  # orthographic camera's distance from the patch
+_KINDS = (
+    "objects",
+    "cameras",
+    "lights",
+    "worlds",
+    "volumes",
+    "hair_curves",
+    "materials",
+    "node_groups",
+    "texts",
+    "images",
+)  # what a fit makes and removes
+
+
+def fit_key(preset: Preset, cloth: "Fabric | Knit") -> str:
+    """Content key of a look's fit over ``cloth`` (a woven fabric or a knit):
+    everything its renders depend on."""
+    look = {k: v for k, v in preset_to_dict(preset).items() if k not in ("name", "representation")}
+    return storage.content_key(
+        {
+            "look": look,
+            "cloth": [type(cloth).__name__, cloth.__dict__],
+            "fit": FIT_VERSION,
+            "lod": LOD_VERSION,
+            "voxelizer": VOXELIZER_VERSION,
+            "views": FIT_VIEWS,
+            "sun": FIT_SUN,
+            "sky": FIT_SKY,
+            "size": [FIT_RESOLUTION, FIT_SAMPLES],
+            "blender": list(bpy.app.version[:2]),
+        },
+        24,
+    )
+
+
+def fitted_volume_look(
+    preset: Preset,
+    cloth: "Fabric | Knit",
+    cache_dir: "str | None" = None,
+    progress: "Callable[[float], None] | None" = None,
+) -> VolumeLook:
+    """The look's fitted volume albedo and phase over ``cloth``: read from the cache,
+    or fitted (``core.volume_look.fit_volume_look`` on this module's renders) and
+    cached. A corrupt cache entry is refitted."""
+    path = storage.cache_dir(cache_dir) / "volume_looks" / f"{fit_key(preset, cloth)}.json"
+    if path.is_file():
+        try:
+            return VolumeLook.from_dict(json.loads(path.read_text()))
+        except (InputError, ValueError, OSError):
+            pass  # refitted and rewritten below
+    table_albedo, table_phase = volume_scattering_for(preset, cache_dir)
+    with fit_patch(preset, cloth, cache_dir) as patch:
+        reference = patch.fiber_rgb()
+
+        def render(albedo: np.ndarray, g: "float | None") -> np.ndarray:
+            return patch.volume_rgb(albedo, table_phase if g is None else Phase("hg", g))
+
+        look = fit_volume_look(reference, render, table_albedo, table_phase.mean_cosine(), progress)
+    storage.write_json(path, look.as_dict())
+    return look
+
+
+class FitPatch:
+    """The look's flat patch in its own scene: its fibers (``MatchPatch.fibers``) and
+    its finest volume level (variance matched), rendered one at a time."""
+
+    def __init__(self, scene: bpy.types.Scene, preset: Preset, cloth, cache_dir, folder):
+        self.scene, self.preset = scene, preset
+        patch = cloth_patch(cloth, preset.fiber_type, preset.yarn)
+        self.target = np.array([0.5 * patch.fiber_side()] * 2 + [0.0])
+        self.size_m = patch.inner_side()
+        self.fibers = curves_from_fibers(patch.fibers(), "FC fit fibers", scene.collection)
+        self.fibers.data.materials.append(preset_material(preset, cache_dir))
+        self.voxel_m = patch.finest_voxel_m()
+        path = Path(folder) / "patch.vdb"
+        names = volume.grids_read(preset.volume_law, True)
+        grid = patch.matched_level(0, self.voxel_m)[0]
+        volume.write_vdb(grid, path, names, {"fiber": preset.fiber_type})
+        self.cloud = volume.volume_object(path, "FC fit volume", scene.collection)
+        self.cloud.data.materials.append(None)
+
+    def fiber_rgb(self, views=FIT_VIEWS) -> np.ndarray:
+        """Mean linear RGB of the fibers in each view (V, 3)."""
+        self.fibers.hide_render, self.cloud.hide_render = False, True
+        return self._render(views)
+
+    def volume_rgb(self, albedo, phase: Phase, views=FIT_VIEWS) -> np.ndarray:
+        """Mean linear RGB of the volume with ``albedo`` and ``phase`` in each view."""
+        self.fibers.hide_render, self.cloud.hide_render = True, False
+        self.cloud.data.materials[0] = volume.volume_material(
+            "FC fit volume",
+            self.voxel_m,
+            self.preset.volume_law,
+            True,
+            tuple(float(a) for a in albedo),
+            phase,
+            self.preset.volume_shading,
+        )
+        return self._render(views)
+
+    def _render(self, views) -> np.ndarray:
+        """Mean linear RGB of the patch's inside per view (elevation, azimuth in deg):
+        the orthographic frame kept within the inner square of ``size_m`` whatever
+        the azimuth (the frame's foreshortened footprint inside its circle)."""
+        camera = self.scene.camera
+        rows = []
+        for elevation, azimuth in views:
+            toward = _direction(elevation, azimuth)
+            camera.location = Vector(self.target) + FIT_DISTANCE_M * toward
+            camera.rotation_euler = (-toward).to_track_quat("-Z", "Y").to_euler()
+            camera.data.ortho_scale = self.size_m / math.sqrt(
+                1.0 + 1.0 / math.sin(math.radians(elevation)) ** 2
+            )
+            rows.append(render_linear(self.scene)[..., :3].reshape(-1, 3).mean(axis=0))
+        return np.array(rows, dtype=np.float64)
+
+
+@contextmanager
+def fit_patch(preset: Preset, cloth: "Fabric | Knit", cache_dir=None) -> Iterator[FitPatch]:
+    """The look's ``FitPatch`` in a scene of its own (a sun, a grey sky, an
+    orthographic camera, OSL where the look's shaders need it); the scene and
+    everything made for it are removed afterwards, the user's scene untouched."""
+    before = {kind: set(getattr(bpy.data, kind)) for kind in _KINDS}
+    scene = bpy.data.scenes.new("FiberCloth look fit")
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            _light(scene, preset)
+            yield FitPatch(scene, preset, cloth, cache_dir, folder)
+    finally:
+        bpy.data.scenes.remove(scene)
+        for kind in _KINDS:
+            collection = getattr(bpy.data, kind)
+            for block in set(collection) - before[kind]:
+                collection.remove(block)
+
+
+def _light(scene: bpy.types.Scene, preset: Preset) -> None:
+    """Cycles at the fit's size, the sun, the sky and the camera."""
+    scene.cycles.shading_system = uses_osl(preset, "volume") or uses_osl(preset, "curves")
+    set_cycles(scene, FIT_RESOLUTION, FIT_SAMPLES)
+    scene.render.film_transparent = False
+    world = bpy.data.worlds.new("FC fit sky")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (FIT_SKY,) * 3 + (1,)
+    scene.world = world
+    elevation, azimuth, energy = FIT_SUN
+    sun = bpy.data.lights.new("FC fit sun", "SUN")
+    sun.energy, sun.angle = energy, math.radians(2.0)
+    light = bpy.data.objects.new("FC fit sun", sun)
+    light.rotation_euler = _direction(elevation, azimuth).to_track_quat("Z", "Y").to_euler()
+    scene.collection.objects.link(light)
+    camera = bpy.data.objects.new("FC fit camera", bpy.data.cameras.new("FC fit camera"))
+    camera.data.type = "ORTHO"
+    camera.data.clip_start, camera.data.clip_end = 1e-4, 2.0 * FIT_DISTANCE_M
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+
+
+def _direction(elevation_deg: float, azimuth_deg: float) -> Vector:
+    e, a = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)))
