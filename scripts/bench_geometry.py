@@ -12,18 +12,25 @@
 4. Knits (the wool_jersey_blue preset's stockinette, 5 x 7 /cm of 60 tex): relaxing
    the loop, the course centrelines of a beanie (52 x 22 cm: points per second), the
    fibers of a 6 x 6 cm patch (points per second, peak memory added), and the fiber
-   points the whole beanie would need.
+   points the whole beanie would need; the beanie (a 52 x 22 cm cylinder) knitted
+   with level of detail for a camera framing it and one 6 cm from it (512^2): build
+   time, peak RSS, fiber points, segments and occupied voxels per level, one process
+   per camera (core only: the VDB grids built, nothing rendered).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import statistics
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path[:0] = [str(ROOT), str(ROOT / "scripts")] + [
+    str(ROOT / "blender_tests" / d) for d in ("blender", "core")
+]
 
 import numpy as np  # noqa: E402
 from cli_contract import ScriptParser, bounded_int, exit_script, machine_facts, run_script
@@ -92,13 +99,94 @@ def knit_figures(repeats: int) -> dict:
     }
 
 
+# Cameras on the beanie (a 52 x 22 cm knit around a cylinder, its front at y = -R).
+BEANIE_VIEWS = {
+    "whole": ((0.0, -0.55, 0.11), (0.0, 0.0, 0.11)),
+    "closeup": ((0.0, -0.14, 0.12), (0.0, -0.08, 0.11)),
+}
+
+
+def beanie_surface():
+    """A 52 x 22 cm cylinder (the beanie's body, its seam at the back), UV 0-1."""
+    from meshes import grid_mesh
+
+    from fibercloth_addon.core.surface import UVSurface
+
+    radius = 0.52 / (2.0 * np.pi)
+    pos, tri, uv = grid_mesh(
+        208,
+        44,
+        lambda s, t: (
+            radius * np.sin(2 * np.pi * s - np.pi),
+            radius * np.cos(2 * np.pi * s - np.pi),
+            0.22 * t,
+        ),
+        lambda s, t: (s, t),
+    )
+    return UVSurface(pos, tri, uv)
+
+
+def beanie_lod(look, view: str) -> dict:
+    """The beanie knitted with level of detail for one camera (512^2, 40 deg): build
+    time, peak RSS, fiber points, segments and voxels per level (core only)."""
+    import resource
+
+    from fibercloth_addon.core.knit_lod import knit_garment_on_surface
+    from fibercloth_addon.core.lod import CameraView
+
+    eye, target = (np.asarray(v, float) for v in BEANIE_VIEWS[view])
+    back = (eye - target) / np.linalg.norm(eye - target)
+    right = np.cross([0.0, 0.0, 1.0], back)
+    right /= np.linalg.norm(right)
+    rotation = np.stack([right, np.cross(back, right), back], axis=1)
+    tan = float(np.tan(np.radians(20.0)))
+    camera = CameraView(eye, rotation, (-tan, tan, -tan, tan), 512, 512)
+    surface = beanie_surface()
+    start = time.perf_counter()
+    parts = knit_garment_on_surface(surface, look.knit, "wool", look.yarn, camera)
+    grids = {j: v.grid() for j, v in parts.volumes.items()}
+    build_s = time.perf_counter() - start
+    voxels = {str(j): int(np.count_nonzero(g.sigma_mean)) for j, g in grids.items()}
+    row = {
+        "view": view,
+        "tiles": parts.plan.counts(),
+        "fiber_points": parts.summary["fiber_points"],
+        "volume_segments": parts.summary["volume_segments"],
+        "occupied_voxels": voxels,
+        "build_seconds": build_s,
+        "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2,
+    }
+    return row
+
+
+def beanie_figures() -> list[dict]:
+    """``beanie_lod`` for each view, one process each (its own peak memory)."""
+    import subprocess
+
+    rows = []
+    for view in BEANIE_VIEWS:
+        done = subprocess.run(
+            [sys.executable, __file__, "--beanie", view], capture_output=True, text=True
+        )
+        lines = [x for x in done.stdout.splitlines() if x.startswith("BEANIE ")]
+        rows.append(json.loads(lines[-1][7:]) if lines else {"view": view, "error": done.stderr})
+        print(f"knit beanie, {view}: {rows[-1]}")
+    return rows
+
+
 def main() -> None:
     parser = ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_geometry.json")
     parser.add_argument("--repeats", type=bounded_int(1, 1000), default=5)
     parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=320)
     parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=32)
+    parser.add_argument("--beanie", choices=list(BEANIE_VIEWS), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.beanie:
+        from fibercloth_addon.core.presets import resolve_preset
+
+        print("BEANIE " + json.dumps(beanie_lod(resolve_preset("wool_jersey_blue"), args.beanie)))
+        return
     radius = FIBERS["silk"].radius_m
     spec = default_yarn("cotton", fibers_per_ply=90)  # the hairiest default, 3 x 90
     yarn = yarn_bundles(curved_path(), spec, radius)
@@ -111,7 +199,7 @@ def main() -> None:
         f"{yarn_points:,d} points in {gen_s * 1e3:.1f} ms -> {points_per_s / 1e6:.2f} M points/s"
     )
 
-    knit_result = knit_figures(args.repeats)
+    knit_result = {**knit_figures(args.repeats), "beanie_level_of_detail": beanie_figures()}
     import bpy
 
     import fibercloth_addon
