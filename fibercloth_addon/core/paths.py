@@ -74,7 +74,6 @@ def rotation_minimizing_frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarr
     does not twist about the tangent except as the path's own torsion requires.
     """
     tangents = path_tangents(points)
-    n = len(points)
     normals = np.empty_like(points)
     helper = np.array([0.0, 0.0, 1.0]) if abs(tangents[0, 2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     first = np.cross(tangents[0], helper)
@@ -87,21 +86,39 @@ def rotation_minimizing_frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarr
         normals = a * plane + b * np.cross(plane, tangents)
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         return tangents, normals, np.cross(tangents, normals)
-    for i in range(n - 1):
-        v1 = points[i + 1] - points[i]
-        c1 = v1 @ v1
-        if c1 == 0.0:
-            normals[i + 1] = normals[i]
-            continue
-        r_l = normals[i] - (2.0 / c1) * (v1 @ normals[i]) * v1
-        t_l = tangents[i] - (2.0 / c1) * (v1 @ tangents[i]) * v1
-        v2 = tangents[i + 1] - t_l
-        c2 = v2 @ v2
-        r_next = r_l - (2.0 / c2) * (v2 @ r_l) * v2 if c2 > 0.0 else r_l
-        r_next -= (r_next @ tangents[i + 1]) * tangents[i + 1]
-        normals[i + 1] = r_next / np.linalg.norm(r_next)
+    # Each step's two reflections make one rotation A_i (t_i to t_(i+1) exactly); the
+    # normals are the running products A_(i-1) ... A_0 n_0, taken as a prefix scan
+    # (log2 n batched products) rather than point by point.
+    steps = _double_reflections(points, tangents)
+    shift = 1
+    while shift < len(steps):
+        steps[shift:] = steps[shift:] @ steps[:-shift]
+        shift *= 2
+    normals[1:] = steps @ normals[0]
+    normals -= np.sum(normals * tangents, axis=1, keepdims=True) * tangents
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     binormals = np.cross(tangents, normals)
     return tangents, normals, binormals
+
+
+def _reflections(v: np.ndarray) -> np.ndarray:
+    """Householder reflections I - 2 v v^T / (v . v) per row of ``v`` (n, 3, 3); the
+    identity where v = 0."""
+    c = np.sum(v * v, axis=1)
+    scale = np.divide(2.0, c, out=np.zeros_like(c), where=c > 0.0)
+    return np.eye(3) - scale[:, None, None] * v[:, :, None] * v[:, None, :]
+
+
+def _double_reflections(points: np.ndarray, tangents: np.ndarray) -> np.ndarray:
+    """The rotation of each step of the double-reflection method (n - 1, 3, 3): the
+    reflection in the chord, then the one taking the reflected tangent to the next
+    (identity for a repeated point)."""
+    chords = np.diff(points, axis=0)
+    first = _reflections(chords)
+    reflected = np.einsum("nij,nj->ni", first, tangents[:-1])
+    steps = _reflections(tangents[1:] - reflected) @ first
+    steps[np.sum(chords * chords, axis=1) == 0.0] = np.eye(3)
+    return steps
 
 
 def _plane_normal(points: np.ndarray, tangent: np.ndarray, normal: np.ndarray):
