@@ -125,14 +125,12 @@ def fit_params(record: dict) -> ChiangParams:
     return ChiangParams(**{**record, "absorption": tuple(record["absorption"])})
 
 
-def mean_lab(pixels: np.ndarray) -> np.ndarray:
-    return colour.xyz_to_lab(colour.rgb_to_xyz(pixels.reshape(-1, 3).mean(axis=0)))
-
-
 def errors(image: np.ndarray, reference: np.ndarray) -> dict:
     """Mean-colour CIEDE2000, per-channel mean ratio and pixel RMS against ``reference``."""
     return {
-        "mean_colour_de2000": float(colour.ciede2000(mean_lab(image), mean_lab(reference))),
+        "mean_colour_de2000": float(
+            colour.rgb_delta_e(image.mean(axis=(0, 1)), reference.mean(axis=(0, 1)))
+        ),
         "mean_ratio": (image.mean(axis=(0, 1)) / reference.mean(axis=(0, 1))).tolist(),
         "pixel_rms": float(np.sqrt(np.mean((image - reference) ** 2))),
     }

@@ -157,13 +157,10 @@ def seam_case(resolution: int, samples: int) -> dict:
         if representation == "auto":
             tiles = json.loads(objects[0]["fibercloth_lod"])["tiles"]
         fibercloth_addon.unregister()
-    bands = []
-    for rows in np.array_split(np.arange(resolution), 8):
-        lab = [
-            colour.xyz_to_lab(colour.rgb_to_xyz(images[k][rows].reshape(-1, 3).mean(axis=0)))
-            for k in ("curves", "auto")
-        ]
-        bands.append(float(colour.ciede2000(lab[0], lab[1])))
+    bands = [
+        float(colour.rgb_delta_e(*(images[k][rows].mean(axis=(0, 1)) for k in ("curves", "auto"))))
+        for rows in np.array_split(np.arange(resolution), 8)
+    ]
     side = np.concatenate([images["curves"], images["auto"]], axis=1)
     from imaging import write_png
 

@@ -10,10 +10,10 @@ import pytest
 
 from fibercloth_addon.blender import look_fit
 from fibercloth_addon.blender.materials import volume_scattering_for
+from fibercloth_addon.core.colour import rgb_delta_e
 from fibercloth_addon.core.fabric import Fabric
 from fibercloth_addon.core.phase import Phase
 from fibercloth_addon.core.presets import default_preset
-from fibercloth_addon.core.volume_look import colour_error
 
 FABRIC = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
 HELD_OUT = ((50.0, 300.0), (25.0, 120.0))  # views not in FIT_VIEWS
@@ -46,7 +46,7 @@ def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(
         fibers = patch.fiber_rgb(HELD_OUT)
         fitted = patch.volume_rgb(look.albedo, Phase("hg", look.g), HELD_OUT)
         table = patch.volume_rgb(table_albedo, table_phase, HELD_OUT)
-    fitted_error, table_error = colour_error(fitted, fibers), colour_error(table, fibers)
+    fitted_error, table_error = rgb_delta_e(fitted, fibers), rgb_delta_e(table, fibers)
     print("held-out dE fitted", fitted_error, "table", table_error, "fit", look.delta_e)
     assert np.all(fitted_error <= HELD_OUT_DELTA_E), fitted_error
     assert np.sum(fitted_error**2) <= 0.5 * np.sum(table_error**2), (fitted_error, table_error)

@@ -43,7 +43,7 @@ def test_knit_proxies_keep_the_real_fibers_extinction(voxel_m):
     shape = JERSEY.geometry("wool")
     paths = course_paths(JERSEY, shape, stitch_types("stockinette", 4, 4))[:3]
     real = widths(knit_bundles(JERSEY, "wool", BARE_WOOL, paths))
-    patch = KnitMatchPatch(JERSEY, "wool", BARE_WOOL, shape)
+    patch = KnitMatchPatch(JERSEY, "wool", BARE_WOOL)
     proxies = widths(patch.proxies(paths, voxel_m))
     every = proxy_every(JERSEY, get_fiber("wool"), BARE_WOOL, shape, voxel_m)
     assert every > 1 and len(proxies) < len(real)

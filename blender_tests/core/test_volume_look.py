@@ -8,14 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from fibercloth_addon.core.colour import rgb_delta_e
 from fibercloth_addon.core.errors import InputError
-from fibercloth_addon.core.volume_look import (
-    ALBEDO_STEPS,
-    PHASE_GRID,
-    VolumeLook,
-    colour_error,
-    fit_volume_look,
-)
+from fibercloth_addon.core.volume_look import ALBEDO_STEPS, PHASE_GRID, VolumeLook, fit_volume_look
 
 VIEW_SCALE = np.array([[0.9], [0.6]])  # two views' brightness (the "cameras")
 VIEW_SIGN = np.array([[-1.0], [1.0]])  # a wrong phase darkens one view, lightens the other
@@ -74,7 +69,7 @@ def test_a_look_brighter_than_any_volume_keeps_the_albedo_physical():
     look = fit_volume_look(reference, render, np.full(3, 0.9), 0.9)
     assert max(look.albedo) <= 1.0 and min(look.albedo) > 0.99
     assert max(look.delta_e) > 1.0
-    expected = colour_error(render(np.array(look.albedo), look.g), reference)
+    expected = rgb_delta_e(render(np.array(look.albedo), look.g), reference)
     assert np.allclose(look.delta_e, expected)
 
 

@@ -135,10 +135,12 @@ def garment_on_mesh(
                 {"fibercloth_key": key, "fiber": preset.fiber_type},
             )
         written[level] = (path, "hit" if level in cached else "miss")
-    made = {**parts.summary, "mesh": mesh_name}
+    built = {**parts.summary, "mesh": mesh_name}
     if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
-        albedo, phase, made["volume_look"] = volume_look(preset, cloth, policy, cache_dir, progress)
-    summary = json.dumps(made)
+        albedo, phase, built["volume_look"] = volume_look(
+            preset, cloth, policy, cache_dir, progress
+        )
+    summary = json.dumps(built)
     objects = []
     if parts.warp or parts.weft:
         material = preset_material(preset, cache_dir)

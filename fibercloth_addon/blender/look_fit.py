@@ -1,8 +1,8 @@
 """The renders behind a cloth volume's fitted look (``core.volume_look``): a flat
 patch of the cloth (``core.knit_lod.cloth_patch``: a weave's or a knit's) as the
 look's fiber curves and as its finest volume level, in a scene of its own (nothing
-of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` under one sun and a grey sky, at
-``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by content (the look, the
+of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` under one sun and
+a grey sky, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by content (the look, the
 cloth, the fit's settings, the Blender line), so each look renders it once."""
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ def fitted_volume_look(
 
 
 class FitPatch:
-    """The look's flat patch in its own scene: its fibers (``MatchPatch.fibers``) and
+    """The look's flat patch in its own scene: its fibers (``FlatPatch.fibers``) and
     its finest volume level (variance matched), rendered one at a time."""
 
     def __init__(self, scene: bpy.types.Scene, preset: Preset, cloth, cache_dir, folder):
@@ -166,7 +166,7 @@ def fit_patch(preset: Preset, cloth: "Fabric | Knit", cache_dir=None) -> Iterato
     scene = bpy.data.scenes.new("FiberCloth look fit")
     try:
         with tempfile.TemporaryDirectory() as folder:
-            _light(scene, preset)
+            _set_up(scene, preset)
             yield FitPatch(scene, preset, cloth, cache_dir, folder)
     finally:
         bpy.data.scenes.remove(scene)
@@ -176,7 +176,7 @@ def fit_patch(preset: Preset, cloth: "Fabric | Knit", cache_dir=None) -> Iterato
                 collection.remove(block)
 
 
-def _light(scene: bpy.types.Scene, preset: Preset) -> None:
+def _set_up(scene: bpy.types.Scene, preset: Preset) -> None:
     """Cycles at the fit's size, the sun, the sky and the camera."""
     scene.cycles.shading_system = uses_osl(preset, "volume") or uses_osl(preset, "curves")
     set_cycles(scene, FIT_RESOLUTION, FIT_SAMPLES)

@@ -129,6 +129,12 @@ def xyz_to_lab(xyz: np.ndarray) -> np.ndarray:
     )
 
 
+def rgb_delta_e(rgb1: np.ndarray, rgb2: np.ndarray) -> np.ndarray:
+    """CIEDE2000 between linear Rec.709 colours, along the last axis (``rgb_to_xyz``,
+    ``xyz_to_lab``, ``ciede2000``)."""
+    return ciede2000(xyz_to_lab(rgb_to_xyz(rgb1)), xyz_to_lab(rgb_to_xyz(rgb2)))
+
+
 def ciede2000(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
     """CIEDE2000 colour difference (k_L = k_C = k_H = 1), after Sharma, Wu and Dalal,
     "The CIEDE2000 color-difference formula: implementation notes, supplementary test

@@ -46,6 +46,7 @@ at most ``CONTACT_SQUEEZE`` there; a density too high for that is refused as jam
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -123,7 +124,12 @@ class Knit:
         """The relaxed loop shape for ``fiber``'s yarn (see the module docstring): the
         first of ``OVERLAPS`` whose loops clear a yarn diameter at some depth, at its
         shallowest such depth; else the overlap and depth that clear most, if the yarn
-        is squeezed by at most ``CONTACT_SQUEEZE`` there; else refused as jammed."""
+        is squeezed by at most ``CONTACT_SQUEEZE`` there; else refused as jammed.
+        Relaxed once per knit and fiber (``_relaxed_loop`` keeps the shape)."""
+        return _relaxed_loop(self, get_fiber(fiber))
+
+    def _relax(self, fiber: FiberSpec) -> "KnitGeometry":
+        """``geometry``, computed."""
         d = yarn_diameter_m(self.tex, fiber, self.packing)
         w, c = self.wale_spacing_m, self.course_spacing_m
         head, neck = 0.5 * (w - 1.1 * d), 0.6 * d
@@ -163,6 +169,14 @@ class Knit:
             f"per cm of {self.tex:g} tex yarn ({d * 1e3:.3f} mm thick) leaves no room "
             "for the loops; lower the densities or the tex"
         )
+
+
+@functools.lru_cache(maxsize=64)
+def _relaxed_loop(knit: Knit, fiber: FiberSpec) -> "KnitGeometry":
+    """``Knit._relax`` once per (knit, fiber): the relaxation takes ~0.4 s and a garment
+    asks for it from its tile plan, its courses and its match and fit patches (a jammed
+    knit is not kept: it raises again)."""
+    return knit._relax(fiber)
 
 
 @dataclass(frozen=True)

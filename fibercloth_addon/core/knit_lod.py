@@ -68,9 +68,9 @@ class KnitMatchPatch(FlatPatch):
 
     spacings = KNIT_PATCH_STITCHES
 
-    def __init__(self, knit: Knit, fiber: "str | FiberSpec", yarn: YarnSpec, shape=None) -> None:
+    def __init__(self, knit: Knit, fiber: "str | FiberSpec", yarn: YarnSpec) -> None:
         self.knit, self.spec, self.yarn = knit, get_fiber(fiber), yarn
-        self.shape = shape or knit.geometry(self.spec)
+        self.shape = knit.geometry(self.spec)
         spacing = max(knit.wale_spacing_m, knit.course_spacing_m)
         super().__init__(spacing, self.shape.thickness_m)
 
@@ -96,16 +96,11 @@ class KnitMatchPatch(FlatPatch):
 
 
 def knit_plan(
-    surface: UVSurface,
-    knit: Knit,
-    fiber,
-    camera: CameraView,
-    policy: LevelPolicy,
-    shape: "KnitGeometry | None" = None,
+    surface: UVSurface, knit: Knit, fiber, camera: CameraView, policy: LevelPolicy
 ) -> TilePlan:
     """The tile plan of ``knit`` over the surface's chart seen by ``camera``."""
     spec = get_fiber(fiber)
-    shape = shape or knit.geometry(spec)
+    shape = knit.geometry(spec)
     _, _, reach = knit_extent(surface, knit, shape)
     width_m, height_m = surface.uv_span * surface.metres_per_uv
     return plan_tiles(
@@ -138,7 +133,7 @@ def knit_garment_on_surface(
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     wales, courses, reach = knit_extent(surface, knit, shape)
-    plan = plan or knit_plan(surface, knit, spec, camera, policy, shape)
+    plan = plan or knit_plan(surface, knit, spec, camera, policy)
     origin = knit_origin(surface, reach)
     paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
     runs: dict[int, list] = {}
@@ -146,7 +141,7 @@ def knit_garment_on_surface(
         for level, piece in split_by_level(run, plan.levels_at(run)):
             if level not in (OFFSCREEN, OFF_MESH) and level not in (skip_levels or ()):
                 runs.setdefault(level, []).append(piece)
-    patch = KnitMatchPatch(knit, spec, yarn, shape)
+    patch = KnitMatchPatch(knit, spec, yarn)
     fibers, volumes = [], {}
     for index, level in enumerate(sorted(runs)):
         stage = (lambda f, i=index: progress((i + f) / len(runs))) if progress else None

@@ -411,6 +411,7 @@ class FlatPatch:
 
     def __init__(self, spacing_m: float, thickness_m: float) -> None:
         self.spacing, self.thickness = spacing_m, thickness_m
+        self._fibers: "list[FiberBundle] | None" = None
         self._segments: "Segments | None" = None
         self._reference: "tuple[float, float] | None" = None
 
@@ -448,8 +449,11 @@ class FlatPatch:
         return self.inner_side() + 2.0 * self._margin(0.0)
 
     def fibers(self) -> list[FiberBundle]:
-        """The real fibers of the patch (flat, from (0, 0) to ``fiber_side()``)."""
-        return self.fibers_over(self.fiber_side())
+        """The real fibers of the patch (flat, from (0, 0) to ``fiber_side()``), built
+        once (the transmittance trace and the look fit's curves share them)."""
+        if self._fibers is None:
+            self._fibers = self.fibers_over(self.fiber_side())
+        return self._fibers
 
     def fiber_transmittance(
         self, directions=MATCH_DIRECTIONS, rays=MATCH_RAYS, seed=0

@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .colour import ciede2000, rgb_to_xyz, xyz_to_lab
+from .colour import rgb_delta_e
 from .errors import InputError
 
 FIT_VERSION = 1  # part of cached fits' keys: bump when the fit or its renders change
@@ -97,16 +97,6 @@ class VolumeLook:
 def _rgb(values: Sequence[float]) -> tuple[float, float, float]:
     r, g, b = (float(v) for v in values)
     return r, g, b
-
-
-def colour_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """CIEDE2000 between linear-sRGB colours, per row of (V, 3) arrays."""
-    return np.array(
-        [
-            ciede2000(xyz_to_lab(rgb_to_xyz(x)), xyz_to_lab(rgb_to_xyz(y)))
-            for x, y in zip(a, b, strict=True)
-        ]
-    )
 
 
 def _checked(rgb: np.ndarray, views: int, what: str) -> np.ndarray:
@@ -191,7 +181,7 @@ def fit_volume_look(
         if step < ALBEDO_STEPS - 1:
             s.append(_secant(s[-2:], sums[-2:], target))
     fitted = tried[1:]  # HG candidates (the table's own phase is reported, not chosen)
-    errors = [float(np.sum(colour_error(rgb, reference) ** 2)) for _, _, rgb in fitted]
+    errors = [float(np.sum(rgb_delta_e(rgb, reference) ** 2)) for _, _, rgb in fitted]
     best_albedo, best_g, best_rgb = fitted[int(np.argmin(errors))]
     return VolumeLook(
         albedo=_rgb(best_albedo),
@@ -200,7 +190,7 @@ def fit_volume_look(
         table_g=float(table_g),
         fiber_rgb=tuple(_rgb(c) for c in reference),
         volume_rgb=tuple(_rgb(c) for c in best_rgb),
-        delta_e=tuple(float(x) for x in colour_error(best_rgb, reference)),
-        table_delta_e=tuple(float(x) for x in colour_error(table_rgb, reference)),
+        delta_e=tuple(float(x) for x in rgb_delta_e(best_rgb, reference)),
+        table_delta_e=tuple(float(x) for x in rgb_delta_e(table_rgb, reference)),
         renders=len(tried),
     )
