@@ -223,6 +223,8 @@ def test_bad_policies_are_refused_by_name():
             LevelPolicy(**{field: value})
     with pytest.raises(InputError, match="offscreen"):
         LevelPolicy(offscreen="hide")
+    with pytest.raises(InputError, match="fit_look"):
+        LevelPolicy(fit_look="no")
 
 
 def test_yarns_on_the_charts_edge_keep_every_fiber():

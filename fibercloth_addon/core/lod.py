@@ -140,6 +140,8 @@ class LevelPolicy:
             raise InputError(
                 f"offscreen must be one of {OFFSCREEN_CHOICES}, got {self.offscreen!r}"
             )
+        if not isinstance(self.fit_look, bool):
+            raise InputError(f"fit_look must be True or False, got {self.fit_look!r}")
 
 
 @dataclass
