@@ -4,9 +4,10 @@ the whole scarf in frame, and a close-up 4 cm from its middle where fibers resol
 at x1, x4 and x16 its area. Each case runs in its own process and reports build time
 (weave_onto_mesh: layout, plan, fibers, proxies, voxelization, VDB writing, objects),
 peak memory (RSS of that process), fiber points built against all of them, VDB bytes,
-tiles per level and the Cycles render time at 512^2. A seam case renders a 3 cm patch
-close up with every fiber and with level of detail, and reports the mean-colour
-CIEDE2000 between the two in bands of distance (where the levels change).
+tiles per level and the Cycles render time at 512^2. A seam case renders a 2 x 12 cm
+strip seen along its length with every fiber and with level of detail, and reports
+the mean-colour CIEDE2000 between the two in bands of distance (where the levels
+change) beside the noise floor (two seeds of every fiber).
 
     python scripts/bench_garment.py [--scales 1,2,4] [--render-scales 1] [--resolution 512]
                                     [--samples 8]
@@ -125,9 +126,16 @@ def run_case(view: str, scale: int, resolution: int, samples: int, render: bool)
     return row
 
 
+SEAM_STRIP_M = (0.02, 0.12)  # the seam case's strip: width, length
+SEAM_EYE, SEAM_TARGET = (0.0, -0.075, 0.012), (0.0, -0.035, 0.0)  # low, from its near end
+
+
 def seam_case(resolution: int, samples: int) -> dict:
     """Mean-colour CIEDE2000 between every fiber and level of detail, per band of
-    image rows (near at the bottom, far at the top), on a 3 cm patch seen at 40 deg."""
+    image rows (near at the bottom, far at the top), on an unfolded strip seen along
+    its length from 1.7 to 13.5 cm (every fiber, thinned curves and volume levels in
+    view), and the
+    noise floor: the same between two renders of every fiber with different seeds."""
     import bpy
     from garment_scene import aim_camera, folded_scarf, light_scene
 
@@ -141,8 +149,8 @@ def seam_case(resolution: int, samples: int) -> dict:
     for representation in ("curves", "auto"):
         bpy.ops.wm.read_factory_settings(use_empty=True)
         fibercloth_addon.register()
-        patch = folded_scarf(0.03, 0.03, 2000.0)
-        aim_camera((0.0, -0.028, 0.018), (0.0, 0.004, 0.0), 50.0, resolution)
+        patch = folded_scarf(*SEAM_STRIP_M, 2000.0, fold_m=0.0)
+        aim_camera(SEAM_EYE, SEAM_TARGET, 50.0, resolution)
         light_scene()
         start = time.perf_counter()
         objects = api.weave_onto_mesh(
@@ -154,18 +162,32 @@ def seam_case(resolution: int, samples: int) -> dict:
         start = time.perf_counter()
         images[representation] = render_linear()[..., :3].astype(np.float64)
         timings[f"{representation}_render_s"] = time.perf_counter() - start
-        if representation == "auto":
+        if representation == "curves":  # the noise floor: another seed
+            bpy.context.scene.cycles.seed = 1
+            images["seed 1"] = render_linear()[..., :3].astype(np.float64)
+        else:
             tiles = json.loads(objects[0]["fibercloth_lod"])["tiles"]
         fibercloth_addon.unregister()
-    bands = [
-        float(colour.rgb_delta_e(*(images[k][rows].mean(axis=(0, 1)) for k in ("curves", "auto"))))
-        for rows in np.array_split(np.arange(resolution), 8)
-    ]
+
+    def bands(other: str) -> list[float]:
+        return [
+            float(
+                colour.rgb_delta_e(*(images[k][rows].mean(axis=(0, 1)) for k in ("curves", other)))
+            )
+            for rows in np.array_split(np.arange(resolution), 8)
+        ]
+
     side = np.concatenate([images["curves"], images["auto"]], axis=1)
     from imaging import write_png
 
     write_png(OUT / "garment_seam.png", np.clip(side, 0, 1) ** (1 / 2.2))
-    return {"view": "seam", "tiles": tiles, "de2000_by_band_top_to_bottom": bands, **timings}
+    return {
+        "view": "seam",
+        "tiles": tiles,
+        "de2000_by_band_top_to_bottom": bands("auto"),
+        "noise_floor_by_band": bands("seed 1"),
+        **timings,
+    }
 
 
 def child(args) -> int:

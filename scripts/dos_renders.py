@@ -60,7 +60,7 @@ def main() -> None:
             azimuth_deg=-90.0,
             zoom=2.5,
         )
-        pixels = render_linear()[::-1, :, :3]
+        pixels = render_linear()[..., :3]
         bpy.context.scene.view_settings.view_transform = "Standard"
         panels.append(np.clip(pixels, 0, 1) ** (1 / 2.2))
         print(

@@ -119,11 +119,12 @@ def test_a_cloth_simulated_drape_is_followed(blender, tmp_path, monkeypatch):
 
 def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, monkeypatch):
     """A 10 cm plane seen from 3 cm at a grazing angle with representation 'auto':
-    fiber curves and one Volume object per level; each VDB holds only the grids the
-    shader reads, every occupied voxel centre lies within a voxel plus half the
-    fabric's thickness and a hair's reach of the plane (the file holds occupied blocks
-    only: its active voxels are its non-zero ones); a second build reuses every VDB
-    ('hit') without generating a segment."""
+    fiber curves (every fiber, and thinned levels widened to pass the fibers' light)
+    and one Volume object per level (in view and the shadow level); each VDB holds
+    only the grids the shader reads, every occupied voxel centre lies within a voxel
+    plus half the fabric's thickness and a hair's reach of the plane (the file holds
+    occupied blocks only: its active voxels are its non-zero ones); a second build
+    reuses every VDB ('hit') without generating a segment."""
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.1)
@@ -132,9 +133,14 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     table_look = LevelPolicy(fit_look=False)  # the fitted look: test_look_fit, test_cli
     objects = api.weave_onto_mesh(look(), plane, policy=table_look)
     kinds = [o.type for o in objects]
-    assert kinds.count("CURVES") == 2 and kinds.count("VOLUME") >= 3
+    assert kinds.count("CURVES") == 2 and kinds.count("VOLUME") >= 2
     summary = json.loads(objects[0]["fibercloth_lod"])
     assert summary["tiles"]["fibers"] >= 1 and summary["fiber_points"] > 0
+    assert summary["curve_match"] and all(
+        f"fibers {m}" in summary["tiles"] for m in summary["curve_match"]
+    )
+    for match in summary["curve_match"].values():
+        assert abs(match["after"] - match["fibers"]) <= 0.25 * match["stderr"] + 1e-3
     yarn = fabric_yarn(FABRIC, "wool", look().yarn, FABRIC.warp_tex)
     hair = yarn.hair_reach * yarn.ply_radius_m(get_fiber("wool").radius_m)  # hairs stand out
     half = 0.5 * FABRIC.geometry("wool").thickness_m + hair

@@ -33,10 +33,11 @@ def test_the_knit_preset_knits_onto_a_mesh(blender, tmp_path, monkeypatch):
 
 def test_a_knit_gets_fibers_near_and_volume_levels_far(blender, tmp_path, monkeypatch):
     """The jersey over a 6 cm plane seen at a grazing angle with representation 'auto'
-    (``core.knit_lod``): one Curves object of course fibers near the camera and a
-    Volume object per level beyond; every level's transmittance matched to the
-    fibers'; every occupied voxel centre within half the knit's thickness, a hair's
-    reach and two voxels of the plane; a second build reads every VDB back."""
+    (``core.knit_lod``), volume where a stitch spans fewer than 10 px: one Curves
+    object of course fibers near the camera (every fiber and thinned) and a Volume
+    object per level beyond; every level's transmittance matched to the fibers';
+    every occupied voxel centre within half the knit's thickness, a hair's reach and
+    two voxels of the plane; a second build reads every VDB back."""
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     from fibercloth_addon.core.fibers import get_fiber
@@ -47,13 +48,14 @@ def test_a_knit_gets_fibers_near_and_volume_levels_far(blender, tmp_path, monkey
     plane = bpy.context.active_object
     add_camera(bpy, (0.0, -0.03, 0.01), (72.0, 0.0, 0.0), size=(320, 240))
     look = resolve_preset("wool_jersey_blue")
-    policy = LevelPolicy(fit_look=False)  # the fitted look: test_look_fit
+    policy = LevelPolicy(yarn_px=10.0, fit_look=False)  # the fitted look: test_look_fit
     objects = api.weave_onto_mesh(look, plane, representation="auto", policy=policy)
     kinds = [o.type for o in objects]
     assert kinds.count("CURVES") == 1 and kinds.count("VOLUME") >= 2, kinds
     summary = json.loads(objects[0]["fibercloth_lod"])
     assert summary["pattern"] == "stockinette" and summary["tiles"]["fibers"] >= 1
-    for match in summary["level_match"].values():
+    assert any(name.startswith("fibers 1/") for name in summary["tiles"])
+    for match in [*summary["level_match"].values(), *summary["curve_match"].values()]:
         assert abs(match["after"] - match["fibers"]) <= 3 * match["stderr"] + 1e-3
     hair = look.yarn.hair_reach * look.yarn.ply_radius_m(get_fiber("wool").radius_m)
     loop = summary["loop"]

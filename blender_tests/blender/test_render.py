@@ -34,3 +34,26 @@ def test_render_is_neither_black_nor_uniform_and_dye_absorbs_blue(blender, tmp_p
 
     # Disperse Orange 3 absorbs at 443 nm: the dyed fibers lose blue relative to red.
     assert blue_over_red(dyed) < 0.8 * blue_over_red(undyed)
+
+
+def test_pixels_read_top_row_first(blender, tmp_path):
+    """An emitting square above the camera's axis (world +y, the camera's up) is in
+    the first rows of the pixels, rendered to an EXR and read back, and as a PNG."""
+    bpy = blender
+    from fibercloth_addon.blender.scene import set_cycles
+
+    from render_helpers import emission_material, render_linear
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    scene.camera = camera  # at the origin looking down -z, up +y
+    mesh = bpy.data.meshes.new("Upper")
+    mesh.from_pydata([(-1, 0.05, -1), (1, 0.05, -1), (1, 1, -1), (-1, 1, -1)], [], [(0, 1, 2, 3)])
+    mesh.materials.append(emission_material("FC Glow", 5.0))
+    scene.collection.objects.link(bpy.data.objects.new("Upper", mesh))
+    set_cycles(scene, 16, 1)
+    for pixels in (render_linear(), render_pixels(bpy, tmp_path / "upper.png")):
+        rows = pixels[..., :3].mean(axis=(1, 2))
+        assert rows[:6].min() > 0.5 and rows[-6:].max() < 0.05, rows

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from lod_parts import curve_levels_of, levels_near
 from test_lod import look_at, plane
 
 from fibercloth_addon.core.fabric import Fabric
@@ -68,8 +69,9 @@ def test_knit_levels_pass_the_knits_light_in_unmatched_directions():
 
 
 def test_knit_pieces_stay_in_their_tiles(monkeypatch):
-    """A 3 x 3 cm plane seen close at a grazing angle: the course fibers lie over
-    FIBERS tiles (within a loop's reach), every level's segments over its own tiles,
+    """A 3 x 3 cm plane seen close at a grazing angle: the course fibers (every fiber
+    and thinned) lie over their level's tiles (within a loop's reach), every volume
+    level's segments over its own tiles,
     and the summary counts what was built. (Matched on a 2-stitch patch: the match's
     own accuracy is the test above's.)"""
     monkeypatch.setattr(KnitMatchPatch, "spacings", 2)
@@ -84,17 +86,15 @@ def test_knit_pieces_stay_in_their_tiles(monkeypatch):
     origin = knit_origin(surface, reach) * 0.03  # flat (0, 0) in m on this plane
     slack = shape.loop_height_m + 2.0 * shape.diameter_m
 
-    def levels_near(points):
-        found = [
-            plan.levels_at(points[:, :2] - origin + d)
-            for d in np.stack(np.meshgrid(*[[-slack, 0.0, slack]] * 2), -1).reshape(-1, 2)
-        ]
-        return np.stack(found, 1)
-
+    levels = curve_levels_of(parts, get_fiber("wool").radius_m)
+    assert FIBERS in levels and len(set(levels)) >= 2  # every fiber and a thinned level
+    for bundle, level in zip(parts.warp, levels, strict=True):
+        near = levels_near(plan, bundle.points.reshape(-1, 3), origin, slack)
+        assert np.all((near == level).any(axis=1)), level
     fiber_points = np.concatenate([b.points.reshape(-1, 3) for b in parts.warp])
-    assert np.all((levels_near(fiber_points) == FIBERS).any(axis=1))
     for level, part in parts.volumes.items():
-        assert np.all((levels_near(part.segments.start) == level).any(axis=1)), level
+        near = levels_near(plan, part.segments.start, origin, slack)
+        assert np.all((near == level).any(axis=1)), level
     assert parts.summary["wales"] == wales and parts.summary["courses"] == courses
     assert parts.summary["fiber_points"] == len(fiber_points)
 

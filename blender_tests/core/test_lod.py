@@ -8,12 +8,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from lod_parts import curve_levels_of, levels_near
 from meshes import grid_mesh
 
 from fibercloth_addon.core import lod
 from fibercloth_addon.core.errors import InputError
 from fibercloth_addon.core.fabric import Fabric
 from fibercloth_addon.core.fibers import get_fiber
+from fibercloth_addon.core.level_match import fibers_transmittance
 from fibercloth_addon.core.lod import (
     FIBERS,
     OFF_MESH,
@@ -28,6 +30,7 @@ from fibercloth_addon.core.lod import (
 )
 from fibercloth_addon.core.surface import UVSurface, fabric_on_surface, surface_layout
 from fibercloth_addon.core.swatch import fabric_set_bundles, fabric_yarn
+from fibercloth_addon.core.voxelize import fiber_segments
 from fibercloth_addon.core.yarn import default_yarn
 
 TAN20 = math.tan(math.radians(20.0))
@@ -106,6 +109,70 @@ def test_tile_levels_follow_distance_and_skip_what_is_unseen():
     assert len(np.unique(unseen)) == 1 and unseen[0] >= max(2, plan.level.max())
 
 
+def test_thinned_curves_bridge_fibers_and_volume():
+    """The same grazing view with a 0.4 mm yarn spacing and strides up to 4: the
+    detail falls with distance (every fiber, every 2nd, every 4th, then volume
+    levels); a thinned tile keeps the least power-of-2 stride whose widened fiber is
+    fiber_px pixels wide, at most the limit, while a yarn spacing spans yarn_px
+    pixels; volume only where one of those fails."""
+    surface = plane(0.1)
+    camera = look_at([0.05, -0.005, 0.006], [0.05, 0.03, 0.0])
+    radius, spacing = get_fiber("wool").radius_m, 4e-4
+    policy = LevelPolicy(tile_m=2.5e-3, offscreen="drop")
+    args = (surface, np.zeros(2), (0.1, 0.1), 5e-4, camera, radius, 1e-4, policy)
+    plan = plan_tiles(*args, spacing, 4)
+    seen = plan.level != OFFSCREEN
+    levels, footprint = plan.level[seen], plan.footprint_m[seen]
+    assert {FIBERS, lod.curve_level(2), lod.curve_level(4)} <= set(levels) and (levels >= 0).any()
+    rank = np.where(levels >= 0, 100 + levels, FIBERS - levels)  # 0, 1, 2: strides 1, 2, 4
+    assert np.all(np.diff(rank[np.argsort(footprint)]) >= 0)
+    thinned = np.array([lod.is_curves(j) and j != FIBERS for j in levels])
+    stride = np.array([lod.curve_stride(j) for j in levels[thinned]])
+    fiber_px = 2 * radius / footprint[thinned]
+    assert np.all(stride * fiber_px >= policy.fiber_px) and np.all(stride <= 4)
+    assert np.all(stride / 2 * fiber_px < policy.fiber_px)
+    assert np.all(spacing >= policy.yarn_px * footprint[thinned])
+    volume = levels >= 0
+    assert np.all(
+        (spacing < policy.yarn_px * footprint[volume])
+        | (4 * 2 * radius / footprint[volume] < policy.fiber_px)
+    )
+    assert plan.counts()["fibers 1/2"] == int((plan.level == lod.curve_level(2)).sum())
+    without = plan_tiles(*args)  # no spacing given: fibers, then volume
+    assert not any(lod.is_curves(j) and j != FIBERS for j in np.unique(without.level))
+
+
+@pytest.mark.parametrize("stride", [2, 4])
+def test_thinned_curves_pass_the_fibers_light(monkeypatch, stride):
+    """The scarf's wool twill: every m-th fiber widened m times passes less light than
+    all of them (wider fibers overlap less); with the matched radius factor (in
+    (1/m, 1)) it passes the fibers' light in three directions the match did not use
+    (normal, 60 and 75 deg) within 3 binomial standard errors of 2048 rays plus 0.01
+    (the thinned set is a sample of the same fibers: its own noise), and unmatched
+    it does not (normal incidence)."""
+    monkeypatch.setattr(lod.MatchPatch, "spacings", 8)
+    fabric = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
+    patch = lod.MatchPatch(fabric, "wool", default_yarn("wool"))
+    match = patch.width_match(stride)
+    assert 1.0 / stride < match.factor < 1.0 and match.before < match.fibers - 5 * match.stderr
+    assert abs(match.after - match.fibers) <= 0.25 * match.stderr + 1e-3
+    side = patch.fiber_side()
+    thinned = patch.fibers_over(side, stride)
+    real = fiber_segments(patch.fibers())
+    for k, (theta, phi) in enumerate(((0.0, 0.0), (60.0, 0.0), (75.0, 90.0))):
+        t, p = math.radians(theta), math.radians(phi)
+        w = np.array([[math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), -math.cos(t)]])
+        origins, reach = patch.rays(side, 0.0, w, 2048, seed=7)
+        fibers, stderr = fibers_transmittance(real, origins, w, reach)
+        for factor, close in ((match.factor, True), (1.0, False)):
+            segments = fiber_segments(lod.scaled_radii(thinned, factor))
+            passed = fibers_transmittance(segments, origins, w, reach)[0]
+            if close:
+                assert abs(passed - fibers) <= 3 * stderr + 0.01, (theta, passed, fibers)
+            elif k == 0:
+                assert fibers - passed > 3 * stderr + 0.01, (theta, passed, fibers)
+
+
 def test_yarn_runs_partition_the_yarn():
     """Runs cut where the level changes share their end points and together are the
     path: no piece of yarn is in two representations or in none."""
@@ -178,11 +245,14 @@ def test_first_order_map_follows_a_curved_surface():
     assert np.all(error[keep] <= offset[keep] * math.pi / n + offset[keep] ** 2 / r)
 
 
-def test_garment_pieces_stay_in_their_tiles():
-    """A 3 x 3 cm wool plane seen close at a grazing angle: fiber curves only over
-    FIBERS tiles and volume segments only over their level's tiles (within two yarn
-    widths or a hair's length of the tile, where a yarn's run ends), fewer segments
-    per tile at coarser levels, and the summary counts what was built."""
+def test_garment_pieces_stay_in_their_tiles(monkeypatch):
+    """A 3 x 3 cm wool plane seen close at a grazing angle: every fiber's and each
+    thinned level's curves only over their level's tiles, volume segments only over
+    their level's tiles (within two yarn widths or a hair's length of the tile, where
+    a yarn's run ends), fewer segments per tile at coarser levels, and the summary
+    counts what was built. (Matched on a 4-spacing patch: the matches' own accuracy
+    is other tests'.)"""
+    monkeypatch.setattr(lod.MatchPatch, "spacings", 4)
     surface = plane(0.03, 12)
     fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
     camera = look_at([0.015, -0.002, 0.004], [0.015, 0.01, 0.0])
@@ -195,20 +265,18 @@ def test_garment_pieces_stay_in_their_tiles():
     slack = max(2 * fabric.geometry("wool").warp_section.width_m, yarn.hair_length_m)
     origin = surface_layout(surface, fabric, "wool").origin * 0.03  # flat (0, 0) in m
 
-    def levels_near(points):
-        """Levels of the tiles within ``slack`` of each point (on this plane flat
-        coordinates are world ones less the layout's origin)."""
-        found = [
-            plan.levels_at(points[:, :2] - origin + d)
-            for d in np.stack(np.meshgrid(*[[-slack, 0.0, slack]] * 2), -1).reshape(-1, 2)
-        ]
-        return np.stack(found, 1)
+    def near(points):
+        return levels_near(plan, points, origin, slack)
 
-    fiber_points = np.concatenate([b.points.reshape(-1, 3) for b in parts.warp + parts.weft])
-    assert np.all((levels_near(fiber_points) == FIBERS).any(axis=1))
+    bundles = parts.warp + parts.weft
+    levels = curve_levels_of(parts, get_fiber("wool").radius_m)
+    assert FIBERS in levels and len(set(levels)) >= 2  # every fiber and a thinned level
+    for bundle, level in zip(bundles, levels, strict=True):
+        assert np.all((near(bundle.points.reshape(-1, 3)) == level).any(axis=1)), level
+    fiber_points = np.concatenate([b.points.reshape(-1, 3) for b in bundles])
     per_tile = []
     for level, part in parts.volumes.items():
-        near = levels_near(part.segments.start)
+        near = near(part.segments.start)
         assert np.all((near == level).any(axis=1)), level
         per_tile.append(part.segments.count / max(1, int((plan.level == level).sum())))
         assert part.voxel_m == pytest.approx(plan.voxel_size(level)) and part.subvoxels >= 1

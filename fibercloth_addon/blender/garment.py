@@ -115,7 +115,9 @@ def garment_on_mesh(
         key = storage.content_key({**record, **tiles}, 16)
         return folder / f"{name}-L{level}-{key}.vdb", key
 
-    plan = (knit_plan if knit else plan_for)(surface, cloth, preset.fiber_type, camera, policy)
+    plan = (knit_plan if knit else plan_for)(
+        surface, cloth, preset.fiber_type, preset.yarn, camera, policy
+    )
     cached = {
         int(j)
         for j in np.unique(plan.level)

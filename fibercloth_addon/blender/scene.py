@@ -206,7 +206,7 @@ def render_png(filepath: "str | Path") -> Path:
 
 def render_linear(scene: bpy.types.Scene) -> np.ndarray:
     """Render ``scene`` (not necessarily the context's) from its camera and return the
-    linear RGBA pixels (h, w, 4) float32, through an EXR in a temporary folder (in
+    linear RGBA pixels (h, w, 4) float32, top row first, through an EXR in a temporary folder (in
     background Blender the Render Result holds no readable pixels)."""
     bpy.ops.render.render(scene=scene.name)
     settings = scene.render.image_settings
@@ -222,7 +222,8 @@ def render_linear(scene: bpy.types.Scene) -> np.ndarray:
 
 
 def image_pixels(path: "str | Path") -> np.ndarray:
-    """The pixels of an image file, (h, w, 4) float32, read with Blender's loader (the
+    """The pixels of an image file, (h, w, 4) float32, rows top to bottom as the
+    picture reads (Blender stores them bottom-up), read with Blender's loader (the
     image is removed again)."""
     image = bpy.data.images.load(str(path))
     try:
@@ -231,4 +232,4 @@ def image_pixels(path: "str | Path") -> np.ndarray:
         image.pixels.foreach_get(pixels)
     finally:
         bpy.data.images.remove(image)
-    return pixels.reshape(h, w, 4)
+    return pixels.reshape(h, w, 4)[::-1]

@@ -1,6 +1,8 @@
 """Level of detail for knits on a mesh (no bpy): the weaves' chain (``core.lod``) for
 weft-knitted courses - fiber curves where the camera resolves fibers, volume levels
-of proxy fibers further away, a shadow volume or nothing off screen.
+of proxy fibers further away, a shadow volume or nothing off screen; thinned fiber
+curves between them where the stitches still resolve (their width matched on the
+same patch, ``lod.FlatPatch.width_match``).
 
 The knit's chart is tiled as a weave's (``lod.plan_tiles``: the fabric's thickness is
 the loops' depth range plus a yarn, the finest voxel a quarter of the yarn diameter,
@@ -26,7 +28,6 @@ from .fabric import Fabric, fibers_in_yarn
 from .fibers import FiberSpec, get_fiber
 from .knit import Knit, KnitGeometry, course_paths, knit_bundles, stitch_types
 from .lod import (
-    FIBERS,
     OFF_MESH,
     OFFSCREEN,
     CameraView,
@@ -35,11 +36,15 @@ from .lod import (
     LevelPolicy,
     MatchPatch,
     TilePlan,
+    curve_stride,
     finest_voxel_m,
+    is_curves,
     level_volume,
+    max_stride,
     parts_summary,
     plan_tiles,
     proxy_count,
+    scaled_radii,
     split_by_level,
 )
 from .surface import (
@@ -55,9 +60,14 @@ from .yarn import FiberBundle, YarnSpec
 KNIT_PATCH_STITCHES = 6  # side of the flat patch a knit's level is matched on, in stitches
 
 
+def fibers_per_ply(knit: Knit, spec: FiberSpec, yarn: YarnSpec) -> int:
+    """Real fibers in each ply of the knit's yarn (from its tex)."""
+    return max(1, round(fibers_in_yarn(knit.tex, spec) / yarn.plies))
+
+
 def proxy_every(knit: Knit, spec: FiberSpec, yarn: YarnSpec, shape: KnitGeometry, h: float) -> int:
     """Every how many real fibers of a ply a volume of voxel ``h`` keeps (and widens)."""
-    real = max(1, round(fibers_in_yarn(knit.tex, spec) / yarn.plies))
+    real = fibers_per_ply(knit, spec, yarn)
     area = math.pi * shape.diameter_m**2 / 4.0 / yarn.plies
     return real // proxy_count(real, area, h)
 
@@ -83,8 +93,8 @@ class KnitMatchPatch(FlatPatch):
         types = stitch_types(self.knit.pattern, wales, courses + 1)
         return course_paths(self.knit, self.shape, types)
 
-    def fibers_over(self, side_m: float) -> list[FiberBundle]:
-        return knit_bundles(self.knit, self.spec, self.yarn, self._courses(side_m))
+    def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
+        return knit_bundles(self.knit, self.spec, self.yarn, self._courses(side_m), None, every)
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         return self.proxies(self._courses(side_m), voxel_m)
@@ -96,9 +106,10 @@ class KnitMatchPatch(FlatPatch):
 
 
 def knit_plan(
-    surface: UVSurface, knit: Knit, fiber, camera: CameraView, policy: LevelPolicy
+    surface: UVSurface, knit: Knit, fiber, yarn: YarnSpec, camera: CameraView, policy: LevelPolicy
 ) -> TilePlan:
-    """The tile plan of ``knit`` over the surface's chart seen by ``camera``."""
+    """The tile plan of ``knit`` over the surface's chart seen by ``camera`` (thinned
+    curves while a stitch spans ``policy.yarn_px`` pixels)."""
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     _, _, reach = knit_extent(surface, knit, shape)
@@ -112,6 +123,8 @@ def knit_plan(
         spec.radius_m,
         finest_voxel_m(shape.diameter_m, spec.radius_m),
         policy,
+        min(knit.wale_spacing_m, knit.course_spacing_m),
+        max_stride(fibers_per_ply(knit, spec, yarn)),
     )
 
 
@@ -133,7 +146,7 @@ def knit_garment_on_surface(
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     wales, courses, reach = knit_extent(surface, knit, shape)
-    plan = plan or knit_plan(surface, knit, spec, camera, policy)
+    plan = plan or knit_plan(surface, knit, spec, yarn, camera, policy)
     origin = knit_origin(surface, reach)
     paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
     runs: dict[int, list] = {}
@@ -142,12 +155,13 @@ def knit_garment_on_surface(
             if level not in (OFFSCREEN, OFF_MESH) and level not in (skip_levels or ()):
                 runs.setdefault(level, []).append(piece)
     patch = KnitMatchPatch(knit, spec, yarn)
-    fibers, volumes = [], {}
+    fibers, volumes, widths = [], {}, {}
     for index, level in enumerate(sorted(runs)):
         stage = (lambda f, i=index: progress((i + f) / len(runs))) if progress else None
-        if level == FIBERS:
-            flat = knit_bundles(knit, spec, yarn, runs[level], stage)
-            fibers = bundles_on_surface(surface, flat, origin)
+        if is_curves(level):
+            flat = knit_bundles(knit, spec, yarn, runs[level], stage, curve_stride(level))
+            flat = scaled_radii(flat, patch.curve_factor(level, widths))
+            fibers += bundles_on_surface(surface, flat, origin)
             continue
         h = plan.voxel_size(level)
         mapped = bundles_on_surface(surface, patch.proxies(runs[level], h, stage), origin)
@@ -155,7 +169,7 @@ def knit_garment_on_surface(
             volumes[level] = level_volume(mapped, level, h, patch)
     summary = {
         **knit_summary(surface, knit, shape, wales, courses),
-        **parts_summary(plan, fibers, volumes),
+        **parts_summary(plan, fibers, volumes, widths),
     }
     return GarmentParts(fibers, [], volumes, plan, summary)
 

@@ -19,6 +19,13 @@ hemisphere) and computed as Cycles shades it, is monotone in c, and c is found b
 regula falsi so that it equals the fibers' own - the fraction of straight rays that
 pass every real fiber capsule (``transmittance.first_hits``), an independent
 reference. ``core.lod.MatchPatch`` lays the flat patch both are measured on.
+
+A thinned curve level (every m-th fiber, widened m times: the same projected width)
+blocks more light than the fibers it stands for - wider fibers overlap less, as a
+ply's many fibers overlap - so it renders denser (the wool twill above: 9.6 % through
+its fibers, 5.9 % and 1.9 % with every 2nd and 4th widened). Its radii are matched by
+one factor in [1 / m, 1] (1 / m: the fibers' own radius) on the same rays
+(``match_width``): the transmittance falls as the factor grows.
 """
 
 from __future__ import annotations
@@ -44,11 +51,10 @@ MATCH_DIRECTIONS = np.stack(
 
 
 @dataclass(frozen=True)
-class LevelMatch:
-    """The offset ``c`` added to a level's 1 / alpha, the fibers' transmittance it
-    matches (``fibers``, its binomial ``stderr``), and the level's before and after."""
+class TransmittanceMatch:
+    """The fibers' transmittance a level is matched to (``fibers``, its binomial
+    ``stderr``) and the level's before and after the match."""
 
-    offset: float
     fibers: float
     stderr: float
     before: float
@@ -56,6 +62,44 @@ class LevelMatch:
 
     def as_dict(self) -> dict:
         return {k: float(v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class LevelMatch(TransmittanceMatch):
+    """A volume level's match: the ``offset`` c added to its 1 / alpha."""
+
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class WidthMatch(TransmittanceMatch):
+    """A thinned curve level's match: the ``factor`` on its widened radii (before:
+    factor 1)."""
+
+    factor: float = 1.0
+
+
+def match_width(
+    segments: Segments,
+    fibers: tuple[float, float],
+    stride: int,
+    origins: list[np.ndarray],
+    directions: np.ndarray,
+    reach_m: float,
+) -> WidthMatch:
+    """The radius factor in [1 / ``stride``, 1] giving the thinned ``segments`` the
+    ``fibers``' transmittance (fraction and stderr, on the same rays), to a quarter of
+    its stderr; a target outside the range ends at the nearer bound."""
+    target = fibers[0]
+
+    def miss(factor: float) -> float:  # rises with the factor: less light passes
+        scaled = Segments(segments.start, segments.end, segments.radius * factor)
+        return target - fibers_transmittance(scaled, origins, directions, reach_m)[0]
+
+    low, high = 1.0 / stride, 1.0
+    f_high = miss(high)
+    factor, f = rising_root(miss, (low, miss(low)), (high, f_high), 0.25 * fibers[1])
+    return WidthMatch(target, fibers[1], target - f_high, target - f, factor=factor)
 
 
 def ray_origins(
@@ -189,22 +233,34 @@ def match_level(
         low, f_low = high, f_high
         high *= 4.0
         f_high = miss(high)
-    offset, f = (low, f_low) if f_low >= 0.0 else (high, f_high)
+    offset, f = rising_root(miss, (low, f_low), (high, f_high), MATCH_TOLERANCE)
+    return LevelMatch(target, fibers[1], before, f + target, offset=offset)
+
+
+def rising_root(
+    miss, low: tuple[float, float], high: tuple[float, float], tolerance: float
+) -> tuple[float, float]:
+    """Root of a non-decreasing ``miss`` between ``low`` and ``high`` ((x, miss(x))
+    pairs) by the Illinois variant of regula falsi, to ``|miss| <= tolerance`` or
+    ``MATCH_STEPS`` steps: (x, miss(x)). A bracket that holds no sign change ends at
+    the nearer bound."""
+    (a, f_a), (b, f_b) = low, high
+    x, f = (a, f_a) if f_a >= 0.0 else (b, f_b)
     side = 0
     for _ in range(MATCH_STEPS):
-        if f_low >= 0.0 or f_high <= 0.0 or abs(f) <= MATCH_TOLERANCE:
+        if f_a >= 0.0 or f_b <= 0.0 or abs(f) <= tolerance:
             break
-        offset = (low * f_high - high * f_low) / (f_high - f_low)
-        f = miss(offset)
+        x = (a * f_b - b * f_a) / (f_b - f_a)
+        f = miss(x)
         if f < 0.0:
-            low, f_low = offset, f
-            f_high *= 0.5 if side == -1 else 1.0
+            a, f_a = x, f
+            f_b *= 0.5 if side == -1 else 1.0
             side = -1
         else:
-            high, f_high = offset, f
-            f_low *= 0.5 if side == 1 else 1.0
+            b, f_b = x, f
+            f_a *= 0.5 if side == 1 else 1.0
             side = 1
-    return LevelMatch(offset, target, fibers[1], before, f + target)
+    return x, f
 
 
 def matched_grid(grid: VoxelGrid, offset: float) -> VoxelGrid:

@@ -8,6 +8,12 @@ pixel footprint is taken at its nearest point (metres per pixel at that depth):
 
 * level ``FIBERS`` where a fiber's diameter covers at least ``fiber_px`` pixels (the
   rule ``blender.scene.choose_representation`` applies to a whole swatch);
+* else, while a yarn spacing still spans ``yarn_px`` pixels (the weave's texture
+  resolves), thinned fiber curves: every m-th fiber (m = 2^k, the least that makes a
+  widened fiber ``fiber_px`` wide, at most ``max_stride``: three fibers per ply),
+  widened to keep the fibers' light (``level_match.match_width``; level
+  ``curve_level(m)``) - the glints and the yarns' texture stay curves until a pixel
+  averages them;
 * else volume level j >= 0: the largest j whose voxel h_j = h_0 2^j spans at most
   ``voxel_px`` pixels, h_0 the finest voxel (a quarter of the yarn height, at least
   three fiber diameters, as ``swatch.volume_voxel_size``);
@@ -49,8 +55,10 @@ from .level_match import (
     MATCH_DIRECTIONS,
     MATCH_RAYS,
     LevelMatch,
+    WidthMatch,
     fibers_transmittance,
     match_level,
+    match_width,
     matched_grid,
     ray_origins,
 )
@@ -60,12 +68,34 @@ from .validation import check_int, check_real
 from .voxelize import Segments, VoxelGrid, fiber_segments, subvoxels_for, voxelize
 from .yarn import FiberBundle
 
-FIBERS, OFFSCREEN, OFF_MESH = -1, -2, -3
-LOD_VERSION = 3  # part of the level VDBs' content keys: bump when what a level holds changes
+FIBERS, OFFSCREEN, OFF_MESH = -1, -100, -101  # thinned curves: FIBERS - k (curve_level)
+LOD_VERSION = 4  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
 MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
+MIN_PROXIES_PER_PLY = 3  # a thinned curve level keeps at least this many fibers per ply
+
+
+def curve_level(stride: int) -> int:
+    """Level code of fiber curves keeping every ``stride``-th fiber (a power of 2;
+    ``FIBERS`` for 1)."""
+    return FIBERS - int(round(math.log2(stride)))
+
+
+def is_curves(level: int) -> bool:
+    """Whether ``level`` is built as fiber curves (every fiber or a thinned level)."""
+    return OFFSCREEN < level <= FIBERS
+
+
+def curve_stride(level: int) -> int:
+    """Every how many fibers a curve ``level`` keeps."""
+    return 2 ** (FIBERS - level)
+
+
+def max_stride(fibers_per_ply: int) -> int:
+    """The largest power of 2 that keeps ``MIN_PROXIES_PER_PLY`` fibers per ply."""
+    return 2 ** max(0, math.floor(math.log2(max(1.0, fibers_per_ply / MIN_PROXIES_PER_PLY))))
 
 
 @dataclass(frozen=True)
@@ -118,7 +148,8 @@ class CameraView:
 @dataclass(frozen=True)
 class LevelPolicy:
     """How detail is chosen: tile size (m of flat fabric), the pixels a fiber's
-    diameter must cover to be built as fibers, the most pixels a voxel may span, the
+    diameter (or a thinned level's widened one) must cover to be built as curves, the
+    pixels a yarn spacing must span for thinned curves, the most pixels a voxel may span, the
     coarsest volume level, and what happens outside the frustum ('volume': the
     coarsest level in use; 'drop'), and whether the volume's albedo and phase are
     fitted to the fibers' rendered look (``fit_look``, ``core.volume_look``; else the
@@ -126,6 +157,7 @@ class LevelPolicy:
 
     tile_m: float = 5e-3
     fiber_px: float = 0.5
+    yarn_px: float = 2.0
     voxel_px: float = 2.0
     max_level: int = 6
     offscreen: str = "volume"
@@ -134,6 +166,7 @@ class LevelPolicy:
     def __post_init__(self) -> None:
         check_real("tile_m", self.tile_m, 1e-4, 1.0)
         check_real("fiber_px", self.fiber_px, 1e-3, 1e3)
+        check_real("yarn_px", self.yarn_px, 0.1, 1e3)
         check_real("voxel_px", self.voxel_px, 0.1, 100.0)
         check_int("max_level", self.max_level, 0, 12)
         if self.offscreen not in OFFSCREEN_CHOICES:
@@ -146,10 +179,10 @@ class LevelPolicy:
 
 @dataclass
 class TilePlan:
-    """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``FIBERS``, a volume
-    level >= 0, ``OFFSCREEN`` or ``OFF_MESH``), ``footprint_m`` (nx, ny) metres per
-    pixel at each tile's nearest point (inf where unseen), ``tile_m`` and the finest
-    voxel ``voxel_m``."""
+    """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``FIBERS``, a thinned
+    curve level, a volume level >= 0, ``OFFSCREEN`` or ``OFF_MESH``), ``footprint_m``
+    (nx, ny) metres per pixel at each tile's nearest point (inf where unseen),
+    ``tile_m`` and the finest voxel ``voxel_m``."""
 
     level: np.ndarray
     footprint_m: np.ndarray
@@ -164,17 +197,23 @@ class TilePlan:
         return self.level[i, j]
 
     def counts(self) -> dict[str, int]:
-        """Tiles per level name ('fibers', 'volume 0', ..., 'offscreen', 'off mesh')."""
+        """Tiles per level name ('fibers', 'fibers 1/2', ..., 'volume 0', ...,
+        'offscreen', 'off mesh')."""
         names = {FIBERS: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}
         values, counts = np.unique(self.level, return_counts=True)
         return {
-            names.get(int(v), f"volume {int(v)}"): int(c)
+            names.get(int(v), level_name(int(v))): int(c)
             for v, c in zip(values, counts, strict=True)
         }
 
     def voxel_size(self, level: int) -> float:
         """Voxel size (m) of volume ``level``."""
         return self.voxel_m * 2.0**level
+
+
+def level_name(level: int) -> str:
+    """'fibers 1/m' for a thinned curve level, 'volume j' for a volume level."""
+    return f"fibers 1/{curve_stride(level)}" if is_curves(level) else f"volume {level}"
 
 
 def finest_voxel_m(section_height_m: float, fiber_radius_m: float) -> float:
@@ -192,9 +231,12 @@ def plan_tiles(
     fiber_radius_m: float,
     voxel_m: float,
     policy: LevelPolicy,
+    spacing_m: float = math.inf,
+    most_stride: int = 1,
 ) -> TilePlan:
     """Levels of the tiles covering a flat ``size_m`` (x, y) fabric laid from UV
-    ``origin`` on ``surface`` (``thickness_m`` thick), seen by ``camera``."""
+    ``origin`` on ``surface`` (``thickness_m`` thick), seen by ``camera``; thinned
+    curve levels up to ``most_stride`` where the yarn ``spacing_m`` resolves."""
     t = policy.tile_m
     nx, ny = (max(1, math.ceil(s / t)) for s in size_m)
     # Each tile's corners, edge midpoints and centre on the surface bound it.
@@ -220,7 +262,10 @@ def plan_tiles(
     fiber_px = 2.0 * fiber_radius_m / footprint
     ratio = np.where(np.isfinite(footprint), footprint * policy.voxel_px, voxel_m) / voxel_m
     volume_level = np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level)
-    level = np.where(fiber_px >= policy.fiber_px, FIBERS, volume_level).astype(np.int64)
+    with np.errstate(divide="ignore"):
+        thin = np.ceil(np.log2(np.maximum(policy.fiber_px / fiber_px, 1.0)))
+    curves = (thin <= math.log2(most_stride)) & (spacing_m >= policy.yarn_px * footprint)
+    level = np.where(curves, FIBERS - thin, volume_level).astype(np.int64)
     level[~seen] = OFFSCREEN
     if policy.offscreen == "volume":  # voxels as big as a tile: the cloth's shadow
         shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))
@@ -250,14 +295,19 @@ def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
 
 
 def plan_for(
-    surface: UVSurface, fabric, fiber, camera: CameraView, policy: LevelPolicy, layout=None
+    surface: UVSurface, fabric, fiber, yarn, camera: CameraView, policy: LevelPolicy, layout=None
 ) -> TilePlan:
     """The tile plan of ``fabric`` over the surface's chart (``surface_layout``) seen by
-    ``camera``: its thickness and finest voxel from the fabric's geometry."""
+    ``camera``: its thickness, finest voxel, yarn spacing and thinning limit from the
+    fabric's geometry and yarns."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     layout = layout or surface_layout(surface, fabric, spec)
     height = min(geometry.warp_section.height_m, geometry.weft_section.height_m)
+    per_ply = min(
+        fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
+        for tex in (fabric.warp_tex, fabric.weft_tex)
+    )
     return plan_tiles(
         surface,
         layout.origin,
@@ -267,6 +317,8 @@ def plan_for(
         spec.radius_m,
         finest_voxel_m(height, spec.radius_m),
         policy,
+        min(fabric.warp_spacing_m, fabric.weft_spacing_m),
+        max_stride(per_ply),
     )
 
 
@@ -289,8 +341,9 @@ class LevelVolume:
 @dataclass
 class GarmentParts:
     """What a camera needs of cloth on a surface: warp and weft fiber bundles (mapped,
-    world m) and per volume level a ``LevelVolume``; ``plan`` and a ``summary`` (yarn
-    counts, tiles per level, points, each level's transmittance match)."""
+    world m; every fiber and the thinned curve levels') and per volume level a
+    ``LevelVolume``; ``plan`` and a ``summary`` (yarn counts, tiles per level, points,
+    each level's transmittance match)."""
 
     warp: list[FiberBundle]
     weft: list[FiberBundle]
@@ -311,15 +364,15 @@ def garment_on_surface(
     plan: "TilePlan | None" = None,
 ) -> GarmentParts:
     """``surface.fabric_on_surface`` at the detail ``camera`` needs: the fabric's
-    yarn runs split by tile level (``plan``, by default ``plan_for``); fiber runs
-    built as fibers, volume runs as the level's (proxy) fibers and returned as
-    segments. ``skip_levels`` names volume levels whose segments are not needed (their
-    VDB is already cached)."""
+    yarn runs split by tile level (``plan``, by default ``plan_for``); curve runs
+    built as fibers (thinned ones every m-th, width matched), volume runs as the
+    level's (proxy) fibers and returned as segments. ``skip_levels`` names volume
+    levels whose segments are not needed (their VDB is already cached)."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     layout = surface_layout(surface, fabric, spec)
     sections = (geometry.warp_section, geometry.weft_section)
-    plan = plan or plan_for(surface, fabric, spec, camera, policy, layout)
+    plan = plan or plan_for(surface, fabric, spec, yarn, camera, policy, layout)
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
     runs: dict[int, tuple[list, list]] = {}
     for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
@@ -327,20 +380,27 @@ def garment_on_surface(
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if level in (OFFSCREEN, OFF_MESH) or level in (skip_levels or ()):
                     continue
-                if level == FIBERS or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
+                if is_curves(level) or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
                     runs.setdefault(level, ([], []))[k].append(piece)
     total = max(1, len(runs))
 
     def stage(index: int):
         return (lambda f: progress((index + f) / total)) if progress else None
 
-    warp, weft, volumes = [], [], {}
+    warp, weft, volumes, widths = [], [], {}, {}
     patch = MatchPatch(fabric, spec, yarn)
     for index, level in enumerate(sorted(runs)):
         warp_runs, weft_runs = runs[level]
-        if level == FIBERS:
-            sets = fabric_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, stage(index))
-            warp, weft = (bundles_on_surface(surface, b, layout.origin) for b in sets)
+        if is_curves(level):
+            m = curve_stride(level)
+            sets = fabric_set_bundles(
+                fabric, spec, yarn, warp_runs, weft_runs, stage(index), (m, m)
+            )
+            factor = patch.curve_factor(level, widths)
+            warp_part, weft_part = (
+                bundles_on_surface(surface, scaled_radii(b, factor), layout.origin) for b in sets
+            )
+            warp, weft = warp + warp_part, weft + weft_part
             continue
         h = plan.voxel_size(level)
         bundles = _level_bundles(
@@ -349,8 +409,15 @@ def garment_on_surface(
         mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:
             volumes[level] = level_volume(mapped, level, h, patch)
-    summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes)}
+    summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes, widths)}
     return GarmentParts(warp, weft, volumes, plan, summary)
+
+
+def scaled_radii(bundles: list[FiberBundle], factor: float) -> list[FiberBundle]:
+    """The bundles with every radius times ``factor``."""
+    if factor == 1.0:
+        return bundles
+    return [replace(b, radius_m=(b.radius_m * factor).astype(np.float32)) for b in bundles]
 
 
 def level_volume(proxies: list[FiberBundle], level: int, voxel_m: float, patch) -> LevelVolume:
@@ -360,10 +427,12 @@ def level_volume(proxies: list[FiberBundle], level: int, voxel_m: float, patch) 
     return LevelVolume(fiber_segments(proxies), voxel_m, proxy_subvoxels(proxies, voxel_m), match)
 
 
-def parts_summary(plan: TilePlan, fibers: list[FiberBundle], volumes: dict) -> dict:
+def parts_summary(plan: TilePlan, fibers: list[FiberBundle], volumes: dict, widths: dict) -> dict:
     """What a garment's plan built: tiles per level, tile and finest voxel sizes, fiber
-    points, segments and the transmittance match per volume level."""
+    points, segments and the transmittance match per volume level, the width match
+    per thinned curve level (``widths``: stride -> ``WidthMatch``)."""
     return {
+        "curve_match": {f"1/{m}": w.as_dict() for m, w in sorted(widths.items())},
         "tiles": plan.counts(),
         "tile_m": plan.tile_m,
         "finest_voxel_m": plan.voxel_m,
@@ -405,9 +474,11 @@ class FlatPatch:
     """A flat square of cloth (``spacings`` repeats of ``spacing`` inside its margins,
     more for voxels that need it) on which each volume level's transmittance is
     matched to the real fibers' (``level_match``): the fibers are traced once, each
-    level's proxies are laid as on a garment and voxelized. Subclasses give the
-    fibers and a level's proxies over a square from (0, 0) of a given side
-    (``fibers_over``, ``proxies_over``) and the finest voxel (``finest_voxel_m``)."""
+    level's proxies are laid as on a garment and voxelized; a thinned curve level's
+    width is matched on the same rays. Subclasses give the fibers (every m-th,
+    widened, for a thinned level) and a volume level's proxies over a square from
+    (0, 0) of a given side (``fibers_over``, ``proxies_over``) and the finest voxel
+    (``finest_voxel_m``)."""
 
     spacings = MATCH_PATCH_SPACINGS
 
@@ -416,11 +487,12 @@ class FlatPatch:
         self._fibers: "list[FiberBundle] | None" = None
         self._segments: "Segments | None" = None
         self._reference: "tuple[float, float] | None" = None
+        self._widths: dict[int, WidthMatch] = {}
 
     def finest_voxel_m(self) -> float:
         raise NotImplementedError
 
-    def fibers_over(self, side_m: float) -> list[FiberBundle]:
+    def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
         raise NotImplementedError
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
@@ -466,6 +538,33 @@ class FlatPatch:
         origins, reach = self.rays(self.fiber_side(), 0.0, directions, rays, seed)
         return fibers_transmittance(self._segments, origins, directions, reach)
 
+    def reference(self) -> tuple[float, float]:
+        """The real fibers' transmittance over ``MATCH_DIRECTIONS`` (traced once)."""
+        if self._reference is None:
+            self._reference = self.fiber_transmittance()
+        return self._reference
+
+    def width_match(self, stride: int) -> WidthMatch:
+        """The radius factor of the curve level keeping every ``stride``-th fiber
+        that passes the real fibers' light on the same rays (once per stride)."""
+        if stride not in self._widths:
+            side = self.fiber_side()
+            segments = fiber_segments(self.fibers_over(side, stride))
+            origins, reach = self.rays(side, 0.0)
+            self._widths[stride] = match_width(
+                segments, self.reference(), stride, origins, MATCH_DIRECTIONS, reach
+            )
+        return self._widths[stride]
+
+    def curve_factor(self, level: int, widths: dict) -> float:
+        """Radius factor of curve ``level`` (1 with every fiber); a thinned level's
+        ``WidthMatch`` is recorded in ``widths`` under its stride."""
+        m = curve_stride(level)
+        if m == 1:
+            return 1.0
+        widths[m] = self.width_match(m)
+        return widths[m].factor
+
     def level_grid(self, level: int, voxel_m: float) -> tuple[VoxelGrid, float]:
         """Level ``level``'s proxies over the patch, voxelized (unmatched), and the
         patch's side (m), sub-voxels as on a garment."""
@@ -482,11 +581,9 @@ class FlatPatch:
 
     def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
         """Level ``level``'s grid over the patch with its variance matched, and the match."""
-        if self._reference is None:
-            self._reference = self.fiber_transmittance()
         grid, side = self.level_grid(level, voxel_m)
         rays = self.rays(side, voxel_m)[0]
-        match = match_level(grid, self._reference, rays, MATCH_DIRECTIONS)
+        match = match_level(grid, self.reference(), rays, MATCH_DIRECTIONS)
         return matched_grid(grid, match.offset), match
 
 
@@ -512,10 +609,15 @@ class MatchPatch(FlatPatch):
         square = UVSurface(corners.astype(float), np.array([[0, 1, 2], [0, 2, 3]]), uv)
         return surface_layout(square, self.fabric, self.spec)
 
-    def fibers_over(self, side_m: float) -> list[FiberBundle]:
+    def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
         layout = self._layout(side_m)
         sets = fabric_set_bundles(
-            self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths
+            self.fabric,
+            self.spec,
+            self.yarn,
+            layout.warp_paths,
+            layout.weft_paths,
+            every=(every, every),
         )
         return sum(sets, [])
 
