@@ -142,6 +142,31 @@ def test_thinned_curves_bridge_fibers_and_volume():
     assert not any(lod.is_curves(j) and j != FIBERS for j in np.unique(without.level))
 
 
+def test_thinned_curves_keep_their_segments_pixels():
+    """A thinned level's pixels are about m times wider, so along the same yarn it
+    keeps m times fewer points per fiber (24 samples per twist pitch: 12 at m = 2,
+    and never fewer than 8), every m-th fiber, each m times wider before the match."""
+    fabric = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
+    yarn = default_yarn("wool", hair_density_per_m=0.0, loop_density_per_m=0.0)
+    path = np.array([[0.0, 0.0, 0.0], [0.012, 0.0, 0.0]])
+    bundles = {
+        m: fabric_set_bundles(fabric, "wool", lod.thinned_yarn(yarn, m), [path], [], None, (m, 1))[
+            0
+        ]
+        for m in (1, 2, 4, 8)
+    }
+    per_pitch = {m: lod.thinned_yarn(yarn, m).samples_per_pitch for m in bundles}
+    assert yarn.samples_per_pitch == 24 and per_pitch == {1: 24, 2: 12, 4: 8, 8: 8}
+    full = bundles[1][0]
+    for m, (thinned,) in bundles.items():
+        samples = thinned.points.shape[1] - 1
+        assert samples == pytest.approx((full.points.shape[1] - 1) * per_pitch[m] / 24, abs=1)
+        assert thinned.fiber_count == math.ceil(full.fiber_count / m)
+        np.testing.assert_allclose(
+            thinned.radius_m, full.radius_m[0] * full.fiber_count / thinned.fiber_count, rtol=1e-6
+        )
+
+
 @pytest.mark.parametrize("stride", [2, 4])
 def test_thinned_curves_pass_the_fibers_light(monkeypatch, stride):
     """The scarf's wool twill: every m-th fiber widened m times passes less light than

@@ -46,6 +46,7 @@ from .lod import (
     proxy_count,
     scaled_radii,
     split_by_level,
+    thinned_yarn,
 )
 from .surface import (
     UVSurface,
@@ -94,7 +95,8 @@ class KnitMatchPatch(FlatPatch):
         return course_paths(self.knit, self.shape, types)
 
     def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
-        return knit_bundles(self.knit, self.spec, self.yarn, self._courses(side_m), None, every)
+        yarn = thinned_yarn(self.yarn, every)
+        return knit_bundles(self.knit, self.spec, yarn, self._courses(side_m), None, every)
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         return self.proxies(self._courses(side_m), voxel_m)
@@ -159,7 +161,8 @@ def knit_garment_on_surface(
     for index, level in enumerate(sorted(runs)):
         stage = (lambda f, i=index: progress((i + f) / len(runs))) if progress else None
         if is_curves(level):
-            flat = knit_bundles(knit, spec, yarn, runs[level], stage, curve_stride(level))
+            m = curve_stride(level)
+            flat = knit_bundles(knit, spec, thinned_yarn(yarn, m), runs[level], stage, m)
             flat = scaled_radii(flat, patch.curve_factor(level, widths))
             fibers += bundles_on_surface(surface, flat, origin)
             continue

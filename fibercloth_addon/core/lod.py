@@ -11,9 +11,9 @@ pixel footprint is taken at its nearest point (metres per pixel at that depth):
 * else, while a yarn spacing still spans ``yarn_px`` pixels (the weave's texture
   resolves), thinned fiber curves: every m-th fiber (m = 2^k, the least that makes a
   widened fiber ``fiber_px`` wide, at most ``max_stride``: three fibers per ply),
-  widened to keep the fibers' light (``level_match.match_width``; level
-  ``curve_level(m)``) - the glints and the yarns' texture stay curves until a pixel
-  averages them;
+  sampled m times more coarsely (``thinned_yarn``), widened to keep the fibers'
+  light (``level_match.match_width``; level ``curve_level(m)``) - the glints and the
+  yarns' texture stay curves until a pixel averages them;
 * else volume level j >= 0: the largest j whose voxel h_j = h_0 2^j spans at most
   ``voxel_px`` pixels, h_0 the finest voxel (a quarter of the yarn height, at least
   three fiber diameters, as ``swatch.volume_voxel_size``);
@@ -75,6 +75,7 @@ CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's 
 NEAREST_M = 1e-4  # tiles closer than this to the camera plane count as this close
 MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
 MIN_PROXIES_PER_PLY = 3  # a thinned curve level keeps at least this many fibers per ply
+MIN_THINNED_SAMPLES = 8  # samples per twist pitch a thinned curve level keeps at least
 
 
 def curve_level(stride: int) -> int:
@@ -91,6 +92,15 @@ def is_curves(level: int) -> bool:
 def curve_stride(level: int) -> int:
     """Every how many fibers a curve ``level`` keeps."""
     return 2 ** (FIBERS - level)
+
+
+def thinned_yarn(yarn, stride: int):
+    """``yarn`` as a curve level keeping every ``stride``-th fiber samples it:
+    ``stride`` times fewer samples per twist pitch (at least ``MIN_THINNED_SAMPLES``)
+    - its pixels are about ``stride`` times wider, so its segments span as many
+    pixels as every fiber's do (the width match sees the same sampling)."""
+    fewer = max(MIN_THINNED_SAMPLES, yarn.samples_per_pitch // stride)
+    return replace(yarn, samples_per_pitch=min(yarn.samples_per_pitch, fewer))
 
 
 def max_stride(fibers_per_ply: int) -> int:
@@ -394,7 +404,7 @@ def garment_on_surface(
         if is_curves(level):
             m = curve_stride(level)
             sets = fabric_set_bundles(
-                fabric, spec, yarn, warp_runs, weft_runs, stage(index), (m, m)
+                fabric, spec, thinned_yarn(yarn, m), warp_runs, weft_runs, stage(index), (m, m)
             )
             factor = patch.curve_factor(level, widths)
             warp_part, weft_part = (
@@ -614,7 +624,7 @@ class MatchPatch(FlatPatch):
         sets = fabric_set_bundles(
             self.fabric,
             self.spec,
-            self.yarn,
+            thinned_yarn(self.yarn, every),
             layout.warp_paths,
             layout.weft_paths,
             every=(every, every),
