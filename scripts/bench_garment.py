@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import resource
 import shutil
 import subprocess
@@ -134,8 +135,8 @@ def seam_case(resolution: int, samples: int) -> dict:
     """Mean-colour CIEDE2000 between every fiber and level of detail, per band of
     image rows (near at the bottom, far at the top), on an unfolded strip seen along
     its length from 1.7 to 13.5 cm (every fiber, thinned curves and volume levels in
-    view), and the
-    noise floor: the same between two renders of every fiber with different seeds."""
+    view), the noise floor (the same between two renders of every fiber with
+    different seeds) and each picture's texture per band (``band_texture``)."""
     import bpy
     from garment_scene import aim_camera, folded_scarf, light_scene
 
@@ -162,19 +163,19 @@ def seam_case(resolution: int, samples: int) -> dict:
         start = time.perf_counter()
         images[representation] = render_linear()[..., :3].astype(np.float64)
         timings[f"{representation}_render_s"] = time.perf_counter() - start
-        if representation == "curves":  # the noise floor: another seed
-            bpy.context.scene.cycles.seed = 1
-            images["seed 1"] = render_linear()[..., :3].astype(np.float64)
-        else:
+        bpy.context.scene.cycles.seed = 1  # the noise: another seed
+        images[f"{representation} seed 1"] = render_linear()[..., :3].astype(np.float64)
+        if representation == "auto":
             tiles = json.loads(objects[0]["fibercloth_lod"])["tiles"]
         fibercloth_addon.unregister()
+    split = np.array_split(np.arange(resolution), 8)
 
     def bands(other: str) -> list[float]:
         return [
             float(
                 colour.rgb_delta_e(*(images[k][rows].mean(axis=(0, 1)) for k in ("curves", other)))
             )
-            for rows in np.array_split(np.arange(resolution), 8)
+            for rows in split
         ]
 
     side = np.concatenate([images["curves"], images["auto"]], axis=1)
@@ -185,9 +186,31 @@ def seam_case(resolution: int, samples: int) -> dict:
         "view": "seam",
         "tiles": tiles,
         "de2000_by_band_top_to_bottom": bands("auto"),
-        "noise_floor_by_band": bands("seed 1"),
+        "noise_floor_by_band": bands("curves seed 1"),
+        "texture_by_band": {
+            k: band_texture(images[k], images[f"{k} seed 1"], split) for k in ("curves", "auto")
+        },
         **timings,
     }
+
+
+def band_texture(image: np.ndarray, again: np.ndarray, split: list) -> list:
+    """Per band of rows, the cloth's luminance contrast without the render noise:
+    sqrt(var(L) - var(L - L') / 2) / mean(L) over the pixels that are not the uniform
+    background (L' the same render with another seed); None where a band has no cloth."""
+    weights = np.array([0.2126, 0.7152, 0.0722])
+    lum, lum_again = image @ weights, again @ weights
+    cloth = np.abs(lum - lum[0, 0]) > 1e-4
+    out = []
+    for rows in split:
+        mask = cloth[rows]
+        if mask.sum() < 64:
+            out.append(None)
+            continue
+        a, b = lum[rows][mask], lum_again[rows][mask]
+        signal = max(float(np.var(a) - 0.5 * np.var(a - b)), 0.0)
+        out.append(math.sqrt(signal) / float(np.mean(a)))
+    return out
 
 
 def child(args) -> int:

@@ -1,5 +1,5 @@
-"""A whole garment at the detail the camera needs: ``core.lod`` plans fibers, volume
-levels and what to skip from the scene camera; this module reads the camera, builds
+"""A whole garment at the detail the camera needs: ``core.lod`` plans fibers, thinned
+fibers, volume levels and what to skip from the scene camera; this module reads the camera, builds
 the fiber curves and writes one sparse VDB per volume level (content-keyed: a level
 whose inputs did not change is read back, not rebuilt)."""
 
@@ -84,9 +84,10 @@ def garment_on_mesh(
     cache_dir: "str | None" = None,
     directory: "str | None" = None,
 ) -> list[bpy.types.Object]:
-    """Fiber curves where the scene camera resolves fibers, a Volume object per
-    coarser level (gamma law of the look, its VDB cached by content) and nothing or a
-    shadow volume off screen (``core.lod``; a knit's courses by ``core.knit_lod``).
+    """Fiber curves where the scene camera resolves fibers (every fiber, or every m-th
+    widened while it resolves the yarns), a Volume object per coarser level (gamma
+    law of the look, its VDB cached by content) and nothing or a shadow volume off
+    screen (``core.lod``; a knit's courses by ``core.knit_lod``).
     Every file is written before any object is added; each object records the plan
     (``fibercloth_lod``)."""
     cloth = preset.knit or preset.fabric or Fabric(preset.weave)

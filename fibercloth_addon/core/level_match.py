@@ -23,9 +23,10 @@ reference. ``core.lod.MatchPatch`` lays the flat patch both are measured on.
 A thinned curve level (every m-th fiber, widened m times: the same projected width)
 blocks more light than the fibers it stands for - wider fibers overlap less, as a
 ply's many fibers overlap - so it renders denser (the wool twill above: 9.6 % through
-its fibers, 5.9 % and 1.9 % with every 2nd and 4th widened). Its radii are matched by
-one factor in [1 / m, 1] (1 / m: the fibers' own radius) on the same rays
-(``match_width``): the transmittance falls as the factor grows.
+its fibers, 6.1 % and 2.2 % with every 2nd and 4th widened and sampled as ``lod``
+thins them). Its radii are matched by one factor in [1 / m, 1] (1 / m: the fibers'
+own radius) on the same rays (``match_width``): the transmittance falls as the
+factor grows.
 """
 
 from __future__ import annotations
