@@ -95,8 +95,12 @@ class KnitMatchPatch(FlatPatch):
         return course_paths(self.knit, self.shape, types)
 
     def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
+        return self.fibers_along(self._courses(side_m), every)
+
+    def fibers_along(self, runs: list[np.ndarray], every: int, progress=None) -> list[FiberBundle]:
+        """A curve level's fibers (every ``every``-th, ``thinned_yarn``) along flat runs."""
         yarn = thinned_yarn(self.yarn, every)
-        return knit_bundles(self.knit, self.spec, yarn, self._courses(side_m), None, every)
+        return knit_bundles(self.knit, self.spec, yarn, runs, progress, every)
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         return self.proxies(self._courses(side_m), voxel_m)
@@ -161,8 +165,7 @@ def knit_garment_on_surface(
     for index, level in enumerate(sorted(runs)):
         stage = (lambda f, i=index: progress((i + f) / len(runs))) if progress else None
         if is_curves(level):
-            m = curve_stride(level)
-            flat = knit_bundles(knit, spec, thinned_yarn(yarn, m), runs[level], stage, m)
+            flat = patch.fibers_along(runs[level], curve_stride(level), stage)
             flat = scaled_radii(flat, patch.curve_factor(level, widths))
             fibers += bundles_on_surface(surface, flat, origin)
             continue

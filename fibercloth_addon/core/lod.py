@@ -103,6 +103,13 @@ def thinned_yarn(yarn, stride: int):
     return replace(yarn, samples_per_pitch=min(yarn.samples_per_pitch, fewer))
 
 
+def thinned_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, every: int, progress=None):
+    """Warp and weft bundles of a curve level keeping every ``every``-th fiber along
+    flat runs (``swatch.fabric_set_bundles`` of the ``thinned_yarn``)."""
+    thinned = thinned_yarn(yarn, every)
+    return fabric_set_bundles(fabric, spec, thinned, warp_runs, weft_runs, progress, (every,) * 2)
+
+
 def max_stride(fibers_per_ply: int) -> int:
     """The largest power of 2 that keeps ``MIN_PROXIES_PER_PLY`` fibers per ply."""
     return 2 ** max(0, math.floor(math.log2(max(1.0, fibers_per_ply / MIN_PROXIES_PER_PLY))))
@@ -403,9 +410,7 @@ def garment_on_surface(
         warp_runs, weft_runs = runs[level]
         if is_curves(level):
             m = curve_stride(level)
-            sets = fabric_set_bundles(
-                fabric, spec, thinned_yarn(yarn, m), warp_runs, weft_runs, stage(index), (m, m)
-            )
+            sets = thinned_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, m, stage(index))
             factor = patch.curve_factor(level, widths)
             warp_part, weft_part = (
                 bundles_on_surface(surface, scaled_radii(b, factor), layout.origin) for b in sets
@@ -621,13 +626,8 @@ class MatchPatch(FlatPatch):
 
     def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
         layout = self._layout(side_m)
-        sets = fabric_set_bundles(
-            self.fabric,
-            self.spec,
-            thinned_yarn(self.yarn, every),
-            layout.warp_paths,
-            layout.weft_paths,
-            every=(every, every),
+        sets = thinned_set_bundles(
+            self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths, every
         )
         return sum(sets, [])
 
