@@ -311,7 +311,13 @@ def test_garment_pieces_stay_in_their_tiles(monkeypatch):
 
 
 def test_bad_policies_are_refused_by_name():
-    for field, value in (("tile_m", 0.0), ("fiber_px", -1.0), ("voxel_px", 0.0), ("max_level", 99)):
+    for field, value in (
+        ("tile_m", 0.0),
+        ("fiber_px", -1.0),
+        ("yarn_px", 0.0),
+        ("voxel_px", 0.0),
+        ("max_level", 99),
+    ):
         with pytest.raises(InputError, match=field):
             LevelPolicy(**{field: value})
     with pytest.raises(InputError, match="offscreen"):
