@@ -1,11 +1,11 @@
-"""Put the repository root on sys.path so tests import ``fibercloth_addon`` from the tree,
-and scripts/ for the development tools the tests drive (the reference renderer)."""
+"""Put the repository root on sys.path so tests import ``fibercloth_addon`` and
+``fibercloth_dev`` from the tree, and this folder for the tests' ``support`` helpers."""
 
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-for folder in (ROOT, ROOT / "scripts"):
+for folder in (ROOT, ROOT / "blender_tests"):
     if str(folder) not in sys.path:
         sys.path.insert(0, str(folder))
 

@@ -20,17 +20,17 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, exit_script, run_script
+import numpy as np
 
-from fibercloth_addon.core import bcsdf  # noqa: E402
-from fibercloth_addon.core.bcsdf import MAX_RAYS_PER_INCIDENCE
-from fibercloth_addon.core.crosssection import get_cross_section  # noqa: E402
-from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
-
-from imaging import false_colour, log_normalize, write_png  # noqa: E402
+from fibercloth_addon.core.fiber.crosssection import get_cross_section
+from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.optics.baking import optics_for
+from fibercloth_addon.core.optics.quality import MAX_RAYS_PER_INCIDENCE, Quality
+from fibercloth_addon.core.optics.table_trace import trace_incidences
+from fibercloth_dev.cli_contract import ScriptParser, bounded_int, exit_script, run_script
+from fibercloth_dev.imaging import false_colour, log_normalize, write_png
 
 COLUMNS = [
     ("polyester", "polyester_round"),
@@ -78,15 +78,15 @@ def main() -> None:
     parser.add_argument("--output-dir", type=Path, default=ROOT / "out")
     parser.add_argument("--rays", type=bounded_int(100, MAX_RAYS_PER_INCIDENCE), default=200_000)
     args = parser.parse_args()
-    quality = bcsdf.Quality(48, 96, 1, args.rays)
+    quality = Quality(48, 96, 1, args.rays)
     thetas = np.radians([0.0, 45.0, 80.0])
     psis = np.radians([0.0, 90.0])
     start = time.perf_counter()
     columns = []
     for fiber, section_name in COLUMNS:
         section = get_cross_section(section_name)
-        optics = bcsdf.optics_for(FIBERS[fiber], "disperse_orange_3", 0.001, section)
-        table = bcsdf.trace_incidences(section, optics, quality, thetas, psis)
+        optics = optics_for(FIBERS[fiber], "disperse_orange_3", 0.001, section)
+        table = trace_incidences(section, optics, quality, thetas, psis)
         columns.append([panel(table.values[i, j], 2) for j in range(2) for i in range(3)])
         print(
             f"  {section_name:20s} albedo (RGB, mean over slices) "
@@ -99,8 +99,8 @@ def main() -> None:
     silk = get_cross_section("silk_triangular")
     dos_panels = []
     for zeta in (0.001, 0.01, 0.04):
-        optics = bcsdf.optics_for(FIBERS["silk"], "disperse_orange_3", zeta, silk)
-        table = bcsdf.trace_incidences(silk, optics, quality, np.radians([45.0]), np.zeros(1))
+        optics = optics_for(FIBERS["silk"], "disperse_orange_3", zeta, silk)
+        table = trace_incidences(silk, optics, quality, np.radians([45.0]), np.zeros(1))
         mu = np.array(optics.mu_a) / (FIBERS["silk"].diameter_um * 1e-3)
         print(
             f"  silk DoS {zeta * 100:4.1f} %: mu_a RGB {np.round(mu, 2)} 1/mm, "

@@ -24,10 +24,18 @@ from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 import numpy as np
-from cli_contract import (
+
+from fibercloth_addon.blender.materials import preset_table
+from fibercloth_addon.core.base.options import MAX_RESOLUTION
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_addon.core.fiber import colour
+from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.optics.chiang import ChiangParams
+from fibercloth_addon.core.presets.schema import default_preset
+from fibercloth_dev.cli_contract import (
     ScriptParser,
     bounded_int,
     exit_script,
@@ -36,18 +44,9 @@ from cli_contract import (
     name_list,
     run_script,
 )
-from reference_renderer import TableBCSDF, render_in_subprocess
-
-from fibercloth_addon.blender.materials import preset_table
-from fibercloth_addon.core import colour
-from fibercloth_addon.core.chiang import ChiangParams
-from fibercloth_addon.core.fibers import FIBERS
-from fibercloth_addon.core.options import MAX_RESOLUTION
-from fibercloth_addon.core.presets import default_preset
-from fibercloth_addon.core.storage import write_json
-
-from imaging import write_png
-from render_helpers import match_reference_settings, reference_scene, render_linear
+from fibercloth_dev.imaging import write_png
+from fibercloth_dev.reference_renderer import TableBCSDF, render_in_subprocess
+from fibercloth_dev.render_helpers import match_reference_settings, reference_scene, render_linear
 
 VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)
     "curves fitted": ("curves", "fitted", "gamma", None),

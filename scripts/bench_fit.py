@@ -21,19 +21,24 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, exit_script, machine_facts, run_script
+import numpy as np
 
-from fibercloth_addon.core import fit  # noqa: E402
-from fibercloth_addon.core.bcsdf import QUALITIES
-from fibercloth_addon.core.chiang import far_field  # noqa: E402
-from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
-from fibercloth_addon.core.storage import write_json
-
-from imaging import false_colour, log_normalize, write_png  # noqa: E402
-from render_helpers import render_linear  # noqa: E402
+from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_addon.core.optics import fit
+from fibercloth_addon.core.optics.chiang import far_field
+from fibercloth_addon.core.optics.quality import QUALITIES
+from fibercloth_dev.cli_contract import (
+    ScriptParser,
+    bounded_int,
+    exit_script,
+    machine_facts,
+    run_script,
+)
+from fibercloth_dev.imaging import false_colour, log_normalize, write_png
+from fibercloth_dev.render_helpers import render_linear
 
 CASES = [
     ("polyester", "polyester_round", "disperse_orange_3"),

@@ -28,10 +28,15 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 import numpy as np
-from cli_contract import (
+
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_addon.core.fiber import colour
+from fibercloth_addon.core.presets.library import resolve_preset
+from fibercloth_addon.core.textile.fabric import Fabric
+from fibercloth_dev.cli_contract import (
     ScriptParser,
     bounded_int,
     exit_script,
@@ -40,11 +45,6 @@ from cli_contract import (
     name_list,
     run_script,
 )
-
-from fibercloth_addon.core import colour
-from fibercloth_addon.core.fabric import Fabric
-from fibercloth_addon.core.presets import resolve_preset
-from fibercloth_addon.core.storage import write_json
 
 SCARF = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
 VIEWS = ("overview", "closeup")
@@ -61,9 +61,9 @@ def scarf_look(representation: str = "auto"):
 
 def all_fiber_points(surface) -> int:
     """Fiber points of every yarn over the chart, as a build without LOD would make."""
-    from fibercloth_addon.core.surface import surface_layout
-    from fibercloth_addon.core.swatch import fabric_yarn
-    from fibercloth_addon.core.yarn import estimated_points
+    from fibercloth_addon.core.textile.surface import surface_layout
+    from fibercloth_addon.core.textile.swatch import fabric_yarn
+    from fibercloth_addon.core.textile.yarn import estimated_points
 
     look = scarf_look()
     layout = surface_layout(surface, SCARF, look.fiber_type)
@@ -80,11 +80,11 @@ def all_fiber_points(surface) -> int:
 def run_case(view: str, scale: int, resolution: int, samples: int, render: bool) -> dict:
     """One garment case in this process (see the module docstring)."""
     import bpy
-    from garment_scene import aim_camera, folded_scarf, light_scene
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
     from fibercloth_addon.blender.scene import set_cycles
+    from fibercloth_dev.garment_scene import aim_camera, folded_scarf, light_scene
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
@@ -138,13 +138,12 @@ def seam_case(resolution: int, samples: int) -> dict:
     view), the noise floor (the same between two renders of every fiber with
     different seeds) and each picture's texture per band (``band_texture``)."""
     import bpy
-    from garment_scene import aim_camera, folded_scarf, light_scene
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
     from fibercloth_addon.blender.scene import set_cycles
-
-    from render_helpers import render_linear
+    from fibercloth_dev.garment_scene import aim_camera, folded_scarf, light_scene
+    from fibercloth_dev.render_helpers import render_linear
 
     images, timings = {}, {}
     for representation in ("curves", "auto"):
@@ -179,7 +178,7 @@ def seam_case(resolution: int, samples: int) -> dict:
         ]
 
     side = np.concatenate([images["curves"], images["auto"]], axis=1)
-    from imaging import write_png
+    from fibercloth_dev.imaging import write_png
 
     write_png(OUT / "garment_seam.png", np.clip(side, 0, 1) ** (1 / 2.2))
     return {

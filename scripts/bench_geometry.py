@@ -28,17 +28,21 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts")] + [
-    str(ROOT / "blender_tests" / d) for d in ("blender", "core")
-]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, exit_script, machine_facts, run_script
+import numpy as np
 
-from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
-from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
-from fibercloth_addon.core.storage import write_json
-from fibercloth_addon.core.yarn import default_yarn, yarn_bundles  # noqa: E402
+from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.textile.yarn import default_yarn, yarn_bundles
+from fibercloth_dev.cli_contract import (
+    ScriptParser,
+    bounded_int,
+    exit_script,
+    machine_facts,
+    run_script,
+)
 
 
 def curved_path(length_m: float = 20e-3, samples: int = 200) -> np.ndarray:
@@ -59,8 +63,8 @@ def knit_figures(repeats: int) -> dict:
     """Section 4 of the module docstring (core only, no bpy)."""
     import resource
 
-    from fibercloth_addon.core.knit import course_paths, knit_bundles, stitch_types
-    from fibercloth_addon.core.presets import resolve_preset
+    from fibercloth_addon.core.presets.library import resolve_preset
+    from fibercloth_addon.core.textile.knit import course_paths, knit_bundles, stitch_types
 
     look = resolve_preset("wool_jersey_blue")
     knit = look.knit
@@ -108,9 +112,8 @@ BEANIE_VIEWS = {
 
 def beanie_surface():
     """A 52 x 22 cm cylinder (the beanie's body, its seam at the back), UV 0-1."""
-    from meshes import grid_mesh
-
-    from fibercloth_addon.core.surface import UVSurface
+    from fibercloth_addon.core.textile.surface import UVSurface
+    from fibercloth_dev.meshes import grid_mesh
 
     radius = 0.52 / (2.0 * np.pi)
     pos, tri, uv = grid_mesh(
@@ -131,8 +134,8 @@ def beanie_lod(look, view: str) -> dict:
     time, peak RSS, fiber points, segments and voxels per level (core only)."""
     import resource
 
-    from fibercloth_addon.core.knit_lod import knit_garment_on_surface
-    from fibercloth_addon.core.lod import CameraView
+    from fibercloth_addon.core.lod.camera import CameraView
+    from fibercloth_addon.core.lod.knit_garment import knit_garment_on_surface
 
     eye, target = (np.asarray(v, float) for v in BEANIE_VIEWS[view])
     back = (eye - target) / np.linalg.norm(eye - target)
@@ -183,7 +186,7 @@ def main() -> None:
     parser.add_argument("--beanie", choices=list(BEANIE_VIEWS), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.beanie:
-        from fibercloth_addon.core.presets import resolve_preset
+        from fibercloth_addon.core.presets.library import resolve_preset
 
         print("BEANIE " + json.dumps(beanie_lod(resolve_preset("wool_jersey_blue"), args.beanie)))
         return

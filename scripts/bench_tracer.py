@@ -23,10 +23,25 @@ from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-import numpy as np  # noqa: E402
-from cli_contract import (
+import numpy as np
+
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_addon.core.fiber.crosssection import get_cross_section, trilobal_profile
+from fibercloth_addon.core.fiber.fibers import FIBERS, own_cross_section
+from fibercloth_addon.core.optics.baking import optics_for
+from fibercloth_addon.core.optics.quality import (
+    MAX_RAYS_PER_INCIDENCE,
+    QUALITIES,
+    Quality,
+    incidence_nodes,
+    quality_for,
+)
+from fibercloth_addon.core.optics.table_trace import trace_incidences, trace_table
+from fibercloth_addon.core.optics.tables import Table
+from fibercloth_addon.core.optics.tracer import Optics, line_grid
+from fibercloth_dev.cli_contract import (
     ScriptParser,
     bounded_int,
     exit_script,
@@ -36,17 +51,11 @@ from cli_contract import (
     run_script,
 )
 
-from fibercloth_addon.core import bcsdf  # noqa: E402
-from fibercloth_addon.core.crosssection import get_cross_section, trilobal_profile  # noqa: E402
-from fibercloth_addon.core.fibers import FIBERS, own_cross_section  # noqa: E402
-from fibercloth_addon.core.storage import write_json
-from fibercloth_addon.core.tracer import Optics, line_grid  # noqa: E402
-
 
 def throughput(repeats: int) -> list[dict]:
     rows = []
     optics = Optics(1.55, 1.55, 0.0, (0.5, 1.0, 2.0))
-    quality = bcsdf.Quality(8, 32, 7, 100_000)  # 4 theta_i x 3 psi nodes
+    quality = Quality(8, 32, 7, 100_000)  # 4 theta_i x 3 psi nodes
     for segments in (64, 256):
         section = trilobal_profile(segments)
         grid = line_grid(section)
@@ -54,7 +63,7 @@ def throughput(repeats: int) -> list[dict]:
             rates = []
             for _ in range(repeats):
                 start = time.perf_counter()
-                table = bcsdf.trace_table(section, optics, quality, workers=workers)
+                table = trace_table(section, optics, quality, workers=workers)
                 rates.append(table.meta["stats"]["segments"] / (time.perf_counter() - start))
             rows.append(
                 {
@@ -77,7 +86,7 @@ def _subset(theta: np.ndarray, psi: np.ndarray) -> list[tuple[int, int]]:
     return [(i, j) for i in range(1, len(theta), 3) for j in psi_idx]
 
 
-def _relative_l1(values: np.ndarray, reference: np.ndarray, table: bcsdf.Table) -> float:
+def _relative_l1(values: np.ndarray, reference: np.ndarray, table: Table) -> float:
     """sum |S - S_ref| cos(theta_o) / sum S_ref cos(theta_o) over one incidence's bins."""
     theta_o, _ = table.exit_bin_centres()
     w = np.cos(theta_o)[:, None, None]
@@ -86,15 +95,15 @@ def _relative_l1(values: np.ndarray, reference: np.ndarray, table: bcsdf.Table) 
 
 def time_error(fiber: str, budgets: list[int]) -> dict:
     spec = FIBERS[fiber]
-    resolution = bcsdf.quality_for("default", spec)
+    resolution = quality_for("default", spec)
     section = get_cross_section(own_cross_section(fiber))
-    optics = bcsdf.optics_for(spec, "disperse_orange_3", 0.001, section)
-    theta, psi = bcsdf.incidence_nodes(section, resolution)
+    optics = optics_for(spec, "disperse_orange_3", 0.001, section)
+    theta, psi = incidence_nodes(section, resolution)
     nodes = _subset(theta, psi)
     ref_quality = replace(resolution, rays_per_incidence=16 * max(budgets))
     start = time.perf_counter()
     reference = {
-        (i, j): bcsdf.trace_incidences(
+        (i, j): trace_incidences(
             section, optics, ref_quality, theta[[i]], psi[[j]], seed=10_000 + k
         )
         for k, (i, j) in enumerate(nodes)
@@ -102,7 +111,7 @@ def time_error(fiber: str, budgets: list[int]) -> dict:
     ref_seconds = time.perf_counter() - start
     rows = []
     for rays in budgets:
-        table = bcsdf.trace_table(
+        table = trace_table(
             section, optics, replace(resolution, rays_per_incidence=rays), seed=rays
         )
         error = statistics.mean(
@@ -140,7 +149,7 @@ def main() -> None:
     parser.add_argument("--fibers", type=name_list(FIBERS), default=list(FIBERS))
     parser.add_argument(
         "--budgets",
-        type=int_list(100, bcsdf.MAX_RAYS_PER_INCIDENCE),
+        type=int_list(100, MAX_RAYS_PER_INCIDENCE),
         default=[27500, 55000, 110000, 220000],
     )
     parser.add_argument(
@@ -148,7 +157,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     budgets = args.budgets
-    default = bcsdf.QUALITIES["default"]
+    default = QUALITIES["default"]
     print("throughput")
     rows = throughput(args.repeats) if args.repeats > 0 else []
     print("time against error (default quality; exit bins per fiber in the JSON)")

@@ -33,10 +33,16 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-import numpy as np  # noqa: E402
-from cli_contract import (
+import numpy as np
+
+from fibercloth_addon.core.base.options import MAX_RESOLUTION
+from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.textile.yarn import default_yarn, yarn_bundles
+from fibercloth_addon.core.volume import transmittance as tr
+from fibercloth_addon.core.volume.voxelize import fiber_segments, subvoxels_for, voxelize
+from fibercloth_dev.cli_contract import (
     ScriptParser,
     bounded_float,
     bounded_int,
@@ -44,15 +50,8 @@ from cli_contract import (
     machine_facts,
     run_script,
 )
-
-from fibercloth_addon.core import transmittance as tr  # noqa: E402
-from fibercloth_addon.core.fibers import FIBERS  # noqa: E402
-from fibercloth_addon.core.options import MAX_RESOLUTION
-from fibercloth_addon.core.voxelize import fiber_segments, subvoxels_for, voxelize  # noqa: E402
-from fibercloth_addon.core.yarn import default_yarn, yarn_bundles  # noqa: E402
-
-from imaging import line_chart, write_png  # noqa: E402
-from render_helpers import black_material, render_linear, setup_backlit  # noqa: E402
+from fibercloth_dev.imaging import line_chart, write_png
+from fibercloth_dev.render_helpers import black_material, render_linear, setup_backlit
 
 YARNS = ("silk", "polyester", "cotton", "wool")
 AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}

@@ -13,15 +13,15 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 import numpy as np
-from cli_contract import ScriptParser, exit_script, run_script
 
-from fibercloth_addon.core import colour
-from fibercloth_addon.core.dyes import DYES, absorption_coefficient
-from fibercloth_addon.core.optimize import nelder_mead
-from fibercloth_addon.core.storage import write_json
+from fibercloth_addon.core.base.optimize import nelder_mead
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_addon.core.fiber import colour
+from fibercloth_addon.core.fiber.dyes import DYES, absorption_coefficient
+from fibercloth_dev.cli_contract import ScriptParser, exit_script, run_script
 
 COUNTS = np.array([1.0, 3.0, 10.0, 30.0])
 FIBER_FOR_CLASS = {"reactive": "cotton", "disperse": "silk"}

@@ -26,23 +26,22 @@ from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-from cli_contract import (
+from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.base.validation import check_int, check_real
+from fibercloth_addon.core.presets.library import resolve_preset
+from fibercloth_addon.core.presets.schema import default_preset
+from fibercloth_addon.core.textile.fabric import Fabric
+from fibercloth_dev.cli_contract import (
     EXIT_OK,
     ArgumentError,
     ScriptParser,
     exit_script,
     run_guarded,
     stdout_to_stderr,
-)  # noqa: E402
-
-from fibercloth_addon.core.fabric import Fabric  # noqa: E402
-from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
-from fibercloth_addon.core.presets import default_preset, resolve_preset  # noqa: E402
-from fibercloth_addon.core.validation import check_int, check_real  # noqa: E402
-
-from look_options import add_look_options, look_from_args  # noqa: E402
+)
+from fibercloth_dev.look_options import add_look_options, look_from_args
 
 
 def demo_look():
@@ -81,7 +80,7 @@ DRAPE_VIEWS = {
 
 def drape_demo(args: argparse.Namespace, preset) -> dict:
     """The hanging cloth from each camera: woven for that camera, rendered, removed."""
-    from garment_scene import hanging_cloth, light_scene
+    from fibercloth_dev.garment_scene import hanging_cloth, light_scene
 
     cloth, rail = hanging_cloth()
     rail.data.materials.append(_rail_material())
@@ -93,9 +92,9 @@ def _per_view(args: argparse.Namespace, preset, cloth, views: dict) -> dict:
     """The look over ``cloth`` for each camera of ``views`` (suffix: (eye, target)):
     built with level of detail for that camera, rendered, removed."""
     import bpy
-    from garment_scene import aim_camera
 
     from fibercloth_addon.blender import api
+    from fibercloth_dev.garment_scene import aim_camera
 
     preset = replace(preset, representation="auto")
     cloth.hide_render = True
@@ -132,7 +131,7 @@ KNIT_VIEWS = {
 
 def knit_demo(args: argparse.Namespace, preset) -> dict:
     """The look's knit over a sleeve from near and far, with level of detail."""
-    from garment_scene import light_scene, sleeve
+    from fibercloth_dev.garment_scene import light_scene, sleeve
 
     if preset.knit is None:
         raise ArgumentError("--knit: the look has no knit (use a preset with cloth.knit)")

@@ -13,15 +13,14 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts"), str(ROOT / "blender_tests" / "blender")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-import numpy as np  # noqa: E402
-from cli_contract import ScriptParser, bounded_int, exit_script, run_script
+import numpy as np
 
-from fibercloth_addon.core.bcsdf import QUALITIES
-from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES
-
-from render_helpers import render_linear  # noqa: E402
+from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.optics.quality import QUALITIES
+from fibercloth_dev.cli_contract import ScriptParser, bounded_int, exit_script, run_script
+from fibercloth_dev.render_helpers import render_linear
 
 
 def main() -> None:
@@ -35,8 +34,7 @@ def main() -> None:
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
-
-    from imaging import write_png
+    from fibercloth_dev.imaging import write_png
 
     panels = []
     for dos in (0.001, 0.01, 0.04):

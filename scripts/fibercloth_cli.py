@@ -35,22 +35,20 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-from cli_contract import (
+from fibercloth_addon.core.base.errors import InputError, WorkError
+from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.base.validation import check_int
+from fibercloth_dev.cli_contract import (
     EXIT_OK,
     ProgressBar,
     ScriptParser,
     exit_script,
     run_guarded,
     stdout_to_stderr,
-)  # noqa: E402
-
-from fibercloth_addon.core.errors import InputError, WorkError  # noqa: E402
-from fibercloth_addon.core.options import MAX_RESOLUTION, MAX_SAMPLES  # noqa: E402
-from fibercloth_addon.core.validation import check_int  # noqa: E402
-
-from look_options import add_look_options, look_from_args  # noqa: E402
+)
+from fibercloth_dev.look_options import add_look_options, look_from_args
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -111,7 +109,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def command_bake(args: argparse.Namespace) -> dict:
-    from fibercloth_addon.core import fit
+    from fibercloth_addon.core.optics import fit
 
     preset = look_from_args(args)
     start = time.perf_counter()
@@ -211,7 +209,7 @@ def _build_scene(
 
 def command_build(args: argparse.Namespace) -> dict:
     bpy, addon = _blender()
-    from fibercloth_addon.core.storage import atomic_write_path
+    from fibercloth_addon.core.base.storage import atomic_write_path
 
     preset = look_from_args(args)
     output = args.output.resolve()

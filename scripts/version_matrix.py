@@ -21,12 +21,11 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
+sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
-from cli_contract import EXIT_FAILED, ScriptParser, machine_facts, run_guarded
-
-from fibercloth_addon.core.errors import InputError
-from fibercloth_addon.core.storage import write_json
+from fibercloth_addon.core.base.errors import InputError
+from fibercloth_addon.core.base.storage import write_json
+from fibercloth_dev.cli_contract import EXIT_FAILED, ScriptParser, machine_facts, run_guarded
 
 VERSIONS = ("4.2.23", "4.5.15", "5.0.1")  # the two LTS lines and the newest, for Python 3.11
 OUT = ROOT / "out"

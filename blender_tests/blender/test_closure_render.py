@@ -8,10 +8,9 @@ import pytest
 
 from fibercloth_addon.blender import api
 from fibercloth_addon.blender.shading import fitted_material
-from fibercloth_addon.core.chiang import ChiangParams, far_field
-from fibercloth_addon.core.yarn import FiberBundle
-
-from render_helpers import render_linear
+from fibercloth_addon.core.optics.chiang import ChiangParams, far_field
+from fibercloth_addon.core.textile.yarn import FiberBundle
+from fibercloth_dev.render_helpers import render_linear
 
 PARAMS = ChiangParams(0.35, 0.5, 0.0, 1.55, (0.2, 0.6, 1.5))
 TILTED = ChiangParams(0.2, 0.4, 0.06, 1.55, (0.1, 0.3, 0.9))  # wool-like cuticle tilt
@@ -136,7 +135,7 @@ def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
     """A swatch built with closure='fitted' gets the fitted Chiang material (bake and
     fit cached: a second build hits both); deeper shades absorb more blue."""
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
-    from fibercloth_addon.core.bcsdf import Quality
+    from fibercloth_addon.core.optics.quality import Quality
 
     quality = Quality(8, 16, 1, 4000)
     materials = [
@@ -181,11 +180,9 @@ def test_reference_renderer_agrees_with_cycles_on_the_same_closure(
     the Blender scene). Tolerance: 5 standard errors of each render plus the table
     grid's own error at these angles (the grid's value against the closure's, or for
     the white world their incident integrals), computed here."""
-    from reference_renderer import TableBCSDF, render_in_subprocess
-
     from fibercloth_addon.blender.scene import set_background
-
-    from render_helpers import match_reference_settings, reference_scene
+    from fibercloth_dev.reference_renderer import TableBCSDF, render_in_subprocess
+    from fibercloth_dev.render_helpers import match_reference_settings, reference_scene
 
     bpy = blender
 

@@ -8,10 +8,9 @@ import sys
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "scripts"))
+from fibercloth_dev.extension_zip import build
 
-from build_extension import build  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_zip_builds_installs_runs_and_disables(tmp_path):

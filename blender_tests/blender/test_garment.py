@@ -3,7 +3,6 @@ it, a cloth-simulated drape followed, fiber curves near and sparse VDB levels fa
 VDB levels reused when nothing changed, no camera refused with the scene unchanged."""
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -12,12 +11,14 @@ from fibercloth_addon.blender import api
 from fibercloth_addon.blender.garment import camera_view
 from fibercloth_addon.blender.mesh import surface_from_mesh
 from fibercloth_addon.blender.volume import grid_metadata
-from fibercloth_addon.core.fabric import Fabric
-from fibercloth_addon.core.fibers import get_fiber
-from fibercloth_addon.core.lod import LevelPolicy
-from fibercloth_addon.core.presets import default_preset
-from fibercloth_addon.core.surface import surface_layout, surface_paths
-from fibercloth_addon.core.swatch import fabric_yarn
+from fibercloth_addon.core.fiber.fibers import get_fiber
+from fibercloth_addon.core.lod.plan import LevelPolicy
+from fibercloth_addon.core.presets.schema import default_preset
+from fibercloth_addon.core.textile.fabric import Fabric
+from fibercloth_addon.core.textile.surface import surface_layout, surface_paths
+from fibercloth_addon.core.textile.swatch import fabric_yarn
+
+from support.blender_scenes import add_camera
 
 FABRIC = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
 
@@ -26,20 +27,6 @@ def look(representation: str = "auto"):
     return default_preset("wool", "garment").replace(
         fabric=FABRIC, quality="draft", representation=representation
     )
-
-
-def add_camera(bpy, location, rotation_deg, lens=35.0, size=(160, 120)):
-    camera = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
-    bpy.context.scene.collection.objects.link(camera)
-    bpy.context.scene.camera = camera
-    camera.location = location
-    camera.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
-    camera.data.lens = lens
-    camera.data.clip_start = 1e-4
-    render = bpy.context.scene.render
-    render.resolution_x, render.resolution_y = size
-    render.resolution_percentage = 100
-    return camera
 
 
 def test_camera_view_projects_as_blender_does(blender):
@@ -144,7 +131,7 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     yarn = fabric_yarn(FABRIC, "wool", look().yarn, FABRIC.warp_tex)
     hair = yarn.hair_reach * yarn.ply_radius_m(get_fiber("wool").radius_m)  # hairs stand out
     half = 0.5 * FABRIC.geometry("wool").thickness_m + hair
-    from fibercloth_addon.core.vdb_format import read_vdb_grid
+    from fibercloth_addon.core.volume.vdb_format import read_vdb_grid
 
     for obj in objects[2:]:
         path = bpy.path.abspath(obj.data.filepath)
@@ -187,8 +174,7 @@ def test_a_non_absorbing_cloth_volume_returns_all_light_in_a_white_furnace(
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     from fibercloth_addon.blender.scene import set_background, set_cycles
-
-    from render_helpers import render_linear
+    from fibercloth_dev.render_helpers import render_linear
 
     bpy.ops.mesh.primitive_plane_add(size=0.012)
     plane = bpy.context.active_object

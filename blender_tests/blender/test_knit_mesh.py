@@ -5,12 +5,13 @@ import json
 
 import numpy as np
 import pytest
-from test_cli import build_on_saved_mesh, read_back
-from test_garment import add_camera
 
 from fibercloth_addon.blender import api
-from fibercloth_addon.core.fabric import fibers_in_yarn
-from fibercloth_addon.core.presets import resolve_preset
+from fibercloth_addon.core.presets.library import resolve_preset
+from fibercloth_addon.core.textile.fabric import fibers_in_yarn
+
+from support.blender_scenes import add_camera
+from support.cli_runs import build_on_saved_mesh, read_back
 
 
 def test_the_knit_preset_knits_onto_a_mesh(blender, tmp_path, monkeypatch):
@@ -33,16 +34,16 @@ def test_the_knit_preset_knits_onto_a_mesh(blender, tmp_path, monkeypatch):
 
 def test_a_knit_gets_fibers_near_and_volume_levels_far(blender, tmp_path, monkeypatch):
     """The jersey over a 6 cm plane seen at a grazing angle with representation 'auto'
-    (``core.knit_lod``), volume where a stitch spans fewer than 10 px: one Curves
+    (``core.lod.knit_garment``), volume where a stitch spans fewer than 10 px: one Curves
     object of course fibers near the camera (every fiber and thinned) and a Volume
     object per level beyond; every level's transmittance matched to the fibers';
     every occupied voxel centre within half the knit's thickness, a hair's reach and
     two voxels of the plane; a second build reads every VDB back."""
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
-    from fibercloth_addon.core.fibers import get_fiber
-    from fibercloth_addon.core.lod import LevelPolicy
-    from fibercloth_addon.core.vdb_format import read_vdb_grid
+    from fibercloth_addon.core.fiber.fibers import get_fiber
+    from fibercloth_addon.core.lod.plan import LevelPolicy
+    from fibercloth_addon.core.volume.vdb_format import read_vdb_grid
 
     bpy.ops.mesh.primitive_plane_add(size=0.06)
     plane = bpy.context.active_object

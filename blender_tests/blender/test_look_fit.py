@@ -10,10 +10,10 @@ import pytest
 
 from fibercloth_addon.blender import look_fit
 from fibercloth_addon.blender.materials import volume_scattering_for
-from fibercloth_addon.core.colour import rgb_delta_e
-from fibercloth_addon.core.fabric import Fabric
-from fibercloth_addon.core.phase import Phase
-from fibercloth_addon.core.presets import default_preset
+from fibercloth_addon.core.fiber.colour import rgb_delta_e
+from fibercloth_addon.core.optics.phase import Phase
+from fibercloth_addon.core.presets.schema import default_preset
+from fibercloth_addon.core.textile.fabric import Fabric
 
 FABRIC = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
 HELD_OUT = ((50.0, 300.0), (25.0, 120.0))  # views not in FIT_VIEWS

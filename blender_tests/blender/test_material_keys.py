@@ -4,9 +4,11 @@ name-only materials caused)."""
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.bcsdf import Quality, bake, volume_scattering
-from fibercloth_addon.core.phase import volume_phase
-from fibercloth_addon.core.yarn import YarnSpec
+from fibercloth_addon.core.optics.baking import bake
+from fibercloth_addon.core.optics.phase import volume_phase
+from fibercloth_addon.core.optics.quality import Quality
+from fibercloth_addon.core.optics.volume_scattering import volume_scattering
+from fibercloth_addon.core.textile.yarn import YarnSpec
 
 TINY = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=2_000)
 YARN = YarnSpec(plies=1, fibers_per_ply=3)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.blender import api
-from fibercloth_addon.core.fabric import Fabric
-from fibercloth_addon.core.presets import default_preset
+from fibercloth_addon.core.presets.schema import default_preset
+from fibercloth_addon.core.textile.fabric import Fabric
 
 FABRIC = Fabric("plain", 36.0, 30.0, 14.0, 14.0)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.fibers import FIBERS
-from fibercloth_addon.core.yarn import YarnSpec
+from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.textile.yarn import YarnSpec
 
 
 def curves_objects(bpy):
@@ -88,7 +88,7 @@ def test_swatch_failing_halfway_leaves_nothing(blender, monkeypatch):
     material is left behind."""
     bpy = blender
     from fibercloth_addon.blender import api
-    from fibercloth_addon.core import swatch
+    from fibercloth_addon.core.textile import swatch
 
     real = swatch.yarn_set_bundles
     calls = []
@@ -239,7 +239,7 @@ def test_presets_apply_save_import_export(blender, tmp_path, monkeypatch):
     bpy = blender
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path / "cache"))
     from fibercloth_addon.blender.library import available_presets
-    from fibercloth_addon.core.presets import load_preset
+    from fibercloth_addon.core.presets.library import load_preset
 
     s = bpy.context.scene.fibercloth
     for name, path in available_presets().items():
@@ -328,7 +328,7 @@ def test_yarn_follows_the_evaluated_curve_not_its_control_points(blender):
     gives the arrayed length; a mesh is refused naming it, and nothing is left."""
     bpy = blender
     from fibercloth_addon.blender.curves import polylines_from_curve_object
-    from fibercloth_addon.core.errors import InputError
+    from fibercloth_addon.core.base.errors import InputError
 
     bpy.ops.curve.primitive_nurbs_circle_add(radius=0.01, location=(0.0, 0.0, 0.0))
     circle = bpy.context.active_object

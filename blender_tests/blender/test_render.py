@@ -3,9 +3,8 @@
 import numpy as np
 
 from fibercloth_addon.blender import api
-from fibercloth_addon.core.yarn import YarnSpec
-
-from render_helpers import render_pixels
+from fibercloth_addon.core.textile.yarn import YarnSpec
+from fibercloth_dev.render_helpers import render_pixels
 
 YARN = YarnSpec(plies=2, fibers_per_ply=12)
 
@@ -41,8 +40,7 @@ def test_pixels_read_top_row_first(blender, tmp_path):
     the first rows of the pixels, rendered to an EXR and read back, and as a PNG."""
     bpy = blender
     from fibercloth_addon.blender.scene import set_cycles
-
-    from render_helpers import emission_material, render_linear
+    from fibercloth_dev.render_helpers import emission_material, render_linear
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene

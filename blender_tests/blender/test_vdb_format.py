@@ -5,8 +5,8 @@ volume loader; and by its own reader, exactly."""
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.errors import InputError
-from fibercloth_addon.core.vdb_format import (
+from fibercloth_addon.core.base.errors import InputError
+from fibercloth_addon.core.volume.vdb_format import (
     FloatGrid,
     read_vdb_grid,
     read_vdb_metadata,

@@ -7,8 +7,8 @@ import pytest
 from fibercloth_addon.blender import compat, volume
 from fibercloth_addon.blender.scene import set_background, set_cycles
 from fibercloth_addon.blender.shading import hair_material
-from fibercloth_addon.core.closure import physical_hair_params
-from fibercloth_addon.core.phase import Phase
+from fibercloth_addon.core.optics.closure import physical_hair_params
+from fibercloth_addon.core.optics.phase import Phase
 
 VERSION = _bpy.app.version
 

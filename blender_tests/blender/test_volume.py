@@ -8,12 +8,11 @@ import pytest
 
 from fibercloth_addon.blender import api, volume
 from fibercloth_addon.blender.compat import set_volume_biased
-from fibercloth_addon.core import transmittance
-from fibercloth_addon.core.transmittance import effective_extinction
-from fibercloth_addon.core.voxelize import VoxelGrid
-from fibercloth_addon.core.yarn import default_yarn
-
-from render_helpers import black_material, render_linear, setup_backlit
+from fibercloth_addon.core.textile.yarn import default_yarn
+from fibercloth_addon.core.volume import transmittance
+from fibercloth_addon.core.volume.transmittance import effective_extinction
+from fibercloth_addon.core.volume.voxelize import VoxelGrid
+from fibercloth_dev.render_helpers import black_material, render_linear, setup_backlit
 
 N, H = 12, 2e-6
 
@@ -210,7 +209,7 @@ def test_corrupt_or_foreign_vdb_is_reported_and_rebuilt(blender, tmp_path, corru
     """The swatch volume's VDB is named by its content key and verified (key and grid
     names in its metadata) before reuse: a garbage file, another swatch's VDB copied
     over it, or one lacking a grid the shader reads is reported once and rebuilt."""
-    from fibercloth_addon.core.bcsdf import CacheWarning
+    from fibercloth_addon.core.base.cache_entries import CacheWarning
 
     yarn = default_yarn("silk", plies=1, fibers_per_ply=4)
     weave = api.swatch_weave("silk", yarn, 2, 2, "plain")

@@ -10,15 +10,20 @@ import warnings
 import numpy as np
 import pytest
 
-from fibercloth_addon.core import bcsdf, fit, storage
-from fibercloth_addon.core.bcsdf import CacheWarning, Quality, Table, bake
-from fibercloth_addon.core.errors import InputError, WorkError
-from fibercloth_addon.core.options import check_render_budget
-from fibercloth_addon.core.paths import as_polyline
-from fibercloth_addon.core.presets import PresetError, load_preset, preset_files, resolve_preset
-from fibercloth_addon.core.swatch import swatch_bundles, swatch_weave
-from fibercloth_addon.core.voxelize import Segments, voxelize
-from fibercloth_addon.core.yarn import YarnSpec, default_yarn, yarn_bundles
+from fibercloth_addon.core.base import storage
+from fibercloth_addon.core.base.cache_entries import CacheWarning
+from fibercloth_addon.core.base.errors import InputError, WorkError
+from fibercloth_addon.core.base.options import check_render_budget
+from fibercloth_addon.core.optics import fit
+from fibercloth_addon.core.optics.baking import bake, table_location
+from fibercloth_addon.core.optics.quality import Quality
+from fibercloth_addon.core.optics.tables import Table
+from fibercloth_addon.core.presets.library import load_preset, preset_files, resolve_preset
+from fibercloth_addon.core.presets.schema import PresetError
+from fibercloth_addon.core.textile.paths import as_polyline
+from fibercloth_addon.core.textile.swatch import swatch_bundles, swatch_weave
+from fibercloth_addon.core.textile.yarn import YarnSpec, default_yarn, yarn_bundles
+from fibercloth_addon.core.volume.voxelize import Segments, voxelize
 
 TINY = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=2_000)
 
@@ -31,9 +36,7 @@ def rebuilt_after(cache, corrupt) -> tuple[Table, list]:
     """Bake, corrupt the cached entry with ``corrupt(path)``, bake again: returns the
     second table and the warnings it raised."""
     first = tiny_bake(cache)
-    path = bcsdf.table_location(
-        "polyester", "disperse_red_1", 0.01, quality=TINY, cache_dir=cache
-    ).path
+    path = table_location("polyester", "disperse_red_1", 0.01, quality=TINY, cache_dir=cache).path
     corrupt(path, first)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -13,13 +13,8 @@ take a look as separate arguments. The code lives in one module per concept:
 ``curves`` (Blender curves in and out) and ``core.swatch`` (swatch geometry).
 """
 
-from ..core.swatch import (
-    default_path,
-    swatch_bundles,
-    swatch_weave,
-    volume_voxel_size,
-    yarn_set_bundles,
-)
+from ..core.textile.swatch import default_path, swatch_bundles, swatch_weave, volume_voxel_size
+from ..core.textile.yarn_sets import yarn_set_bundles
 from .build import (
     build,
     build_swatch,

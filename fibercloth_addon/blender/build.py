@@ -12,25 +12,20 @@ from typing import Optional
 
 import bpy
 
-from ..core import storage
-from ..core.bcsdf import Quality
-from ..core.closure import physical_hair_params
-from ..core.dyes import Dye
-from ..core.errors import InputError
-from ..core.fibers import FiberSpec, get_fiber, own_cross_section
-from ..core.knit import check_knit_representation, knit_bundles, knit_paths
-from ..core.presets import Preset
-from ..core.swatch import (
-    preset_weave,
-    swatch_bundles,
-    volume_voxel_size,
-    weave_record,
-    yarn_set_bundles,
-)
-from ..core.validation import check_real
-from ..core.voxelize import VOXELIZER_VERSION, fiber_segments, subvoxels_for, voxelize
-from ..core.weave import Weave
-from ..core.yarn import FiberBundle, YarnSpec, default_yarn
+from ..core.base import storage
+from ..core.base.errors import InputError
+from ..core.base.validation import check_real
+from ..core.fiber.dyes import Dye
+from ..core.fiber.fibers import FiberSpec, get_fiber, own_cross_section
+from ..core.optics.closure import physical_hair_params
+from ..core.optics.quality import Quality
+from ..core.presets.schema import Preset
+from ..core.textile.knit import check_knit_representation, knit_bundles, knit_paths
+from ..core.textile.swatch import preset_weave, swatch_bundles, volume_voxel_size, weave_record
+from ..core.textile.weave import Weave
+from ..core.textile.yarn import FiberBundle, YarnSpec, default_yarn
+from ..core.textile.yarn_sets import yarn_set_bundles
+from ..core.volume.voxelize import VOXELIZER_VERSION, fiber_segments, subvoxels_for, voxelize
 from . import volume
 from .curves import curves_from_fibers
 from .materials import preset_material, volume_scattering_for

@@ -7,8 +7,8 @@ from collections.abc import Sequence
 import bpy
 import numpy as np
 
-from ..core.errors import InputError
-from ..core.yarn import FiberBundle
+from ..core.base.errors import InputError
+from ..core.textile.yarn import FiberBundle
 
 
 def curves_from_fibers(

@@ -12,16 +12,19 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core import storage
-from ..core.errors import InputError
-from ..core.fabric import Fabric
-from ..core.knit import Knit
-from ..core.knit_lod import knit_garment_on_surface, knit_plan
-from ..core.lod import LOD_VERSION, CameraView, LevelPolicy, garment_on_surface, plan_for
-from ..core.phase import Phase
-from ..core.presets import Preset
-from ..core.surface import UVSurface
-from ..core.voxelize import VOXELIZER_VERSION
+from ..core.base import storage
+from ..core.base.errors import InputError
+from ..core.lod.camera import CameraView
+from ..core.lod.garment import garment_on_surface
+from ..core.lod.knit_garment import knit_garment_on_surface, knit_plan
+from ..core.lod.levels import LOD_VERSION
+from ..core.lod.plan import LevelPolicy, plan_for
+from ..core.optics.phase import Phase
+from ..core.presets.schema import Preset
+from ..core.textile.fabric import Fabric
+from ..core.textile.knit import Knit
+from ..core.textile.surface import UVSurface
+from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
 from .curves import curves_from_fibers
 from .look_fit import fitted_volume_look
@@ -29,7 +32,7 @@ from .materials import preset_material, volume_scattering_for
 
 
 def camera_view(scene: bpy.types.Scene) -> CameraView:
-    """The scene camera as a ``core.lod.CameraView`` (its frame from ``view_frame``:
+    """The scene camera as a ``camera.CameraView`` (its frame from ``view_frame``:
     sensor fit, shift and orthographic scale included; the render size in pixels)."""
     camera = scene.camera
     if camera is None:
@@ -87,7 +90,7 @@ def garment_on_mesh(
     """Fiber curves where the scene camera resolves fibers (every fiber, or every m-th
     widened while it resolves the yarns), a Volume object per coarser level (gamma
     law of the look, its VDB cached by content) and nothing or a shadow volume off
-    screen (``core.lod``; a knit's courses by ``core.knit_lod``).
+    screen (``core.lod``; a knit's courses by ``core.lod.knit_garment``).
     Every file is written before any object is added; each object records the plan
     (``fibercloth_lod``)."""
     cloth = preset.knit or preset.fabric or Fabric(preset.weave)

@@ -6,9 +6,9 @@ from pathlib import Path
 import bpy
 from bpy.props import StringProperty
 
-from ..core.errors import InputError
-from ..core.presets import load_preset, preset_files, save_preset
-from ..core.storage import atomic_write
+from ..core.base.errors import InputError
+from ..core.base.storage import atomic_write
+from ..core.presets.library import load_preset, preset_files, save_preset
 from .operators import FiberClothOperator
 from .preferences import user_preset_folder
 

@@ -1,5 +1,5 @@
 """The renders behind a cloth volume's fitted look (``core.volume_look``): a flat
-patch of the cloth (``core.knit_lod.cloth_patch``: a weave's or a knit's) as the
+patch of the cloth (``knit_garment.cloth_patch``: a weave's or a knit's) as the
 look's fiber curves and as its finest volume level, in a scene of its own (nothing
 of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` under one sun and
 a grey sky, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by content (the look, the
@@ -18,16 +18,16 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
-from ..core import storage
-from ..core.errors import InputError
-from ..core.fabric import Fabric
-from ..core.knit import Knit
-from ..core.knit_lod import cloth_patch
-from ..core.lod import LOD_VERSION
-from ..core.phase import Phase
-from ..core.presets import Preset, preset_to_dict
-from ..core.volume_look import FIT_VERSION, VolumeLook, fit_volume_look
-from ..core.voxelize import VOXELIZER_VERSION
+from ..core.base import storage
+from ..core.base.errors import InputError
+from ..core.lod.knit_garment import cloth_patch
+from ..core.lod.levels import LOD_VERSION
+from ..core.optics.phase import Phase
+from ..core.presets.schema import Preset, preset_to_dict
+from ..core.textile.fabric import Fabric
+from ..core.textile.knit import Knit
+from ..core.volume.volume_look import FIT_VERSION, VolumeLook, fit_volume_look
+from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
 from .build import uses_osl
 from .curves import curves_from_fibers

@@ -15,16 +15,19 @@ from typing import Optional
 
 import bpy
 
-from ..core import fit
-from ..core.bcsdf import QUALITIES, Quality, Table, bake, bake_steps, volume_scattering
-from ..core.closure import physical_hair_params
-from ..core.dyes import Dye, dye_name
-from ..core.errors import InputError
-from ..core.fibers import FiberSpec, get_fiber, own_cross_section
-from ..core.options import CLOSURES, FIBER_SHADINGS
-from ..core.phase import Phase, volume_phase
-from ..core.presets import Preset
-from ..core.storage import content_key
+from ..core.base.errors import InputError
+from ..core.base.options import CLOSURES, FIBER_SHADINGS
+from ..core.base.storage import content_key
+from ..core.fiber.dyes import Dye, dye_name
+from ..core.fiber.fibers import FiberSpec, get_fiber, own_cross_section
+from ..core.optics import fit
+from ..core.optics.baking import bake, bake_steps
+from ..core.optics.closure import physical_hair_params
+from ..core.optics.phase import Phase, volume_phase
+from ..core.optics.quality import QUALITIES, Quality
+from ..core.optics.tables import Table
+from ..core.optics.volume_scattering import volume_scattering
+from ..core.presets.schema import Preset
 from .shading import fitted_material, hair_material
 
 Progress = Optional[Callable[[float], None]]
@@ -246,7 +249,7 @@ def volume_scattering_for(
 ) -> tuple[tuple[float, float, float], Phase]:
     """Albedo and phase function of the look's fiber volume from its baked table (the
     preset's own quality and cross-section; baked if not cached): the energy each
-    interaction keeps (guided light included, ``bcsdf.volume_scattering``) and the
+    interaction keeps (guided light included, ``volume_scattering.volume_scattering``) and the
     orientation-averaged phase fitted by ``core.phase``. Always the table, so a
     volume looks the same whether or not its table happened to be cached before."""
     table = preset_table(preset, cache_dir, progress)

@@ -10,11 +10,11 @@ from dataclasses import replace
 import bpy
 import numpy as np
 
-from ..core.errors import InputError
-from ..core.fabric import Fabric
-from ..core.lod import LevelPolicy
-from ..core.presets import Preset
-from ..core.surface import UVSurface, fabric_on_surface, knit_on_surface
+from ..core.base.errors import InputError
+from ..core.lod.plan import LevelPolicy
+from ..core.presets.schema import Preset
+from ..core.textile.fabric import Fabric
+from ..core.textile.surface import UVSurface, fabric_on_surface, knit_on_surface
 from .curves import curves_from_fibers, wrong_object
 from .garment import garment_on_mesh
 from .materials import preset_material
@@ -74,7 +74,7 @@ def weave_onto_mesh(
 
     ``representation`` (default the preset's): 'curves' builds every fiber as warp and
     weft (or knit) Curves objects; 'auto' builds what the scene camera needs
-    (``core.lod``, for knits ``core.knit_lod``: fibers where it resolves them, volume
+    (``core.lod``, for knits ``core.lod.knit_garment``: fibers where it resolves them, volume
     levels further away, a shadow volume or nothing off screen; ``policy`` tunes it);
     'volume' the same without fiber curves.
     Everything is checked and generated before anything is added to the scene; each

@@ -7,8 +7,8 @@ import time
 
 import bpy
 
-from ..core.errors import FiberClothError, InputError
-from ..core.swatch import default_path
+from ..core.base.errors import FiberClothError, InputError
+from ..core.textile.swatch import default_path
 from . import api
 from .curves import polylines_from_curve_object
 from .materials import BakeSession

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import bpy
 
-from ..core.bcsdf import QUALITY_LEVELS, table_location
-from ..core.dyes import absorption_coefficient, get_dye
-from ..core.fibers import get_fiber
+from ..core.fiber.dyes import absorption_coefficient, get_dye
+from ..core.fiber.fibers import get_fiber
+from ..core.optics.baking import table_location
+from ..core.optics.quality import QUALITY_LEVELS
 from .preferences import cache_folder
 
 

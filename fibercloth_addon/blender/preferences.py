@@ -6,8 +6,8 @@ from pathlib import Path
 import bpy
 from bpy.props import EnumProperty, StringProperty
 
-from ..core import storage
-from ..core.bcsdf import QUALITY_LEVELS
+from ..core.base import storage
+from ..core.optics.quality import QUALITY_LEVELS
 
 ADDON = __package__.rpartition(".")[0]  # "fibercloth_addon" or "bl_ext.<repo>.fibercloth"
 QUALITY_ITEMS = [(name, level.label, level.description) for name, level in QUALITY_LEVELS.items()]

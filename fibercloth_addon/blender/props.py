@@ -14,12 +14,7 @@ from bpy.props import (
     StringProperty,
 )
 
-from ..core.crosssection import cross_sections
-from ..core.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
-from ..core.fabric import Fabric
-from ..core.fibers import FIBER_TYPES, own_cross_section
-from ..core.knit import KNIT_PATTERNS, Knit
-from ..core.options import (
+from ..core.base.options import (
     CLOSURES,
     FIBER_SHADINGS,
     REPRESENTATIONS,
@@ -27,9 +22,14 @@ from ..core.options import (
     VOLUME_SHADINGS,
     enum_items,
 )
-from ..core.presets import Preset
-from ..core.weave import WEAVE_LABELS
-from ..core.yarn import YarnSpec, default_yarn
+from ..core.fiber.crosssection import cross_sections
+from ..core.fiber.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
+from ..core.fiber.fibers import FIBER_TYPES, own_cross_section
+from ..core.presets.schema import Preset
+from ..core.textile.fabric import Fabric
+from ..core.textile.knit import KNIT_PATTERNS, Knit
+from ..core.textile.weave import WEAVE_LABELS
+from ..core.textile.yarn import YarnSpec, default_yarn
 from .preferences import QUALITY_ITEMS, default_quality
 
 NO_DYE = "NONE"
@@ -97,7 +97,7 @@ def _single(value: float) -> float:
 
 def _dye_preview(settings: "FiberClothSettings") -> tuple[float, float, float]:
     """Linear RGB transmitted through one fiber's mean chord: the dye's colour."""
-    from ..core.dyes import absorption_coefficient
+    from ..core.fiber.dyes import absorption_coefficient
 
     if settings.dye_name() is None:
         return (1.0, 1.0, 1.0)

@@ -11,11 +11,11 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core.errors import InputError, WorkError
-from ..core.fibers import FiberSpec, get_fiber
-from ..core.options import MAX_RESOLUTION, MAX_SAMPLES, check_render_budget
-from ..core.storage import atomic_write_path
-from ..core.validation import check_int, check_real
+from ..core.base.errors import InputError, WorkError
+from ..core.base.options import MAX_RESOLUTION, MAX_SAMPLES, check_render_budget
+from ..core.base.storage import atomic_write_path
+from ..core.base.validation import check_int, check_real
+from ..core.fiber.fibers import FiberSpec, get_fiber
 from .compat import set_volume_biased
 
 

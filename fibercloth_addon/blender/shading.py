@@ -7,9 +7,9 @@ from pathlib import Path
 
 import bpy
 
-from ..core.chiang import ChiangParams
-from ..core.closure import HairClosureParams
-from ..core.errors import InputError
+from ..core.base.errors import InputError
+from ..core.optics.chiang import ChiangParams
+from ..core.optics.closure import HairClosureParams
 from .osl import script_node
 
 FIBER_SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "fiber_chiang.osl"

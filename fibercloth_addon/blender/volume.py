@@ -10,14 +10,14 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core import storage
-from ..core.bcsdf import discard_entry
-from ..core.errors import InputError
-from ..core.options import VOLUME_LAWS
-from ..core.phase import Phase
-from ..core.transmittance import SERIES_CUTOFF, effective_extinction
-from ..core.vdb_format import FloatGrid, read_vdb_metadata, write_vdb_file
-from ..core.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
+from ..core.base import storage
+from ..core.base.cache_entries import discard_entry
+from ..core.base.errors import InputError
+from ..core.base.options import VOLUME_LAWS
+from ..core.optics.phase import Phase
+from ..core.volume.transmittance import SERIES_CUTOFF, effective_extinction
+from ..core.volume.vdb_format import FloatGrid, read_vdb_metadata, write_vdb_file
+from ..core.volume.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
 from .compat import has_phase_functions
 from .osl import script_node
 from .shading import fresh_material

@@ -1,0 +1,187 @@
+"""Flat fabric coordinates mapped onto UV-mapped meshes: distance to the surface,
+thread density measured along the surface, yarns ending at UV seams, bad meshes
+refused by name. Meshes built here: a plane, a cylinder with a UV seam, a sphere
+patch whose UV map stretches."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.core.base.errors import InputError
+from fibercloth_addon.core.textile.surface import UVSurface, on_chart, surface_paths
+from fibercloth_dev.meshes import grid_mesh
+
+
+def lines_along_u(count: int, spacing: float, length: float, height: float):
+    """Flat polylines along x (U) at y = k * spacing, z = height."""
+    x = np.linspace(0.0, length, 200)
+    return [
+        np.stack([x, np.full_like(x, k * spacing), np.full_like(x, height)], 1)
+        for k in range(count)
+    ]
+
+
+def test_plane_keeps_heights_and_densities():
+    """On a 2 x 2 cm plane with an isometric UV map: s_u = s_v = 0.02 m per UV unit,
+    points land at their height above the plane (to 1e-12 m) and 40 ends per cm come
+    out 40 per cm along the surface."""
+    pos, tri, uv = grid_mesh(8, 8, lambda s, t: (0.02 * s, 0.02 * t, 0 * s), lambda s, t: (s, t))
+    surface = UVSurface(pos, tri, uv)
+    assert surface.scale_u == pytest.approx(0.02) and surface.scale_v == pytest.approx(0.02)
+    assert surface.stretch == pytest.approx((1.0, 1.0))
+    yarns = surface_paths(surface, lines_along_u(20, 0.01 / 40, 0.015, 1e-4), (0.01, 0.01))
+    assert len(yarns) == 20
+    for yarn in yarns:
+        np.testing.assert_allclose(yarn[:, 2], 1e-4, atol=1e-12)
+    gaps = np.diff([y[0, 1] for y in yarns])
+    assert 0.01 / gaps.mean() == pytest.approx(40.0, rel=1e-9)
+
+
+def test_cylinder_wraps_yarns_round_and_keeps_the_density():
+    """A cylinder (r = 1 cm, 2 cm tall, 256 facets, u around, v along the axis, a UV
+    seam at u = 0/1): yarns along U come back round it at their height (distance
+    from the axis r + h, within the facets' chord error r (1 - cos(pi / 256)) =
+    0.08 um), adjacent yarns are 1 / (30 per cm) apart along the surface within 2 %,
+    and a yarn reaching the seam ends there instead of crossing it."""
+    r, h, n = 0.01, 0.02, 256
+
+    def place(s, t):
+        a = 2 * math.pi * s
+        return r * np.cos(a), r * np.sin(a), h * t
+
+    surface = UVSurface(*grid_mesh(n, 8, place, lambda s, t: (s, t)))
+    circumference = 2 * math.pi * r
+    height = 2e-4
+    yarns = surface_paths(
+        surface, lines_along_u(10, 0.01 / 30, 1.2 * circumference, height), (0.0, 0.2)
+    )
+    assert len(yarns) == 10  # each ends at the seam (u = 1) instead of wrapping twice
+    chord = r * (1 - math.cos(math.pi / n))
+    for yarn in yarns:
+        radial = np.hypot(yarn[:, 0], yarn[:, 1])
+        assert np.all(np.abs(radial - (r + height)) <= chord * (1 + height / r) + 1e-12)
+        assert np.max(np.linalg.norm(np.diff(yarn, axis=0), axis=1)) < 0.01 * circumference
+    along = np.diff([y[0, 2] for y in yarns])
+    assert 0.01 / along.mean() == pytest.approx(30.0, rel=0.02)
+
+
+def test_sphere_patch_reports_its_stretch_and_keeps_the_density_along_v():
+    """A sphere patch (r = 5 cm, latitude +-40 deg, longitude +-60 deg, u = longitude,
+    v = latitude): metres per UV unit along U vary as cos(latitude), which ``stretch``
+    reports (cos 40 deg / median to 1 / median); along V the map is exact, so yarns laid
+    along U at 25 per cm are 25 per cm apart along the surface within 2 %, and every
+    point lies at its height above the sphere (within the facets' chord error)."""
+    r = 0.05
+    lat, lon = math.radians(40), math.radians(60)
+
+    def place(s, t):
+        phi, theta = (2 * s - 1) * lon, (2 * t - 1) * lat
+        return r * np.cos(theta) * np.cos(phi), r * np.cos(theta) * np.sin(phi), r * np.sin(theta)
+
+    surface = UVSurface(*grid_mesh(96, 96, place, lambda s, t: (s, t)))
+    low, high = surface.stretch
+    assert high / low == pytest.approx(1 / math.cos(lat), rel=0.02)
+    yarns = surface_paths(surface, lines_along_u(12, 0.01 / 25, 0.05, 3e-4), (0.1, 0.45))
+    assert len(yarns) == 12
+    chord = r * (1 - math.cos(max(2 * lon, 2 * lat) / 96 / 2))
+    for yarn in yarns:
+        assert np.all(np.abs(np.linalg.norm(yarn, axis=1) - (r + 3e-4)) <= 2 * chord + 1e-12)
+    mid = [y[len(y) // 2] for y in yarns]
+    along = [
+        r * math.acos(np.clip(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))
+        for a, b in zip(mid[:-1], mid[1:], strict=True)
+    ]
+    assert 0.01 / np.mean(along) == pytest.approx(25.0, rel=0.02)
+
+
+def test_yarns_end_at_a_gap_between_uv_islands():
+    """A plane whose right half's UVs are shifted by 0.2 (two islands, a gap between):
+    a yarn across both is cut in two, and no piece spans the gap."""
+    pos, tri, uv = grid_mesh(8, 4, lambda s, t: (0.02 * s, 0.01 * t, 0 * s), lambda s, t: (s, t))
+    right = uv[:, :, 0].mean(axis=1) > 0.5
+    uv[right, :, 0] += 0.2
+    surface = UVSurface(pos, tri, uv)
+    yarns = surface_paths(surface, lines_along_u(1, 0.0, 0.025, 0.0), (0.0, 0.5))
+    assert len(yarns) == 2
+    assert all(np.max(np.linalg.norm(np.diff(y, axis=0), axis=1)) < 0.001 for y in yarns)
+
+
+def test_chart_cuts_by_probes_equal_locating_every_point():
+    """on_chart (every 8th point and each polyline's ends located, the rest only
+    between probes that disagree) gives exactly what locating every point gives, for
+    straight polylines in random directions over two UV islands whose gap is wider
+    than 8 samples."""
+    pos, tri, uv = grid_mesh(8, 4, lambda s, t: (0.02 * s, 0.01 * t, 0 * s), lambda s, t: (s, t))
+    uv[uv[:, :, 0].mean(axis=1) > 0.5, :, 0] += 0.2
+    surface = UVSurface(pos, tri, uv)
+    rng = np.random.default_rng(5)
+    paths = []
+    for _ in range(80):  # straight polylines like threads, 0.002 UV apart, any direction
+        start, angle = rng.uniform([-0.1, -0.1], [1.3, 1.1]), rng.uniform(0, 2 * np.pi)
+        steps = np.arange(int(rng.integers(2, 600)))[:, None] * 0.002
+        paths.append(start + steps * [np.cos(angle), np.sin(angle)])
+    starts = np.cumsum([len(p) for p in paths])[:-1]
+    points = np.concatenate(paths)
+    expected = surface.locate(points)[0] >= 0
+    assert 0.2 < expected.mean() < 0.9
+    np.testing.assert_array_equal(on_chart(surface, points, starts), expected)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ("no faces", "has no faces"),
+        ("no uv", "has no UV map"),
+        ("zero-area face", "zero-area faces"),
+        ("flat uv", "zero UV area"),
+        ("nan", "NaN or infinite"),
+    ],
+)
+def test_bad_meshes_are_refused_by_name(change, message):
+    pos, tri, uv = grid_mesh(2, 2, lambda s, t: (s, t, 0 * s), lambda s, t: (s, t))
+    if change == "no faces":
+        tri, uv = np.zeros((0, 3), int), np.zeros((0, 3, 2))
+    elif change == "no uv":
+        uv = np.zeros((0, 2))
+    elif change == "zero-area face":
+        pos = pos.copy()
+        pos[tri[0, 1]] = pos[tri[0, 0]]
+        pos[tri[0, 2]] = pos[tri[0, 0]]
+    elif change == "flat uv":
+        uv = uv.copy()
+        uv[0] = uv[0, 0]
+    elif change == "nan":
+        pos = pos.copy()
+        pos[0, 0] = np.nan
+    with pytest.raises(InputError, match=message):
+        UVSurface(pos, tri, uv)
+
+
+def test_fabric_fibers_wrap_a_cylinder_within_the_fabric_thickness():
+    """A 14 tex cotton plain weave at 36 x 30 /cm over a cylinder patch (r = 3 mm, a
+    quarter turn, 3 mm tall): as many warps and wefts as the chart holds at those
+    densities along the surface, and every fiber centre within half the fabric's
+    thickness (plus the facets' chord error) of the cylinder."""
+    from fibercloth_addon.core.textile.fabric import Fabric
+    from fibercloth_addon.core.textile.surface import fabric_on_surface
+    from fibercloth_addon.core.textile.yarn import default_yarn
+
+    r, h, n = 0.003, 0.003, 64
+
+    def place(s, t):
+        a = 0.5 * math.pi * s
+        return r * np.cos(a), r * np.sin(a), h * t
+
+    surface = UVSurface(*grid_mesh(n, 8, place, lambda s, t: (s, t)))
+    fabric = Fabric("plain", 36.0, 30.0, 14.0, 14.0)
+    warp, weft, summary = fabric_on_surface(surface, fabric, "cotton", default_yarn("cotton"))
+    arc = 0.5 * math.pi * r
+    assert summary["warps"] == int(h * 3600) and summary["wefts"] == int(surface.scale_u * 3000)
+    assert surface.scale_u == pytest.approx(arc, rel=1e-3)
+    thickness = fabric.geometry("cotton").thickness_m
+    chord = r * (1 - math.cos(0.25 * math.pi / n))
+    for bundle in warp + weft:
+        core = bundle.points[bundle.flyaway == 0].reshape(-1, 3)
+        radial = np.hypot(core[:, 0], core[:, 1])
+        assert np.all(np.abs(radial - r) <= 0.5 * thickness + chord + 1e-9)

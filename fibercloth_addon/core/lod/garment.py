@@ -1,0 +1,137 @@
+"""A garment's parts on a mesh by level (no bpy): fiber curves per tile level, the
+volume levels of proxy fibers, and the summary a build records."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..fiber.fibers import get_fiber
+from ..textile.surface import UVSurface, bundles_on_surface, runs_on_surface, surface_layout
+from ..textile.yarn import FiberBundle
+from ..volume.level_match import LevelMatch, matched_grid
+from ..volume.voxelize import Segments, VoxelGrid, fiber_segments, voxelize
+from .camera import CameraView
+from .levels import OFF_MESH, OFFSCREEN, curve_stride, is_curves
+from .patches import MatchPatch, proxy_subvoxels
+from .plan import LevelPolicy, TilePlan, plan_for, split_by_level
+from .sampling import keeps_yarn, level_bundles, thinned_set_bundles
+
+
+@dataclass(frozen=True)
+class LevelVolume:
+    """One volume level: its proxy ``segments`` (world m), voxel size ``voxel_m``,
+    ``subvoxels`` per axis and the ``match`` of its transmittance to the fibers'."""
+
+    segments: Segments
+    voxel_m: float
+    subvoxels: int
+    match: LevelMatch
+
+    def grid(self) -> VoxelGrid:
+        """The level voxelized, its variance offset by the match (``level_match``)."""
+        grid = voxelize(self.segments, voxel_size_m=self.voxel_m, subvoxels=self.subvoxels)
+        return matched_grid(grid, self.match.offset)
+
+
+@dataclass
+class GarmentParts:
+    """What a camera needs of cloth on a surface: warp and weft fiber bundles (mapped,
+    world m; every fiber and the thinned curve levels') and per volume level a
+    ``LevelVolume``; ``plan`` and a ``summary`` (yarn counts, tiles per level, points,
+    each level's transmittance match)."""
+
+    warp: list[FiberBundle]
+    weft: list[FiberBundle]
+    volumes: dict[int, "LevelVolume"]
+    plan: TilePlan
+    summary: dict
+
+
+def garment_on_surface(
+    surface: UVSurface,
+    fabric,
+    fiber,
+    yarn,
+    camera: CameraView,
+    policy: LevelPolicy = LevelPolicy(),
+    progress=None,
+    skip_levels: "set[int] | None" = None,
+    plan: "TilePlan | None" = None,
+) -> GarmentParts:
+    """``surface.fabric_on_surface`` at the detail ``camera`` needs: the fabric's
+    yarn runs split by tile level (``plan``, by default ``plan_for``); curve runs
+    built as fibers (thinned ones every m-th, width matched), volume runs as the
+    level's (proxy) fibers and returned as segments. ``skip_levels`` names volume
+    levels whose segments are not needed (their VDB is already cached)."""
+    spec = get_fiber(fiber)
+    geometry = fabric.geometry(spec)
+    layout = surface_layout(surface, fabric, spec)
+    sections = (geometry.warp_section, geometry.weft_section)
+    plan = plan or plan_for(surface, fabric, spec, yarn, camera, policy, layout)
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    runs: dict[int, tuple[list, list]] = {}
+    for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
+        for yarn_index, run in runs_on_surface(surface, paths, layout.origin, True):
+            for level, piece in split_by_level(run, plan.levels_at(run)):
+                if level in (OFFSCREEN, OFF_MESH) or level in (skip_levels or ()):
+                    continue
+                if is_curves(level) or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
+                    runs.setdefault(level, ([], []))[k].append(piece)
+    total = max(1, len(runs))
+
+    def stage(index: int):
+        return (lambda f: progress((index + f) / total)) if progress else None
+
+    warp, weft, volumes, widths = [], [], {}, {}
+    patch = MatchPatch(fabric, spec, yarn)
+    for index, level in enumerate(sorted(runs)):
+        warp_runs, weft_runs = runs[level]
+        if is_curves(level):
+            m = curve_stride(level)
+            sets = thinned_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, m, stage(index))
+            factor = patch.curve_factor(level, widths)
+            warp_part, weft_part = (
+                bundles_on_surface(surface, scaled_radii(b, factor), layout.origin) for b in sets
+            )
+            warp, weft = warp + warp_part, weft + weft_part
+            continue
+        h = plan.voxel_size(level)
+        bundles = level_bundles(
+            fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, stage(index)
+        )
+        mapped = bundles_on_surface(surface, bundles, layout.origin)
+        if mapped:
+            volumes[level] = level_volume(mapped, level, h, patch)
+    summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes, widths)}
+    return GarmentParts(warp, weft, volumes, plan, summary)
+
+
+def scaled_radii(bundles: list[FiberBundle], factor: float) -> list[FiberBundle]:
+    """The bundles with every radius times ``factor``."""
+    if factor == 1.0:
+        return bundles
+    return [replace(b, radius_m=(b.radius_m * factor).astype(np.float32)) for b in bundles]
+
+
+def level_volume(proxies: list[FiberBundle], level: int, voxel_m: float, patch) -> LevelVolume:
+    """Volume ``level`` of mapped ``proxies``: their segments, sub-voxels and the
+    level's transmittance match on ``patch`` (a ``FlatPatch``)."""
+    match = patch.match(level, voxel_m)
+    return LevelVolume(fiber_segments(proxies), voxel_m, proxy_subvoxels(proxies, voxel_m), match)
+
+
+def parts_summary(plan: TilePlan, fibers: list[FiberBundle], volumes: dict, widths: dict) -> dict:
+    """What a garment's plan built: tiles per level, tile and finest voxel sizes, fiber
+    points, segments and the transmittance match per volume level, the width match
+    per thinned curve level (``widths``: stride -> ``WidthMatch``)."""
+    return {
+        "curve_match": {f"1/{m}": w.as_dict() for m, w in sorted(widths.items())},
+        "tiles": plan.counts(),
+        "tile_m": plan.tile_m,
+        "finest_voxel_m": plan.voxel_m,
+        "fiber_points": sum(b.point_count for b in fibers),
+        "volume_segments": {str(j): v.segments.count for j, v in volumes.items()},
+        "level_match": {str(j): v.match.as_dict() for j, v in volumes.items()},
+    }

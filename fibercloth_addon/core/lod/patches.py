@@ -1,0 +1,195 @@
+"""Flat patches a level is matched on (no bpy): a square of the fabric whose real
+fibers' transmittance each volume level's variance and each thinned level's width
+are matched to."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..fiber.fibers import get_fiber
+from ..textile.surface import UVSurface, surface_layout
+from ..textile.yarn import FiberBundle
+from ..volume.level_match import (
+    MATCH_DIRECTIONS,
+    MATCH_RAYS,
+    LevelMatch,
+    WidthMatch,
+    fibers_transmittance,
+    match_level,
+    match_width,
+    matched_grid,
+    ray_origins,
+)
+from ..volume.voxelize import Segments, VoxelGrid, fiber_segments, subvoxels_for, voxelize
+from .levels import curve_stride
+from .plan import finest_voxel_m
+from .sampling import keeps_yarn, level_bundles, thinned_set_bundles
+
+MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
+
+
+def proxy_subvoxels(bundles: list[FiberBundle], voxel_m: float) -> int:
+    """Sub-voxels per axis of a level: about one diameter of its regular proxies (the
+    median; hair flyaways, which are not widened as much, aside)."""
+    radii = np.concatenate([b.radius_m[b.flyaway != 2] for b in bundles])
+    return subvoxels_for(voxel_m, 2.0 * float(np.median(radii)))
+
+
+class FlatPatch:
+    """A flat square of cloth (``spacings`` repeats of ``spacing`` inside its margins,
+    more for voxels that need it) on which each volume level's transmittance is
+    matched to the real fibers' (``level_match``): the fibers are traced once, each
+    level's proxies are laid as on a garment and voxelized; a thinned curve level's
+    width is matched on the same rays. Subclasses give the fibers (every m-th,
+    widened, for a thinned level) and a volume level's proxies over a square from
+    (0, 0) of a given side (``fibers_over``, ``proxies_over``) and the finest voxel
+    (``finest_voxel_m``)."""
+
+    spacings = MATCH_PATCH_SPACINGS
+
+    def __init__(self, spacing_m: float, thickness_m: float) -> None:
+        self.spacing, self.thickness = spacing_m, thickness_m
+        self._fibers: "list[FiberBundle] | None" = None
+        self._segments: "Segments | None" = None
+        self._reference: "tuple[float, float] | None" = None
+        self._widths: dict[int, WidthMatch] = {}
+
+    def finest_voxel_m(self) -> float:
+        raise NotImplementedError
+
+    def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
+        raise NotImplementedError
+
+    def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
+        raise NotImplementedError
+
+    def _margin(self, voxel_m: float) -> float:
+        """Rays start this far inside the patch: past its cut yarn ends, a voxel and
+        the widest sideways travel through the cloth (cos theta = 1/4)."""
+        return 2.0 * self.spacing + voxel_m + 4.0 * self.thickness
+
+    def rays(
+        self, side_m: float, voxel_m: float, directions=MATCH_DIRECTIONS, rays=MATCH_RAYS, seed=0
+    ) -> tuple[list, float]:
+        """Ray origins per direction over a patch of ``side_m`` (crossing its mid-plane
+        inside the margin) and a reach (m) that takes every ray through the cloth."""
+        margin = self._margin(voxel_m)
+        top = 2.0 * self.thickness + voxel_m
+        low, high = np.full(2, margin), np.full(2, side_m - margin)
+        origins = ray_origins(low, high, 0.5 * self.thickness, top, directions, rays, seed)
+        return origins, 4.0 * (top + self.thickness + 2.0 * voxel_m)
+
+    def inner_side(self) -> float:
+        """Side (m) of the square inside the fibers' margins: ``spacings`` spacings."""
+        return self.spacings * self.spacing
+
+    def fiber_side(self) -> float:
+        """Side (m) of the patch of real fibers."""
+        return self.inner_side() + 2.0 * self._margin(0.0)
+
+    def fibers(self) -> list[FiberBundle]:
+        """The real fibers of the patch (flat, from (0, 0) to ``fiber_side()``), built
+        once (the transmittance trace and the look fit's curves share them)."""
+        if self._fibers is None:
+            self._fibers = self.fibers_over(self.fiber_side())
+        return self._fibers
+
+    def fiber_transmittance(
+        self, directions=MATCH_DIRECTIONS, rays=MATCH_RAYS, seed=0
+    ) -> tuple[float, float]:
+        """The real fibers' transmittance over ``directions`` and its stderr."""
+        if self._segments is None:
+            self._segments = fiber_segments(self.fibers())
+        origins, reach = self.rays(self.fiber_side(), 0.0, directions, rays, seed)
+        return fibers_transmittance(self._segments, origins, directions, reach)
+
+    def reference(self) -> tuple[float, float]:
+        """The real fibers' transmittance over ``MATCH_DIRECTIONS`` (traced once)."""
+        if self._reference is None:
+            self._reference = self.fiber_transmittance()
+        return self._reference
+
+    def width_match(self, stride: int) -> WidthMatch:
+        """The radius factor of the curve level keeping every ``stride``-th fiber
+        that passes the real fibers' light on the same rays (once per stride)."""
+        if stride not in self._widths:
+            side = self.fiber_side()
+            segments = fiber_segments(self.fibers_over(side, stride))
+            origins, reach = self.rays(side, 0.0)
+            self._widths[stride] = match_width(
+                segments, self.reference(), stride, origins, MATCH_DIRECTIONS, reach
+            )
+        return self._widths[stride]
+
+    def curve_factor(self, level: int, widths: dict) -> float:
+        """Radius factor of curve ``level`` (1 with every fiber); a thinned level's
+        ``WidthMatch`` is recorded in ``widths`` under its stride."""
+        m = curve_stride(level)
+        if m == 1:
+            return 1.0
+        widths[m] = self.width_match(m)
+        return widths[m].factor
+
+    def level_grid(self, level: int, voxel_m: float) -> tuple[VoxelGrid, float]:
+        """Level ``level``'s proxies over the patch, voxelized (unmatched), and the
+        patch's side (m), sub-voxels as on a garment."""
+        side = self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+        bundles = self.proxies_over(level, voxel_m, side)
+        segments = fiber_segments(bundles)
+        k = proxy_subvoxels(bundles, voxel_m)
+        return voxelize(segments, voxel_size_m=voxel_m, subvoxels=k), side
+
+    def match(self, level: int, voxel_m: float) -> LevelMatch:
+        """Level ``level``'s (voxel ``voxel_m``) offset matching the fibers over
+        ``MATCH_DIRECTIONS`` (the fibers traced once per patch)."""
+        return self.matched_level(level, voxel_m)[1]
+
+    def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
+        """Level ``level``'s grid over the patch with its variance matched, and the match."""
+        grid, side = self.level_grid(level, voxel_m)
+        rays = self.rays(side, voxel_m)[0]
+        match = match_level(grid, self.reference(), rays, MATCH_DIRECTIONS)
+        return matched_grid(grid, match.offset), match
+
+
+class MatchPatch(FlatPatch):
+    """A woven fabric's ``FlatPatch``: its yarns laid over a flat square
+    (``surface_layout``), a level's proxies with the garment's yarn stride and
+    sampling."""
+
+    def __init__(self, fabric, spec, yarn) -> None:
+        self.fabric, self.spec, self.yarn = fabric, get_fiber(spec), yarn
+        geometry = fabric.geometry(self.spec)
+        self.sections = (geometry.warp_section, geometry.weft_section)
+        spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
+        super().__init__(spacing, geometry.thickness_m)
+
+    def finest_voxel_m(self) -> float:
+        height = min(section.height_m for section in self.sections)
+        return finest_voxel_m(height, self.spec.radius_m)
+
+    def _layout(self, side_m: float):
+        corners = np.array([[0, 0, 0], [side_m, 0, 0], [side_m, side_m, 0], [0, side_m, 0]])
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], float).reshape(2, 3, 2)
+        square = UVSurface(corners.astype(float), np.array([[0, 1, 2], [0, 2, 3]]), uv)
+        return surface_layout(square, self.fabric, self.spec)
+
+    def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
+        layout = self._layout(side_m)
+        sets = thinned_set_bundles(
+            self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths, every
+        )
+        return sum(sets, [])
+
+    def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
+        layout = self._layout(side_m)
+        runs = [
+            [p for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
+            for paths, spacing in (
+                (layout.warp_paths, self.fabric.warp_spacing_m),
+                (layout.weft_paths, self.fabric.weft_spacing_m),
+            )
+        ]
+        return level_bundles(
+            self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
+        )

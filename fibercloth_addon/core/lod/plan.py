@@ -1,0 +1,184 @@
+"""Tiling a UV chart by level of detail (no bpy): the policy (pixel thresholds, tile size),
+and each tile's level from the camera's view of it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..base.errors import InputError
+from ..base.validation import check_int, check_real
+from ..fiber.fibers import get_fiber
+from ..textile.surface import UVSurface, surface_layout
+from ..textile.swatch import fabric_yarn
+from .camera import NEAREST_M, CameraView
+from .levels import FIBERS, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, level_name
+from .sampling import max_stride
+
+
+@dataclass(frozen=True)
+class LevelPolicy:
+    """How detail is chosen: tile size (m of flat fabric), the pixels a fiber's
+    diameter (or a thinned level's widened one) must cover to be built as curves, the
+    pixels a yarn spacing must span for thinned curves, the most pixels a voxel may span, the
+    coarsest volume level, and what happens outside the frustum ('volume': the
+    coarsest level in use; 'drop'), and whether the volume's albedo and phase are
+    fitted to the fibers' rendered look (``fit_look``, ``core.volume_look``; else the
+    table's)."""
+
+    tile_m: float = 5e-3
+    fiber_px: float = 0.5
+    yarn_px: float = 2.0
+    voxel_px: float = 2.0
+    max_level: int = 6
+    offscreen: str = "volume"
+    fit_look: bool = True
+
+    def __post_init__(self) -> None:
+        check_real("tile_m", self.tile_m, 1e-4, 1.0)
+        check_real("fiber_px", self.fiber_px, 1e-3, 1e3)
+        check_real("yarn_px", self.yarn_px, 0.1, 1e3)
+        check_real("voxel_px", self.voxel_px, 0.1, 100.0)
+        check_int("max_level", self.max_level, 0, 12)
+        if self.offscreen not in OFFSCREEN_CHOICES:
+            raise InputError(
+                f"offscreen must be one of {OFFSCREEN_CHOICES}, got {self.offscreen!r}"
+            )
+        if not isinstance(self.fit_look, bool):
+            raise InputError(f"fit_look must be True or False, got {self.fit_look!r}")
+
+
+@dataclass
+class TilePlan:
+    """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``FIBERS``, a thinned
+    curve level, a volume level >= 0, ``OFFSCREEN`` or ``OFF_MESH``), ``footprint_m``
+    (nx, ny) metres per pixel at each tile's nearest point (inf where unseen),
+    ``tile_m`` and the finest voxel ``voxel_m``."""
+
+    level: np.ndarray
+    footprint_m: np.ndarray
+    tile_m: float
+    voxel_m: float
+    policy: LevelPolicy = field(repr=False)
+
+    def levels_at(self, flat: np.ndarray) -> np.ndarray:
+        """Level of the tile holding each flat point (N, 2+) (x along U, y along V, m)."""
+        i = np.clip((flat[:, 0] // self.tile_m).astype(np.int64), 0, self.level.shape[0] - 1)
+        j = np.clip((flat[:, 1] // self.tile_m).astype(np.int64), 0, self.level.shape[1] - 1)
+        return self.level[i, j]
+
+    def counts(self) -> dict[str, int]:
+        """Tiles per level name ('fibers', 'fibers 1/2', ..., 'volume 0', ...,
+        'offscreen', 'off mesh')."""
+        names = {FIBERS: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}
+        values, counts = np.unique(self.level, return_counts=True)
+        return {
+            names.get(int(v), level_name(int(v))): int(c)
+            for v, c in zip(values, counts, strict=True)
+        }
+
+    def voxel_size(self, level: int) -> float:
+        """Voxel size (m) of volume ``level``."""
+        return self.voxel_m * 2.0**level
+
+
+def finest_voxel_m(section_height_m: float, fiber_radius_m: float) -> float:
+    """Volume level 0's voxel (m): a quarter of the yarn height and at least three
+    fiber diameters (so a voxel has sub-voxels for the variance)."""
+    return max(section_height_m / 4.0, 6.0 * fiber_radius_m)
+
+
+def plan_tiles(
+    surface: UVSurface,
+    origin: np.ndarray,
+    size_m: tuple[float, float],
+    thickness_m: float,
+    camera: CameraView,
+    fiber_radius_m: float,
+    voxel_m: float,
+    policy: LevelPolicy,
+    spacing_m: float = math.inf,
+    most_stride: int = 1,
+) -> TilePlan:
+    """Levels of the tiles covering a flat ``size_m`` (x, y) fabric laid from UV
+    ``origin`` on ``surface`` (``thickness_m`` thick), seen by ``camera``; thinned
+    curve levels up to ``most_stride`` where the yarn ``spacing_m`` resolves."""
+    t = policy.tile_m
+    nx, ny = (max(1, math.ceil(s / t)) for s in size_m)
+    # Each tile's corners, edge midpoints and centre on the surface bound it.
+    steps = np.arange(2 * max(nx, ny) + 1) * 0.5 * t
+    gx, gy = np.meshgrid(steps[: 2 * nx + 1], steps[: 2 * ny + 1], indexing="ij")
+    nodes, on_mesh = surface.map_flat(
+        np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], 1), origin
+    )
+    nodes = nodes.reshape(2 * nx + 1, 2 * ny + 1, 3)
+    on_mesh = on_mesh.reshape(2 * nx + 1, 2 * ny + 1)
+    offsets = [(a, b) for a in range(3) for b in range(3)]
+    stack = np.stack([nodes[a : a + 2 * nx : 2, b : b + 2 * ny : 2] for a, b in offsets], 2)
+    valid = np.stack([on_mesh[a : a + 2 * nx : 2, b : b + 2 * ny : 2] for a, b in offsets], 2)
+    count = valid.sum(axis=2)
+    centre = (stack * valid[..., None]).sum(axis=2) / np.maximum(count, 1)[..., None]
+    reach = np.where(valid, np.linalg.norm(stack - centre[:, :, None], axis=3), 0.0).max(axis=2)
+    radius = reach + 0.5 * thickness_m
+    flat_centre, flat_radius = centre.reshape(-1, 3), radius.ravel()
+    seen = camera.sees(flat_centre, flat_radius).reshape(nx, ny)
+    depth = -camera.to_camera(flat_centre)[:, 2] - flat_radius
+    footprint = camera.metres_per_pixel(np.maximum(depth, NEAREST_M)).reshape(nx, ny)
+    footprint = np.where(seen, footprint, np.inf)
+    fiber_px = 2.0 * fiber_radius_m / footprint
+    ratio = np.where(np.isfinite(footprint), footprint * policy.voxel_px, voxel_m) / voxel_m
+    volume_level = np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level)
+    with np.errstate(divide="ignore"):
+        thin = np.ceil(np.log2(np.maximum(policy.fiber_px / fiber_px, 1.0)))
+    curves = (thin <= math.log2(most_stride)) & (spacing_m >= policy.yarn_px * footprint)
+    level = np.where(curves, FIBERS - thin, volume_level).astype(np.int64)
+    level[~seen] = OFFSCREEN
+    if policy.offscreen == "volume":  # voxels as big as a tile: the cloth's shadow
+        shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))
+        used = level[level >= 0]
+        level[~seen] = min(policy.max_level, max(shadow, int(used.max(initial=0))))
+    level[count == 0] = OFF_MESH
+    return TilePlan(level, footprint, t, voxel_m, policy)
+
+
+def split_by_level(path: np.ndarray, levels: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """A polyline (N, 3) cut where the level of its points changes: (level, run)
+    pairs whose runs share their end points, so together they are the whole path."""
+    change = np.flatnonzero(levels[1:] != levels[:-1]) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(path) - 1]])
+    return [
+        (int(levels[a]), path[a : b + 1])
+        for a, b in zip(starts, ends, strict=True)
+        if b > a or len(path) == 1
+    ]
+
+
+def plan_for(
+    surface: UVSurface, fabric, fiber, yarn, camera: CameraView, policy: LevelPolicy, layout=None
+) -> TilePlan:
+    """The tile plan of ``fabric`` over the surface's chart (``surface_layout``) seen by
+    ``camera``: its thickness, finest voxel, yarn spacing and thinning limit from the
+    fabric's geometry and yarns."""
+    spec = get_fiber(fiber)
+    geometry = fabric.geometry(spec)
+    layout = layout or surface_layout(surface, fabric, spec)
+    height = min(geometry.warp_section.height_m, geometry.weft_section.height_m)
+    per_ply = min(
+        fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
+        for tex in (fabric.warp_tex, fabric.weft_tex)
+    )
+    return plan_tiles(
+        surface,
+        layout.origin,
+        (layout.width_m, layout.height_m),
+        geometry.thickness_m,
+        camera,
+        spec.radius_m,
+        finest_voxel_m(height, spec.radius_m),
+        policy,
+        min(fabric.warp_spacing_m, fabric.weft_spacing_m),
+        max_stride(per_ply),
+    )

@@ -1,0 +1,112 @@
+"""Which fibers and yarns a level keeps and how finely it samples them (no bpy):
+thinned fiber curves, proxy fibers, the yarn stride and the volume's yarn sampling."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..textile.swatch import fabric_set_bundles, fabric_yarn
+from ..textile.yarn import FiberBundle
+
+CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
+MIN_PROXIES_PER_PLY = 3  # a thinned curve level keeps at least this many fibers per ply
+MIN_THINNED_SAMPLES = 8  # samples per twist pitch a thinned curve level keeps at least
+
+
+def thinned_yarn(yarn, stride: int):
+    """``yarn`` as a curve level keeping every ``stride``-th fiber samples it:
+    ``stride`` times fewer samples per twist pitch (at least ``MIN_THINNED_SAMPLES``)
+    - its pixels are about ``stride`` times wider, so its segments span as many
+    pixels as every fiber's do (the width match sees the same sampling)."""
+    fewer = max(MIN_THINNED_SAMPLES, yarn.samples_per_pitch // stride)
+    return replace(yarn, samples_per_pitch=min(yarn.samples_per_pitch, fewer))
+
+
+def thinned_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, every: int, progress=None):
+    """Warp and weft bundles of a curve level keeping every ``every``-th fiber along
+    flat runs (``swatch.fabric_set_bundles`` of the ``thinned_yarn``)."""
+    thinned = thinned_yarn(yarn, every)
+    return fabric_set_bundles(fabric, spec, thinned, warp_runs, weft_runs, progress, (every,) * 2)
+
+
+def max_stride(fibers_per_ply: int) -> int:
+    """The largest power of 2 that keeps ``MIN_PROXIES_PER_PLY`` fibers per ply."""
+    return 2 ** max(0, math.floor(math.log2(max(1.0, fibers_per_ply / MIN_PROXIES_PER_PLY))))
+
+
+def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
+    """Proxy fibers per ply in voxels of ``voxel_m``: one per half voxel squared of the
+    ply's cross-section (``ply_area_m2``), at most the real count."""
+    return int(min(fibers_per_ply, max(1, math.ceil(ply_area_m2 / (0.5 * voxel_m) ** 2))))
+
+
+def level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress):
+    """Flat fibers of volume ``level`` (voxel ``h``): every m-th real fiber (and hair)
+    of each yarn, m from ``proxy_count``, widened to the same projected width, its
+    twist sampled about twice per voxel (``volume_sampling``)."""
+    every = []
+    for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
+        real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
+        area = math.pi * section.width_m * section.height_m / 4.0 / yarn.plies
+        every.append(real // proxy_count(real, area, h))
+    coarse, widen = volume_sampling(fabric, spec, yarn, h, warp_runs or weft_runs, every)
+    sets = fabric_set_bundles(
+        fabric, spec, coarse, warp_runs, weft_runs, progress, (every[0], every[1])
+    )
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    return [
+        replace(b, radius_m=(b.radius_m * widen * yarn_stride(h, spacing)).astype(np.float32))
+        for bundles, spacing in zip(sets, spacings, strict=True)
+        for b in bundles
+    ]
+
+
+def yarn_stride(voxel_m: float, spacing_m: float) -> int:
+    """Every how many yarns of a set a volume of ``voxel_m`` voxels keeps (widened as
+    many times): yarns at least two per voxel, so a voxel still averages several."""
+    return max(1, math.floor(voxel_m / (2.0 * spacing_m)))
+
+
+def keeps_yarn(index: int, voxel_m: float, spacing_m: float) -> bool:
+    """Whether a volume of ``voxel_m`` voxels keeps the ``index``-th yarn of a set
+    (every ``yarn_stride``-th)."""
+    return index % yarn_stride(voxel_m, spacing_m) == 0
+
+
+def volume_sampling(fabric, spec, yarn, h: float, runs: list, every) -> tuple:
+    """``yarn`` sampled about twice per voxel ``h`` along its length (fewer samples per
+    twist pitch, at least 4; beyond that, pitches stretched by the factor still
+    needed - twist is invisible in such voxels), and the factor restoring the
+    extinction the coarser polyline loses (a helix of k samples per turn is
+    sin(pi/k) / (pi/k) shorter): the ratio of projected width, sum 2 r L, of the real
+    and the coarse fibers over ``CALIBRATION_PITCHES`` coarse pitches of the first
+    run."""
+    pitch = min(yarn.ply_pitch_m, yarn.fiber_pitch_m)
+    samples = int(min(yarn.samples_per_pitch, max(4, math.ceil(pitch / (0.5 * h)))))
+    if samples == yarn.samples_per_pitch or not runs:
+        return yarn, 1.0
+    stretch_pitch = max(1.0, 0.5 * h * samples / pitch)
+    coarse = replace(
+        yarn,
+        samples_per_pitch=samples,
+        ply_pitch_m=yarn.ply_pitch_m * stretch_pitch,
+        fiber_pitch_m=yarn.fiber_pitch_m * stretch_pitch,
+    )
+    run = runs[0]
+    along = np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(run, axis=0), axis=1)])
+    span = CALIBRATION_PITCHES * pitch * stretch_pitch
+    piece = run[: max(2, int(np.searchsorted(along, span)) + 1)]
+    widths = []
+    for spec_used in (yarn, coarse):
+        bundles = fabric_set_bundles(fabric, spec, spec_used, [piece], [], None, (every[0], 1))[0]
+        widths.append(sum(_projected_width(b) for b in bundles))
+    return coarse, widths[0] / widths[1]
+
+
+def _projected_width(bundle: FiberBundle) -> float:
+    """sum 2 r L over the bundle's fibers (m^2)."""
+    steps = np.linalg.norm(np.diff(bundle.points.astype(np.float64), axis=1), axis=2)
+    return float(np.sum(2.0 * bundle.radius_m * steps.sum(axis=1)))

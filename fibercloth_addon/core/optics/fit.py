@@ -1,0 +1,389 @@
+"""Fit the Chiang closure to a baked BCSDF table (no bpy).
+
+Target: the table per unit of the width the fiber intercepts (S D / W: a bake's S is per
+unit nominal diameter), averaged over the fiber's rotation psi. Error: the relative L1
+distance of the exit energy over the sphere,
+    E = sum |S_c - S_t| cos(theta_o) dw  /  sum S_t cos(theta_o) dw,
+summed over RGB and exit bins against the table's psi average (mirror images included,
+trapezoidal over the stored psi nodes: a cloth fiber's rotation is random), its theta_i
+nodes weighted by cos(theta_i) (the irradiance a fiber receives from there). The closure is averaged
+over each exit bin like the table: exactly in azimuth (the logistic's integral), at 3
+points uniform in sin theta_o, with 32 offsets h; the search runs on a coarser copy
+(12 offsets, 2 points, 6 incidences) and both the fit's and the default's errors are
+reported on the full one. Free: roughness, radial roughness, cuticle tilt, IOR (held within
+0.02 of the measured indices) and coat (the R lobe's own roughness factor). Optimizer:
+Nelder-Mead on bounded (logistic) coordinates, deterministic from the physical starting
+point.
+
+Energy last: the absorption starts at the dye's physical value (sigma = mu_a r, a round
+fiber's path lengths) and is then set, per channel, so that the closure scatters the
+table's energy (sum of S cos(theta_o) dw, weighted over theta_i as the error is). The
+image needs this more than any lobe shape: light in a yarn scatters ten or more times,
+so a 4 % lower single-scattering albedo (0.93 against 0.97, silk's red) rendered the
+reference swatch 41 % darker (scripts/bench_appearance.py). Where the table scatters
+more than the closure can at zero absorption (a profile wider than its diameter,
+undyed), the absorption is 0 and the shortfall stays. Results are cached as JSON by
+the table's key.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from ..base import storage
+from ..base.cache_entries import discard_entry
+from ..base.errors import WorkError
+from ..base.optimize import nelder_mead
+from ..fiber.crosssection import get_cross_section
+from ..fiber.dyes import Dye
+from ..fiber.fibers import FiberSpec, get_fiber, own_cross_section
+from .baking import bake
+from .chiang import ChiangParams, far_field, longitudinal_variance
+from .closure import physical_hair_params
+from .quality import Quality, sin_theta_centres
+from .tables import Table
+
+FIT_VERSION = 7  # part of the cache key: bump when the fit changes
+# (name, low, high) of the free parameters.
+BOUNDS = (
+    ("roughness", 0.02, 0.9),
+    ("radial_roughness", 0.02, 0.9),
+    ("tilt_rad", -0.2, 0.2),
+    ("ior", 1.2, 2.0),
+    ("coat", 0.0, 0.9),
+)
+# The fitted IOR stays within this margin of the fiber's two measured indices: left free
+# (1.2-2.0) it drifted to 1.78-2.0, standing in for energy redistribution the closure
+# family lacks, with twice the specular energy at normal incidence.
+IOR_MARGIN = 0.02
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Fitted closure, its error, and the physical default's error on the same table."""
+
+    params: ChiangParams
+    error: float
+    default: ChiangParams
+    default_error: float
+    evaluations: int
+    seconds: float
+    cache: str = "miss"
+    floor: float = 0.0  # the psi-average target's own error against the psi-resolved table
+
+
+def psi_weights(table: Table) -> tuple[np.ndarray, bool]:
+    """Weights of the table's psi nodes in an average over the fiber's rotation, and
+    whether mirror images enter it: mirror-symmetric profiles store psi in [0, pi/k],
+    so the average is trapezoidal over those nodes and includes each node's mirror
+    image (phi_o -> -phi_o); other profiles store one period uniformly."""
+    n = len(table.psi)
+    if n == 1:
+        return np.ones(1), False
+    if table.meta.get("mirror", True):
+        weights = np.ones(n)
+        weights[[0, -1]] = 0.5
+        return weights / weights.sum(), True
+    return np.full(n, 1.0 / n), False
+
+
+def psi_average(table: Table) -> np.ndarray:
+    """The table averaged over the fiber's rotation psi (``psi_weights``): in cloth a
+    fiber's rotation about its axis is random, so this is what a rotation-independent
+    closure should match. Shape (n_theta_i, 1, n_theta_o, n_phi_o, 3)."""
+    values = table.values.astype(np.float64)
+    weights, mirror = psi_weights(table)
+    if mirror:  # exit bins are symmetric about phi_o = 0: bin p mirrors to n - 1 - p
+        values = 0.5 * (values + values[:, :, :, ::-1])
+    return np.einsum("j,ijtpc->itpc", weights, values)[:, None]
+
+
+class TableErrorModel:
+    """Precomputed evaluation grid of a table: the closure at sub-bin exit directions
+    for every theta_i node, against the table's psi average (``psi_average``)."""
+
+    def __init__(
+        self, table: Table, n_h: int = 32, sub: int = 3, max_incidences: Optional[int] = None
+    ) -> None:
+        n_t, n_p = table.n_theta_o, table.n_phi_o
+        if max_incidences is not None and len(table.theta_i) > max_incidences:
+            keep = np.unique(
+                np.linspace(0, len(table.theta_i) - 1, max_incidences).round().astype(int)
+            )
+            table = Table(
+                theta_i=table.theta_i[keep],
+                psi=table.psi,
+                values=table.values[keep],
+                orders=table.orders[:, keep],
+                stderr=table.stderr[keep],
+                albedo=table.albedo[keep],
+                albedo_orders=table.albedo_orders[:, keep],
+                width=table.width[keep],
+                meta=table.meta,
+                guided=table.guided[keep],
+            )
+        offsets = (np.arange(sub) + 0.5) / sub
+        sin_edges = -1.0 + np.arange(n_t)[:, None] * 2.0 / n_t + offsets[None] * 2.0 / n_t
+        self.theta_o = np.arcsin(np.clip(sin_edges, -1, 1)).reshape(n_t, 1, sub, 1)
+        self.phi_bin = 2 * math.pi / n_p
+        self.phi_o = (-math.pi + (np.arange(n_p) + 0.5) * self.phi_bin).reshape(1, n_p, 1, 1)
+        self.sub = sub
+        self.n_h = n_h
+        self.theta_i = table.theta_i
+        self.exit_cosine = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
+        self.incidence_weight = np.cos(table.theta_i)
+        self.weight = self.incidence_weight[:, None, None, None, None] * self.exit_cosine
+        self.bin_solid_angle = table.bin_solid_angle()
+        # Per unit of the width the fiber intercepts (a bake's S is per unit nominal
+        # diameter and integrates to W / D x albedo): the closure on curves conserves
+        # energy only against this, S D / W (the reference renderer uses the same).
+        width = np.maximum(table.width, 1e-6)[:, :, None, None, None]
+        self.resolved = table.values.astype(np.float64) / width  # (n_ti, n_psi, n_t, n_p, 3)
+        self.psi_weights = psi_weights(table)[0][None, :, None, None, None]
+        mean_width = np.maximum(table.width @ psi_weights(table)[0], 1e-6)
+        self.values = psi_average(table) / mean_width[:, None, None, None, None]
+        self.total = float(np.sum(self.values * self.weight))
+
+    def floor(self) -> float:
+        """Relative L1 of the psi average against the psi-resolved table (weighted
+        alike): the part of the table no rotation-independent closure represents."""
+        diff = np.abs(self.values - self.resolved) * self.psi_weights
+        return float(
+            np.sum(diff * self.weight) / np.sum(self.resolved * self.psi_weights * self.weight)
+        )
+
+    def closure(self, params: ChiangParams, cosine: bool = False) -> np.ndarray:
+        """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3); with ``cosine`` the
+        bin average of S cos(theta_o) instead."""
+        weight = np.cos(self.theta_o)[..., None] if cosine else 1.0
+        out = []
+        for theta_i in self.theta_i:
+            s = far_field(
+                params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin
+            )
+            out.append((s * weight).mean(axis=(2, 3)))
+        return np.stack(out)[:, None]
+
+    def error(self, params: ChiangParams) -> float:
+        diff = np.abs(self.closure(params) - self.values)
+        return float(np.sum(diff * self.weight) / self.total)
+
+    def _incidence_mean(self, per_bin: np.ndarray) -> np.ndarray:
+        w = self.incidence_weight[:, None, None, None, None]
+        return np.sum(per_bin * w, axis=(0, 1, 2, 3)) * self.bin_solid_angle / w.sum()
+
+    def table_energy(self) -> np.ndarray:
+        """RGB energy the table scatters, sum of S cos(theta_o) dw over its exit bins
+        (the tracer normalised each bin by its centre's cosine), averaged over the
+        incidence nodes with the error's cos(theta_i) weights."""
+        return self._incidence_mean(self.values * self.exit_cosine)
+
+    def closure_energy(self, params: ChiangParams) -> np.ndarray:
+        """The same for the closure, S cos(theta_o) integrated within each bin."""
+        return self._incidence_mean(self.closure(params, cosine=True))
+
+
+def match_energy(model: TableErrorModel, params: ChiangParams, steps: int = 24) -> ChiangParams:
+    """``params`` with each channel's absorption set (bisection in log sigma, over
+    [1e-6, 1e3] per unit radius; 0 where even 1e-6 scatters too little) so that the
+    closure's energy equals the table's (``TableErrorModel.table_energy``)."""
+    target = model.table_energy()
+    low, high = np.full(3, math.log(1e-6)), np.full(3, math.log(1e3))
+    for _ in range(steps):
+        mid = 0.5 * (low + high)
+        trial = replace(params, absorption=tuple(float(x) for x in np.exp(mid)))
+        too_bright = model.closure_energy(trial) > target
+        low, high = np.where(too_bright, mid, low), np.where(too_bright, high, mid)
+    sigma = np.exp(0.5 * (low + high))
+    sigma = np.where(low <= math.log(1e-6) + 1e-9, 0.0, sigma)
+    return replace(params, absorption=tuple(float(x) for x in sigma))
+
+
+def physical_default(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    cross_section: "str | None" = None,
+) -> ChiangParams:
+    """What an artist gets from the fiber's physical values: the longitudinal roughness
+    whose R lobe has the width Beckmann facets of RMS slope tan(beta) give (standard
+    deviation sqrt(2) tan(beta): reflection doubles the facet tilt, in both slope
+    components), through Chiang's roughness map; radial roughness tan(beta); the mean
+    IOR, the dye's sigma, the profile's cuticle tilt."""
+    spec = get_fiber(fiber)
+    physical = physical_hair_params(spec, dye, depth_of_shade)
+    tilt = math.radians(
+        get_cross_section(cross_section or own_cross_section(spec)).cuticle_tilt_deg
+    )
+    slope = float(np.clip(physical.roughness, 0.0, 1.0))
+    longitudinal = roughness_for_lobe_width(math.sqrt(2.0) * slope)
+    return ChiangParams(
+        longitudinal, slope, tilt, float(physical.ior), tuple(float(a) for a in physical.absorption)
+    )
+
+
+def roughness_for_lobe_width(std_rad: float) -> float:
+    """Chiang's longitudinal roughness b with sqrt(v(b)) = ``std_rad`` (eq. 7 of Chiang
+    et al. 2016 inverted by bisection; v is increasing in b), clipped to [0, 1]."""
+    low, high = 0.0, 1.0
+    if math.sqrt(longitudinal_variance(high)) <= std_rad:
+        return high
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        if math.sqrt(longitudinal_variance(mid)) < std_rad:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+def fit_fiber(
+    fiber: "str | FiberSpec",
+    dye: "str | Dye | None",
+    depth_of_shade: float,
+    cross_section: "str | None" = None,
+    quality: "str | Quality" = "default",
+    cache_dir: "str | Path | None" = None,
+    progress=None,
+) -> tuple[Table, FitResult]:
+    """Bake (or load) the fiber's table and fit the closure to it from the physical
+    default; both are cached by their inputs."""
+    spec = get_fiber(fiber)
+    section = cross_section or own_cross_section(spec)
+    table = bake(
+        spec,
+        dye,
+        depth_of_shade,
+        cross_section=section,
+        quality=quality,
+        cache_dir=cache_dir,
+        progress=progress,
+    )
+    default = physical_default(spec, dye, depth_of_shade, section)
+    return table, fit_table(table, default, cache_dir, ior_range=ior_bounds(spec))
+
+
+def ior_bounds(fiber: FiberSpec) -> tuple[float, float]:
+    """The fitted IOR's range: the fiber's two measured indices +- ``IOR_MARGIN``."""
+    low = min(fiber.ior_parallel, fiber.ior_perpendicular) - IOR_MARGIN
+    return low, max(fiber.ior_parallel, fiber.ior_perpendicular) + IOR_MARGIN
+
+
+def _bounds(ior_range: tuple[float, float]) -> tuple:
+    return tuple((n, *ior_range) if n == "ior" else (n, lo, hi) for n, lo, hi in BOUNDS)
+
+
+def _to_params(x: np.ndarray, absorption, bounds=BOUNDS) -> ChiangParams:
+    values = {}
+    for xi, (name, lo, hi) in zip(x, bounds, strict=True):
+        values[name] = lo + (hi - lo) / (1.0 + math.exp(-float(xi)))
+    return ChiangParams(absorption=absorption, **values)
+
+
+def _to_x(params: ChiangParams, bounds=BOUNDS) -> np.ndarray:
+    out = []
+    for name, lo, hi in bounds:
+        f = (min(max(getattr(params, name), lo), hi) - lo) / (hi - lo)
+        f = min(max(f, 0.05), 0.95)  # start inside the box, where the simplex can move
+        out.append(math.log(f / (1 - f)))
+    return np.array(out)
+
+
+def fit_table(
+    table: Table,
+    default: ChiangParams,
+    cache_dir: "str | Path | None" = None,
+    max_evaluations: int = 160,
+    ior_range: Optional[tuple[float, float]] = None,
+) -> FitResult:
+    """Fit the closure to the psi average of ``table`` starting from ``default`` (see
+    the module docstring), the IOR within ``ior_range`` (default: the default's +-
+    0.1); cached by the table's key, the default and the range."""
+    ior_range = ior_range or (default.ior - 0.1, default.ior + 0.1)
+    bounds = _bounds(ior_range)
+    key = "fit-" + storage.content_key(
+        {
+            "v": FIT_VERSION,
+            "table": table.meta.get("key"),
+            "default": default.as_dict(),
+            "max_evaluations": max_evaluations,
+            "ior_range": list(ior_range),
+        },
+        24,
+    )
+    path = storage.cache_dir(cache_dir) / f"{key}.json"
+    cached = _load_fit(path, key, default)
+    if cached is not None:
+        return cached
+    start = time.perf_counter()
+    # Search on a coarser model; report both errors on the full one.
+    coarse = TableErrorModel(table, n_h=12, sub=2, max_incidences=6)
+    absorption = default.absorption
+    x, _, evaluations = nelder_mead(
+        lambda x: coarse.error(_to_params(x, absorption, bounds)),
+        _to_x(default, bounds),
+        max_evaluations=max_evaluations,
+    )
+    params = _to_params(x, absorption, bounds)
+    model = TableErrorModel(table)
+    default_error, error = model.error(default), model.error(params)
+    if default_error < error:  # never a worse shape than the start
+        params = default
+    params = match_energy(model, params)
+    error = model.error(params)
+    seconds = time.perf_counter() - start
+    floor = model.floor()
+    result = FitResult(params, error, default, default_error, evaluations, seconds, "miss", floor)
+    if not (math.isfinite(error) and math.isfinite(default_error)):
+        raise WorkError("the fit produced a non-finite error (is the table finite?)")
+    storage.write_json(
+        path,
+        {
+            "key": key,
+            "params": params.as_dict(),
+            "error": error,
+            "default_error": default_error,
+            "evaluations": evaluations,
+            "seconds": seconds,
+            "floor": floor,
+            "table_key": table.meta.get("key"),
+        },
+    )
+    return result
+
+
+def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
+    """The cached fit at ``path`` if it is this key's, complete and finite; a corrupt
+    or foreign entry is reported and removed (the caller refits)."""
+    if not path.exists():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("key") != key:
+            raise ValueError(f"holds the entry {data.get('key')!r}, not {key!r}")
+        params = ChiangParams(
+            **{**data["params"], "absorption": tuple(data["params"]["absorption"])}
+        )
+        result = FitResult(
+            params=params,
+            error=float(data["error"]),
+            default=default,
+            default_error=float(data["default_error"]),
+            evaluations=int(data["evaluations"]),
+            seconds=float(data["seconds"]),
+            cache="hit",
+            floor=float(data["floor"]),
+        )
+        if not (math.isfinite(result.error) and math.isfinite(result.default_error)):
+            raise ValueError("non-finite errors")  # parameters are range-checked
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+        discard_entry(path, f"{path.name}: {error}")
+        return None
+    return result

@@ -1,0 +1,360 @@
+"""Preset library: a versioned JSON schema for a whole cloth look (no bpy).
+
+Schema ``fibercloth.preset`` version 5:
+
+    {"schema": "fibercloth.preset", "version": 5, "name": "...",
+     "fiber": {"type": "silk", "cross_section": "silk_triangular"},
+     "dye": {"name": "disperse_orange_3", "depth_of_shade_percent": 1.0},   (or null)
+     "yarn": {"plies": 3, "fibers_per_ply": 90, ...any YarnSpec field...},
+     "cloth": {"weave": "twill_2_2", "warps": 5, "wefts": 5,
+               "fabric": {"ends_per_cm": 40, "picks_per_cm": 30, "warp_tex": 15,
+                          "weft_tex": 15, "packing": 0.6, "flattening": 1.4},   (optional)
+               "knit": {"pattern": "stockinette", "wales_per_cm": 5, "courses_per_cm": 7,
+                        "tex": 60, "packing": 0.6}},   (optional: the cloth is knitted)
+     "render": {"representation": "curves", "closure": "fitted", "quality": "draft",
+                "fiber_shading": "svm", "volume_law": "gamma", "volume_shading": "svm"}}
+
+"cloth.fabric" gives the cloth in textile units (``fabric.Fabric``, its pattern the
+weave); without it the yarns are spaced by their own radius (``swatch.swatch_weave``).
+"cloth.knit" makes the cloth a weft knit (``knit.Knit``) wherever it is laid on a mesh.
+Version 4 (no knit), version 3 (no fabric), version 2 (no shading fields in "render":
+the defaults above) and version 1 (flat: fiber, dye, depth_of_shade as a fraction,
+plies, fibers_per_ply, weave, warps, wefts)
+are migrated on load. Every error names the field that is wrong, in the file's own
+version's terms; unknown keys are refused. Writes are atomic (``storage``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any, Optional
+
+from ..base.errors import InputError
+from ..base.options import CLOSURES, FIBER_SHADINGS, REPRESENTATIONS, VOLUME_LAWS, VOLUME_SHADINGS
+from ..fiber.crosssection import cross_sections
+from ..fiber.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
+from ..fiber.fibers import FIBERS, own_cross_section
+from ..optics.quality import QUALITIES
+from ..textile.fabric import Fabric
+from ..textile.knit import KNIT_PATTERNS, Knit
+from ..textile.weave import WEAVE_PATTERNS
+from ..textile.yarn import YarnSpec, default_yarn
+
+SCHEMA = "fibercloth.preset"
+VERSION = 5
+MAX_NESTING = 8  # presets are 3 levels deep; deeper JSON is refused, not recursed
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A validated cloth look, the one value that flows from the panel, the CLI and
+    scripts to ``api.build``; ``depth_of_shade`` is a fraction (0.01 = 1 %)."""
+
+    name: str
+    fiber_type: str
+    cross_section: str
+    dye: Optional[str]
+    depth_of_shade: float
+    yarn: YarnSpec
+    weave: str = "plain"
+    warps: int = 4
+    wefts: int = 4
+    representation: str = "curves"
+    closure: str = "fitted"
+    quality: str = "draft"
+    fiber_shading: str = "svm"
+    volume_law: str = "gamma"
+    volume_shading: str = "svm"
+    fabric: Optional[Fabric] = None
+    knit: Optional[Knit] = None
+
+    def replace(self, **changes: object) -> "Preset":
+        """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""
+        preset = replace(self, **changes)
+        if preset.dye is None:
+            preset = replace(preset, depth_of_shade=0.0)
+        return preset_from_dict(preset_to_dict(preset))
+
+
+class PresetError(InputError):
+    """A preset that cannot be used; the message names the field."""
+
+
+def default_preset(fiber_type: str = "silk", name: str = "default") -> Preset:
+    """The fiber's own look: its cross-section and typical yarn, 1 % of a dye that fixes
+    on it, a 4 x 4 plain weave, fitted closure at draft quality."""
+    _choice(fiber_type, FIBERS, "fiber")
+    dye = "disperse_orange_3" if fiber_type in ("silk", "polyester") else "reactive_blue_19"
+    return Preset(
+        name, fiber_type, own_cross_section(fiber_type), dye, 0.01, default_yarn(fiber_type)
+    )
+
+
+def _get(data: dict, key: str, where: str, kind: type | tuple, default: Any = ...) -> Any:
+    if key not in data:
+        if default is ...:
+            raise PresetError(f"{where}.{key} is missing")
+        return default
+    value = data[key]
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if isinstance(value, bool) and kind is not bool or not isinstance(value, kind):
+        names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+        raise PresetError(f"{where}.{key} must be {names}, got {type(value).__name__} {value!r}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise PresetError(f"{where}.{key} must be finite, got {value!r}")
+    return value
+
+
+def _choice(value: str, options, where: str) -> str:
+    if value not in options:
+        raise PresetError(f"{where} must be one of {sorted(options)}, got {value!r}")
+    return value
+
+
+def _known_keys(data: dict, where: str, known: set[str]) -> None:
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise PresetError(f"{where} has unknown key(s) {unknown} (known: {sorted(known)})")
+
+
+def _depth(value: object, limit: int, level: int = 0) -> None:
+    if level > limit:
+        raise PresetError(f"preset nests deeper than {limit} levels")
+    children = (
+        value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+    )
+    for child in children:
+        _depth(child, limit, level + 1)
+
+
+_V1_KEYS = {
+    "schema",
+    "version",
+    "name",
+    "fiber",
+    "dye",
+    "depth_of_shade",
+    "plies",
+    "fibers_per_ply",
+    "weave",
+    "warps",
+    "wefts",
+}
+
+
+def _check_version_1(data: dict) -> None:
+    """Validate a version 1 preset in its own terms (its flat field names, depth of
+    shade as a fraction), so errors name the field the file has."""
+    where = "preset (version 1)"
+    _known_keys(data, where, _V1_KEYS)
+    _choice(_get(data, "fiber", where, str), FIBERS, f"{where}.fiber")
+    dye = _get(data, "dye", where, (str, type(None)), None)
+    if dye is not None:
+        _choice(dye, DYES, f"{where}.dye")
+        dos = _get(data, "depth_of_shade", where, float)
+        low, high = DEPTH_OF_SHADE_UI_RANGE
+        if not low <= dos <= high:
+            raise PresetError(
+                f"{where}.depth_of_shade (a fraction) must be in [{low:g}, {high:g}], got {dos!r}"
+            )
+    for key in ("plies", "fibers_per_ply", "warps", "wefts"):
+        _get(data, key, where, int, 0)
+    if "weave" in data:
+        _choice(_get(data, "weave", where, str), WEAVE_PATTERNS, f"{where}.weave")
+
+
+def migrate(data: dict) -> dict:
+    """Bring an older preset dict to the current version (a copy); future versions
+    are refused. Version 1 fields are checked under their version 1 names."""
+    if not isinstance(data, dict):
+        raise PresetError(f"preset must be a JSON object, got {type(data).__name__}")
+    _depth(data, MAX_NESTING)
+    version = _get(data, "version", "preset", int)
+    if version > VERSION:
+        raise PresetError(
+            f"preset.version {version} is newer than this FiberCloth understands "
+            f"({VERSION}); update the add-on"
+        )
+    if version < 1:
+        raise PresetError(f"preset.version must be >= 1, got {version}")
+    if version == 1:
+        _check_version_1(data)
+        dos = data.get("depth_of_shade", 0.0)
+        data = {
+            "schema": SCHEMA,
+            "version": 2,
+            "name": data.get("name", "migrated"),
+            "fiber": {"type": _get(data, "fiber", "preset", str)},
+            "dye": None
+            if data.get("dye") is None
+            else {"name": data["dye"], "depth_of_shade_percent": dos * 100.0},
+            "yarn": {k: data[k] for k in ("plies", "fibers_per_ply") if k in data},
+            "cloth": {k: data[k] for k in ("weave", "warps", "wefts") if k in data},
+        }
+    if data.get("version") == 2:
+        data = {**data, "version": 3}  # v3 only adds optional render fields
+    if data.get("version") == 3:
+        data = {**data, "version": 4}  # v4 only adds the optional cloth.fabric
+    if data.get("version") == 4:
+        data = {**data, "version": 5}  # v5 only adds the optional cloth.knit
+    return data
+
+
+def preset_from_dict(raw: dict) -> Preset:
+    """Validate (after migration) and build a ``Preset``."""
+    data = migrate(raw)
+    if data.get("schema") != SCHEMA:
+        raise PresetError(f"preset.schema must be {SCHEMA!r}, got {data.get('schema')!r}")
+    _known_keys(
+        data, "preset", {"schema", "version", "name", "fiber", "dye", "yarn", "cloth", "render"}
+    )
+    name = _get(data, "name", "preset", str)
+    fiber = _get(data, "fiber", "preset", dict)
+    _known_keys(fiber, "preset.fiber", {"type", "cross_section"})
+    fiber_type = _choice(_get(fiber, "type", "preset.fiber", str), FIBERS, "preset.fiber.type")
+    section = _choice(
+        _get(fiber, "cross_section", "preset.fiber", str, own_cross_section(fiber_type)),
+        cross_sections(),
+        "preset.fiber.cross_section",
+    )
+    dye_block = _get(data, "dye", "preset", (dict, type(None)), None)
+    dye, dos = None, 0.0
+    if dye_block is not None:
+        _known_keys(dye_block, "preset.dye", {"name", "depth_of_shade_percent"})
+        dye = _choice(_get(dye_block, "name", "preset.dye", str), DYES, "preset.dye.name")
+        percent = _get(dye_block, "depth_of_shade_percent", "preset.dye", float)
+        low, high = (100.0 * x for x in DEPTH_OF_SHADE_UI_RANGE)
+        if not low <= percent <= high:
+            raise PresetError(
+                f"preset.dye.depth_of_shade_percent must be in [{low:g}, {high:g}], got {percent!r}"
+            )
+        dos = percent / 100.0
+    yarn_block = _get(data, "yarn", "preset", dict, {})
+    known = {f.name for f in fields(YarnSpec)}
+    for key in yarn_block:
+        if key not in known:
+            raise PresetError(f"preset.yarn.{key} is not a yarn parameter (known: {sorted(known)})")
+        expected = type(getattr(YarnSpec(), key))
+        _get(yarn_block, key, "preset.yarn", float if expected is float else expected)
+    try:
+        yarn = default_yarn(fiber_type, **yarn_block)
+    except ValueError as error:
+        raise PresetError(f"preset.yarn: {error}") from None
+    cloth = _get(data, "cloth", "preset", dict, {})
+    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts", "fabric", "knit"})
+    weave = _choice(
+        _get(cloth, "weave", "preset.cloth", str, "plain"), WEAVE_PATTERNS, "preset.cloth.weave"
+    )
+    fabric = _fabric(_get(cloth, "fabric", "preset.cloth", (dict, type(None)), None), weave)
+    knit = _knit(_get(cloth, "knit", "preset.cloth", (dict, type(None)), None))
+    counts = {}
+    for key in ("warps", "wefts"):
+        counts[key] = _get(cloth, key, "preset.cloth", int, 4)
+        if not 1 <= counts[key] <= 64:
+            raise PresetError(f"preset.cloth.{key} must be in [1, 64], got {counts[key]}")
+    render = _get(data, "render", "preset", dict, {})
+    choices = {}
+    for key, options in RENDER_CHOICES.items():
+        default = getattr(Preset, key)
+        choices[key] = _choice(
+            _get(render, key, "preset.render", str, default), options, f"preset.render.{key}"
+        )
+    _known_keys(render, "preset.render", set(RENDER_CHOICES))
+    return Preset(
+        name,
+        fiber_type,
+        section,
+        dye,
+        dos,
+        yarn,
+        weave,
+        counts["warps"],
+        counts["wefts"],
+        **choices,
+        fabric=fabric,
+        knit=knit,
+    )
+
+
+KNIT_FIELDS = ("wales_per_cm", "courses_per_cm", "tex", "packing")
+
+
+def _knit(block: Optional[dict]) -> Optional[Knit]:
+    """The ``cloth.knit`` block as a ``Knit`` (None if absent)."""
+    if block is None:
+        return None
+    where = "preset.cloth.knit"
+    _known_keys(block, where, {"pattern", *KNIT_FIELDS})
+    pattern = _choice(
+        _get(block, "pattern", where, str, "stockinette"), KNIT_PATTERNS, f"{where}.pattern"
+    )
+    values = {key: _get(block, key, where, float, getattr(Knit, key)) for key in KNIT_FIELDS}
+    try:
+        return Knit(pattern, **values)
+    except InputError as error:
+        raise PresetError(f"{where}: {error}") from None
+
+
+FABRIC_FIELDS = ("ends_per_cm", "picks_per_cm", "warp_tex", "weft_tex", "packing", "flattening")
+
+
+def _fabric(block: Optional[dict], weave: str) -> Optional[Fabric]:
+    """The ``cloth.fabric`` block as a ``Fabric`` of the preset's weave (None if absent)."""
+    if block is None:
+        return None
+    where = "preset.cloth.fabric"
+    _known_keys(block, where, set(FABRIC_FIELDS))
+    values = {key: _get(block, key, where, float, getattr(Fabric, key)) for key in FABRIC_FIELDS}
+    try:
+        return Fabric(weave, **values)
+    except InputError as error:
+        raise PresetError(f"{where}: {error}") from None
+
+
+RENDER_CHOICES = {
+    "representation": REPRESENTATIONS,
+    "closure": CLOSURES,
+    "quality": QUALITIES,
+    "fiber_shading": FIBER_SHADINGS,
+    "volume_law": VOLUME_LAWS,
+    "volume_shading": VOLUME_SHADINGS,
+}
+
+
+def preset_to_dict(preset: Preset) -> dict:
+    """The current-version JSON form (yarn fields that differ from the fiber's default)."""
+    base = default_yarn(preset.fiber_type).as_dict()
+    yarn = {k: v for k, v in preset.yarn.as_dict().items() if base[k] != v}
+    return {
+        "schema": SCHEMA,
+        "version": VERSION,
+        "name": preset.name,
+        "fiber": {"type": preset.fiber_type, "cross_section": preset.cross_section},
+        "dye": None
+        if preset.dye is None
+        else {"name": preset.dye, "depth_of_shade_percent": round(preset.depth_of_shade * 100, 6)},
+        "yarn": yarn,
+        "cloth": {
+            "weave": preset.weave,
+            "warps": preset.warps,
+            "wefts": preset.wefts,
+            **(
+                {}
+                if preset.fabric is None
+                else {"fabric": {k: getattr(preset.fabric, k) for k in FABRIC_FIELDS}}
+            ),
+            **(
+                {}
+                if preset.knit is None
+                else {
+                    "knit": {
+                        "pattern": preset.knit.pattern,
+                        **{k: getattr(preset.knit, k) for k in KNIT_FIELDS},
+                    }
+                }
+            ),
+        },
+        "render": {key: getattr(preset, key) for key in RENDER_CHOICES},
+    }

@@ -1,0 +1,327 @@
+"""Weft-knitted fabric in textile units (no bpy): the yarn centreline of each course of
+stockinette, 1x1 rib or garter, its loops interlocked with the next course's.
+
+Flat coordinates as for weaves: x along the wales' row direction (a course runs along
+x, one loop per wale spacing w = 1 / wales per cm), y along the courses (spacing c =
+1 / courses per cm), z along the fabric normal (+z the technical face). Loop (i, j),
+parameter t in [-pi, pi] (0 the head at the top, +-pi the sinker shared with the next
+loop), after the parametric stitch models of Kurbak & Ekmen (2008) and the loop-level
+description of Yuksel et al. (2012, "Stitch meshes"):
+
+    x = w (i + 1/2) + X(t),    y = c j + (H / 2) cos t,    z = Z(t)
+
+(resampled to equal arc length). X, odd in t, is the loop's outline in the plane - an
+omega: 0 at the head's top, its widest, +-a (the head's sides, where the upper legs
+are), at t_u, its narrowest, +-b (the neck, where the feet pass through the loop
+below), at t_f = pi - t_u, and +-w/2 at the sinkers - a cubic Hermite through those
+points, level (dX/dt = 0) at the widest and narrowest and moving sideways over the
+head and the sinker so both are round arcs. a = (w - 1.1 d) / 2 keeps neighbouring
+wales' legs a yarn apart, b = 0.6 d the two feet of a loop; t_u is where the next
+course's sinker crosses the legs (cos t_u = 2c / H - 1).
+
+A loop of height H > c reaches into the next course's loop, and along it four places
+meet other courses: its head crosses the feet of the loop above, its upper legs that
+loop's sinkers, its feet the head of the loop below, its sinkers the upper legs of the
+course below. A knit stitch is pulled through the old loop from the back (the face
+shows the legs' V's): its feet lie in front of the old head and its sinkers behind
+the old legs; a purl the other way round. So the head and upper legs follow the
+stitch above, the feet and sinkers the stitch's own kind, and z is interpolated
+smoothly (C1) between those places (at the heights where the crossings fall) with
+depth D:
+
+    head  -s(i, j + 1) D,  upper legs  +s(i, j + 1) D,  feet  +s(i, j) D,
+    sinker  -(s(i, j) + s(i + 1, j)) D / 2 (shared by two stitches)
+
+with s = +1 knit, -1 purl.
+
+The shape is relaxed so neighbouring loops touch but do not pass through each other:
+H = c + k d (the head overlaps the next course by k yarn diameters d: 2, else the
+first of 1.5, 2.5, 1, 3 that works), and D is the smallest depth at which every pair
+of yarn points more than half a turn apart along the yarn is at least a yarn diameter
+apart (a scan, then bisection below its first clearing depth: the clearance is not
+monotone in D), over a 4 x 4 patch with the pattern's own stitches. Where no depth
+clears a full diameter, the one that clears most is kept if the yarn is squeezed by
+at most ``CONTACT_SQUEEZE`` there; a density too high for that is refused as jammed.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..base.errors import InputError
+from ..base.progress import Progress
+from ..base.validation import check_int, check_real
+from ..fiber.fibers import FiberSpec, get_fiber
+from .fabric import DEFAULT_PACKING, fibers_in_yarn, yarn_diameter_m
+from .paths import arc_lengths, resample
+from .yarn import FiberBundle, YarnSpec
+from .yarn_sets import yarn_set_bundles
+
+KNIT_PATTERNS = ("stockinette", "rib_1x1", "garter")
+COURSE_SEED = 3000  # course j's fibers are seeded COURSE_SEED + j
+SAMPLES_PER_LOOP = 32
+RELAX_LOOPS = 4  # wales and courses of the patch the depth is relaxed on
+DEPTH_STEPS = 24
+OVERLAPS = (2.0, 1.5, 2.5, 1.0, 3.0)  # how far a head reaches into the next course (in d)
+# A yarn pressed by a neighbouring loop may flatten to this fraction less than its free
+# diameter at the contact (woven yarns flatten far more: width / height 1.2-2, Kemp 1958).
+CONTACT_SQUEEZE = 0.1
+
+
+def check_knit_representation(representation: str) -> None:
+    """A knitted swatch (``api.build``) is built as fiber curves: refuse any other
+    ``representation`` by name (knits get volume levels on a mesh: Weave onto Mesh)."""
+    if representation != "curves":
+        raise InputError(
+            f"representation {representation!r}: knitted swatches are built as fiber "
+            "curves; level of detail for knits works on a mesh (weave_onto_mesh with "
+            "representation auto or volume)"
+        )
+
+
+def stitch_types(pattern: str, wales: int, courses: int) -> np.ndarray:
+    """+1 (knit) or -1 (purl) per stitch, (courses, wales), seen from the face."""
+    if pattern not in KNIT_PATTERNS:
+        raise InputError(f"pattern must be one of {list(KNIT_PATTERNS)}, got {pattern!r}")
+    types = np.ones((courses, wales), dtype=np.int64)
+    if pattern == "rib_1x1":
+        types[:, 1::2] = -1
+    elif pattern == "garter":
+        types[1::2, :] = -1
+    return types
+
+
+@dataclass(frozen=True)
+class Knit:
+    """A weft knit: ``pattern`` (``KNIT_PATTERNS``), wales and courses per cm, the yarn's
+    linear density (tex) and its fibers' packing fraction."""
+
+    pattern: str = "stockinette"
+    wales_per_cm: float = 5.0
+    courses_per_cm: float = 7.0
+    tex: float = 60.0
+    packing: float = DEFAULT_PACKING
+
+    def __post_init__(self) -> None:
+        stitch_types(self.pattern, 1, 1)
+        check_real("wales_per_cm", self.wales_per_cm, 0.5, 60.0)
+        check_real("courses_per_cm", self.courses_per_cm, 0.5, 80.0)
+        check_real("tex", self.tex, 0.1, 1000.0)
+        check_real("packing", self.packing, 0.1, 0.91)
+
+    @property
+    def wale_spacing_m(self) -> float:
+        return 0.01 / self.wales_per_cm
+
+    @property
+    def course_spacing_m(self) -> float:
+        return 0.01 / self.courses_per_cm
+
+    def geometry(self, fiber: "str | FiberSpec") -> "KnitGeometry":
+        """The relaxed loop shape for ``fiber``'s yarn (see the module docstring): the
+        first of ``OVERLAPS`` whose loops clear a yarn diameter at some depth, at its
+        shallowest such depth; else the overlap and depth that clear most, if the yarn
+        is squeezed by at most ``CONTACT_SQUEEZE`` there; else refused as jammed.
+        Relaxed once per knit and fiber (``_relaxed_loop`` keeps the shape)."""
+        return _relaxed_loop(self, get_fiber(fiber))
+
+    def _relax(self, fiber: FiberSpec) -> "KnitGeometry":
+        """``geometry``, computed."""
+        d = yarn_diameter_m(self.tex, fiber, self.packing)
+        w, c = self.wale_spacing_m, self.course_spacing_m
+        head, neck = 0.5 * (w - 1.1 * d), 0.6 * d
+        if head <= neck or c <= 2.0 * d:
+            raise InputError(self._jammed(d))
+        types = stitch_types(self.pattern, RELAX_LOOPS, RELAX_LOOPS + 1)
+        best = None
+        for overlap in OVERLAPS:
+            height = c + overlap * d
+
+            def clearance(depth: float, height: float = height) -> float:
+                shape = KnitGeometry(d, height, head, neck, depth, 0.0)
+                return min_clearance(course_paths(self, shape, types, SAMPLES_PER_LOOP), d)
+
+            # The clearance is not monotone in D (deeper loops bring other parts
+            # together): the first depth of a scan that clears, refined below it.
+            scan = np.linspace(0.25, 4.0, 16) * d
+            gaps = [clearance(depth) for depth in scan]
+            clear = [k for k, gap in enumerate(gaps) if gap >= d]
+            if clear:
+                high = scan[clear[0]]
+                low = scan[clear[0] - 1] if clear[0] > 0 else 0.0
+                for _ in range(DEPTH_STEPS):
+                    middle = 0.5 * (low + high)
+                    low, high = (middle, high) if clearance(middle) < d else (low, middle)
+                return KnitGeometry(d, height, head, neck, high, clearance(high))
+            k = int(np.argmax(gaps))
+            if best is None or gaps[k] > best.clearance_m:
+                best = KnitGeometry(d, height, head, neck, scan[k], gaps[k])
+        if best.clearance_m < (1.0 - CONTACT_SQUEEZE) * d:
+            raise InputError(self._jammed(d))
+        return best
+
+    def _jammed(self, d: float) -> str:
+        return (
+            f"knit jammed: {self.wales_per_cm:g} wales x {self.courses_per_cm:g} courses "
+            f"per cm of {self.tex:g} tex yarn ({d * 1e3:.3f} mm thick) leaves no room "
+            "for the loops; lower the densities or the tex"
+        )
+
+
+@functools.lru_cache(maxsize=64)
+def _relaxed_loop(knit: Knit, fiber: FiberSpec) -> "KnitGeometry":
+    """``Knit._relax`` once per (knit, fiber): the relaxation takes ~0.4 s and a garment
+    asks for it from its tile plan, its courses and its match and fit patches (a jammed
+    knit is not kept: it raises again)."""
+    return knit._relax(fiber)
+
+
+@dataclass(frozen=True)
+class KnitGeometry:
+    """A relaxed loop (m): yarn diameter, loop height H, the head's half-width a and the
+    neck's b, depth D, and the closest approach of two yarn points more than half a
+    turn apart."""
+
+    diameter_m: float
+    loop_height_m: float
+    head_m: float
+    neck_m: float
+    depth_m: float
+    clearance_m: float
+
+    @property
+    def thickness_m(self) -> float:
+        """Fabric thickness: the loops' depth range plus a yarn diameter."""
+        return 2.0 * self.depth_m + self.diameter_m
+
+
+def _hermite(a: np.ndarray, knots, values, slopes) -> np.ndarray:
+    """Piecewise cubic Hermite through (knot, value, slope) for a in [knots[0], knots[-1]]."""
+    out = np.empty_like(a)
+    for k in range(len(knots) - 1):
+        t0, t1 = knots[k], knots[k + 1]
+        inside = (a >= t0) & (a <= t1)
+        span = t1 - t0
+        u = (a[inside] - t0) / span
+        h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+        h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+        out[inside] = (
+            h00 * values[k]
+            + h10 * span * slopes[k]
+            + h01 * values[k + 1]
+            + h11 * span * slopes[k + 1]
+        )
+    return out
+
+
+def _blend_weights(t: np.ndarray, knots: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """For z over t in [-pi, pi], C1 cosine blends through the ``knots`` in |t|: the
+    head (0), the upper legs, the feet and the sinkers (pi): per sample, the index of
+    the value it starts from in (head, upper, feet, left sinker, right sinker) and the
+    easing weight towards the next (z = v[k] + (v[next] - v[k]) e)."""
+    a = np.abs(t)
+    knots = np.asarray(knots)
+    interval = np.clip(np.searchsorted(knots, a, side="right") - 1, 0, 2)
+    u = (a - knots[interval]) / (knots[interval + 1] - knots[interval])
+    return interval, (1.0 - np.cos(math.pi * u)) / 2.0
+
+
+def course_paths(
+    knit: Knit, shape: KnitGeometry, types: np.ndarray, samples_per_loop: int = SAMPLES_PER_LOOP
+) -> list[np.ndarray]:
+    """Centrelines (m) of the courses of ``types`` (courses + 1 rows: the last row only
+    says how the top course's heads lie), each (wales * samples + 1, 3), course j at
+    y = j c, loop i from x = i w."""
+    check_int("samples_per_loop", samples_per_loop, 8, 512)
+    w, c = knit.wale_spacing_m, knit.course_spacing_m
+    courses, wales = types.shape[0] - 1, types.shape[1]
+    t = np.linspace(-math.pi, math.pi, samples_per_loop + 1)[:-1]
+    # Where the next course's sinker and the last course's head cross the legs.
+    upper = math.acos(min(1.0, max(0.0, 2.0 * c / shape.loop_height_m - 1.0)))
+    knots = (0.0, upper, math.pi - upper, math.pi)
+    outline = (0.0, shape.head_m, shape.neck_m, 0.5 * w)
+    slopes = (
+        0.5 * math.pi * shape.head_m / upper,
+        0.0,
+        0.0,
+        0.5 * math.pi * (0.5 * w - shape.neck_m) / upper,
+    )
+    side = np.sign(t) * _hermite(np.abs(t), knots, outline, slopes)
+    interval, ease = _blend_weights(t, knots)
+    target = np.where(interval < 2, interval + 1, np.where(t < 0, 3, 4))  # the value eased to
+    y_loop = 0.5 * shape.loop_height_m * np.cos(t)
+    x_loop = w * (np.arange(wales)[:, None] + 0.5) + side[None, :]
+    out = []
+    for j in range(courses):
+        s, up = types[j].astype(float), types[j + 1].astype(float)
+        left = -(s + np.r_[s[:1], s[:-1]]) / 2.0  # the sinkers shared with each neighbour
+        right = -(s + np.r_[s[1:], s[-1:]]) / 2.0
+        values = np.stack([-up, up, s, left, right], axis=1) * shape.depth_m  # (wales, 5)
+        z = values[:, interval] + (values[:, target] - values[:, interval]) * ease
+        loops = np.stack([x_loop, np.broadcast_to(c * j + y_loop, x_loop.shape), z], axis=2)
+        end = np.array([[w * wales, c * j - 0.5 * shape.loop_height_m, -s[-1] * shape.depth_m]])
+        course = np.concatenate([loops.reshape(-1, 3), end])
+        out.append(resample(course, wales * samples_per_loop + 1)[0])
+    return out
+
+
+def min_clearance(paths: list[np.ndarray], diameter_m: float) -> float:
+    """Closest approach (m) of two yarn points: of different courses, or of one course
+    more than half a turn (pi d) apart along it."""
+    points = np.concatenate(paths)
+    course = np.concatenate([np.full(len(p), k) for k, p in enumerate(paths)])
+    arc = np.concatenate([arc_lengths(p) for p in paths])
+    best = math.inf
+    for start in range(0, len(points), 512):
+        block = slice(start, start + 512)
+        gap = np.linalg.norm(points[block, None, :] - points[None, :, :], axis=2)
+        same = course[block, None] == course[None, :]
+        near = same & (np.abs(arc[block, None] - arc[None, :]) <= math.pi * diameter_m)
+        best = min(best, float(np.where(near, np.inf, gap).min()))
+    return best
+
+
+def knit_paths(
+    knit: Knit,
+    fiber: "str | FiberSpec",
+    wales: int,
+    courses: int,
+    samples_per_loop: int = SAMPLES_PER_LOOP,
+) -> tuple[list[np.ndarray], KnitGeometry]:
+    """The course centrelines of a ``wales`` x ``courses`` patch and the loop shape."""
+    check_int("wales", wales, 1, 100_000)
+    check_int("courses", courses, 1, 100_000)
+    shape = knit.geometry(fiber)
+    types = stitch_types(knit.pattern, wales, courses + 1)
+    return course_paths(knit, shape, types, samples_per_loop), shape
+
+
+def knit_bundles(
+    knit: Knit,
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    paths: list,
+    progress: Progress = None,
+    every: int = 1,
+) -> list[FiberBundle]:
+    """Fiber bundles along course centrelines: the yarn (its plies, twist and hair)
+    with as many fibers as the knit's tex holds, in a round section of the yarn's
+    diameter (``yarn_sets.yarn_set_bundles``)."""
+    spec = get_fiber(fiber)
+    if not paths:
+        return []
+    per_ply = max(1, round(fibers_in_yarn(knit.tex, spec) / yarn.plies))
+    d = yarn_diameter_m(knit.tex, spec, knit.packing)
+    return yarn_set_bundles(
+        paths,
+        spec,
+        replace(yarn, fibers_per_ply=per_ply),
+        COURSE_SEED,
+        progress,
+        section=(d, d),
+        every=every,
+    )

@@ -1,0 +1,451 @@
+"""A UV-mapped triangle mesh as a cloth surface (no bpy): flat fabric coordinates
+(x along U, y along V, z along the normal, in metres) mapped onto the mesh.
+
+The UV map sets directions and the surface scale: metres per UV unit along U and V
+are the medians over the triangles of |dP/du| and |dP/dv| (each triangle's affine map
+solved from its corners), so a fabric laid at ``n`` ends per metre gets UV spacing
+1 / (n s_v). Where the map stretches, a triangle's own |dP/dv| / s_v is the factor by
+which the density measured along the surface departs from the request
+(``UVSurface.stretch`` reports the spread). A point maps through the triangle whose UV
+image holds it (barycentric interpolation of positions and of the vertex normals);
+points outside every UV triangle (across a seam, between islands) are invalid, so
+yarns end there instead of spanning the gap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+
+from ..base.boxgrid import BoxGrid
+from ..base.errors import InputError
+from ..fiber.fibers import get_fiber
+from .fabric import fabric_paths
+from .knit import SAMPLES_PER_LOOP, course_paths, knit_bundles, stitch_types
+from .swatch import fabric_set_bundles, fabric_yarn
+from .yarn import FiberBundle, estimated_points
+from .yarn_sets import MAX_BUILD_POINTS
+
+PATH_SAMPLES = 16  # centreline samples per crossing (fabric_paths' default)
+# Centreline points one layout may hold: 1e9 is ~24 GB (float64), a scarf at 16x its area.
+MAX_PATH_POINTS = 1_000_000_000
+LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
+MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
+UV_TOLERANCE = 1e-6  # of the chart's span: float32 fiber points on its edge stay on it
+
+
+@dataclass
+class UVSurface:
+    """``positions`` (V, 3) m, ``triangles`` (T, 3) vertex indices, ``uv`` (T, 3, 2) the
+    UV of each triangle corner (UVs live on face corners, so seams are allowed)."""
+
+    positions: np.ndarray
+    triangles: np.ndarray
+    uv: np.ndarray
+    normals: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.positions = np.asarray(self.positions, dtype=np.float64)
+        self.triangles = np.asarray(self.triangles, dtype=np.int64)
+        self.uv = np.asarray(self.uv, dtype=np.float64)
+        if self.triangles.ndim != 2 or self.triangles.shape[1:] != (3,) or not len(self.triangles):
+            raise InputError("the mesh has no faces: nothing to weave onto")
+        if self.uv.shape != (len(self.triangles), 3, 2):
+            raise InputError("the mesh has no UV map: unwrap it (UV > Unwrap) first")
+        for name, array in (("positions", self.positions), ("uv", self.uv)):
+            if not np.all(np.isfinite(array)):
+                raise InputError(f"the mesh's {name} hold NaN or infinite values")
+        if self.triangles.min() < 0 or self.triangles.max() >= len(self.positions):
+            raise InputError("the mesh's faces name vertices it does not have")
+        corners = self.positions[self.triangles]
+        cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        area = 0.5 * np.linalg.norm(cross, axis=1)
+        uv_area = 0.5 * np.abs(
+            _cross2(self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0])
+        )
+        for what, values in (("zero-area faces", area), ("faces with zero UV area", uv_area)):
+            bad = int(np.sum(values <= MIN_AREA_RATIO * max(float(values.mean()), 1e-300)))
+            if bad:
+                raise InputError(
+                    f"the mesh has {bad} {what} of {len(values)}: merge by distance or "
+                    "re-unwrap before weaving"
+                )
+        vertex_normals = np.zeros_like(self.positions)
+        np.add.at(vertex_normals, self.triangles.ravel(), np.repeat(cross, 3, axis=0))
+        self.normals = vertex_normals / np.maximum(
+            np.linalg.norm(vertex_normals, axis=1, keepdims=True), 1e-300
+        )
+        self._jacobians()
+        self._grid()
+
+    def _jacobians(self) -> None:
+        """Per triangle dP/du and dP/dv (m per UV unit) from its corners."""
+        p = self.positions[self.triangles]
+        e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+        d1, d2 = self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]
+        det = _cross2(d1, d2)
+        self.dp_du = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) / det[:, None]
+        self.dp_dv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
+        self.scale_u = float(np.median(np.linalg.norm(self.dp_du, axis=1)))
+        self.scale_v = float(np.median(np.linalg.norm(self.dp_dv, axis=1)))
+
+    @property
+    def stretch(self) -> tuple[float, float]:
+        """Smallest and largest ratio of a triangle's metres per UV unit (along U and V)
+        to the surface's: 1, 1 for a map without stretch."""
+        ratios = np.concatenate(
+            [
+                np.linalg.norm(self.dp_du, axis=1) / self.scale_u,
+                np.linalg.norm(self.dp_dv, axis=1) / self.scale_v,
+            ]
+        )
+        return float(ratios.min()), float(ratios.max())
+
+    def _grid(self) -> None:
+        """The triangles' UV boxes on a grid of cells the median box's size, and each
+        triangle's inverse UV edge matrix (for barycentric coordinates)."""
+        low, high = self.uv.min(axis=1), self.uv.max(axis=1)
+        self.uv_low = low.min(axis=0)
+        span = np.maximum(high.max(axis=0) - self.uv_low, 1e-12)
+        self.grid = BoxGrid(low, high, np.maximum(np.median(high - low, axis=0), 1e-6 * span))
+        edges = np.stack([self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]], axis=2)
+        self._uv_inverse = np.linalg.inv(edges)  # (T, 2, 2): uv offset -> (w1, w2)
+
+    def locate(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For UV points (N, 2): the triangle holding each (-1 outside every one) and
+        its barycentric coordinates (N, 3). Points within ``UV_TOLERANCE`` of the
+        chart's bounds (float32 fibers on its edge) count as on them."""
+        uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        low, high = self.uv_low, self.uv_low + self.uv_span
+        edge = UV_TOLERANCE * np.maximum(self.uv_span, 1e-12)
+        uv = np.where((uv >= low - edge) & (uv <= high + edge), np.clip(uv, low, high), uv)
+        point, tri = self.grid.candidates(uv)
+        w = np.einsum("nij,nj->ni", self._uv_inverse[tri], uv[point] - self.uv[tri, 0])
+        bary = np.stack([1.0 - w[:, 0] - w[:, 1], w[:, 0], w[:, 1]], axis=1)
+        hit = np.all(bary >= -1e-9, axis=1)
+        found = np.full(len(uv), -1)
+        weights = np.zeros((len(uv), 3))
+        found[point[hit]] = tri[hit]
+        weights[point[hit]] = bary[hit]
+        return found, weights
+
+    @property
+    def uv_span(self) -> np.ndarray:
+        """Width and height of the UV chart's bounds (UV units)."""
+        return self.uv.reshape(-1, 2).max(axis=0) - self.uv_low
+
+    @property
+    def metres_per_uv(self) -> np.ndarray:
+        """The surface's median scale along U and V (m per UV unit)."""
+        return np.array([self.scale_u, self.scale_v])
+
+    def uv_of_flat(self, xy_m: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """UV of flat fabric coordinates (x along U, y along V; m) laid from ``origin``."""
+        return origin + np.asarray(xy_m) / self.metres_per_uv
+
+    def scale_summary(self) -> dict:
+        """Metres per UV unit and stretch, as built objects record them."""
+        return {"metres_per_uv": self.metres_per_uv.tolist(), "stretch": list(self.stretch)}
+
+    def map_flat(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat fabric points (N, 3: x along U, y along V, z up; m) placed from UV
+        ``origin`` at the surface's scale (``map``)."""
+        uv = self.uv_of_flat(points[:, :2], origin)
+        return self.map(uv[:, 0], uv[:, 1], points[:, 2])
+
+    def map_yarn(self, points: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat fibers (F, S, 3) sharing S axis samples (one yarn's), mapped by the
+        surface's first-order map at each sample's fiber centroid c: S(c) + J (p - c),
+        J = [dP/du / s_u, dP/dv / s_v, normal] of c's triangle. It differs from ``map``
+        by at most about offset x the angle the normal turns across one face (faceting)
+        plus offset^2 / R on a surface bent to radius R: 2 um for a wool yarn on a 5 mm
+        cylinder of 1.4 degree facets (``test_lod``).
+        Samples whose centroid lies off the chart only at the yarn's ends (a cut yarn's
+        last fraction of a yarn width) are mapped about the nearest sample on it.
+        Returns the points and whether each sample is mapped."""
+        centre = points.mean(axis=0).astype(np.float64)
+        uv = self.uv_of_flat(centre[:, :2], origin)
+        found, weights = self.locate(uv)
+        valid = found >= 0
+        inside = np.flatnonzero(valid)
+        if len(inside) and np.all(valid[inside[0] : inside[-1] + 1]):
+            anchor = np.clip(np.arange(len(valid)), inside[0], inside[-1])
+            valid = np.ones_like(valid)
+        else:
+            anchor = np.arange(len(valid))
+        tri = np.maximum(found[anchor], 0)
+        position, normal = self._interpolate(tri, weights[anchor])
+        base = position + centre[anchor, 2:3] * normal
+        offset = points - centre[anchor][None].astype(points.dtype)
+        mapped = (
+            base[None]
+            + offset[..., 0:1] * (self.dp_du[tri] / self.scale_u)[None]
+            + offset[..., 1:2] * (self.dp_dv[tri] / self.scale_v)[None]
+            + offset[..., 2:3] * normal[None]
+        )
+        return np.where(valid[None, :, None], mapped, 0.0), valid
+
+    def _interpolate(self, tri: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position (N, 3) and unit interpolated normal at barycentric ``weights`` (N, 3)
+        of triangles ``tri`` (N,)."""
+        corners = self.triangles[tri]
+        position = np.einsum("nk,nkc->nc", weights, self.positions[corners])
+        normal = np.einsum("nk,nkc->nc", weights, self.normals[corners])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        return position, normal
+
+    def map(
+        self, u: np.ndarray, v: np.ndarray, height: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Points at UV (u, v), ``height`` m along the interpolated normal: (N, 3) and
+        whether each landed on the mesh (invalid points are NaN-free zeros)."""
+        found, weights = self.locate(np.stack([np.ravel(u), np.ravel(v)], axis=1))
+        valid = found >= 0
+        position, normal = self._interpolate(np.maximum(found, 0), weights)
+        points = position + np.ravel(height)[:, None] * normal
+        return np.where(valid[:, None], points, 0.0), valid
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def surface_paths(
+    surface: UVSurface, paths: list[np.ndarray], origin_uv: tuple[float, float] = (0.0, 0.0)
+) -> list[np.ndarray]:
+    """Flat fabric polylines (x along U, y along V, z up; m) laid on the surface from
+    ``origin_uv``: u = u0 + x / s_u, v = v0 + y / s_v, z along the normal. A polyline
+    leaving the UV chart is cut there: each run of at least two points on the mesh is
+    one yarn."""
+    origin = np.asarray(origin_uv, dtype=np.float64)
+    return [surface.map_flat(run, origin)[0] for run in runs_on_surface(surface, paths, origin)]
+
+
+@dataclass
+class SurfaceLayout:
+    """A fabric laid over a surface's whole UV chart: yarn counts, the UV origin of flat
+    (0, 0), the chart's size in metres, and the flat centrelines (``fabric_paths``,
+    made on first use - after size checks - and refused beyond ``MAX_PATH_POINTS``)."""
+
+    warps: int
+    wefts: int
+    origin: np.ndarray
+    width_m: float
+    height_m: float
+    fabric: object = field(repr=False)
+    fiber: object = field(repr=False)
+
+    @cached_property
+    def paths(self) -> tuple[list, list]:
+        points = 2 * self.warps * self.wefts * PATH_SAMPLES
+        if points > MAX_PATH_POINTS:
+            raise InputError(
+                f"{self.warps} x {self.wefts} yarns over a {self.width_m:.3g} x "
+                f"{self.height_m:.3g} m mesh need {points:.3g} centreline points, over the "
+                f"limit of {MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS, ~24 bytes each): "
+                "weave a smaller mesh or a lower density"
+            )
+        return fabric_paths(self.fabric, self.fiber, self.warps, self.wefts, PATH_SAMPLES)
+
+    @property
+    def warp_paths(self) -> list:
+        return self.paths[0]
+
+    @property
+    def weft_paths(self) -> list:
+        return self.paths[1]
+
+    def summary(self, surface: UVSurface) -> dict:
+        """Yarn counts, metres per UV unit and stretch (recorded on built objects)."""
+        return {"warps": self.warps, "wefts": self.wefts, **surface.scale_summary()}
+
+
+def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
+    """Warps (along U) and wefts (along V) covering the UV chart at the fabric's ends
+    and picks per cm measured along the surface (at the median scale)."""
+    width_m, height_m = surface.uv_span * surface.metres_per_uv
+    warps = int(height_m * fabric.ends_per_cm * 100.0)
+    wefts = int(width_m * fabric.picks_per_cm * 100.0)
+    if warps < 1 or wefts < 1:
+        raise InputError(
+            f"the mesh is smaller than one thread spacing ({width_m:.3g} x {height_m:.3g} m "
+            f"at {fabric.ends_per_cm:g} x {fabric.picks_per_cm:g} /cm)"
+        )
+    half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
+    origin = surface.uv_of_flat(half, surface.uv_low)
+    return SurfaceLayout(warps, wefts, origin, float(width_m), float(height_m), fabric, fiber)
+
+
+def fabric_on_surface(
+    surface: UVSurface, fabric, fiber, yarn, progress=None
+) -> tuple[list, list, dict]:
+    """Warp (along U) and weft (along V) fiber bundles of ``fabric`` covering the
+    surface's UV chart (``surface_layout``), generated flat
+    (``swatch.fabric_set_bundles``) and mapped point by point; a yarn is cut where its
+    centreline leaves the chart, and fibers of a cut yarn that run off the mesh are
+    dropped. Returns the bundles and a summary (yarn counts, scales, stretch)."""
+    layout = surface_layout(surface, fabric, fiber)
+    _check_size(fabric, fiber, yarn, layout)
+    flat_warps, flat_wefts = (
+        runs_on_surface(surface, paths, layout.origin)
+        for paths in (layout.warp_paths, layout.weft_paths)
+    )
+    sets = fabric_set_bundles(fabric, fiber, yarn, flat_warps, flat_wefts, progress)
+    warp, weft = (bundles_on_surface(surface, bundles, layout.origin) for bundles in sets)
+    return warp, weft, layout.summary(surface)
+
+
+def knit_extent(surface: UVSurface, knit, shape) -> tuple[int, int, float]:
+    """Wales and courses of ``knit`` (loop ``shape``) over the surface's chart (per cm
+    along the surface at its median scale, wales along U) and how far (m) a loop's
+    fibers reach above and below its course's line; a chart smaller than one stitch,
+    or one needing more than ``MAX_PATH_POINTS`` centreline points, is refused."""
+    width_m, height_m = surface.uv_span * surface.metres_per_uv
+    wales = int(width_m * knit.wales_per_cm * 100.0)
+    reach = 0.5 * shape.loop_height_m + shape.diameter_m  # a loop's fibers above and below
+    courses = int((height_m - 2.0 * reach) / knit.course_spacing_m) + 1
+    if wales < 1 or courses < 1:
+        raise InputError(
+            f"the mesh is smaller than one stitch ({width_m:.3g} x {height_m:.3g} m at "
+            f"{knit.wales_per_cm:g} wales x {knit.courses_per_cm:g} courses /cm)"
+        )
+    points = wales * courses * SAMPLES_PER_LOOP
+    if points > MAX_PATH_POINTS:
+        raise InputError(
+            f"{wales} x {courses} stitches need {points:.3g} centreline points, over the "
+            f"limit of {MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS): knit a smaller mesh "
+            "or a lower density"
+        )
+    return wales, courses, reach
+
+
+def knit_origin(surface: UVSurface, reach: float) -> np.ndarray:
+    """UV of a knit's flat origin: its first course's line ``reach`` above the chart's
+    lower edge."""
+    return surface.uv_of_flat(np.array([0.0, reach]), surface.uv_low)
+
+
+def knit_summary(surface: UVSurface, knit, shape, wales: int, courses: int) -> dict:
+    """A knit's layout on the surface: pattern, wale and course counts, scales and
+    stretch, the loop shape."""
+    return {
+        "pattern": knit.pattern,
+        "wales": wales,
+        "courses": courses,
+        **surface.scale_summary(),
+        "loop": {k: float(v) for k, v in shape.__dict__.items()},
+    }
+
+
+def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tuple[list, dict]:
+    """Course bundles of a weft ``knit`` covering the surface's UV chart: courses run
+    along U (``knit_extent``), the loops' depth along the interpolated normal about the
+    surface; a course is cut where it leaves the chart. Returns the bundles and a
+    summary (``knit_summary``)."""
+    spec = get_fiber(fiber)
+    shape = knit.geometry(spec)
+    wales, courses, reach = knit_extent(surface, knit, shape)
+    paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
+    origin = knit_origin(surface, reach)
+    runs = runs_on_surface(surface, paths, origin)
+    bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
+    return bundles, knit_summary(surface, knit, shape, wales, courses)
+
+
+def bundles_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> list:
+    """Flat bundles mapped onto the surface (``_on_surface``), the emptied ones dropped."""
+    return [m for m in (_on_surface(surface, b, origin) for b in bundles) if m is not None]
+
+
+def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
+    """A flat bundle mapped onto the surface, less the fibers with a point off the mesh
+    (None when none is left): a yarn's fibers by ``UVSurface.map_yarn`` while all
+    its axis samples are on the mesh, hairs and yarns at the chart's edge point by
+    point (``map_flat``)."""
+    shape = bundle.points.shape
+    if shape[0] > 1 and not np.all(bundle.flyaway == 2):
+        points, on_mesh = surface.map_yarn(bundle.points, origin)
+        if on_mesh.all():
+            return replace(bundle, points=points.astype(np.float32))
+    points, valid = surface.map_flat(bundle.points.reshape(-1, 3).astype(np.float64), origin)
+    keep = valid.reshape(shape[:2]).all(axis=1)
+    if not keep.any():
+        return None
+    return FiberBundle(
+        points.reshape(shape)[keep].astype(np.float32),
+        bundle.radius_m[keep],
+        bundle.ply[keep],
+        bundle.random[keep],
+        bundle.flyaway[keep],
+    )
+
+
+def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
+    """Refuse, before any fiber exists, a fabric whose fibers would pass
+    ``yarn_sets.MAX_BUILD_POINTS`` on the layout's chart (every yarn spanning it;
+    ``yarn_set_bundles`` checks the cut yarns again)."""
+    warps, wefts, width_m, height_m = layout.warps, layout.wefts, layout.width_m, layout.height_m
+    total = 0
+    for count, length, tex in (
+        (warps, width_m, fabric.warp_tex),
+        (wefts, height_m, fabric.weft_tex),
+    ):
+        straight = np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0]])
+        total += count * estimated_points(straight, fabric_yarn(fabric, fiber, yarn, tex))
+    if total > MAX_BUILD_POINTS:
+        raise InputError(
+            f"{warps} x {wefts} yarns over a {width_m:.3g} x {height_m:.3g} m mesh need about "
+            f"{total:.3g} fiber points, over the limit of {MAX_BUILD_POINTS:.3g}: weave a "
+            "smaller mesh or a lower density, or build with level of detail (lod=True)"
+        )
+
+
+def runs_on_surface(
+    surface: UVSurface, paths: list, origin: np.ndarray, with_index: bool = False
+) -> list:
+    """Each run of at least two points of the flat polylines whose centreline lies on
+    the UV chart (located in batches of about ``LOCATE_BATCH`` points, see
+    ``on_chart``); with ``with_index``, (index of its polyline, run) pairs."""
+    runs, batch, size, first = [], [], 0, 0
+    for index, path in enumerate(paths):
+        batch.append(path)
+        size += len(path)
+        if size < LOCATE_BATCH and index + 1 < len(paths):
+            continue
+        flat = np.concatenate(batch)
+        cuts = np.cumsum([len(b) for b in batch])[:-1]
+        uv = surface.uv_of_flat(flat[:, :2], origin)
+        on = on_chart(surface, uv, cuts)
+        for number, (part, valid) in enumerate(zip(batch, np.split(on, cuts), strict=True)):
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+            runs += [
+                (first + number, part[a:b]) if with_index else part[a:b]
+                for a, b in zip(edges[::2], edges[1::2], strict=True)
+                if b - a >= 2
+            ]
+        first += len(batch)
+        batch, size = [], 0
+    return runs
+
+
+def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int = 8) -> np.ndarray:
+    """Whether each UV point (N, 2) of polylines (concatenated; each after the first
+    begins at an index in ``starts``) lies on the chart: every ``stride``-th point and
+    each polyline's ends are located, and the points between two that agree take
+    their answer (the rest are located one by one), so a chart edge is found exactly
+    and a gap in the chart narrower than ``stride`` samples may be missed."""
+    ends = np.r_[np.arange(0, len(uv), stride), starts, np.asarray(starts) - 1, len(uv) - 1]
+    probe = np.unique(ends.astype(np.int64))
+    inside = surface.locate(uv[probe])[0] >= 0
+    valid = np.repeat(inside[:-1], np.diff(probe))
+    valid = np.r_[valid, inside[-1]]
+    differ = np.flatnonzero(inside[:-1] != inside[1:])
+    if len(differ):
+        starts, counts = probe[differ], np.diff(probe)[differ]
+        between = np.concatenate(
+            [np.arange(a, a + c + 1) for a, c in zip(starts, counts, strict=True)]
+        )
+        valid[between] = surface.locate(uv[between])[0] >= 0
+    return valid

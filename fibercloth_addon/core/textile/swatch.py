@@ -1,0 +1,142 @@
+"""A woven swatch from a preset: its weave, its fibers and its volume's voxel size
+(no bpy). Curves and volumes of one swatch use the same fibers (the same seeds)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, replace
+
+import numpy as np
+
+from ..base.progress import Progress
+from ..fiber.fibers import FiberSpec, get_fiber
+from .fabric import Fabric, FabricSwatch, fabric_paths, fibers_in_yarn
+from .weave import Weave
+from .yarn import FiberBundle, YarnSpec
+from .yarn_sets import yarn_set_bundles
+
+# Seeds of the first warp and weft yarn (yarn i gets seed + i).
+WARP_SEED, WEFT_SEED = 0, 10_000
+
+
+def swatch_weave(
+    fiber: "str | FiberSpec", yarn: YarnSpec, warps: int = 4, wefts: int = 4, pattern: str = "plain"
+) -> Weave:
+    """A weave whose spacing and crimp follow the yarn's radius: yarns 1.75 yarn
+    diameters apart, crimp amplitude 1.05 yarn radii (no interpenetration)."""
+    r = yarn.yarn_radius_m(get_fiber(fiber).radius_m)
+    return Weave(pattern=pattern, warps=warps, wefts=wefts, spacing_m=3.5 * r, crimp_m=1.05 * r)
+
+
+def default_path(length_m: float = 5e-3, origin: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """A straight path along +x of ``length_m`` starting at ``origin`` (m)."""
+    start = np.asarray(origin, dtype=np.float64)
+    return np.stack([start, start + np.array([length_m, 0.0, 0.0])])
+
+
+def swatch_bundles(
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    weave: "Weave | FabricSwatch",
+    progress: Progress = None,
+) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles of a swatch, both generated before anything is built
+    (a failure leaves nothing); a ``FabricSwatch`` goes through ``fabric_bundles``."""
+    if isinstance(weave, FabricSwatch):
+        return fabric_bundles(fiber, yarn, weave.fabric, weave.warps, weave.wefts, progress)
+    spec = get_fiber(fiber)
+
+    def half(offset: float) -> Progress:
+        return (lambda f: progress(offset + 0.5 * f)) if progress else None
+
+    warp = yarn_set_bundles(weave.warp_paths(), spec, yarn, WARP_SEED, half(0.0))
+    weft = yarn_set_bundles(weave.weft_paths(), spec, yarn, WEFT_SEED, half(0.5))
+    return warp, weft
+
+
+def fabric_yarn(fabric: Fabric, fiber: "str | FiberSpec", yarn: YarnSpec, tex: float) -> YarnSpec:
+    """``yarn`` with as many fibers per ply as ``tex`` holds (``fabric.fibers_in_yarn``)."""
+    per_ply = max(1, round(fibers_in_yarn(tex, fiber) / yarn.plies))
+    return replace(yarn, fibers_per_ply=per_ply)
+
+
+def fabric_bundles(
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    fabric: Fabric,
+    warps: int,
+    wefts: int,
+    progress: Progress = None,
+) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles of ``warps`` x ``wefts`` yarns of ``fabric``: paths
+    from ``fabric_paths``, fibers from ``fabric_set_bundles``."""
+    spec = get_fiber(fiber)
+    warp_paths, weft_paths = fabric_paths(fabric, spec, warps, wefts)
+    return fabric_set_bundles(fabric, spec, yarn, warp_paths, weft_paths, progress)
+
+
+def fabric_set_bundles(
+    fabric: Fabric,
+    fiber: "str | FiberSpec",
+    yarn: YarnSpec,
+    warp_paths: Sequence[np.ndarray],
+    weft_paths: Sequence[np.ndarray],
+    progress: Progress = None,
+    every: tuple[int, int] = (1, 1),
+) -> tuple[list[FiberBundle], list[FiberBundle]]:
+    """Warp and weft fiber bundles along the given (flat fabric) centrelines: each
+    set's fiber count from its tex (``yarn``'s plies, twist and hair kept), its fibers
+    squeezed into its section of ``fabric.geometry``, every ``every[set]``-th fiber
+    only (``yarn.yarn_bundles``); an empty set gives no bundles."""
+    spec = get_fiber(fiber)
+    geometry = fabric.geometry(spec)
+    sets = []
+    for k, (paths, tex, section, seed) in enumerate(
+        (
+            (warp_paths, fabric.warp_tex, geometry.warp_section, WARP_SEED),
+            (weft_paths, fabric.weft_tex, geometry.weft_section, WEFT_SEED),
+        )
+    ):
+        sets.append(
+            yarn_set_bundles(
+                paths,
+                spec,
+                fabric_yarn(fabric, spec, yarn, tex),
+                seed,
+                (lambda f, k=k: progress(0.5 * (k + f))) if progress else None,
+                section=(section.width_m, section.height_m),
+                every=every[k],
+            )
+            if len(paths)
+            else []
+        )
+    return sets[0], sets[1]
+
+
+def volume_voxel_size(fiber: "str | FiberSpec", yarn: YarnSpec) -> float:
+    """Default voxel size (m): a quarter of the yarn radius, and at least three fiber
+    diameters so every voxel has sub-voxels for the variance (``subvoxels_for``)."""
+    spec = get_fiber(fiber)
+    return max(yarn.yarn_radius_m(spec.radius_m) / 4.0, 3.0 * 2.0 * spec.radius_m)
+
+
+def preset_weave(preset) -> "Weave | FabricSwatch":
+    """The swatch layout a ``schema.Preset`` describes: its fabric in textile units
+    when it has one, else the weave that follows its yarn (``swatch_weave``)."""
+    if preset.fabric is not None:
+        return FabricSwatch(preset.fabric, preset.fiber_type, preset.warps, preset.wefts)
+    return swatch_weave(preset.fiber_type, preset.yarn, preset.warps, preset.wefts, preset.weave)
+
+
+def weave_record(weave: "Weave | FabricSwatch") -> list:
+    """The layout's defining values, for content keys."""
+    if isinstance(weave, FabricSwatch):
+        return ["fabric", asdict(weave.fabric), weave.fiber, weave.warps, weave.wefts]
+    return [
+        weave.pattern,
+        weave.warps,
+        weave.wefts,
+        weave.spacing_m,
+        weave.crimp_m,
+        weave.samples_per_crossing,
+    ]

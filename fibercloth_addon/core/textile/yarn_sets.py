@@ -1,0 +1,49 @@
+"""Fiber bundles for a set of yarn paths (no bpy), bounded by the points one build may
+create."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Optional
+
+from ..base.errors import InputError
+from ..base.progress import Progress
+from ..fiber.fibers import FiberSpec
+from .paths import as_polyline
+from .yarn import FiberBundle, YarnSpec, estimated_points, yarn_bundles
+
+# Points one build may create: 5e7 is ~0.8 GB in Blender (position and radius).
+MAX_BUILD_POINTS = 50_000_000
+
+
+def yarn_set_bundles(
+    paths: Sequence[object],
+    fiber: FiberSpec,
+    yarn: YarnSpec,
+    seed: int,
+    progress: Progress = None,
+    names: Optional[Sequence[str]] = None,
+    section: Optional[tuple[float, float]] = None,
+    every: int = 1,
+) -> list[FiberBundle]:
+    """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
+    ``section`` (width, height in m) when given, every ``every``-th fiber only
+    (``yarn.yarn_bundles``); validates every path first, naming the bad one (by
+    ``names`` when given, e.g. the Blender objects they came from)."""
+    labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
+    polylines = [as_polyline(p, label) for p, label in zip(paths, labels, strict=True)]
+    if not polylines:
+        raise InputError("paths is empty: give at least one polyline")
+    total = sum(estimated_points(p, yarn) for p in polylines) // every
+    if total > MAX_BUILD_POINTS:
+        raise InputError(
+            f"{len(polylines)} yarn(s) of {yarn.plies} x {yarn.fibers_per_ply} fibers need "
+            f"{total:.3g} points, over the limit of {MAX_BUILD_POINTS:.3g} "
+            f"(yarn_sets.MAX_BUILD_POINTS, ~16 bytes each in Blender); use fewer yarns or fibers"
+        )
+    bundles = []
+    for i, polyline in enumerate(polylines):
+        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed + i, section, every))
+        if progress:
+            progress((i + 1) / len(polylines))
+    return bundles

@@ -1,0 +1,293 @@
+"""Transmittance laws for fiber volumes, and the explicit ground truth (no bpy).
+
+If the extinction mu seen along a path is Gamma distributed with mean m and variance
+v (shape alpha = m^2 / v, rate m / v), the expected transmittance over a distance d is
+    T(d) = E[exp(-mu d)] = (1 + m d / alpha)^(-alpha)
+(the Aliaga et al. poster prints the rate as m v^(-1/2), which does not return
+Beer-Lambert as v -> 0: with shape alpha and rate alpha / m the Laplace transform of
+the Gamma law gives the form above). Paths that start at a scattering event
+inside the medium use the shape alpha + 1 (Davis & Xu 2014; Bitterli et al. 2018:
+T_medium = -T'(d) / m). Cycles multiplies exp(-sigma dt), so over a voxel of size h
+the law is matched by sigma_eff = (alpha / h) log1p(m h / alpha).
+
+Everything is evaluated through log1p in float64, so v -> 0 gives exp(-m d) to
+rounding, and no input in [0, 1e12] yields NaN or inf.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..base.errors import InputError
+from .voxelize import Segments, VoxelGrid, unit_direction
+
+
+def _arrays(**named: object) -> list[np.ndarray]:
+    out = []
+    for name, value in named.items():
+        array = np.asarray(value, dtype=np.float64)
+        if np.any(np.isnan(array)) or np.any(array < 0):
+            raise InputError(f"{name} must be >= 0 and not NaN")
+        out.append(array)
+    return out
+
+
+def beer_lambert(mean: object, d: object) -> np.ndarray:
+    """exp(-mean d): mean extinction in 1/m, distance d in m."""
+    m, dist = _arrays(mean=mean, d=d)
+    with np.errstate(invalid="ignore"):
+        tau = m * dist
+    return np.exp(-np.where(np.isnan(tau), 0.0, tau))
+
+
+# Below this x, log1p(x)/x is taken from its series 1 - x/2 + x^2/3 (truncation error
+# x^3/4 <= 2.5e-10); above it, directly. One cut-off for this module, the native node
+# group and the OSL shader (float32 there: log(1 + x)/x loses ~1e-7/x relative, 1e-4 at
+# the cut-off, so it must not go lower), compared at the cut-off by a render test.
+SERIES_CUTOFF = 1e-3
+
+
+def log1p_ratio(x: np.ndarray) -> np.ndarray:
+    """log1p(x) / x for x >= 0 (1 at x = 0), through the series below ``SERIES_CUTOFF``."""
+    x = np.asarray(x, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        direct = np.log1p(x) / x
+    return np.where(x < SERIES_CUTOFF, 1.0 - x * (0.5 - x / 3.0), direct)
+
+
+def _gamma_depth(m: np.ndarray, v: np.ndarray, d: np.ndarray, extra_shape: float) -> np.ndarray:
+    """-log T = (alpha + extra) log1p(m d / alpha) with alpha = m^2 / v, written as
+    m d (1 + extra / alpha) log1p(x) / x with x = v d / m, stable for every regime."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        x = v * d / m  # = m d / alpha
+        ratio = log1p_ratio(np.where(np.isfinite(x), x, 0.0))
+        ratio = np.where(np.isfinite(x), ratio, 0.0)
+        base = m * d * ratio  # alpha log1p(x)
+        base = np.where(np.isfinite(x), base, (m * m / v) * np.log1p(x))
+        extra = extra_shape * np.log1p(x)  # the +1 of the in-medium shape
+        depth = base + extra
+    positive = (m > 0) & (d > 0)
+    depth = np.where(positive, depth, 0.0)
+    return np.where(np.isnan(depth), np.inf, depth)
+
+
+def gamma_transmittance(
+    mean: object, var: object, d: object, from_medium: bool = False
+) -> np.ndarray:
+    """(1 + m d / alpha)^(-alpha), alpha = m^2 / var (shape alpha + 1 when the path
+    starts inside the medium). m in 1/m, var in 1/m^2, d in m; broadcasts."""
+    m, v, dist = _arrays(mean=mean, var=var, d=d)
+    m, v, dist = np.broadcast_arrays(m, v, dist)
+    return np.exp(-_gamma_depth(m, v, dist, 1.0 if from_medium else 0.0))
+
+
+def effective_extinction(mean: object, var: object, h: object) -> np.ndarray:
+    """sigma_eff = (alpha / h) log1p(m h / alpha) (1/m): the exponential extinction that
+    reproduces the gamma law over a step of h m; -> mean as var -> 0."""
+    m, v, step = _arrays(mean=mean, var=var, h=h)
+    m, v, step = np.broadcast_arrays(m, v, step)
+    if np.any(step <= 0):
+        raise InputError("h must be > 0 m")
+    depth = _gamma_depth(m, v, step, 0.0)
+    return np.where(np.isfinite(depth), depth / step, m)
+
+
+# --- Ground truth: explicit rays through the fiber capsules -------------------------------
+
+
+def _frame_along(direction: np.ndarray) -> np.ndarray:
+    """Rotation (3, 3) whose first row is ``direction``: x' = R x puts it on +x."""
+    helper = np.array([0.0, 0.0, 1.0]) if abs(direction[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(direction, helper)
+    u /= np.linalg.norm(u)
+    return np.stack([direction, u, np.cross(direction, u)])
+
+
+def first_hits(
+    segments: Segments,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    max_distance: float,
+    chunk_pairs: int = 4_000_000,
+) -> np.ndarray:
+    """Distance (m) from each origin along ``direction`` to the first fiber capsule it
+    meets (0 if it starts inside one, inf if none within ``max_distance``).
+
+    Capsules are the segments swept by their radius (cylinder plus end spheres). Rays
+    are rotated onto +x; segments are binned into columns of the (y, z) plane covering
+    their extent, so each ray tests only its column's segments.
+    """
+    w = unit_direction(direction)
+    rot = _frame_along(w)
+    o = np.asarray(origins, dtype=np.float64) @ rot.T
+    a, b, r = segments.start @ rot.T, segments.end @ rot.T, segments.radius
+    # Keep segments that can be reached within max_distance of some origin.
+    lo_x, hi_x = np.minimum(a[:, 0], b[:, 0]) - r, np.maximum(a[:, 0], b[:, 0]) + r
+    keep = (hi_x >= o[:, 0].min()) & (lo_x <= o[:, 0].max() + max_distance)
+    a, b, r = a[keep], b[keep], r[keep]
+    seg_lo = np.minimum(a[:, 1:], b[:, 1:]) - r[:, None]
+    seg_hi = np.maximum(a[:, 1:], b[:, 1:]) + r[:, None]
+    cell = max(float(np.median(seg_hi - seg_lo)), 1e-12)
+    base = np.minimum(seg_lo.min(0), o[:, 1:].min(0))
+    c_lo = np.floor((seg_lo - base) / cell).astype(np.int64)
+    c_hi = np.floor((seg_hi - base) / cell).astype(np.int64)
+    ny = int(max(c_hi[:, 0].max(), np.floor((o[:, 1] - base[0]) / cell).max())) + 1
+    span = c_hi - c_lo + 1
+    counts = span[:, 0] * span[:, 1]
+    seg_of = np.repeat(np.arange(len(r)), counts)
+    local = np.arange(len(seg_of)) - np.repeat(np.cumsum(counts) - counts, counts)
+    cy = c_lo[seg_of, 0] + local % span[seg_of, 0]
+    cz = c_lo[seg_of, 1] + local // span[seg_of, 0]
+    cell_key = cz * ny + cy
+    order = np.argsort(cell_key, kind="stable")
+    cell_key, seg_of = cell_key[order], seg_of[order]
+
+    ray_cell = np.floor((o[:, 1:] - base) / cell).astype(np.int64)
+    ray_key = ray_cell[:, 1] * ny + ray_cell[:, 0]
+    begin = np.searchsorted(cell_key, ray_key, "left")
+    end = np.searchsorted(cell_key, ray_key, "right")
+    hits = np.full(len(o), np.inf)
+    per_ray = end - begin
+    ray_order = np.arange(len(o))
+    start = 0
+    while start < len(o):
+        cum = np.cumsum(per_ray[start:])
+        stop = start + max(1, int(np.searchsorted(cum, chunk_pairs)))
+        rays = ray_order[start:stop]
+        n_pairs = per_ray[rays]
+        ray_of = np.repeat(rays, n_pairs)
+        offset = np.arange(len(ray_of)) - np.repeat(np.cumsum(n_pairs) - n_pairs, n_pairs)
+        seg = seg_of[begin[ray_of] + offset]
+        t = _ray_capsule_x(o[ray_of], a[seg], b[seg], r[seg])
+        busy = n_pairs > 0
+        if np.any(busy):  # pairs are grouped by ray: one reduction per ray
+            hits[rays[busy]] = np.minimum.reduceat(t, (np.cumsum(n_pairs) - n_pairs)[busy])
+        start = stop
+    return np.where(hits <= max_distance, hits, np.inf)
+
+
+def _ray_capsule_x(o: np.ndarray, a: np.ndarray, b: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """First t >= 0 where o + t e_x enters the capsule (a, b, r); 0 if o is inside, inf
+    if never. Cylinder: |perp(o + t e_x - a)|^2 = r^2 with the axial parameter in
+    [0, 1]; caps: spheres at a and b."""
+    n = b - a
+    m = o - a
+    nn = np.einsum("ij,ij->i", n, n)
+    nd, md = n[:, 0], np.einsum("ij,ij->i", m, n)
+    mm = np.einsum("ij,ij->i", m, m)
+    qa = nn - nd * nd  # t^2 coefficient (times nn)
+    qb = nn * m[:, 0] - md * nd  # half the t coefficient
+    qc = nn * (mm - r * r) - md * md
+    best = np.full(len(o), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = qb * qb - qa * qc
+        t_cyl = (-qb - np.sqrt(np.maximum(disc, 0.0))) / qa
+        t_cyl = np.where((disc >= 0) & (qa > 0), np.maximum(t_cyl, 0.0), np.inf)
+        s = (md + t_cyl * nd) / nn
+        t_exit = (-qb + np.sqrt(np.maximum(disc, 0.0))) / qa
+        ok = np.isfinite(t_cyl) & (s >= 0) & (s <= 1) & (t_exit >= 0)
+    best = np.where(ok, t_cyl, best)
+    for centre in (a, b):
+        c = o - centre
+        cb = c[:, 0]
+        cc = np.einsum("ij,ij->i", c, c) - r * r
+        disc = cb * cb - cc
+        root = np.sqrt(np.maximum(disc, 0.0))
+        t_in, t_out = -cb - root, -cb + root
+        t = np.where((disc >= 0) & (t_out >= 0), np.maximum(t_in, 0.0), np.inf)
+        best = np.minimum(best, t)
+    return best
+
+
+def explicit_transmittance(hits: np.ndarray, distances: object) -> np.ndarray:
+    """Fraction of rays unblocked at each distance (m), from ``first_hits``."""
+    d = np.asarray(distances, dtype=np.float64)
+    return (hits[None, :] > d[:, None]).mean(axis=1)
+
+
+def void_origins(
+    segments: Segments, grid: VoxelGrid, count: int, rng: np.random.Generator, min_mean: float = 0.0
+) -> np.ndarray:
+    """``count`` ray origins uniform in the occupied voxels whose mean extinction
+    exceeds ``min_mean``, outside every fiber (rejection against the capsules)."""
+    eligible = grid.ijk[grid.sigma_mean > min_mean]
+    if len(eligible) == 0:
+        raise InputError("no occupied voxel to start rays in")
+    kept: list[np.ndarray] = []
+    total = 0
+    while total < count:
+        n = 2 * (count - total) + 16
+        cells = eligible[rng.integers(len(eligible), size=n)]
+        points = grid.origin_m + (cells + rng.random((n, 3))) * grid.voxel_size_m
+        inside = first_hits(segments, points, (1.0, 0.0, 0.0), 0.0) == 0.0
+        kept.append(points[~inside])
+        total += int(np.sum(~inside))
+    return np.concatenate(kept)[:count]
+
+
+# --- Model transmittance along the same rays through the voxel grid -----------------------
+
+
+def grid_transmittance(
+    mean: np.ndarray,
+    var: np.ndarray,
+    grid: VoxelGrid,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    distances: object,
+    steps_per_voxel: int = 16,
+) -> dict[str, np.ndarray]:
+    """Mean transmittance over the rays at each distance under three laws, with
+    per-voxel (``mean``, ``var``) aligned with ``grid.ijk`` (piecewise constant):
+
+    * ``beer_lambert``: exp(-sum m l);
+    * ``gamma``: product over the voxels crossed of the gamma law for the chord l
+      through each (the extinction of one voxel is one Gamma variable);
+    * ``gamma_cycles``: exp(-sum sigma_eff(h) l), what Cycles computes with the
+      effective extinction at the voxel scale h.
+    Rays are marched in steps of h / ``steps_per_voxel`` (midpoint rule).
+    """
+    w = unit_direction(direction)
+    d = np.asarray(distances, dtype=np.float64)
+    h = grid.voxel_size_m
+    step = h / steps_per_voxel
+    n_steps = int(np.ceil(d.max() / step))
+    m_dense = grid.dense(mean.astype(np.float64))
+    v_dense = grid.dense(var.astype(np.float64))
+    s_eff = grid.dense(effective_extinction(mean, var, h).astype(np.float64))
+    out = {key: np.zeros(len(d)) for key in ("beer_lambert", "gamma", "gamma_cycles")}
+    t_mid = (np.arange(n_steps) + 0.5) * step
+    for chunk in np.array_split(np.arange(len(origins)), max(1, len(origins) // 512)):
+        pos = origins[chunk, None, :] + t_mid[None, :, None] * w
+        idx = np.floor((pos - grid.origin_m) / h).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < np.array(grid.shape)), axis=-1)
+        idx = np.clip(idx, 0, np.array(grid.shape) - 1)
+        key = (idx[..., 0] * grid.shape[1] + idx[..., 1]) * grid.shape[2] + idx[..., 2]
+        key = np.where(inside, key, -1)
+        flat = tuple(idx[..., a] for a in range(3))
+        m = np.where(inside, m_dense[flat], 0.0)
+        v = np.where(inside, v_dense[flat], 0.0)
+        se = np.where(inside, s_eff[flat], 0.0)
+        depth_bl = np.cumsum(m * step, axis=1)
+        depth_eff = np.cumsum(se * step, axis=1)
+        # Gamma per voxel run: chord so far in the current voxel, completed runs summed.
+        new_run = np.ones_like(key, dtype=bool)
+        new_run[:, 1:] = key[:, 1:] != key[:, :-1]
+        run_start = np.maximum.accumulate(np.where(new_run, np.arange(n_steps)[None], 0), axis=1)
+        chord = (np.arange(n_steps)[None] - run_start + 1) * step
+        f = _gamma_depth(m, v, chord, 0.0)
+        run_end = np.ones_like(new_run)
+        run_end[:, :-1] = new_run[:, 1:]
+        completed = np.cumsum(np.where(run_end, f, 0.0), axis=1) - np.where(run_end, f, 0.0)
+        depth_gamma = completed + f
+        at = np.clip(np.round(d / step).astype(int) - 1, 0, n_steps - 1)
+        for name, depth in (
+            ("beer_lambert", depth_bl),
+            ("gamma", depth_gamma),
+            ("gamma_cycles", depth_eff),
+        ):
+            tau = np.where(d[None] > 0, depth[:, at], 0.0)
+            out[name] += np.exp(-tau).sum(axis=0)
+    return {name: total / len(origins) for name, total in out.items()}

@@ -1,0 +1,300 @@
+"""Fibers -> a sparse voxel grid of extinction statistics (no bpy).
+
+Extinction of a bundle of fibers (cylinders of radius r) for light travelling along a
+unit direction w is their projected width per volume: a fiber piece of length L and
+unit tangent t inside a volume V adds sigma = 2 r L |w x t| / V (1/m). Per voxel of
+size h the grid stores, over its k^3 sub-voxels of size h/k:
+
+* ``sigma_mean``, ``sigma_var``: mean and variance of the sub-voxel extinction (1/m,
+  1/m^2) - the inputs of the gamma transmittance law (Aliaga et al. poster [AL16]).
+  With ``direction=None`` they are for light perpendicular to the fibers (|w x t| = 1);
+  with a direction they are exact for that direction.
+* ``orientation``: the length-weighted orientation tensor M = sum L t t^T / sum L
+  (Mxx, Myy, Mzz, Mxy, Mxz, Myz). The shader's directional factor is
+  s(w) = sqrt(1 - w^T M w): exact when the voxel's fibers are parallel, and by
+  Jensen's inequality an upper bound of the true mean |w x t| otherwise (+4 % for
+  isotropic fibers: sqrt(2/3) against pi/4). mean(w) = s sigma_mean, var(w) = s^2
+  sigma_var, so alpha = mean^2/var does not depend on w.
+* ``volume_fraction`` (fiber volume pi r^2 L / V) and, derived from M, the mean fiber
+  direction (its principal axis).
+
+The sub-voxel scale h/k sets what the variance sees. Below about a fiber diameter the
+centreline model puts a fiber's whole width into one sub-voxel and the variance grows
+without bound (too transparent); at k = 1 there is no variance (Beer-Lambert). At
+about one fiber diameter a sub-voxel holds a fiber or a gap, which is the structure
+the gamma law needs: ``subvoxels_for`` picks k = round(h / d) and
+``scripts/bench_volume.py`` tabulates the effect. Fibers are cut into pieces no longer
+than a sub-voxel, each assigned to the sub-voxel holding its midpoint.
+Only occupied voxels are stored (``ijk`` and per-voxel values): empty space costs nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..base.errors import InputError
+from ..base.validation import check_int, check_real
+from ..textile.yarn import FiberBundle
+
+ORIENTATION_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
+VOXELIZER_VERSION = 2  # part of cache keys: bump when the voxelization changes
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Straight fiber pieces: ``start``, ``end`` (n, 3) float64 in m, ``radius`` (n,) m."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(len(self.radius))
+
+
+def fiber_segments(bundles: Sequence[FiberBundle]) -> Segments:
+    """All consecutive point pairs of every fiber of the bundles as segments."""
+    starts, ends, radii = [], [], []
+    for bundle in bundles:
+        pts = bundle.points.astype(np.float64)
+        starts.append(pts[:, :-1].reshape(-1, 3))
+        ends.append(pts[:, 1:].reshape(-1, 3))
+        radii.append(np.repeat(bundle.radius_m.astype(np.float64), pts.shape[1] - 1))
+    if not starts:
+        raise InputError("bundles is empty: give at least one fiber bundle")
+    start, end = np.concatenate(starts), np.concatenate(ends)
+    keep = np.any(start != end, axis=1)
+    return Segments(start[keep], end[keep], np.concatenate(radii)[keep])
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """Sparse per-voxel extinction statistics. Voxel (i, j, k) spans
+    ``origin_m + [i, i+1] * voxel_size_m`` (and so on); values are per occupied voxel,
+    listed in ``ijk`` (n, 3) int32."""
+
+    origin_m: np.ndarray
+    voxel_size_m: float
+    shape: tuple[int, int, int]
+    subvoxels: int
+    ijk: np.ndarray
+    sigma_mean: np.ndarray
+    sigma_var: np.ndarray
+    volume_fraction: np.ndarray
+    orientation: np.ndarray
+    direction: Optional[tuple[float, float, float]] = None
+
+    @property
+    def occupied(self) -> int:
+        return int(len(self.ijk))
+
+    def dense(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
+        """Per-voxel ``values`` (n, ...) scattered into a dense (nx, ny, nz, ...) array."""
+        out = np.full(self.shape + values.shape[1:], fill, dtype=values.dtype)
+        out[tuple(self.ijk.T)] = values
+        return out
+
+    def directional_factor(self, direction: Sequence[float]) -> np.ndarray:
+        """s(w) = sqrt(1 - w^T M w) per voxel for a unit ``direction`` w."""
+        w = unit_direction(direction)
+        m = self.orientation.astype(np.float64)
+        quad = (
+            m[:, 0] * w[0] ** 2
+            + m[:, 1] * w[1] ** 2
+            + m[:, 2] * w[2] ** 2
+            + 2.0 * (m[:, 3] * w[0] * w[1] + m[:, 4] * w[0] * w[2] + m[:, 5] * w[1] * w[2])
+        )
+        return np.sqrt(np.clip(1.0 - quad, 0.0, 1.0))
+
+    def statistics_for(self, direction: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, variance) of extinction along ``direction`` from the stored
+        perpendicular values and the orientation tensor (the shader's approximation)."""
+        if self.direction is not None:
+            raise InputError(
+                "this grid was voxelized for one direction; voxelize with direction=None"
+            )
+        s = self.directional_factor(direction)
+        return self.sigma_mean * s, self.sigma_var * s * s
+
+    def mean_direction(self) -> np.ndarray:
+        """Principal axis of each voxel's orientation tensor (n, 3), unit, sign arbitrary."""
+        m = self.orientation.astype(np.float64)
+        tensor = np.stack(
+            [
+                np.stack([m[:, 0], m[:, 3], m[:, 4]], -1),
+                np.stack([m[:, 3], m[:, 1], m[:, 5]], -1),
+                np.stack([m[:, 4], m[:, 5], m[:, 2]], -1),
+            ],
+            -2,
+        )
+        _, vectors = np.linalg.eigh(tensor)
+        return vectors[:, :, -1]
+
+
+# Work bounds: 2^44 voxels in the fibers' bounds (sub-voxel keys of up to 64^3 per voxel
+# then fit int64; only occupied voxels are stored or written) and 6e7 pieces (~2.5 GB
+# of intermediate arrays).
+MAX_VOXELS = 2**44
+MAX_PIECES = 60_000_000
+
+
+def subvoxels_for(voxel_size_m: float, fiber_diameter_m: float) -> int:
+    """Sub-voxels per axis putting the sub-voxel scale at about one fiber diameter."""
+    h = check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
+    d = check_real("fiber_diameter_m", fiber_diameter_m, 0.0, 1.0, low_open=True)
+    return max(1, min(64, round(h / d)))
+
+
+def voxelize(
+    segments: Segments,
+    voxel_size_m: Optional[float] = None,
+    resolution: Optional[int] = None,
+    subvoxels: Optional[int] = None,
+    padding_voxels: int = 1,
+    direction: Optional[Sequence[float]] = None,
+) -> VoxelGrid:
+    """Voxelize fiber segments (see the module docstring).
+
+    Give either ``voxel_size_m`` or ``resolution`` (voxels along the longest side of
+    the fibers' bounds). ``subvoxels`` k per axis sets the variance scale h/k; by
+    default ``subvoxels_for`` (about one fiber diameter, from the median radius).
+    ``padding_voxels`` empty voxels surround the fibers. Zero-length segments carry no
+    extinction and are dropped. Work is bounded: at most ``MAX_VOXELS`` voxels in the
+    bounds and
+    ``MAX_PIECES`` sub-voxel pieces. Vectorized over pieces.
+    """
+    if segments.count == 0:
+        raise InputError("segments is empty: nothing to voxelize")
+    for name, arr in (
+        ("segments.start", segments.start),
+        ("segments.end", segments.end),
+        ("segments.radius", segments.radius),
+    ):
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{name} contains NaN or infinite values")
+    if np.any(segments.radius <= 0):
+        raise InputError("segments.radius must be > 0 m")
+    keep = np.any(segments.end != segments.start, axis=1)
+    if not np.any(keep):
+        raise InputError("segments all have zero length: nothing to voxelize")
+    if not np.all(keep):
+        segments = Segments(segments.start[keep], segments.end[keep], segments.radius[keep])
+    pad = check_int("padding_voxels", padding_voxels, 0, 64)
+    r_max = float(segments.radius.max())
+    low = np.minimum(segments.start.min(0), segments.end.min(0)) - r_max
+    high = np.maximum(segments.start.max(0), segments.end.max(0)) + r_max
+    if (voxel_size_m is None) == (resolution is None):
+        raise InputError("give exactly one of voxel_size_m or resolution")
+    if resolution is not None:
+        check_int("resolution", resolution, 1, 4096)
+        h = float(np.max(high - low)) / resolution
+    else:
+        h = check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
+    k = check_int(
+        "subvoxels",
+        subvoxels
+        if subvoxels is not None
+        else subvoxels_for(h, 2.0 * float(np.median(segments.radius))),
+        1,
+        64,
+    )
+    cells = np.maximum(1.0, np.ceil((high - low) / h - 1e-9)) + 2 * pad
+    if float(np.prod(cells)) > MAX_VOXELS:
+        raise InputError(
+            f"voxel_size_m = {h:.3g} m gives {int(cells[0])} x {int(cells[1])} x "
+            f"{int(cells[2])} voxels, over the limit of {MAX_VOXELS:.3g} "
+            f"(voxelize.MAX_VOXELS); use larger voxels"
+        )
+    shape = tuple(int(n) for n in cells)
+    origin = low - pad * h
+    w = None if direction is None else unit_direction(direction)
+
+    h_sub = h / k
+    vec = segments.end - segments.start
+    length = np.linalg.norm(vec, axis=1)
+    tangent = vec / length[:, None]
+    # Pieces no longer than a sub-voxel, so each lies in at most two; everything per
+    # piece is a per-segment constant repeated (sequential, cheaper than gathers) and
+    # positions are float32 in sub-voxel units.
+    pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
+    total = int(pieces.sum())
+    if total > MAX_PIECES:
+        raise InputError(
+            f"{total:.3g} sub-voxel pieces (fiber length / sub-voxel size) exceed the "
+            f"limit of {MAX_PIECES:.3g} (voxelize.MAX_PIECES); use larger voxels or "
+            f"fewer fibers"
+        )
+    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
+        pieces.astype(np.float32), pieces
+    )
+    del first
+    start_q = ((segments.start - origin) / h_sub).astype(np.float32)
+    vec_q = (vec / h_sub).astype(np.float32)
+    dims = np.array(shape, dtype=np.int64) * k
+    q = np.empty((total, 3), dtype=np.int64)
+    for axis in range(3):
+        coord = np.repeat(start_q[:, axis], pieces) + frac * np.repeat(vec_q[:, axis], pieces)
+        q[:, axis] = np.clip(np.floor(coord), 0, dims[axis] - 1)
+    del frac
+    piece_len = length / pieces  # m, per segment
+    width_seg = 2.0 * segments.radius * piece_len  # m^2 per piece
+    if w is not None:
+        width_seg = width_seg * np.linalg.norm(np.cross(tangent, w), axis=1)
+    width = np.repeat(width_seg, pieces)
+    sub_key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
+    sigma_sub = np.bincount(piece_sub, width) / h_sub**3  # 1/m per occupied sub-voxel
+    sub_q = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1)
+    vox = sub_q // k
+    vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
+    vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
+    n_sub = float(k**3)
+    mean = np.bincount(sub_vox, sigma_sub) / n_sub
+    occupied_subs = np.bincount(sub_vox).astype(np.float64)
+    # Variance over all k^3 sub-voxels, empty ones (sigma = 0) included, without the
+    # cancellation of E[s^2] - E[s]^2.
+    var = (
+        np.bincount(sub_vox, (sigma_sub - mean[sub_vox]) ** 2) + (n_sub - occupied_subs) * mean**2
+    ) / n_sub
+
+    piece_vox = sub_vox[piece_sub]
+
+    def per_voxel(per_segment: np.ndarray) -> np.ndarray:
+        return np.bincount(piece_vox, np.repeat(per_segment, pieces), minlength=len(vox_ids))
+
+    volume = per_voxel(math.pi * segments.radius**2 * piece_len) / h**3
+    weight = per_voxel(piece_len)
+    pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+    orientation = np.stack(
+        [per_voxel(piece_len * tangent[:, a] * tangent[:, b]) for a, b in pairs], 1
+    )
+    orientation /= weight[:, None]
+    ijk = np.stack(np.unravel_index(vox_ids, shape), axis=1).astype(np.int32)
+    return VoxelGrid(
+        origin_m=origin,
+        voxel_size_m=h,
+        shape=shape,
+        subvoxels=k,
+        ijk=ijk,
+        sigma_mean=mean.astype(np.float32),
+        sigma_var=var.astype(np.float32),
+        volume_fraction=volume.astype(np.float32),
+        orientation=orientation.astype(np.float32),
+        direction=None if w is None else tuple(float(x) for x in w),
+    )
+
+
+def unit_direction(direction: Sequence[float]) -> np.ndarray:
+    """``direction`` normalized; a clear error for a zero, non-finite or non-3-vector."""
+    w = np.asarray(direction, dtype=np.float64)
+    norm = float(np.linalg.norm(w)) if w.shape == (3,) else 0.0
+    if not np.isfinite(norm) or norm == 0.0:
+        raise InputError(f"direction must be a finite, non-zero 3-vector, got {direction!r}")
+    return w / norm
