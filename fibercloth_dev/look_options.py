@@ -11,10 +11,8 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 from typing import Optional
 
-from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.base.options import (
     CLOSURES,
     FIBER_SHADINGS,
@@ -24,13 +22,12 @@ from fibercloth_addon.core.base.options import (
 )
 from fibercloth_addon.core.fiber.crosssection import cross_sections
 from fibercloth_addon.core.fiber.dyes import DYES
-from fibercloth_addon.core.fiber.fibers import FIBERS, own_cross_section
+from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.optics.quality import QUALITIES
 from fibercloth_addon.core.presets.library import resolve_preset
 from fibercloth_addon.core.presets.schema import Preset, default_preset
-from fibercloth_addon.core.textile.fabric import Fabric
+from fibercloth_addon.core.presets.settings import look_settings, preset_from_settings, with_fiber
 from fibercloth_addon.core.textile.weave import WEAVE_PATTERNS
-from fibercloth_addon.core.textile.yarn import default_yarn
 
 NO_DYE = "none"
 
@@ -62,71 +59,55 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--volume-shading", choices=sorted(VOLUME_SHADINGS))
 
 
-def fabric_from_args(args: argparse.Namespace, fabric: Optional[Fabric]) -> Optional[Fabric]:
-    """The look's fabric with ``--ends-per-cm``, ``--picks-per-cm`` and ``--tex`` applied
-    (any of them switches textile units on, from ``Fabric``'s defaults when the look
-    had none); ``--no-fabric`` switches them off."""
-    if args.no_fabric:
-        return None
-    values = {
-        k: v
-        for k, v in (
-            ("ends_per_cm", args.ends_per_cm),
-            ("picks_per_cm", args.picks_per_cm),
-            ("warp_tex", args.tex),
-            ("weft_tex", args.tex),
-        )
-        if v is not None
-    }
-    if not values:
-        return fabric
-    return replace(fabric or Fabric(), **values)
+# Options that set one look setting each (``core.presets.settings``), by their dest.
+DIRECT_SETTINGS = {
+    "cross_section": "cross_section",
+    "dos": "depth_of_shade",
+    "weave": "weave_pattern",
+    "warps": "warps",
+    "wefts": "wefts",
+    "plies": "plies",
+    "fibers_per_ply": "fibers_per_ply",
+    "closure": "closure",
+    "quality": "quality",
+    "shading": "fiber_shading",
+    "representation": "representation",
+    "volume_law": "volume_law",
+    "volume_shading": "volume_shading",
+}
+# Options that switch the cloth to textile units (from ``Fabric``'s defaults when the
+# look had none): option dest -> the fabric settings it sets.
+FABRIC_OPTIONS = {
+    "ends_per_cm": ("ends_per_cm",),
+    "picks_per_cm": ("picks_per_cm",),
+    "tex": ("warp_tex", "weft_tex"),
+}
 
 
 def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> Preset:
     """The preset named by ``--preset`` (else ``base``, else the fiber's default look)
-    with every given option applied, validated like a preset file (errors name the
-    option's preset field)."""
+    with every given option applied, through the panel's translation
+    (``core.presets.settings``) and validated like a preset file (errors name the
+    option)."""
     if args.preset:
         preset = resolve_preset(args.preset)
     else:
         preset = base or default_preset(args.fiber or "silk")
+    settings = look_settings(preset)
     if args.fiber and args.fiber != preset.fiber_type:
-        preset = replace(
-            preset,
-            fiber_type=args.fiber,
-            cross_section=own_cross_section(args.fiber),
-            yarn=default_yarn(args.fiber),
-        )
-    yarn = {
-        k: v
-        for k, v in (("plies", args.plies), ("fibers_per_ply", args.fibers_per_ply))
-        if v is not None
-    }
-    if yarn:
-        preset = replace(preset, yarn=replace(preset.yarn, **yarn))
-    changes = {
-        "cross_section": args.cross_section,
-        "weave": args.weave,
-        "warps": args.warps,
-        "wefts": args.wefts,
-        "closure": args.closure,
-        "quality": args.quality,
-        "fiber_shading": args.shading,
-        "representation": args.representation,
-        "volume_law": args.volume_law,
-        "volume_shading": args.volume_shading,
-    }
-    changes = {k: v for k, v in changes.items() if v is not None}
-    fabric = fabric_from_args(args, preset.fabric)
-    if fabric is not preset.fabric:
-        changes["fabric"] = fabric
+        settings = with_fiber(settings, args.fiber)
     if args.dye is not None:
-        changes["dye"] = None if args.dye == NO_DYE else args.dye
-        if changes["dye"] is not None and preset.dye is None and args.dos is None:
-            changes["depth_of_shade"] = 0.01
-    if args.dos is not None:
-        if not 0.1 <= args.dos <= 4.0:
-            raise InputError(f"--dos must be a depth of shade in [0.1, 4] %, got {args.dos:g}")
-        changes["depth_of_shade"] = args.dos / 100.0
-    return preset.replace(**changes)
+        settings["dye"] = None if args.dye == NO_DYE else args.dye
+    settings.update(
+        {
+            name: getattr(args, dest)
+            for dest, name in DIRECT_SETTINGS.items()
+            if getattr(args, dest) is not None
+        }  # fmt: skip
+    )
+    for dest, names in FABRIC_OPTIONS.items():
+        if getattr(args, dest) is not None:
+            settings.update({name: getattr(args, dest) for name in names}, use_fabric=True)
+    if args.no_fabric:
+        settings["use_fabric"] = False
+    return preset_from_settings(settings, preset.name, {"depth_of_shade": "--dos"})

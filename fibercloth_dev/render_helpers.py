@@ -33,7 +33,7 @@ def render_linear() -> np.ndarray:
 
 def emission_material(name: str, strength: float):
     """A white emission material of ``strength`` (0: an absorber that shows nothing)."""
-    from fibercloth_addon.blender.shading import fresh_material
+    from fibercloth_addon.blender.fiber_shaders import fresh_material
 
     material, tree = fresh_material(name)
     emission = tree.nodes.new("ShaderNodeEmission")

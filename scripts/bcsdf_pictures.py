@@ -25,6 +25,7 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 import numpy as np
 
 from fibercloth_addon.core.fiber.crosssection import get_cross_section
+from fibercloth_addon.core.fiber.dyes import depth_of_shade_percent
 from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.optics.baking import optics_for
 from fibercloth_addon.core.optics.quality import MAX_RAYS_PER_INCIDENCE, Quality
@@ -103,7 +104,7 @@ def main() -> None:
         table = trace_incidences(silk, optics, quality, np.radians([45.0]), np.zeros(1))
         mu = np.array(optics.mu_a) / (FIBERS["silk"].diameter_um * 1e-3)
         print(
-            f"  silk DoS {zeta * 100:4.1f} %: mu_a RGB {np.round(mu, 2)} 1/mm, "
+            f"  silk DoS {depth_of_shade_percent(zeta):4.1f} %: mu_a RGB {np.round(mu, 2)} 1/mm, "
             "albedo by order R/TT/TRT/more "
             f"{np.round(table.albedo_orders[:, 0, 0].mean(axis=1), 3)}"
         )

@@ -28,6 +28,7 @@ import numpy as np
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.optics import fit
+from fibercloth_addon.core.optics.baking import BakeInputs
 from fibercloth_addon.core.optics.chiang import far_field
 from fibercloth_addon.core.optics.quality import QUALITIES
 from fibercloth_dev.cli_contract import (
@@ -137,7 +138,7 @@ def main() -> None:
     rows = []
     for fiber, section, dye in CASES:
         start = time.perf_counter()
-        table, result = fit.fit_fiber(fiber, dye, 0.01, section, args.quality)
+        table, result = fit.fit_fiber(BakeInputs(fiber, dye, 0.01, section, args.quality))
         bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
         slice_picture(
             table, [result.params, result.default], args.output.parent / f"fit_{section}.png"

@@ -20,7 +20,7 @@ import numpy as np
 from fibercloth_addon.core.base.optimize import nelder_mead
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber import colour
-from fibercloth_addon.core.fiber.dyes import DYES, absorption_coefficient
+from fibercloth_addon.core.fiber.dyes import DYES, absorption_coefficient, depth_of_shade_percent
 from fibercloth_dev.cli_contract import ScriptParser, exit_script, run_script
 
 COUNTS = np.array([1.0, 3.0, 10.0, 30.0])
@@ -60,7 +60,7 @@ def row(dye: str, dos: float) -> dict:
     return {
         "dye": dye,
         "fiber": fiber,
-        "dos_percent": dos * 100,
+        "dos_percent": depth_of_shade_percent(dos),
         "chords": COUNTS.tolist(),
         "one_chord": keep(errors["one_chord"]),
         "many_chords": keep(errors["many_chords"]),

@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
 from fibercloth_addon.core.base.validation import check_int, check_real
+from fibercloth_addon.core.fiber.dyes import depth_of_shade_percent
 from fibercloth_addon.core.presets.library import resolve_preset
 from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_addon.core.textile.fabric import Fabric
@@ -162,7 +163,7 @@ def _render(args: argparse.Namespace, suffix: str, timings: dict) -> str:
 
 def _rail_material():
     """A plain grey rail."""
-    from fibercloth_addon.blender.shading import fresh_material
+    from fibercloth_addon.blender.fiber_shaders import fresh_material
 
     material, tree = fresh_material("FC demo rail")
     diffuse = tree.nodes.new("ShaderNodeBsdfDiffuse")
@@ -216,7 +217,8 @@ def demo(args: argparse.Namespace) -> dict:
                 )
         sys.stderr.write(
             f"built {preset.fiber_type} {preset.weave} swatch: {described}, dye {preset.dye} "
-            f"at {preset.depth_of_shade * 100:g} %  ({timings['build_s']:.2f} s)\n"
+            f"at {depth_of_shade_percent(preset.depth_of_shade):g} %  "
+            f"({timings['build_s']:.2f} s)\n"
         )
         t = time.perf_counter()
         api.setup_render(objects, resolution=args.resolution, samples=args.samples, zoom=args.zoom)

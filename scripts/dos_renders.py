@@ -18,6 +18,7 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 import numpy as np
 
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
+from fibercloth_addon.core.fiber.dyes import depth_of_shade_percent
 from fibercloth_addon.core.optics.quality import QUALITIES
 from fibercloth_dev.cli_contract import ScriptParser, bounded_int, exit_script, run_script
 from fibercloth_dev.render_helpers import render_linear
@@ -62,7 +63,8 @@ def main() -> None:
         bpy.context.scene.view_settings.view_transform = "Standard"
         panels.append(np.clip(pixels, 0, 1) ** (1 / 2.2))
         print(
-            f"DoS {dos * 100:g} %: fit error {material['fibercloth_fit_error']:.3f} "
+            f"DoS {depth_of_shade_percent(dos):g} %: "
+            f"fit error {material['fibercloth_fit_error']:.3f} "
             f"(physical {material['fibercloth_default_error']:.3f}), absorption "
             f"{np.round(material['fibercloth_fit']['absorption'], 3).tolist()} per radius, "
             f"{time.perf_counter() - start:.1f} s"

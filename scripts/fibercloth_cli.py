@@ -113,14 +113,7 @@ def command_bake(args: argparse.Namespace) -> dict:
 
     preset = look_from_args(args)
     start = time.perf_counter()
-    table, result = fit.fit_fiber(
-        preset.fiber_type,
-        preset.dye,
-        preset.depth_of_shade,
-        preset.cross_section,
-        preset.quality,
-        progress=ProgressBar("bake"),
-    )
+    table, result = fit.fit_fiber(preset.bake_inputs(), progress=ProgressBar("bake"))
     bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
     return {
         "command": "bake",

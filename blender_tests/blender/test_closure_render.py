@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.blender import api
-from fibercloth_addon.blender.shading import fitted_material
+from fibercloth_addon.blender.fiber_shaders import fitted_material
+from fibercloth_addon.core.optics.baking import BakeInputs
 from fibercloth_addon.core.optics.chiang import ChiangParams, far_field
 from fibercloth_addon.core.textile.yarn import FiberBundle
 from fibercloth_dev.render_helpers import render_linear
@@ -139,7 +140,9 @@ def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
 
     quality = Quality(8, 16, 1, 4000)
     materials = [
-        api.fiber_material("polyester", "disperse_orange_3", dos, "fitted", quality)
+        api.fiber_material(
+            BakeInputs("polyester", "disperse_orange_3", dos, quality=quality), "fitted"
+        )
         for dos in (0.001, 0.04)
     ]
     for material in materials:
@@ -148,7 +151,9 @@ def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
         assert material["fibercloth_fit_error"] <= material["fibercloth_default_error"]
     pale, deep = (np.array(m["fibercloth_fit"]["absorption"]) for m in materials)
     assert deep[2] > 10 * pale[2] and deep[2] > deep[0]
-    again = api.fiber_material("polyester", "disperse_orange_3", 0.04, "fitted", quality)
+    again = api.fiber_material(
+        BakeInputs("polyester", "disperse_orange_3", 0.04, quality=quality), "fitted"
+    )
     assert again["fibercloth_bake_cache"] == "hit" and again["fibercloth_fit_cache"] == "hit"
 
 

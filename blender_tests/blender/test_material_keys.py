@@ -4,7 +4,7 @@ name-only materials caused)."""
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.optics.baking import bake
+from fibercloth_addon.core.optics.baking import BakeInputs, bake
 from fibercloth_addon.core.optics.phase import volume_phase
 from fibercloth_addon.core.optics.quality import Quality
 from fibercloth_addon.core.optics.volume_scattering import volume_scattering
@@ -19,11 +19,11 @@ def test_another_cross_section_does_not_rewrite_an_earlier_material(blender, tmp
     from fibercloth_addon.blender import api
 
     round_ = api.fiber_material(
-        "polyester", "disperse_red_1", 0.01, "fitted", TINY, "polyester_round"
+        BakeInputs("polyester", "disperse_red_1", 0.01, "polyester_round", TINY), "fitted"
     )
     round_fit = round_["fibercloth_fit"].to_dict()
     trilobal = api.fiber_material(
-        "polyester", "disperse_red_1", 0.01, "fitted", TINY, "polyester_trilobal"
+        BakeInputs("polyester", "disperse_red_1", 0.01, "polyester_trilobal", TINY), "fitted"
     )
     assert round_.name != trilobal.name
     assert round_["fibercloth_bake"]["cross_section"] == "polyester_round"
@@ -36,9 +36,9 @@ def test_another_bake_quality_does_not_rewrite_an_earlier_material(blender, tmp_
     from fibercloth_addon.blender import api
 
     finer = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=4_000)
-    coarse = api.fiber_material("polyester", None, 0.0, "fitted", TINY)
+    coarse = api.fiber_material(BakeInputs("polyester", quality=TINY), "fitted")
     coarse_cache = coarse["fibercloth_bake_cache"], coarse["fibercloth_fit"].to_dict()
-    fine = api.fiber_material("polyester", None, 0.0, "fitted", finer)
+    fine = api.fiber_material(BakeInputs("polyester", quality=finer), "fitted")
     assert coarse.name != fine.name
     assert (coarse["fibercloth_bake_cache"], coarse["fibercloth_fit"].to_dict()) == coarse_cache
 
@@ -73,7 +73,7 @@ def test_volume_scattering_comes_from_the_draft_table_just_baked(blender, tmp_pa
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.blender import api
 
-    table = bake("polyester", "disperse_red_1", 0.01, quality="draft")
+    table = bake(BakeInputs("polyester", "disperse_red_1", 0.01, quality="draft"))
     albedo, _ = volume_scattering(table)
     expected_phase = volume_phase(table)
     weave = api.swatch_weave("polyester", YARN, 2, 2, "plain")

@@ -5,8 +5,8 @@ import bpy as _bpy
 import pytest
 
 from fibercloth_addon.blender import compat, volume
+from fibercloth_addon.blender.fiber_shaders import hair_material
 from fibercloth_addon.blender.scene import set_background, set_cycles
-from fibercloth_addon.blender.shading import hair_material
 from fibercloth_addon.core.optics.closure import physical_hair_params
 from fibercloth_addon.core.optics.phase import Phase
 

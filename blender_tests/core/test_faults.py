@@ -15,7 +15,7 @@ from fibercloth_addon.core.base.cache_entries import CacheWarning
 from fibercloth_addon.core.base.errors import InputError, WorkError
 from fibercloth_addon.core.base.options import check_render_budget
 from fibercloth_addon.core.optics import fit
-from fibercloth_addon.core.optics.baking import bake, table_location
+from fibercloth_addon.core.optics.baking import BakeInputs, bake, table_location
 from fibercloth_addon.core.optics.quality import Quality
 from fibercloth_addon.core.optics.tables import Table
 from fibercloth_addon.core.presets.library import load_preset, preset_files, resolve_preset
@@ -29,14 +29,19 @@ TINY = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=2_000)
 
 
 def tiny_bake(cache, **kw):
-    return bake("polyester", "disperse_red_1", 0.01, quality=TINY, cache_dir=cache, workers=1, **kw)
+    return bake(
+        BakeInputs("polyester", "disperse_red_1", 0.01, quality=TINY, cache_dir=cache, **kw),
+        workers=1,
+    )
 
 
 def rebuilt_after(cache, corrupt) -> tuple[Table, list]:
     """Bake, corrupt the cached entry with ``corrupt(path)``, bake again: returns the
     second table and the warnings it raised."""
     first = tiny_bake(cache)
-    path = table_location("polyester", "disperse_red_1", 0.01, quality=TINY, cache_dir=cache).path
+    path = table_location(
+        BakeInputs("polyester", "disperse_red_1", 0.01, quality=TINY, cache_dir=cache)
+    ).path
     corrupt(path, first)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -160,7 +165,7 @@ def test_cache_folder_that_is_a_file_is_refused_before_any_work(tmp_path):
     blocker = tmp_path / "cache"
     blocker.write_text("not a folder")
     with pytest.raises(InputError, match="is a file, not a folder"):
-        bake("polyester", quality="draft", cache_dir=blocker)
+        bake(BakeInputs("polyester", quality="draft", cache_dir=blocker))
 
 
 def test_table_eval_refuses_nan_or_infinite_angles(tmp_path):

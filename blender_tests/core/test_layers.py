@@ -75,6 +75,19 @@ def test_the_addon_scripts_and_dev_package_import_no_tests():
     assert broken == []
 
 
+def test_the_layout_page_names_every_module():
+    """docs/layout.md, the newcomer's map, names every module of the add-on and of the
+    development package (a new module without its line fails here)."""
+    page = (ROOT / "docs" / "layout.md").read_text()
+    modules = [
+        p
+        for folder in ("fibercloth_addon", "fibercloth_dev")
+        for p in (ROOT / folder).rglob("*.py")
+        if p.name != "__init__.py"
+    ]
+    assert [str(p.relative_to(ROOT)) for p in modules if f" {p.name} " not in page] == []
+
+
 def test_core_imports_no_bpy():
     code = (
         "import sys, pkgutil, importlib, fibercloth_addon.core as c\n"

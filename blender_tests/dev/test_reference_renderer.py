@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.optics.baking import bake
+from fibercloth_addon.core.optics.baking import BakeInputs, bake
 from fibercloth_addon.core.optics.chiang import ChiangParams
 from fibercloth_addon.core.optics.fit import psi_weights
 from fibercloth_addon.core.optics.quality import Quality, sin_theta_centres
@@ -74,12 +74,9 @@ def trilobal_table(tmp_path_factory):
     q = Quality(8, 16, 3, 3000)
     folder = tmp_path_factory.mktemp("bake")
     return bake(
-        "polyester",
-        "disperse_red_1",
-        0.01,
-        "polyester_trilobal",
-        quality=q,
-        cache_dir=folder,
+        BakeInputs(
+            "polyester", "disperse_red_1", 0.01, "polyester_trilobal", quality=q, cache_dir=folder
+        ),
         workers=1,
     )
 
@@ -113,7 +110,9 @@ def test_table_bcsdf_scatters_the_traced_albedo_per_intercepted_width(tmp_path):
     (counted leaving rays) to 1e-5, and never exceeds 1 (the raw table, per unit
     nominal diameter, exceeds it by W / D)."""
     q = Quality(8, 16, 3, 3000)
-    table = bake("polyester", None, 0.0, "polyester_trilobal", quality=q, cache_dir=tmp_path)
+    table = bake(
+        BakeInputs("polyester", None, 0.0, "polyester_trilobal", quality=q, cache_dir=tmp_path)
+    )
     bcsdf = TableBCSDF.from_table(table, reciprocal=False)
     n_t, n_p = bcsdf.exit_shape
     cos_o = np.sqrt(1.0 - sin_theta_centres(n_t) ** 2)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.lod.garment import GarmentParts
-from fibercloth_addon.core.lod.levels import FIBERS, curve_level
+from fibercloth_addon.core.lod.levels import EVERY_FIBER, curve_level
 from fibercloth_addon.core.lod.plan import TilePlan
 
 
@@ -20,11 +20,11 @@ def curve_levels_of(parts: GarmentParts, radius_m: float) -> list[int]:
     """The curve level of each fiber bundle of ``parts`` from its radius (hairs by the
     level of the fibers before them: every fiber's radius is r, a thinned level's r m
     times its matched factor)."""
-    radii = {FIBERS: radius_m}
+    radii = {EVERY_FIBER: radius_m}
     for key, match in parts.summary["curve_match"].items():
         m = int(key.split("/")[1])
         radii[curve_level(m)] = radius_m * m * match["factor"]
-    levels, found = [], FIBERS
+    levels, found = [], EVERY_FIBER
     for bundle in parts.warp + parts.weft:
         if not np.all(bundle.flyaway == 2):
             r = float(bundle.radius_m[0])

@@ -1,7 +1,7 @@
 """Scripting API: what the operators do, callable from Python and ``blender --background``.
 
     from fibercloth_addon.blender import api
-    from fibercloth_addon.core.presets import resolve_preset
+    from fibercloth_addon.core.presets.library import resolve_preset
     objects, representation = api.build(resolve_preset("silk_thread_orange"))
     api.setup_render(objects, resolution=256, samples=32)
     api.render_png("/tmp/swatch.png")

@@ -7,13 +7,14 @@ to the scene, so a failure leaves the scene as it was.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Optional
 
 import bpy
 
 from ..core.base import storage
 from ..core.base.errors import InputError
+from ..core.base.progress import Progress
 from ..core.base.validation import check_real
 from ..core.fiber.dyes import Dye
 from ..core.fiber.fibers import FiberSpec, get_fiber, own_cross_section
@@ -30,8 +31,6 @@ from . import volume
 from .curves import curves_from_fibers
 from .materials import preset_material, volume_scattering_for
 from .scene import choose_representation
-
-Progress = Optional[Callable[[float], None]]
 
 
 def look(
@@ -127,7 +126,7 @@ def volume_from_preset(
     ``//fibercloth_volumes`` beside a saved .blend, else the cache folder. Albedo and
     anisotropy come from the look's baked BCSDF table when one is cached, else from the
     arguments (default: the absorption of the dye only, isotropic); with the table, the
-    phase function is the best fit of ``core.phase`` (HG, Draine or two-lobe HG)."""
+    phase function is the best fit of ``core.optics.phase`` (HG, Draine or two-lobe HG)."""
     spec = get_fiber(preset.fiber_type)
     weave = weave or preset_weave(preset)
     h = (
@@ -248,7 +247,7 @@ def knit_swatch_from_preset(
     preset: Preset, name: str, progress: Progress = None, cache_dir: "str | None" = None
 ) -> bpy.types.Object:
     """A flat knitted swatch of the look's knit: ``warps`` wales x ``wefts`` courses
-    (``core.knit``), one Curves object of the look's fiber material."""
+    (``core.textile.knit``), one Curves object of the look's fiber material."""
     paths, _ = knit_paths(preset.knit, preset.fiber_type, preset.warps, preset.wefts)
     bundles = knit_bundles(preset.knit, preset.fiber_type, preset.yarn, paths, progress)
     obj = curves_from_fibers(bundles, name)

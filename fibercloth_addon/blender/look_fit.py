@@ -1,4 +1,4 @@
-"""The renders behind a cloth volume's fitted look (``core.volume_look``): a flat
+"""The renders behind a cloth volume's fitted look (``core.volume.volume_look``): a flat
 patch of the cloth (``knit_garment.cloth_patch``: a weave's or a knit's) as the
 look's fiber curves and as its finest volume level, in a scene of its own (nothing
 of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` under one sun and
@@ -82,7 +82,7 @@ def fitted_volume_look(
     progress: "Callable[[float], None] | None" = None,
 ) -> VolumeLook:
     """The look's fitted volume albedo and phase over ``cloth``: read from the cache,
-    or fitted (``core.volume_look.fit_volume_look`` on this module's renders) and
+    or fitted (``core.volume.volume_look.fit_volume_look`` on this module's renders) and
     cached. A corrupt cache entry is refitted."""
     path = storage.cache_dir(cache_dir) / "volume_looks" / f"{fit_key(preset, cloth)}.json"
     if path.is_file():

@@ -9,28 +9,25 @@ again and rebuilds it in place. ``material["fibercloth_bake"]`` keeps the inputs
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import asdict
-from typing import Optional
+from dataclasses import asdict, replace
 
 import bpy
 
 from ..core.base.errors import InputError
 from ..core.base.options import CLOSURES, FIBER_SHADINGS
+from ..core.base.progress import Progress
 from ..core.base.storage import content_key
-from ..core.fiber.dyes import Dye, dye_name
+from ..core.fiber.dyes import Dye, depth_of_shade_percent, dye_name
 from ..core.fiber.fibers import FiberSpec, get_fiber, own_cross_section
 from ..core.optics import fit
-from ..core.optics.baking import bake, bake_steps
+from ..core.optics.baking import BakeInputs, bake, bake_steps
 from ..core.optics.closure import physical_hair_params
 from ..core.optics.phase import Phase, volume_phase
 from ..core.optics.quality import QUALITIES, Quality
 from ..core.optics.tables import Table
 from ..core.optics.volume_scattering import volume_scattering
 from ..core.presets.schema import Preset
-from .shading import fitted_material, hair_material
-
-Progress = Optional[Callable[[float], None]]
+from .fiber_shaders import fitted_material, hair_material
 
 
 def quality_record(quality: "str | Quality") -> "str | dict":
@@ -58,21 +55,17 @@ def material_name(
     key: str,
 ) -> str:
     """e.g. 'FC silk disperse_orange_3 1.00% fitted 3f2a9c' (osl appended for OSL)."""
-    shade = "undyed" if dye is None else f"{dye_name(dye)} {depth_of_shade * 100:.2f}%"
+    shade = (
+        "undyed"
+        if dye is None
+        else f"{dye_name(dye)} {depth_of_shade_percent(depth_of_shade):.2f}%"
+    )
     variant = closure + (" osl" if closure == "fitted" and shading == "osl" else "")
     return f"FC {fiber.name} {shade} {variant} {key[:6]}"
 
 
 def fiber_material(
-    fiber: "str | FiberSpec",
-    dye: "str | Dye | None",
-    depth_of_shade: float,
-    closure: str = "physical",
-    quality: "str | Quality" = "draft",
-    cross_section: Optional[str] = None,
-    shading: str = "svm",
-    cache_dir: "str | None" = None,
-    progress: Progress = None,
+    inputs: BakeInputs, closure: str = "physical", shading: str = "svm", progress: Progress = None
 ) -> bpy.types.Material:
     """The fibers' material. ``closure='physical'``: Principled Hair (Huang) from the
     measured values. ``'fitted'``: the Chiang closure fitted to the fiber's baked
@@ -80,7 +73,8 @@ def fiber_material(
     inputs), as native nodes or the OSL shader (``shading``; OSL needs the scene's OSL
     shading system); the fit's and the physical default's errors are kept on the
     material."""
-    spec = get_fiber(fiber)
+    spec = get_fiber(inputs.fiber)
+    dye, depth_of_shade = inputs.dye, inputs.depth_of_shade
     if closure not in CLOSURES:
         raise InputError(f"closure must be one of {sorted(CLOSURES)}, got {closure!r}")
     if shading not in FIBER_SHADINGS:
@@ -100,11 +94,9 @@ def fiber_material(
         )
         material["fibercloth_key"] = key
         return material
-    section = cross_section or own_cross_section(spec)
-    stored_quality = quality_record(quality)  # validates the name before any bake
-    table, result = fit.fit_fiber(
-        spec, dye, depth_of_shade, section, quality, cache_dir=cache_dir, progress=progress
-    )
+    section = inputs.cross_section or own_cross_section(spec)
+    stored_quality = quality_record(inputs.quality)  # validates the name before any bake
+    table, result = fit.fit_fiber(replace(inputs, fiber=spec, cross_section=section), progress)
     record.update(
         cross_section=section, quality=stored_quality, shading=shading, table=table.meta["key"]
     )
@@ -128,15 +120,7 @@ def preset_material(
 ) -> bpy.types.Material:
     """The fiber material ``preset`` describes."""
     return fiber_material(
-        preset.fiber_type,
-        preset.dye,
-        preset.depth_of_shade,
-        preset.closure,
-        preset.quality,
-        preset.cross_section,
-        preset.fiber_shading,
-        cache_dir,
-        progress,
+        preset.bake_inputs(cache_dir), preset.closure, preset.fiber_shading, progress
     )
 
 
@@ -149,14 +133,7 @@ class BakeSession:
     def __init__(self, preset: Preset, cache_dir: "str | None" = None) -> None:
         self.preset = preset
         self.cache_dir = cache_dir
-        self.steps = bake_steps(
-            preset.fiber_type,
-            preset.dye,
-            preset.depth_of_shade,
-            cross_section=preset.cross_section,
-            quality=preset.quality,
-            cache_dir=cache_dir,
-        )
+        self.steps = bake_steps(preset.bake_inputs(cache_dir))
 
     def run(self, progress: Progress = None) -> Table:
         """Drive every step now (headless) and return the table."""
@@ -171,14 +148,7 @@ class BakeSession:
     def finish(self) -> bpy.types.Material:
         """The fitted material of the look this session baked."""
         return fiber_material(
-            self.preset.fiber_type,
-            self.preset.dye,
-            self.preset.depth_of_shade,
-            "fitted",
-            self.preset.quality,
-            self.preset.cross_section,
-            self.preset.fiber_shading,
-            self.cache_dir,
+            self.preset.bake_inputs(self.cache_dir), "fitted", self.preset.fiber_shading
         )
 
 
@@ -204,17 +174,16 @@ def bake_scene(
     materials = scene_fitted_materials(scene)
     records = []
     for k, material in enumerate(materials):
-        inputs = material["fibercloth_bake"].to_dict()
-        rebuilt = fiber_material(
-            inputs["fiber"],
-            inputs["dye"],
-            inputs["depth_of_shade"],
-            "fitted",
-            quality_from_record(inputs["quality"]),
-            inputs["cross_section"],
-            inputs.get("shading", "svm"),
-            cache_dir,
+        record = material["fibercloth_bake"].to_dict()
+        inputs = BakeInputs(
+            record["fiber"],
+            record["dye"],
+            record["depth_of_shade"],
+            record["cross_section"],
+            quality_from_record(record["quality"]),
+            cache_dir=cache_dir,
         )
+        rebuilt = fiber_material(inputs, "fitted", record.get("shading", "svm"))
         records.append(
             {
                 "material": rebuilt.name,
@@ -233,15 +202,7 @@ def preset_table(
 ) -> Table:
     """The look's baked table (its quality and cross-section): read from the cache, or
     baked (and cached) when it is not there."""
-    return bake(
-        preset.fiber_type,
-        preset.dye,
-        preset.depth_of_shade,
-        preset.cross_section,
-        preset.quality,
-        cache_dir=cache_dir,
-        progress=progress,
-    )
+    return bake(preset.bake_inputs(cache_dir), progress=progress)
 
 
 def volume_scattering_for(
@@ -250,7 +211,7 @@ def volume_scattering_for(
     """Albedo and phase function of the look's fiber volume from its baked table (the
     preset's own quality and cross-section; baked if not cached): the energy each
     interaction keeps (guided light included, ``volume_scattering.volume_scattering``) and the
-    orientation-averaged phase fitted by ``core.phase``. Always the table, so a
+    orientation-averaged phase fitted by ``core.optics.phase``. Always the table, so a
     volume looks the same whether or not its table happened to be cached before."""
     table = preset_table(preset, cache_dir, progress)
     return volume_scattering(table)[0], volume_phase(table)

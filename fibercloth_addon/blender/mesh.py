@@ -1,5 +1,5 @@
 """Cloth on a user's mesh: the evaluated mesh (modifiers, shape keys, a cloth
-simulation's current frame) as a ``core.surface.UVSurface``, and a look's fabric woven
+simulation's current frame) as a ``core.textile.surface.UVSurface``, and a look's fabric woven
 over it as Curves objects (warp along U, weft along V of the active UV map)."""
 
 from __future__ import annotations
@@ -111,7 +111,7 @@ def weave_onto_mesh(
 
 def _knit_onto_mesh(preset: Preset, surface, mesh_name: str, name: str, progress, cache_dir):
     """The look's knit over the surface as one Curves object of its fiber material
-    (``core.surface.knit_on_surface``), recording the layout (``fibercloth_surface``)."""
+    (``core.textile.surface.knit_on_surface``), recording the layout (``fibercloth_surface``)."""
     bundles, summary = knit_on_surface(
         surface, preset.knit, preset.fiber_type, preset.yarn, progress
     )

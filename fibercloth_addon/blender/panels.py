@@ -7,7 +7,7 @@ import bpy
 
 from ..core.fiber.dyes import absorption_coefficient, get_dye
 from ..core.fiber.fibers import get_fiber
-from ..core.optics.baking import table_location
+from ..core.optics.baking import BakeInputs, table_location
 from ..core.optics.quality import QUALITY_LEVELS
 from .preferences import cache_folder
 
@@ -107,12 +107,14 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             box.prop(s, "quality")
             try:
                 cached = table_location(
-                    s.fiber_type,
-                    s.dye_name(),
-                    s.depth_of_shade_fraction(),
-                    s.section_name(),
-                    s.bake_quality(),
-                    cache_dir=cache_folder(),
+                    BakeInputs(
+                        s.fiber_type,
+                        s.dye_name(),
+                        s.depth_of_shade_fraction(),
+                        s.section_name(),
+                        s.bake_quality(),
+                        cache_dir=cache_folder(),
+                    )
                 ).path.exists()
             except ValueError as error:
                 box.label(text=str(error), icon="ERROR")

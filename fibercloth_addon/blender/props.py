@@ -23,9 +23,20 @@ from ..core.base.options import (
     enum_items,
 )
 from ..core.fiber.crosssection import cross_sections
-from ..core.fiber.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
-from ..core.fiber.fibers import FIBER_TYPES, own_cross_section
-from ..core.presets.schema import Preset
+from ..core.fiber.dyes import (
+    DEPTH_OF_SHADE_UI_RANGE,
+    DYES,
+    depth_of_shade_from_percent,
+    depth_of_shade_percent,
+)
+from ..core.fiber.fibers import FIBER_TYPES
+from ..core.presets.schema import Preset, default_preset
+from ..core.presets.settings import (
+    fiber_yarn_settings,
+    look_settings,
+    preset_from_settings,
+    yarn_spec,
+)
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit import KNIT_PATTERNS, Knit
 from ..core.textile.weave import WEAVE_LABELS
@@ -39,6 +50,8 @@ SECTION_ITEMS = [(OWN_SECTION, "Fiber's Own", "The cross-section measured for th
     for name in cross_sections()
 ]
 FROM_PREFERENCES = "PREFERENCES"
+# The properties that hold the look (``core.presets.settings``; the rest are the UI's own).
+LOOK_SETTINGS = tuple(look_settings(default_preset()))
 _YARN_DEFAULTS = default_yarn("silk")
 
 FIBER_ITEMS = [
@@ -64,30 +77,7 @@ DYE_ITEMS = [(NO_DYE, "Undyed", "No dye: the fiber's own (negligible) absorption
 
 def _apply_fiber_yarn(settings: "FiberClothSettings", _context: bpy.types.Context) -> None:
     """On a new fiber type, load its typical yarn construction into the panel."""
-    yarn = default_yarn(settings.fiber_type)
-    settings.yarn_overrides = "{}"
-    settings.plies, settings.fibers_per_ply = yarn.plies, yarn.fibers_per_ply
-    settings.ply_pitch, settings.fiber_pitch = yarn.ply_pitch_m, yarn.fiber_pitch_m
-
-
-# Panel property -> Fabric field.
-FABRIC_PROPERTIES = {
-    "ends_per_cm": "ends_per_cm",
-    "picks_per_cm": "picks_per_cm",
-    "warp_tex": "warp_tex",
-    "weft_tex": "weft_tex",
-    "yarn_packing": "packing",
-    "flattening": "flattening",
-}
-
-
-# Panel property -> Knit field.
-KNIT_PROPERTIES = {
-    "wales_per_cm": "wales_per_cm",
-    "courses_per_cm": "courses_per_cm",
-    "knit_tex": "tex",
-    "knit_packing": "packing",
-}
+    settings.set_values(fiber_yarn_settings(settings.fiber_type))
 
 
 def _single(value: float) -> float:
@@ -129,8 +119,8 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         name="Depth of Shade",
         subtype="PERCENTAGE",
         default=1.0,
-        min=DEPTH_OF_SHADE_UI_RANGE[0] * 100,
-        max=DEPTH_OF_SHADE_UI_RANGE[1] * 100,
+        min=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[0]),
+        max=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[1]),
         precision=2,
         description="Grams of dye per 100 g of fiber: 0.1 % is a pale shade, 4 % a deep one",
     )
@@ -287,7 +277,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         default=OWN_SECTION,
         description="Fiber cross-section profile traced by the bake",
     )
-    closure: EnumProperty(name="Shading", default="fitted", items=enum_items(CLOSURES))
+    closure: EnumProperty(name="Closure", default="fitted", items=enum_items(CLOSURES))
     fiber_shading: EnumProperty(
         name="Fiber Shader", default="svm", items=enum_items(FIBER_SHADINGS)
     )
@@ -316,7 +306,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
 
     def depth_of_shade_fraction(self) -> float:
         """Depth of shade as a fraction (the core's unit)."""
-        return self.depth_of_shade / 100.0
+        return depth_of_shade_from_percent(_single(self.depth_of_shade), "Depth of Shade")
 
     def bake_quality(self) -> str:
         """The bake quality to use: the panel's, or the add-on preferences' default."""
@@ -326,99 +316,48 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         """The chosen cross-section, or None for the fiber's own."""
         return None if self.cross_section == OWN_SECTION else self.cross_section
 
+    def values(self) -> dict[str, object]:
+        """The look settings (``core.presets.settings``) these properties hold: the
+        panel's sentinels as None, float properties at the 7 digits they hold."""
+        values = {name: getattr(self, name) for name in LOOK_SETTINGS}
+        values.update(
+            {name: _single(v) for name, v in values.items() if isinstance(v, float)},
+            cross_section=self.section_name(),
+            dye=self.dye_name(),
+            quality=self.bake_quality(),
+            yarn_overrides=json.loads(self.yarn_overrides or "{}"),
+        )
+        return values
+
+    def set_values(self, values: dict[str, object]) -> None:
+        """Set the properties from look settings (None: the panel's sentinel; an unset
+        depth of shade keeps the panel's)."""
+        sentinels = {"cross_section": OWN_SECTION, "dye": NO_DYE}
+        for name, value in values.items():
+            if name == "yarn_overrides":
+                value = json.dumps(value)
+            elif value is None and name in sentinels:
+                value = sentinels[name]
+            elif value is None:
+                continue
+            setattr(self, name, value)
+
     def to_preset(self, name: str = "panel") -> Preset:
         """These settings as a preset, the value every operator builds from; float
         properties are single precision, so they are read back at 7 significant digits
         (a preset survives the panel exactly)."""
-        return Preset(
-            name=name,
-            fiber_type=self.fiber_type,
-            cross_section=self.section_name() or own_cross_section(self.fiber_type),
-            dye=self.dye_name(),
-            depth_of_shade=_single(self.depth_of_shade) / 100.0 if self.dye_name() else 0.0,
-            yarn=self.yarn_spec(),
-            weave=self.weave_pattern,
-            warps=self.warps,
-            wefts=self.wefts,
-            fabric=self.fabric(),
-            knit=self.knit(),
-            representation=self.representation,
-            closure=self.closure,
-            quality=self.bake_quality(),
-            fiber_shading=self.fiber_shading,
-            volume_law=self.volume_law,
-            volume_shading=self.volume_shading,
-        )
+        return preset_from_settings(self.values(), name, {"depth_of_shade": "Depth of Shade"})
 
     def apply_preset(self, preset: Preset) -> None:
         """Load a preset into these settings (the fiber first: it resets the yarn)."""
-        self.fiber_type = preset.fiber_type
-        own = preset.cross_section == own_cross_section(preset.fiber_type)
-        self.cross_section = OWN_SECTION if own else preset.cross_section
-        self.dye = preset.dye or NO_DYE
-        if preset.dye:
-            self.depth_of_shade = preset.depth_of_shade * 100.0
-        y = preset.yarn
-        shown = {"plies", "fibers_per_ply", "ply_pitch_m", "fiber_pitch_m", "handedness"}
-        base = default_yarn(preset.fiber_type).as_dict()
-        self.yarn_overrides = json.dumps(
-            {k: v for k, v in y.as_dict().items() if k not in shown and base[k] != v}
-        )
-        self.plies, self.fibers_per_ply = y.plies, y.fibers_per_ply
-        self.ply_pitch, self.fiber_pitch, self.handedness = (
-            y.ply_pitch_m,
-            y.fiber_pitch_m,
-            y.handedness,
-        )
-        self.weave_pattern, self.warps, self.wefts = preset.weave, preset.warps, preset.wefts
-        self.use_fabric = self._load(FABRIC_PROPERTIES, preset.fabric)
-        self.use_knit = self._load(KNIT_PROPERTIES, preset.knit)
-        if preset.knit is not None:
-            self.knit_pattern = preset.knit.pattern
-        self.representation, self.closure, self.quality = (
-            preset.representation,
-            preset.closure,
-            preset.quality,
-        )
-        self.fiber_shading, self.volume_law = preset.fiber_shading, preset.volume_law
-        self.volume_shading = preset.volume_shading
-
-    def fabric(self) -> "Fabric | None":
-        """The fabric in textile units these settings describe (None unless enabled)."""
-        if not self.use_fabric:
-            return None
-        return Fabric(self.weave_pattern, **self._read(FABRIC_PROPERTIES))
-
-    def knit(self) -> "Knit | None":
-        """The weft knit these settings describe (None unless enabled)."""
-        if not self.use_knit:
-            return None
-        return Knit(self.knit_pattern, **self._read(KNIT_PROPERTIES))
-
-    def _read(self, properties: dict[str, str]) -> dict[str, float]:
-        """The fields ``properties`` (panel property -> field) name, at 7 digits."""
-        return {field: _single(getattr(self, prop)) for prop, field in properties.items()}
-
-    def _load(self, properties: dict[str, str], value: object) -> bool:
-        """Set the panel properties from ``value``'s fields; whether there was one."""
-        if value is None:
-            return False
-        for prop, field in properties.items():
-            setattr(self, prop, getattr(value, field))
-        return True
+        values = look_settings(preset)
+        self.fiber_type = values.pop("fiber_type")
+        self.set_values(values)
 
     def yarn_spec(self) -> YarnSpec:
         """The validated ``YarnSpec`` these settings describe (the fiber type's
         typical yarn for everything the panel does not show)."""
-        return default_yarn(
-            self.fiber_type,
-            **json.loads(self.yarn_overrides or "{}"),
-            plies=self.plies,
-            fibers_per_ply=self.fibers_per_ply,
-            ply_pitch_m=_single(self.ply_pitch),
-            fiber_pitch_m=_single(self.fiber_pitch),
-            handedness=self.handedness,
-        )
+        return yarn_spec(self.values())
 
 
 CLASSES = (FiberClothSettings,)

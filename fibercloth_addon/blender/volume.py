@@ -19,8 +19,8 @@ from ..core.volume.transmittance import SERIES_CUTOFF, effective_extinction
 from ..core.volume.vdb_format import FloatGrid, read_vdb_metadata, write_vdb_file
 from ..core.volume.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
 from .compat import has_phase_functions
+from .fiber_shaders import fresh_material
 from .osl import script_node
-from .shading import fresh_material
 
 MEAN, VAR, EFFECTIVE = "sigma_mean", "sigma_var", "sigma_eff"
 ORIENT = tuple(f"orient_{c}" for c in ORIENTATION_COMPONENTS)  # orient_xx ... orient_yz
@@ -58,7 +58,7 @@ def write_vdb(
     metadata: "dict[str, object] | None" = None,
 ) -> Path:
     """Write the named grids of ``grid`` to an OpenVDB file (atomically: a temporary
-    file renamed into place) with ``core.vdb_format``: one writer on every Blender,
+    file renamed into place) with ``core.volume.vdb_format``: one writer on every Blender,
     whether or not its build bundles an OpenVDB Python module (the bpy 4.2 wheel has
     none; 4.5's stores Python floats as 32-bit metadata: a 1e-6 m voxel came back as
     9.99999997e-07), every metadata value stored at its own type (voxel size as a
@@ -120,7 +120,7 @@ def volume_folder(directory: "str | None", cache_dir: "str | None") -> Path:
 
 def grid_metadata(filepath: "str | os.PathLike") -> dict[str, dict]:
     """Each grid's metadata by grid name, read without loading the voxels (the file's
-    headers, ``core.vdb_format``: the same with or without an OpenVDB module)."""
+    headers, ``core.volume.vdb_format``: the same with or without an OpenVDB module)."""
     return read_vdb_metadata(filepath)
 
 
@@ -182,7 +182,7 @@ def volume_material(
 ) -> bpy.types.Material:
     """A volume material applying ``law`` ('gamma' or 'beer_lambert') to the fiber
     grids, as an OSL script node (``shading='osl'``) or native nodes ('svm'). Albedo
-    (RGB) and the phase function (a ``core.phase.Phase``, or a Henyey-Greenstein g)
+    (RGB) and the phase function (a ``core.optics.phase.Phase``, or a Henyey-Greenstein g)
     shape the scattering: the nodes build HG, Draine or a two-lobe HG (Draine needs
     Blender 4.3+; before, its mean cosine as HG); the OSL shader uses HG with the
     phase's mean cosine.

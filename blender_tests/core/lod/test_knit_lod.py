@@ -14,7 +14,7 @@ from fibercloth_addon.core.lod.knit_garment import (
     knit_garment_on_surface,
     proxy_every,
 )
-from fibercloth_addon.core.lod.levels import FIBERS
+from fibercloth_addon.core.lod.levels import EVERY_FIBER
 from fibercloth_addon.core.lod.patches import MatchPatch
 from fibercloth_addon.core.lod.plan import LevelPolicy
 from fibercloth_addon.core.textile.fabric import Fabric
@@ -90,7 +90,7 @@ def test_knit_pieces_stay_in_their_tiles(monkeypatch):
     slack = shape.loop_height_m + 2.0 * shape.diameter_m
 
     levels = curve_levels_of(parts, get_fiber("wool").radius_m)
-    assert FIBERS in levels and len(set(levels)) >= 2  # every fiber and a thinned level
+    assert EVERY_FIBER in levels and len(set(levels)) >= 2  # every fiber and a thinned level
     for bundle, level in zip(parts.warp, levels, strict=True):
         near = levels_near(plan, bundle.points.reshape(-1, 3), origin, slack)
         assert np.all((near == level).any(axis=1)), level

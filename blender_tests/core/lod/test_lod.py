@@ -15,7 +15,7 @@ from fibercloth_addon.core.lod import sampling
 from fibercloth_addon.core.lod.camera import CameraView
 from fibercloth_addon.core.lod.garment import garment_on_surface, scaled_radii
 from fibercloth_addon.core.lod.levels import (
-    FIBERS,
+    EVERY_FIBER,
     OFF_MESH,
     OFFSCREEN,
     curve_level,
@@ -68,12 +68,12 @@ def test_tile_levels_follow_distance_and_skip_what_is_unseen():
     policy = LevelPolicy(tile_m=2.5e-3, offscreen="drop")
     plan = plan_tiles(surface, np.zeros(2), (0.1, 0.1), 5e-4, camera, radius, 1e-4, policy)
     seen = plan.level != OFFSCREEN
-    assert {FIBERS, OFFSCREEN} <= set(np.unique(plan.level)) and (plan.level >= 1).any()
+    assert {EVERY_FIBER, OFFSCREEN} <= set(np.unique(plan.level)) and (plan.level >= 1).any()
     assert not (plan.level == OFF_MESH).any()
     order = np.argsort(plan.footprint_m[seen])
     levels = plan.level[seen][order]
     assert np.all(np.diff(levels) >= 0)
-    fibers = plan.level == FIBERS
+    fibers = plan.level == EVERY_FIBER
     assert np.all(2 * radius / plan.footprint_m[fibers] >= policy.fiber_px)
     assert np.all(2 * radius / plan.footprint_m[seen & ~fibers] < policy.fiber_px)
     volume = plan.level >= 1
@@ -107,10 +107,10 @@ def test_thinned_curves_bridge_fibers_and_volume():
     plan = plan_tiles(*args, spacing, 4)
     seen = plan.level != OFFSCREEN
     levels, footprint = plan.level[seen], plan.footprint_m[seen]
-    assert {FIBERS, curve_level(2), curve_level(4)} <= set(levels) and (levels >= 0).any()
-    rank = np.where(levels >= 0, 100 + levels, FIBERS - levels)  # 0, 1, 2: strides 1, 2, 4
+    assert {EVERY_FIBER, curve_level(2), curve_level(4)} <= set(levels) and (levels >= 0).any()
+    rank = np.where(levels >= 0, 100 + levels, EVERY_FIBER - levels)  # 0, 1, 2: strides 1, 2, 4
     assert np.all(np.diff(rank[np.argsort(footprint)]) >= 0)
-    thinned = np.array([is_curves(j) and j != FIBERS for j in levels])
+    thinned = np.array([is_curves(j) and j != EVERY_FIBER for j in levels])
     stride = np.array([curve_stride(j) for j in levels[thinned]])
     fiber_px = 2 * radius / footprint[thinned]
     assert np.all(stride * fiber_px >= policy.fiber_px) and np.all(stride <= 4)
@@ -123,7 +123,7 @@ def test_thinned_curves_bridge_fibers_and_volume():
     )
     assert plan.counts()["fibers 1/2"] == int((plan.level == curve_level(2)).sum())
     without = plan_tiles(*args)  # no spacing given: fibers, then volume
-    assert not any(is_curves(j) and j != FIBERS for j in np.unique(without.level))
+    assert not any(is_curves(j) and j != EVERY_FIBER for j in np.unique(without.level))
 
 
 def test_thinned_curves_keep_their_segments_pixels():
@@ -184,9 +184,9 @@ def test_yarn_runs_partition_the_yarn():
     """Runs cut where the level changes share their end points and together are the
     path: no piece of yarn is in two representations or in none."""
     path = np.stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)], 1)
-    levels = np.array([FIBERS] * 10 + [0] * 5 + [1] * 1 + [0] * 20 + [FIBERS] * 14)
+    levels = np.array([EVERY_FIBER] * 10 + [0] * 5 + [1] * 1 + [0] * 20 + [EVERY_FIBER] * 14)
     runs = split_by_level(path, levels)
-    assert [level for level, _ in runs] == [FIBERS, 0, 1, 0, FIBERS]
+    assert [level for level, _ in runs] == [EVERY_FIBER, 0, 1, 0, EVERY_FIBER]
     for (_, a), (_, b) in zip(runs, runs[1:], strict=False):
         np.testing.assert_array_equal(a[-1], b[0])
     joined = np.concatenate([runs[0][1]] + [r[1:] for _, r in runs[1:]])
@@ -277,7 +277,7 @@ def test_garment_pieces_stay_in_their_tiles(monkeypatch):
 
     bundles = parts.warp + parts.weft
     levels = curve_levels_of(parts, get_fiber("wool").radius_m)
-    assert FIBERS in levels and len(set(levels)) >= 2  # every fiber and a thinned level
+    assert EVERY_FIBER in levels and len(set(levels)) >= 2  # every fiber and a thinned level
     for bundle, level in zip(bundles, levels, strict=True):
         assert np.all((near(bundle.points.reshape(-1, 3)) == level).any(axis=1)), level
     fiber_points = np.concatenate([b.points.reshape(-1, 3) for b in bundles])

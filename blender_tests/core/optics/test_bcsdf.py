@@ -8,7 +8,13 @@ import pytest
 
 from fibercloth_addon.core.fiber.crosssection import cross_sections
 from fibercloth_addon.core.fiber.fibers import get_fiber
-from fibercloth_addon.core.optics.baking import bake, bake_steps, cached_table, optics_for
+from fibercloth_addon.core.optics.baking import (
+    BakeInputs,
+    bake,
+    bake_steps,
+    cached_table,
+    optics_for,
+)
 from fibercloth_addon.core.optics.quality import Quality
 from fibercloth_addon.core.optics.table_trace import trace_table
 from fibercloth_addon.core.optics.tables import Table
@@ -91,11 +97,17 @@ def test_eval_folds_symmetry_and_hits_stored_nodes():
 
 def test_bake_caches_by_content_hash(tmp_path):
     q = Quality(8, 16, 3, 2000)
-    first = bake("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path, workers=1)
-    second = bake("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path, workers=1)
+    first = bake(
+        BakeInputs("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path), workers=1
+    )
+    second = bake(
+        BakeInputs("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path), workers=1
+    )
     assert (first.meta["cache"], second.meta["cache"]) == ("miss", "hit")
     np.testing.assert_array_equal(first.values, second.values)
-    other = bake("silk", "disperse_orange_3", 0.02, quality=q, cache_dir=tmp_path, workers=1)
+    other = bake(
+        BakeInputs("silk", "disperse_orange_3", 0.02, quality=q, cache_dir=tmp_path), workers=1
+    )
     assert other.meta["cache"] == "miss" and other.meta["key"] != first.meta["key"]
     assert len(list(tmp_path.glob("bcsdf-*.npz"))) == 2
     # Two processes give the very same table (per-incidence seeds).
@@ -118,9 +130,7 @@ def test_interrupted_bake_leaves_no_cache_entry(tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         bake(
-            "cotton",
-            quality=Quality(8, 16, 3, 1000),
-            cache_dir=tmp_path,
+            BakeInputs("cotton", quality=Quality(8, 16, 3, 1000), cache_dir=tmp_path),
             workers=1,
             progress=interrupt,
         )
@@ -137,13 +147,15 @@ def test_table_save_load_round_trip(tmp_path, round_table):
 
 def test_bake_rejects_bad_input(tmp_path):
     with pytest.raises(ValueError, match="unknown quality"):
-        bake("silk", quality="ultra", cache_dir=tmp_path)
+        bake(BakeInputs("silk", quality="ultra", cache_dir=tmp_path))
     with pytest.raises(ValueError, match="seed"):
-        bake("silk", quality="draft", seed=-1, cache_dir=tmp_path)
+        bake(BakeInputs("silk", quality="draft", seed=-1, cache_dir=tmp_path))
     with pytest.raises(ValueError, match="depth_of_shade"):
-        bake("silk", "disperse_red_1", float("nan"), quality="draft", cache_dir=tmp_path)
+        bake(
+            BakeInputs("silk", "disperse_red_1", float("nan"), quality="draft", cache_dir=tmp_path)
+        )
     with pytest.raises(ValueError, match="unknown cross_section"):
-        bake("silk", cross_section="square", quality="draft", cache_dir=tmp_path)
+        bake(BakeInputs("silk", cross_section="square", quality="draft", cache_dir=tmp_path))
 
 
 def synthetic_table(exit_phi_bin: int) -> Table:
@@ -205,7 +217,7 @@ def test_a_clear_scaled_fiber_keeps_every_hit_s_energy_far_field_or_guided():
 
 
 def test_cached_table_never_traces(tmp_path):
-    assert cached_table("polyester", cache_dir=tmp_path, quality="draft") is None
+    assert cached_table(BakeInputs("polyester", cache_dir=tmp_path, quality="draft")) is None
     assert list(tmp_path.iterdir()) == []
 
 
@@ -220,12 +232,16 @@ def test_interrupted_bakes_leave_no_cache_entry(tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        bake("polyester", quality=draft, cache_dir=tmp_path, workers=1, progress=interrupt)
-    steps = bake_steps("polyester", quality=draft, cache_dir=tmp_path)
+        bake(
+            BakeInputs("polyester", quality=draft, cache_dir=tmp_path),
+            workers=1,
+            progress=interrupt,
+        )
+    steps = bake_steps(BakeInputs("polyester", quality=draft, cache_dir=tmp_path))
     next(steps)
     steps.close()
     assert list(tmp_path.iterdir()) == []
-    steps = bake_steps("polyester", quality=draft, cache_dir=tmp_path)
+    steps = bake_steps(BakeInputs("polyester", quality=draft, cache_dir=tmp_path))
     fractions = []
     try:
         while True:
@@ -233,7 +249,7 @@ def test_interrupted_bakes_leave_no_cache_entry(tmp_path):
     except StopIteration as done:
         stepped = done.value
     assert fractions[-1] == 1.0 and stepped.meta["cache"] == "miss"
-    assert bake("polyester", quality=draft, cache_dir=tmp_path).meta["cache"] == "hit"
-    one_shot = bake("polyester", quality=draft, cache_dir=tmp_path / "fresh", workers=2)
+    assert bake(BakeInputs("polyester", quality=draft, cache_dir=tmp_path)).meta["cache"] == "hit"
+    one_shot = bake(BakeInputs("polyester", quality=draft, cache_dir=tmp_path / "fresh"), workers=2)
     assert one_shot.meta["cache"] == "miss"
     np.testing.assert_array_equal(one_shot.values, stepped.values)

@@ -138,12 +138,14 @@ def test_fitted_closure_scatters_the_tables_energy(tmp_path):
     physical absorption (a round fiber's path lengths) misses by more."""
     import math
 
-    from fibercloth_addon.core.optics.baking import bake
+    from fibercloth_addon.core.optics.baking import BakeInputs, bake
     from fibercloth_addon.core.optics.chiang import far_field
     from fibercloth_addon.core.optics.quality import Quality
 
     q = Quality(8, 16, 3, 4000)
-    table = bake("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path, workers=1)
+    table = bake(
+        BakeInputs("silk", "disperse_orange_3", 0.01, quality=q, cache_dir=tmp_path), workers=1
+    )
     default = physical_default("silk", "disperse_orange_3", 0.01)
     result = fit_table(table, default, tmp_path, max_evaluations=40)
     cos_i = np.cos(table.theta_i)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.optics import phase
-from fibercloth_addon.core.optics.baking import bake
+from fibercloth_addon.core.optics.baking import BakeInputs, bake
 from fibercloth_addon.core.optics.quality import Quality
 from fibercloth_addon.core.optics.volume_scattering import volume_scattering
 
@@ -53,11 +53,9 @@ def test_table_phase_is_normalized_and_its_mean_cosine_is_the_tables_g(tmp_path)
     """Two computations of the same average: the binned phase's first moment equals
     ``volume_scattering``'s g to the bin quantization."""
     table = bake(
-        "silk",
-        "disperse_orange_3",
-        0.01,
-        quality=Quality(8, 16, 2, 4000),
-        cache_dir=tmp_path,
+        BakeInputs(
+            "silk", "disperse_orange_3", 0.01, quality=Quality(8, 16, 2, 4000), cache_dir=tmp_path
+        ),
         workers=1,
     )
     density = phase.table_phase(table)

@@ -38,6 +38,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..base.errors import InputError
 from ..base.validation import check_real, lookup
 from .colour import spectral_absorption_to_rgb_over_paths, wavelengths_nm
 from .fibers import FiberSpec, get_fiber
@@ -46,6 +47,22 @@ LN10 = math.log(10.0)
 CM_PER_M = 100.0
 DEPTH_OF_SHADE_RANGE = (0.0, 0.1)  # accepted by the API (fraction, 0.1 = 10 %)
 DEPTH_OF_SHADE_UI_RANGE = (0.001, 0.04)  # the poster's pale-to-deep range, 0.1 %-4 %
+DEFAULT_DEPTH_OF_SHADE = 0.01  # 1 %: a medium shade, where a newly chosen dye starts
+
+
+def depth_of_shade_from_percent(percent: float, field: str) -> float:
+    """A depth of shade in percent - the unit of the panel, the CLI and preset files - as
+    the fraction the core computes with (1 % -> 0.01); outside the poster's range
+    (``DEPTH_OF_SHADE_UI_RANGE``, 0.1 %-4 %) it is refused naming ``field``."""
+    low, high = (100.0 * x for x in DEPTH_OF_SHADE_UI_RANGE)
+    if not low <= percent <= high:
+        raise InputError(f"{field} must be in [{low:g}, {high:g}] %, got {percent!r}")
+    return percent / 100.0
+
+
+def depth_of_shade_percent(fraction: float) -> float:
+    """A depth of shade fraction in percent (0.01 -> 1), at the 6 decimals files keep."""
+    return round(fraction * 100.0, 6)
 
 
 @dataclass(frozen=True)

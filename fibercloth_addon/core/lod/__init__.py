@@ -6,7 +6,7 @@ The UV chart is cut into square tiles (``LevelPolicy.tile_m`` of flat fabric). E
 tile's bounding sphere on the surface is tested against the camera's frustum and its
 pixel footprint is taken at its nearest point (metres per pixel at that depth):
 
-* level ``FIBERS`` where a fiber's diameter covers at least ``fiber_px`` pixels (the
+* level ``EVERY_FIBER`` where a fiber's diameter covers at least ``fiber_px`` pixels (the
   rule ``blender.scene.choose_representation`` applies to a whole swatch);
 * else, while a yarn spacing still spans ``yarn_px`` pixels (the weave's texture
   resolves), thinned fiber curves: every m-th fiber (m = 2^k, the least that makes a

@@ -5,25 +5,25 @@ from __future__ import annotations
 
 import math
 
-FIBERS, OFFSCREEN, OFF_MESH = -1, -100, -101  # thinned curves: FIBERS - k (curve_level)
+EVERY_FIBER, OFFSCREEN, OFF_MESH = -1, -100, -101  # thinned curves: EVERY_FIBER - k (curve_level)
 LOD_VERSION = 4  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 
 
 def curve_level(stride: int) -> int:
     """Level code of fiber curves keeping every ``stride``-th fiber (a power of 2;
-    ``FIBERS`` for 1)."""
-    return FIBERS - int(round(math.log2(stride)))
+    ``EVERY_FIBER`` for 1)."""
+    return EVERY_FIBER - int(round(math.log2(stride)))
 
 
 def is_curves(level: int) -> bool:
     """Whether ``level`` is built as fiber curves (every fiber or a thinned level)."""
-    return OFFSCREEN < level <= FIBERS
+    return OFFSCREEN < level <= EVERY_FIBER
 
 
 def curve_stride(level: int) -> int:
     """Every how many fibers a curve ``level`` keeps."""
-    return 2 ** (FIBERS - level)
+    return 2 ** (EVERY_FIBER - level)
 
 
 def level_name(level: int) -> str:

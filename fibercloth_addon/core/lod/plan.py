@@ -14,7 +14,7 @@ from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.swatch import fabric_yarn
 from .camera import NEAREST_M, CameraView
-from .levels import FIBERS, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, level_name
+from .levels import EVERY_FIBER, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, level_name
 from .sampling import max_stride
 
 
@@ -25,7 +25,7 @@ class LevelPolicy:
     pixels a yarn spacing must span for thinned curves, the most pixels a voxel may span, the
     coarsest volume level, and what happens outside the frustum ('volume': the
     coarsest level in use; 'drop'), and whether the volume's albedo and phase are
-    fitted to the fibers' rendered look (``fit_look``, ``core.volume_look``; else the
+    fitted to the fibers' rendered look (``fit_look``, ``core.volume.volume_look``; else the
     table's)."""
 
     tile_m: float = 5e-3
@@ -52,7 +52,7 @@ class LevelPolicy:
 
 @dataclass
 class TilePlan:
-    """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``FIBERS``, a thinned
+    """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``EVERY_FIBER``, a thinned
     curve level, a volume level >= 0, ``OFFSCREEN`` or ``OFF_MESH``), ``footprint_m``
     (nx, ny) metres per pixel at each tile's nearest point (inf where unseen),
     ``tile_m`` and the finest voxel ``voxel_m``."""
@@ -72,7 +72,7 @@ class TilePlan:
     def counts(self) -> dict[str, int]:
         """Tiles per level name ('fibers', 'fibers 1/2', ..., 'volume 0', ...,
         'offscreen', 'off mesh')."""
-        names = {FIBERS: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}
+        names = {EVERY_FIBER: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}
         values, counts = np.unique(self.level, return_counts=True)
         return {
             names.get(int(v), level_name(int(v))): int(c)
@@ -133,7 +133,7 @@ def plan_tiles(
     with np.errstate(divide="ignore"):
         thin = np.ceil(np.log2(np.maximum(policy.fiber_px / fiber_px, 1.0)))
     curves = (thin <= math.log2(most_stride)) & (spacing_m >= policy.yarn_px * footprint)
-    level = np.where(curves, FIBERS - thin, volume_level).astype(np.int64)
+    level = np.where(curves, EVERY_FIBER - thin, volume_level).astype(np.int64)
     level[~seen] = OFFSCREEN
     if policy.offscreen == "volume":  # voxels as big as a tile: the cloth's shadow
         shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))

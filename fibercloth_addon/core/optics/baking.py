@@ -50,6 +50,23 @@ def bake_key(section: CrossSection, optics: Optics, quality: Quality, seed: int)
 
 
 @dataclass(frozen=True)
+class BakeInputs:
+    """What a bake depends on, by name: the fiber (a registry name or a ``FiberSpec``),
+    its dye (None: undyed) and depth of shade (a fraction, 0.01 = 1 %), the
+    cross-section (None: the fiber's own, ``fibers.own_cross_section``), the quality
+    ("draft" (seconds), "default", "high", or a ``Quality``), the trace's seed, and the
+    cache folder (None: ``$FIBERCLOTH_CACHE`` or the user cache)."""
+
+    fiber: "str | FiberSpec"
+    dye: "str | Dye | None" = None
+    depth_of_shade: float = 0.0
+    cross_section: "str | CrossSection | None" = None
+    quality: "str | Quality" = "default"
+    seed: int = 0
+    cache_dir: "str | Path | None" = None
+
+
+@dataclass(frozen=True)
 class TableLocation:
     """A bake's validated inputs, its content key and its cache file."""
 
@@ -64,38 +81,29 @@ class TableLocation:
     path: Path
 
 
-def table_location(
-    fiber: "str | FiberSpec",
-    dye: "str | Dye | None" = None,
-    depth_of_shade: float = 0.0,
-    cross_section: "str | CrossSection | None" = None,
-    quality: "str | Quality" = "default",
-    seed: int = 0,
-    cache_dir: "str | Path | None" = None,
-) -> TableLocation:
-    """Validate a bake's inputs (the arguments of ``bake``) and say where its table is
-    cached; the file may not exist yet (a cheap check for UIs)."""
-    spec = get_fiber(fiber)
-    section = get_cross_section(cross_section or own_cross_section(spec))
+def table_location(inputs: BakeInputs) -> TableLocation:
+    """Validate a bake's inputs and say where its table is cached; the file may not
+    exist yet (a cheap check for UIs)."""
+    spec = get_fiber(inputs.fiber)
+    section = get_cross_section(inputs.cross_section or own_cross_section(spec))
+    quality = inputs.quality
     q = quality if isinstance(quality, Quality) else quality_for(quality, spec)
+    seed = inputs.seed
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    dye, depth_of_shade = inputs.dye, inputs.depth_of_shade
     optics = optics_for(spec, dye, depth_of_shade, section)
     key = bake_key(section, optics, q, seed)
-    path = storage.cache_dir(cache_dir) / f"bcsdf-{key}.npz"
+    path = storage.cache_dir(inputs.cache_dir) / f"bcsdf-{key}.npz"
     return TableLocation(spec, dye_name(dye), depth_of_shade, section, optics, q, seed, key, path)
 
 
-def bake(*inputs, workers: Optional[int] = None, progress=None, **named) -> Table:
-    """Bake (or load from the content-hash cache) the BCSDF table of a dyed fiber;
-    ``inputs``/``named`` are those of ``table_location`` (fiber, dye, depth_of_shade,
-    cross_section, quality, seed, cache_dir).
-
-    ``quality``: "draft" (seconds), "default", "high", or a ``Quality``. The default
-    cross-section is the fiber's own (``fibers.own_cross_section``). A second call
-    with the same inputs reads the cached file; ``table.meta["cache"]`` says which.
-    """
-    where = table_location(*inputs, **named)
+def bake(inputs: BakeInputs, workers: Optional[int] = None, progress=None) -> Table:
+    """Bake (or load from the content-hash cache) the BCSDF table of a dyed fiber on
+    ``workers`` processes (``table_trace.default_workers``), calling ``progress`` with the
+    fraction done. A second call with the same inputs reads the cached file;
+    ``table.meta["cache"]`` says which."""
+    where = table_location(inputs)
     cached = _load_cached(where.path, where.key)
     if cached is not None:
         return cached
@@ -113,12 +121,12 @@ def bake(*inputs, workers: Optional[int] = None, progress=None, **named) -> Tabl
     return table
 
 
-def bake_steps(*inputs, **named):
+def bake_steps(inputs: BakeInputs):
     """``bake`` one incidence at a time, for a cancellable UI: a generator yielding the
     fraction done; its return value (``StopIteration.value``) is the cached Table.
-    Closing it early leaves no cache entry. Same inputs (those of ``table_location``),
-    same table as ``bake`` with any number of workers."""
-    where = table_location(*inputs, **named)
+    Closing it early leaves no cache entry. Same inputs, same table as ``bake`` with
+    any number of workers."""
+    where = table_location(inputs)
     cached = _load_cached(where.path, where.key)
     if cached is not None:
         return cached
@@ -155,10 +163,10 @@ def _bake_meta(where: TableLocation) -> dict:
     }
 
 
-def cached_table(*inputs, **named) -> Optional[Table]:
+def cached_table(inputs: BakeInputs) -> Optional[Table]:
     """The table ``bake`` would return for the same inputs if it is already in the
     cache, else None (never traces)."""
-    where = table_location(*inputs, **named)
+    where = table_location(inputs)
     return _load_cached(where.path, where.key)
 
 

@@ -44,10 +44,10 @@ from ..base.optimize import nelder_mead
 from ..fiber.crosssection import get_cross_section
 from ..fiber.dyes import Dye
 from ..fiber.fibers import FiberSpec, get_fiber, own_cross_section
-from .baking import bake
+from .baking import BakeInputs, bake
 from .chiang import ChiangParams, far_field, longitudinal_variance
 from .closure import physical_hair_params
-from .quality import Quality, sin_theta_centres
+from .quality import sin_theta_centres
 from .tables import Table
 
 FIT_VERSION = 7  # part of the cache key: bump when the fit changes
@@ -244,30 +244,14 @@ def roughness_for_lobe_width(std_rad: float) -> float:
     return 0.5 * (low + high)
 
 
-def fit_fiber(
-    fiber: "str | FiberSpec",
-    dye: "str | Dye | None",
-    depth_of_shade: float,
-    cross_section: "str | None" = None,
-    quality: "str | Quality" = "default",
-    cache_dir: "str | Path | None" = None,
-    progress=None,
-) -> tuple[Table, FitResult]:
+def fit_fiber(inputs: BakeInputs, progress=None) -> tuple[Table, FitResult]:
     """Bake (or load) the fiber's table and fit the closure to it from the physical
-    default; both are cached by their inputs."""
-    spec = get_fiber(fiber)
-    section = cross_section or own_cross_section(spec)
-    table = bake(
-        spec,
-        dye,
-        depth_of_shade,
-        cross_section=section,
-        quality=quality,
-        cache_dir=cache_dir,
-        progress=progress,
-    )
-    default = physical_default(spec, dye, depth_of_shade, section)
-    return table, fit_table(table, default, cache_dir, ior_range=ior_bounds(spec))
+    default; both are cached by their inputs (the fit in ``inputs.cache_dir`` too)."""
+    spec = get_fiber(inputs.fiber)
+    section = inputs.cross_section or own_cross_section(spec)
+    table = bake(replace(inputs, cross_section=section), progress=progress)
+    default = physical_default(spec, inputs.dye, inputs.depth_of_shade, section)
+    return table, fit_table(table, default, inputs.cache_dir, ior_range=ior_bounds(spec))
 
 
 def ior_bounds(fiber: FiberSpec) -> tuple[float, float]:

@@ -17,10 +17,9 @@ def volume_scattering(table: Table) -> tuple[tuple[float, float, float], float]:
     energy leaving through an exit bin is S cos(theta_o) dw; g is its mean of
     cos(scattering angle) = -w_i . w_o (w_i points to the light, at phi_i = 0). The
     albedo counts the light guided along the fiber (``Table.guided``) as scattered: in
-    a cloth it leaves the fiber further along, it is not absorbed (undyed wool's table
-    keeps 0.90 of the light in its far field, all of it with what it guides; as absorption,
-    the lost tenth made a wool volume in a white furnace return 0.73 of the light
-    against its fibers' 0.99); its direction is taken as the far field's (g).
+    a cloth it leaves the fiber further along, it is not absorbed (counted as absorption,
+    it would darken a volume of wool in a white furnace far below its fibers); its
+    direction is taken as the far field's (g).
     """
     cos_scatter, energy, weight = scattering_geometry(table)
     total = energy.sum(axis=(2, 3))

@@ -28,16 +28,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 from typing import Any, Optional
 
 from ..base.errors import InputError
 from ..base.options import CLOSURES, FIBER_SHADINGS, REPRESENTATIONS, VOLUME_LAWS, VOLUME_SHADINGS
 from ..fiber.crosssection import cross_sections
-from ..fiber.dyes import DEPTH_OF_SHADE_UI_RANGE, DYES
+from ..fiber.dyes import (
+    DEPTH_OF_SHADE_UI_RANGE,
+    DYES,
+    depth_of_shade_from_percent,
+    depth_of_shade_percent,
+)
 from ..fiber.fibers import FIBERS, own_cross_section
+from ..optics.baking import BakeInputs
 from ..optics.quality import QUALITIES
-from ..textile.fabric import Fabric
-from ..textile.knit import KNIT_PATTERNS, Knit
+from ..textile.fabric import FABRIC_FIELDS, Fabric
+from ..textile.knit import KNIT_FIELDS, KNIT_PATTERNS, Knit
 from ..textile.weave import WEAVE_PATTERNS
 from ..textile.yarn import YarnSpec, default_yarn
 
@@ -68,6 +75,13 @@ class Preset:
     volume_shading: str = "svm"
     fabric: Optional[Fabric] = None
     knit: Optional[Knit] = None
+
+    def bake_inputs(self, cache_dir: "str | Path | None" = None) -> BakeInputs:
+        """What baking this look's table depends on (seed 0)."""
+        return BakeInputs(
+            self.fiber_type, self.dye, self.depth_of_shade, self.cross_section, self.quality,
+            cache_dir=cache_dir,
+        )  # fmt: skip
 
     def replace(self, **changes: object) -> "Preset":
         """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""
@@ -189,7 +203,7 @@ def migrate(data: dict) -> dict:
             "fiber": {"type": _get(data, "fiber", "preset", str)},
             "dye": None
             if data.get("dye") is None
-            else {"name": data["dye"], "depth_of_shade_percent": dos * 100.0},
+            else {"name": data["dye"], "depth_of_shade_percent": depth_of_shade_percent(dos)},
             "yarn": {k: data[k] for k in ("plies", "fibers_per_ply") if k in data},
             "cloth": {k: data[k] for k in ("weave", "warps", "wefts") if k in data},
         }
@@ -225,12 +239,10 @@ def preset_from_dict(raw: dict) -> Preset:
         _known_keys(dye_block, "preset.dye", {"name", "depth_of_shade_percent"})
         dye = _choice(_get(dye_block, "name", "preset.dye", str), DYES, "preset.dye.name")
         percent = _get(dye_block, "depth_of_shade_percent", "preset.dye", float)
-        low, high = (100.0 * x for x in DEPTH_OF_SHADE_UI_RANGE)
-        if not low <= percent <= high:
-            raise PresetError(
-                f"preset.dye.depth_of_shade_percent must be in [{low:g}, {high:g}], got {percent!r}"
-            )
-        dos = percent / 100.0
+        try:
+            dos = depth_of_shade_from_percent(percent, "preset.dye.depth_of_shade_percent")
+        except InputError as error:
+            raise PresetError(str(error)) from None
     yarn_block = _get(data, "yarn", "preset", dict, {})
     known = {f.name for f in fields(YarnSpec)}
     for key in yarn_block:
@@ -278,9 +290,6 @@ def preset_from_dict(raw: dict) -> Preset:
     )
 
 
-KNIT_FIELDS = ("wales_per_cm", "courses_per_cm", "tex", "packing")
-
-
 def _knit(block: Optional[dict]) -> Optional[Knit]:
     """The ``cloth.knit`` block as a ``Knit`` (None if absent)."""
     if block is None:
@@ -295,9 +304,6 @@ def _knit(block: Optional[dict]) -> Optional[Knit]:
         return Knit(pattern, **values)
     except InputError as error:
         raise PresetError(f"{where}: {error}") from None
-
-
-FABRIC_FIELDS = ("ends_per_cm", "picks_per_cm", "warp_tex", "weft_tex", "packing", "flattening")
 
 
 def _fabric(block: Optional[dict], weave: str) -> Optional[Fabric]:
@@ -323,6 +329,13 @@ RENDER_CHOICES = {
 }
 
 
+def _dye_block(preset: Preset) -> dict:
+    return {
+        "name": preset.dye,
+        "depth_of_shade_percent": depth_of_shade_percent(preset.depth_of_shade),
+    }
+
+
 def preset_to_dict(preset: Preset) -> dict:
     """The current-version JSON form (yarn fields that differ from the fiber's default)."""
     base = default_yarn(preset.fiber_type).as_dict()
@@ -334,7 +347,10 @@ def preset_to_dict(preset: Preset) -> dict:
         "fiber": {"type": preset.fiber_type, "cross_section": preset.cross_section},
         "dye": None
         if preset.dye is None
-        else {"name": preset.dye, "depth_of_shade_percent": round(preset.depth_of_shade * 100, 6)},
+        else {
+            "name": preset.dye,
+            "depth_of_shade_percent": depth_of_shade_percent(preset.depth_of_shade),
+        },
         "yarn": yarn,
         "cloth": {
             "weave": preset.weave,

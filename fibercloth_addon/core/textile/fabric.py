@@ -25,7 +25,7 @@ fill the ellipse of the same width and height, which lies inside the racetrack.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
@@ -188,6 +188,10 @@ class Fabric:
             warp_section=warp,
             weft_section=weft,
         )
+
+
+# A fabric's numeric fields (its pattern is the look's weave), in declaration order.
+FABRIC_FIELDS = tuple(f.name for f in fields(Fabric) if f.name != "pattern")
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -172,9 +172,13 @@ class Knit:
         )
 
 
+# A knit's numeric fields (besides its pattern), in declaration order.
+KNIT_FIELDS = tuple(f.name for f in fields(Knit) if f.name != "pattern")
+
+
 @functools.lru_cache(maxsize=64)
 def _relaxed_loop(knit: Knit, fiber: FiberSpec) -> "KnitGeometry":
-    """``Knit._relax`` once per (knit, fiber): the relaxation takes ~0.4 s and a garment
+    """``Knit._relax`` once per (knit, fiber): the relaxation is costly and a garment
     asks for it from its tile plan, its courses and its match and fit patches (a jammed
     knit is not kept: it raises again)."""
     return knit._relax(fiber)

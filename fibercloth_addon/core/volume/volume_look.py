@@ -4,10 +4,8 @@ A volume level passes the light its fibers pass (``level_match``), but with the
 table's albedo and orientation-averaged phase it does not *look* like them: fibers
 lying in the cloth's plane send light where a scattering-angle phase cannot (their
 specular cones are oriented by the fiber), and the colourless surface reflection of
-the top fibers keeps the cloth lighter than a volume whose every event is dyed.
-Measured (12 mm flat patch, 64^2, 16 spp, sun and sky): undyed wool rendered 0.62
-as fibers and 0.26 as a volume with the table's Draine phase (CIEDE2000 19); the
-demo's orange silk 7.4 apart.
+the top fibers keeps the cloth lighter than a volume whose every event is dyed (the
+measured gap: docs/measurements.md).
 
 As in appearance-preserving downsampling of scattering media (Zhao et al. 2016,
 "Downsampling scattering parameters for rendering anisotropic media", ACM TOG 35(6):

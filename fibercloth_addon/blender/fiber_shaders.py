@@ -58,7 +58,7 @@ def fitted_material(
     (shaders/fiber_chiang.osl as an internal text block: CPU and OptiX, the scene's
     OSL shading system).
 
-    Cycles' Offset is the negative of the tilt in ``core.chiang`` (measured with the
+    Cycles' Offset is the negative of the tilt in ``core.optics.chiang`` (measured with the
     goniometric renders in blender_tests/blender/test_closure_render.py).
     """
     if shading not in ("svm", "osl"):
