@@ -1,5 +1,5 @@
 """Scenes for the garment demo and benchmark (bpy): a cloth hanging over a rail, a
-folded scarf-sized sheet, a camera aimed at a point, and the lights."""
+folded scarf-sized sheet and a camera aimed at a point (lit by ``blender.scene.light_scene``)."""
 
 from __future__ import annotations
 
@@ -103,16 +103,3 @@ def aim_camera(eye, target, lens_mm: float = 50.0, resolution: int = 512):
     scene.render.resolution_x = scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100
     return camera
-
-
-def light_scene() -> None:
-    """A warm sun from the upper left and a dim blue-grey world."""
-    import bpy
-
-    from fibercloth_addon.blender.scene import scene_object, set_background
-
-    sun = bpy.data.lights.get("FC Sun") or bpy.data.lights.new("FC Sun", "SUN")
-    sun.energy = 4.0
-    sun.angle = math.radians(2.0)
-    scene_object("FC Sun", sun).rotation_euler = (math.radians(40.0), 0.0, math.radians(120.0))
-    set_background(bpy.context.scene, (0.08, 0.09, 0.11), 1.0)

@@ -30,7 +30,7 @@ from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.optics.baking import optics_for
 from fibercloth_addon.core.optics.quality import MAX_RAYS_PER_INCIDENCE, Quality
 from fibercloth_addon.core.optics.table_trace import trace_incidences
-from fibercloth_dev.cli_contract import ScriptParser, bounded_int, exit_script, run_script
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.imaging import false_colour, log_normalize, write_png
 
 COLUMNS = [
@@ -75,9 +75,11 @@ def grid(panels: list[list[np.ndarray]], gap: int = 4) -> np.ndarray:
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output-dir", type=Path, default=ROOT / "out")
-    parser.add_argument("--rays", type=bounded_int(100, MAX_RAYS_PER_INCIDENCE), default=200_000)
+    parser.add_argument(
+        "--rays", type=cli.bounded_int(100, MAX_RAYS_PER_INCIDENCE), default=200_000
+    )
     args = parser.parse_args()
     quality = Quality(48, 96, 1, args.rays)
     thetas = np.radians([0.0, 45.0, 80.0])
@@ -114,4 +116,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

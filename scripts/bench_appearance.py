@@ -35,15 +35,7 @@ from fibercloth_addon.core.fiber import colour
 from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.optics.chiang import ChiangParams
 from fibercloth_addon.core.presets.schema import default_preset
-from fibercloth_dev.cli_contract import (
-    ScriptParser,
-    bounded_int,
-    exit_script,
-    int_list,
-    machine_facts,
-    name_list,
-    run_script,
-)
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.imaging import write_png
 from fibercloth_dev.reference_renderer import TableBCSDF, render_in_subprocess
 from fibercloth_dev.render_helpers import match_reference_settings, reference_scene, render_linear
@@ -196,13 +188,15 @@ def case(fiber: str, zoom: float, args) -> dict:
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_appearance.json")
-    parser.add_argument("--fibers", type=name_list(FIBERS), default=["silk", "cotton", "polyester"])
-    parser.add_argument("--resolution", type=bounded_int(8, MAX_RESOLUTION), default=96)
-    parser.add_argument("--samples", type=int_list(1, 4096), default=[32])
-    parser.add_argument("--reference-samples", type=bounded_int(1, 65536), default=64)
-    parser.add_argument("--max-depth", type=bounded_int(1, 1024), default=64)
+    parser.add_argument(
+        "--fibers", type=cli.name_list(FIBERS), default=["silk", "cotton", "polyester"]
+    )
+    parser.add_argument("--resolution", type=cli.bounded_int(8, MAX_RESOLUTION), default=96)
+    parser.add_argument("--samples", type=cli.int_list(1, 4096), default=[32])
+    parser.add_argument("--reference-samples", type=cli.bounded_int(1, 65536), default=64)
+    parser.add_argument("--max-depth", type=cli.bounded_int(1, 1024), default=64)
     parser.add_argument(
         "--reuse-references",
         action="store_true",
@@ -210,7 +204,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--zooms",
-        type=int_list(1, 100),
+        type=cli.int_list(1, 100),
         default=[1, 4],
         help="1: the demo framing, where a fiber is about half a pixel",
     )
@@ -220,7 +214,7 @@ def main() -> None:
     write_json(
         args.output,
         {
-            "machine": machine_facts(),
+            "machine": cli.machine_facts(),
             "cases": cases,
             "median_render_s": summary,
             "resolution": args.resolution,
@@ -232,4 +226,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

@@ -31,13 +31,7 @@ from fibercloth_addon.core.optics import fit
 from fibercloth_addon.core.optics.baking import BakeInputs
 from fibercloth_addon.core.optics.chiang import far_field
 from fibercloth_addon.core.optics.quality import QUALITIES
-from fibercloth_dev.cli_contract import (
-    ScriptParser,
-    bounded_int,
-    exit_script,
-    machine_facts,
-    run_script,
-)
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.imaging import false_colour, log_normalize, write_png
 from fibercloth_dev.render_helpers import render_linear
 
@@ -129,11 +123,11 @@ def shader_timings(resolution: int, samples: int) -> dict:
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_fit.json")
     parser.add_argument("--quality", default="default", choices=sorted(QUALITIES))
-    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=200)
-    parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=16)
+    parser.add_argument("--resolution", type=cli.bounded_int(1, MAX_RESOLUTION), default=200)
+    parser.add_argument("--samples", type=cli.bounded_int(1, MAX_SAMPLES), default=16)
     args = parser.parse_args()
     rows = []
     for fiber, section, dye in CASES:
@@ -169,10 +163,15 @@ def main() -> None:
             f"tilt {math.degrees(p.tilt_rad):+.2f} deg ior {p.ior:.3f} coat {p.coat:.2f}"
         )
     renders = shader_timings(args.resolution, args.samples)
-    result = {"machine": machine_facts(), "quality": args.quality, "rows": rows, "renders": renders}
+    result = {
+        "machine": cli.machine_facts(),
+        "quality": args.quality,
+        "rows": rows,
+        "renders": renders,
+    }
     write_json(args.output, result)
     print(f"wrote {args.output}")
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

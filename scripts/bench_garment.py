@@ -36,15 +36,7 @@ from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber import colour
 from fibercloth_addon.core.presets.library import resolve_preset
 from fibercloth_addon.core.textile.fabric import Fabric
-from fibercloth_dev.cli_contract import (
-    ScriptParser,
-    bounded_int,
-    exit_script,
-    int_list,
-    machine_facts,
-    name_list,
-    run_script,
-)
+from fibercloth_dev import cli_contract as cli
 
 SCARF = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
 VIEWS = ("overview", "closeup")
@@ -83,8 +75,8 @@ def run_case(view: str, scale: int, resolution: int, samples: int, render: bool)
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
-    from fibercloth_addon.blender.scene import set_cycles
-    from fibercloth_dev.garment_scene import aim_camera, folded_scarf, light_scene
+    from fibercloth_addon.blender.scene import light_scene, set_cycles
+    from fibercloth_dev.garment_scene import aim_camera, folded_scarf
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
@@ -93,7 +85,7 @@ def run_case(view: str, scale: int, resolution: int, samples: int, render: bool)
         aim_camera((0.3 * scale, -0.75 * scale, 0.5 * scale), (0.0, 0.0, 0.0), 50.0, resolution)
     else:
         aim_camera((0.0, -0.03, 0.025), (0.0, 0.0, 0.0), 50.0, resolution)
-    light_scene()
+    light_scene(bpy.context.scene)
     start = time.perf_counter()
     objects = api.weave_onto_mesh(scarf_look(), scarf, directory=str(OUT / "garment_vdb"))
     build_s = time.perf_counter() - start
@@ -141,8 +133,8 @@ def seam_case(resolution: int, samples: int) -> dict:
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
-    from fibercloth_addon.blender.scene import set_cycles
-    from fibercloth_dev.garment_scene import aim_camera, folded_scarf, light_scene
+    from fibercloth_addon.blender.scene import light_scene, set_cycles
+    from fibercloth_dev.garment_scene import aim_camera, folded_scarf
     from fibercloth_dev.render_helpers import render_linear
 
     images, timings = {}, {}
@@ -151,7 +143,7 @@ def seam_case(resolution: int, samples: int) -> dict:
         fibercloth_addon.register()
         patch = folded_scarf(*SEAM_STRIP_M, 2000.0, fold_m=0.0)
         aim_camera(SEAM_EYE, SEAM_TARGET, 50.0, resolution)
-        light_scene()
+        light_scene(bpy.context.scene)
         start = time.perf_counter()
         objects = api.weave_onto_mesh(
             scarf_look(representation), patch, directory=str(OUT / "garment_vdb")
@@ -223,20 +215,20 @@ def child(args) -> int:
 
 
 def main() -> dict:
-    parser = ScriptParser(prog="bench_garment.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scales", type=int_list(1, 8), default=[1, 2, 4])
-    parser.add_argument("--views", type=name_list(list(VIEWS)), default=list(VIEWS))
-    parser.add_argument("--resolution", type=bounded_int(16, 2048), default=512)
-    parser.add_argument("--samples", type=bounded_int(1, 4096), default=8)
+    parser = cli.ScriptParser(prog="bench_garment.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scales", type=cli.int_list(1, 8), default=[1, 2, 4])
+    parser.add_argument("--views", type=cli.name_list(list(VIEWS)), default=list(VIEWS))
+    parser.add_argument("--resolution", type=cli.bounded_int(16, 2048), default=512)
+    parser.add_argument("--samples", type=cli.bounded_int(1, 4096), default=8)
     parser.add_argument(
-        "--render-scales", type=int_list(1, 8), default=[1], help="scales also rendered"
+        "--render-scales", type=cli.int_list(1, 8), default=[1], help="scales also rendered"
     )
     parser.add_argument("--no-seam", action="store_true")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--render", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
-        exit_script(child(args))
+        cli.exit_script(child(args))
     shutil.rmtree(OUT / "garment_vdb", ignore_errors=True)  # cold builds: no level reused
     cases = [(v, s) for v in args.views for s in args.scales]
     if not args.no_seam:
@@ -253,11 +245,15 @@ def main() -> dict:
         else:
             rows.append(json.loads(lines[-1][5:]))
         print(json.dumps(rows[-1]), flush=True)
-    result = {"machine": machine_facts(), "resolution": args.resolution, "samples": args.samples}
+    result = {
+        "machine": cli.machine_facts(),
+        "resolution": args.resolution,
+        "samples": args.samples,
+    }
     result["cases"] = rows
     write_json(OUT / "bench_garment.json", result)
     return result
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

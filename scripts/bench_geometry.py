@@ -36,13 +36,7 @@ from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.textile.yarn import default_yarn, yarn_bundles
-from fibercloth_dev.cli_contract import (
-    ScriptParser,
-    bounded_int,
-    exit_script,
-    machine_facts,
-    run_script,
-)
+from fibercloth_dev import cli_contract as cli
 
 
 def curved_path(length_m: float = 20e-3, samples: int = 200) -> np.ndarray:
@@ -178,11 +172,11 @@ def beanie_figures() -> list[dict]:
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_geometry.json")
-    parser.add_argument("--repeats", type=bounded_int(1, 1000), default=5)
-    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=320)
-    parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=32)
+    parser.add_argument("--repeats", type=cli.bounded_int(1, 1000), default=5)
+    parser.add_argument("--resolution", type=cli.bounded_int(1, MAX_RESOLUTION), default=320)
+    parser.add_argument("--samples", type=cli.bounded_int(1, MAX_SAMPLES), default=32)
     parser.add_argument("--beanie", choices=list(BEANIE_VIEWS), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.beanie:
@@ -245,7 +239,7 @@ def main() -> None:
     fibercloth_addon.unregister()
 
     result = {
-        "machine": machine_facts(),
+        "machine": cli.machine_facts(),
         "yarn_points": yarn_points,
         "yarn_fibers": yarn_fibers,
         "yarn_seconds_median": gen_s,
@@ -266,4 +260,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

@@ -41,15 +41,7 @@ from fibercloth_addon.core.optics.quality import (
 from fibercloth_addon.core.optics.table_trace import trace_incidences, trace_table
 from fibercloth_addon.core.optics.tables import Table
 from fibercloth_addon.core.optics.tracer import Optics, line_grid
-from fibercloth_dev.cli_contract import (
-    ScriptParser,
-    bounded_int,
-    exit_script,
-    int_list,
-    machine_facts,
-    name_list,
-    run_script,
-)
+from fibercloth_dev import cli_contract as cli
 
 
 def throughput(repeats: int) -> list[dict]:
@@ -144,16 +136,16 @@ def time_error(fiber: str, budgets: list[int]) -> dict:
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_tracer.json")
-    parser.add_argument("--fibers", type=name_list(FIBERS), default=list(FIBERS))
+    parser.add_argument("--fibers", type=cli.name_list(FIBERS), default=list(FIBERS))
     parser.add_argument(
         "--budgets",
-        type=int_list(100, MAX_RAYS_PER_INCIDENCE),
+        type=cli.int_list(100, MAX_RAYS_PER_INCIDENCE),
         default=[27500, 55000, 110000, 220000],
     )
     parser.add_argument(
-        "--repeats", type=bounded_int(0, 100), default=3, help="throughput repeats (0: skip)"
+        "--repeats", type=cli.bounded_int(0, 100), default=3, help="throughput repeats (0: skip)"
     )
     args = parser.parse_args()
     budgets = args.budgets
@@ -163,7 +155,7 @@ def main() -> None:
     print("time against error (default quality; exit bins per fiber in the JSON)")
     curves = [time_error(f, budgets) for f in args.fibers]
     result = {
-        "machine": machine_facts(),
+        "machine": cli.machine_facts(),
         "throughput": rows,
         "time_error": curves,
         "default_quality": default.__dict__,
@@ -173,4 +165,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

@@ -42,14 +42,7 @@ from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.textile.yarn import default_yarn, yarn_bundles
 from fibercloth_addon.core.volume import transmittance as tr
 from fibercloth_addon.core.volume.voxelize import fiber_segments, subvoxels_for, voxelize
-from fibercloth_dev.cli_contract import (
-    ScriptParser,
-    bounded_float,
-    bounded_int,
-    exit_script,
-    machine_facts,
-    run_script,
-)
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.imaging import line_chart, write_png
 from fibercloth_dev.render_helpers import black_material, render_linear, setup_backlit
 
@@ -321,16 +314,16 @@ def run_experiment(rays: int, rng: np.random.Generator, out_dir: Path):
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_volume.json")
-    parser.add_argument("--rays", type=bounded_int(1, 10_000_000), default=2000)
-    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=128)
+    parser.add_argument("--rays", type=cli.bounded_int(1, 10_000_000), default=2000)
+    parser.add_argument("--resolution", type=cli.bounded_int(1, MAX_RESOLUTION), default=128)
     parser.add_argument(
-        "--warps", type=bounded_int(1, 64), default=8, help="swatch size (warps = wefts)"
+        "--warps", type=cli.bounded_int(1, 64), default=8, help="swatch size (warps = wefts)"
     )
     parser.add_argument(
         "--crop",
-        type=bounded_float(0.0, 1.0, low_open=True),
+        type=cli.bounded_float(0.0, 1.0, low_open=True),
         default=0.9,
         help="camera width / swatch width",
     )
@@ -380,7 +373,7 @@ def main() -> None:
             )
 
     result = {
-        "machine": machine_facts(),
+        "machine": cli.machine_facts(),
         "experiment": experiment,
         "average_rms": average,
         "subvoxel_scale": scale_table,
@@ -392,4 +385,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

@@ -34,14 +34,7 @@ from fibercloth_addon.core.fiber.dyes import depth_of_shade_percent
 from fibercloth_addon.core.presets.library import resolve_preset
 from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_addon.core.textile.fabric import Fabric
-from fibercloth_dev.cli_contract import (
-    EXIT_OK,
-    ArgumentError,
-    ScriptParser,
-    exit_script,
-    run_guarded,
-    stdout_to_stderr,
-)
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.look_options import add_look_options, look_from_args
 
 
@@ -55,7 +48,7 @@ def demo_look():
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = ScriptParser(prog="demo.py", description="Render the FiberCloth demo.")
+    parser = cli.ScriptParser(prog="demo.py", description="Render the FiberCloth demo.")
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "drape.png")
     parser.add_argument("--resolution", type=int, default=320)
     parser.add_argument("--samples", type=int, default=16)
@@ -68,7 +61,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     check_int("--samples", args.samples, 1, MAX_SAMPLES)
     check_real("--zoom", args.zoom, 0.0, 1e3, low_open=True)
     if args.output.suffix.lower() != ".png":
-        raise ArgumentError(f"--output {args.output} must end in .png")
+        raise cli.ArgumentError(f"--output {args.output} must end in .png")
     return args
 
 
@@ -81,11 +74,14 @@ DRAPE_VIEWS = {
 
 def drape_demo(args: argparse.Namespace, preset) -> dict:
     """The hanging cloth from each camera: woven for that camera, rendered, removed."""
-    from fibercloth_dev.garment_scene import hanging_cloth, light_scene
+    import bpy
+
+    from fibercloth_addon.blender.scene import light_scene
+    from fibercloth_dev.garment_scene import hanging_cloth
 
     cloth, rail = hanging_cloth()
     rail.data.materials.append(_rail_material())
-    light_scene()
+    light_scene(bpy.context.scene)
     return _per_view(args, preset, cloth, DRAPE_VIEWS)
 
 
@@ -132,12 +128,15 @@ KNIT_VIEWS = {
 
 def knit_demo(args: argparse.Namespace, preset) -> dict:
     """The look's knit over a sleeve from near and far, with level of detail."""
-    from fibercloth_dev.garment_scene import light_scene, sleeve
+    import bpy
+
+    from fibercloth_addon.blender.scene import light_scene
+    from fibercloth_dev.garment_scene import sleeve
 
     if preset.knit is None:
-        raise ArgumentError("--knit: the look has no knit (use a preset with cloth.knit)")
+        raise cli.ArgumentError("--knit: the look has no knit (use a preset with cloth.knit)")
     cloth = sleeve()
-    light_scene()
+    light_scene(bpy.context.scene)
     return _per_view(args, preset, cloth, KNIT_VIEWS)
 
 
@@ -243,14 +242,14 @@ def demo(args: argparse.Namespace) -> dict:
 def main() -> int:
     argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
     if "-h" in argv or "--help" in argv:
-        return run_guarded(lambda: parse_args(argv))[0]
-    with stdout_to_stderr():
-        code, result = run_guarded(lambda: demo(parse_args(argv)))
-    if code == EXIT_OK and result:
+        return cli.run_guarded(lambda: parse_args(argv))[0]
+    with cli.stdout_to_stderr():
+        code, result = cli.run_guarded(lambda: demo(parse_args(argv)))
+    if code == cli.EXIT_OK and result:
         result.pop("total_s")  # the demo's own timings hold it
         print(json.dumps(result))
     return code
 
 
 if __name__ == "__main__":
-    exit_script(main())
+    cli.exit_script(main())

@@ -20,16 +20,16 @@ import numpy as np
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
 from fibercloth_addon.core.fiber.dyes import depth_of_shade_percent
 from fibercloth_addon.core.optics.quality import QUALITIES
-from fibercloth_dev.cli_contract import ScriptParser, bounded_int, exit_script, run_script
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.render_helpers import render_linear
 
 
 def main() -> None:
-    parser = ScriptParser(description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "dos_fitted.png")
     parser.add_argument("--quality", default="draft", choices=sorted(QUALITIES))
-    parser.add_argument("--resolution", type=bounded_int(1, MAX_RESOLUTION), default=200)
-    parser.add_argument("--samples", type=bounded_int(1, MAX_SAMPLES), default=32)
+    parser.add_argument("--resolution", type=cli.bounded_int(1, MAX_RESOLUTION), default=200)
+    parser.add_argument("--samples", type=cli.bounded_int(1, MAX_SAMPLES), default=32)
     args = parser.parse_args()
     import bpy
 
@@ -76,4 +76,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    exit_script(run_script(main))
+    cli.exit_script(cli.run_script(main))

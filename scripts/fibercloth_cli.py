@@ -40,23 +40,16 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 from fibercloth_addon.core.base.errors import InputError, WorkError
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
 from fibercloth_addon.core.base.validation import check_int
-from fibercloth_dev.cli_contract import (
-    EXIT_OK,
-    ProgressBar,
-    ScriptParser,
-    exit_script,
-    run_guarded,
-    stdout_to_stderr,
-)
+from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.look_options import add_look_options, look_from_args
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = ScriptParser(prog="fibercloth_cli.py", description=__doc__.splitlines()[0])
+    parser = cli.ScriptParser(prog="fibercloth_cli.py", description=__doc__.splitlines()[0])
     parser.add_argument(
         "--json", action="store_true", help="print one JSON document of results on stdout"
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=ScriptParser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=cli.ScriptParser)
 
     bake = sub.add_parser(
         "bake", help="bake (or find cached) a look's fiber scattering table and fit"
@@ -113,7 +106,7 @@ def command_bake(args: argparse.Namespace) -> dict:
 
     preset = look_from_args(args)
     start = time.perf_counter()
-    table, result = fit.fit_fiber(preset.bake_inputs(), progress=ProgressBar("bake"))
+    table, result = fit.fit_fiber(preset.bake_inputs(), progress=cli.ProgressBar("bake"))
     bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
     return {
         "command": "bake",
@@ -174,7 +167,7 @@ def _build_scene(
     bpy, _ = _blender()
     from fibercloth_addon.blender import api
 
-    progress = ProgressBar("build")
+    progress = cli.ProgressBar("build")
     start = time.perf_counter()
     if mesh is not None:
         objects = api.weave_onto_mesh(
@@ -304,10 +297,10 @@ def main(argv: "list[str] | None" = None) -> int:
         return commands[args.command](args)
 
     if "-h" in argv or "--help" in argv:  # the help text is the requested output
-        return run_guarded(work)[0]
-    with stdout_to_stderr():
-        code, result = run_guarded(work)
-    if code == EXIT_OK and result:
+        return cli.run_guarded(work)[0]
+    with cli.stdout_to_stderr():
+        code, result = cli.run_guarded(work)
+    if code == cli.EXIT_OK and result:
         if "--json" in argv:
             print(json.dumps(result, allow_nan=False))
         else:
@@ -316,4 +309,4 @@ def main(argv: "list[str] | None" = None) -> int:
 
 
 if __name__ == "__main__":
-    exit_script(main())
+    cli.exit_script(main())

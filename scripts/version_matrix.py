@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.base.storage import write_json
-from fibercloth_dev.cli_contract import EXIT_FAILED, ScriptParser, machine_facts, run_guarded
+from fibercloth_dev import cli_contract as cli
 
 VERSIONS = ("4.2.23", "4.5.15", "5.0.1")  # the two LTS lines and the newest, for Python 3.11
 OUT = ROOT / "out"
@@ -91,7 +91,7 @@ def junit_counts(path: Path) -> dict:
 
 
 def main() -> dict:
-    parser = ScriptParser(prog="version_matrix.py", description=__doc__.split("\n\n")[0])
+    parser = cli.ScriptParser(prog="version_matrix.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--versions", type=version_list, default=list(VERSIONS))
     args = parser.parse_args()
     rows = []
@@ -104,12 +104,12 @@ def main() -> dict:
             f"in {row['seconds']:.0f} s (exit {row['returncode']})"
         )
         print(f"bpy {version}: {summary}", flush=True)
-    result = {"machine": machine_facts(), "versions": rows}
+    result = {"machine": cli.machine_facts(), "versions": rows}
     write_json(OUT / "version_matrix.json", result)
     return result
 
 
 if __name__ == "__main__":
-    code, result = run_guarded(main)
+    code, result = cli.run_guarded(main)
     failed = any(r.get("error") or r.get("returncode") for r in result.get("versions", []))
-    sys.exit(EXIT_FAILED if code == 0 and failed else code)
+    sys.exit(cli.EXIT_FAILED if code == 0 and failed else code)

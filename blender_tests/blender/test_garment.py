@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.blender import api
-from fibercloth_addon.blender.garment import camera_view
 from fibercloth_addon.blender.mesh import surface_from_mesh
+from fibercloth_addon.blender.scene import camera_view
 from fibercloth_addon.blender.volume import grid_metadata
 from fibercloth_addon.core.fiber.fibers import get_fiber
 from fibercloth_addon.core.lod.plan import LevelPolicy

@@ -88,19 +88,29 @@ def test_the_layout_page_names_every_module():
     assert [str(p.relative_to(ROOT)) for p in modules if f" {p.name} " not in page] == []
 
 
-def test_core_imports_no_bpy():
-    code = (
-        "import sys, pkgutil, importlib, fibercloth_addon.core as c\n"
-        "names = [m.name for m in pkgutil.walk_packages(c.__path__, c.__name__ + '.')]\n"
-        "for name in names:\n"
-        "    importlib.import_module(name)\n"
-        "import fibercloth_addon\n"
-        "assert 'bpy' not in sys.modules, 'bpy imported'\n"
-        "print(len(names))"
+# Imports every core module in a clean interpreter (the code the checks below run after).
+IMPORT_CORE = (
+    "import importlib, pkgutil, sys, fibercloth_addon, fibercloth_addon.core as c\n"
+    "names = [m.name for m in pkgutil.walk_packages(c.__path__, c.__name__ + '.')]\n"
+    "for name in names:\n"
+    "    importlib.import_module(name)\n"
+)
+
+
+def run_after_importing_core(code: str) -> str:
+    """stdout of ``code`` run in a fresh interpreter after ``IMPORT_CORE``."""
+    done = subprocess.run(
+        [sys.executable, "-c", IMPORT_CORE + code], cwd=ROOT, capture_output=True, text=True
     )
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert int(done.stdout) == len(list(CORE.rglob("*.py"))) - 1  # every module but core's own
+    return done.stdout.strip()
+
+
+def test_core_imports_no_bpy():
+    printed = run_after_importing_core(
+        "assert 'bpy' not in sys.modules, 'bpy imported'\nprint(len(names))"
+    )
+    assert int(printed) == len(list(CORE.rglob("*.py"))) - 1  # every module but core's own
 
 
 def test_reload_follows_imports():
@@ -108,10 +118,7 @@ def test_reload_follows_imports():
     interpreter, after reloading the package every module holds the reloaded classes
     of the modules it imports (a module reloaded before its dependency would keep the
     old class, and ``isinstance`` across modules would fail)."""
-    code = (
-        "import importlib, pkgutil, sys, fibercloth_addon, fibercloth_addon.core as c\n"
-        "for m in pkgutil.walk_packages(c.__path__, c.__name__ + '.'):\n"
-        "    importlib.import_module(m.name)\n"
+    printed = run_after_importing_core(
         "importlib.reload(fibercloth_addon)\n"
         "stale = []\n"
         "for name, module in list(sys.modules.items()):\n"
@@ -124,6 +131,4 @@ def test_reload_follows_imports():
         "                stale.append(f'{name}.{key}')\n"
         "print(stale)"
     )
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "[]"
+    assert printed == "[]"

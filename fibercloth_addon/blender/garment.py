@@ -13,8 +13,6 @@ import bpy
 import numpy as np
 
 from ..core.base import storage
-from ..core.base.errors import InputError
-from ..core.lod.camera import CameraView
 from ..core.lod.garment import garment_on_surface
 from ..core.lod.knit_garment import knit_garment_on_surface, knit_plan
 from ..core.lod.levels import LOD_VERSION
@@ -29,31 +27,7 @@ from . import volume
 from .curves import curves_from_fibers
 from .look_fit import fitted_volume_look
 from .materials import preset_material, volume_scattering_for
-
-
-def camera_view(scene: bpy.types.Scene) -> CameraView:
-    """The scene camera as a ``camera.CameraView`` (its frame from ``view_frame``:
-    sensor fit, shift and orthographic scale included; the render size in pixels)."""
-    camera = scene.camera
-    if camera is None:
-        raise InputError(
-            "level of detail needs a scene camera: add one, or weave with representation curves"
-        )
-    bpy.context.view_layer.update()
-    matrix = np.array(camera.matrix_world)
-    rotation = matrix[:3, :3] / np.linalg.norm(matrix[:3, :3], axis=0)
-    corners = np.array([tuple(c) for c in camera.data.view_frame(scene=scene)])
-    ortho = camera.data.type == "ORTHO"
-    xy = corners[:, :2] if ortho else corners[:, :2] / -corners[:, 2:3]
-    percent = scene.render.resolution_percentage / 100.0
-    return CameraView(
-        matrix[:3, 3],
-        rotation,
-        (xy[:, 0].min(), xy[:, 0].max(), xy[:, 1].min(), xy[:, 1].max()),
-        max(1, int(scene.render.resolution_x * percent)),
-        max(1, int(scene.render.resolution_y * percent)),
-        ortho,
-    )
+from .scene import camera_view
 
 
 def surface_digest(surface: UVSurface) -> str:

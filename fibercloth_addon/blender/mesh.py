@@ -14,7 +14,8 @@ from ..core.base.errors import InputError
 from ..core.lod.plan import LevelPolicy
 from ..core.presets.schema import Preset
 from ..core.textile.fabric import Fabric
-from ..core.textile.surface import UVSurface, fabric_on_surface, knit_on_surface
+from ..core.textile.knit_layout import knit_on_surface
+from ..core.textile.surface import UVSurface, fabric_on_surface
 from .curves import curves_from_fibers, wrong_object
 from .garment import garment_on_mesh
 from .materials import preset_material
@@ -111,7 +112,8 @@ def weave_onto_mesh(
 
 def _knit_onto_mesh(preset: Preset, surface, mesh_name: str, name: str, progress, cache_dir):
     """The look's knit over the surface as one Curves object of its fiber material
-    (``core.textile.surface.knit_on_surface``), recording the layout (``fibercloth_surface``)."""
+    (``core.textile.knit_layout.knit_on_surface``), recording the layout
+    (``fibercloth_surface``)."""
     bundles, summary = knit_on_surface(
         surface, preset.knit, preset.fiber_type, preset.yarn, progress
     )

@@ -16,6 +16,7 @@ from ..core.base.options import MAX_RESOLUTION, MAX_SAMPLES, check_render_budget
 from ..core.base.storage import atomic_write_path
 from ..core.base.validation import check_int, check_real
 from ..core.fiber.fibers import FiberSpec, get_fiber
+from ..core.lod.camera import CameraView
 from .compat import set_volume_biased
 
 
@@ -129,35 +130,57 @@ def setup_render(
     cam_data.clip_end = distance + 10.0 * size
     scene.camera = camera
 
-    sun_data = bpy.data.lights.get("FC Sun") or bpy.data.lights.new("FC Sun", "SUN")
-    sun_data.energy = 4.0
-    sun_data.angle = math.radians(2.0)
-    scene_object("FC Sun", sun_data).rotation_euler = (math.radians(40.0), 0.0, math.radians(120.0))
-    set_background(scene, (0.08, 0.09, 0.11), 1.0)
+    light_scene(scene)
     scene.render.image_settings.file_format = "PNG"
     return camera
+
+
+def light_scene(scene: bpy.types.Scene) -> None:
+    """A warm sun from the upper left and a dim blue-grey world (the look every
+    FiberCloth picture is lit by)."""
+    sun = bpy.data.lights.get("FC Sun") or bpy.data.lights.new("FC Sun", "SUN")
+    sun.energy = 4.0
+    sun.angle = math.radians(2.0)
+    scene_object("FC Sun", sun).rotation_euler = (math.radians(40.0), 0.0, math.radians(120.0))
+    set_background(scene, (0.08, 0.09, 0.11), 1.0)
+
+
+def camera_view(scene: bpy.types.Scene) -> CameraView:
+    """The scene camera as a ``camera.CameraView`` (its frame from ``view_frame``:
+    sensor fit, shift and orthographic scale included; the render size in pixels)."""
+    camera = scene.camera
+    if camera is None:
+        raise InputError(
+            "level of detail needs a scene camera: add one, or weave with representation curves"
+        )
+    bpy.context.view_layer.update()
+    matrix = np.array(camera.matrix_world)
+    rotation = matrix[:3, :3] / np.linalg.norm(matrix[:3, :3], axis=0)
+    corners = np.array([tuple(c) for c in camera.data.view_frame(scene=scene)])
+    ortho = camera.data.type == "ORTHO"
+    xy = corners[:, :2] if ortho else corners[:, :2] / -corners[:, 2:3]
+    percent = scene.render.resolution_percentage / 100.0
+    return CameraView(
+        matrix[:3, 3],
+        rotation,
+        (xy[:, 0].min(), xy[:, 0].max(), xy[:, 1].min(), xy[:, 1].max()),
+        max(1, int(scene.render.resolution_x * percent)),
+        max(1, int(scene.render.resolution_y * percent)),
+        ortho,
+    )
 
 
 def fiber_pixels(
     fiber: "str | FiberSpec", centre: Sequence[float], scene: "bpy.types.Scene | None" = None
 ) -> float:
     """How many pixels a fiber's diameter covers at ``centre`` (m) seen from the scene
-    camera at the render resolution (inf without a camera)."""
+    camera at the render resolution (inf without a camera): ``CameraView.footprint_m``,
+    the rule level of detail applies per tile."""
     scene = scene or bpy.context.scene
-    camera = scene.camera
-    if camera is None:
+    if scene.camera is None:
         return math.inf
-    bpy.context.view_layer.update()
-    distance = float(
-        np.linalg.norm(np.array(camera.matrix_world.translation) - np.asarray(centre, float))
-    )
-    width_px = scene.render.resolution_x * scene.render.resolution_percentage / 100.0
-    data = camera.data
-    if data.type == "ORTHO":
-        metres_per_pixel = data.ortho_scale / width_px
-    else:
-        metres_per_pixel = 2.0 * distance * math.tan(0.5 * data.angle) / width_px
-    return 2.0 * get_fiber(fiber).radius_m / max(metres_per_pixel, 1e-30)
+    footprint = camera_view(scene).footprint_m(np.asarray([centre], np.float64))[0]
+    return 2.0 * get_fiber(fiber).radius_m / max(float(footprint), 1e-30)
 
 
 def choose_representation(

@@ -19,7 +19,7 @@ from fibercloth_addon.core.lod.patches import MatchPatch
 from fibercloth_addon.core.lod.plan import LevelPolicy
 from fibercloth_addon.core.textile.fabric import Fabric
 from fibercloth_addon.core.textile.knit import Knit, course_paths, knit_bundles, stitch_types
-from fibercloth_addon.core.textile.surface import knit_extent, knit_origin
+from fibercloth_addon.core.textile.knit_layout import knit_extent, knit_origin
 from fibercloth_addon.core.textile.yarn import default_yarn
 from fibercloth_addon.core.volume.level_match import level_transmittance
 

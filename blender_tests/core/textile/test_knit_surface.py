@@ -8,7 +8,8 @@ import pytest
 
 from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.textile.knit import Knit
-from fibercloth_addon.core.textile.surface import UVSurface, knit_on_surface
+from fibercloth_addon.core.textile.knit_layout import knit_on_surface
+from fibercloth_addon.core.textile.surface import UVSurface
 from fibercloth_addon.core.textile.yarn import default_yarn
 from fibercloth_dev.meshes import grid_mesh
 

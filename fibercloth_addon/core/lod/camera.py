@@ -45,6 +45,13 @@ class CameraView:
         scale = (x1 - x0) / self.width_px
         return np.full_like(depth, scale) if self.orthographic else scale * depth
 
+    def footprint_m(self, points: np.ndarray, nearer_m: "float | np.ndarray" = 0.0) -> np.ndarray:
+        """Metres per pixel at ``points`` (N, 3): at each one's depth less ``nearer_m``,
+        at least ``NEAREST_M`` - the one pixel-footprint rule every choice of
+        representation applies (a tile's levels, a swatch's curves or volume)."""
+        depth = -self.to_camera(points)[:, 2] - nearer_m
+        return self.metres_per_pixel(np.maximum(depth, NEAREST_M))
+
     def sees(self, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Whether each sphere (centres (N, 3), radii (N,) m) reaches into the frustum
         (its side planes and the camera's front)."""

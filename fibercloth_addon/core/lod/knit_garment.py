@@ -27,14 +27,8 @@ import numpy as np
 from ..fiber.fibers import FiberSpec, get_fiber
 from ..textile.fabric import Fabric, fibers_in_yarn
 from ..textile.knit import Knit, KnitGeometry, course_paths, knit_bundles, stitch_types
-from ..textile.surface import (
-    UVSurface,
-    bundles_on_surface,
-    knit_extent,
-    knit_origin,
-    knit_summary,
-    runs_on_surface,
-)
+from ..textile.knit_layout import knit_extent, knit_origin, knit_summary
+from ..textile.surface import UVSurface, bundles_on_surface, runs_on_surface
 from ..textile.yarn import FiberBundle, YarnSpec
 from .camera import CameraView
 from .garment import GarmentParts, level_volume, parts_summary, scaled_radii
@@ -130,7 +124,7 @@ def knit_garment_on_surface(
     skip_levels: "set[int] | None" = None,
     plan: "TilePlan | None" = None,
 ) -> GarmentParts:
-    """``surface.knit_on_surface`` at the detail ``camera`` needs: the courses split by
+    """``knit_layout.knit_on_surface`` at the detail ``camera`` needs: the courses split by
     tile level, fiber runs as fibers (``GarmentParts.warp``; ``weft`` stays empty),
     volume runs as the level's proxies (``LevelVolume``, matched on a
     ``KnitMatchPatch``). ``skip_levels``: volume levels already cached."""

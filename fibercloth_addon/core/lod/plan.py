@@ -13,7 +13,7 @@ from ..base.validation import check_int, check_real
 from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.swatch import fabric_yarn
-from .camera import NEAREST_M, CameraView
+from .camera import CameraView
 from .levels import EVERY_FIBER, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, level_name
 from .sampling import max_stride
 
@@ -124,8 +124,7 @@ def plan_tiles(
     radius = reach + 0.5 * thickness_m
     flat_centre, flat_radius = centre.reshape(-1, 3), radius.ravel()
     seen = camera.sees(flat_centre, flat_radius).reshape(nx, ny)
-    depth = -camera.to_camera(flat_centre)[:, 2] - flat_radius
-    footprint = camera.metres_per_pixel(np.maximum(depth, NEAREST_M)).reshape(nx, ny)
+    footprint = camera.footprint_m(flat_centre, flat_radius).reshape(nx, ny)
     footprint = np.where(seen, footprint, np.inf)
     fiber_px = 2.0 * fiber_radius_m / footprint
     ratio = np.where(np.isfinite(footprint), footprint * policy.voxel_px, voxel_m) / voxel_m
