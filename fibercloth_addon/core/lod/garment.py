@@ -13,7 +13,7 @@ from ..textile.yarn import FiberBundle
 from ..volume.level_match import LevelMatch, matched_grid
 from ..volume.voxelize import Segments, VoxelGrid, fiber_segments, voxelize
 from .camera import CameraView
-from .levels import OFF_MESH, OFFSCREEN, curve_stride, is_curves
+from .levels import curve_stride, is_built, is_curves
 from .patches import MatchPatch, proxy_subvoxels
 from .plan import LevelPolicy, TilePlan, plan_for, split_by_level
 from .sampling import keeps_yarn, level_bundles, thinned_set_bundles
@@ -75,7 +75,7 @@ def garment_on_surface(
     for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
         for yarn_index, run in runs_on_surface(surface, paths, layout.origin, True):
             for level, piece in split_by_level(run, plan.levels_at(run)):
-                if level in (OFFSCREEN, OFF_MESH) or level in (skip_levels or ()):
+                if not is_built(level) or level in (skip_levels or ()):
                     continue
                 if is_curves(level) or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
                     runs.setdefault(level, ([], []))[k].append(piece)

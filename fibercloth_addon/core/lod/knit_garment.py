@@ -32,7 +32,7 @@ from ..textile.surface import UVSurface, bundles_on_surface, runs_on_surface
 from ..textile.yarn import FiberBundle, YarnSpec
 from .camera import CameraView
 from .garment import GarmentParts, level_volume, parts_summary, scaled_radii
-from .levels import OFF_MESH, OFFSCREEN, curve_stride, is_curves
+from .levels import curve_stride, is_built, is_curves
 from .patches import FlatPatch, MatchPatch
 from .plan import LevelPolicy, TilePlan, finest_voxel_m, plan_tiles, split_by_level
 from .sampling import max_stride, proxy_count, thinned_yarn
@@ -137,7 +137,7 @@ def knit_garment_on_surface(
     runs: dict[int, list] = {}
     for run in runs_on_surface(surface, paths, origin):
         for level, piece in split_by_level(run, plan.levels_at(run)):
-            if level not in (OFFSCREEN, OFF_MESH) and level not in (skip_levels or ()):
+            if is_built(level) and level not in (skip_levels or ()):
                 runs.setdefault(level, []).append(piece)
     patch = KnitMatchPatch(knit, spec, yarn)
     fibers, volumes, widths = [], {}, {}

@@ -1,5 +1,6 @@
 """Level codes of level of detail (no bpy): every fiber, thinned fiber curves, volume
-levels j >= 0, off screen and off the mesh."""
+levels j >= 0, off screen and off the mesh. Codes are ints (a tile plan is a grid of
+them); what a code means is asked of the predicates here, never of its value."""
 
 from __future__ import annotations
 
@@ -26,6 +27,20 @@ def curve_stride(level: int) -> int:
     return 2 ** (EVERY_FIBER - level)
 
 
+def is_built(level: int) -> bool:
+    """Whether ``level`` is built at all (fiber curves or a volume, not off screen or
+    off the mesh)."""
+    return level not in (OFFSCREEN, OFF_MESH)
+
+
+def is_volume(level: int) -> bool:
+    """Whether ``level`` is a volume level j >= 0."""
+    return level >= 0
+
+
 def level_name(level: int) -> str:
-    """'fibers 1/m' for a thinned curve level, 'volume j' for a volume level."""
+    """'fibers', 'fibers 1/m' for a thinned curve level, 'volume j' for a volume level,
+    'offscreen' or 'off mesh'."""
+    if level in (EVERY_FIBER, OFFSCREEN, OFF_MESH):
+        return {EVERY_FIBER: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}[level]
     return f"fibers 1/{curve_stride(level)}" if is_curves(level) else f"volume {level}"

@@ -14,7 +14,7 @@ from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.swatch import fabric_yarn
 from .camera import CameraView
-from .levels import EVERY_FIBER, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, level_name
+from .levels import EVERY_FIBER, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, is_volume, level_name
 from .sampling import max_stride
 
 
@@ -72,12 +72,8 @@ class TilePlan:
     def counts(self) -> dict[str, int]:
         """Tiles per level name ('fibers', 'fibers 1/2', ..., 'volume 0', ...,
         'offscreen', 'off mesh')."""
-        names = {EVERY_FIBER: "fibers", OFFSCREEN: "offscreen", OFF_MESH: "off mesh"}
         values, counts = np.unique(self.level, return_counts=True)
-        return {
-            names.get(int(v), level_name(int(v))): int(c)
-            for v, c in zip(values, counts, strict=True)
-        }
+        return {level_name(int(v)): int(c) for v, c in zip(values, counts, strict=True)}
 
     def voxel_size(self, level: int) -> float:
         """Voxel size (m) of volume ``level``."""
@@ -136,7 +132,7 @@ def plan_tiles(
     level[~seen] = OFFSCREEN
     if policy.offscreen == "volume":  # voxels as big as a tile: the cloth's shadow
         shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))
-        used = level[level >= 0]
+        used = level[is_volume(level)]
         level[~seen] = min(policy.max_level, max(shadow, int(used.max(initial=0))))
     level[count == 0] = OFF_MESH
     return TilePlan(level, footprint, t, voxel_m, policy)
