@@ -26,6 +26,13 @@ class Benchmark:
 
 BENCHMARKS = (
     Benchmark(
+        "version_matrix",
+        "The suite on each Blender line",
+        "python scripts/version_matrix.py --output docs/benchmarks/version_matrix.json",
+        "`make test`'s suite on the bpy wheels of Blender 4.2 LTS, 4.5 LTS and 5.0: passed, "
+        "failed and skipped tests and the wall time of each (what `make test-lts` runs).",
+    ),
+    Benchmark(
         "bench_tracer",
         "Tracer: throughput, and bake time against table error",
         "python scripts/bench_tracer.py --output docs/benchmarks/bench_tracer.json",

@@ -93,6 +93,7 @@ def junit_counts(path: Path) -> dict:
 def main() -> dict:
     parser = cli.ScriptParser(prog="version_matrix.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--versions", type=version_list, default=list(VERSIONS))
+    parser.add_argument("--output", type=Path, default=OUT / "version_matrix.json")
     args = parser.parse_args()
     rows = []
     for version in args.versions:
@@ -105,7 +106,7 @@ def main() -> dict:
         )
         print(f"bpy {version}: {summary}", flush=True)
     result = {"machine": cli.machine_facts(), "versions": rows}
-    write_json(OUT / "version_matrix.json", result)
+    write_json(args.output, result)
     return result
 
 
