@@ -110,7 +110,7 @@ def reference_scene(tables: dict, samples: int = 64, max_depth: int = 64, seed: 
     ``max_depth`` scattering events (``match_reference_settings`` bounces + 1)."""
     import bpy
 
-    from fibercloth_dev.reference_renderer import ReferenceScene
+    from fibercloth_dev.reference.scene import ReferenceScene
 
     scene = bpy.context.scene
     bpy.context.view_layer.update()

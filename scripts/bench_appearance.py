@@ -37,7 +37,8 @@ from fibercloth_addon.core.optics.chiang import ChiangParams
 from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.imaging import write_png
-from fibercloth_dev.reference_renderer import TableBCSDF, render_in_subprocess
+from fibercloth_dev.reference.scene import render_in_subprocess
+from fibercloth_dev.reference.table_bcsdf import TableBCSDF
 from fibercloth_dev.render_helpers import match_reference_settings, reference_scene, render_linear
 
 VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)

@@ -13,7 +13,8 @@ import numpy as np
 
 from fibercloth_addon.core.base.storage import atomic_write_path
 from fibercloth_dev.cli_contract import ScriptParser, exit_script, run_script
-from fibercloth_dev.reference_renderer import ReferenceScene, render, result_path
+from fibercloth_dev.reference.render import render
+from fibercloth_dev.reference.scene import ReferenceScene, result_path
 
 
 def main() -> None:

@@ -179,14 +179,15 @@ def incident_integral(evaluate, theta_o: float, n: int = 96) -> np.ndarray:
 def test_reference_renderer_agrees_with_cycles_on_the_same_closure(
     blender, tmp_path, params, theta_i, theta_o, phi_o, world
 ):
-    """The Chiang closure on a table grid (reference_renderer.TableBCSDF.from_closure)
+    """The Chiang closure on a table grid (reference.table_bcsdf.TableBCSDF.from_closure)
     rendered by the reference renderer against Cycles' Principled Hair with the same
     parameters, same fiber, camera, sun and world (``reference_scene`` reads them from
     the Blender scene). Tolerance: 5 standard errors of each render plus the table
     grid's own error at these angles (the grid's value against the closure's, or for
     the white world their incident integrals), computed here."""
     from fibercloth_addon.blender.scene import set_background
-    from fibercloth_dev.reference_renderer import TableBCSDF, render_in_subprocess
+    from fibercloth_dev.reference.scene import render_in_subprocess
+    from fibercloth_dev.reference.table_bcsdf import TableBCSDF
     from fibercloth_dev.render_helpers import match_reference_settings, reference_scene
 
     bpy = blender

@@ -1,4 +1,4 @@
-"""The reference renderer (scripts/reference_renderer.py) checked before it is trusted:
+"""The reference renderer (fibercloth_dev.reference) checked before it is trusted:
 its BCSDF is the psi-averaged table, its exit sampling is a normalised density that
 its samples follow, a single fiber renders the table's own value, and a white furnace
 of non-absorbing fibers stays white through many bounces. Renders run in one separate
@@ -15,14 +15,13 @@ from fibercloth_addon.core.optics.fit import psi_weights
 from fibercloth_addon.core.optics.quality import Quality, sin_theta_centres
 from fibercloth_addon.core.textile.swatch import default_path
 from fibercloth_addon.core.textile.yarn import default_yarn, yarn_fibers
-from fibercloth_dev.reference_renderer import (
+from fibercloth_dev.reference.render import direction_from_angles, fiber_angles
+from fibercloth_dev.reference.scene import (
     ReferenceScene,
-    TableBCSDF,
     catmull_rom_polylines,
-    direction_from_angles,
-    fiber_angles,
     render_in_subprocess,
 )
+from fibercloth_dev.reference.table_bcsdf import TableBCSDF
 
 WOOL_LIKE = ChiangParams(0.25, 0.45, 0.06, 1.55, (0.2, 0.6, 1.5))  # tilted: not z-symmetric
 
