@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+MAX_FIGURES = 8  # a longer list of numbers is a curve: left to the JSON and the plots
+
 
 @dataclass(frozen=True)
 class Benchmark:
@@ -22,6 +24,7 @@ class Benchmark:
     title: str
     command: str
     about: str
+    images: tuple[tuple[str, str], ...] = ()  # (file beside the JSON, what it shows)
 
 
 BENCHMARKS = (
@@ -50,7 +53,11 @@ BENCHMARKS = (
         "colour_table",
         "Dye colours",
         "python scripts/colour_table.py --output docs/benchmarks/colour_table.json",
-        "Each dye at each depth of shade: mu_a and the colour through the yarn.",
+        "CIEDE2000 between the RGB absorption model and the spectral truth, each dye at "
+        "0.1 / 1 / 4 % depth of shade through n = 1, 3, 10, 30 mean chords (`chords`): "
+        "RGB mu_a matched over one chord (`one_chord`) or over the paths light takes "
+        "(`many_chords`, what FiberCloth uses), against the gamut floor no RGB renderer "
+        "can beat; - where the truth is too dark to see. `mu_rgb_per_mm`: the RGB mu_a.",
     ),
     Benchmark(
         "bench_volume",
@@ -58,6 +65,14 @@ BENCHMARKS = (
         "python scripts/bench_volume.py --skip-render --output docs/benchmarks/bench_volume.json",
         "Gamma and Beer-Lambert transmittance against rays traced through the real fibers, "
         "with voxelization time and grid sizes.",
+        (
+            (
+                "volume_transmittance.png",
+                "transmittance against distance; rows: silk, polyester, cotton and wool "
+                "yarns, columns: along x, y, z; white the real fibers (explicit rays), red "
+                "Beer-Lambert on the voxel mean, green the gamma law",
+            ),
+        ),
     ),
     Benchmark(
         "bench_geometry",
@@ -77,34 +92,62 @@ def number(value: float) -> str:
     return f"{value:.4g}"
 
 
+def is_figures(value: object) -> bool:
+    """A list of numbers (None where a figure is missing)."""
+    return isinstance(value, (list, tuple)) and all(
+        v is None or isinstance(v, (int, float)) for v in value
+    )
+
+
 def cell(value: object) -> str:
-    if isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) for v in value):
-        return "(" + ", ".join(number(v) for v in value) + ")"
+    if is_figures(value):
+        return "(" + ", ".join("-" if v is None else number(v) for v in value) + ")"
     text = number(value) if isinstance(value, float) else str(value)
     return text.replace("|", "\\|")
 
 
 def is_scalar(value: object) -> bool:
-    return not isinstance(value, (dict, list, tuple)) or (
-        isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) for v in value)
-    )
+    return not isinstance(value, (dict, list, tuple)) or is_figures(value)
 
 
 def is_records(value: object) -> bool:
     return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
 
 
+def is_named_records(value: object) -> bool:
+    """A mapping of names to records (e.g. fiber -> its figures)."""
+    return (
+        isinstance(value, dict) and bool(value) and all(isinstance(v, dict) for v in value.values())
+    )
+
+
+def flat(record: dict, prefix: str = "") -> dict:
+    """The record's figures as columns: nested mappings as dotted names; lists of more
+    than ``MAX_FIGURES`` numbers (curves) and lists of records left out."""
+    columns = {}
+    for key, value in record.items():
+        name = f"{prefix}{key}"
+        if is_figures(value) and len(value) > MAX_FIGURES:
+            continue
+        if is_scalar(value):
+            columns[name] = value
+        elif isinstance(value, dict):
+            columns.update(flat(value, name + "."))
+    return columns
+
+
 def records_table(records: list[dict]) -> list[str]:
-    """A Markdown table of the records' scalar fields, then tables of their own record
-    lists, each captioned by the record's scalars."""
+    """A Markdown table of the records' figures (``flat``), then tables of their own
+    record lists, each captioned by the record's scalars."""
+    rows = [flat(record) for record in records]
     columns: list[str] = []
-    for record in records:
-        columns += [k for k, v in record.items() if is_scalar(v) and k not in columns]
+    for row in rows:
+        columns += [k for k in row if k not in columns]
     lines = []
     if columns:
         lines += ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
         lines += [
-            "| " + " | ".join(cell(r[c]) if c in r else "" for c in columns) + " |" for r in records
+            "| " + " | ".join(cell(r[c]) if c in r else "" for c in columns) + " |" for r in rows
         ]
     for record in records:
         caption = ", ".join(f"{k} {cell(v)}" for k, v in record.items() if is_scalar(v))
@@ -117,15 +160,21 @@ def records_table(records: list[dict]) -> list[str]:
 def benchmark_section(benchmark: Benchmark, result: dict) -> list[str]:
     """The report's section for one benchmark's JSON."""
     lines = [f"## {benchmark.title}", "", benchmark.about, "", f"    {benchmark.command}", ""]
+    for image, caption in benchmark.images:
+        lines += [f"![{caption}](benchmarks/{image})", "", f"*{caption}*", ""]
     machine = result.get("machine", {})
     if machine:
         lines += ["Machine: " + ", ".join(f"{k} {v}" for k, v in machine.items()), ""]
     scalars = [(k, v) for k, v in result.items() if k != "machine" and is_scalar(v)]
-    lines += [f"- {k}: {cell(v)}" for k, v in scalars] + ([""] if scalars else [])
+    lines += [f"- {k}: {cell(v)}" for k, v in scalars if v is not None]
+    lines += [""] if scalars else []
     for key, value in result.items():
         if is_records(value):
             lines += [f"### {key}", ""] + records_table(value) + [""]
+        elif is_named_records(value):
+            named = [{"name": name, **record} for name, record in value.items()]
+            lines += [f"### {key}", ""] + records_table(named) + [""]
         elif isinstance(value, dict) and key != "machine":
-            inner = [(k, v) for k, v in value.items() if is_scalar(v)]
-            lines += [f"- {key}: " + ", ".join(f"{k} {cell(v)}" for k, v in inner), ""]
+            figures = flat(value)
+            lines += [f"- {key}: " + ", ".join(f"{k} {cell(v)}" for k, v in figures.items()), ""]
     return lines
