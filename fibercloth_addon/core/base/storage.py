@@ -37,12 +37,20 @@ def cache_dir(folder: "str | os.PathLike | None" = None) -> Path:
     return chosen
 
 
+def current_umask() -> int:
+    """The process's file-creation mask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_path(path: "str | os.PathLike", write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp)`` with a temporary file name beside ``path`` (same suffix, so
     format-by-extension writers such as VDB, .blend and PNG work) and move the file
     into place once ``write`` returns and has written something; on any failure the
-    temporary file is removed and ``path`` keeps its previous content. I/O failures
-    raise ``WorkError`` naming the file."""
+    temporary file is removed and ``path`` keeps its previous content. The file gets
+    the mode a plain ``open`` would (0666 less the umask), so other users of a farm can
+    read it. I/O failures raise ``WorkError`` naming the file."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -55,6 +63,7 @@ def atomic_write_path(path: "str | os.PathLike", write: Callable[[Path], None]) 
         write(tmp)
         if not tmp.exists() or tmp.stat().st_size == 0:
             raise WorkError(f"writing {path} produced no file")
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 would lock out a farm
         os.replace(tmp, path)
     except OSError as error:
         raise WorkError(f"cannot write {path}: {error.strerror or error}") from None
