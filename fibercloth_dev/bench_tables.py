@@ -31,14 +31,17 @@ BENCHMARKS = (
     Benchmark(
         "version_matrix",
         "The suite on each Blender line",
-        "python scripts/version_matrix.py --output docs/benchmarks/version_matrix.json",
-        "`make test`'s suite on the bpy wheels of Blender 4.2 LTS, 4.5 LTS and 5.0: passed, "
-        "failed and skipped tests and the wall time of each (what `make test-lts` runs).",
+        "python scripts/version_matrix.py --versions 4.2.23,4.5.15 "
+        "--output docs/benchmarks/version_matrix.json",
+        "`make test`'s suite on the bpy wheels of the LTS lines, as `make test-lts` runs it "
+        "(without `--versions`, 5.0.1 too; `make test` runs it there): passed, failed and "
+        "skipped tests and the wall time of each.",
     ),
     Benchmark(
         "bench_tracer",
         "Tracer: throughput, and bake time against table error",
-        "python scripts/bench_tracer.py --output docs/benchmarks/bench_tracer.json",
+        "python scripts/bench_tracer.py --fibers polyester,silk "
+        "--output docs/benchmarks/bench_tracer.json",
         "Path segments per second of the Monte-Carlo tracer, and each fiber's table error "
         "against a 4x reference as the ray budget grows.",
     ),
