@@ -43,7 +43,8 @@ BENCHMARKS = (
         "python scripts/bench_tracer.py --fibers polyester,silk "
         "--output docs/benchmarks/bench_tracer.json",
         "Path segments per second of the Monte-Carlo tracer, and each fiber's table error "
-        "against a 4x reference as the ray budget grows.",
+        "against a reference traced with 16x the largest budget, at the default quality's "
+        "resolution (relative L1 on a subset of incidence nodes), as the budget grows.",
     ),
     Benchmark(
         "bench_fit",
