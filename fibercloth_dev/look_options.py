@@ -103,7 +103,7 @@ def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> P
             name: getattr(args, dest)
             for dest, name in DIRECT_SETTINGS.items()
             if getattr(args, dest) is not None
-        }  # fmt: skip
+        }
     )
     for dest, names in FABRIC_OPTIONS.items():
         if getattr(args, dest) is not None:

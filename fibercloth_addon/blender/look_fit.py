@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -20,6 +20,7 @@ from mathutils import Vector
 
 from ..core.base import storage
 from ..core.base.errors import InputError
+from ..core.base.progress import Progress
 from ..core.lod.knit_garment import cloth_patch
 from ..core.lod.levels import LOD_VERSION
 from ..core.optics.phase import Phase
@@ -79,7 +80,7 @@ def fitted_volume_look(
     preset: Preset,
     cloth: "Fabric | Knit",
     cache_dir: "str | None" = None,
-    progress: "Callable[[float], None] | None" = None,
+    progress: Progress = None,
 ) -> VolumeLook:
     """The look's fitted volume albedo and phase over ``cloth``: read from the cache,
     or fitted (``core.volume.volume_look.fit_volume_look`` on this module's renders) and

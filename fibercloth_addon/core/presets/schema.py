@@ -79,9 +79,13 @@ class Preset:
     def bake_inputs(self, cache_dir: "str | Path | None" = None) -> BakeInputs:
         """What baking this look's table depends on (seed 0)."""
         return BakeInputs(
-            self.fiber_type, self.dye, self.depth_of_shade, self.cross_section, self.quality,
+            self.fiber_type,
+            self.dye,
+            self.depth_of_shade,
+            self.cross_section,
+            self.quality,
             cache_dir=cache_dir,
-        )  # fmt: skip
+        )
 
     def replace(self, **changes: object) -> "Preset":
         """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""

@@ -45,12 +45,21 @@ RENDER_SETTINGS = (
 )
 
 
+def yarn_settings(yarn: YarnSpec, fiber_type: str) -> dict[str, object]:
+    """The settings of ``yarn``: the shown fields, and as ``yarn_overrides`` the others
+    where they differ from the fiber type's typical yarn."""
+    settings = {name: getattr(yarn, field) for name, field in YARN_SETTINGS.items()}
+    shown = set(YARN_SETTINGS.values())
+    typical = default_yarn(fiber_type).as_dict()
+    settings["yarn_overrides"] = {
+        k: v for k, v in yarn.as_dict().items() if k not in shown and typical[k] != v
+    }
+    return settings
+
+
 def fiber_yarn_settings(fiber_type: str) -> dict[str, object]:
     """The yarn settings a newly chosen fiber type starts from: its typical yarn."""
-    yarn = default_yarn(fiber_type)
-    settings = {name: getattr(yarn, field) for name, field in YARN_SETTINGS.items()}
-    settings["yarn_overrides"] = {}
-    return settings
+    return yarn_settings(default_yarn(fiber_type), fiber_type)
 
 
 def look_settings(preset: Preset) -> dict[str, object]:
@@ -69,12 +78,7 @@ def look_settings(preset: Preset) -> dict[str, object]:
         "use_knit": preset.knit is not None,
         "knit_pattern": (preset.knit or Knit()).pattern,
     }
-    shown = set(YARN_SETTINGS.values())
-    typical = default_yarn(preset.fiber_type).as_dict()
-    settings.update({name: getattr(preset.yarn, field) for name, field in YARN_SETTINGS.items()})
-    settings["yarn_overrides"] = {
-        k: v for k, v in preset.yarn.as_dict().items() if k not in shown and typical[k] != v
-    }
+    settings.update(yarn_settings(preset.yarn, preset.fiber_type))
     fabric, knit = preset.fabric or Fabric(preset.weave), preset.knit or Knit()
     settings.update({name: getattr(fabric, field) for field, name in FABRIC_SETTINGS.items()})
     settings.update({name: getattr(knit, field) for field, name in KNIT_SETTINGS.items()})

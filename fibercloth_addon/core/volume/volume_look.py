@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..base.errors import InputError
+from ..base.progress import Progress
 from ..fiber.colour import rgb_delta_e
 
 FIT_VERSION = 1  # part of cached fits' keys: bump when the fit or its renders change
@@ -147,7 +148,7 @@ def fit_volume_look(
     render: Renderer,
     table_albedo: Sequence[float],
     table_g: float,
-    progress: "Callable[[float], None] | None" = None,
+    progress: Progress = None,
 ) -> VolumeLook:
     """Fit the volume's HG g and RGB albedo so that ``render(albedo, g)`` (mean linear
     RGB per view, (V, 3)) matches ``fiber_rgb`` (the fibers' renders of the same views);
