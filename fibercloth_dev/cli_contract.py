@@ -1,24 +1,33 @@
 """The command-line contract every FiberCloth script keeps (CLI, demo, benchmarks,
 pictures): exit codes 0 done, 2 bad arguments or input (the message names the option,
-field, object or file), 3 the work failed (I/O, render), 130 interrupted; one line on
-stderr per failure and never a traceback (FIBERCLOTH_DEBUG=1 shows it); options
-checked against their ranges before any work starts."""
+field, object or file), 3 the work failed (I/O, render), 130 interrupted (SIGINT,
+Ctrl-C), 143 terminated (SIGTERM); one line on stderr per failure and never a
+traceback (FIBERCLOTH_DEBUG=1 shows it); options checked against their ranges before
+any work starts. Commands with a JSON result (``run_command``) print exactly one JSON
+document on stdout, on failure too: ``{"error": ..., "exit": code}``."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import multiprocessing
 import os
 import platform
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator
 from typing import Optional
 
 from fibercloth_addon.core.base.errors import InputError, WorkError
+from fibercloth_addon.core.base.storage import remove_live_temporaries
 
 EXIT_OK, EXIT_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_TERMINATED = 128 + signal.SIGTERM  # 143
+SIGNAL_EXITS = {signal.SIGINT: EXIT_INTERRUPTED, signal.SIGTERM: EXIT_TERMINATED}
 
 
 class ArgumentError(InputError):
@@ -107,50 +116,109 @@ class ProgressBar:
 
 
 @contextlib.contextmanager
-def stdout_to_stderr() -> Iterator[None]:
+def stdout_to_stderr() -> Iterator[int]:
     """Send everything written to stdout (Python and Blender's C code alike) to stderr,
-    so stdout can carry exactly one JSON document."""
+    so stdout can carry exactly one JSON document; yields a descriptor of the real
+    stdout."""
     sys.stdout.flush()
     saved = os.dup(1)
     os.dup2(2, 1)
     try:
-        yield
+        yield saved
     finally:
         sys.stdout.flush()
         os.dup2(saved, 1)
         os.close(saved)
 
 
+def failure(code: int, message: str) -> tuple[int, dict]:
+    """Report a failure on stderr (one line); returns (code, its JSON document)."""
+    sys.stderr.write(f"{message}\n")
+    return code, {"error": message, "exit": code}
+
+
 def run_guarded(work: Callable[[], Optional[dict]]) -> tuple[int, dict]:
     """Run ``work()`` (which parses its arguments and returns a result dict, or None)
-    under the contract; returns (exit code, result with ``total_s``)."""
+    under the contract; returns (exit code, result with ``total_s``), or on failure
+    (exit code, ``{"error": message, "exit": code}``)."""
     start = time.perf_counter()
     try:
         result = work() or {}
     except SystemExit as done:  # --help printed its text
         return (EXIT_OK if not done.code else EXIT_INPUT), {}
     except KeyboardInterrupt:
-        sys.stderr.write("\ninterrupted\n")
-        return EXIT_INTERRUPTED, {}
+        return failure(EXIT_INTERRUPTED, "interrupted")
     except InputError as error:
-        sys.stderr.write(f"error: {error}\n")
-        return EXIT_INPUT, {}
+        return failure(EXIT_INPUT, f"error: {error}")
     except (WorkError, OSError) as error:
-        sys.stderr.write(f"failed: {error}\n")
-        return EXIT_FAILED, {}
+        return failure(EXIT_FAILED, f"failed: {error}")
     except MemoryError:
-        sys.stderr.write("failed: out of memory (ask for fewer fibers, voxels or pixels)\n")
-        return EXIT_FAILED, {}
+        return failure(
+            EXIT_FAILED, "failed: out of memory (ask for fewer fibers, voxels or pixels)"
+        )
     except Exception as error:  # noqa: BLE001 - the contract: no traceback reaches the user
         if os.environ.get("FIBERCLOTH_DEBUG"):
             traceback.print_exc()
-        sys.stderr.write(
+        return failure(
+            EXIT_FAILED,
             f"failed: internal error {type(error).__name__}: {error} "
-            "(FIBERCLOTH_DEBUG=1 shows the traceback; please report it)\n"
+            "(FIBERCLOTH_DEBUG=1 shows the traceback; please report it)",
         )
-        return EXIT_FAILED, {}
     result["total_s"] = time.perf_counter() - start
     return EXIT_OK, result
+
+
+def end_on_signals(json_fd: Optional[int]) -> None:
+    """End the process on SIGINT or SIGTERM, whatever the main thread is doing (a
+    Cycles render holds it in C for minutes, where Python's own handler never runs):
+    the signal wakes a watcher thread, which removes the temporary files being
+    written (the previous outputs stay as they were), stops worker processes, prints
+    the failure (and its JSON document on ``json_fd`` when given) and exits 130 / 143."""
+    read, write = os.pipe()
+    os.set_blocking(write, False)
+    for number in SIGNAL_EXITS:
+        signal.signal(number, lambda *_: None)  # the watcher acts; the main thread goes on
+    signal.set_wakeup_fd(write, warn_on_full_buffer=False)
+    # A forked worker (the tracer's pool) must not report its own signals - a pool
+    # ends its workers with SIGTERM - through this process's wakeup pipe.
+    os.register_at_fork(after_in_child=_default_signals)
+
+    def watch() -> None:
+        number = os.read(read, 1)[0]
+        code = SIGNAL_EXITS.get(number, 128 + number)
+        remove_live_temporaries()
+        for child in multiprocessing.active_children():
+            child.kill()
+        name = "interrupted" if code == EXIT_INTERRUPTED else "terminated"
+        _, document = failure(code, f"\n{name} (signal {signal.Signals(number).name})")
+        document["error"] = name
+        if json_fd is not None:
+            os.write(json_fd, (json.dumps(document) + "\n").encode())
+        os._exit(code)
+
+    threading.Thread(target=watch, name="fibercloth-signals", daemon=True).start()
+
+
+def _default_signals() -> None:
+    """Signals as a fresh process has them (a forked worker's)."""
+    signal.set_wakeup_fd(-1)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def run_command(work: Callable[[], Optional[dict]], json_output: bool) -> int:
+    """A command under the whole contract: its own output (Blender's included) on
+    stderr, signals ending it cleanly (``end_on_signals``), and with ``json_output``
+    one JSON document on stdout - its result, or ``{"error": ..., "exit": code}``;
+    without, the result as a ``done:`` line on stderr. Returns the exit code."""
+    with stdout_to_stderr() as real_stdout:
+        end_on_signals(real_stdout if json_output else None)
+        code, result = run_guarded(work)
+    if json_output and (result or code != EXIT_OK):
+        print(json.dumps(result, allow_nan=False), flush=True)
+    elif code == EXIT_OK and result:
+        sys.stderr.write(f"done: {json.dumps(result)}\n")
+    return code
 
 
 def run_script(main: Callable[[], Optional[dict]]) -> int:

@@ -11,8 +11,10 @@
 from __future__ import annotations
 
 import argparse
+import re
 from typing import Optional
 
+from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.base.options import (
     CLOSURES,
     FIBER_SHADINGS,
@@ -111,3 +113,91 @@ def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> P
     if args.no_fabric:
         settings["use_fabric"] = False
     return preset_from_settings(settings, preset.name, {"depth_of_shade": "--dos"})
+
+
+# What a look option sets, for the rules below (option dest -> what it is about).
+WEAVE_OPTIONS = ("weave", "warps", "wefts", "ends_per_cm", "picks_per_cm", "tex", "no_fabric")
+VOLUME_OPTIONS = ("volume_law", "volume_shading")
+BAKE_ONLY = ("preset", "fiber", "cross_section", "dye", "dos", "quality", "closure")
+
+
+def option_name(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def given_options(args: argparse.Namespace) -> list[str]:
+    """The look options given on the command line (dests, in the parser's order)."""
+    dests = ["preset", "fiber", "dye", *DIRECT_SETTINGS, *FABRIC_OPTIONS, "no_fabric"]
+    return [d for d in dests if getattr(args, d, None) not in (None, False)]
+
+
+def refuse_inapplicable(args: argparse.Namespace, preset: Preset, target: str) -> None:
+    """Refuse (``InputError`` naming it) a look option that cannot change what
+    ``target`` makes: 'bake' (a fiber's table and fit), 'swatch', 'curves' (a yarn
+    along --curves), 'mesh' (cloth on --mesh) or 'input' (render --input: the saved
+    scene as built). Nothing is dropped silently."""
+    given = given_options(args)
+    representation = "curves" if target == "curves" else preset.representation
+    rules = [
+        (target == "input", given, "render --input renders the saved scene as it was built"),
+        (
+            target == "bake",
+            [d for d in given if d not in BAKE_ONLY],
+            "bake makes the fiber's table and fit only",
+        ),
+        (
+            preset.knit is not None,
+            [d for d in given if d in WEAVE_OPTIONS],
+            f"the look {preset.name!r} is a knit",
+        ),
+        (
+            target == "curves",
+            [d for d in given if d in WEAVE_OPTIONS or d == "representation"],
+            "a yarn along --curves is one yarn, as fiber curves",
+        ),
+        (
+            target == "mesh",
+            [d for d in given if d in ("warps", "wefts")],
+            "on --mesh, the mesh's size and --ends-per-cm / --picks-per-cm set the yarn counts",
+        ),
+        (
+            representation == "curves",
+            [d for d in given if d in VOLUME_OPTIONS],
+            "the cloth is built as fiber curves (--representation curves): no volume",
+        ),
+        (
+            representation == "volume",
+            [d for d in given if d == "shading"],
+            "the cloth is built as a volume (--representation volume): no fiber curves",
+        ),
+        (
+            preset.closure == "physical",
+            [d for d in given if d == "shading"],
+            "--shading chooses how the fitted closure is shaded; --closure physical has one",
+        ),
+        (
+            preset.closure == "physical" and representation == "curves" and target != "bake",
+            [d for d in given if d == "quality"],
+            "--closure physical fiber curves use no baked table",
+        ),
+    ]
+    for applies, options, why in rules:
+        if applies and options:
+            listed = ", ".join(option_name(d) for d in options)
+            raise InputError(f"{listed} cannot apply here: {why}")
+
+
+# Look settings (and phrases) as the core's messages name them -> the CLI's words.
+CLI_WORDS = {
+    **{name: option_name(dest) for dest, name in DIRECT_SETTINGS.items() if "_" in name},
+    **{name: option_name(dest) for dest, names in FABRIC_OPTIONS.items() for name in names},
+    "representation 'auto'": "--representation auto",
+    "weave_onto_mesh with representation auto or volume": "--mesh, --representation auto or volume",
+    "weave with representation curves": "build with --representation curves",
+}
+
+
+def in_cli_words(message: str) -> str:
+    """``message`` with the look settings it names as the CLI's options."""
+    pattern = "|".join(re.escape(k) for k in sorted(CLI_WORDS, key=len, reverse=True))
+    return re.sub(rf"(?<![\w-])(?:{pattern})(?!\w)", lambda m: CLI_WORDS[m.group(0)], message)

@@ -243,12 +243,7 @@ def main() -> int:
     argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
     if "-h" in argv or "--help" in argv:
         return cli.run_guarded(lambda: parse_args(argv))[0]
-    with cli.stdout_to_stderr():
-        code, result = cli.run_guarded(lambda: demo(parse_args(argv)))
-    if code == cli.EXIT_OK and result:
-        result.pop("total_s")  # the demo's own timings hold it
-        print(json.dumps(result))
-    return code
+    return cli.run_command(lambda: demo(parse_args(argv)), json_output=True)
 
 
 if __name__ == "__main__":

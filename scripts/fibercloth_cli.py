@@ -16,20 +16,23 @@ Look options (the same in ``demo.py``): --preset NAME|PATH, then overrides --fib
 --volume-shading.
 
 A progress bar and Blender's own messages go to stderr; with --json, stdout holds
-exactly one JSON document of results and timings. Exit codes: 0 done, 2 bad arguments
-or input (the message names the option, field, object or file), 3 the work failed
-(I/O, render), 130 interrupted; no traceback is shown (FIBERCLOTH_DEBUG=1 shows it).
-``build`` writes a farm-ready .blend atomically (a failed build leaves any previous
-file untouched, and no .blend1): materials and OSL are stored in it, volume VDBs are
-written beside it in ``fibercloth_volumes/`` with ``//`` paths, and its render output
-goes to ``//render/``, so ``blender -b scene.blend -f N`` renders it without the
-add-on or its cache.
+exactly one JSON document of results and timings, or on failure ``{"error": message,
+"exit": code}``. Exit codes: 0 done, 2 bad arguments or input (the message names the
+option, field, object or file), 3 the work failed (I/O, render, a full disk, a missing
+or damaged volume file), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM); no
+traceback is shown (FIBERCLOTH_DEBUG=1 shows it). Every output is written under a
+temporary name, read back (PNG chunks, the .blend's end, VDB grids) and only then
+replaces the previous file; a failure or a signal leaves that file byte-identical
+and no temporary behind. ``build`` writes a farm-ready .blend (no .blend1): materials
+and OSL are stored in it, volume VDBs are written beside it in ``fibercloth_volumes/``
+with ``//`` paths and their checksums, and its render output goes to ``//render/``,
+so ``blender -b scene.blend -f N`` renders it without the add-on or its cache; a
+render of a scene whose volume files are missing or damaged fails (exit 3) naming them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -41,7 +44,12 @@ from fibercloth_addon.core.base.errors import InputError, WorkError
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
 from fibercloth_addon.core.base.validation import check_int
 from fibercloth_dev import cli_contract as cli
-from fibercloth_dev.look_options import add_look_options, look_from_args
+from fibercloth_dev.look_options import (
+    add_look_options,
+    in_cli_words,
+    look_from_args,
+    refuse_inapplicable,
+)
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -86,8 +94,6 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         parser.error("--mesh names an object in --input: give --input too")
     if args.command == "build" and args.mesh and args.curves:
         parser.error("--mesh and --curves: weave onto a mesh or follow curves, not both")
-    if args.command == "render" and args.input is not None and args.preset is not None:
-        parser.error("render takes --input or a look (--preset ...), not both")
     for name, high in (("samples", MAX_SAMPLES), ("resolution", MAX_RESOLUTION)):
         if getattr(args, name, None) is not None:
             check_int(f"--{name}", getattr(args, name), 1, high)
@@ -105,6 +111,7 @@ def command_bake(args: argparse.Namespace) -> dict:
     from fibercloth_addon.core.optics import fit
 
     preset = look_from_args(args)
+    refuse_inapplicable(args, preset, "bake")
     start = time.perf_counter()
     table, result = fit.fit_fiber(preset.bake_inputs(), progress=cli.ProgressBar("bake"))
     bake_s = time.perf_counter() - start - (0.0 if result.cache == "hit" else result.seconds)
@@ -166,6 +173,7 @@ def _build_scene(
     when given; returns a summary."""
     bpy, _ = _blender()
     from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.scene import require_osl_where_used, set_cycles
 
     progress = cli.ProgressBar("build")
     start = time.perf_counter()
@@ -184,8 +192,12 @@ def _build_scene(
         )
     progress(1.0)
     build_s = time.perf_counter() - start
-    if bpy.context.scene.camera is None:
+    scene = bpy.context.scene
+    require_osl_where_used(scene)
+    if scene.camera is None:  # frame what was built
         api.setup_render(objects, resolution=resolution, samples=samples)
+    else:  # the layout's own camera: its render settings still follow the command
+        set_cycles(scene, resolution, samples)
     return {
         "representation": chosen,
         "objects": [o.name for o in objects],
@@ -195,9 +207,13 @@ def _build_scene(
 
 def command_build(args: argparse.Namespace) -> dict:
     bpy, addon = _blender()
+    from fibercloth_addon.core.base.file_checks import check_blend
     from fibercloth_addon.core.base.storage import atomic_write_path
 
     preset = look_from_args(args)
+    refuse_inapplicable(
+        args, preset, "curves" if args.curves else "mesh" if args.mesh else "swatch"
+    )
     output = args.output.resolve()
     if args.input:
         _open_blend(args.input)
@@ -215,7 +231,7 @@ def command_build(args: argparse.Namespace) -> dict:
         summary: dict = {}
 
         def write(tmp: Path) -> None:
-            _save(bpy, tmp)  # a saved file first: paths beside it can be //
+            _save(bpy, tmp, output)  # a saved file first: paths beside it can be //
             summary.update(
                 _build_scene(
                     preset,
@@ -229,9 +245,10 @@ def command_build(args: argparse.Namespace) -> dict:
             )
             bpy.context.scene.render.filepath = "//render/"
             bpy.ops.file.make_paths_relative()
-            _save(bpy, tmp)
+            _save(bpy, tmp, output)
 
-        atomic_write_path(output, write)
+        atomic_write_path(output, write, check_blend)
+        sys.stderr.write(f"saved {output}\n")
         if args.render:
             start = time.perf_counter()
             summary["render"] = str(_render_to(args.render))
@@ -241,33 +258,43 @@ def command_build(args: argparse.Namespace) -> dict:
     return {"command": "build", "preset": preset.name, "output": str(output), **summary}
 
 
-def _save(bpy, path: Path) -> None:
+def _save(bpy, tmp: Path, output: Path) -> None:
+    """Save the scene to ``tmp`` (the temporary name of ``output``, named in errors)."""
     try:
-        bpy.ops.wm.save_as_mainfile(filepath=str(path), check_existing=False)
+        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), check_existing=False)
     except RuntimeError as error:
-        raise WorkError(f"cannot save {path}: {str(error).strip()}") from None
+        raise WorkError(
+            f"cannot write {output}: Blender could not save it ({str(error).strip()}); "
+            "the previous file is kept"
+        ) from None
 
 
 def _render_to(path: Path) -> Path:
     from fibercloth_addon.blender.scene import render_png
 
-    return render_png(path.resolve())
+    written = render_png(path.resolve())
+    sys.stderr.write(f"saved {written}\n")
+    return written
 
 
 def command_render(args: argparse.Namespace) -> dict:
     bpy, addon = _blender()
+    from fibercloth_addon.blender.scene import set_render_samples
+
     start = time.perf_counter()
     if args.input:
+        refuse_inapplicable(args, look_from_args(args), "input")
         _open_blend(args.input)
         summary = {"input": str(args.input)}
     else:
         preset = look_from_args(args)
+        refuse_inapplicable(args, preset, "swatch")
         bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.register()
         summary = _build_scene(preset, None, None, args.resolution or 320, args.samples or 32, None)
     scene = bpy.context.scene
     if args.samples:
-        scene.cycles.samples = args.samples
+        set_render_samples(scene, args.samples)
     if args.resolution:
         scene.render.resolution_x = scene.render.resolution_y = args.resolution
     if args.frame is not None:
@@ -294,18 +321,14 @@ def main(argv: "list[str] | None" = None) -> int:
 
     def work() -> dict:
         args = parse_args(argv)
-        return commands[args.command](args)
+        try:
+            return commands[args.command](args)
+        except InputError as error:  # the core names settings; say them as options
+            raise InputError(in_cli_words(str(error))) from None
 
     if "-h" in argv or "--help" in argv:  # the help text is the requested output
         return cli.run_guarded(work)[0]
-    with cli.stdout_to_stderr():
-        code, result = cli.run_guarded(work)
-    if code == cli.EXIT_OK and result:
-        if "--json" in argv:
-            print(json.dumps(result, allow_nan=False))
-        else:
-            sys.stderr.write(f"done: {json.dumps(result)}\n")
-    return code
+    return cli.run_command(work, "--json" in argv)
 
 
 if __name__ == "__main__":

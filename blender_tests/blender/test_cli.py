@@ -3,11 +3,14 @@
 import json
 import os
 import shutil
+import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 
+from fibercloth_addon.blender.scene import light_scene, set_cycles
 from fibercloth_dev.render_helpers import load_pixels, render_linear
 
 from support.cli_runs import build_on_saved_mesh, read_back, run_cli
@@ -103,49 +106,85 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
     assert difference.mean() < 0.01 and np.percentile(difference, 99) < 0.1, difference.mean()
 
 
-def test_every_bundled_preset_builds_and_renders(blender, tmp_path, monkeypatch):
-    """Each bundled preset, as its own closure and representation (fitted ones bake a
-    draft table), on a 2 x 2 swatch with 6 fibers per ply: a 24-pixel render that is
-    not empty."""
+GARMENT_PRESETS = ("silk_thread_orange", "wool_jersey_blue")
+
+
+def test_every_bundled_preset_builds_and_renders_with_no_closure_dropped(
+    blender, tmp_path, monkeypatch, capfd
+):
+    """Each bundled preset, as its own closure (fitted ones bake a draft table), on a
+    2 x 2 swatch with 6 fibers per ply as fiber curves and as a swatch volume, and a
+    woven and a knitted one (GARMENT_PRESETS: silk's table phase is the two-lobe HG
+    that made 96 closures) as the volume levels of a garment on a 5 mm plane (the
+    table's look; each garment pays a ~15 s level match): 24-pixel renders that are
+    not empty, and Cycles never logs "Maximum number of closures exceeded" (it counts
+    each volume closure node as 32 of its 64 and drops what is past them)."""
     from dataclasses import replace
 
     from fibercloth_addon.blender import api
+    from fibercloth_addon.core.lod.plan import LevelPolicy
     from fibercloth_addon.core.presets.library import load_preset, preset_files
+
+    from support.blender_scenes import add_camera
 
     bpy = blender
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     for name, path in preset_files().items():
-        bpy.ops.wm.read_factory_settings(use_empty=True)
         preset = load_preset(path)
         yarn = replace(preset.yarn, fibers_per_ply=6)
         weave = api.swatch_weave(preset.fiber_type, yarn, 2, 2, preset.weave)
-        objects = api.build_swatch(
-            preset.fiber_type,
-            preset.dye,
-            preset.depth_of_shade,
-            yarn,
-            weave,
-            closure=preset.closure,
-            quality=preset.quality,
-            cross_section=preset.cross_section,
-        )
-        api.setup_render(objects, resolution=24, samples=2)
-        pixels = render_linear()[..., :3]
-        background = pixels[0, 0]
-        assert np.abs(pixels - background).max() > 0.05, name
+        look = (preset.fiber_type, preset.dye, preset.depth_of_shade, yarn, weave)
+        garment = ("garment volume",) if name in GARMENT_PRESETS else ()
+        for representation in ("curves", "volume", *garment):
+            bpy.ops.wm.read_factory_settings(use_empty=True)
+            if representation == "curves":
+                objects = api.build_swatch(
+                    *look,
+                    closure=preset.closure,
+                    quality=preset.quality,
+                    cross_section=preset.cross_section,
+                )
+            elif representation == "volume":
+                objects = [api.build_swatch_volume(*look, directory=str(tmp_path / "v"))]
+            else:
+                bpy.ops.mesh.primitive_plane_add(size=0.005)
+                plane = bpy.context.active_object
+                add_camera(bpy, (0.0, -0.0125, 0.0075), (60.0, 0.0, 0.0), size=(24, 24))
+                objects = api.weave_onto_mesh(
+                    preset,
+                    plane,
+                    representation="volume",
+                    policy=LevelPolicy(fit_look=False),
+                    directory=str(tmp_path / "g"),
+                )
+            if bpy.context.scene.camera is None:
+                api.setup_render(objects, resolution=24, samples=2)
+            else:
+                set_cycles(bpy.context.scene, 24, 2)
+                light_scene(bpy.context.scene)
+            capfd.readouterr()
+            pixels = render_linear()[..., :3]
+            log = capfd.readouterr().err
+            assert "closures exceeded" not in log, (name, representation, log[-400:])
+            background = pixels[0, 0]
+            assert np.abs(pixels - background).max() > 0.05, (name, representation)
 
 
 def test_cli_weaves_onto_a_mesh_in_a_blend(tmp_path):
-    """build --input garment.blend --mesh Patch: the saved scene holds the warp and
-    weft of the look's fabric over the 4 mm plane, with the layout recorded."""
+    """build --input garment.blend --mesh Patch --shading osl: the saved scene holds
+    the warp and weft of the look's fabric over the 4 mm plane, with the layout
+    recorded, and Cycles' OSL switch on (its Script nodes render black without it)."""
     plane = "bpy.ops.mesh.primitive_plane_add(size=0.004); bpy.context.active_object.name = 'Patch'"
-    out = build_on_saved_mesh(tmp_path, plane, "Patch", "--preset", "cotton_mercerized_black")
-    warps, fibers = read_back(
+    out = build_on_saved_mesh(
+        tmp_path, plane, "Patch", "--preset", "cotton_mercerized_black", "--shading", "osl"
+    )
+    warps, fibers, osl = read_back(
         out,
         "o = bpy.data.objects['FiberCloth_warp'];"
-        "print(json.loads(o['fibercloth_surface'])['warps'], len(o.data.curves))",
+        "print(json.loads(o['fibercloth_surface'])['warps'], len(o.data.curves),"
+        " bpy.context.scene.cycles.shading_system)",
     ).split()
-    assert int(warps) == int(0.004 * 5670) and int(fibers) > 100
+    assert int(warps) == int(0.004 * 5670) and int(fibers) > 100 and osl == "True"
 
 
 def test_cli_builds_a_garment_at_the_cameras_detail(tmp_path):
@@ -173,3 +212,31 @@ def test_cli_builds_a_garment_at_the_cameras_detail(tmp_path):
         "print(json.loads(o['fibercloth_lod'])['volume_look'])",
     )
     assert "'fitted': True" in fitted, fitted  # the volume fitted to the fibers' look
+    assert_volume_files_checked_by_render(out)
+
+
+def assert_volume_files_checked_by_render(out: Path) -> None:
+    """The build's VDBs get the umask's mode (a farm's other users read them); a render
+    whose volume files were moved away, or one of which lost its last 300 bytes,
+    fails with exit 3 naming the file instead of rendering the shot without its cloth;
+    put back whole, it renders."""
+    folder = out.parent / "fibercloth_volumes"
+    mask = os.umask(0)
+    os.umask(mask)
+    files = sorted(folder.iterdir())
+    assert {stat.S_IMODE(f.stat().st_mode) for f in files} == {0o666 & ~mask}
+    render = ["--json", "render", "--input", out, "--resolution", "8", "--samples", "1"]
+    frame = out.parent / "frame.png"
+    folder.rename(out.parent / "moved")
+    missing = run_cli(*render, "--output", frame, cwd=out.parent)
+    assert missing.returncode == 3 and "is missing" in missing.stderr, missing.stderr[-1500:]
+    assert json.loads(missing.stdout)["exit"] == 3 and not frame.exists()
+    (out.parent / "moved").rename(folder)
+    vdb = next(f for f in files if f.suffix == ".vdb")
+    whole = vdb.read_bytes()
+    vdb.write_bytes(whole[:-300])
+    damaged = run_cli(*render, "--output", frame, cwd=out.parent)
+    assert damaged.returncode == 3 and f"{vdb.name} is damaged" in damaged.stderr
+    vdb.write_bytes(whole)
+    fine = run_cli(*render, "--output", frame, cwd=out.parent)
+    assert fine.returncode == 0 and frame.is_file(), fine.stderr[-1500:]

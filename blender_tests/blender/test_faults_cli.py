@@ -1,6 +1,8 @@
 """Fault corpus, command line and operators: every bad input exits 2 naming the
-option, field, object or file; failed work exits 3; no traceback; stdout holds exactly
-one JSON document; outputs are complete or untouched, with no .blend1 litter."""
+option, field, object or file in the CLI's words; an option that cannot apply is
+refused, not dropped; failed work exits 3; no traceback; with --json stdout holds
+exactly one JSON document, on failure ``{"error": ..., "exit": code}``; outputs are
+complete or untouched, with no .blend1 litter."""
 
 import json
 import os
@@ -26,12 +28,19 @@ def run(script: str, *args, cwd: Path, env=None) -> subprocess.CompletedProcess:
     )
 
 
-def assert_clean_refusal(done, code: int, *needles: str) -> None:
-    """Exit ``code``, every needle in stderr, no traceback, nothing on stdout."""
+def assert_clean_refusal(done, code: int, *needles: str, json_document: bool = False) -> None:
+    """Exit ``code``, every needle in stderr, no traceback; on stdout nothing, or with
+    ``json_document`` exactly one ``{"error": message with the needles, "exit": code}``."""
     assert done.returncode == code, (done.returncode, done.stderr[-1500:])
     for needle in needles:
         assert needle in done.stderr, (needle, done.stderr[-1500:])
-    assert "Traceback" not in done.stderr and done.stdout == "", done.stderr[-1500:]
+    assert "Traceback" not in done.stderr, done.stderr[-1500:]
+    if not json_document:
+        assert done.stdout == "", done.stdout[-500:]
+        return
+    document = json.loads(done.stdout)
+    assert set(document) == {"error", "exit"} and document["exit"] == code, document
+    assert all(needle in document["error"] for needle in needles), document
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +53,13 @@ def layout(tmp_path_factory) -> Path:
         "bpy.context.active_object.scale = (0.002, 0.002, 0.002);"
         "bpy.ops.mesh.primitive_cube_add(); bpy.context.active_object.name = 'Box';"
         "bpy.ops.object.empty_add(); bpy.context.active_object.name = 'Marker';"
+        "bpy.ops.mesh.primitive_plane_add(size=2.0); bpy.context.active_object.name = 'Sheet';"
+        "bpy.ops.mesh.primitive_grid_add(size=0.02); g = bpy.context.active_object;"
+        "g.name = 'Pinched'; uv = g.data.uv_layers.active.data; p = g.data.polygons[3];"
+        "c = uv[p.loop_start].uv.copy();"
+        "[setattr(uv[i], 'uv', c + 1e-5 * (uv[i].uv - c)) for i in p.loop_indices];"
+        "bpy.ops.object.camera_add(location=(0, -3, 2));"
+        "bpy.context.scene.camera = bpy.context.active_object;"
         f"bpy.ops.wm.save_as_mainfile(filepath={str(path)!r})"
     )
     done = subprocess.run(
@@ -109,10 +125,48 @@ CASES = [
     ("input does not exist", ["render", "--input", "{T}/none.blend", "--output", "{T}/x.png"],
      2, ["none.blend: no such file"]),
     ("ends per cm 0", ["build", "--ends-per-cm", "0", "--output", "{T}/s.blend"], 2,
-     ["ends_per_cm = 0.0 is outside the allowed range [1, 300]"]),
+     ["--ends-per-cm = 0.0 is outside the allowed range [1, 300]"]),
     ("fabric jammed", ["build", "--preset", "wool_plain_undyed", "--ends-per-cm", "90",
                        "--output", "{T}/s.blend"], 2,
-     ["ends_per_cm 90 x picks_per_cm 20: the yarns are jammed"]),
+     ["--ends-per-cm 90 x --picks-per-cm 20: the yarns are jammed"]),
+    ("render input with a look option", ["render", "--input", "{L}", "--fiber", "wool",
+                                         "--output", "{T}/x.png"], 2,
+     ["--fiber cannot apply here: render --input"]),
+    ("render input with a preset", ["render", "--input", "{L}", "--preset", "silk_thread_orange",
+                                    "--output", "{T}/x.png"], 2, ["--preset cannot apply"]),
+    ("bake with yarn counts", ["bake", "--warps", "3", "--representation", "volume"], 2,
+     ["--warps, --representation cannot apply here: bake"]),
+    ("mesh with yarn counts", ["build", "--input", "{L}", "--mesh", "Box", "--warps", "3",
+                               "--output", "{T}/s.blend"], 2, ["--warps cannot apply", "--mesh"]),
+    ("curves with a weave", ["build", "--input", "{L}", "--curves", "Path", "--weave",
+                             "twill_2_2", "--output", "{T}/s.blend"], 2,
+     ["--weave cannot apply here: a yarn along --curves"]),
+    ("volume law on curves", ["build", "--representation", "curves", "--volume-law", "gamma",
+                              "--output", "{T}/s.blend"], 2, ["--volume-law cannot apply"]),
+    ("fiber shading on a volume", ["build", "--representation", "volume", "--shading", "osl",
+                                   "--output", "{T}/s.blend"], 2, ["--shading cannot apply"]),
+    ("shading with the physical closure", ["build", "--closure", "physical", "--shading", "osl",
+                                           "--output", "{T}/s.blend"], 2,
+     ["--shading cannot apply"]),
+    ("quality with physical curves", ["build", "--closure", "physical", "--representation",
+                                      "curves", "--quality", "high", "--output", "{T}/s.blend"],
+     2, ["--quality cannot apply"]),
+    ("knit with a weave density", ["build", "--preset", "wool_jersey_blue", "--ends-per-cm", "30",
+                                   "--output", "{T}/s.blend"], 2,
+     ["--ends-per-cm cannot apply here: the look", "is a knit"]),
+    ("preset is a device", ["bake", "--preset", "/dev/zero"], 2, ["not a regular file"]),
+    ("preset with a key twice", ["bake", "--preset", "{T}/twice.json"], 2,
+     ["twice.json: key 'fiber' appears twice"]),
+    ("level of detail on a 2 m sheet", ["build", "--input", "{L}", "--mesh", "Sheet",
+                                        "--representation", "auto", "--output", "{T}/s.blend"],
+     2, ["MAX_PATH_POINTS"]),
+    ("volume on a 2 m sheet", ["build", "--input", "{L}", "--mesh", "Sheet", "--representation",
+                               "volume", "--output", "{T}/s.blend"], 2, ["MAX_PATH_POINTS"]),
+    ("degenerate uvs", ["build", "--input", "{L}", "--mesh", "Pinched", "--output",
+                        "{T}/s.blend"], 2,
+     ["'Pinched'", "1 faces with degenerate UVs", "(faces 3)"]),
+    ("eevee pixel samples", ["render", "--input", "{L}", "--resolution", "16384", "--samples",
+                             "65536", "--output", "{T}/x.png"], 2, ["MAX_PIXEL_SAMPLES"]),
     ("preset nested too deeply", ["bake", "--preset", "{T}/nested.json"], 2, ["nested.json"]),
     ("preset not UTF-8", ["bake", "--preset", "{T}/latin.json"], 2, ["latin.json", "not UTF-8"]),
     ("preset is a zip", ["bake", "--preset", "{T}/zipped.json"], 2, ["zipped.json"]),
@@ -146,6 +200,8 @@ def _corpus_files(tmp: Path) -> None:
         )
     )
     (tmp / "extra.json").write_text(json.dumps({**base, "colour": "red"}))
+    text = json.dumps(base)
+    (tmp / "twice.json").write_text(text.replace('"fiber":', '"fiber": "wool", "fiber":', 1))
 
 
 @pytest.mark.parametrize("case, args, code, needles", CASES, ids=[c[0] for c in CASES])
@@ -153,9 +209,13 @@ def test_cli_refuses_bad_input_cleanly(tmp_path, layout, case, args, code, needl
     _corpus_files(tmp_path)
     filled = [a.format(L=layout, T=tmp_path) for a in args]
     done = run(
-        "fibercloth_cli.py", *filled, cwd=tmp_path, env={"FIBERCLOTH_CACHE": str(tmp_path / "c")}
+        "fibercloth_cli.py",
+        "--json",
+        *filled,
+        cwd=tmp_path,
+        env={"FIBERCLOTH_CACHE": str(tmp_path / "c")},
     )
-    assert_clean_refusal(done, code, *needles)
+    assert_clean_refusal(done, code, *needles, json_document=True)
     assert not list(tmp_path.glob("s.blend*")) and not list(tmp_path.glob("x.*"))
     assert not list(tmp_path.glob(".*"))  # no temporary file left
 
@@ -246,7 +306,7 @@ def test_corrupt_cache_entry_is_rebuilt_by_the_cli(tmp_path):
 )
 def test_scripts_refuse_bad_options_cleanly(tmp_path, script, args):
     done = run(script, *args, cwd=tmp_path)
-    assert_clean_refusal(done, 2, args[0])
+    assert_clean_refusal(done, 2, args[0], json_document=script == "demo.py")
 
 
 @pytest.mark.parametrize(

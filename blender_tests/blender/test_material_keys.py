@@ -79,7 +79,8 @@ def test_volume_scattering_comes_from_the_draft_table_just_baked(blender, tmp_pa
     weave = api.swatch_weave("polyester", YARN, 2, 2, "plain")
     obj = api.build_swatch_volume("polyester", "disperse_red_1", 0.01, YARN, weave)
     material = obj.data.materials[0]
-    scatters = [n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeVolumeScatter"]
+    lobes = ("ShaderNodeVolumeScatter", "ShaderNodeVolumePrincipled")  # a lobe each
+    scatters = [n for n in material.node_tree.nodes if n.bl_idname in lobes]
     colour = np.sum([tuple(n.inputs["Color"].default_value)[:3] for n in scatters], axis=0)
     np.testing.assert_allclose(colour, albedo, rtol=1e-6)
     recorded = material["fibercloth_volume"]["phase"].to_dict()

@@ -358,3 +358,51 @@ def test_yarn_follows_the_evaluated_curve_not_its_control_points(blender):
     bpy.ops.mesh.primitive_cube_add()
     with pytest.raises(InputError, match="'Cube' is a mesh object, not a curve"):
         polylines_from_curve_object(bpy.context.active_object)
+
+
+def test_panel_warns_when_a_volume_file_is_missing(blender, tmp_path):
+    """A volume object whose VDB was moved away renders without its cloth: the panel
+    says so, naming the object and the file."""
+    bpy = blender
+    from fibercloth_addon.blender.panels import VIEW3D_PT_fibercloth
+
+    data = bpy.data.volumes.new("cloth")
+    data.filepath = str(tmp_path / "gone.vdb")
+    bpy.context.scene.collection.objects.link(bpy.data.objects.new("FC cloth", data))
+    labels = []
+
+    class Recorder:
+        def __getattr__(self, name):
+            return lambda *a, **k: self
+
+        def label(self, text="", **kwargs):
+            labels.append(text)
+
+    class Host:
+        layout = Recorder()
+
+    VIEW3D_PT_fibercloth.draw(Host(), bpy.context)
+    assert any("'FC cloth'" in t and "gone.vdb is missing" in t for t in labels), labels
+
+
+def test_api_arguments_of_the_wrong_type_are_refused_by_name(blender):
+    """A dict or a name for a preset, a name for an object, a dict for a policy: an
+    InputError naming the argument and how to make the right thing."""
+    bpy = blender
+    from fibercloth_addon.blender import api
+    from fibercloth_addon.core.base.errors import InputError
+    from fibercloth_addon.core.presets.library import resolve_preset
+
+    preset = resolve_preset("silk_thread_orange")
+    bpy.ops.mesh.primitive_plane_add(size=0.004)
+    plane = bpy.context.active_object
+    cases = [
+        (lambda: api.build({"fiber": "silk"}), "preset must be a Preset .*got dict"),
+        (lambda: api.build("silk_thread_orange"), "preset must be a Preset .*resolve_preset"),
+        (lambda: api.weave_onto_mesh(preset, "Plane"), "obj must be an Object .*got str"),
+        (lambda: api.weave_onto_mesh(preset, plane, policy={"fiber_px": 2}), "policy must be"),
+        (lambda: api.setup_render(plane), "objects must be a non-empty list"),
+    ]
+    for call, message in cases:
+        with pytest.raises(InputError, match=message):
+            call()

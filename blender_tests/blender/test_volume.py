@@ -204,12 +204,21 @@ def test_gamma_series_cutoff_agrees_in_python_nodes_and_osl(blender, tmp_path):
     ), found
 
 
-@pytest.mark.parametrize("corruption", ["garbage", "another key's VDB", "missing grid"])
+@pytest.mark.parametrize(
+    "corruption", ["garbage", "cut short", "another key's VDB", "missing grid"]
+)
 def test_corrupt_or_foreign_vdb_is_reported_and_rebuilt(blender, tmp_path, corruption):
-    """The swatch volume's VDB is named by its content key and verified (key and grid
-    names in its metadata) before reuse: a garbage file, another swatch's VDB copied
-    over it, or one lacking a grid the shader reads is reported once and rebuilt."""
+    """The swatch volume's VDB is named by its content key and verified (its bytes by
+    the checksum beside it, key and grid names in its metadata) before reuse: a
+    garbage file, one that lost its last 300 bytes (its headers still read), another
+    swatch's VDB copied over it with its checksum, or one lacking a grid the shader
+    reads is reported once and rebuilt."""
     from fibercloth_addon.core.base.cache_entries import CacheWarning
+    from fibercloth_addon.core.base.storage import checksum_path
+
+    def copy_over(source) -> None:  # the file and its checksum: only metadata can tell
+        path.write_bytes(source.read_bytes())
+        checksum_path(path).write_text(checksum_path(source).read_text())
 
     yarn = default_yarn("silk", plies=1, fibers_per_ply=4)
     weave = api.swatch_weave("silk", yarn, 2, 2, "plain")
@@ -217,11 +226,13 @@ def test_corrupt_or_foreign_vdb_is_reported_and_rebuilt(blender, tmp_path, corru
     (path,) = tmp_path.glob("*.vdb")
     if corruption == "garbage":
         path.write_bytes(b"not a vdb")
+    elif corruption == "cut short":
+        path.write_bytes(path.read_bytes()[:-300])
     elif corruption == "another key's VDB":
         other = api.swatch_weave("silk", yarn, 3, 2, "plain")
         api.build_swatch_volume("silk", None, 0.0, yarn, other, directory=str(tmp_path / "o"))
         (foreign,) = (tmp_path / "o").glob("*.vdb")
-        path.write_bytes(foreign.read_bytes())
+        copy_over(foreign)
     else:
         api.build_swatch_volume(
             "silk",
@@ -234,7 +245,7 @@ def test_corrupt_or_foreign_vdb_is_reported_and_rebuilt(blender, tmp_path, corru
             directory=str(tmp_path / "o"),
         )
         (fewer,) = (tmp_path / "o").glob("*.vdb")
-        path.write_bytes(fewer.read_bytes())
+        copy_over(fewer)
     with pytest.warns(CacheWarning, match="rebuilding it"):
         again = api.build_swatch_volume("silk", None, 0.0, yarn, weave, directory=str(tmp_path))
     assert first["fibercloth_cache"] == "miss" and again["fibercloth_cache"] == "miss"
@@ -287,3 +298,83 @@ def test_precomputed_gamma_volume_reads_agree_between_osl_and_nodes(tmp_path):
         tolerance,
     )
     assert abs(difference.mean()) <= tolerance
+
+
+def reference_two_lobe(material, albedo, phase) -> None:
+    """Replace the material's closures by the plain translation of a two-lobe HG:
+    Volume Absorption (sigma (1 - albedo)) + Volume Scatter (w albedo, g) + Volume
+    Scatter ((1 - w) albedo, g2) - three volume closure nodes, which Cycles counts as
+    96 closures and warns about, but renders as written."""
+    tree = material.node_tree
+    group = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup")
+    for node in [n for n in tree.nodes if n.bl_idname in CLOSURE_NODES]:
+        tree.nodes.remove(node)
+    sigma = group.outputs["extinction"]
+    absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
+    absorb.inputs["Color"].default_value = (*albedo, 1.0)
+    total = absorb.outputs[0]
+    tree.links.new(sigma, absorb.inputs["Density"])
+    for share, g in ((phase.weight, phase.g), (1.0 - phase.weight, phase.g2)):
+        scatter = tree.nodes.new("ShaderNodeVolumeScatter")
+        scatter.inputs["Color"].default_value = (*(share * a for a in albedo), 1.0)
+        scatter.inputs["Anisotropy"].default_value = g
+        tree.links.new(sigma, scatter.inputs["Density"])
+        add = tree.nodes.new("ShaderNodeAddShader")
+        tree.links.new(total, add.inputs[0])
+        tree.links.new(scatter.outputs[0], add.inputs[1])
+        total = add.outputs[0]
+    output = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    tree.links.new(total, output.inputs["Volume"])
+
+
+CLOSURE_NODES = {
+    "ShaderNodeVolumeAbsorption",
+    "ShaderNodeVolumeScatter",
+    "ShaderNodeVolumePrincipled",
+    "ShaderNodeAddShader",
+}
+
+
+def test_a_two_lobe_volume_renders_as_written_in_two_closure_nodes(blender, tmp_path, capfd):
+    """A two-lobe HG volume (albedo 0.9 / 0.6 / 0.3, w = 0.7, g = 0.6, g2 = -0.4) over
+    a uniform light: Principled Volume + one Volume Scatter (two closure nodes, no
+    "closures exceeded" warning) renders the same mean colour as the three-node
+    translation, within 4 standard errors of the difference of means (estimated
+    from two seeds of each)."""
+    from fibercloth_addon.core.optics.phase import Phase
+
+    bpy = blender
+    albedo, phase = (0.9, 0.6, 0.3), Phase("hg2", 0.6, g2=-0.4, weight=0.7)
+    grid = uniform_slab(4e4, 0.0, 0.0)
+    path = volume.write_vdb(grid, tmp_path / "slab.vdb", volume.grids_read("beer_lambert", False))
+    obj = volume.volume_object(path, "Slab")
+    bpy.context.view_layer.update()
+    setup_backlit([obj], resolution=16, samples=16, crop=0.3)
+    means = {}
+    for variant in ("two nodes", "three nodes"):
+        material = volume.volume_material(variant, H, "beer_lambert", False, albedo, phase, "svm")
+        if variant == "three nodes":
+            reference_two_lobe(material, albedo, phase)
+        else:
+            kinds = [n.bl_idname for n in material.node_tree.nodes]
+            assert sum(k in CLOSURE_NODES - {"ShaderNodeAddShader"} for k in kinds) == 2
+        obj.data.materials.clear()
+        obj.data.materials.append(material)
+        capfd.readouterr()
+        runs = []
+        for seed in (1, 2):
+            bpy.context.scene.cycles.seed = seed
+            runs.append(render_linear()[..., :3].reshape(-1, 3).mean(axis=0))
+        log = capfd.readouterr().err
+        if variant == "two nodes":
+            assert "closures exceeded" not in log, log[-500:]
+        means[variant] = np.array(runs)
+    difference = means["two nodes"].mean(axis=0) - means["three nodes"].mean(axis=0)
+    spread = np.abs(np.diff(means["two nodes"], axis=0)) + np.abs(
+        np.diff(means["three nodes"], axis=0)
+    )
+    error = spread[0] / math.sqrt(2)  # the standard error of each two-seed mean, at most
+    # (Measured: differences ~1e-6 against errors ~1e-3 - both graphs draw the same
+    # lobes from the same seeds; dropping the absorption colour made it 0.13.)
+    assert np.all(np.abs(difference) <= 4 * error), (difference, error)
+    assert means["two nodes"].mean() > 0.05  # light passes and scatters

@@ -18,7 +18,12 @@ from fibercloth_addon.core.optics import fit
 from fibercloth_addon.core.optics.baking import BakeInputs, bake, table_location
 from fibercloth_addon.core.optics.quality import Quality
 from fibercloth_addon.core.optics.tables import Table
-from fibercloth_addon.core.presets.library import load_preset, preset_files, resolve_preset
+from fibercloth_addon.core.presets.library import (
+    MAX_PRESET_BYTES,
+    load_preset,
+    preset_files,
+    resolve_preset,
+)
 from fibercloth_addon.core.presets.schema import PresetError
 from fibercloth_addon.core.textile.paths import as_polyline
 from fibercloth_addon.core.textile.swatch import swatch_bundles, swatch_weave
@@ -284,6 +289,56 @@ def test_unreadable_preset_files_name_the_file(tmp_path, content, message):
     with pytest.raises(PresetError, match=f"shared.json: ({message})|{message}") as error:
         load_preset(path)
     assert "shared.json" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('{"name": "a", "name": "b"}', "key 'name' appears twice"),
+        ('{"version": 2, "yarn": {"plies": 2, "plies": 3}}', "key 'plies' appears twice"),
+    ],
+)
+def test_preset_json_with_a_key_given_twice_is_refused(tmp_path, text, message):
+    """json keeps the last of two equal keys silently; a preset that reads as two
+    looks is refused, naming the key and the file."""
+    path = tmp_path / "twice.json"
+    path.write_text(text)
+    with pytest.raises(PresetError, match=f"twice.json: {message}"):
+        load_preset(path)
+
+
+def test_preset_files_are_bounded_before_they_are_read_whole(tmp_path):
+    """A 2 MB file is refused after reading MAX_PRESET_BYTES + 1 bytes; a device
+    (/dev/zero, endless) is refused without reading."""
+    big = tmp_path / "big.json"
+    big.write_bytes(b" " * (MAX_PRESET_BYTES + 10) + b"{}")
+    with pytest.raises(PresetError, match="big.json: over 1048576 bytes"):
+        load_preset(big)
+    with pytest.raises(PresetError, match="not a regular file"):
+        resolve_preset("/dev/zero")
+
+
+def test_a_layout_over_the_machines_memory_is_refused_before_any_centreline(monkeypatch):
+    """A 2 m plane at 40 x 30 /cm: 1.5e9 centreline points, refused by MAX_PATH_POINTS;
+    a 0.5 m one (9.6e7 points, 2.3 GB) on a machine of 2 GB: refused by its memory, at
+    layout time (no path made: cached_property not yet filled)."""
+    from fibercloth_addon.core.base import memory
+    from fibercloth_addon.core.textile.fabric import Fabric
+    from fibercloth_addon.core.textile.surface import UVSurface, surface_layout
+    from fibercloth_dev.meshes import grid_mesh
+
+    def plane(size):
+        return UVSurface(
+            *grid_mesh(2, 2, lambda u, v: (size * u, size * v, 0 * u), lambda u, v: (u, v))
+        )
+
+    with pytest.raises(InputError, match="MAX_PATH_POINTS"):
+        surface_layout(plane(2.0), Fabric("plain"), "cotton")
+    monkeypatch.setattr(memory, "physical_memory_bytes", lambda: 2e9)
+    with pytest.raises(InputError, match=r"need about 2.3 GB, over the 1.4 GB a build may use"):
+        surface_layout(plane(0.5), Fabric("plain"), "cotton")
+    layout = surface_layout(plane(0.05), Fabric("plain"), "cotton")
+    assert "paths" not in vars(layout)
 
 
 def test_preset_paths_without_json_suffix_are_files_not_names(tmp_path):

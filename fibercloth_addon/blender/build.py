@@ -15,7 +15,7 @@ import bpy
 from ..core.base import storage
 from ..core.base.errors import InputError
 from ..core.base.progress import Progress
-from ..core.base.validation import check_real
+from ..core.base.validation import check_instance, check_real
 from ..core.fiber.dyes import Dye
 from ..core.fiber.fibers import FiberSpec, get_fiber, own_cross_section
 from ..core.optics.closure import physical_hair_params
@@ -189,6 +189,7 @@ def build(
     curves) or else its woven swatch as fiber curves, a volume, or, for 'auto', the
     one that suits the scene camera's distance. ``representation`` overrides the
     preset's. Returns the new objects and the representation used."""
+    check_instance("preset", preset, Preset, "e.g. resolve_preset('silk_thread_orange')")
     objects, chosen = _build_objects(
         preset, paths, path_names, representation, name, directory, cache_dir, progress
     )

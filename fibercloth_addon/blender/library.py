@@ -76,7 +76,7 @@ class FIBERCLOTH_OT_preset_import(FiberClothOperator, bpy.types.Operator):
         preset = load_preset(source)
         target = user_preset_folder() / source.name
         if source.resolve() != target.resolve():
-            data = source.read_bytes()
+            data = source.read_bytes()  # load_preset bounded its size
             atomic_write(target, lambda handle: handle.write(data))
         context.scene.fibercloth.apply_preset(preset)
         return f"Imported and applied {preset.name}"

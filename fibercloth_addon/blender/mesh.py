@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 
 from ..core.base.errors import InputError
+from ..core.base.validation import check_instance
 from ..core.lod.plan import LevelPolicy
 from ..core.presets.schema import Preset
 from ..core.textile.fabric import Fabric
@@ -19,6 +20,7 @@ from ..core.textile.surface import UVSurface, fabric_on_surface
 from .curves import curves_from_fibers, wrong_object
 from .garment import garment_on_mesh
 from .materials import preset_material
+from .scene import require_osl_where_used
 
 NEVER_PX = 1e3  # fiber_px no camera reaches: 'volume' builds no fiber curves
 
@@ -45,6 +47,8 @@ def surface_from_mesh(obj: "bpy.types.Object | None") -> UVSurface:
         mesh.loop_triangles.foreach_get("vertices", tris)
         loops = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
         mesh.loop_triangles.foreach_get("loops", loops)
+        faces = np.empty(len(mesh.loop_triangles), dtype=np.int64)
+        mesh.loop_triangles.foreach_get("polygon_index", faces)
         uv = np.empty(len(mesh.loops) * 2)
         uv_layer.data.foreach_get("uv", uv)
     finally:
@@ -52,7 +56,7 @@ def surface_from_mesh(obj: "bpy.types.Object | None") -> UVSurface:
     m = np.array(obj.matrix_world)
     world = co.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3]
     try:
-        return UVSurface(world, tris.reshape(-1, 3), uv.reshape(-1, 2)[loops.reshape(-1, 3)])
+        return UVSurface(world, tris.reshape(-1, 3), uv.reshape(-1, 2)[loops.reshape(-1, 3)], faces)
     except InputError as error:
         raise InputError(f"mesh {obj.name!r}: {error}") from None
 
@@ -80,7 +84,22 @@ def weave_onto_mesh(
     'volume' the same without fiber curves.
     Everything is checked and generated before anything is added to the scene; each
     object records the layout (``fibercloth_surface``: yarn counts, metres per UV
-    unit, stretch)."""
+    unit, stretch). Cycles' OSL shading system is switched on when a material built
+    needs it."""
+    check_instance("preset", preset, Preset, "e.g. resolve_preset('silk_thread_orange')")
+    if obj is not None:
+        check_instance("obj", obj, bpy.types.Object, "e.g. bpy.data.objects['Scarf']")
+    if policy is not None:
+        check_instance("policy", policy, LevelPolicy, "core.lod.plan.LevelPolicy(...)")
+    objects = _woven_objects(
+        preset, obj, name, progress, cache_dir, representation, policy, directory
+    )
+    require_osl_where_used(bpy.context.scene)
+    return objects
+
+
+def _woven_objects(preset, obj, name, progress, cache_dir, representation, policy, directory):
+    """``weave_onto_mesh`` without the scene settings."""
     chosen = representation or preset.representation
     if chosen not in ("curves", "auto", "volume"):
         raise InputError(f"representation must be curves, volume or auto, got {chosen!r}")

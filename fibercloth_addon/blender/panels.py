@@ -10,6 +10,7 @@ from ..core.fiber.fibers import get_fiber
 from ..core.optics.baking import BakeInputs, table_location
 from ..core.optics.quality import QUALITY_LEVELS
 from .preferences import cache_folder
+from .volume import volume_file_problems
 
 
 class VIEW3D_PT_fibercloth(bpy.types.Panel):
@@ -27,6 +28,8 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         layout = self.layout
         s = context.scene.fibercloth
         fiber = get_fiber(s.fiber_type)
+        for problem in volume_file_problems(context.scene, read_bytes=False):
+            layout.label(text=problem, icon="ERROR")  # the cloth would render without it
 
         box = layout.box()
         box.label(text="Fiber", icon="OUTLINER_DATA_CURVES")

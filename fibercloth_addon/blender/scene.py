@@ -12,12 +12,14 @@ import bpy
 import numpy as np
 
 from ..core.base.errors import InputError, WorkError
+from ..core.base.file_checks import check_png
 from ..core.base.options import MAX_RESOLUTION, MAX_SAMPLES, check_render_budget
 from ..core.base.storage import atomic_write_path
-from ..core.base.validation import check_int, check_real
+from ..core.base.validation import check_instance, check_int, check_real
 from ..core.fiber.fibers import FiberSpec, get_fiber
 from ..core.lod.camera import CameraView
 from .compat import set_volume_biased
+from .volume import volume_file_problems
 
 
 def scene_object(name: str, data: bpy.types.ID) -> bpy.types.Object:
@@ -99,8 +101,10 @@ def setup_render(
     Returns the camera."""
     from mathutils import Vector
 
-    if not objects:
-        raise InputError("setup_render: no objects to frame")
+    if isinstance(objects, (str, bpy.types.Object)) or not objects:
+        raise InputError("setup_render: objects must be a non-empty list of objects to frame")
+    for obj in objects:
+        check_instance("setup_render objects", obj, bpy.types.Object, "what api.build returned")
     zoom = check_real("zoom", zoom, 0.0, 1e3, low_open=True)
     scene = bpy.context.scene
     set_cycles(scene, resolution, samples)
@@ -194,9 +198,61 @@ def choose_representation(
     return "volume" if fiber_pixels(fiber, centre, scene) < threshold_px else "curves"
 
 
+def render_samples(scene: bpy.types.Scene) -> int:
+    """Samples per pixel the scene's render engine will take (Cycles' samples, EEVEE's
+    render samples; 1 for the others)."""
+    if scene.render.engine == "CYCLES":
+        return int(scene.cycles.samples)
+    if scene.render.engine.startswith("BLENDER_EEVEE"):
+        return int(scene.eevee.taa_render_samples)
+    return 1
+
+
+def set_render_samples(scene: bpy.types.Scene, samples: int) -> None:
+    """Set the samples per pixel of the scene's own render engine (``render_samples``)."""
+    samples = check_int("samples", samples, 1, MAX_SAMPLES)
+    if scene.render.engine.startswith("BLENDER_EEVEE"):
+        scene.eevee.taa_render_samples = samples
+    else:
+        scene.cycles.samples = samples
+
+
+def uses_script_nodes(scene: bpy.types.Scene) -> bool:
+    """Whether a material on a rendered object of the scene holds an OSL Script node
+    (directly or in a node group)."""
+
+    def has_script(tree, seen) -> bool:
+        if tree is None or tree.name in seen:
+            return False
+        seen.add(tree.name)
+        return any(
+            node.type == "SCRIPT" or (node.type == "GROUP" and has_script(node.node_tree, seen))
+            for node in tree.nodes
+        )
+
+    seen: set[str] = set()
+    return any(
+        slot.material is not None and has_script(slot.material.node_tree, seen)
+        for obj in scene.objects
+        if not obj.hide_render
+        for slot in obj.material_slots
+    )
+
+
+def require_osl_where_used(scene: bpy.types.Scene) -> None:
+    """Switch Cycles' OSL shading system on when a material of the scene needs it (a
+    Script node renders black without it), and the volume sampling that goes with it."""
+    if uses_script_nodes(scene) and not scene.cycles.shading_system:
+        scene.cycles.shading_system = True
+        set_volume_biased(scene, False)
+
+
 def render_png(filepath: "str | Path") -> Path:
-    """Render the scene camera with Cycles to a PNG at ``filepath`` (written under a
-    temporary name and moved into place when complete); returns the path."""
+    """Render the scene camera with the scene's engine to a PNG at ``filepath``
+    (written under a temporary name, read back, and moved into place when complete);
+    returns the path. Refused before rendering: a scene without a camera, pixels x
+    samples over the budget, and volume objects whose VDB files are missing,
+    unreadable or damaged (``WorkError`` naming them: the cloth would be left out)."""
     path = Path(filepath)
     if path.suffix.lower() != ".png":
         raise InputError(f"render output {path.name} must end in .png")
@@ -204,10 +260,15 @@ def render_png(filepath: "str | Path") -> Path:
     if scene.camera is None:
         raise InputError("the scene has no camera to render from")
     percent = scene.render.resolution_percentage / 100.0
-    samples = scene.cycles.samples if scene.render.engine == "CYCLES" else 1
     check_render_budget(
-        int(scene.render.resolution_x * percent), int(scene.render.resolution_y * percent), samples
+        int(scene.render.resolution_x * percent),
+        int(scene.render.resolution_y * percent),
+        render_samples(scene),
     )
+    problems = volume_file_problems(scene)
+    if problems:
+        raise WorkError("; ".join(problems) + ": the cloth would render without them")
+    require_osl_where_used(scene)
     settings = scene.render.image_settings
     previous = scene.render.filepath, settings.file_format, scene.render.use_file_extension
 
@@ -218,7 +279,7 @@ def render_png(filepath: "str | Path") -> Path:
         bpy.ops.render.render(write_still=True)
 
     try:
-        return atomic_write_path(path, write)
+        return atomic_write_path(path, write, check_png)
     except WorkError:
         raise
     except RuntimeError as error:  # Blender's render errors arrive as RuntimeError

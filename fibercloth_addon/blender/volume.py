@@ -233,36 +233,65 @@ def _svm_closure(
     albedo: Sequence[float],
     phase: Phase,
 ) -> bpy.types.NodeSocket:
-    """Absorption (sigma (1 - albedo)) plus scattering (sigma albedo) with ``phase``:
-    one Volume Scatter node (HG or Draine), or two HG nodes sharing the albedo by the
-    lobes' weights."""
-    absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
-    absorb.inputs["Color"].default_value = (*albedo, 1.0)  # absorbs density * (1 - color)
-    tree.links.new(extinction, absorb.inputs["Density"])
-    lobes = (
-        [(phase.g, 1.0)]
-        if phase.kind != "hg2"
-        else [(phase.g, phase.weight), (phase.g2, 1.0 - phase.weight)]
-    )
-    total = absorb.outputs[0]
-    for k, (g, share) in enumerate(lobes):
-        scatter = tree.nodes.new("ShaderNodeVolumeScatter")
-        scatter.location = (100, -100 - 150 * k)
-        scatter.inputs["Color"].default_value = (*(share * a for a in albedo), 1.0)
-        scatter.inputs["Anisotropy"].default_value = g
+    """Extinction ``sigma`` with scattering ``sigma albedo`` in ``phase``, in at most
+    two volume closure nodes: Cycles counts every volume closure node as
+    VOLUME_STACK_SIZE (32) closures against its limit of 64 (``ShaderGraph::
+    get_num_closures``), and warns past it. One lobe: Volume Absorption (sigma
+    (1 - albedo)) plus Volume Scatter (HG, or Draine on 4.3+). Two HG lobes of weights
+    w and 1 - w: Principled Volume for the first (``two_lobe_principled``) and a
+    Volume Scatter of colour (1 - w) albedo for the second."""
+    if phase.kind == "hg2":
+        first, absorption = two_lobe_principled(albedo, phase.weight)
+        principled = tree.nodes.new("ShaderNodeVolumePrincipled")
+        principled.inputs["Color"].default_value = (*first, 1.0)
+        principled.inputs["Absorption Color"].default_value = (*absorption, 1.0)
+        principled.inputs["Anisotropy"].default_value = phase.g
+        principled.inputs["Density Attribute"].default_value = ""
+        tree.links.new(extinction, principled.inputs["Density"])
+        head = principled.outputs[0]
+        lobe = _scatter(tree, extinction, [(1.0 - phase.weight) * a for a in albedo], phase.g2)
+    else:
+        absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
+        absorb.inputs["Color"].default_value = (*albedo, 1.0)  # absorbs density * (1 - color)
+        tree.links.new(extinction, absorb.inputs["Density"])
+        head = absorb.outputs[0]
+        lobe = _scatter(tree, extinction, albedo, phase.g)
         if phase.kind == "draine":
             if has_phase_functions():
-                scatter.phase = "DRAINE"
-                scatter.inputs["Alpha"].default_value = phase.alpha
+                lobe.node.phase = "DRAINE"
+                lobe.node.inputs["Alpha"].default_value = phase.alpha
             else:  # Blender 4.2: HG of the same mean cosine
-                scatter.inputs["Anisotropy"].default_value = phase.mean_cosine()
-        tree.links.new(extinction, scatter.inputs["Density"])
-        add = tree.nodes.new("ShaderNodeAddShader")
-        add.location = (300 + 150 * k, 0)
-        tree.links.new(total, add.inputs[0])
-        tree.links.new(scatter.outputs[0], add.inputs[1])
-        total = add.outputs[0]
-    return total
+                lobe.node.inputs["Anisotropy"].default_value = phase.mean_cosine()
+    add = tree.nodes.new("ShaderNodeAddShader")
+    add.location = (300, 0)
+    tree.links.new(head, add.inputs[0])
+    tree.links.new(lobe, add.inputs[1])
+    return add.outputs[0]
+
+
+def _scatter(
+    tree: bpy.types.NodeTree, extinction: bpy.types.NodeSocket, colour: Sequence[float], g: float
+) -> bpy.types.NodeSocket:
+    """A Volume Scatter node (HG, anisotropy ``g``) of ``colour`` x ``extinction``."""
+    scatter = tree.nodes.new("ShaderNodeVolumeScatter")
+    scatter.location = (100, -150)
+    scatter.inputs["Color"].default_value = (*colour, 1.0)
+    scatter.inputs["Anisotropy"].default_value = g
+    tree.links.new(extinction, scatter.inputs["Density"])
+    return scatter.outputs[0]
+
+
+def two_lobe_principled(
+    albedo: Sequence[float], weight: float
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Colour and Absorption Color of a Principled Volume that, at density sigma,
+    scatters the first lobe, w albedo sigma, and absorbs so that with a Volume Scatter
+    of (1 - w) albedo sigma added the extinction is sigma: Cycles' Principled Volume
+    has extinction (C + (1 - C)(1 - sqrt(A))) sigma (``svm_node_principled_volume``),
+    so C = w a and sqrt(A) = a (1 - w) / (1 - w a)."""
+    colour = tuple(weight * a for a in albedo)
+    root = tuple(a * (1.0 - weight) / max(1.0 - weight * a, 1e-9) for a in albedo)
+    return colour, tuple(min(max(r, 0.0), 1.0) ** 2 for r in root)
 
 
 def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTree:
@@ -344,14 +373,21 @@ def extinction_node_group(law: str, directional: bool) -> bpy.types.ShaderNodeTr
 
 
 def verified_vdb(path: Path, key: str, names: Sequence[str]) -> bool:
-    """True when ``path`` is this key's VDB with exactly the grids the shader reads;
-    an unreadable or foreign file is reported and removed."""
+    """True when ``path`` is this key's VDB with exactly the grids the shader reads and
+    its bytes match the checksum written beside it; an unreadable, damaged (a few
+    bytes cut off its end leave the headers readable) or foreign file is reported
+    and removed."""
     if not path.exists():
         return False
     try:
         metadata = grid_metadata(path)
+        intact = storage.matches_checksum(path)
     except (OSError, RuntimeError, ValueError, KeyError) as error:
         discard_entry(path, f"{path.name}: unreadable VDB ({error})")
+        return False
+    if not intact:
+        why = "no checksum beside it" if intact is None else "its bytes fail its checksum"
+        discard_entry(path, f"{path.name}: {why}")
         return False
     found = {grid: meta.get("fibercloth_key") for grid, meta in metadata.items()}
     if set(found) != set(names) or set(found.values()) != {key}:
@@ -362,3 +398,34 @@ def verified_vdb(path: Path, key: str, names: Sequence[str]) -> bool:
         )
         return False
     return True
+
+
+def volume_file_problems(scene: bpy.types.Scene, read_bytes: bool = True) -> list[str]:
+    """What stops the scene's volume objects from rendering their cloth: a VDB file
+    missing, unreadable, or (``read_bytes``: each file hashed, as a render checks; the
+    panel checks only that the files are there) failing the checksum written beside
+    it. One line per file, naming the object and the file; empty when all are fine."""
+    problems = []
+    seen = set()
+    for obj in scene.objects:
+        if obj.type != "VOLUME" or obj.hide_render or obj.data.filepath in seen:
+            continue
+        seen.add(obj.data.filepath)
+        path = Path(bpy.path.abspath(obj.data.filepath, library=obj.data.library))
+        what = f"volume {obj.name!r}: {path}"
+        if not path.is_file():
+            problems.append(f"{what} is missing")
+            continue
+        if not os.access(path, os.R_OK):
+            problems.append(f"{what} cannot be read (permission denied)")
+            continue
+        if not read_bytes:
+            continue
+        try:
+            intact = storage.matches_checksum(path)
+        except OSError as error:
+            problems.append(f"{what} cannot be read ({error.strerror or error})")
+            continue
+        if intact is False:
+            problems.append(f"{what} is damaged (its bytes fail its checksum)")
+    return problems

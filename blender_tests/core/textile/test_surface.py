@@ -107,6 +107,46 @@ def test_yarns_end_at_a_gap_between_uv_islands():
     assert all(np.max(np.linalg.norm(np.diff(y, axis=0), axis=1)) < 0.001 for y in yarns)
 
 
+def two_panels_touching_in_uv(gap_m: float):
+    """Two 1 x 1 cm panels ``gap_m`` apart along x whose UV islands touch at u = 0.5
+    (the left panel maps u 0-0.5, the right 0.5-1): continuous in UV, not in 3D."""
+    panels = [
+        grid_mesh(
+            4,
+            4,
+            lambda s, t, x=x: (x + 0.01 * s, 0.01 * t, 0 * s),
+            lambda s, t, u=u: (u + 0.5 * s, t),
+        )
+        for x, u in ((0.0, 0.0), (0.01 + gap_m, 0.5))
+    ]
+    offset = len(panels[0][0])
+    return UVSurface(
+        np.concatenate([panels[0][0], panels[1][0]]),
+        np.concatenate([panels[0][1], panels[1][1] + offset]),
+        np.concatenate([panels[0][2], panels[1][2]]),
+    )
+
+
+@pytest.mark.parametrize("gap_m", [3e-3, 3e-4])
+def test_yarns_are_cut_where_touching_uv_islands_part_in_3d(gap_m):
+    """Two panels apart in 3D (3 mm, and 0.3 mm: three 0.1 mm sample steps; a step is
+    cut when it goes more than twice as far as the UV map predicts) whose UV islands
+    touch: every yarn across the join is cut there (two pieces, one per panel), no
+    step of a piece is longer than twice the sample spacing, and on one continuous
+    panel of the same chart nothing is cut."""
+    surface = two_panels_touching_in_uv(gap_m)
+    lines = lines_along_u(12, 0.01 / 12, 0.02, 0.0)  # 200 samples over 2 cm: 0.1 mm steps
+    yarns = surface_paths(surface, lines, (0.0, 0.04))
+    assert len(yarns) == 2 * len(lines)
+    step = 0.02 / 199
+    assert max(np.linalg.norm(np.diff(y, axis=0), axis=1).max() for y in yarns) < 2 * step
+    assert sum(len(y) for y in yarns) >= len(lines) * (200 - 2)  # at most one sample lost
+    joined = UVSurface(
+        *grid_mesh(8, 4, lambda s, t: (0.02 * s, 0.01 * t, 0 * s), lambda s, t: (s, t))
+    )
+    assert len(surface_paths(joined, lines, (0.0, 0.04))) == len(lines)
+
+
 def test_chart_cuts_by_probes_equal_locating_every_point():
     """on_chart (every 8th point and each polyline's ends located, the rest only
     between probes that disagree) gives exactly what locating every point gives, for
@@ -134,7 +174,8 @@ def test_chart_cuts_by_probes_equal_locating_every_point():
         ("no faces", "has no faces"),
         ("no uv", "has no UV map"),
         ("zero-area face", "zero-area faces"),
-        ("flat uv", "zero UV area"),
+        ("flat uv", "degenerate UVs"),
+        ("near-zero uv", r"1 faces with degenerate UVs .* of 8 \(faces 0\)"),
         ("nan", "NaN or infinite"),
     ],
 )
@@ -151,6 +192,9 @@ def test_bad_meshes_are_refused_by_name(change, message):
     elif change == "flat uv":
         uv = uv.copy()
         uv[0] = uv[0, 0]
+    elif change == "near-zero uv":  # 1e-5 of its size: a stretch of 1e5 along a side
+        uv = uv.copy()
+        uv[0] = uv[0, 0] + 1e-5 * (uv[0] - uv[0, 0])
     elif change == "nan":
         pos = pos.copy()
         pos[0, 0] = np.nan

@@ -44,3 +44,19 @@ def lookup(field: str, registry: Mapping[str, T], key: object) -> T:
         return registry[key]
     known = ", ".join(sorted(registry))
     raise InputError(f"unknown {field} {key!r}; known: {known}")
+
+
+def check_instance(
+    argument: str, value: object, kind: "type | tuple[type, ...]", hint: str
+) -> None:
+    """Refuse ``value`` unless it is a ``kind``, naming the argument, what it got and
+    how to make the right thing (``hint``): the API's answer to a dict or a name where
+    an object belongs, instead of an AttributeError deep inside."""
+    if not isinstance(value, kind):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        wanted = " or ".join(k.__name__ for k in kinds)
+        article = "an" if wanted[:1] in "AEIOUaeiou" else "a"
+        raise InputError(
+            f"{argument} must be {article} {wanted} ({hint}), got {type(value).__name__} "
+            f"{value!r:.60}"
+        )

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..base.cache_entries import CorruptEntry
 from ..base.errors import InputError, WorkError
+from ..base.file_checks import check_zip
 from ..base.storage import atomic_write
 from .quality import exit_bin_solid_angle, exit_bins, phi_centres, sin_theta_centres
 
@@ -145,6 +146,7 @@ class Table:
                 meta=np.array(json.dumps(meta)),
                 checksum=np.array(table.checksum()),
             ),
+            check_zip,
         )
 
     def check_finite(self) -> None:

@@ -18,23 +18,57 @@ BUNDLED_DIR = next(
 )
 
 
-def load_preset(path: "str | Path") -> Preset:
-    """Read and validate a preset file (errors name the file and the field)."""
-    path = Path(path)
+MAX_PRESET_BYTES = 1 << 20  # a preset is ~2 KB; 1 MiB is far beyond any real one
+
+
+def preset_text(path: Path) -> str:
+    """A preset file's text: a regular file of at most ``MAX_PRESET_BYTES`` (read no
+    further than that, so ``/dev/zero`` or a huge file is refused at once), UTF-8."""
     if path.is_dir():
         raise PresetError(f"{path}: is a folder, not a preset file")
+    if path.exists() and not path.is_file():
+        raise PresetError(f"{path}: not a regular file (a device or a pipe)")
     try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise PresetError(f"{path.name}: not valid JSON ({error})") from None
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_PRESET_BYTES + 1)
+    except OSError as error:
+        raise PresetError(f"{path}: cannot read ({error.strerror or error})") from None
+    if len(data) > MAX_PRESET_BYTES:
+        raise PresetError(
+            f"{path.name}: over {MAX_PRESET_BYTES} bytes (library.MAX_PRESET_BYTES); "
+            "a preset is a few kilobytes of JSON"
+        )
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as error:
         raise PresetError(
             f"{path.name}: not UTF-8 text ({error.reason} at byte {error.start})"
         ) from None
+
+
+def unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object's members, refusing a key given twice (json would keep the last
+    silently, and the file would not mean what it reads as)."""
+    seen: dict = {}
+    for key, value in pairs:
+        if key in seen:
+            raise PresetError(f"key {key!r} appears twice in one object")
+        seen[key] = value
+    return seen
+
+
+def load_preset(path: "str | Path") -> Preset:
+    """Read and validate a preset file (errors name the file and the field)."""
+    path = Path(path)
+    text = preset_text(path)
+    try:
+        raw = json.loads(text, object_pairs_hook=unique_keys)
+    except json.JSONDecodeError as error:
+        raise PresetError(f"{path.name}: not valid JSON ({error})") from None
     except RecursionError:
         raise PresetError(f"{path.name}: JSON nested too deeply") from None
-    except OSError as error:
-        raise PresetError(f"{path}: cannot read ({error.strerror or error})") from None
+    except PresetError as error:
+        raise PresetError(f"{path.name}: {error}") from None
     try:
         return preset_from_dict(raw)
     except PresetError as error:

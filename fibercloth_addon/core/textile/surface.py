@@ -21,6 +21,7 @@ import numpy as np
 
 from ..base.boxgrid import BoxGrid
 from ..base.errors import InputError
+from ..base.memory import check_memory
 from .fabric import fabric_paths
 from .swatch import fabric_set_bundles, fabric_yarn
 from .yarn import FiberBundle, estimated_points
@@ -29,19 +30,28 @@ from .yarn_sets import MAX_BUILD_POINTS
 PATH_SAMPLES = 16  # centreline samples per crossing (fabric_paths' default)
 # Centreline points one layout may hold: 1e9 is ~24 GB (float64), a scarf at 16x its area.
 MAX_PATH_POINTS = 1_000_000_000
+# Peak bytes per centreline point while a layout's paths are made and cut (float64
+# x, y, z and the copies cutting them into runs makes; the scarf x16 held 14 GB for
+# 5.8e8 points in bench_garment).
+PATH_POINT_BYTES = 24
 LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
+# A face whose UV area is this much smaller, for its 3D area, than the mesh's median
+# (100x the median stretch along a side) has degenerate UVs: yarns would bunch there.
+MAX_AREA_STRETCH = 1e4
 UV_TOLERANCE = 1e-6  # of the chart's span: float32 fiber points on its edge stay on it
 
 
 @dataclass
 class UVSurface:
     """``positions`` (V, 3) m, ``triangles`` (T, 3) vertex indices, ``uv`` (T, 3, 2) the
-    UV of each triangle corner (UVs live on face corners, so seams are allowed)."""
+    UV of each triangle corner (UVs live on face corners, so seams are allowed);
+    ``faces`` (T,) the mesh face each triangle belongs to (named in errors)."""
 
     positions: np.ndarray
     triangles: np.ndarray
     uv: np.ndarray
+    faces: "np.ndarray | None" = None
     normals: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -63,13 +73,18 @@ class UVSurface:
         uv_area = 0.5 * np.abs(
             _cross2(self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0])
         )
-        for what, values in (("zero-area faces", area), ("faces with zero UV area", uv_area)):
-            bad = int(np.sum(values <= MIN_AREA_RATIO * max(float(values.mean()), 1e-300)))
-            if bad:
-                raise InputError(
-                    f"the mesh has {bad} {what} of {len(values)}: merge by distance or "
-                    "re-unwrap before weaving"
-                )
+        bad_area = area <= MIN_AREA_RATIO * max(float(area.mean()), 1e-300)
+        self._refuse_faces(bad_area, "zero-area faces", "merge by distance")
+        stretch = area / np.maximum(uv_area, 1e-300)
+        typical = float(np.median(stretch[~bad_area])) if (~bad_area).any() else 1.0
+        bad_uv = (uv_area <= MIN_AREA_RATIO * max(float(uv_area.mean()), 1e-300)) | (
+            stretch > MAX_AREA_STRETCH * typical
+        )
+        self._refuse_faces(
+            bad_uv,
+            f"faces with degenerate UVs (UV area under 1/{MAX_AREA_STRETCH:g} of their share)",
+            "re-unwrap them",
+        )
         vertex_normals = np.zeros_like(self.positions)
         np.add.at(vertex_normals, self.triangles.ravel(), np.repeat(cross, 3, axis=0))
         self.normals = vertex_normals / np.maximum(
@@ -77,6 +92,19 @@ class UVSurface:
         )
         self._jacobians()
         self._grid()
+
+    def _refuse_faces(self, bad: np.ndarray, what: str, fix: str) -> None:
+        """Refuse the mesh when any triangle is ``bad``, naming how many faces of how
+        many and the first few (mesh face indices when ``faces`` is given)."""
+        if not bad.any():
+            return
+        faces = self.faces if self.faces is not None else np.arange(len(bad))
+        named = np.unique(np.asarray(faces)[bad])
+        total = len(np.unique(faces))
+        listed = ", ".join(map(str, named[:5])) + (", ..." if len(named) > 5 else "")
+        raise InputError(
+            f"the mesh has {len(named)} {what} of {total} (faces {listed}): {fix} before weaving"
+        )
 
     def _jacobians(self) -> None:
         """Per triangle dP/du and dP/dv (m per UV unit) from its corners."""
@@ -225,7 +253,8 @@ def surface_paths(
 class SurfaceLayout:
     """A fabric laid over a surface's whole UV chart: yarn counts, the UV origin of flat
     (0, 0), the chart's size in metres, and the flat centrelines (``fabric_paths``,
-    made on first use - after size checks - and refused beyond ``MAX_PATH_POINTS``)."""
+    made on first use; ``surface_layout`` refuses, before, more than ``MAX_PATH_POINTS``
+    or the memory a build may use)."""
 
     warps: int
     wefts: int
@@ -235,16 +264,24 @@ class SurfaceLayout:
     fabric: object = field(repr=False)
     fiber: object = field(repr=False)
 
-    @cached_property
-    def paths(self) -> tuple[list, list]:
+    def check_size(self) -> None:
+        """Refuse a layout whose flat centrelines would pass ``MAX_PATH_POINTS`` or the
+        memory a build may use (``base.memory``), before anything is generated."""
         points = 2 * self.warps * self.wefts * PATH_SAMPLES
+        what = (
+            f"{self.warps} x {self.wefts} yarns over a {self.width_m:.3g} x "
+            f"{self.height_m:.3g} m mesh"
+        )
+        advice = "weave a smaller mesh or a lower density"
         if points > MAX_PATH_POINTS:
             raise InputError(
-                f"{self.warps} x {self.wefts} yarns over a {self.width_m:.3g} x "
-                f"{self.height_m:.3g} m mesh need {points:.3g} centreline points, over the "
-                f"limit of {MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS, ~24 bytes each): "
-                "weave a smaller mesh or a lower density"
+                f"{what} need {points:.3g} centreline points, over the limit of "
+                f"{MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS, ~24 bytes each): {advice}"
             )
+        check_memory(f"{what} (their centrelines)", points * PATH_POINT_BYTES, advice)
+
+    @cached_property
+    def paths(self) -> tuple[list, list]:
         return fabric_paths(self.fabric, self.fiber, self.warps, self.wefts, PATH_SAMPLES)
 
     @property
@@ -273,7 +310,9 @@ def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
         )
     half = np.array([0.5 / (fabric.picks_per_cm * 100.0), 0.5 / (fabric.ends_per_cm * 100.0)])
     origin = surface.uv_of_flat(half, surface.uv_low)
-    return SurfaceLayout(warps, wefts, origin, float(width_m), float(height_m), fabric, fiber)
+    layout = SurfaceLayout(warps, wefts, origin, float(width_m), float(height_m), fabric, fiber)
+    layout.check_size()
+    return layout
 
 
 def fabric_on_surface(
@@ -339,7 +378,8 @@ def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
         raise InputError(
             f"{warps} x {wefts} yarns over a {width_m:.3g} x {height_m:.3g} m mesh need about "
             f"{total:.3g} fiber points, over the limit of {MAX_BUILD_POINTS:.3g}: weave a "
-            "smaller mesh or a lower density, or build with level of detail (lod=True)"
+            "smaller mesh or a lower density, or build with level of detail (representation "
+            "'auto')"
         )
 
 
@@ -376,7 +416,9 @@ def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int
     begins at an index in ``starts``) lies on the chart: every ``stride``-th point and
     each polyline's ends are located, and the points between two that agree take
     their answer (the rest are located one by one), so a chart edge is found exactly
-    and a gap in the chart narrower than ``stride`` samples may be missed."""
+    and a gap in the chart narrower than ``stride`` samples may be missed. The first
+    point after a step that jumps in 3D (``steps_that_jump``: two panels whose UV
+    islands touch) is off the chart too, so the yarn is cut there."""
     ends = np.r_[np.arange(0, len(uv), stride), starts, np.asarray(starts) - 1, len(uv) - 1]
     probe = np.unique(ends.astype(np.int64))
     inside = surface.locate(uv[probe])[0] >= 0
@@ -384,9 +426,47 @@ def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int
     valid = np.r_[valid, inside[-1]]
     differ = np.flatnonzero(inside[:-1] != inside[1:])
     if len(differ):
-        starts, counts = probe[differ], np.diff(probe)[differ]
+        starts_at, counts = probe[differ], np.diff(probe)[differ]
         between = np.concatenate(
-            [np.arange(a, a + c + 1) for a, c in zip(starts, counts, strict=True)]
+            [np.arange(a, a + c + 1) for a, c in zip(starts_at, counts, strict=True)]
         )
         valid[between] = surface.locate(uv[between])[0] >= 0
+    first = np.zeros(len(uv), dtype=bool)
+    first[np.asarray(starts, dtype=np.int64)] = True
+    pair = np.flatnonzero(inside[:-1] & inside[1:] & ~first[probe[1:]])
+    # Between probes a jump adds to up to ``stride`` honest steps: screen them finer.
+    screen = 1.0 + (JUMP_RATIO - 1.0) / stride
+    suspect = pair[steps_that_jump(surface, uv[probe[pair]], uv[probe[pair + 1]], screen)]
+    if len(suspect):
+        step = np.concatenate([np.arange(probe[k], probe[k + 1]) for k in suspect])
+        step = step[~first[step + 1]]
+        jumps = step[steps_that_jump(surface, uv[step], uv[step + 1])]
+        valid[jumps + 1] = False
     return valid
+
+
+JUMP_RATIO = 2.0  # a step this many times what the UV map predicts crosses a 3D gap
+
+
+def steps_that_jump(
+    surface: UVSurface, uv_from: np.ndarray, uv_to: np.ndarray, ratio: float = JUMP_RATIO
+) -> np.ndarray:
+    """Whether each step between UV points (both on the chart) goes further in 3D than
+    ``ratio`` times what either end's triangle maps the UV step to: the surface
+    is not continuous there (UV islands that touch while their panels are apart, a
+    seam's two sides). Steps with an end off the chart are False."""
+    tri_a, w_a = surface.locate(uv_from)
+    tri_b, w_b = surface.locate(uv_to)
+    both = (tri_a >= 0) & (tri_b >= 0)
+    tri_a, tri_b = np.maximum(tri_a, 0), np.maximum(tri_b, 0)
+    moved = np.linalg.norm(
+        surface._interpolate(tri_b, w_b)[0] - surface._interpolate(tri_a, w_a)[0], axis=1
+    )
+    d = np.asarray(uv_to, np.float64) - np.asarray(uv_from, np.float64)
+    predicted = np.maximum(
+        *(
+            np.linalg.norm(surface.dp_du[t] * d[:, :1] + surface.dp_dv[t] * d[:, 1:], axis=1)
+            for t in (tri_a, tri_b)
+        )
+    )
+    return both & (moved > ratio * predicted + 1e-12)

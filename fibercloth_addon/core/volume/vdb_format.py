@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base.errors import InputError
+from ..base.errors import InputError, WorkError
 from ..base.storage import atomic_write_path
 
 MAGIC = 0x56444220
@@ -196,7 +196,20 @@ def write_vdb_file(path: "str | os.PathLike", grids: Sequence[FloatGrid]) -> Pat
                 handle.write(struct.pack("<3q", grid_pos, block_pos, end_pos))
                 handle.seek(end_pos)
 
-    return atomic_write_path(path, write)
+    return atomic_write_path(path, write, check_vdb_file, checksum=True)
+
+
+def check_vdb_file(path: "str | os.PathLike") -> None:
+    """Refuse (``WorkError``) a VDB file whose grids do not end where the file does
+    (cut short by a full disk, or with bytes after them)."""
+    try:
+        with open(path, "rb") as handle:
+            descriptors = _descriptors(_Reader(handle, Path(path).name))
+    except (InputError, struct.error, ValueError) as error:
+        raise WorkError(f"incomplete (not a readable VDB: {error})") from None
+    end = descriptors[-1][-1] if descriptors else -1
+    if end != os.path.getsize(path):
+        raise WorkError(f"incomplete (its grids end at byte {end} of {os.path.getsize(path)})")
 
 
 class _Reader:
