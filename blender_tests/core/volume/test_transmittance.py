@@ -9,6 +9,7 @@ import pytest
 
 from fibercloth_addon.core.volume.transmittance import (
     beer_lambert,
+    clearances,
     effective_extinction,
     explicit_transmittance,
     first_hits,
@@ -105,6 +106,41 @@ def test_first_hits_single_capsule_exact():
     assert hit[0] == pytest.approx(2.0 - math.sqrt(0.25 - 0.09), rel=1e-12)
     inside = first_hits(along, np.array([[2.5, 0.1, 0.0]]), (0.0, 1.0, 1.0), 10.0)
     assert inside[0] == 0.0
+
+
+def test_clearances_single_segment_exact():
+    """A ray along +x past a segment along z at x = 1: its clearance is its height
+    over the radius; a ray too short to reach the segment sees the distance from its
+    end; a ray starting beside a segment lying along x sees the gap between them."""
+    seg = Segments(np.array([[1.0, 0.0, -1.0]]), np.array([[1.0, 0.0, 1.0]]), np.array([0.2]))
+    y = np.array([0.0, 0.1, 0.19])
+    origins = np.stack([np.zeros(3), y, np.zeros(3)], 1)
+    np.testing.assert_allclose(clearances(seg, origins, (1.0, 0.0, 0.0), 10.0), y / 0.2)
+    short = clearances(seg, np.array([[0.0, 0.1, 0.0]]), (1.0, 0.0, 0.0), 0.9)
+    assert short[0] == pytest.approx(math.hypot(0.1, 0.1) / 0.2, rel=1e-12)
+    along = Segments(np.array([[2.0, 0.0, 0.0]]), np.array([[3.0, 0.0, 0.0]]), np.array([0.5]))
+    ahead = clearances(along, np.array([[0.0, 0.3, 0.0]]), (1.0, 0.0, 0.0), 10.0)
+    assert ahead[0] == pytest.approx(0.3 / 0.5, rel=1e-12)
+
+
+def test_clearances_agree_with_the_capsule_hits_at_every_radius_scale():
+    """Random short capsules: a ray's clearance is <= f exactly when it hits the
+    capsules with radii scaled by f (``first_hits``, the ray-capsule roots), for every
+    f <= 1, ray for ray."""
+    rng = np.random.default_rng(11)
+    n, length, r = 3000, 0.08, 0.01
+    centre = rng.uniform(0.0, 1.0, (n, 3))
+    t = rng.normal(size=(n, 3))
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    segs = Segments(centre - 0.5 * length * t, centre + 0.5 * length * t, np.full(n, r))
+    origins = rng.uniform(0.2, 0.8, (3000, 3))
+    direction = (0.2, 0.9, -0.4)
+    clear = clearances(segs, origins, direction, 0.15)
+    for f in (0.25, 0.6, 1.0):
+        scaled = Segments(segs.start, segs.end, segs.radius * f)
+        hit = np.isfinite(first_hits(scaled, origins, direction, 0.15))
+        assert 0.05 < hit.mean() < 0.95
+        np.testing.assert_array_equal(clear <= f, hit)
 
 
 def test_explicit_rays_through_random_fibers_follow_the_boolean_model():

@@ -17,7 +17,7 @@ added to every voxel's 1 / alpha (var' = max(var + c m^2, 0)): the transmittance
 through the cloth, averaged over ``MATCH_DIRECTIONS`` (cosine-weighted over the
 hemisphere) and computed as Cycles shades it, is monotone in c, and c is found by
 regula falsi so that it equals the fibers' own - the fraction of straight rays that
-pass every real fiber capsule (``transmittance.first_hits``), an independent
+pass every real fiber capsule (``transmittance.clearances``), an independent
 reference. ``patches.MatchPatch`` lays the flat patch both are measured on.
 
 A thinned curve level (every m-th fiber, widened m times: the same projected width)
@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .transmittance import first_hits, log1p_ratio
+from .transmittance import clearances, log1p_ratio
 from .voxelize import Segments, VoxelGrid
 
 MATCH_RAYS = 2500  # rays per direction: binomial stderr <= 0.5 / sqrt(2500 x 8) = 0.0035
@@ -90,12 +90,14 @@ def match_width(
 ) -> WidthMatch:
     """The radius factor in [1 / ``stride``, 1] giving the thinned ``segments`` the
     ``fibers``' transmittance (fraction and stderr, on the same rays), to a quarter of
-    its stderr; a target outside the range ends at the nearer bound."""
+    its stderr; a target outside the range ends at the nearer bound. The rays'
+    clearances are traced once: a ray passes the radii scaled by f iff its clearance
+    exceeds f."""
     target = fibers[0]
+    clear = fiber_clearances(segments, origins, directions, reach_m)
 
     def miss(factor: float) -> float:  # rises with the factor: less light passes
-        scaled = Segments(segments.start, segments.end, segments.radius * factor)
-        return target - fibers_transmittance(scaled, origins, directions, reach_m)[0]
+        return target - float(np.mean(clear > factor))
 
     low, high = 1.0 / stride, 1.0
     f_high = miss(high)
@@ -116,17 +118,23 @@ def ray_origins(
     return out
 
 
+def fiber_clearances(
+    segments: Segments, origins: list[np.ndarray], directions: np.ndarray, reach_m: float
+) -> np.ndarray:
+    """Every ray's clearance (``transmittance.clearances``) over every direction: it
+    meets a fiber capsule within ``reach_m`` iff this is <= 1."""
+    return np.concatenate(
+        [clearances(segments, o, w, reach_m) for o, w in zip(origins, directions, strict=True)]
+    )
+
+
 def fibers_transmittance(
     segments: Segments, origins: list[np.ndarray], directions: np.ndarray, reach_m: float
 ) -> tuple[float, float]:
     """Fraction of the rays that meet no fiber capsule within ``reach_m``, over every
     direction, and its binomial standard error."""
-    passed = [
-        ~np.isfinite(first_hits(segments, o, w, reach_m))
-        for o, w in zip(origins, directions, strict=True)
-    ]
-    fraction = float(np.mean(np.concatenate(passed)))
-    count = sum(len(p) for p in passed)
+    passed = fiber_clearances(segments, origins, directions, reach_m) > 1.0
+    fraction, count = float(np.mean(passed)), len(passed)
     return fraction, math.sqrt(max(fraction * (1.0 - fraction), 1.0 / count) / count)
 
 

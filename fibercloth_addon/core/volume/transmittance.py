@@ -16,7 +16,7 @@ rounding, and no input in [0, 1e12] yields NaN or inf.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -105,6 +105,104 @@ def _frame_along(direction: np.ndarray) -> np.ndarray:
     return np.stack([direction, u, np.cross(direction, u)])
 
 
+def _along_x(
+    segments: Segments, origins: np.ndarray, direction: Sequence[float], max_distance: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Origins and capsule ends rotated so that ``direction`` is +x, and the radii,
+    keeping only the segments some ray can reach within ``max_distance``."""
+    rot = _frame_along(unit_direction(direction))
+    o = np.asarray(origins, dtype=np.float64) @ rot.T
+    a, b, r = segments.start @ rot.T, segments.end @ rot.T, segments.radius
+    lo_x, hi_x = np.minimum(a[:, 0], b[:, 0]) - r, np.maximum(a[:, 0], b[:, 0]) + r
+    keep = (hi_x >= o[:, 0].min()) & (lo_x <= o[:, 0].max() + max_distance)
+    return o, a[keep], b[keep], r[keep]
+
+
+def _column_pairs(
+    o: np.ndarray, a: np.ndarray, b: np.ndarray, r: np.ndarray, chunk_pairs: int
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Candidate (ray, capsule) pairs for rays along +x: capsules are binned into
+    columns of the (y, z) plane covering their extent, and each ray is paired with its
+    column's capsules (every capsule a ray comes within its radius of is among them).
+    Yields chunks of about ``chunk_pairs`` pairs, grouped by ray: the rays, their pair
+    counts, and per pair its ray and capsule index."""
+    seg_lo = np.minimum(a[:, 1:], b[:, 1:]) - r[:, None]
+    seg_hi = np.maximum(a[:, 1:], b[:, 1:]) + r[:, None]
+    near = np.flatnonzero(_boxes_holding_a_point(seg_lo, seg_hi, o[:, 1:]))
+    seg_lo, seg_hi = seg_lo[near], seg_hi[near]
+    cell = max(float(np.median(seg_hi - seg_lo)), 1e-12) if len(near) else 1.0
+    base = np.minimum(seg_lo.min(0, initial=np.inf), o[:, 1:].min(0))
+    c_lo = np.floor((seg_lo - base) / cell).astype(np.int64)
+    c_hi = np.floor((seg_hi - base) / cell).astype(np.int64)
+    ray_cell = np.floor((o[:, 1:] - base) / cell).astype(np.int64)
+    ny = int(max(c_hi[:, 0].max(initial=0), ray_cell[:, 0].max())) + 1
+    span = c_hi - c_lo + 1
+    counts = span[:, 0] * span[:, 1]
+    seg_of = np.repeat(np.arange(len(near)), counts)
+    local = np.arange(len(seg_of)) - np.repeat(np.cumsum(counts) - counts, counts)
+    cy = c_lo[seg_of, 0] + local % span[seg_of, 0]
+    cz = c_lo[seg_of, 1] + local // span[seg_of, 0]
+    cell_key = cz * ny + cy
+    order = np.argsort(cell_key, kind="stable")
+    cell_key, seg_of = cell_key[order], seg_of[order]
+    ray_key = ray_cell[:, 1] * ny + ray_cell[:, 0]
+    begin = np.searchsorted(cell_key, ray_key, "left")
+    per_ray = np.searchsorted(cell_key, ray_key, "right") - begin
+    start = 0
+    while start < len(o):
+        cum = np.cumsum(per_ray[start:])
+        stop = start + max(1, int(np.searchsorted(cum, chunk_pairs)))
+        rays = np.arange(start, stop)
+        n_pairs = per_ray[rays]
+        ray_of = np.repeat(rays, n_pairs)
+        offset = np.arange(len(ray_of)) - np.repeat(np.cumsum(n_pairs) - n_pairs, n_pairs)
+        yield rays, n_pairs, ray_of, near[seg_of[begin[ray_of] + offset]]
+        start = stop
+
+
+_FILTER_CELLS = 1 << 22  # cells of the point-count grid at most (16 MiB of counts)
+
+
+def _boxes_holding_a_point(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Which boxes (2D, rows of ``lo``-``hi``) may hold one of ``points``: the points
+    counted on a grid of cells about a box's median size (coarser where that grid
+    would pass ``_FILTER_CELLS``), and each box's count over the cells it touches read
+    from the counts' summed-area table. Conservative: a box holding a point is never
+    dropped. Most fiber segments pass between sparse rays, so this keeps few."""
+    if len(lo) == 0:
+        return np.zeros(0, dtype=bool)
+    base = np.minimum(lo.min(0), points.min(0))
+    span = np.maximum(hi.max(0), points.max(0)) - base
+    cell = max(float(np.median(hi - lo)), float(np.sqrt(np.prod(span) / _FILTER_CELLS)), 1e-12)
+    cells = np.floor(span / cell).astype(np.int64) + 1
+    at = np.floor((points - base) / cell).astype(np.int64)
+    table = np.zeros(cells + 1, dtype=np.int32)
+    np.add.at(table, (at[:, 0] + 1, at[:, 1] + 1), 1)
+    table = table.cumsum(0).cumsum(1)
+    c_lo = np.floor((lo - base) / cell).astype(np.int64)
+    c_hi = np.floor((hi - base) / cell).astype(np.int64) + 1
+    count = (
+        table[c_hi[:, 0], c_hi[:, 1]]
+        - table[c_lo[:, 0], c_hi[:, 1]]
+        - table[c_hi[:, 0], c_lo[:, 1]]
+        + table[c_lo[:, 0], c_lo[:, 1]]
+    )
+    return count > 0
+
+
+def _per_ray_minimum(
+    count: int, chunks: Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]
+) -> np.ndarray:
+    """Per ray the least of its pairs' values (inf for a ray with none), from chunks
+    of (rays, pair counts, values grouped by ray)."""
+    least = np.full(count, np.inf)
+    for rays, n_pairs, values in chunks:
+        busy = n_pairs > 0
+        if np.any(busy):  # one reduction per ray
+            least[rays[busy]] = np.minimum.reduceat(values, (np.cumsum(n_pairs) - n_pairs)[busy])
+    return least
+
+
 def first_hits(
     segments: Segments,
     origins: np.ndarray,
@@ -115,57 +213,63 @@ def first_hits(
     """Distance (m) from each origin along ``direction`` to the first fiber capsule it
     meets (0 if it starts inside one, inf if none within ``max_distance``).
 
-    Capsules are the segments swept by their radius (cylinder plus end spheres). Rays
-    are rotated onto +x; segments are binned into columns of the (y, z) plane covering
-    their extent, so each ray tests only its column's segments.
-    """
-    w = unit_direction(direction)
-    rot = _frame_along(w)
-    o = np.asarray(origins, dtype=np.float64) @ rot.T
-    a, b, r = segments.start @ rot.T, segments.end @ rot.T, segments.radius
-    # Keep segments that can be reached within max_distance of some origin.
-    lo_x, hi_x = np.minimum(a[:, 0], b[:, 0]) - r, np.maximum(a[:, 0], b[:, 0]) + r
-    keep = (hi_x >= o[:, 0].min()) & (lo_x <= o[:, 0].max() + max_distance)
-    a, b, r = a[keep], b[keep], r[keep]
-    seg_lo = np.minimum(a[:, 1:], b[:, 1:]) - r[:, None]
-    seg_hi = np.maximum(a[:, 1:], b[:, 1:]) + r[:, None]
-    cell = max(float(np.median(seg_hi - seg_lo)), 1e-12)
-    base = np.minimum(seg_lo.min(0), o[:, 1:].min(0))
-    c_lo = np.floor((seg_lo - base) / cell).astype(np.int64)
-    c_hi = np.floor((seg_hi - base) / cell).astype(np.int64)
-    ny = int(max(c_hi[:, 0].max(), np.floor((o[:, 1] - base[0]) / cell).max())) + 1
-    span = c_hi - c_lo + 1
-    counts = span[:, 0] * span[:, 1]
-    seg_of = np.repeat(np.arange(len(r)), counts)
-    local = np.arange(len(seg_of)) - np.repeat(np.cumsum(counts) - counts, counts)
-    cy = c_lo[seg_of, 0] + local % span[seg_of, 0]
-    cz = c_lo[seg_of, 1] + local // span[seg_of, 0]
-    cell_key = cz * ny + cy
-    order = np.argsort(cell_key, kind="stable")
-    cell_key, seg_of = cell_key[order], seg_of[order]
-
-    ray_cell = np.floor((o[:, 1:] - base) / cell).astype(np.int64)
-    ray_key = ray_cell[:, 1] * ny + ray_cell[:, 0]
-    begin = np.searchsorted(cell_key, ray_key, "left")
-    end = np.searchsorted(cell_key, ray_key, "right")
-    hits = np.full(len(o), np.inf)
-    per_ray = end - begin
-    ray_order = np.arange(len(o))
-    start = 0
-    while start < len(o):
-        cum = np.cumsum(per_ray[start:])
-        stop = start + max(1, int(np.searchsorted(cum, chunk_pairs)))
-        rays = ray_order[start:stop]
-        n_pairs = per_ray[rays]
-        ray_of = np.repeat(rays, n_pairs)
-        offset = np.arange(len(ray_of)) - np.repeat(np.cumsum(n_pairs) - n_pairs, n_pairs)
-        seg = seg_of[begin[ray_of] + offset]
-        t = _ray_capsule_x(o[ray_of], a[seg], b[seg], r[seg])
-        busy = n_pairs > 0
-        if np.any(busy):  # pairs are grouped by ray: one reduction per ray
-            hits[rays[busy]] = np.minimum.reduceat(t, (np.cumsum(n_pairs) - n_pairs)[busy])
-        start = stop
+    Capsules are the segments swept by their radius (cylinder plus end spheres)."""
+    o, a, b, r = _along_x(segments, origins, direction, max_distance)
+    hits = _per_ray_minimum(
+        len(o),
+        (
+            (rays, n, _ray_capsule_x(o[ray_of], a[seg], b[seg], r[seg]))
+            for rays, n, ray_of, seg in _column_pairs(o, a, b, r, chunk_pairs)
+        ),
+    )
     return np.where(hits <= max_distance, hits, np.inf)
+
+
+def clearances(
+    segments: Segments,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    max_distance: float,
+    chunk_pairs: int = 4_000_000,
+) -> np.ndarray:
+    """Per ray (from each origin along ``direction``, ``max_distance`` long) the least
+    over the capsules of (distance from the ray to the capsule's axis segment) /
+    (its radius): the ray meets a capsule iff this is <= 1, and meets the capsules
+    with radii scaled by f <= 1 iff it is <= f - so one pass answers every f. Values
+    above 1 are lower bounds only (capsules beyond their radius are not all seen);
+    inf where no capsule is near."""
+    o, a, b, r = _along_x(segments, origins, direction, max_distance)
+    return _per_ray_minimum(
+        len(o),
+        (
+            (rays, n, _ray_segment_distance_x(o[ray_of], a[seg], b[seg], max_distance) / r[seg])
+            for rays, n, ray_of, seg in _column_pairs(o, a, b, r, chunk_pairs)
+        ),
+    )
+
+
+def _ray_segment_distance_x(
+    o: np.ndarray, a: np.ndarray, b: np.ndarray, length: float
+) -> np.ndarray:
+    """Least distance (m) between the segments o + s e_x (0 <= s <= ``length``) and
+    a + t (b - a) (0 <= t <= 1), row by row: the unclamped closest pair of the two
+    lines (s, t from the zero gradient of the squared distance), s clamped, then t,
+    and s again against a clamped t."""
+    n = b - a
+    rel = o - a
+    e = np.maximum(np.einsum("ij,ij->i", n, n), 1e-300)
+    nx, f, c = n[:, 0], np.einsum("ij,ij->i", n, rel), rel[:, 0]
+    denom = e - nx * nx  # >= 0: |e_x x n|^2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denom > 1e-12 * e, (nx * f - c * e) / denom, 0.0)
+    s = np.clip(s, 0.0, length)
+    t = (f + s * nx) / e
+    s = np.where(t < 0.0, np.clip(-c, 0.0, length), s)
+    s = np.where(t > 1.0, np.clip(nx - c, 0.0, length), s)
+    t = np.clip(t, 0.0, 1.0)
+    gap = rel - t[:, None] * n
+    gap[:, 0] += s
+    return np.sqrt(np.einsum("ij,ij->i", gap, gap))
 
 
 def _ray_capsule_x(o: np.ndarray, a: np.ndarray, b: np.ndarray, r: np.ndarray) -> np.ndarray:
