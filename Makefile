@@ -23,9 +23,10 @@ lint: env
 test: lint
 	$(PY) -m pytest blender_tests -q
 
-# The suite on the LTS lines too (one environment per pinned bpy; see the README's table).
+# The Blender tests on the LTS lines too (one environment per pinned bpy; see the
+# README's table). Core and dev tests import no bpy: `make test` runs them once.
 test-lts: env
-	$(PY) scripts/version_matrix.py --versions $(LTS)
+	$(PY) scripts/version_matrix.py --versions $(LTS) --tests blender_tests/blender
 
 zip: env
 	$(PY) scripts/build_extension.py

@@ -31,11 +31,11 @@ BENCHMARKS = (
     Benchmark(
         "version_matrix",
         "The suite on each Blender line",
-        "python scripts/version_matrix.py --versions 4.2.23,4.5.15 "
+        "python scripts/version_matrix.py --versions 4.2.23,4.5.15 --tests blender_tests/blender "
         "--output docs/benchmarks/version_matrix.json",
-        "`make test`'s suite on the bpy wheels of the LTS lines, as `make test-lts` runs it "
-        "(without `--versions`, 5.0.1 too; `make test` runs it there): passed, failed and "
-        "skipped tests and the wall time of each.",
+        "The Blender tests on the bpy wheels of the LTS lines, as `make test-lts` runs them "
+        "(`make test` runs the whole suite on 5.0.1; without `--tests`, the whole suite): "
+        "passed, failed and skipped tests and the wall time of each.",
     ),
     Benchmark(
         "bench_tracer",

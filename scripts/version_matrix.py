@@ -3,7 +3,11 @@ pinned bpy wheel (built by scripts/setup_env.sh with FIBERCLOTH_BPY, reused whil
 requirements are unchanged), the suite run in each, and per version the tests passed,
 failed, errored and skipped, the failing tests and the time.
 
-    python scripts/version_matrix.py [--versions 4.2.23,4.5.15,5.0.1]
+    python scripts/version_matrix.py [--versions 4.2.23,4.5.15] [--tests blender_tests/blender]
+
+``--tests`` narrows each run to some test folders: the core and dev tests import no
+bpy and every environment has the same Python and numpy, so ``make test-lts`` runs only
+``blender_tests/blender`` on the LTS lines (``make test`` runs everything once).
 
 Prints one line per version and writes out/version_matrix.json (and each run's JUnit
 XML in out/matrix/). Exit code 0 when every version passed, 3 when any failed.
@@ -54,8 +58,18 @@ def version_list(text: str) -> list[str]:
     return names
 
 
-def run_version(version: str) -> dict:
-    """Build (or reuse) the version's environment and run the suite in it."""
+def test_folders(text: str) -> list[str]:
+    """Comma-separated test folders under blender_tests/."""
+    names = [t.strip().rstrip("/") for t in text.split(",") if t.strip()]
+    bad = [t for t in names if not (t == "blender_tests" or t.startswith("blender_tests/"))]
+    bad += [t for t in names if t not in bad and not (ROOT / t).is_dir()]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(f"tests must be folders in blender_tests/, got {text!r}")
+    return names
+
+
+def run_version(version: str, tests: "list[str]") -> dict:
+    """Build (or reuse) the version's environment and run ``tests`` (folders) in it."""
     venv = environment(version)
     env = {**os.environ, "FIBERCLOTH_BPY": version, "FIBERCLOTH_VENV": str(venv)}
     setup = subprocess.run(["bash", str(ROOT / "scripts" / "setup_env.sh")], env=env)
@@ -65,7 +79,7 @@ def run_version(version: str) -> dict:
     report.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     done = subprocess.run(
-        [str(venv / "bin" / "python"), "-m", "pytest", "blender_tests", "-q"]
+        [str(venv / "bin" / "python"), "-m", "pytest", *tests, "-q"]
         + ["-p", "no:cacheprovider", f"--junitxml={report}"],
         cwd=ROOT,
         env={k: v for k, v in env.items() if k != "FIBERCLOTH_BPY"},
@@ -94,10 +108,13 @@ def main() -> dict:
     parser = cli.ScriptParser(prog="version_matrix.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--versions", type=version_list, default=list(VERSIONS))
     parser.add_argument("--output", type=Path, default=OUT / "version_matrix.json")
+    parser.add_argument(
+        "--tests", type=test_folders, default=["blender_tests"], help="test folders (a,b)"
+    )
     args = parser.parse_args()
     rows = []
     for version in args.versions:
-        row = run_version(version)
+        row = run_version(version, args.tests)
         rows.append(row)
         summary = row.get("error") or (
             f"{row.get('passed', 0)} passed, {row.get('failures', 0)} failed, "
@@ -105,7 +122,7 @@ def main() -> dict:
             f"in {row['seconds']:.0f} s (exit {row['returncode']})"
         )
         print(f"bpy {version}: {summary}", flush=True)
-    result = {"machine": cli.machine_facts(), "versions": rows}
+    result = {"machine": cli.machine_facts(), "tests": args.tests, "versions": rows}
     write_json(args.output, result)
     return result
 
