@@ -5,12 +5,15 @@ fiber ~ half a pixel), rendered by the reference renderer with the baked table i
 physical curves, gamma and Beer-Lambert volumes. The fitted closure is also rendered
 by the reference, which splits the curves' error into the fit's part (same renderer,
 closure instead of table) and the renderer's (Cycles' near-field closure and bounce
-limits against the far-field reference, same closure). Mean-colour CIEDE2000, mean
+limits against the far-field reference, same closure); both for the fitted closure
+(``core.optics.lobes``: two lobes where the fit keeps them) and for the best single
+lobe beside it (the closure before the lobe mix). Mean-colour CIEDE2000, mean
 radiance ratio per channel and pixel RMS against the reference; noise (RMS difference
 of two seeds / sqrt 2) and render time per variant. Every Cycles render uses a 1-pixel
 box filter, as the reference does; "reference settings" also turns Cycles' clamping and
 glossy filter off. out/appearance_<fiber>_zoom<z>.png: reference (table) | reference
-(fitted closure) | Cycles curves fitted | Cycles volume gamma.
+(one lobe) | reference (fitted closure) | Cycles curves one lobe | Cycles curves fitted
+| Cycles volume gamma.
 
     python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 96]
 """
@@ -33,7 +36,9 @@ from fibercloth_addon.core.base.options import MAX_RESOLUTION
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber import colour
 from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.optics import fit
 from fibercloth_addon.core.optics.chiang import ChiangParams
+from fibercloth_addon.core.optics.lobes import LobeMix
 from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.imaging import write_png
@@ -42,6 +47,7 @@ from fibercloth_dev.reference.table_bcsdf import TableBCSDF
 from fibercloth_dev.render_helpers import match_reference_settings, reference_scene, render_linear
 
 VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)
+    "curves one lobe": ("curves", "one lobe", "gamma", None),
     "curves fitted": ("curves", "fitted", "gamma", None),
     "curves fitted, reference settings": ("curves", "fitted", "gamma", 64),
     "curves physical": ("curves", "physical", "gamma", None),
@@ -50,17 +56,28 @@ VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the 
 }
 
 
-def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces):
+def one_lobe_closure(preset) -> ChiangParams:
+    """The best single lobe of the preset's fit (cached with the fit)."""
+    return fit.fit_fiber(preset.bake_inputs())[1].one_lobe
+
+
+def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one_lobe=False):
     """A fresh scene of ``preset`` framed like the demo (box filter; ``bounces`` of
-    every kind when given); returns the built objects."""
+    every kind when given; with ``one_lobe`` the fitted closure's best single lobe
+    instead of the closure); returns the built objects."""
     import bpy
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
+    from fibercloth_addon.blender.fiber_shaders import fitted_material
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     objects, _ = api.build(preset)
+    if one_lobe:
+        material = fitted_material("FC bench one lobe", one_lobe_closure(preset))
+        for obj in objects:
+            obj.data.materials[0] = material
     api.setup_render(objects, resolution=resolution, samples=samples, zoom=zoom)
     scene = bpy.context.scene
     if bounces is not None:
@@ -69,14 +86,16 @@ def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces):
     return objects
 
 
-def cycles_render(preset, zoom: float, resolution: int, samples: int, seed: int, bounces):
-    """(linear RGB, render seconds) of a fresh build."""
+def cycles_render(
+    preset, zoom: float, resolution: int, samples: int, seed: int, bounces, one_lobe=False
+):
+    """(linear RGB, render seconds) of a fresh build (``fresh_build``)."""
     import bpy
 
     import fibercloth_addon
 
     try:
-        fresh_build(preset, zoom, resolution, samples, bounces)
+        fresh_build(preset, zoom, resolution, samples, bounces, one_lobe)
         bpy.context.scene.cycles.seed = seed
         start = time.perf_counter()
         pixels = render_linear()[..., :3].astype(np.float64)
@@ -85,9 +104,10 @@ def cycles_render(preset, zoom: float, resolution: int, samples: int, seed: int,
         fibercloth_addon.unregister()
 
 
-def reference_renders(preset, zoom: float, args, folder: Path) -> tuple[dict, dict, float]:
-    """The reference of the exact table and of the fitted closure, and the pixels a
-    fiber's diameter covers at the swatch centre."""
+def reference_renders(preset, zoom: float, args, folder: Path) -> tuple:
+    """The reference of the exact table, of the fitted closure and of its best single
+    lobe, the pixels a fiber's diameter covers at the swatch centre, and the fitted
+    closure's lobes."""
     import fibercloth_addon
     from fibercloth_addon.blender import api
 
@@ -97,24 +117,21 @@ def reference_renders(preset, zoom: float, args, folder: Path) -> tuple[dict, di
         fiber_px = api.fiber_pixels(preset.fiber_type, 0.5 * (low + high))
         table = preset_table(preset)
         materials = {o.data.materials[0] for o in objects if o.type == "CURVES"}
-        fits = {m.name: fit_params(m["fibercloth_fit"].to_dict()) for m in materials}
+        fits = {m.name: LobeMix.from_dict(m["fibercloth_lobes"].to_dict()) for m in materials}
+        single = one_lobe_closure(preset)
         exact = {name: TableBCSDF.from_table(table) for name in fits}
-        fitted = {name: TableBCSDF.from_closure(params) for name, params in fits.items()}
+        fitted = {name: TableBCSDF.from_closure(closure) for name, closure in fits.items()}
+        one_lobe = {name: TableBCSDF.from_closure(single) for name in fits}
         scenes = [
             reference_scene(tables, samples=args.reference_samples, max_depth=args.max_depth)
-            for tables in (exact, fitted)
+            for tables in (exact, fitted, one_lobe)
         ]
         start = time.perf_counter()
-        truth, closure = render_in_subprocess(scenes, folder, reuse=args.reuse_references)
-        print(f"  reference: {time.perf_counter() - start:.0f} s for both")
-        return truth, closure, fiber_px
+        rendered = render_in_subprocess(scenes, folder, reuse=args.reuse_references)
+        print(f"  reference: {time.perf_counter() - start:.0f} s for three")
+        return *rendered, fiber_px, len(next(iter(fits.values())).lobes)
     finally:
         fibercloth_addon.unregister()
-
-
-def fit_params(record: dict) -> ChiangParams:
-    """The ChiangParams a fitted material records (``fibercloth_fit``)."""
-    return ChiangParams(**{**record, "absorption": tuple(record["absorption"])})
 
 
 def errors(image: np.ndarray, reference: np.ndarray) -> dict:
@@ -153,17 +170,25 @@ def case(fiber: str, zoom: float, args) -> dict:
         yarn=replace(base.yarn, fibers_per_ply=60),
     )
     folder = args.output.parent / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
-    truth, closure, fiber_px = reference_renders(base, zoom, args, folder)
-    reference = truth["mean"]
-    rows = [{"variant": "reference, fitted closure", **errors(closure["mean"], reference)}]
-    report(fiber, zoom, fiber_px, rows[-1])
-    pictures = [reference, closure["mean"]]
+    truth, closure, single, fiber_px, lobes = reference_renders(base, zoom, args, folder)
+    # The reference renderer's rows run bottom-up, render_linear's top-down.
+    reference, closure, single = (image["mean"][::-1] for image in (truth, closure, single))
+    rows = []
+    for name, image in (("reference, one lobe", single), ("reference, fitted closure", closure)):
+        rows.append({"variant": name, **errors(image, reference)})
+        report(fiber, zoom, fiber_px, rows[-1])
+    pictures = [reference, single, closure]
     for name, (representation, closure_name, law, bounces) in VARIANTS.items():
+        one_lobe = closure_name == "one lobe"
+        closure_name = "fitted" if one_lobe else closure_name
         preset = replace(base, representation=representation, closure=closure_name, volume_law=law)
         for samples in args.samples:
-            first, seconds = cycles_render(preset, zoom, args.resolution, samples, 0, bounces)
-            second, _ = cycles_render(preset, zoom, args.resolution, samples, 1, bounces)
-            if samples == args.samples[-1] and name in ("curves fitted", "volume gamma"):
+            first, seconds, second = (
+                *cycles_render(preset, zoom, args.resolution, samples, 0, bounces, one_lobe),
+                cycles_render(preset, zoom, args.resolution, samples, 1, bounces, one_lobe)[0],
+            )
+            shown = ("curves one lobe", "curves fitted", "volume gamma")
+            if samples == args.samples[-1] and name in shown:
                 pictures.append(0.5 * (first + second))
             rows.append(
                 {
@@ -175,13 +200,14 @@ def case(fiber: str, zoom: float, args) -> dict:
                 }
             )
             report(fiber, zoom, fiber_px, rows[-1])
-    strip = np.concatenate(pictures, axis=1)[::-1]  # rows were bottom-up
+    strip = np.concatenate(pictures, axis=1)
     write_png(args.output.parent / f"appearance_{fiber}_zoom{zoom:g}.png", strip ** (1 / 2.2))
     reference_noise = float(np.sqrt(np.mean(truth["stderr"] ** 2)))
     return {
         "fiber": fiber,
         "zoom": zoom,
         "fiber_pixels": fiber_px,
+        "fitted_lobes": lobes,
         "reference_noise_rms": reference_noise,
         "reference_mean": reference.mean(axis=(0, 1)).tolist(),
         "rows": rows,

@@ -10,12 +10,16 @@ from fibercloth_addon.blender import api
 from fibercloth_addon.blender.fiber_shaders import fitted_material
 from fibercloth_addon.core.optics.baking import BakeInputs
 from fibercloth_addon.core.optics.chiang import ChiangParams, far_field
+from fibercloth_addon.core.optics.lobes import LobeMix, closure_far_field
 from fibercloth_addon.core.textile.yarn import FiberBundle
 from fibercloth_dev.render_helpers import render_linear
 
 PARAMS = ChiangParams(0.35, 0.5, 0.0, 1.55, (0.2, 0.6, 1.5))
 TILTED = ChiangParams(0.2, 0.4, 0.06, 1.55, (0.1, 0.3, 0.9))  # wool-like cuticle tilt
 COATED = ChiangParams(0.4, 0.4, 0.0, 1.55, (0.2, 0.6, 1.5), coat=0.6)  # a sharper R lobe
+# Two lobes as a fit mixes them: a glossy high-index lobe of 35 % weight beside PARAMS
+# (the Mix Shader's Fac is the second lobe's weight).
+MIXED = LobeMix((PARAMS, ChiangParams(0.15, 0.2, 0.05, 2.2, (0.4, 1.0, 2.0))), (0.65, 0.35))
 
 
 def direction(theta, phi):
@@ -100,6 +104,8 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
         (TILTED, 1.05, -0.9, 0.3),
         (PARAMS, 1.2, -1.1, 0.3),
         (COATED, 0.3, -0.3, 0.2),
+        (MIXED, 0.3, -0.3, 0.2),
+        (MIXED, 0.5, -0.4, 2.6),
     ],
 )
 def test_cycles_chiang_matches_the_numpy_evaluator(
@@ -120,12 +126,12 @@ def test_cycles_chiang_matches_the_numpy_evaluator(
         ),
         osl=shading == "osl",
     )
-    expected = math.cos(theta_i) * far_field(params, theta_i, theta_o, phi_o)
+    expected = math.cos(theta_i) * closure_far_field(params, theta_i, theta_o, phi_o)
     columns = lit.sum(axis=0) / np.maximum(coverage.sum(axis=0)[:, None], 1e-9)
     valid = coverage.sum(axis=0) > 0.5 * coverage.sum(axis=0).max()
     se = columns[valid].std(axis=0) / math.sqrt(valid.sum())
     print(
-        f"gonio {shading} {theta_i} {theta_o} {phi_o:.2f} tilt {params.tilt_rad}: "
+        f"gonio {shading} {theta_i} {theta_o} {phi_o:.2f} {params}: "
         f"Cycles {measured} numpy {expected}"
     )
     assert np.all(np.abs(measured - expected) <= 5 * se + 0.03 * expected), (measured, expected, se)

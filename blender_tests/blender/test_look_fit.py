@@ -3,12 +3,13 @@ the fit never saw it renders closer to the fibers than the table's volume does, 
 user's scene is left as it was, and the fit is read back from the cache without a
 render."""
 
+import json
 from contextlib import nullcontext
 
 import numpy as np
 import pytest
 
-from fibercloth_addon.blender import look_fit
+from fibercloth_addon.blender import api, look_fit
 from fibercloth_addon.blender.materials import volume_scattering_for
 from fibercloth_addon.core.fiber.colour import rgb_delta_e
 from fibercloth_addon.core.optics.phase import Phase
@@ -16,7 +17,7 @@ from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_addon.core.textile.fabric import Fabric
 
 FABRIC = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
-HELD_OUT = ((50.0, 300.0), (25.0, 120.0))  # views not in FIT_VIEWS
+HELD_OUT = ((50.0, 300.0, 45.0, 110.0), (25.0, 120.0, 45.0, 110.0))  # not in FIT_VIEWS
 # The fit's floor in unseen views: a scattering-angle phase cannot follow the fibers'
 # oriented lobes everywhere; measured 2.6 and 3.3 (the table's volume: 7.0 and 4.1).
 HELD_OUT_DELTA_E = 4.0
@@ -58,6 +59,22 @@ def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(
     assert look_fit.fitted_volume_look(preset, FABRIC) == look
 
 
+class GreyPatch:
+    """A stand-in ``FitPatch`` that counts its renders: grey fibers, a volume of 0.4
+    times its albedo."""
+
+    def __init__(self, calls: list) -> None:
+        self.calls = calls
+
+    def fiber_rgb(self, views=look_fit.FIT_VIEWS):
+        self.calls.append("fibers")
+        return np.full((len(views), 3), 0.5)
+
+    def volume_rgb(self, albedo, phase, views=look_fit.FIT_VIEWS):
+        self.calls.append("volume")
+        return np.full((len(views), 3), 0.4) * np.asarray(albedo)
+
+
 def test_a_corrupt_fit_in_the_cache_is_refitted(blender, tmp_path, monkeypatch):
     """A truncated cache entry is not trusted: the fit runs again (on a stand-in
     patch that counts its renders) and the entry is rewritten whole."""
@@ -67,21 +84,36 @@ def test_a_corrupt_fit_in_the_cache_is_refitted(blender, tmp_path, monkeypatch):
     path.parent.mkdir(parents=True)
     path.write_text('{"albedo": [1, 1')
     calls = []
-
-    class GreyPatch:
-        def fiber_rgb(self, views=look_fit.FIT_VIEWS):
-            calls.append("fibers")
-            return np.full((len(views), 3), 0.5)
-
-        def volume_rgb(self, albedo, phase, views=look_fit.FIT_VIEWS):
-            calls.append("volume")
-            return np.full((len(views), 3), 0.4) * np.asarray(albedo)
-
-    monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch()))
+    monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch(calls)))
     look = look_fit.fitted_volume_look(preset, FABRIC)
     assert calls.count("fibers") == 1 and calls.count("volume") == look.renders
     assert look_fit.fitted_volume_look(preset, FABRIC) == look  # now read back
     assert len(calls) == 1 + look.renders and '"renders"' in path.read_text()
+
+
+def test_a_swatch_volume_and_garment_levels_share_one_fitted_look(blender, tmp_path, monkeypatch):
+    """A fabric look's swatch volume (``api.build``, as the panel and the CLI build it)
+    is shaded with the look fitted to its cloth's fibers - the entry every garment
+    level of the look reads (``look_fit.volume_look`` over ``look_cloth``), fitted
+    once - and its variance is matched (the VDB's key says so); a bare weave's swatch
+    keeps the table's look."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    calls = []
+    monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch(calls)))
+    preset = default_preset("wool", "garment").replace(
+        fabric=FABRIC, quality="draft", warps=4, wefts=4
+    )
+    (swatch,), chosen = api.build(preset, representation="volume")
+    assert chosen == "volume" and json.loads(swatch["fibercloth_volume_look"])["fitted"]
+    albedo, phase, _ = look_fit.volume_look(preset, look_fit.look_cloth(preset), True)
+    shading = swatch.data.materials[0]["fibercloth_volume"].to_dict()
+    assert tuple(shading["albedo"]) == pytest.approx(albedo)
+    assert shading["phase"]["g"] == pytest.approx(phase.g)
+    assert calls.count("fibers") == 1  # one fit for both paths
+    bare = default_preset("wool", "garment").replace(quality="draft", warps=3, wefts=3)
+    (plain,), _ = api.build(bare, representation="volume", name="FC bare")
+    assert not json.loads(plain["fibercloth_volume_look"])["fitted"]
+    assert calls.count("fibers") == 1
 
 
 @pytest.mark.parametrize("field", ["depth_of_shade", "fabric"])

@@ -7,6 +7,7 @@ to the scene, so a failure leaves the scene as it was.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from typing import Optional
 
@@ -18,18 +19,24 @@ from ..core.base.progress import Progress
 from ..core.base.validation import check_instance, check_real
 from ..core.fiber.dyes import Dye
 from ..core.fiber.fibers import FiberSpec, get_fiber, own_cross_section
+from ..core.lod.knit_garment import cloth_patch
+from ..core.lod.levels import LOD_VERSION
+from ..core.lod.patches import MATCH_PATCH_SPACINGS
 from ..core.optics.closure import physical_hair_params
 from ..core.optics.quality import Quality
 from ..core.presets.schema import Preset
+from ..core.textile.fabric import FabricSwatch
 from ..core.textile.knit import check_knit_representation, knit_bundles, knit_paths
 from ..core.textile.swatch import preset_weave, swatch_bundles, volume_voxel_size, weave_record
 from ..core.textile.weave import Weave
 from ..core.textile.yarn import FiberBundle, YarnSpec, default_yarn
 from ..core.textile.yarn_sets import yarn_set_bundles
+from ..core.volume.level_match import matched_grid
 from ..core.volume.voxelize import VOXELIZER_VERSION, fiber_segments, subvoxels_for, voxelize
 from . import volume
 from .curves import curves_from_fibers
-from .materials import preset_material, volume_scattering_for
+from .look_fit import volume_look
+from .materials import preset_material, uses_osl
 from .scene import choose_representation
 
 
@@ -115,18 +122,27 @@ def volume_from_preset(
     name: str = "FiberSwatchVolume",
     progress: Progress = None,
     cache_dir: "str | None" = None,
+    fit_look: bool = True,
 ) -> bpy.types.Object:
     """The look's swatch as a structured volume: its fibers voxelized (mean and
     variance of extinction at the fiber-diameter sub-voxel scale, orientation tensor),
     written to a VDB and shaded with the look's law and shader.
 
+    A swatch of a fabric (textile units, every bundled preset) is the same cloth as a
+    garment's: with ``fit_look`` its variance gets the offset that makes a grid of the
+    cloth's real fibers pass their light (``FlatPatch.fiber_grid_match``), and its
+    albedo and phase are the look fitted to the cloth's fibers
+    (``look_fit.volume_look``, cached by content), as every garment level's are. A
+    bare ``Weave`` (or ``fit_look`` off) keeps the poster's gamma law of the fibers'
+    own variance and the baked table's albedo and phase (its best-fitting HG, Draine
+    or two-lobe HG). ``albedo`` and ``anisotropy`` given override the look.
+
     The VDB is named by a content hash of its inputs and re-used when present and
     verified (``obj["fibercloth_cache"]`` says "hit" or "miss"; a corrupt or foreign
     file is reported and rebuilt). It goes to ``directory``, else
-    ``//fibercloth_volumes`` beside a saved .blend, else the cache folder. Albedo and
-    anisotropy come from the look's baked BCSDF table when one is cached, else from the
-    arguments (default: the absorption of the dye only, isotropic); with the table, the
-    phase function is the best fit of ``core.optics.phase`` (HG, Draine or two-lobe HG)."""
+    ``//fibercloth_volumes`` beside a saved .blend, else the cache folder. What the
+    look came from is in ``obj["fibercloth_volume_look"]`` (JSON)."""
+    check_instance("fit_look", fit_look, bool, "True or False")
     spec = get_fiber(preset.fiber_type)
     weave = weave or preset_weave(preset)
     h = (
@@ -136,6 +152,7 @@ def volume_from_preset(
     )
     k = subvoxels_for(h, 2.0 * spec.radius_m)
     names = volume.grids_read(preset.volume_law, directional)
+    fitted = fit_look and isinstance(weave, FabricSwatch)
     key = storage.content_key(
         {
             "fiber": spec.name,
@@ -146,6 +163,7 @@ def volume_from_preset(
             "subvoxels": k,
             "grids": names,
             "voxelizer": VOXELIZER_VERSION,
+            "matched": [LOD_VERSION, MATCH_PATCH_SPACINGS] if fitted else False,
         },
         16,
     )
@@ -155,16 +173,25 @@ def volume_from_preset(
     if status == "miss":
         warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
+        if fitted:
+            patch = cloth_patch(weave.fabric, spec, preset.yarn)
+            grid = matched_grid(grid, patch.fiber_grid_match(h, k).offset)
         volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
-    if albedo is None or anisotropy is None:  # the table's (baked if missing)
-        fallback_albedo, fallback_phase = volume_scattering_for(preset, cache_dir, progress)
+    look_albedo, phase, record = volume_look(
+        preset, weave.fabric if fitted else None, fitted, cache_dir, progress
+    )
+    if albedo is not None:
+        look_albedo = tuple(albedo)
+    if anisotropy is not None:
+        phase = float(anisotropy)
+    record = {**record, "overridden": [albedo is not None, anisotropy is not None]}
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
         h,
         preset.volume_law,
         directional,
-        tuple(albedo) if albedo is not None else fallback_albedo,
-        float(anisotropy) if anisotropy is not None else fallback_phase,
+        look_albedo,
+        phase,
         preset.volume_shading,
     )
     obj = volume.volume_object(path, name)
@@ -172,6 +199,7 @@ def volume_from_preset(
     obj["fibercloth_cache"] = status
     obj["fibercloth_voxel_size_m"] = h
     obj["fibercloth_subvoxels"] = k
+    obj["fibercloth_volume_look"] = json.dumps(record)
     return obj
 
 
@@ -196,14 +224,6 @@ def build(
     if uses_osl(preset, chosen):
         bpy.context.scene.cycles.shading_system = True
     return objects, chosen
-
-
-def uses_osl(preset: Preset, representation: str) -> bool:
-    """Whether the look's shader for ``representation`` is an OSL script (the scene
-    then needs Cycles' OSL shading system)."""
-    if representation == "volume":
-        return preset.volume_shading == "osl"
-    return preset.closure == "fitted" and preset.fiber_shading == "osl"
 
 
 def _build_objects(preset, paths, path_names, representation, name, directory, cache_dir, progress):

@@ -10,6 +10,7 @@ import bpy
 from ..core.base.errors import InputError
 from ..core.optics.chiang import ChiangParams
 from ..core.optics.closure import HairClosureParams
+from ..core.optics.lobes import LobeMix
 from .osl import script_node
 
 FIBER_SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "fiber_chiang.osl"
@@ -46,55 +47,76 @@ def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
 
 def fitted_material(
     name: str,
-    params: ChiangParams,
+    params: "ChiangParams | LobeMix",
     random_roughness: float = 0.1,
     ply_shade: float = 0.05,
     shading: str = "svm",
 ) -> bpy.types.Material:
-    """The fitted Chiang closure with per-fiber variation from the curve attributes:
-    both roughnesses x (1 +- ``random_roughness``) by ``fiber_random``, the absorption
-    x (1 - ``ply_shade`` + ``ply_shade`` (ply mod 3)) by ``fiber_ply``. ``shading``:
-    'svm' (Principled Hair BSDF, model Chiang, native nodes: CPU and GPU) or 'osl'
-    (shaders/fiber_chiang.osl as an internal text block: CPU and OptiX, the scene's
-    OSL shading system).
+    """The fitted closure - one Chiang lobe, or a ``LobeMix`` of them as a Mix Shader
+    of one node per lobe (Fac = the second lobe's weight) - with per-fiber variation
+    from the curve attributes: both roughnesses x (1 +- ``random_roughness``) by
+    ``fiber_random``, the absorption x (1 - ``ply_shade`` + ``ply_shade`` (ply mod 3))
+    by ``fiber_ply``. ``shading``: 'svm' (Principled Hair BSDF, model Chiang, native
+    nodes: CPU and GPU) or 'osl' (shaders/fiber_chiang.osl as an internal text block:
+    CPU and OptiX, the scene's OSL shading system).
 
     Cycles' Offset is the negative of the tilt in ``core.optics.chiang`` (measured with the
     goniometric renders in blender_tests/blender/test_closure_render.py).
     """
     if shading not in ("svm", "osl"):
         raise InputError(f"shading must be 'svm' or 'osl', got {shading!r}")
+    mix = params if isinstance(params, LobeMix) else LobeMix.single(params)
     material, tree = fresh_material(name)
     random = tree.nodes.new("ShaderNodeAttribute")
     random.attribute_name, random.attribute_type, random.location = (
         "fiber_random",
         "GEOMETRY",
-        (-700, 100),
+        (-900, 100),
     )
     ply = tree.nodes.new("ShaderNodeAttribute")
-    ply.attribute_name, ply.attribute_type, ply.location = "fiber_ply", "GEOMETRY", (-700, -150)
+    ply.attribute_name, ply.attribute_type, ply.location = "fiber_ply", "GEOMETRY", (-900, -150)
     output = tree.nodes.new("ShaderNodeOutputMaterial")
-    output.location = (400, 0)
-    material["fibercloth_fit"] = params.as_dict()
-    if shading == "osl":
-        node = script_node(tree, FIBER_SHADER_FILE, FIBER_SHADER_TEXT, "BSDF")
-        node.inputs["Absorption"].default_value = (*params.absorption, 1.0)
-        for socket, value in (
-            ("Roughness", params.roughness),
-            ("RadialRoughness", params.radial_roughness),
-            ("Tilt", params.tilt_rad),
-            ("IOR", params.ior),
-            ("Coat", params.coat),
-            ("RandomRoughness", random_roughness),
-            ("PlyShade", ply_shade),
-        ):
-            node.inputs[socket].default_value = value
-        tree.links.new(random.outputs["Fac"], node.inputs["Random"])
-        tree.links.new(ply.outputs["Fac"], node.inputs["Ply"])
-        tree.links.new(node.outputs["BSDF"], output.inputs["Surface"])
+    output.location = (500, 0)
+    material["fibercloth_fit"] = mix.lobes[0].as_dict()
+    material["fibercloth_lobes"] = mix.as_dict()
+    lobe = _osl_lobe if shading == "osl" else _svm_lobe
+    shade = None if shading == "osl" else _ply_shade(tree, ply, ply_shade)
+    sockets = [
+        lobe(tree, params_k, random, ply, shade, random_roughness, ply_shade, k)
+        for k, params_k in enumerate(mix.lobes)
+    ]
+    if len(sockets) == 1:
+        tree.links.new(sockets[0], output.inputs["Surface"])
         return material
+    blend = tree.nodes.new("ShaderNodeMixShader")
+    blend.location = (250, 0)
+    blend.inputs["Fac"].default_value = mix.weights[1]
+    tree.links.new(sockets[0], blend.inputs[1])
+    tree.links.new(sockets[1], blend.inputs[2])
+    tree.links.new(blend.outputs["Shader"], output.inputs["Surface"])
+    return material
+
+
+def _ply_shade(tree, ply, ply_shade: float) -> bpy.types.NodeSocket:
+    """1 - ``ply_shade`` + ``ply_shade`` (ply mod 3): the absorption's per-ply factor."""
+    wrap = tree.nodes.new("ShaderNodeMath")
+    wrap.operation = "WRAP"
+    wrap.inputs[1].default_value, wrap.inputs[2].default_value = 3.0, 0.0
+    tree.links.new(ply.outputs["Fac"], wrap.inputs[0])
+    scale = tree.nodes.new("ShaderNodeMath")
+    scale.operation = "MULTIPLY_ADD"
+    tree.links.new(wrap.outputs[0], scale.inputs[0])
+    scale.inputs[1].default_value = ply_shade
+    scale.inputs[2].default_value = 1.0 - ply_shade
+    return scale.outputs[0]
+
+
+def _svm_lobe(tree, params, random, ply, shade, random_roughness, ply_shade, k: int):
+    """One Principled Hair BSDF (Chiang) node of ``params``; its BSDF output."""
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "CHIANG"
     hair.parametrization = "ABSORPTION"
+    hair.location = (0, 300 - 600 * k)
     for socket, value in (
         ("Roughness", params.roughness),
         ("Radial Roughness", params.radial_roughness),
@@ -105,20 +127,29 @@ def fitted_material(
     ):
         hair.inputs[socket].default_value = value
     tree.links.new(random.outputs["Fac"], hair.inputs["Random"])
-    # absorption x (1 - ply_shade + ply_shade (ply mod 3))
-    wrap = tree.nodes.new("ShaderNodeMath")
-    wrap.operation = "WRAP"
-    wrap.inputs[1].default_value, wrap.inputs[2].default_value = 3.0, 0.0
-    tree.links.new(ply.outputs["Fac"], wrap.inputs[0])
-    scale = tree.nodes.new("ShaderNodeMath")
-    scale.operation = "MULTIPLY_ADD"
-    tree.links.new(wrap.outputs[0], scale.inputs[0])
-    scale.inputs[1].default_value = ply_shade
-    scale.inputs[2].default_value = 1.0 - ply_shade
     tint = tree.nodes.new("ShaderNodeVectorMath")
     tint.operation = "SCALE"
     tint.inputs[0].default_value = params.absorption
-    tree.links.new(scale.outputs[0], tint.inputs["Scale"])
+    tree.links.new(shade, tint.inputs["Scale"])
     tree.links.new(tint.outputs["Vector"], hair.inputs["Absorption Coefficient"])
-    tree.links.new(hair.outputs["BSDF"], output.inputs["Surface"])
-    return material
+    return hair.outputs["BSDF"]
+
+
+def _osl_lobe(tree, params, random, ply, shade, random_roughness, ply_shade, k: int):
+    """One fiber_chiang.osl script node of ``params``; its BSDF output."""
+    node = script_node(tree, FIBER_SHADER_FILE, FIBER_SHADER_TEXT, "BSDF")
+    node.location = (0, 300 - 600 * k)
+    node.inputs["Absorption"].default_value = (*params.absorption, 1.0)
+    for socket, value in (
+        ("Roughness", params.roughness),
+        ("RadialRoughness", params.radial_roughness),
+        ("Tilt", params.tilt_rad),
+        ("IOR", params.ior),
+        ("Coat", params.coat),
+        ("RandomRoughness", random_roughness),
+        ("PlyShade", ply_shade),
+    ):
+        node.inputs[socket].default_value = value
+    tree.links.new(random.outputs["Fac"], node.inputs["Random"])
+    tree.links.new(ply.outputs["Fac"], node.inputs["Ply"])
+    return node.outputs["BSDF"]

@@ -17,16 +17,14 @@ from ..core.lod.garment import garment_on_surface
 from ..core.lod.knit_garment import knit_garment_on_surface, knit_plan
 from ..core.lod.levels import LOD_VERSION
 from ..core.lod.plan import LevelPolicy, plan_for
-from ..core.optics.phase import Phase
 from ..core.presets.schema import Preset
-from ..core.textile.fabric import Fabric
 from ..core.textile.knit import Knit
 from ..core.textile.surface import UVSurface
 from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
 from .curves import curves_from_fibers
-from .look_fit import fitted_volume_look
-from .materials import preset_material, volume_scattering_for
+from .look_fit import look_cloth, volume_look
+from .materials import preset_material
 from .scene import camera_view
 
 
@@ -36,19 +34,6 @@ def surface_digest(surface: UVSurface) -> str:
     for array in (surface.positions, surface.triangles, surface.uv):
         digest.update(np.ascontiguousarray(array).tobytes())
     return digest.hexdigest()
-
-
-def volume_look(
-    preset: Preset, cloth: "Fabric | Knit", policy: LevelPolicy, cache_dir=None, progress=None
-) -> tuple[tuple[float, float, float], Phase, dict]:
-    """Albedo and phase of the garment's volume levels and what they came from: fitted
-    to its fibers' rendered look (``look_fit``, cached) when ``policy.fit_look``, else
-    the table's (``volume_scattering_for``)."""
-    if policy.fit_look:
-        fitted = fitted_volume_look(preset, cloth, cache_dir, progress)
-        return fitted.albedo, Phase("hg", fitted.g), {"fitted": True, **fitted.as_dict()}
-    albedo, phase = volume_scattering_for(preset, cache_dir, progress)
-    return albedo, phase, {"fitted": False, "albedo": albedo, "g": phase.mean_cosine()}
 
 
 def garment_on_mesh(
@@ -67,7 +52,7 @@ def garment_on_mesh(
     screen (``core.lod``; a knit's courses by ``core.lod.knit_garment``).
     Every file is written before any object is added; each object records the plan
     (``fibercloth_lod``)."""
-    cloth = preset.knit or preset.fabric or Fabric(preset.weave)
+    cloth = look_cloth(preset)
     knit = isinstance(cloth, Knit)
     camera = camera_view(bpy.context.scene)
     names = volume.grids_read(preset.volume_law, True)
@@ -118,7 +103,7 @@ def garment_on_mesh(
     built = {**parts.summary, "mesh": mesh_name}
     if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
         albedo, phase, built["volume_look"] = volume_look(
-            preset, cloth, policy, cache_dir, progress
+            preset, cloth, policy.fit_look, cache_dir, progress
         )
     summary = json.dumps(built)
     objects = []

@@ -1,9 +1,10 @@
 """The renders behind a cloth volume's fitted look (``core.volume.volume_look``): a flat
 patch of the cloth (``knit_garment.cloth_patch``: a weave's or a knit's) as the
 look's fiber curves and as its finest volume level, in a scene of its own (nothing
-of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` under one sun and
-a grey sky, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by content (the look, the
-cloth, the fit's settings, the Blender line), so each look renders it once."""
+of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` (cameras and suns)
+under a grey sky, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by
+content (the look, the cloth, the fit's settings, the Blender line), so each look
+renders it once."""
 
 from __future__ import annotations
 
@@ -30,13 +31,16 @@ from ..core.textile.knit import Knit
 from ..core.volume.volume_look import FIT_VERSION, VolumeLook, fit_volume_look
 from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
-from .build import uses_osl
 from .curves import curves_from_fibers
-from .materials import preset_material, volume_scattering_for
+from .materials import preset_material, uses_osl, volume_scattering_for
 from .scene import render_linear, set_cycles
 
-FIT_VIEWS = ((35.0, 30.0), (65.0, 200.0))  # camera elevation, azimuth from the warp (deg)
-FIT_SUN = (45.0, 110.0, 3.0)  # elevation, azimuth (deg), irradiance (W/m^2)
+# Camera elevation and azimuth from the warp, then the sun's (deg). Two cameras under
+# each of two suns fitted no better (silk's 16 x 16 swatch against its fibers:
+# CIEDE2000 6.8 and 5.3 in light_scene's and an unseen light, against 8.4 and 3.5
+# with these two views, scripts/bench_swatch_look.py) at twice the renders.
+FIT_VIEWS = ((35.0, 30.0, 45.0, 110.0), (65.0, 200.0, 45.0, 110.0))
+FIT_SUN_IRRADIANCE = 3.0  # W/m^2
 FIT_SKY = 0.25  # grey world radiance
 FIT_RESOLUTION = 32
 FIT_SAMPLES = 16
@@ -58,7 +62,10 @@ _KINDS = (
 def fit_key(preset: Preset, cloth: "Fabric | Knit") -> str:
     """Content key of a look's fit over ``cloth`` (a woven fabric or a knit):
     everything its renders depend on."""
-    look = {k: v for k, v in preset_to_dict(preset).items() if k not in ("name", "representation")}
+    record = preset_to_dict(preset)
+    look = {k: v for k, v in record.items() if k not in ("name", "cloth", "render")}
+    # the swatch's size and the representation asked for do not change the fit's renders
+    look["render"] = {k: v for k, v in record["render"].items() if k != "representation"}
     return storage.content_key(
         {
             "look": look,
@@ -67,13 +74,33 @@ def fit_key(preset: Preset, cloth: "Fabric | Knit") -> str:
             "lod": LOD_VERSION,
             "voxelizer": VOXELIZER_VERSION,
             "views": FIT_VIEWS,
-            "sun": FIT_SUN,
+            "sun": FIT_SUN_IRRADIANCE,
             "sky": FIT_SKY,
             "size": [FIT_RESOLUTION, FIT_SAMPLES],
             "blender": list(bpy.app.version[:2]),
         },
         24,
     )
+
+
+def look_cloth(preset: Preset) -> "Fabric | Knit":
+    """The cloth a look's volumes are fitted on: its knit, its fabric, or its weave's
+    pattern at the default counts."""
+    return preset.knit or preset.fabric or Fabric(preset.weave)
+
+
+def volume_look(
+    preset: Preset, cloth: "Fabric | Knit", fit: bool, cache_dir=None, progress=None
+) -> tuple[tuple[float, float, float], Phase, dict]:
+    """Albedo and phase of every volume of ``preset`` over ``cloth`` (a garment's
+    levels, a swatch), and what they came from: fitted to its fibers' rendered look
+    (``fitted_volume_look``, cached by content) when ``fit``, else the table's
+    (``volume_scattering_for``)."""
+    if fit:
+        fitted = fitted_volume_look(preset, cloth, cache_dir, progress)
+        return fitted.albedo, Phase("hg", fitted.g), {"fitted": True, **fitted.as_dict()}
+    albedo, phase = volume_scattering_for(preset, cache_dir, progress)
+    return albedo, phase, {"fitted": False, "albedo": albedo, "g": phase.mean_cosine()}
 
 
 def fitted_volume_look(
@@ -142,12 +169,16 @@ class FitPatch:
         return self._render(views)
 
     def _render(self, views) -> np.ndarray:
-        """Mean linear RGB of the patch's inside per view (elevation, azimuth in deg):
-        the orthographic frame kept within the inner square of ``size_m`` whatever
-        the azimuth (the frame's foreshortened footprint inside its circle)."""
-        camera = self.scene.camera
+        """Mean linear RGB of the patch's inside per view (camera elevation, azimuth,
+        sun elevation, azimuth in deg): the orthographic frame kept within the inner
+        square of ``size_m`` whatever the azimuth (the frame's foreshortened footprint
+        inside its circle)."""
+        camera, sun = self.scene.camera, self.scene.objects["FC fit sun"]
         rows = []
-        for elevation, azimuth in views:
+        for elevation, azimuth, sun_elevation, sun_azimuth in views:
+            sun.rotation_euler = (
+                _direction(sun_elevation, sun_azimuth).to_track_quat("Z", "Y").to_euler()
+            )
             toward = _direction(elevation, azimuth)
             camera.location = Vector(self.target) + FIT_DISTANCE_M * toward
             camera.rotation_euler = (-toward).to_track_quat("-Z", "Y").to_euler()
@@ -178,7 +209,7 @@ def fit_patch(preset: Preset, cloth: "Fabric | Knit", cache_dir=None) -> Iterato
 
 
 def _set_up(scene: bpy.types.Scene, preset: Preset) -> None:
-    """Cycles at the fit's size, the sun, the sky and the camera."""
+    """Cycles at the fit's size, the sun (aimed per view), the sky and the camera."""
     scene.cycles.shading_system = uses_osl(preset, "volume") or uses_osl(preset, "curves")
     set_cycles(scene, FIT_RESOLUTION, FIT_SAMPLES)
     scene.render.film_transparent = False
@@ -186,12 +217,9 @@ def _set_up(scene: bpy.types.Scene, preset: Preset) -> None:
     world.use_nodes = True
     world.node_tree.nodes["Background"].inputs["Color"].default_value = (FIT_SKY,) * 3 + (1,)
     scene.world = world
-    elevation, azimuth, energy = FIT_SUN
     sun = bpy.data.lights.new("FC fit sun", "SUN")
-    sun.energy, sun.angle = energy, math.radians(2.0)
-    light = bpy.data.objects.new("FC fit sun", sun)
-    light.rotation_euler = _direction(elevation, azimuth).to_track_quat("Z", "Y").to_euler()
-    scene.collection.objects.link(light)
+    sun.energy, sun.angle = FIT_SUN_IRRADIANCE, math.radians(2.0)
+    scene.collection.objects.link(bpy.data.objects.new("FC fit sun", sun))  # aimed per view
     camera = bpy.data.objects.new("FC fit camera", bpy.data.cameras.new("FC fit camera"))
     camera.data.type = "ORTHO"
     camera.data.clip_start, camera.data.clip_end = 1e-4, 2.0 * FIT_DISTANCE_M

@@ -103,7 +103,7 @@ def fiber_material(
     key = content_key(record)
     material = fitted_material(
         material_name(spec, dye, depth_of_shade, closure, shading, key),
-        result.params,
+        result.closure,
         shading=shading,
     )
     material["fibercloth_key"] = key
@@ -215,3 +215,11 @@ def volume_scattering_for(
     volume looks the same whether or not its table happened to be cached before."""
     table = preset_table(preset, cache_dir, progress)
     return volume_scattering(table)[0], volume_phase(table)
+
+
+def uses_osl(preset: Preset, representation: str) -> bool:
+    """Whether the look's shader for ``representation`` is an OSL script (the scene
+    then needs Cycles' OSL shading system)."""
+    if representation == "volume":
+        return preset.volume_shading == "osl"
+    return preset.closure == "fitted" and preset.fiber_shading == "osl"

@@ -222,6 +222,7 @@ def volume_material(
         "shading": shading,
         "voxel_size_m": voxel_size_m,
         "grids": list(names),
+        "albedo": [float(a) for a in albedo],
         "phase": {k: v for k, v in phase.__dict__.items()},
     }
     return material

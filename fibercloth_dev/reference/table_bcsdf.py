@@ -77,14 +77,15 @@ class TableBCSDF:
 
     @classmethod
     def from_closure(cls, params, n_theta: int = 48, n_phi: int = 96) -> "TableBCSDF":
-        """A Chiang closure (``core.chiang.ChiangParams``) on a table grid of its own:
-        incidence at every exit-bin centre, values the mean over each azimuth bin."""
-        from fibercloth_addon.core.optics.chiang import far_field
+        """A Chiang closure (``core.chiang.ChiangParams``, or a ``core.lobes.LobeMix``)
+        on a table grid of its own: incidence at every exit-bin centre, values the mean
+        over each azimuth bin."""
+        from fibercloth_addon.core.optics.lobes import closure_far_field
 
         sin_nodes = sin_theta_centres(n_theta)
         theta = np.arcsin(sin_nodes)
         ti, to, po = np.meshgrid(theta, theta, phi_centres(n_phi), indexing="ij")
-        values = far_field(params, ti, to, po, phi_bin=2.0 * math.pi / n_phi)
+        values = closure_far_field(params, ti, to, po, phi_bin=2.0 * math.pi / n_phi)
         return cls(sin_nodes, values, False)
 
     @property

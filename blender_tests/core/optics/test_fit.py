@@ -139,7 +139,7 @@ def test_fitted_closure_scatters_the_tables_energy(tmp_path):
     import math
 
     from fibercloth_addon.core.optics.baking import BakeInputs, bake
-    from fibercloth_addon.core.optics.chiang import far_field
+    from fibercloth_addon.core.optics.lobes import closure_far_field
     from fibercloth_addon.core.optics.quality import Quality
 
     q = Quality(8, 16, 3, 4000)
@@ -160,14 +160,14 @@ def test_fitted_closure_scatters_the_tables_energy(tmp_path):
         phi = -math.pi + (np.arange(128) + 0.5) * 2.0 * math.pi / 128
         to, po = np.meshgrid(np.arcsin(s), phi, indexing="ij")
         nodes = [
-            (far_field(params, ti, to, po) * np.cos(to)[..., None]).sum(axis=(0, 1))
+            (closure_far_field(params, ti, to, po) * np.cos(to)[..., None]).sum(axis=(0, 1))
             * (2.0 / 64)
             * (2.0 * math.pi / 128)
             for ti in table.theta_i
         ]
         return (cos_i[:, None] * np.array(nodes)).sum(axis=0) / cos_i.sum()
 
-    fitted, physical = energy(result.params), energy(default)
+    fitted, physical = energy(result.closure), energy(default)  # the closure: all its lobes
     print(f"table {target} fitted {fitted} physical {physical}")
     np.testing.assert_allclose(fitted, target, rtol=0.01)
     assert np.max(np.abs(physical / target - 1.0)) > 0.01

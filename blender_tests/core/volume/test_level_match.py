@@ -11,8 +11,10 @@ from fibercloth_addon.core.fiber.fibers import get_fiber
 from fibercloth_addon.core.lod.patches import MatchPatch
 from fibercloth_addon.core.lod.plan import finest_voxel_m
 from fibercloth_addon.core.textile.fabric import Fabric
+from fibercloth_addon.core.textile.swatch import volume_voxel_size
 from fibercloth_addon.core.textile.yarn import default_yarn
 from fibercloth_addon.core.volume.level_match import level_transmittance, matched_grid
+from fibercloth_addon.core.volume.voxelize import subvoxels_for
 
 # Normal incidence and 57 deg off the normal between warp and weft: not among the
 # eight cosine-weighted directions the match uses.
@@ -50,6 +52,23 @@ def test_matched_levels_pass_the_fibers_light_on_unseen_directions(scarf_patch, 
         if level == 1:
             unmatched = level_transmittance(grid, origins, w[None], 0.0)
             assert abs(unmatched - fibers) > 3.0 * stderr + MODEL_TOLERANCE
+
+
+def test_a_swatch_grid_of_the_real_fibers_matched_passes_their_light(scarf_patch):
+    """A swatch volume's recipe (the real fibers voxelized at a quarter of the yarn
+    radius, sub-voxels of a fiber diameter) matched by ``fiber_grid_match``: on the
+    held-out directions within 3 stderr + MODEL_TOLERANCE of the fibers."""
+    patch = scarf_patch
+    h = volume_voxel_size(patch.spec, patch.yarn)
+    k = subvoxels_for(h, 2.0 * patch.spec.radius_m)
+    match = patch.fiber_grid_match(h, k)
+    assert match.after == pytest.approx(match.fibers, abs=1e-4)
+    grid, side = patch.fiber_grid(h, k)
+    for w in HELD_OUT:
+        fibers, stderr = patch.fiber_transmittance(w[None], RAYS, seed=11)
+        origins = patch.rays(side, h, w[None], RAYS, seed=12)[0]
+        got = level_transmittance(grid, origins, w[None], match.offset)
+        assert abs(got - fibers) <= 3.0 * stderr + MODEL_TOLERANCE, (w, got, fibers)
 
 
 def test_a_matched_grid_keeps_its_mean_and_stays_finite(scarf_patch):

@@ -139,6 +139,19 @@ class FlatPatch:
         k = proxy_subvoxels(bundles, voxel_m)
         return voxelize(segments, voxel_size_m=voxel_m, subvoxels=k), side
 
+    def fiber_grid(self, voxel_m: float, subvoxels: int) -> tuple[VoxelGrid, float]:
+        """A grid of the real fibers themselves over the patch (voxel ``voxel_m``,
+        ``subvoxels`` per axis: a swatch volume's recipe), unmatched, and the side (m)."""
+        side = self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+        segments = fiber_segments(self.fibers_over(side))
+        return voxelize(segments, voxel_size_m=voxel_m, subvoxels=subvoxels), side
+
+    def fiber_grid_match(self, voxel_m: float, subvoxels: int) -> LevelMatch:
+        """The 1 / alpha offset that gives ``fiber_grid`` the fibers' transmittance over
+        ``MATCH_DIRECTIONS``."""
+        grid, side = self.fiber_grid(voxel_m, subvoxels)
+        return match_level(grid, self.reference(), self.rays(side, voxel_m)[0], MATCH_DIRECTIONS)
+
     def match(self, level: int, voxel_m: float) -> LevelMatch:
         """Level ``level``'s (voxel ``voxel_m``) offset matching the fibers over
         ``MATCH_DIRECTIONS`` (the fibers traced once per patch)."""

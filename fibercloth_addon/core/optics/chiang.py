@@ -180,6 +180,22 @@ def far_field(
     # deg, where rotating theta_i instead would be off by up to 24 % (test_closure_render).
     alpha = params.tilt_rad
     tilts = (-2.0 * alpha, alpha, 4.0 * alpha)
+    # Each lobe's longitudinal and azimuthal factors do not depend on the absorption:
+    # computed once, then weighted per channel by its attenuation A_p.
+    shapes = {}
+    for p in (q for q in orders if q < 3):
+        sin_op = sin_o * math.cos(tilts[p]) + cos_o * math.sin(tilts[p])
+        cos_op = np.abs(cos_o * math.cos(tilts[p]) - sin_o * math.sin(tilts[p]))
+        m = _m_p(cos_i, cos_op, sin_i, sin_op, variances[p])
+        centre = 2 * p * gamma_t - 2 * gamma_o + p * math.pi
+        if phi_bin > 0.0:
+            start = np.mod(phi - 0.5 * phi_bin - centre + math.pi, 2 * math.pi) - math.pi
+            azimuth = _trimmed_logistic_bin(start, phi_bin, s)
+        else:
+            azimuth = _trimmed_logistic(np.mod(phi - centre + math.pi, 2 * math.pi) - math.pi, s)
+        shapes[p] = m * azimuth
+    if 3 in orders:
+        shapes[3] = _m_p(cos_i, cos_o, sin_i, sin_o, variances[3]) / (2.0 * math.pi)
     out = np.zeros(theta_i.shape + (3,))
     done: dict[float, int] = {}
     for channel in range(3):
@@ -191,22 +207,7 @@ def far_field(
         transmit = np.exp(-sigma * 2.0 * cos_gt / cos_t)
         a = [fresnel, (1 - fresnel) ** 2 * transmit]
         a.append(a[1] * transmit * fresnel)
-        residual = a[2] * fresnel * transmit / np.maximum(1.0 - transmit * fresnel, 1e-12)
-        total = np.zeros(theta_i.shape + (n_h,))
-        for p in (q for q in orders if q < 3):
-            sin_op = sin_o * math.cos(tilts[p]) + cos_o * math.sin(tilts[p])
-            cos_op = np.abs(cos_o * math.cos(tilts[p]) - sin_o * math.sin(tilts[p]))
-            m = _m_p(cos_i, cos_op, sin_i, sin_op, variances[p])
-            centre = 2 * p * gamma_t - 2 * gamma_o + p * math.pi
-            if phi_bin > 0.0:
-                start = np.mod(phi - 0.5 * phi_bin - centre + math.pi, 2 * math.pi) - math.pi
-                azimuth = _trimmed_logistic_bin(start, phi_bin, s)
-            else:
-                azimuth = _trimmed_logistic(
-                    np.mod(phi - centre + math.pi, 2 * math.pi) - math.pi, s
-                )
-            total += m * a[p] * azimuth
-        if 3 in orders:
-            total += _m_p(cos_i, cos_o, sin_i, sin_o, variances[3]) * residual / (2.0 * math.pi)
+        a.append(a[2] * fresnel * transmit / np.maximum(1.0 - transmit * fresnel, 1e-12))
+        total = sum(shape * a[p] for p, shape in shapes.items())
         out[..., channel] = np.sum(total * wh, axis=-1)
     return out / np.maximum(np.cos(theta_i), 1e-12)[..., None]

@@ -24,6 +24,17 @@ reference swatch 41 % darker (scripts/bench_appearance.py). Where the table scat
 more than the closure can at zero absorption (a profile wider than its diameter,
 undyed), the absorption is 0 and the shortfall stays. Results are cached as JSON by
 the table's key.
+
+A second lobe (``lobes.LobeMix``) where the table needs it: with the first lobe's
+shape fixed, Nelder-Mead on a finer model than the first's search (24 offsets, 8
+incidences: a sharp lobe needs them) fits a second Chiang lobe (its own roughnesses,
+tilt, coat and IOR - a fitting basis for light the first cannot place, so its IOR may
+reach ``SECOND_IOR_HIGH``), its weight (at most ``SECOND_WEIGHT_HIGH``) and its
+absorption as a factor of the first's; the mix's energy is then matched as above,
+every lobe's absorption scaled alike. The mix is kept only when it lowers the full
+model's error by ``LOBE_GAIN`` of the one lobe's; silk's draft table: 0.387 -> 0.368
+(50 s for the fit against 20 s), its back-scattered sheen at the specular cone about
+doubled (``lobes``).
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Optional
@@ -45,12 +57,13 @@ from ..fiber.crosssection import get_cross_section
 from ..fiber.dyes import Dye
 from ..fiber.fibers import FiberSpec, get_fiber, own_cross_section
 from .baking import BakeInputs, bake
-from .chiang import ChiangParams, far_field, longitudinal_variance
+from .chiang import ChiangParams, longitudinal_variance
 from .closure import physical_hair_params
+from .lobes import MAX_LOBES, LobeMix, closure_far_field
 from .quality import sin_theta_centres
 from .tables import Table
 
-FIT_VERSION = 7  # part of the cache key: bump when the fit changes
+FIT_VERSION = 8  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -59,6 +72,23 @@ BOUNDS = (
     ("ior", 1.2, 2.0),
     ("coat", 0.0, 0.9),
 )
+# The second lobe's free parameters (its IOR is a fitting basis, not the fiber's), its
+# weight's upper bound, its absorption factor's range (log) and its search budget.
+SECOND_BOUNDS = (
+    ("roughness", 0.05, 0.9),
+    ("radial_roughness", 0.05, 0.9),
+    ("tilt_rad", -0.2, 0.2),
+    ("ior", 1.2, 3.0),
+    ("coat", 0.0, 0.9),
+)
+SECOND_IOR_HIGH = SECOND_BOUNDS[3][2]
+SECOND_WEIGHT_HIGH = 0.8
+SECOND_LOG_FACTOR = 3.0
+SECOND_EVALUATIONS = 120
+# Start: a moderately rough, high-index lobe (of three starts tried on silk's table
+# this one fitted best: 0.358 against 0.368 and 0.371).
+SECOND_START = {"roughness": 0.2, "radial_roughness": 0.2, "ior": 2.2, "tilt_rad": 0.05}
+LOBE_GAIN = 0.02  # relative error drop that earns the second lobe
 # The fitted IOR stays within this margin of the fiber's two measured indices: left free
 # (1.2-2.0) it drifted to 1.78-2.0, standing in for energy redistribution the closure
 # family lacks, with twice the specular energy at normal incidence.
@@ -77,6 +107,15 @@ class FitResult:
     seconds: float
     cache: str = "miss"
     floor: float = 0.0  # the psi-average target's own error against the psi-resolved table
+    closure: "LobeMix | None" = None  # the fitted closure (one lobe: ``params`` alone)
+    one_lobe: "ChiangParams | None" = None  # the best single lobe, energy matched
+    one_lobe_error: float = math.nan  # its error
+
+    def __post_init__(self) -> None:
+        if self.closure is None:
+            object.__setattr__(self, "closure", LobeMix.single(self.params))
+        if self.one_lobe is None:
+            object.__setattr__(self, "one_lobe", self.params)
 
 
 def psi_weights(table: Table) -> tuple[np.ndarray, bool]:
@@ -159,21 +198,24 @@ class TableErrorModel:
             np.sum(diff * self.weight) / np.sum(self.resolved * self.psi_weights * self.weight)
         )
 
-    def closure(self, params: ChiangParams, cosine: bool = False) -> np.ndarray:
-        """Bin-averaged closure S, shape (n_ti, 1, n_t, n_p, 3); with ``cosine`` the
-        bin average of S cos(theta_o) instead."""
+    def closure(self, params: "ChiangParams | LobeMix", cosine: bool = False) -> np.ndarray:
+        """Bin-averaged closure S (one lobe or a mix), shape (n_ti, 1, n_t, n_p, 3);
+        with ``cosine`` the bin average of S cos(theta_o) instead."""
         weight = np.cos(self.theta_o)[..., None] if cosine else 1.0
         out = []
         for theta_i in self.theta_i:
-            s = far_field(
+            s = closure_far_field(
                 params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin
             )
             out.append((s * weight).mean(axis=(2, 3)))
         return np.stack(out)[:, None]
 
-    def error(self, params: ChiangParams) -> float:
-        diff = np.abs(self.closure(params) - self.values)
-        return float(np.sum(diff * self.weight) / self.total)
+    def error(self, params: "ChiangParams | LobeMix") -> float:
+        return self.error_of(self.closure(params))
+
+    def error_of(self, closure: np.ndarray) -> float:
+        """The error of a bin-averaged closure array (``closure``'s shape)."""
+        return float(np.sum(np.abs(closure - self.values) * self.weight) / self.total)
 
     def _incidence_mean(self, per_bin: np.ndarray) -> np.ndarray:
         w = self.incidence_weight[:, None, None, None, None]
@@ -185,25 +227,55 @@ class TableErrorModel:
         incidence nodes with the error's cos(theta_i) weights."""
         return self._incidence_mean(self.values * self.exit_cosine)
 
-    def closure_energy(self, params: ChiangParams) -> np.ndarray:
+    def closure_energy(self, params: "ChiangParams | LobeMix") -> np.ndarray:
         """The same for the closure, S cos(theta_o) integrated within each bin."""
         return self._incidence_mean(self.closure(params, cosine=True))
 
 
-def match_energy(model: TableErrorModel, params: ChiangParams, steps: int = 24) -> ChiangParams:
+def match_energy(
+    model: TableErrorModel,
+    params: ChiangParams,
+    steps: int = 24,
+    build: "Callable[[tuple[float, float, float]], ChiangParams | LobeMix] | None" = None,
+) -> "ChiangParams | LobeMix":
     """``params`` with each channel's absorption set (bisection in log sigma, over
     [1e-6, 1e3] per unit radius; 0 where even 1e-6 scatters too little) so that the
-    closure's energy equals the table's (``TableErrorModel.table_energy``)."""
+    closure's energy equals the table's (``TableErrorModel.table_energy``). ``build``
+    makes the closure from the absorption (default: ``params`` with it; a mix gives
+    every lobe its share)."""
+    build = build or (lambda sigma: replace(params, absorption=sigma))
     target = model.table_energy()
     low, high = np.full(3, math.log(1e-6)), np.full(3, math.log(1e3))
     for _ in range(steps):
         mid = 0.5 * (low + high)
-        trial = replace(params, absorption=tuple(float(x) for x in np.exp(mid)))
+        trial = build(tuple(float(x) for x in np.exp(mid)))
         too_bright = model.closure_energy(trial) > target
         low, high = np.where(too_bright, mid, low), np.where(too_bright, high, mid)
     sigma = np.exp(0.5 * (low + high))
     sigma = np.where(low <= math.log(1e-6) + 1e-9, 0.0, sigma)
-    return replace(params, absorption=tuple(float(x) for x in sigma))
+    return build(tuple(float(x) for x in sigma))
+
+
+def second_lobe(
+    coarse: TableErrorModel, first: ChiangParams, max_evaluations: int = SECOND_EVALUATIONS
+) -> tuple[ChiangParams, float, float]:
+    """The second lobe's shape, its weight and its absorption factor (of ``first``'s)
+    that minimise the coarse model's error of the mix with ``first`` (its shape and
+    absorption fixed, its closure computed once)."""
+    fixed = coarse.closure(first)
+
+    def unpack(x: np.ndarray) -> tuple[ChiangParams, float, float]:
+        factor = math.exp(float(np.clip(x[6], -SECOND_LOG_FACTOR, SECOND_LOG_FACTOR)))
+        lobe = _to_params(x[:5], tuple(a * factor for a in first.absorption), SECOND_BOUNDS)
+        return lobe, SECOND_WEIGHT_HIGH / (1.0 + math.exp(-float(x[5]))), factor
+
+    def mix_error(x: np.ndarray) -> float:
+        lobe, weight, _ = unpack(x)
+        return coarse.error_of((1.0 - weight) * fixed + weight * coarse.closure(lobe))
+
+    start = np.concatenate([_to_x(replace(first, **SECOND_START), SECOND_BOUNDS), [-1.0, 0.0]])
+    x, _, _ = nelder_mead(mix_error, start, max_evaluations=max_evaluations)
+    return unpack(x)
 
 
 def physical_default(
@@ -286,10 +358,12 @@ def fit_table(
     cache_dir: "str | Path | None" = None,
     max_evaluations: int = 160,
     ior_range: Optional[tuple[float, float]] = None,
+    max_lobes: int = MAX_LOBES,
 ) -> FitResult:
     """Fit the closure to the psi average of ``table`` starting from ``default`` (see
     the module docstring), the IOR within ``ior_range`` (default: the default's +-
-    0.1); cached by the table's key, the default and the range."""
+    0.1), with up to ``max_lobes`` lobes; cached by the table's key, the default, the
+    range and the lobes."""
     ior_range = ior_range or (default.ior - 0.1, default.ior + 0.1)
     bounds = _bounds(ior_range)
     key = "fit-" + storage.content_key(
@@ -299,6 +373,7 @@ def fit_table(
             "default": default.as_dict(),
             "max_evaluations": max_evaluations,
             "ior_range": list(ior_range),
+            "max_lobes": max_lobes,
         },
         24,
     )
@@ -321,10 +396,39 @@ def fit_table(
     if default_error < error:  # never a worse shape than the start
         params = default
     params = match_energy(model, params)
-    error = model.error(params)
+    error = one_lobe_error = model.error(params)
+    one_lobe, closure = params, LobeMix.single(params)
+    if max_lobes > 1:  # a sharp second lobe needs more offsets than the first's search
+        lobe, weight, factor = second_lobe(TableErrorModel(table, 24, 2, 8), params)
+        mix = match_energy(
+            model,
+            params,
+            build=lambda sigma: LobeMix(
+                (
+                    replace(params, absorption=sigma),
+                    replace(lobe, absorption=tuple(factor * a for a in sigma)),
+                ),
+                (1.0 - weight, weight),
+            ),
+        )
+        mix_error = model.error(mix)
+        if mix_error <= (1.0 - LOBE_GAIN) * one_lobe_error:
+            closure, params, error = mix, mix.lobes[0], mix_error
     seconds = time.perf_counter() - start
     floor = model.floor()
-    result = FitResult(params, error, default, default_error, evaluations, seconds, "miss", floor)
+    result = FitResult(
+        params,
+        error,
+        default,
+        default_error,
+        evaluations,
+        seconds,
+        "miss",
+        floor,
+        closure,
+        one_lobe,
+        one_lobe_error,
+    )
     if not (math.isfinite(error) and math.isfinite(default_error)):
         raise WorkError("the fit produced a non-finite error (is the table finite?)")
     storage.write_json(
@@ -337,6 +441,9 @@ def fit_table(
             "evaluations": evaluations,
             "seconds": seconds,
             "floor": floor,
+            "closure": closure.as_dict(),
+            "one_lobe": one_lobe.as_dict(),
+            "one_lobe_error": one_lobe_error,
             "table_key": table.meta.get("key"),
         },
     )
@@ -352,8 +459,9 @@ def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("key") != key:
             raise ValueError(f"holds the entry {data.get('key')!r}, not {key!r}")
-        params = ChiangParams(
-            **{**data["params"], "absorption": tuple(data["params"]["absorption"])}
+        params, one_lobe = (
+            ChiangParams(**{**data[k], "absorption": tuple(data[k]["absorption"])})
+            for k in ("params", "one_lobe")
         )
         result = FitResult(
             params=params,
@@ -364,6 +472,9 @@ def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
             seconds=float(data["seconds"]),
             cache="hit",
             floor=float(data["floor"]),
+            closure=LobeMix.from_dict(data["closure"]),
+            one_lobe=one_lobe,
+            one_lobe_error=float(data["one_lobe_error"]),
         )
         if not (math.isfinite(result.error) and math.isfinite(result.default_error)):
             raise ValueError("non-finite errors")  # parameters are range-checked
