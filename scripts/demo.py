@@ -12,8 +12,10 @@ sleeve (the wool_jersey_blue preset, or a --preset with a knit) close up
 The look options are those of ``fibercloth_cli.py`` (``--preset``, ``--fiber``,
 ``--dye``, ``--dos`` in %, ``--weave``, ...); without ``--preset`` the demo's look is
 a silk twill 2/2 in textile units (90 ends and 40 picks per cm of 5.5 tex, single-ply
-filament yarns; 8 x 8 yarns for --swatch) with 1 % Disperse Orange 3, fitted.
-Exit codes as the CLI's: 0 done, 2 bad options, 3 the work failed.
+filament yarns; 8 x 8 yarns for --swatch) with 1 % Disperse Orange 3, fitted. The
+pictures use Cycles' adaptive sampling (``--noise-threshold``, 0.01) and are denoised
+with OpenImageDenoise (``--no-denoise`` keeps the noise); measurements elsewhere use
+neither. Exit codes as the CLI's: 0 done, 2 bad options, 3 the work failed.
 """
 
 from __future__ import annotations
@@ -55,11 +57,22 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--swatch", action="store_true", help="the woven swatch alone")
     parser.add_argument("--zoom", type=float, default=1.0, help="--swatch: > 1 for its centre")
     parser.add_argument("--knit", action="store_true", help="a knitted sleeve, near and far")
+    parser.add_argument(
+        "--noise-threshold",
+        type=float,
+        default=0.01,
+        help="each pixel stops at this noise (Cycles' adaptive sampling; 0: every pixel "
+        "takes --samples)",
+    )
+    parser.add_argument(
+        "--no-denoise", action="store_true", help="keep the render's noise (no OpenImageDenoise)"
+    )
     add_look_options(parser)
     args = parser.parse_args(argv)
     check_int("--resolution", args.resolution, 1, MAX_RESOLUTION)
     check_int("--samples", args.samples, 1, MAX_SAMPLES)
     check_real("--zoom", args.zoom, 0.0, 1e3, low_open=True)
+    check_real("--noise-threshold", args.noise_threshold, 0.0, 1.0)
     if args.output.suffix.lower() != ".png":
         raise cli.ArgumentError(f"--output {args.output} must end in .png")
     return args
@@ -140,6 +153,14 @@ def knit_demo(args: argparse.Namespace, preset) -> dict:
     return _per_view(args, preset, cloth, KNIT_VIEWS)
 
 
+def stopping(args: argparse.Namespace) -> tuple[float, bool]:
+    """(noise threshold, denoise) for the demo's pictures: adaptive sampling and
+    OpenImageDenoise unless switched off (or this Blender has no denoiser)."""
+    from fibercloth_addon.blender.api import denoise_available
+
+    return args.noise_threshold, not args.no_denoise and denoise_available()
+
+
 def _render(args: argparse.Namespace, suffix: str, timings: dict) -> str:
     """Render the scene camera with Cycles to ``<output stem><suffix>.png``, timed into
     ``timings[render<suffix>_s]``; returns the path."""
@@ -149,7 +170,7 @@ def _render(args: argparse.Namespace, suffix: str, timings: dict) -> str:
     from fibercloth_addon.blender.scene import set_cycles
 
     output = args.output.with_name(args.output.stem + suffix + args.output.suffix)
-    set_cycles(bpy.context.scene, args.resolution, args.samples)
+    set_cycles(bpy.context.scene, args.resolution, args.samples, *stopping(args))
     t = time.perf_counter()
     api.render_png(output.resolve())
     timings[f"render{suffix}_s"] = time.perf_counter() - t
@@ -220,7 +241,14 @@ def demo(args: argparse.Namespace) -> dict:
             f"({timings['build_s']:.2f} s)\n"
         )
         t = time.perf_counter()
-        api.setup_render(objects, resolution=args.resolution, samples=args.samples, zoom=args.zoom)
+        api.setup_render(
+            objects,
+            resolution=args.resolution,
+            samples=args.samples,
+            zoom=args.zoom,
+            noise_threshold=stopping(args)[0],
+            denoise=stopping(args)[1],
+        )
         api.render_png(args.output.resolve())
         timings["render_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t0

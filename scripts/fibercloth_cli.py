@@ -10,6 +10,10 @@
     render  --input shot/scene.blend --output shot/frame.png [--samples 32] [--resolution 320]
             [--frame 1]     or   render [look options] --output frame.png
 
+build and render take --noise-threshold T (Cycles' adaptive sampling: each pixel stops
+at that noise, --samples the most) and --denoise (OpenImageDenoise); without them every
+pixel takes --samples and nothing is denoised (a saved scene's render keeps its own).
+
 Look options (the same in ``demo.py``): --preset NAME|PATH, then overrides --fiber,
 --cross-section, --dye (or none), --dos (%), --weave, --warps, --wefts, --plies,
 --fibers-per-ply, --closure, --quality, --shading, --representation, --volume-law,
@@ -42,7 +46,7 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 from fibercloth_addon.core.base.errors import InputError, WorkError
 from fibercloth_addon.core.base.options import MAX_RESOLUTION, MAX_SAMPLES
-from fibercloth_addon.core.base.validation import check_int
+from fibercloth_addon.core.base.validation import check_int, check_real
 from fibercloth_dev import cli_contract as cli
 from fibercloth_dev.look_options import (
     add_look_options,
@@ -76,6 +80,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     )
     build.add_argument("--resolution", type=int, default=320)
     build.add_argument("--samples", type=int, default=32)
+    add_stopping_options(build)
     build.add_argument(
         "--render", type=Path, default=None, help="also render the built scene to this PNG"
     )
@@ -86,6 +91,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     render.add_argument("--output", type=Path, required=True)
     render.add_argument("--samples", type=int, default=None)
     render.add_argument("--resolution", type=int, default=None)
+    add_stopping_options(render)
     render.add_argument("--frame", type=int, default=None)
     args = parser.parse_args(argv)
     if args.command == "build" and args.curves and args.input is None:
@@ -99,6 +105,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
             check_int(f"--{name}", getattr(args, name), 1, high)
     if getattr(args, "frame", None) is not None:
         check_int("--frame", args.frame, -1_048_574, 1_048_574)
+    if getattr(args, "noise_threshold", None) is not None:
+        check_real("--noise-threshold", args.noise_threshold, 0.0, 1.0)
     for name in ("output", "render"):
         path = getattr(args, name, None)
         wanted = ".blend" if (args.command, name) == ("build", "output") else ".png"
@@ -125,7 +133,9 @@ def command_bake(args: argparse.Namespace) -> dict:
         "fit_seconds": result.seconds,
         "fit_error": result.error,
         "physical_error": result.default_error,
+        "one_lobe_error": result.one_lobe_error,
         "params": result.params.as_dict(),
+        "closure": result.closure.as_dict(),
     }
 
 
@@ -166,11 +176,30 @@ def _curve_paths(curve_names: list[str], input_blend: Path) -> tuple[list, list[
     return paths, labels
 
 
+def add_stopping_options(parser: argparse.ArgumentParser) -> None:
+    """--noise-threshold and --denoise (``blender.scene.set_stopping``)."""
+    parser.add_argument(
+        "--noise-threshold",
+        type=float,
+        default=None,
+        help="stop each pixel at this noise (Cycles' adaptive sampling; 0 or absent: "
+        "every pixel takes --samples)",
+    )
+    parser.add_argument(
+        "--denoise", action="store_true", help="denoise the render (OpenImageDenoise)"
+    )
+
+
+def stopping(args: argparse.Namespace) -> tuple[float, bool]:
+    """(noise threshold, denoise) the command asks for (off when not given)."""
+    return args.noise_threshold or 0.0, args.denoise
+
+
 def _build_scene(
-    preset, paths, labels, resolution: int, samples: int, volume_dir, mesh=None
+    preset, paths, labels, resolution: int, samples: int, volume_dir, mesh=None, stop=(0.0, False)
 ) -> dict:
     """Build ``preset`` into the current (fresh or loaded) scene, woven onto ``mesh``
-    when given; returns a summary."""
+    when given, rendering at ``stop`` (noise threshold, denoise); returns a summary."""
     bpy, _ = _blender()
     from fibercloth_addon.blender import api
     from fibercloth_addon.blender.scene import require_osl_where_used, set_cycles
@@ -195,9 +224,9 @@ def _build_scene(
     scene = bpy.context.scene
     require_osl_where_used(scene)
     if scene.camera is None:  # frame what was built
-        api.setup_render(objects, resolution=resolution, samples=samples)
+        api.setup_render(objects, resolution, samples, noise_threshold=stop[0], denoise=stop[1])
     else:  # the layout's own camera: its render settings still follow the command
-        set_cycles(scene, resolution, samples)
+        set_cycles(scene, resolution, samples, *stop)
     return {
         "representation": chosen,
         "objects": [o.name for o in objects],
@@ -241,6 +270,7 @@ def command_build(args: argparse.Namespace) -> dict:
                     args.samples,
                     output.parent / "fibercloth_volumes",
                     mesh,
+                    stopping(args),
                 )
             )
             bpy.context.scene.render.filepath = "//render/"
@@ -279,7 +309,7 @@ def _render_to(path: Path) -> Path:
 
 def command_render(args: argparse.Namespace) -> dict:
     bpy, addon = _blender()
-    from fibercloth_addon.blender.scene import set_render_samples
+    from fibercloth_addon.blender.scene import set_render_samples, set_stopping
 
     start = time.perf_counter()
     if args.input:
@@ -291,8 +321,19 @@ def command_render(args: argparse.Namespace) -> dict:
         refuse_inapplicable(args, preset, "swatch")
         bpy.ops.wm.read_factory_settings(use_empty=True)
         addon.register()
-        summary = _build_scene(preset, None, None, args.resolution or 320, args.samples or 32, None)
+        summary = _build_scene(
+            preset,
+            None,
+            None,
+            args.resolution or 320,
+            args.samples or 32,
+            None,
+            None,
+            stopping(args),
+        )
     scene = bpy.context.scene
+    if args.input and (args.noise_threshold is not None or args.denoise):
+        set_stopping(scene, *stopping(args))  # else the .blend's own settings
     if args.samples:
         set_render_samples(scene, args.samples)
     if args.resolution:

@@ -102,6 +102,8 @@ CASES = [
     ("render samples -4", ["render", "--input", "{L}", "--samples", "-4", "--output", "{T}/x.png"],
      2, ["--samples"]),
     ("render to .jpg", ["render", "--input", "{L}", "--output", "{T}/x.jpg"], 2, ["x.jpg", ".png"]),
+    ("noise threshold 5", ["render", "--input", "{L}", "--noise-threshold", "5", "--output",
+                           "{T}/x.png"], 2, ["--noise-threshold", "5"]),
     ("build to .png", ["build", "--output", "{T}/x.png"], 2, [".blend"]),
     ("curves names a mesh", ["build", "--input", "{L}", "--curves", "Box", "--output",
                              "{T}/s.blend"], 2, ["'Box' is a mesh object, not a curve"]),

@@ -55,3 +55,41 @@ def test_pixels_read_top_row_first(blender, tmp_path):
     for pixels in (render_linear(), render_pixels(bpy, tmp_path / "upper.png")):
         rows = pixels[..., :3].mean(axis=(1, 2))
         assert rows[:6].min() > 0.5 and rows[-6:].max() < 0.05, rows
+
+
+def test_pictures_stop_at_a_noise_threshold_and_are_denoised(blender):
+    """Measurements take every sample undenoised (``setup_render``'s defaults: Cycles'
+    own would stop pixels at 0.01 and denoise); asked for, adaptive sampling is on at
+    the threshold and OpenImageDenoise runs in this bpy build: at 4 spp the denoised
+    64^2 swatch is nearer a 128 spp render than the noisy one (the same samples: a
+    denoiser that did not run would leave them equal), and bad settings are refused
+    by name."""
+    import pytest
+
+    from fibercloth_addon.blender.scene import render_linear
+    from fibercloth_addon.core.base.errors import InputError
+
+    bpy = blender
+    scene = bpy.context.scene
+    objects = api.build_swatch(
+        "silk", "disperse_orange_3", 0.03, YARN, api.swatch_weave("silk", YARN, 2, 2)
+    )
+    images = {}
+    for name, samples, threshold, denoise in (
+        ("reference", 128, 0.0, False),
+        ("noisy", 4, 0.0, False),
+        ("denoised", 4, 0.0, True),
+    ):
+        api.setup_render(objects, 64, samples, noise_threshold=threshold, denoise=denoise)
+        assert not scene.cycles.use_adaptive_sampling and scene.cycles.use_denoising == denoise
+        images[name] = render_linear(scene)[..., :3].astype(np.float64)
+    error = {k: float(np.sqrt(np.mean((images[k] - images["reference"]) ** 2))) for k in images}
+    print("RMS against 128 spp", error)
+    assert error["denoised"] < 0.7 * error["noisy"], error
+    api.setup_render(objects, 32, 64, noise_threshold=0.05)
+    assert scene.cycles.use_adaptive_sampling
+    assert scene.cycles.adaptive_threshold == pytest.approx(0.05)
+    with pytest.raises(InputError, match="noise_threshold"):
+        api.setup_render(objects, 32, 4, noise_threshold=2.0)
+    with pytest.raises(InputError, match="denoise"):
+        api.setup_render(objects, 32, 4, denoise="yes")

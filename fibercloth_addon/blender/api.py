@@ -27,7 +27,14 @@ from .build import (
 from .curves import polylines_from_curve_object
 from .materials import bake_scene, fiber_material, preset_material, scene_fitted_materials
 from .mesh import surface_from_mesh, weave_onto_mesh
-from .scene import choose_representation, fiber_pixels, objects_bounds, render_png, setup_render
+from .scene import (
+    choose_representation,
+    denoise_available,
+    fiber_pixels,
+    objects_bounds,
+    render_png,
+    setup_render,
+)
 
 __all__ = [
     "bake_scene",
@@ -36,6 +43,7 @@ __all__ = [
     "build_swatch_volume",
     "choose_representation",
     "default_path",
+    "denoise_available",
     "fiber_material",
     "fiber_pixels",
     "generate_yarn",

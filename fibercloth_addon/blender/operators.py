@@ -229,10 +229,13 @@ class FIBERCLOTH_OT_setup_render(FiberClothOperator, bpy.types.Operator):
         ]
         if not targets:
             raise InputError("no FiberCloth object to frame; generate one first")
+        settings = context.scene.fibercloth
         api.setup_render(
             targets,
             resolution=context.scene.render.resolution_x,
             samples=context.scene.cycles.samples,
+            noise_threshold=settings.noise_threshold,
+            denoise=settings.denoise and api.denoise_available(),
         )
         return f"Framed {len(targets)} object(s) with camera 'FC Camera'"
 

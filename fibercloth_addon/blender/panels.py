@@ -100,6 +100,9 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row.prop(s, "volume_law", text="")
             row.prop(s, "volume_shading", text="")
         box.operator("fibercloth.generate_swatch", icon="TEXTURE")
+        row = box.row(align=True)
+        row.prop(s, "noise_threshold")
+        row.prop(s, "denoise")
         box.operator("fibercloth.setup_render", icon="CAMERA_DATA")
 
         box = layout.box()

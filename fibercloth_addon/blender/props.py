@@ -299,6 +299,20 @@ class FiberClothSettings(bpy.types.PropertyGroup):
     )
     volume_law: EnumProperty(name="Transmittance", default="gamma", items=enum_items(VOLUME_LAWS))
     volume_shading: EnumProperty(name="Shader", default="svm", items=enum_items(VOLUME_SHADINGS))
+    noise_threshold: FloatProperty(
+        name="Noise Threshold",
+        description="Frame for Render: each pixel stops sampling at this noise (Cycles' "
+        "adaptive sampling; 0: every pixel takes the scene's samples)",
+        default=0.01,
+        min=0.0,
+        max=1.0,
+        precision=3,
+    )
+    denoise: BoolProperty(
+        name="Denoise",
+        description="Frame for Render: denoise the render (OpenImageDenoise)",
+        default=True,
+    )
 
     def dye_name(self) -> "str | None":
         """The dye registry name, or None when undyed."""

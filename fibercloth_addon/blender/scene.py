@@ -47,10 +47,20 @@ FIBER_BOUNCES = 64  # Russian roulette ends most paths well before
 VOLUME_BOUNCES = 16
 
 
-def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
-    """Cycles CPU, fixed seed, no denoising, round thick curves, ``FIBER_BOUNCES`` for
-    curves and ``VOLUME_BOUNCES`` for volumes (below); volumes ray-marched with
-    the node shaders (on the fiber volumes, extinction ~1e5 /m, they gave the same
+def set_cycles(
+    scene: bpy.types.Scene,
+    resolution: int,
+    samples: int,
+    noise_threshold: float = 0.0,
+    denoise: bool = False,
+) -> None:
+    """Cycles CPU, fixed seed, round thick curves, ``FIBER_BOUNCES`` for curves and
+    ``VOLUME_BOUNCES`` for volumes (below). By default every pixel takes ``samples``
+    and nothing is denoised - what measurements need (Cycles' own default stops pixels
+    at a noise threshold of 0.01 and denoises); for pictures, ``noise_threshold`` > 0
+    stops each pixel there (adaptive sampling, ``samples`` the most any takes) and
+    ``denoise`` runs OpenImageDenoise (``denoise_available``). Volumes are ray-marched
+    with the node shaders (on the fiber volumes, extinction ~1e5 /m, they gave the same
     transmitted light as null scattering, 0.2496 against 0.2495 on the backlit swatch,
     in 1/20 of the time) but null-scattered with OSL: Cycles reads OSL volume attributes
     by one-tap stochastic interpolation, and ray marching's exp(-sigma dt) of a random
@@ -59,7 +69,7 @@ def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
     scene.cycles.samples = check_int("samples", samples, 1, MAX_SAMPLES)
-    scene.cycles.use_denoising = False
+    set_stopping(scene, noise_threshold, denoise)
     scene.cycles.seed = 0
     scene.cycles_curves.shape = "THICK"
     set_volume_biased(scene, not scene.cycles.shading_system)
@@ -73,6 +83,31 @@ def set_cycles(scene: bpy.types.Scene, resolution: int, samples: int) -> None:
         "resolution", resolution, 1, MAX_RESOLUTION
     )
     scene.render.resolution_percentage = 100
+
+
+def set_stopping(scene: bpy.types.Scene, noise_threshold: float, denoise: bool) -> None:
+    """Cycles' adaptive sampling at ``noise_threshold`` (0: off, every pixel takes the
+    scene's samples) and OpenImageDenoise when ``denoise`` (refused by name where this
+    Blender has none)."""
+    threshold = check_real("noise_threshold", noise_threshold, 0.0, 1.0)
+    check_instance("denoise", denoise, bool, "True or False")
+    if denoise and not denoise_available():
+        raise InputError("denoise: this Blender's Cycles was built without OpenImageDenoise")
+    scene.cycles.use_adaptive_sampling = threshold > 0.0
+    if threshold > 0.0:
+        scene.cycles.adaptive_threshold = threshold
+        scene.cycles.adaptive_min_samples = 0  # Cycles' automatic minimum
+    scene.cycles.use_denoising = denoise
+    if denoise:
+        scene.cycles.denoiser = "OPENIMAGEDENOISE"
+
+
+def denoise_available() -> bool:
+    """Whether this Blender's Cycles has OpenImageDenoise (every bpy wheel FiberCloth
+    is tested on does; the denoiser list itself is filled only in a UI session)."""
+    import _cycles
+
+    return bool(getattr(_cycles, "with_openimagedenoise", False))
 
 
 def objects_bounds(objects: Sequence[bpy.types.Object]) -> tuple[np.ndarray, np.ndarray]:
@@ -93,11 +128,14 @@ def setup_render(
     elevation_deg: float = 50.0,
     azimuth_deg: float = -35.0,
     zoom: float = 1.0,
+    noise_threshold: float = 0.0,
+    denoise: bool = False,
 ) -> bpy.types.Object:
     """Camera, sun and Cycles CPU settings framing ``objects``: the camera looks at
     their centre from (elevation, azimuth) and Blender's ``camera_fit_coords`` places
     it so their bounding box fills the frame; ``zoom`` > 1 moves it closer to the
     centre. Clipping follows the scene size, so true-scale fibers (micrometres) render.
+    ``noise_threshold`` and ``denoise`` as ``set_cycles`` (off: fixed samples).
     Returns the camera."""
     from mathutils import Vector
 
@@ -107,7 +145,7 @@ def setup_render(
         check_instance("setup_render objects", obj, bpy.types.Object, "what api.build returned")
     zoom = check_real("zoom", zoom, 0.0, 1e3, low_open=True)
     scene = bpy.context.scene
-    set_cycles(scene, resolution, samples)
+    set_cycles(scene, resolution, samples, noise_threshold, denoise)
     low, high = objects_bounds(objects)
     centre = Vector(0.5 * (low + high))
     size = float(np.max(high - low))
