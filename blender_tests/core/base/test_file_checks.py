@@ -123,11 +123,13 @@ def test_a_write_that_does_not_read_back_leaves_the_old_file_byte_identical(tmp_
 
 
 def test_temporaries_being_written_are_listed_and_can_be_removed(tmp_path):
-    """What a signal handler sees while a write is under way, and what it leaves."""
+    """What a signal handler sees while a write is under way, and what it leaves: none
+    of it, nor the writer's own temporary beside it (Blender's ``<name>@``)."""
     seen = []
 
     def write(tmp):
         tmp.write_bytes(b"partial")
+        tmp.with_name(tmp.name + "@").write_bytes(b"Blender's half-written file")
         seen.extend(storage.live_temporaries())
         storage.remove_live_temporaries()  # as the handler would, the process ending
 

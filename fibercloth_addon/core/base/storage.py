@@ -94,8 +94,7 @@ def atomic_write_path(
     except OSError as error:
         raise WorkError(f"cannot write {path}: {error.strerror or error}") from None
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        _remove_with_writer_temporaries(tmp)
         _LIVE_TEMPORARIES.discard(tmp)
     if digest is not None:
         text = f"{digest}  {path.name}\n"
@@ -121,10 +120,20 @@ def live_temporaries() -> list[Path]:
 def remove_live_temporaries() -> None:
     """Remove every temporary file still being written (the process is about to end)."""
     for tmp in live_temporaries():
+        _remove_with_writer_temporaries(tmp)
+
+
+# Blender writes a .blend to "<name>@" and renames it: a signal in between leaves it.
+WRITER_TEMPORARY_SUFFIXES = ("@",)
+
+
+def _remove_with_writer_temporaries(tmp: Path) -> None:
+    """Remove ``tmp`` and what its writer may have beside it (``<tmp>@``), if there."""
+    for path in (tmp, *(tmp.with_name(tmp.name + s) for s in WRITER_TEMPORARY_SUFFIXES)):
         try:
-            tmp.unlink()
+            path.unlink()
         except OSError:
-            pass
+            pass  # not there, or best effort: the process is ending or already failing
 
 
 def checksum_path(path: "str | os.PathLike") -> Path:
