@@ -177,13 +177,14 @@ def volume_from_preset(
             patch = cloth_patch(weave.fabric, spec, preset.yarn)
             grid = matched_grid(grid, patch.fiber_grid_match(h, k).offset)
         volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
-    look_albedo, phase, record = volume_look(
-        preset, weave.fabric if fitted else None, fitted, cache_dir, progress
-    )
-    if albedo is not None:
-        look_albedo = tuple(albedo)
-    if anisotropy is not None:
-        phase = float(anisotropy)
+    if albedo is not None and anisotropy is not None:  # the caller's look: nothing fitted
+        look_albedo, phase, record = tuple(albedo), float(anisotropy), {"fitted": False}
+    else:
+        look_albedo, phase, record = volume_look(
+            preset, weave.fabric if fitted else None, fitted, cache_dir, progress
+        )
+        look_albedo = look_albedo if albedo is None else tuple(albedo)
+        phase = phase if anisotropy is None else float(anisotropy)
     record = {**record, "overridden": [albedo is not None, anisotropy is not None]}
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
