@@ -61,10 +61,10 @@ def one_lobe_closure(preset) -> ChiangParams:
     return fit.fit_fiber(preset.bake_inputs())[1].one_lobe
 
 
-def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one_lobe=False):
+def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one_lobe=None):
     """A fresh scene of ``preset`` framed like the demo (box filter; ``bounces`` of
-    every kind when given; with ``one_lobe`` the fitted closure's best single lobe
-    instead of the closure); returns the built objects."""
+    every kind when given; ``one_lobe``, a ChiangParams, shading the curves instead of
+    the fitted closure); returns the built objects."""
     import bpy
 
     import fibercloth_addon
@@ -74,8 +74,8 @@ def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     objects, _ = api.build(preset)
-    if one_lobe:
-        material = fitted_material("FC bench one lobe", one_lobe_closure(preset))
+    if one_lobe is not None:
+        material = fitted_material("FC bench one lobe", one_lobe)
         for obj in objects:
             obj.data.materials[0] = material
     api.setup_render(objects, resolution=resolution, samples=samples, zoom=zoom)
@@ -87,7 +87,7 @@ def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one
 
 
 def cycles_render(
-    preset, zoom: float, resolution: int, samples: int, seed: int, bounces, one_lobe=False
+    preset, zoom: float, resolution: int, samples: int, seed: int, bounces, one_lobe=None
 ):
     """(linear RGB, render seconds) of a fresh build (``fresh_build``)."""
     import bpy
@@ -104,10 +104,10 @@ def cycles_render(
         fibercloth_addon.unregister()
 
 
-def reference_renders(preset, zoom: float, args, folder: Path) -> tuple:
+def reference_renders(preset, single: ChiangParams, zoom: float, args, folder: Path) -> tuple:
     """The reference of the exact table, of the fitted closure and of its best single
-    lobe, the pixels a fiber's diameter covers at the swatch centre, and the fitted
-    closure's lobes."""
+    lobe ``single``, the pixels a fiber's diameter covers at the swatch centre, and the
+    fitted closure's lobes."""
     import fibercloth_addon
     from fibercloth_addon.blender import api
 
@@ -118,7 +118,6 @@ def reference_renders(preset, zoom: float, args, folder: Path) -> tuple:
         table = preset_table(preset)
         materials = {o.data.materials[0] for o in objects if o.type == "CURVES"}
         fits = {m.name: LobeMix.from_dict(m["fibercloth_lobes"].to_dict()) for m in materials}
-        single = one_lobe_closure(preset)
         exact = {name: TableBCSDF.from_table(table) for name in fits}
         fitted = {name: TableBCSDF.from_closure(closure) for name, closure in fits.items()}
         one_lobe = {name: TableBCSDF.from_closure(single) for name in fits}
@@ -170,7 +169,10 @@ def case(fiber: str, zoom: float, args) -> dict:
         yarn=replace(base.yarn, fibers_per_ply=60),
     )
     folder = args.output.parent / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
-    truth, closure, single, fiber_px, lobes = reference_renders(base, zoom, args, folder)
+    best_single = one_lobe_closure(base)
+    truth, closure, single, fiber_px, lobes = reference_renders(
+        base, best_single, zoom, args, folder
+    )
     # The reference renderer's rows run bottom-up, render_linear's top-down.
     reference, closure, single = (image["mean"][::-1] for image in (truth, closure, single))
     rows = []
@@ -179,8 +181,8 @@ def case(fiber: str, zoom: float, args) -> dict:
         report(fiber, zoom, fiber_px, rows[-1])
     pictures = [reference, single, closure]
     for name, (representation, closure_name, law, bounces) in VARIANTS.items():
-        one_lobe = closure_name == "one lobe"
-        closure_name = "fitted" if one_lobe else closure_name
+        one_lobe = best_single if closure_name == "one lobe" else None
+        closure_name = "fitted" if one_lobe is not None else closure_name
         preset = replace(base, representation=representation, closure=closure_name, volume_law=law)
         for samples in args.samples:
             first, seconds, second = (

@@ -241,13 +241,14 @@ def demo(args: argparse.Namespace) -> dict:
             f"({timings['build_s']:.2f} s)\n"
         )
         t = time.perf_counter()
+        threshold, denoise = stopping(args)
         api.setup_render(
             objects,
             resolution=args.resolution,
             samples=args.samples,
             zoom=args.zoom,
-            noise_threshold=stopping(args)[0],
-            denoise=stopping(args)[1],
+            noise_threshold=threshold,
+            denoise=denoise,
         )
         api.render_png(args.output.resolve())
         timings["render_s"] = time.perf_counter() - t

@@ -79,12 +79,17 @@ def fitted_material(
     output.location = (500, 0)
     material["fibercloth_fit"] = mix.lobes[0].as_dict()
     material["fibercloth_lobes"] = mix.as_dict()
-    lobe = _osl_lobe if shading == "osl" else _svm_lobe
-    shade = None if shading == "osl" else _ply_shade(tree, ply, ply_shade)
-    sockets = [
-        lobe(tree, params_k, random, ply, shade, random_roughness, ply_shade, k)
-        for k, params_k in enumerate(mix.lobes)
-    ]
+    if shading == "osl":
+        sockets = [
+            _osl_lobe(tree, lobe, random, ply, random_roughness, ply_shade, k)
+            for k, lobe in enumerate(mix.lobes)
+        ]
+    else:
+        shade = _ply_shade(tree, ply, ply_shade)
+        sockets = [
+            _svm_lobe(tree, lobe, random, shade, random_roughness, k)
+            for k, lobe in enumerate(mix.lobes)
+        ]
     if len(sockets) == 1:
         tree.links.new(sockets[0], output.inputs["Surface"])
         return material
@@ -111,7 +116,7 @@ def _ply_shade(tree, ply, ply_shade: float) -> bpy.types.NodeSocket:
     return scale.outputs[0]
 
 
-def _svm_lobe(tree, params, random, ply, shade, random_roughness, ply_shade, k: int):
+def _svm_lobe(tree, params, random, shade, random_roughness: float, k: int):
     """One Principled Hair BSDF (Chiang) node of ``params``; its BSDF output."""
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "CHIANG"
@@ -135,7 +140,7 @@ def _svm_lobe(tree, params, random, ply, shade, random_roughness, ply_shade, k: 
     return hair.outputs["BSDF"]
 
 
-def _osl_lobe(tree, params, random, ply, shade, random_roughness, ply_shade, k: int):
+def _osl_lobe(tree, params, random, ply, random_roughness: float, ply_shade: float, k: int):
     """One fiber_chiang.osl script node of ``params``; its BSDF output."""
     node = script_node(tree, FIBER_SHADER_FILE, FIBER_SHADER_TEXT, "BSDF")
     node.location = (0, 300 - 600 * k)

@@ -50,8 +50,6 @@ def test_a_malformed_mix_is_refused_by_name(lobes, weights, field):
 def test_a_mix_round_trips_through_its_record():
     mix = LobeMix((ROUGH, SHARP), (0.7, 0.3))
     assert LobeMix.from_dict(mix.as_dict()) == mix
-    doubled = mix.scaled_absorption((2.0, 1.0, 0.5))
-    assert doubled.lobes[1].absorption == pytest.approx((0.8, 1.0, 1.2))
 
 
 def test_a_two_lobe_table_is_fitted_with_two_lobes_at_the_tables_energy(tmp_path):

@@ -34,6 +34,16 @@ def scarf_patch() -> MatchPatch:
     return MatchPatch(fabric, get_fiber("wool"), default_yarn("wool"))
 
 
+def held_out(patch, grid, side: float, voxel_m: float, offset: float):
+    """Per held-out direction: the direction, the grid's transmittance at ``offset``,
+    the fibers' and its stderr (RAYS rays each), and the grid's rays' origins."""
+    for w in HELD_OUT:
+        fibers, stderr = patch.fiber_transmittance(w[None], RAYS, seed=11)
+        origins = patch.rays(side, voxel_m, w[None], RAYS, seed=12)[0]
+        got = level_transmittance(grid, origins, w[None], offset)
+        yield w, got, fibers, stderr, origins
+
+
 @pytest.mark.parametrize("level", [0, 1, 3])
 def test_matched_levels_pass_the_fibers_light_on_unseen_directions(scarf_patch, level):
     """Per held-out direction: |T_level - T_fibers| <= 3 stderr (binomial, RAYS rays)
@@ -44,10 +54,7 @@ def test_matched_levels_pass_the_fibers_light_on_unseen_directions(scarf_patch, 
     match = patch.match(level, h)
     assert match.after == pytest.approx(match.fibers, abs=1e-4)
     grid, side = patch.level_grid(level, h)
-    for w in HELD_OUT:
-        fibers, stderr = patch.fiber_transmittance(w[None], RAYS, seed=11)
-        origins = patch.rays(side, h, w[None], RAYS, seed=12)[0]
-        got = level_transmittance(grid, origins, w[None], match.offset)
+    for w, got, fibers, stderr, origins in held_out(patch, grid, side, h, match.offset):
         assert abs(got - fibers) <= 3.0 * stderr + MODEL_TOLERANCE, (level, w, got, fibers)
         if level == 1:
             unmatched = level_transmittance(grid, origins, w[None], 0.0)
@@ -64,10 +71,7 @@ def test_a_swatch_grid_of_the_real_fibers_matched_passes_their_light(scarf_patch
     match = patch.fiber_grid_match(h, k)
     assert match.after == pytest.approx(match.fibers, abs=1e-4)
     grid, side = patch.fiber_grid(h, k)
-    for w in HELD_OUT:
-        fibers, stderr = patch.fiber_transmittance(w[None], RAYS, seed=11)
-        origins = patch.rays(side, h, w[None], RAYS, seed=12)[0]
-        got = level_transmittance(grid, origins, w[None], match.offset)
+    for w, got, fibers, stderr, _ in held_out(patch, grid, side, h, match.offset):
         assert abs(got - fibers) <= 3.0 * stderr + MODEL_TOLERANCE, (w, got, fibers)
 
 

@@ -130,10 +130,15 @@ class FlatPatch:
         widths[m] = self.width_match(m)
         return widths[m].factor
 
+    def grid_side(self, voxel_m: float) -> float:
+        """Side (m) of the square a grid of ``voxel_m`` voxels is laid over: the rays'
+        margins and two voxels more on each side."""
+        return self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+
     def level_grid(self, level: int, voxel_m: float) -> tuple[VoxelGrid, float]:
         """Level ``level``'s proxies over the patch, voxelized (unmatched), and the
         patch's side (m), sub-voxels as on a garment."""
-        side = self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+        side = self.grid_side(voxel_m)
         bundles = self.proxies_over(level, voxel_m, side)
         segments = fiber_segments(bundles)
         k = proxy_subvoxels(bundles, voxel_m)
@@ -142,14 +147,17 @@ class FlatPatch:
     def fiber_grid(self, voxel_m: float, subvoxels: int) -> tuple[VoxelGrid, float]:
         """A grid of the real fibers themselves over the patch (voxel ``voxel_m``,
         ``subvoxels`` per axis: a swatch volume's recipe), unmatched, and the side (m)."""
-        side = self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
+        side = self.grid_side(voxel_m)
         segments = fiber_segments(self.fibers_over(side))
         return voxelize(segments, voxel_size_m=voxel_m, subvoxels=subvoxels), side
 
     def fiber_grid_match(self, voxel_m: float, subvoxels: int) -> LevelMatch:
         """The 1 / alpha offset that gives ``fiber_grid`` the fibers' transmittance over
         ``MATCH_DIRECTIONS``."""
-        grid, side = self.fiber_grid(voxel_m, subvoxels)
+        return self._match_grid(*self.fiber_grid(voxel_m, subvoxels), voxel_m)
+
+    def _match_grid(self, grid: VoxelGrid, side: float, voxel_m: float) -> LevelMatch:
+        """The offset matching ``grid`` (over a patch of ``side``) to the fibers."""
         return match_level(grid, self.reference(), self.rays(side, voxel_m)[0], MATCH_DIRECTIONS)
 
     def match(self, level: int, voxel_m: float) -> LevelMatch:
@@ -160,8 +168,7 @@ class FlatPatch:
     def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
         """Level ``level``'s grid over the patch with its variance matched, and the match."""
         grid, side = self.level_grid(level, voxel_m)
-        rays = self.rays(side, voxel_m)[0]
-        match = match_level(grid, self.reference(), rays, MATCH_DIRECTIONS)
+        match = self._match_grid(grid, side, voxel_m)
         return matched_grid(grid, match.offset), match
 
 

@@ -60,6 +60,12 @@ class ChiangParams:
         for i, a in enumerate(self.absorption):
             check_real(f"absorption[{i}]", a, 0.0, 1e6)
 
+    @classmethod
+    def from_dict(cls, record: dict) -> "ChiangParams":
+        """The parameters an ``as_dict`` record holds (range-checked; TypeError or
+        KeyError for a malformed record)."""
+        return cls(**{**record, "absorption": tuple(record["absorption"])})
+
     def as_dict(self) -> dict[str, object]:
         return {
             "roughness": self.roughness,

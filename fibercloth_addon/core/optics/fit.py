@@ -33,8 +33,8 @@ reach ``SECOND_IOR_HIGH``), its weight (at most ``SECOND_WEIGHT_HIGH``) and its
 absorption as a factor of the first's; the mix's energy is then matched as above,
 every lobe's absorption scaled alike. The mix is kept only when it lowers the full
 model's error by ``LOBE_GAIN`` of the one lobe's; silk's draft table: 0.387 -> 0.368
-(50 s for the fit against 20 s), its back-scattered sheen at the specular cone about
-doubled (``lobes``).
+(24 s for the whole fit on this machine), its back-scattered sheen at the specular cone
+about doubled (``lobes``).
 """
 
 from __future__ import annotations
@@ -257,12 +257,12 @@ def match_energy(
 
 
 def second_lobe(
-    coarse: TableErrorModel, first: ChiangParams, max_evaluations: int = SECOND_EVALUATIONS
+    model: TableErrorModel, first: ChiangParams, max_evaluations: int = SECOND_EVALUATIONS
 ) -> tuple[ChiangParams, float, float]:
     """The second lobe's shape, its weight and its absorption factor (of ``first``'s)
-    that minimise the coarse model's error of the mix with ``first`` (its shape and
+    that minimise ``model``'s error of the mix with ``first`` (its shape and
     absorption fixed, its closure computed once)."""
-    fixed = coarse.closure(first)
+    fixed = model.closure(first)
 
     def unpack(x: np.ndarray) -> tuple[ChiangParams, float, float]:
         factor = math.exp(float(np.clip(x[6], -SECOND_LOG_FACTOR, SECOND_LOG_FACTOR)))
@@ -271,7 +271,7 @@ def second_lobe(
 
     def mix_error(x: np.ndarray) -> float:
         lobe, weight, _ = unpack(x)
-        return coarse.error_of((1.0 - weight) * fixed + weight * coarse.closure(lobe))
+        return model.error_of((1.0 - weight) * fixed + weight * model.closure(lobe))
 
     start = np.concatenate([_to_x(replace(first, **SECOND_START), SECOND_BOUNDS), [-1.0, 0.0]])
     x, _, _ = nelder_mead(mix_error, start, max_evaluations=max_evaluations)
@@ -459,10 +459,7 @@ def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("key") != key:
             raise ValueError(f"holds the entry {data.get('key')!r}, not {key!r}")
-        params, one_lobe = (
-            ChiangParams(**{**data[k], "absorption": tuple(data[k]["absorption"])})
-            for k in ("params", "one_lobe")
-        )
+        params, one_lobe = (ChiangParams.from_dict(data[k]) for k in ("params", "one_lobe"))
         result = FitResult(
             params=params,
             error=float(data["error"]),

@@ -14,9 +14,7 @@ every lobe's absorption by the same per-channel multiplier.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-
-import numpy as np
+from dataclasses import dataclass
 
 from ..base.errors import InputError
 from ..base.validation import check_real
@@ -56,15 +54,6 @@ class LobeMix:
             for lobe, w in zip(self.lobes, self.weights, strict=True)
         )
 
-    def scaled_absorption(self, multiplier) -> "LobeMix":
-        """Every lobe's absorption times the per-channel ``multiplier`` (3,)."""
-        m = np.asarray(multiplier, dtype=np.float64)
-        lobes = tuple(
-            replace(lobe, absorption=tuple(float(a) for a in np.asarray(lobe.absorption) * m))
-            for lobe in self.lobes
-        )
-        return replace(self, lobes=lobes)
-
     def as_dict(self) -> dict:
         return {"lobes": [lobe.as_dict() for lobe in self.lobes], "weights": list(self.weights)}
 
@@ -72,10 +61,7 @@ class LobeMix:
     def from_dict(cls, record: dict) -> "LobeMix":
         """The mix an ``as_dict`` record holds (range-checked; KeyError or TypeError
         for a malformed record)."""
-        lobes = tuple(
-            ChiangParams(**{**lobe, "absorption": tuple(lobe["absorption"])})
-            for lobe in record["lobes"]
-        )
+        lobes = tuple(ChiangParams.from_dict(lobe) for lobe in record["lobes"])
         return cls(lobes, tuple(float(w) for w in record["weights"]))
 
 

@@ -16,7 +16,7 @@ rounding, and no input in [0, 1e12] yields NaN or inf.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -190,15 +190,23 @@ def _boxes_holding_a_point(lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -
     return count > 0
 
 
-def _per_ray_minimum(
-    count: int, chunks: Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]
+def _least_over_pairs(
+    segments: Segments,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    max_distance: float,
+    chunk_pairs: int,
+    value: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
 ) -> np.ndarray:
-    """Per ray the least of its pairs' values (inf for a ray with none), from chunks
-    of (rays, pair counts, values grouped by ray)."""
-    least = np.full(count, np.inf)
-    for rays, n_pairs, values in chunks:
+    """Per ray the least ``value(o, a, b, r)`` (rows of ray origins and capsules, in
+    the frame where the rays run along +x) over its candidate capsules
+    (``_column_pairs``); inf for a ray with none."""
+    o, a, b, r = _along_x(segments, origins, direction, max_distance)
+    least = np.full(len(o), np.inf)
+    for rays, n_pairs, ray_of, seg in _column_pairs(o, a, b, r, chunk_pairs):
+        values = value(o[ray_of], a[seg], b[seg], r[seg])
         busy = n_pairs > 0
-        if np.any(busy):  # one reduction per ray
+        if np.any(busy):  # pairs are grouped by ray: one reduction per ray
             least[rays[busy]] = np.minimum.reduceat(values, (np.cumsum(n_pairs) - n_pairs)[busy])
     return least
 
@@ -214,13 +222,8 @@ def first_hits(
     meets (0 if it starts inside one, inf if none within ``max_distance``).
 
     Capsules are the segments swept by their radius (cylinder plus end spheres)."""
-    o, a, b, r = _along_x(segments, origins, direction, max_distance)
-    hits = _per_ray_minimum(
-        len(o),
-        (
-            (rays, n, _ray_capsule_x(o[ray_of], a[seg], b[seg], r[seg]))
-            for rays, n, ray_of, seg in _column_pairs(o, a, b, r, chunk_pairs)
-        ),
+    hits = _least_over_pairs(
+        segments, origins, direction, max_distance, chunk_pairs, _ray_capsule_x
     )
     return np.where(hits <= max_distance, hits, np.inf)
 
@@ -238,13 +241,13 @@ def clearances(
     with radii scaled by f <= 1 iff it is <= f - so one pass answers every f. Values
     above 1 are lower bounds only (capsules beyond their radius are not all seen);
     inf where no capsule is near."""
-    o, a, b, r = _along_x(segments, origins, direction, max_distance)
-    return _per_ray_minimum(
-        len(o),
-        (
-            (rays, n, _ray_segment_distance_x(o[ray_of], a[seg], b[seg], max_distance) / r[seg])
-            for rays, n, ray_of, seg in _column_pairs(o, a, b, r, chunk_pairs)
-        ),
+    return _least_over_pairs(
+        segments,
+        origins,
+        direction,
+        max_distance,
+        chunk_pairs,
+        lambda o, a, b, r: _ray_segment_distance_x(o, a, b, max_distance) / r,
     )
 
 
