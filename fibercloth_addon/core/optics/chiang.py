@@ -27,6 +27,7 @@ theta_o = -theta_i.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -34,6 +35,9 @@ import numpy as np
 
 from ..base.validation import check_real
 from .fresnel import fresnel_dielectric
+
+# I0(x) = sum_k (x^2 / 4)^k / (k!)^2, to k = 19 (below x = 12 the rest is < 1e-16 of it)
+I0_SERIES = tuple(1.0 / math.factorial(k) ** 2 for k in range(20))
 
 SQRT_PI_OVER_8 = math.sqrt(math.pi / 8.0)
 
@@ -90,21 +94,21 @@ def logistic_scale(radial_roughness: float) -> float:
 
 
 def _log_i0(x: np.ndarray) -> np.ndarray:
-    """log of the modified Bessel function I0, stable for large x."""
+    """log of the modified Bessel function I0, stable for large x: its power series
+    (Horner in (x/2)^2) below 12, the asymptotic expansion above."""
     small = x < 12.0
-    xs = np.where(small, x, 0.0)
-    series = np.zeros_like(x)
-    term = np.ones_like(x)
-    for i in range(1, 20):  # I0(x) = sum (x/2)^(2i) / (i!)^2
-        term = term * (xs * 0.5) ** 2 / (i * i)
-        series += term
+    quarter_square = np.where(small, 0.25 * x * x, 0.0)
+    series = np.full_like(x, I0_SERIES[-1])
+    for coefficient in I0_SERIES[-2::-1]:
+        series *= quarter_square
+        series += coefficient
     big = np.where(small, 1.0, x)
     asymptotic = (
         big
         - 0.5 * np.log(2.0 * math.pi * big)
         + np.log1p(1.0 / (8.0 * big) + 9.0 / (128.0 * big * big))
     )
-    return np.where(small, np.log1p(series), asymptotic)
+    return np.where(small, np.log(series), asymptotic)
 
 
 def _m_p(cos_i, cos_o, sin_i, sin_o, v: float) -> np.ndarray:
@@ -130,15 +134,24 @@ def _trimmed_logistic(x: np.ndarray, s: float) -> np.ndarray:
 
 def _trimmed_logistic_bin(start: np.ndarray, width: float, s: float) -> np.ndarray:
     """Mean of the trimmed logistic over [start, start + width] (start wrapped to
-    [-pi, pi), width < 2 pi), exactly, so lobes narrower than a bin are not aliased."""
+    [-pi, pi), width < 2 pi), exactly, so lobes narrower than a bin are not aliased.
+
+    The cumulative from -pi is (L(x) - L(-pi)) / norm, continued past pi by adding 1;
+    in the difference of two the L(-pi) cancel, leaving two tanh per value."""
     norm = _logistic_cdf(math.pi, s) - _logistic_cdf(-math.pi, s)
+    end = start + width
+    past_pi = end > math.pi
+    wrapped_end = np.where(past_pi, end - 2.0 * math.pi, end)
+    rise = 0.5 * (np.tanh(0.5 * wrapped_end / s) - np.tanh(0.5 * start / s)) / norm
+    return (rise + past_pi) / width
 
-    def cdf(x):  # cumulative from -pi, continued past pi by periodicity
-        wrapped = np.where(x > math.pi, x - 2.0 * math.pi, x)
-        base = (_logistic_cdf(wrapped, s) - _logistic_cdf(-math.pi, s)) / norm
-        return np.where(x > math.pi, 1.0 + base, base)
 
-    return (cdf(start + width) - cdf(start)) / width
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (read-only, computed once per n)."""
+    nodes, weights = np.polynomial.legendre.leggauss(n)
+    nodes.flags.writeable = weights.flags.writeable = False
+    return nodes, weights
 
 
 def far_field(
@@ -155,11 +168,12 @@ def far_field(
     selects lobes (0 R, 1 TT, 2 TRT, 3 the residual). With ``phi_bin`` > 0 the value
     is the mean over the azimuth bin of that width centred on ``phi_o``, integrated
     exactly."""
-    theta_i, theta_o, phi_o = np.broadcast_arrays(
-        *(np.asarray(x, np.float64) for x in (theta_i, theta_o, phi_o))
-    )
-    nodes, weights = np.polynomial.legendre.leggauss(n_h)
-    h = nodes.reshape((1,) * theta_i.ndim + (n_h,))
+    # Each factor is computed on the shape of the angles it depends on (the azimuth
+    # on theta_o and phi_o, M_p on theta_i and theta_o) and broadcast only in the sum.
+    theta_i, theta_o, phi_o = (np.asarray(x, np.float64) for x in (theta_i, theta_o, phi_o))
+    grid = np.broadcast_shapes(theta_i.shape, theta_o.shape, phi_o.shape)
+    nodes, weights = _gauss_legendre(n_h)
+    h = nodes.reshape((1,) * len(grid) + (n_h,))
     wh = weights.reshape(h.shape) * 0.5  # average over h in [-1, 1]
     # The exit direction is the BSDF's w_o, the light direction w_i (pbrt's naming).
     sin_o, cos_o = np.sin(theta_o)[..., None], np.cos(theta_o)[..., None]
@@ -202,7 +216,7 @@ def far_field(
         shapes[p] = m * azimuth
     if 3 in orders:
         shapes[3] = _m_p(cos_i, cos_o, sin_i, sin_o, variances[3]) / (2.0 * math.pi)
-    out = np.zeros(theta_i.shape + (3,))
+    out = np.zeros(grid + (3,))
     done: dict[float, int] = {}
     for channel in range(3):
         sigma = float(params.absorption[channel])

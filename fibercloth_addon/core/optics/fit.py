@@ -93,6 +93,7 @@ LOBE_GAIN = 0.02  # relative error drop that earns the second lobe
 # (1.2-2.0) it drifted to 1.78-2.0, standing in for energy redistribution the closure
 # family lacks, with twice the specular energy at normal incidence.
 IOR_MARGIN = 0.02
+EVALUATION_BLOCK = 4_000_000  # grid values (theta_i x exit sub-bins x h) per evaluator call
 
 
 @dataclass(frozen=True)
@@ -175,6 +176,9 @@ class TableErrorModel:
         self.phi_o = (-math.pi + (np.arange(n_p) + 0.5) * self.phi_bin).reshape(1, n_p, 1, 1)
         self.sub = sub
         self.n_h = n_h
+        # Incidences evaluated in one call (the azimuth is shared by them), bounded so
+        # one call's arrays stay near EVALUATION_BLOCK values.
+        self.incidences_per_call = max(1, EVALUATION_BLOCK // (n_t * n_p * sub * n_h))
         self.theta_i = table.theta_i
         self.exit_cosine = np.cos(np.arcsin(sin_theta_centres(n_t)))[None, None, :, None, None]
         self.incidence_weight = np.cos(table.theta_i)
@@ -203,12 +207,18 @@ class TableErrorModel:
         with ``cosine`` the bin average of S cos(theta_o) instead."""
         weight = np.cos(self.theta_o)[..., None] if cosine else 1.0
         out = []
-        for theta_i in self.theta_i:
+        for start in range(0, len(self.theta_i), self.incidences_per_call):
+            theta_i = self.theta_i[start : start + self.incidences_per_call]
             s = closure_far_field(
-                params, theta_i, self.theta_o, self.phi_o, n_h=self.n_h, phi_bin=self.phi_bin
+                params,
+                theta_i.reshape(-1, 1, 1, 1, 1),
+                self.theta_o,
+                self.phi_o,
+                n_h=self.n_h,
+                phi_bin=self.phi_bin,
             )
-            out.append((s * weight).mean(axis=(2, 3)))
-        return np.stack(out)[:, None]
+            out.append((s * weight).mean(axis=(3, 4)))
+        return np.concatenate(out)[:, None]
 
     def error(self, params: "ChiangParams | LobeMix") -> float:
         return self.error_of(self.closure(params))
