@@ -8,6 +8,8 @@ PY := $(VENV)/bin/python
 DEMO_OUT ?= out/drape.png
 
 LTS ?= 4.2.23,4.5.15
+# test processes: one per core (pytest-xdist); a test file stays on one worker
+WORKERS ?= auto
 
 .PHONY: env demo test test-lts lint zip
 env:
@@ -21,12 +23,12 @@ lint: env
 	$(VENV)/bin/ruff format --check .
 
 test: lint
-	$(PY) -m pytest blender_tests -q
+	$(PY) -m pytest blender_tests -q -n $(WORKERS) --dist loadfile
 
 # The Blender tests on the LTS lines too (one environment per pinned bpy; see the
 # README's table). Core and dev tests import no bpy: `make test` runs them once.
 test-lts: env
-	$(PY) scripts/version_matrix.py --versions $(LTS) --tests blender_tests/blender
+	$(PY) scripts/version_matrix.py --versions $(LTS) --tests blender_tests/blender --workers $(WORKERS)
 
 zip: env
 	$(PY) scripts/build_extension.py

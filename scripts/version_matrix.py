@@ -4,6 +4,7 @@ requirements are unchanged), the suite run in each, and per version the tests pa
 failed, errored and skipped, the failing tests and the time.
 
     python scripts/version_matrix.py [--versions 4.2.23,4.5.15] [--tests blender_tests/blender]
+                                     [--workers auto]
 
 ``--tests`` narrows each run to some test folders: the core and dev tests import no
 bpy and every environment has the same Python and numpy, so ``make test-lts`` runs only
@@ -68,8 +69,16 @@ def test_folders(text: str) -> list[str]:
     return names
 
 
-def run_version(version: str, tests: "list[str]") -> dict:
-    """Build (or reuse) the version's environment and run ``tests`` (folders) in it."""
+def worker_count(text: str) -> str:
+    """pytest-xdist's worker count: a positive integer or auto."""
+    if text != "auto" and not (text.isdigit() and int(text) > 0):
+        raise argparse.ArgumentTypeError(f"workers must be a positive count or auto, got {text!r}")
+    return text
+
+
+def run_version(version: str, tests: "list[str]", workers: str = "auto") -> dict:
+    """Build (or reuse) the version's environment and run ``tests`` (folders) in it,
+    on ``workers`` processes (pytest-xdist's -n: a count or auto, a file per worker)."""
     venv = environment(version)
     env = {**os.environ, "FIBERCLOTH_BPY": version, "FIBERCLOTH_VENV": str(venv)}
     setup = subprocess.run(["bash", str(ROOT / "scripts" / "setup_env.sh")], env=env)
@@ -79,7 +88,17 @@ def run_version(version: str, tests: "list[str]") -> dict:
     report.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     done = subprocess.run(
-        [str(venv / "bin" / "python"), "-m", "pytest", *tests, "-q"]
+        [
+            str(venv / "bin" / "python"),
+            "-m",
+            "pytest",
+            *tests,
+            "-q",
+            "-n",
+            workers,
+            "--dist",
+            "loadfile",
+        ]
         + ["-p", "no:cacheprovider", f"--junitxml={report}"],
         cwd=ROOT,
         env={k: v for k, v in env.items() if k != "FIBERCLOTH_BPY"},
@@ -111,10 +130,11 @@ def main() -> dict:
     parser.add_argument(
         "--tests", type=test_folders, default=["blender_tests"], help="test folders (a,b)"
     )
+    parser.add_argument("--workers", type=worker_count, default="auto", help="test processes")
     args = parser.parse_args()
     rows = []
     for version in args.versions:
-        row = run_version(version, args.tests)
+        row = run_version(version, args.tests, args.workers)
         rows.append(row)
         summary = row.get("error") or (
             f"{row.get('passed', 0)} passed, {row.get('failures', 0)} failed, "

@@ -109,9 +109,7 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
 GARMENT_PRESETS = ("silk_thread_orange", "wool_jersey_blue")
 
 
-def test_every_bundled_preset_builds_and_renders_with_no_closure_dropped(
-    blender, tmp_path, monkeypatch, capfd
-):
+def test_every_bundled_preset_builds_and_renders_with_no_closure_dropped(blender, tmp_path, capfd):
     """Each bundled preset, as its own closure (fitted ones bake a draft table), on a
     2 x 2 swatch with 6 fibers per ply as fiber curves and as a swatch volume, and a
     woven and a knitted one (GARMENT_PRESETS: silk's table phase is the two-lobe HG
@@ -128,7 +126,6 @@ def test_every_bundled_preset_builds_and_renders_with_no_closure_dropped(
     from support.blender_scenes import add_camera
 
     bpy = blender
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     for name, path in preset_files().items():
         preset = load_preset(path)
         yarn = replace(preset.yarn, fibers_per_ply=6)

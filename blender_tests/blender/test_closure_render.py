@@ -138,10 +138,9 @@ def test_cycles_chiang_matches_the_numpy_evaluator(
 
 
 @pytest.mark.usefixtures("blender")
-def test_fitted_swatch_material_and_dye_saturation(tmp_path, monkeypatch):
+def test_fitted_swatch_material_and_dye_saturation(tmp_path):
     """A swatch built with closure='fitted' gets the fitted Chiang material (bake and
     fit cached: a second build hits both); deeper shades absorb more blue."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.core.optics.quality import Quality
 
     quality = Quality(8, 16, 1, 4000)

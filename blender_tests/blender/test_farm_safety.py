@@ -37,8 +37,7 @@ def shot(tmp_path_factory):
     scene, frame = folder / "scene.blend", folder / "frame.png"
     args = small_swatch("--warps", "2", "--wefts", "2", "--resolution", "24", "--samples", "2")
     done = run_cli(
-        "build", *args, "--output", scene, "--render", frame, cwd=folder,
-        env={"FIBERCLOTH_CACHE": str(folder / "cache")},
+        "build", *args, "--output", scene, "--render", frame, cwd=folder
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-1500:]
     assert done.stderr.strip().splitlines()[-2:-1] == [f"saved {frame}"]  # not a temporary
@@ -175,8 +174,7 @@ def test_a_layouts_own_camera_keeps_the_commands_render_settings(tmp_path):
     out, frame = tmp_path / "scene.blend", tmp_path / "frame.png"
     args = ["--input", layout, "--curves", "Path", "--resolution", "24", "--samples", "3"]
     done = run_cli(
-        "build", *small_swatch(*args), "--output", out, "--render", frame, cwd=tmp_path,
-        env={"FIBERCLOTH_CACHE": str(tmp_path / "cache")},
+        "build", *small_swatch(*args), "--output", out, "--render", frame, cwd=tmp_path
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-1500:]
     assert png_size(frame) == (24, 24)

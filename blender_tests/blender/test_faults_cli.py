@@ -210,13 +210,7 @@ def _corpus_files(tmp: Path) -> None:
 def test_cli_refuses_bad_input_cleanly(tmp_path, layout, case, args, code, needles):
     _corpus_files(tmp_path)
     filled = [a.format(L=layout, T=tmp_path) for a in args]
-    done = run(
-        "fibercloth_cli.py",
-        "--json",
-        *filled,
-        cwd=tmp_path,
-        env={"FIBERCLOTH_CACHE": str(tmp_path / "c")},
-    )
+    done = run("fibercloth_cli.py", "--json", *filled, cwd=tmp_path)
     assert_clean_refusal(done, code, *needles, json_document=True)
     assert not list(tmp_path.glob("s.blend*")) and not list(tmp_path.glob("x.*"))
     assert not list(tmp_path.glob(".*"))  # no temporary file left
@@ -225,15 +219,12 @@ def test_cli_refuses_bad_input_cleanly(tmp_path, layout, case, args, code, needl
 def test_failed_build_leaves_the_previous_scene_untouched(tmp_path):
     """A good build, then a failing one over it: the first file is byte-for-byte the
     same, no temporary file and no .blend1 are left; --json stdout is one document."""
-    env = {"FIBERCLOTH_CACHE": str(tmp_path / "c")}
     out = tmp_path / "shot" / "scene.blend"
-    first = run(
-        "fibercloth_cli.py", "--json", "build", *small(), "--output", out, cwd=tmp_path, env=env
-    )
+    first = run("fibercloth_cli.py", "--json", "build", *small(), "--output", out, cwd=tmp_path)
     assert first.returncode == 0, first.stderr[-1500:]
     summary = json.loads(first.stdout)  # exactly one JSON document
     assert summary["output"] == str(out) and "Info:" not in first.stdout
-    again = run("fibercloth_cli.py", "build", *small(), "--output", out, cwd=tmp_path, env=env)
+    again = run("fibercloth_cli.py", "build", *small(), "--output", out, cwd=tmp_path)
     assert again.returncode == 0 and sorted(p.name for p in out.parent.iterdir()) == ["scene.blend"]
     good = out.read_bytes()
     base = json.loads((ROOT / "presets" / "silk_thread_orange.json").read_text())
@@ -246,7 +237,6 @@ def test_failed_build_leaves_the_previous_scene_untouched(tmp_path):
         "--output",
         out,
         cwd=tmp_path,
-        env=env,
     )
     assert_clean_refusal(failing, 2, "points, over the limit")
     assert out.read_bytes() == good and sorted(p.name for p in out.parent.iterdir()) == [
@@ -257,15 +247,7 @@ def test_failed_build_leaves_the_previous_scene_untouched(tmp_path):
 def test_build_points_the_farm_render_beside_the_scene(tmp_path, blender):
     bpy = blender
     out = tmp_path / "scene.blend"
-    done = run(
-        "fibercloth_cli.py",
-        "build",
-        *small(),
-        "--output",
-        out,
-        cwd=tmp_path,
-        env={"FIBERCLOTH_CACHE": str(tmp_path / "c")},
-    )
+    done = run("fibercloth_cli.py", "build", *small(), "--output", out, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-1500:]
     bpy.ops.wm.open_mainfile(filepath=str(out))
     assert bpy.context.scene.render.filepath == "//render/"
@@ -275,7 +257,18 @@ def test_corrupt_cache_entry_is_rebuilt_by_the_cli(tmp_path):
     """A 0-byte table in the cache: the bake reports it, rebuilds it, and prints strict
     JSON with a finite fit error."""
     env = {"FIBERCLOTH_CACHE": str(tmp_path)}
-    args = ["--json", "bake", "--fiber", "polyester", "--dye", "disperse_red_1", "--dos", "1"]
+    args = [
+        "--json",
+        "bake",
+        "--fiber",
+        "polyester",
+        "--dye",
+        "disperse_red_1",
+        "--dos",
+        "1",
+        "--quality",
+        "draft",
+    ]
     first = run("fibercloth_cli.py", *args, cwd=tmp_path, env=env)
     assert first.returncode == 0, first.stderr[-1500:]
     key = json.loads(first.stdout)["key"]

@@ -76,13 +76,12 @@ def drape(bpy, frames: int = 24):
     return cloth
 
 
-def test_a_cloth_simulated_drape_is_followed(blender, tmp_path, monkeypatch):
+def test_a_cloth_simulated_drape_is_followed(blender):
     """After 24 frames of Blender's cloth simulation the evaluated grid is draped (its
     height spans > 5 cm while the rest mesh stays flat); warp centrelines laid on it
     follow the drape (every point within one grid spacing of an evaluated vertex) and
     neighbouring warps are 1 / ends_per_cm apart along the draped surface within 2 %
     (median over the warps)."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     cloth = drape(bpy)
     surface = surface_from_mesh(cloth)
@@ -104,7 +103,7 @@ def test_a_cloth_simulated_drape_is_followed(blender, tmp_path, monkeypatch):
         assert nearest.max() <= grid_step
 
 
-def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, monkeypatch):
+def test_garment_builds_fibers_near_and_sparse_volumes_far(blender):
     """A 10 cm plane seen from 3 cm at a grazing angle with representation 'auto':
     fiber curves (every fiber, and thinned levels widened to pass the fibers' light)
     and one Volume object per level (in view and the shadow level); each VDB holds
@@ -112,7 +111,6 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     plus half the fabric's thickness and a hair's reach of the plane (the file holds
     occupied blocks only: its active voxels are its non-zero ones); a second build
     reuses every VDB ('hit') without generating a segment."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.1)
     plane = bpy.context.active_object
@@ -152,8 +150,7 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     assert json.loads(again[0]["fibercloth_lod"])["volume_segments"] == {}
 
 
-def test_level_of_detail_without_a_camera_is_refused(blender, tmp_path, monkeypatch):
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+def test_level_of_detail_without_a_camera_is_refused(blender):
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.01)
     plane = bpy.context.active_object
@@ -163,15 +160,12 @@ def test_level_of_detail_without_a_camera_is_refused(blender, tmp_path, monkeypa
     assert len(bpy.data.objects) == before
 
 
-def test_a_non_absorbing_cloth_volume_returns_all_light_in_a_white_furnace(
-    blender, tmp_path, monkeypatch
-):
+def test_a_non_absorbing_cloth_volume_returns_all_light_in_a_white_furnace(blender):
     """Undyed wool absorbs nothing (its fiber table keeps every hit's energy, part of
     it guided along the fiber), so its cloth volume under a uniform white sky must
     look white: conservation of energy. Levels 0 and 1 of a 12 mm patch, 48^2 at 16
     samples, the central half: within 0.03 of 1 (Cycles' VOLUME_BOUNCES = 16 truncate
     paths; measured 0.995). With guided light counted as absorbed it was 0.77."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     from fibercloth_addon.blender.scene import set_background, set_cycles
     from fibercloth_dev.render_helpers import render_linear

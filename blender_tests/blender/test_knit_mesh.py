@@ -14,11 +14,10 @@ from support.blender_scenes import add_camera
 from support.cli_runs import build_on_saved_mesh, read_back
 
 
-def test_the_knit_preset_knits_onto_a_mesh(blender, tmp_path, monkeypatch):
+def test_the_knit_preset_knits_onto_a_mesh(blender):
     """wool_jersey_blue over a 15.2 mm plane: one Curves object of the fiber material,
     its courses along U at the preset's 5 wales per cm (int(1.52 cm x 5) = 7), as many
     courses of 7/cm as fit beside the loops' reach (the layout recorded on it)."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.0152)
     plane = bpy.context.active_object
@@ -32,14 +31,13 @@ def test_the_knit_preset_knits_onto_a_mesh(blender, tmp_path, monkeypatch):
     assert len(knit.data.curves) > 100 and knit.data.materials[0] is not None
 
 
-def test_a_knit_gets_fibers_near_and_volume_levels_far(blender, tmp_path, monkeypatch):
+def test_a_knit_gets_fibers_near_and_volume_levels_far(blender):
     """The jersey over a 6 cm plane seen at a grazing angle with representation 'auto'
     (``core.lod.knit_garment``), volume where a stitch spans fewer than 10 px: one Curves
     object of course fibers near the camera (every fiber and thinned) and a Volume
     object per level beyond; every level's transmittance matched to the fibers';
     every occupied voxel centre within half the knit's thickness, a hair's reach and
     two voxels of the plane; a second build reads every VDB back."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     from fibercloth_addon.core.fiber.fibers import get_fiber
     from fibercloth_addon.core.lod.plan import LevelPolicy
@@ -81,10 +79,9 @@ def test_cli_knits_onto_a_mesh_in_a_blend(tmp_path):
     assert pattern == "stockinette" and int(wales) == 6  # int(1.22 cm x 5)
 
 
-def test_the_panel_carries_the_knit_and_the_operator_knits(blender, tmp_path, monkeypatch):
+def test_the_panel_carries_the_knit_and_the_operator_knits(blender):
     """Knitted on in the panel: to_preset holds the knit, apply_preset restores it, and
     Weave onto Mesh knits the active mesh and says so."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     s = bpy.context.scene.fibercloth
     assert bpy.ops.fibercloth.preset_apply(name="wool_jersey_blue") == {"FINISHED"}
@@ -96,10 +93,9 @@ def test_the_panel_carries_the_knit_and_the_operator_knits(blender, tmp_path, mo
     assert json.loads(knit["fibercloth_surface"])["pattern"] == "garter"
 
 
-def test_a_knit_preset_builds_a_knitted_swatch(blender, tmp_path, monkeypatch):
+def test_a_knit_preset_builds_a_knitted_swatch(blender):
     """api.build of a knit look: a flat swatch of warps wales x wefts courses (not a
     woven swatch that would drop the knit); volume refused by name."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     look = resolve_preset("wool_jersey_blue").replace(warps=3, wefts=2)
     (swatch,), chosen = api.build(look)
     assert chosen == "curves" and swatch.name == "FiberKnit"

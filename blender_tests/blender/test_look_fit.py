@@ -23,9 +23,7 @@ HELD_OUT = ((50.0, 300.0, 45.0, 110.0), (25.0, 120.0, 45.0, 110.0))  # not in FI
 HELD_OUT_DELTA_E = 4.0
 
 
-def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(
-    blender, tmp_path, monkeypatch
-):
+def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(blender, monkeypatch):
     """Blue-dyed wool in a plain weave: fitted in two views, the volume's colour error
     against its fibers in two other views is within HELD_OUT_DELTA_E in each and its
     squared sum at most half the table volume's (per view it may tie: on Blender 4.2,
@@ -33,7 +31,6 @@ def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(
     3.15 against the fit's 3.17). Nothing of the fit
     stays in the file (objects, materials, scenes); a second call reads the fit back
     without rendering."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     preset = default_preset("wool", "garment").replace(fabric=FABRIC, quality="draft")
     before = {k: {b.name for b in getattr(bpy.data, k)} for k in ("objects", "materials", "scenes")}
@@ -83,6 +80,7 @@ def test_a_corrupt_fit_in_the_cache_is_refitted(blender, tmp_path, monkeypatch):
     path = tmp_path / "volume_looks" / f"{look_fit.fit_key(preset, FABRIC)}.json"
     path.parent.mkdir(parents=True)
     path.write_text('{"albedo": [1, 1')
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))  # counts the fits it makes
     calls = []
     monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch(calls)))
     look = look_fit.fitted_volume_look(preset, FABRIC)
@@ -97,7 +95,7 @@ def test_a_swatch_volume_and_garment_levels_share_one_fitted_look(blender, tmp_p
     level of the look reads (``look_fit.volume_look`` over ``look_cloth``), fitted
     once - and its variance is matched (the VDB's key says so); a bare weave's swatch
     keeps the table's look."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))  # counts the fits it makes
     calls = []
     monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch(calls)))
     preset = default_preset("wool", "garment").replace(

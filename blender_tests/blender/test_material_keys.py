@@ -14,8 +14,7 @@ TINY = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=2_000)
 YARN = YarnSpec(plies=1, fibers_per_ply=3)
 
 
-def test_another_cross_section_does_not_rewrite_an_earlier_material(blender, tmp_path, monkeypatch):
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+def test_another_cross_section_does_not_rewrite_an_earlier_material(blender):
     from fibercloth_addon.blender import api
 
     round_ = api.fiber_material(
@@ -31,8 +30,7 @@ def test_another_cross_section_does_not_rewrite_an_earlier_material(blender, tmp
     assert trilobal["fibercloth_bake"]["cross_section"] == "polyester_trilobal"
 
 
-def test_another_bake_quality_does_not_rewrite_an_earlier_material(blender, tmp_path, monkeypatch):
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+def test_another_bake_quality_does_not_rewrite_an_earlier_material(blender):
     from fibercloth_addon.blender import api
 
     finer = Quality(n_theta_o=8, n_phi_o=16, n_psi=2, rays_per_incidence=4_000)
@@ -43,9 +41,8 @@ def test_another_bake_quality_does_not_rewrite_an_earlier_material(blender, tmp_
     assert (coarse["fibercloth_bake_cache"], coarse["fibercloth_fit"].to_dict()) == coarse_cache
 
 
-def test_bake_scene_keeps_an_osl_material_osl(blender, tmp_path, monkeypatch):
+def test_bake_scene_keeps_an_osl_material_osl(blender):
     bpy = blender
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.blender import api
 
     obj = api.generate_yarn(
@@ -69,8 +66,7 @@ def test_bake_scene_keeps_an_osl_material_osl(blender, tmp_path, monkeypatch):
     assert any(n.bl_idname == "ShaderNodeScript" for n in rebuilt.node_tree.nodes)
 
 
-def test_volume_scattering_comes_from_the_draft_table_just_baked(blender, tmp_path, monkeypatch):
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+def test_volume_scattering_comes_from_the_draft_table_just_baked(blender):
     from fibercloth_addon.blender import api
 
     table = bake(BakeInputs("polyester", "disperse_red_1", 0.01, quality="draft"))
@@ -88,10 +84,9 @@ def test_volume_scattering_comes_from_the_draft_table_just_baked(blender, tmp_pa
     assert recorded["kind"] == expected_phase.kind
 
 
-def test_a_bake_builds_the_look_it_started_with(blender, tmp_path, monkeypatch):
+def test_a_bake_builds_the_look_it_started_with(blender):
     """Edits made in the panel while a (modal) bake runs do not change what it builds."""
     bpy = blender
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     from fibercloth_addon.blender.materials import BakeSession
 
     s = bpy.context.scene.fibercloth

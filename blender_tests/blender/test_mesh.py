@@ -39,10 +39,9 @@ def core_points(objects) -> np.ndarray:
     return np.concatenate(out)
 
 
-def test_weave_onto_a_plane_at_the_requested_density(blender, tmp_path, monkeypatch):
+def test_weave_onto_a_plane_at_the_requested_density(blender):
     """A 4 mm plane (UV 0-1): 36 ends/cm give 14 warps and 30 picks/cm 12 wefts; every
     fiber centre lies within half the fabric's thickness of the plane."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     target = plane(bpy)
     objects = api.weave_onto_mesh(look(), target)
@@ -55,11 +54,10 @@ def test_weave_onto_a_plane_at_the_requested_density(blender, tmp_path, monkeypa
     assert points[:, 0].min() >= -0.002 - half and points[:, 0].max() <= 0.002 + half
 
 
-def test_weave_follows_the_evaluated_mesh(blender, tmp_path, monkeypatch):
+def test_weave_follows_the_evaluated_mesh(blender):
     """A shape key curving the plane (z = 200 x^2, 0.8 mm deep at the edges): the
     fibers follow the evaluated, curved surface - their height span is the evaluated
     mesh's within the fabric's thickness, far from the flat mesh's 0."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     bpy = blender
     target = plane(bpy)
     bpy.ops.object.mode_set(mode="EDIT")
@@ -84,8 +82,7 @@ def test_weave_follows_the_evaluated_mesh(blender, tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("case", ["no uv map", "no faces", "curve object", "nothing active"])
-def test_bad_meshes_are_refused_and_nothing_is_added(blender, tmp_path, monkeypatch, case):
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+def test_bad_meshes_are_refused_and_nothing_is_added(blender, case):
     bpy = blender
     if case == "no uv map":
         target = plane(bpy)

@@ -32,16 +32,7 @@ def build_on_saved_mesh(tmp_path, scene: str, mesh: str, *options) -> Path:
     assert made.returncode == 0, made.stderr[-1500:]
     out = tmp_path / "shot" / "woven.blend"
     done = run_cli(
-        "build",
-        *options,
-        "--input",
-        garment,
-        "--mesh",
-        mesh,
-        "--output",
-        out,
-        cwd=tmp_path,
-        env={"FIBERCLOTH_CACHE": str(tmp_path / "cache")},
+        "build", *options, "--input", garment, "--mesh", mesh, "--output", out, cwd=tmp_path
     )
     assert done.returncode == 0, done.stderr[-2000:]
     return out
