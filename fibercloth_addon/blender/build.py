@@ -174,7 +174,7 @@ def volume_from_preset(
         warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
         if fitted:
-            patch = cloth_patch(weave.fabric, spec, preset.yarn)
+            patch = cloth_patch(weave.fabric, spec, preset.yarn, cache_dir)
             grid = matched_grid(grid, patch.fiber_grid_match(h, k).offset)
         volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
     if albedo is not None and anisotropy is not None:  # the caller's look: nothing fitted

@@ -87,7 +87,16 @@ def garment_on_mesh(
         if j >= 0 and volume.verified_vdb(*vdb_path(int(j), plan), names)
     }
     parts = (knit_garment_on_surface if knit else garment_on_surface)(
-        surface, cloth, preset.fiber_type, preset.yarn, camera, policy, progress, cached, plan
+        surface,
+        cloth,
+        preset.fiber_type,
+        preset.yarn,
+        camera,
+        policy,
+        progress,
+        cached,
+        plan,
+        cache_dir,
     )
     written = {}
     for level in sorted(set(parts.volumes) | cached):

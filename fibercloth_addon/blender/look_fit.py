@@ -136,7 +136,7 @@ class FitPatch:
 
     def __init__(self, scene: bpy.types.Scene, preset: Preset, cloth, cache_dir, folder):
         self.scene, self.preset = scene, preset
-        patch = cloth_patch(cloth, preset.fiber_type, preset.yarn)
+        patch = cloth_patch(cloth, preset.fiber_type, preset.yarn, cache_dir)
         self.target = np.array([0.5 * patch.fiber_side()] * 2 + [0.0])
         self.size_m = patch.inner_side()
         self.fibers = curves_from_fibers(patch.fibers(), "FC fit fibers", scene.collection)

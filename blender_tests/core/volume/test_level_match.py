@@ -89,3 +89,40 @@ def test_a_matched_grid_keeps_its_mean_and_stays_finite(scarf_patch):
     assert np.any(matched.sigma_var != grid.sigma_var)
     flat = matched_grid(grid, -1e30)
     assert np.all(flat.sigma_var == 0)
+
+
+def test_a_level_match_is_measured_once_per_cloth_and_a_broken_entry_remeasured(
+    tmp_path, monkeypatch
+):
+    """A second patch of the same cloth reads the level match (and the fibers'
+    transmittance it needs) from the cache without tracing a ray; an entry cut short
+    or holding NaN is reported and measured again to the same numbers; another cloth
+    (a sparser weft) gets entries of its own."""
+    from fibercloth_addon.core.base.cache_entries import CacheWarning
+    from fibercloth_addon.core.lod import patches
+
+    fabric = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
+    yarn = default_yarn("wool")
+    first = MatchPatch(fabric, "wool", yarn, tmp_path)
+    h = 8.0 * first.finest_voxel_m()
+    measured = first.match(3, h)
+    entries = sorted(p.name for p in (tmp_path / "level_matches").iterdir())
+    assert len(entries) == 2  # the fibers' transmittance and the level's match
+
+    def no_trace(*args, **kwargs):
+        raise AssertionError("a cached match traced rays")
+
+    with monkeypatch.context() as m:
+        m.setattr(patches, "fibers_transmittance", no_trace)
+        m.setattr(patches, "match_level", no_trace)
+        assert MatchPatch(fabric, "wool", yarn, tmp_path).match(3, h) == measured
+    for broken, path in zip(
+        ("{broken", '{"fibers": NaN}'), sorted((tmp_path / "level_matches").iterdir()), strict=True
+    ):
+        path.write_text(broken)
+    with pytest.warns(CacheWarning, match="rebuilding it"):
+        again = MatchPatch(fabric, "wool", yarn, tmp_path).match(3, h)
+    assert again == measured
+    sparser = Fabric("twill_2_2", 30.0, 26.0, 30.0, 30.0)
+    MatchPatch(sparser, "wool", yarn, tmp_path).match(3, h)
+    assert len(list((tmp_path / "level_matches").iterdir())) == 4

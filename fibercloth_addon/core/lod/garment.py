@@ -59,12 +59,14 @@ def garment_on_surface(
     progress=None,
     skip_levels: "set[int] | None" = None,
     plan: "TilePlan | None" = None,
+    cache_dir=None,
 ) -> GarmentParts:
     """``surface.fabric_on_surface`` at the detail ``camera`` needs: the fabric's
     yarn runs split by tile level (``plan``, by default ``plan_for``); curve runs
     built as fibers (thinned ones every m-th, width matched), volume runs as the
-    level's (proxy) fibers and returned as segments. ``skip_levels`` names volume
-    levels whose segments are not needed (their VDB is already cached)."""
+    level's (proxy) fibers and returned as segments; the matches are cached in
+    ``cache_dir`` (``patches``). ``skip_levels`` names volume levels whose segments
+    are not needed (their VDB is already cached)."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     layout = surface_layout(surface, fabric, spec)
@@ -85,7 +87,7 @@ def garment_on_surface(
         return (lambda f: progress((index + f) / total)) if progress else None
 
     warp, weft, volumes, widths = [], [], {}, {}
-    patch = MatchPatch(fabric, spec, yarn)
+    patch = MatchPatch(fabric, spec, yarn, cache_dir)
     for index, level in enumerate(sorted(runs)):
         warp_runs, weft_runs = runs[level]
         if is_curves(level):

@@ -33,7 +33,7 @@ from ..textile.yarn import FiberBundle, YarnSpec
 from .camera import CameraView
 from .garment import GarmentParts, level_volume, parts_summary, scaled_radii
 from .levels import curve_stride, is_built, is_curves
-from .patches import FlatPatch, MatchPatch
+from .patches import FlatPatch, MatchPatch, cloth_content
 from .plan import LevelPolicy, TilePlan, finest_voxel_m, plan_tiles, split_by_level
 from .sampling import max_stride, proxy_count, thinned_yarn
 
@@ -58,11 +58,16 @@ class KnitMatchPatch(FlatPatch):
 
     spacings = KNIT_PATCH_STITCHES
 
-    def __init__(self, knit: Knit, fiber: "str | FiberSpec", yarn: YarnSpec) -> None:
+    def __init__(
+        self, knit: Knit, fiber: "str | FiberSpec", yarn: YarnSpec, cache_dir=None
+    ) -> None:
         self.knit, self.spec, self.yarn = knit, get_fiber(fiber), yarn
         self.shape = knit.geometry(self.spec)
         spacing = max(knit.wale_spacing_m, knit.course_spacing_m)
-        super().__init__(spacing, self.shape.thickness_m)
+        super().__init__(spacing, self.shape.thickness_m, cache_dir)
+
+    def content(self) -> dict:
+        return cloth_content(self.knit, self.spec, self.yarn)
 
     def finest_voxel_m(self) -> float:
         return finest_voxel_m(self.shape.diameter_m, self.spec.radius_m)
@@ -123,11 +128,13 @@ def knit_garment_on_surface(
     progress=None,
     skip_levels: "set[int] | None" = None,
     plan: "TilePlan | None" = None,
+    cache_dir=None,
 ) -> GarmentParts:
     """``knit_layout.knit_on_surface`` at the detail ``camera`` needs: the courses split by
     tile level, fiber runs as fibers (``GarmentParts.warp``; ``weft`` stays empty),
     volume runs as the level's proxies (``LevelVolume``, matched on a
-    ``KnitMatchPatch``). ``skip_levels``: volume levels already cached."""
+    ``KnitMatchPatch``, its matches cached in ``cache_dir``). ``skip_levels``: volume
+    levels already cached."""
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     wales, courses, reach = knit_extent(surface, knit, shape)
@@ -139,7 +146,7 @@ def knit_garment_on_surface(
         for level, piece in split_by_level(run, plan.levels_at(run)):
             if is_built(level) and level not in (skip_levels or ()):
                 runs.setdefault(level, []).append(piece)
-    patch = KnitMatchPatch(knit, spec, yarn)
+    patch = KnitMatchPatch(knit, spec, yarn, cache_dir)
     fibers, volumes, widths = [], {}, {}
     for index, level in enumerate(sorted(runs)):
         stage = (lambda f, i=index: progress((i + f) / len(runs))) if progress else None
@@ -159,9 +166,9 @@ def knit_garment_on_surface(
     return GarmentParts(fibers, [], volumes, plan, summary)
 
 
-def cloth_patch(cloth: "Fabric | Knit", fiber, yarn: YarnSpec) -> FlatPatch:
+def cloth_patch(cloth: "Fabric | Knit", fiber, yarn: YarnSpec, cache_dir=None) -> FlatPatch:
     """The flat patch a woven fabric's or a knit's levels are matched (and its
-    volume's look fitted) on."""
+    volume's look fitted) on, its matches cached in ``cache_dir``."""
     if isinstance(cloth, Knit):
-        return KnitMatchPatch(cloth, fiber, yarn)
-    return MatchPatch(cloth, fiber, yarn)
+        return KnitMatchPatch(cloth, fiber, yarn, cache_dir)
+    return MatchPatch(cloth, fiber, yarn, cache_dir)

@@ -1,11 +1,24 @@
 """Flat patches a level is matched on (no bpy): a square of the fabric whose real
 fibers' transmittance each volume level's variance and each thinned level's width
-are matched to."""
+are matched to.
+
+What a patch measures (its fibers' transmittance, each level's and grid's match, each
+thinned level's width) is a few numbers that depend only on the cloth, the fiber,
+the yarn and the match's settings: each is cached by that content in the cache's
+``level_matches`` folder, so a garment, its volume's look fit and a swatch of the same
+cloth trace the fibers once, and a second build traces nothing."""
 
 from __future__ import annotations
 
+import json
+import math
+from collections.abc import Callable
+from typing import TypeVar
+
 import numpy as np
 
+from ..base import storage
+from ..base.cache_entries import discard_entry
 from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.yarn import FiberBundle
@@ -20,12 +33,21 @@ from ..volume.level_match import (
     matched_grid,
     ray_origins,
 )
-from ..volume.voxelize import Segments, VoxelGrid, fiber_segments, subvoxels_for, voxelize
-from .levels import curve_stride
+from ..volume.voxelize import (
+    VOXELIZER_VERSION,
+    Segments,
+    VoxelGrid,
+    fiber_segments,
+    subvoxels_for,
+    voxelize,
+)
+from .levels import LOD_VERSION, curve_stride
 from .plan import finest_voxel_m
 from .sampling import keeps_yarn, level_bundles, thinned_set_bundles
 
 MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
+MATCH_CACHE_VERSION = 1  # part of the cached matches' keys: bump when a match changes
+Measured = TypeVar("Measured")
 
 
 def proxy_subvoxels(bundles: list[FiberBundle], voxel_m: float) -> int:
@@ -47,12 +69,17 @@ class FlatPatch:
 
     spacings = MATCH_PATCH_SPACINGS
 
-    def __init__(self, spacing_m: float, thickness_m: float) -> None:
+    def __init__(self, spacing_m: float, thickness_m: float, cache_dir=None) -> None:
         self.spacing, self.thickness = spacing_m, thickness_m
+        self.cache_dir = cache_dir  # None: $FIBERCLOTH_CACHE or the user cache
         self._fibers: "list[FiberBundle] | None" = None
         self._segments: "Segments | None" = None
         self._reference: "tuple[float, float] | None" = None
         self._widths: dict[int, WidthMatch] = {}
+
+    def content(self) -> dict:
+        """Everything the patch's fibers and proxies depend on (JSON; the cache key)."""
+        raise NotImplementedError
 
     def finest_voxel_m(self) -> float:
         raise NotImplementedError
@@ -104,22 +131,61 @@ class FlatPatch:
         return fibers_transmittance(self._segments, origins, directions, reach)
 
     def reference(self) -> tuple[float, float]:
-        """The real fibers' transmittance over ``MATCH_DIRECTIONS`` (traced once)."""
+        """The real fibers' transmittance over ``MATCH_DIRECTIONS`` and its stderr
+        (traced once, cached)."""
         if self._reference is None:
-            self._reference = self.fiber_transmittance()
+            self._reference = self.remembered(
+                {"reference": True}, self.fiber_transmittance, _floats, tuple
+            )
         return self._reference
+
+    def remembered(
+        self,
+        what: dict,
+        measure: "Callable[[], Measured]",
+        record: "Callable[[Measured], object]",
+        restore: "Callable[[object], Measured]",
+    ) -> Measured:
+        """``measure()`` of the patch, read from the cache when an entry for
+        ``what`` (and the patch's content) is there and whole, else measured and
+        written (``record`` makes its JSON, ``restore`` reads it back; an entry that
+        does not restore, or holds a non-finite number, is reported and replaced)."""
+        key = storage.content_key(
+            {
+                "patch": [type(self).__name__, self.content(), self.spacings],
+                "what": what,
+                "match": [MATCH_CACHE_VERSION, LOD_VERSION, VOXELIZER_VERSION, MATCH_RAYS],
+                "directions": MATCH_DIRECTIONS.round(12).tolist(),
+            },
+            24,
+        )
+        path = storage.cache_dir(self.cache_dir) / "level_matches" / f"{key}.json"
+        if path.is_file():
+            try:
+                entry = json.loads(path.read_text())
+                if not all(math.isfinite(x) for x in _numbers(entry)):
+                    raise ValueError("a number that is not finite")
+                return restore(entry)
+            except (ValueError, TypeError, KeyError, OSError) as error:
+                discard_entry(path, f"level match {path.name} is unusable ({error})")
+        measured = measure()
+        storage.write_json(path, record(measured))
+        return measured
 
     def width_match(self, stride: int) -> WidthMatch:
         """The radius factor of the curve level keeping every ``stride``-th fiber
         that passes the real fibers' light on the same rays (once per stride)."""
         if stride not in self._widths:
-            side = self.fiber_side()
-            segments = fiber_segments(self.fibers_over(side, stride))
-            origins, reach = self.rays(side, 0.0)
-            self._widths[stride] = match_width(
-                segments, self.reference(), stride, origins, MATCH_DIRECTIONS, reach
+            self._widths[stride] = self.remembered(
+                {"width": stride}, lambda: self._measure_width(stride), _as_dict, _width_match
             )
         return self._widths[stride]
+
+    def _measure_width(self, stride: int) -> WidthMatch:
+        side = self.fiber_side()
+        segments = fiber_segments(self.fibers_over(side, stride))
+        origins, reach = self.rays(side, 0.0)
+        return match_width(segments, self.reference(), stride, origins, MATCH_DIRECTIONS, reach)
 
     def curve_factor(self, level: int, widths: dict) -> float:
         """Radius factor of curve ``level`` (1 with every fiber); a thinned level's
@@ -153,23 +219,32 @@ class FlatPatch:
 
     def fiber_grid_match(self, voxel_m: float, subvoxels: int) -> LevelMatch:
         """The 1 / alpha offset that gives ``fiber_grid`` the fibers' transmittance over
-        ``MATCH_DIRECTIONS``."""
-        return self._match_grid(*self.fiber_grid(voxel_m, subvoxels), voxel_m)
+        ``MATCH_DIRECTIONS`` (cached)."""
+        return self.remembered(
+            {"fiber_grid": [voxel_m, subvoxels]},
+            lambda: self._match_grid(*self.fiber_grid(voxel_m, subvoxels), voxel_m),
+            _as_dict,
+            _level_match,
+        )
 
     def _match_grid(self, grid: VoxelGrid, side: float, voxel_m: float) -> LevelMatch:
         """The offset matching ``grid`` (over a patch of ``side``) to the fibers."""
         return match_level(grid, self.reference(), self.rays(side, voxel_m)[0], MATCH_DIRECTIONS)
 
-    def match(self, level: int, voxel_m: float) -> LevelMatch:
+    def match(self, level: int, voxel_m: float, grid=None) -> LevelMatch:
         """Level ``level``'s (voxel ``voxel_m``) offset matching the fibers over
-        ``MATCH_DIRECTIONS`` (the fibers traced once per patch)."""
-        return self.matched_level(level, voxel_m)[1]
+        ``MATCH_DIRECTIONS`` (cached; ``grid``: its ``level_grid`` when already made)."""
+
+        def measure() -> LevelMatch:
+            return self._match_grid(*(grid or self.level_grid(level, voxel_m)), voxel_m)
+
+        return self.remembered({"level": [level, voxel_m]}, measure, _as_dict, _level_match)
 
     def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
         """Level ``level``'s grid over the patch with its variance matched, and the match."""
-        grid, side = self.level_grid(level, voxel_m)
-        match = self._match_grid(grid, side, voxel_m)
-        return matched_grid(grid, match.offset), match
+        grid = self.level_grid(level, voxel_m)
+        match = self.match(level, voxel_m, grid)
+        return matched_grid(grid[0], match.offset), match
 
 
 class MatchPatch(FlatPatch):
@@ -177,12 +252,15 @@ class MatchPatch(FlatPatch):
     (``surface_layout``), a level's proxies with the garment's yarn stride and
     sampling."""
 
-    def __init__(self, fabric, spec, yarn) -> None:
+    def __init__(self, fabric, spec, yarn, cache_dir=None) -> None:
         self.fabric, self.spec, self.yarn = fabric, get_fiber(spec), yarn
         geometry = fabric.geometry(self.spec)
         self.sections = (geometry.warp_section, geometry.weft_section)
         spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
-        super().__init__(spacing, geometry.thickness_m)
+        super().__init__(spacing, geometry.thickness_m, cache_dir)
+
+    def content(self) -> dict:
+        return cloth_content(self.fabric, self.spec, self.yarn)
 
     def finest_voxel_m(self) -> float:
         height = min(section.height_m for section in self.sections)
@@ -213,3 +291,32 @@ class MatchPatch(FlatPatch):
         return level_bundles(
             self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
         )
+
+
+def cloth_content(cloth, spec, yarn) -> dict:
+    """A cloth's (a ``Fabric``'s or ``Knit``'s fields), its fiber's and its yarn's content."""
+    return {"cloth": cloth.__dict__, "fiber": spec.__dict__, "yarn": yarn.as_dict()}
+
+
+def _numbers(entry: object) -> list[float]:
+    if isinstance(entry, dict):
+        return [x for v in entry.values() for x in _numbers(v)]
+    if isinstance(entry, list):
+        return [x for v in entry for x in _numbers(v)]
+    return [float(entry)]
+
+
+def _as_dict(match) -> dict:
+    return match.as_dict()
+
+
+def _level_match(entry: dict) -> LevelMatch:
+    return LevelMatch(**{k: float(v) for k, v in entry.items()})
+
+
+def _width_match(entry: dict) -> WidthMatch:
+    return WidthMatch(**{k: float(v) for k, v in entry.items()})
+
+
+def _floats(values) -> list[float]:
+    return [float(x) for x in values]
