@@ -319,9 +319,10 @@ def test_preset_files_are_bounded_before_they_are_read_whole(tmp_path):
 
 
 def test_a_layout_over_the_machines_memory_is_refused_before_any_centreline(monkeypatch):
-    """A 2 m plane at 40 x 30 /cm: 1.5e9 centreline points, refused by MAX_PATH_POINTS;
-    a 0.5 m one (9.6e7 points, 2.3 GB) on a machine of 2 GB: refused by its memory, at
-    layout time (no path made: cached_property not yet filled)."""
+    """A 4 m plane at 40 x 30 /cm: 6e9 centreline points, refused by MAX_PATH_POINTS at
+    layout time; a 0.5 m one (9.6e7 points, 2.3 GB) on a machine of 2 GB: a garment
+    streams its centrelines, a build holding them all is refused by its memory before
+    any is made."""
     from fibercloth_addon.core.base import memory
     from fibercloth_addon.core.textile.fabric import Fabric
     from fibercloth_addon.core.textile.surface import UVSurface, surface_layout
@@ -333,12 +334,12 @@ def test_a_layout_over_the_machines_memory_is_refused_before_any_centreline(monk
         )
 
     with pytest.raises(InputError, match="MAX_PATH_POINTS"):
-        surface_layout(plane(2.0), Fabric("plain"), "cotton")
+        surface_layout(plane(4.0), Fabric("plain"), "cotton")
     monkeypatch.setattr(memory, "physical_memory_bytes", lambda: 2e9)
+    streamed = surface_layout(plane(0.5), Fabric("plain"), "cotton")  # a garment streams it
     with pytest.raises(InputError, match=r"need about 2.3 GB, over the 1.4 GB a build may use"):
-        surface_layout(plane(0.5), Fabric("plain"), "cotton")
-    layout = surface_layout(plane(0.05), Fabric("plain"), "cotton")
-    assert "paths" not in vars(layout)
+        streamed.check_memory_to_hold()  # a build of every fiber would hold it all
+    assert next(streamed.set_paths(0)).shape == (streamed.wefts * 16 + 1, 3)
 
 
 def test_preset_paths_without_json_suffix_are_files_not_names(tmp_path):

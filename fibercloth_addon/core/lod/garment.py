@@ -73,14 +73,16 @@ def garment_on_surface(
     sections = (geometry.warp_section, geometry.weft_section)
     plan = plan or plan_for(surface, fabric, spec, yarn, camera, policy, layout)
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    # The centrelines are streamed: only the pieces a built level keeps are copied out,
+    # so memory follows what the camera needs, not the cloth's area.
     runs: dict[int, tuple[list, list]] = {}
-    for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
-        for yarn_index, run in runs_on_surface(surface, paths, layout.origin, True):
+    for k in (0, 1):
+        for yarn_index, run in runs_on_surface(surface, layout.set_paths(k), layout.origin, True):
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if not is_built(level) or level in (skip_levels or ()):
                     continue
                 if is_curves(level) or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
-                    runs.setdefault(level, ([], []))[k].append(piece)
+                    runs.setdefault(level, ([], []))[k].append(piece.copy())
     total = max(1, len(runs))
 
     def stage(index: int):

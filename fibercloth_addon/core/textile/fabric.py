@@ -25,6 +25,7 @@ fill the ellipse of the same width and height, which lies inside the racetrack.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, fields
 from typing import Optional
 
@@ -304,36 +305,46 @@ def fabric_paths(
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Warp (along +x, ``warp_spacing_m`` apart in y) and weft (along +y) centrelines
     (each (n, 3), m) of ``warps`` x ``wefts`` yarns of ``fabric``, the fabric's mid-plane
-    at z = 0."""
+    at z = 0 (``set_paths`` of both sets, as lists)."""
+    return tuple(
+        list(set_paths(fabric, fiber, warps, wefts, which, samples_per_crossing))
+        for which in (0, 1)
+    )
+
+
+def set_paths(
+    fabric: Fabric,
+    fiber: "str | FiberSpec",
+    warps: int,
+    wefts: int,
+    which: int,
+    samples_per_crossing: int = 16,
+) -> Iterator[np.ndarray]:
+    """The centrelines of one thread set (``which``: 0 the warps, 1 the wefts) of
+    ``fabric_paths``, made one at a time (a garment streams them: none is kept unless
+    its consumer keeps it). A yarn's crimp follows the weave's column (warp) or row
+    (weft) it lies in, so each of the pattern's few profiles is computed once."""
     matrix = WEAVE_PATTERNS[fabric.pattern]
     rows, cols = matrix.shape
     g = fabric.geometry(fiber)
-    warp_paths, weft_paths = [], []
-    for j in range(warps):
-        over = np.array([matrix[i % rows, j % cols] for i in range(wefts)], bool)
-        x, z = crossing_profile(
-            over,
-            fabric.weft_spacing_m,
-            g.warp_crimp_height_m,
-            g.contact_m,
-            g.warp_angle,
-            g.warp_flat_m,
-            samples_per_crossing,
-        )
-        warp_paths.append(np.stack([x, np.full_like(x, j * fabric.warp_spacing_m), z], 1))
-    for i in range(wefts):
-        over = np.array([not matrix[i % rows, j % cols] for j in range(warps)], bool)
-        y, z = crossing_profile(
-            over,
-            fabric.warp_spacing_m,
-            g.weft_crimp_height_m,
-            g.contact_m,
-            g.weft_angle,
-            g.weft_flat_m,
-            samples_per_crossing,
-        )
-        weft_paths.append(np.stack([np.full_like(y, i * fabric.weft_spacing_m), y, z], 1))
-    return warp_paths, weft_paths
+    if which == 0:
+        count, period, spacing = warps, cols, fabric.warp_spacing_m
+        overs = [[matrix[i % rows, j] for i in range(wefts)] for j in range(cols)]
+        shape = (fabric.weft_spacing_m, g.warp_crimp_height_m, g.contact_m, g.warp_angle)
+        flat = g.warp_flat_m
+    else:
+        count, period, spacing = wefts, rows, fabric.weft_spacing_m
+        overs = [[not matrix[i, j % cols] for j in range(warps)] for i in range(rows)]
+        shape = (fabric.warp_spacing_m, g.weft_crimp_height_m, g.contact_m, g.weft_angle)
+        flat = g.weft_flat_m
+    profiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for k in range(count):
+        if k % period not in profiles:
+            over = np.array(overs[k % period], bool)
+            profiles[k % period] = crossing_profile(over, *shape, flat, samples_per_crossing)
+        along, z = profiles[k % period]
+        across = np.full_like(along, k * spacing)
+        yield np.stack([along, across, z] if which == 0 else [across, along, z], 1)
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,6 @@ def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tup
     wales, courses, reach = knit_extent(surface, knit, shape)
     paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
     origin = knit_origin(surface, reach)
-    runs = runs_on_surface(surface, paths, origin)
+    runs = list(runs_on_surface(surface, paths, origin))
     bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
     return bundles, knit_summary(surface, knit, shape, wales, courses)

@@ -14,26 +14,28 @@ yarns end there instead of spanning the gap.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
-from functools import cached_property
 
 import numpy as np
 
 from ..base.boxgrid import BoxGrid
 from ..base.errors import InputError
 from ..base.memory import check_memory
-from .fabric import fabric_paths
+from .fabric import set_paths
 from .swatch import fabric_set_bundles, fabric_yarn
 from .yarn import FiberBundle, estimated_points
 from .yarn_sets import MAX_BUILD_POINTS
 
 PATH_SAMPLES = 16  # centreline samples per crossing (fabric_paths' default)
-# Centreline points one layout may hold: 1e9 is ~24 GB (float64), a scarf at 16x its area.
-MAX_PATH_POINTS = 1_000_000_000
-# Peak bytes per centreline point while a layout's paths are made and cut (float64
-# x, y, z and the copies cutting them into runs makes; the scarf x16 held 14 GB for
-# 5.8e8 points in bench_garment).
+# Centreline points one layout may make: a garment streams them (each made, cut at the
+# chart and dropped unless a built level keeps it), the scarf at 64x its area 2.3e9.
+MAX_PATH_POINTS = 5_000_000_000
+# Peak bytes per centreline point when a build holds them all (every fiber, no level
+# of detail: float64 x, y, z and the copies cutting them into runs makes; the scarf x16
+# held 14 GB for 5.8e8 points in bench_garment before garments streamed them).
 PATH_POINT_BYTES = 24
+SMALLER = "weave a smaller mesh or a lower density"  # the advice a refused size gets
 LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
 # A face whose UV area is this much smaller, for its 3D area, than the mesh's median
@@ -252,9 +254,9 @@ def surface_paths(
 @dataclass
 class SurfaceLayout:
     """A fabric laid over a surface's whole UV chart: yarn counts, the UV origin of flat
-    (0, 0), the chart's size in metres, and the flat centrelines (``fabric_paths``,
-    made on first use; ``surface_layout`` refuses, before, more than ``MAX_PATH_POINTS``
-    or the memory a build may use)."""
+    (0, 0), the chart's size in metres, and the flat centrelines (``set_paths``, made
+    when asked; ``check_size`` refuses, before all of them are held at once, more than
+    ``MAX_PATH_POINTS`` or the memory a build may use)."""
 
     warps: int
     wefts: int
@@ -265,32 +267,42 @@ class SurfaceLayout:
     fiber: object = field(repr=False)
 
     def check_size(self) -> None:
-        """Refuse a layout whose flat centrelines would pass ``MAX_PATH_POINTS`` or the
-        memory a build may use (``base.memory``), before anything is generated."""
-        points = 2 * self.warps * self.wefts * PATH_SAMPLES
-        what = (
-            f"{self.warps} x {self.wefts} yarns over a {self.width_m:.3g} x "
-            f"{self.height_m:.3g} m mesh"
-        )
-        advice = "weave a smaller mesh or a lower density"
+        """Refuse a layout whose flat centrelines would pass ``MAX_PATH_POINTS``, before
+        anything is generated."""
+        points = self.path_points()
         if points > MAX_PATH_POINTS:
             raise InputError(
-                f"{what} need {points:.3g} centreline points, over the limit of "
-                f"{MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS, ~24 bytes each): {advice}"
+                f"{self.description()} need {points:.3g} centreline points, over the limit of "
+                f"{MAX_PATH_POINTS:.3g} (surface.MAX_PATH_POINTS, ~24 bytes each): {SMALLER}"
             )
-        check_memory(f"{what} (their centrelines)", points * PATH_POINT_BYTES, advice)
 
-    @cached_property
-    def paths(self) -> tuple[list, list]:
-        return fabric_paths(self.fabric, self.fiber, self.warps, self.wefts, PATH_SAMPLES)
+    def check_memory_to_hold(self) -> None:
+        """Refuse, before anything is generated, to hold every flat centreline at once
+        (a build without level of detail) past the memory a build may use
+        (``base.memory``); a garment streams them and needs no such check."""
+        needed = self.path_points() * PATH_POINT_BYTES
+        check_memory(f"{self.description()} (their centrelines)", needed, SMALLER)
+
+    def path_points(self) -> int:
+        return 2 * self.warps * self.wefts * PATH_SAMPLES
+
+    def description(self) -> str:
+        size = f"{self.width_m:.3g} x {self.height_m:.3g} m"
+        return f"{self.warps} x {self.wefts} yarns over a {size} mesh"
+
+    def set_paths(self, which: int) -> Iterator[np.ndarray]:
+        """The flat centrelines of the warp (``which`` 0) or the weft (1), made one at a
+        time and kept by no one but the caller (``fabric.set_paths``)."""
+        return set_paths(self.fabric, self.fiber, self.warps, self.wefts, which, PATH_SAMPLES)
 
     @property
     def warp_paths(self) -> list:
-        return self.paths[0]
+        """Every warp centreline (made anew on each use: a garment streams them)."""
+        return list(self.set_paths(0))
 
     @property
     def weft_paths(self) -> list:
-        return self.paths[1]
+        return list(self.set_paths(1))
 
     def summary(self, surface: UVSurface) -> dict:
         """Yarn counts, metres per UV unit and stretch (recorded on built objects)."""
@@ -324,10 +336,10 @@ def fabric_on_surface(
     centreline leaves the chart, and fibers of a cut yarn that run off the mesh are
     dropped. Returns the bundles and a summary (yarn counts, scales, stretch)."""
     layout = surface_layout(surface, fabric, fiber)
+    layout.check_memory_to_hold()
     _check_size(fabric, fiber, yarn, layout)
     flat_warps, flat_wefts = (
-        runs_on_surface(surface, paths, layout.origin)
-        for paths in (layout.warp_paths, layout.weft_paths)
+        list(runs_on_surface(surface, layout.set_paths(which), layout.origin)) for which in (0, 1)
     )
     sets = fabric_set_bundles(fabric, fiber, yarn, flat_warps, flat_wefts, progress)
     warp, weft = (bundles_on_surface(surface, bundles, layout.origin) for bundles in sets)
@@ -384,31 +396,33 @@ def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
 
 
 def runs_on_surface(
-    surface: UVSurface, paths: list, origin: np.ndarray, with_index: bool = False
-) -> list:
+    surface: UVSurface, paths: Iterable[np.ndarray], origin: np.ndarray, with_index: bool = False
+) -> Iterator:
     """Each run of at least two points of the flat polylines whose centreline lies on
     the UV chart (located in batches of about ``LOCATE_BATCH`` points, see
-    ``on_chart``); with ``with_index``, (index of its polyline, run) pairs."""
-    runs, batch, size, first = [], [], 0, 0
-    for index, path in enumerate(paths):
+    ``on_chart``), as the polylines arrive; with ``with_index``, (index of its
+    polyline, run) pairs. A run is a view into its polyline."""
+    batch, size, first = [], 0, 0
+    for path in paths:
         batch.append(path)
         size += len(path)
-        if size < LOCATE_BATCH and index + 1 < len(paths):
-            continue
-        flat = np.concatenate(batch)
-        cuts = np.cumsum([len(b) for b in batch])[:-1]
-        uv = surface.uv_of_flat(flat[:, :2], origin)
-        on = on_chart(surface, uv, cuts)
-        for number, (part, valid) in enumerate(zip(batch, np.split(on, cuts), strict=True)):
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
-            runs += [
-                (first + number, part[a:b]) if with_index else part[a:b]
-                for a, b in zip(edges[::2], edges[1::2], strict=True)
-                if b - a >= 2
-            ]
-        first += len(batch)
-        batch, size = [], 0
-    return runs
+        if size >= LOCATE_BATCH:
+            yield from _runs_of_batch(surface, batch, origin, first, with_index)
+            first, batch, size = first + len(batch), [], 0
+    if batch:
+        yield from _runs_of_batch(surface, batch, origin, first, with_index)
+
+
+def _runs_of_batch(surface, batch: list, origin, first: int, with_index: bool) -> Iterator:
+    flat = np.concatenate(batch)
+    cuts = np.cumsum([len(b) for b in batch])[:-1]
+    uv = surface.uv_of_flat(flat[:, :2], origin)
+    on = on_chart(surface, uv, cuts)
+    for number, (part, valid) in enumerate(zip(batch, np.split(on, cuts), strict=True)):
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            if b - a >= 2:
+                yield (first + number, part[a:b]) if with_index else part[a:b]
 
 
 def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int = 8) -> np.ndarray:
