@@ -13,6 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# Its module-scoped fixture is built once: the whole file runs on one test worker.
+pytestmark = pytest.mark.xdist_group("test_faults_cli")
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / "scripts"
 
