@@ -10,7 +10,7 @@ the mean-colour CIEDE2000 between the two in bands of distance (where the levels
 change) beside the noise floor (two seeds of every fiber).
 
     python scripts/bench_garment.py [--scales 1,2,4] [--render-scales 1] [--resolution 512]
-                                    [--samples 8]
+                                    [--samples 8] [--cache fresh|shared]
 
 Writes out/bench_garment.json and out/garment_<view>_x<area>.png.
 """
@@ -20,10 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -224,6 +226,13 @@ def main() -> dict:
         "--render-scales", type=cli.int_list(1, 8), default=[1], help="scales also rendered"
     )
     parser.add_argument("--no-seam", action="store_true")
+    parser.add_argument(
+        "--cache",
+        choices=("fresh", "shared"),
+        default="fresh",
+        help="fresh: every case its own empty cache (tables, fits, look fit and level "
+        "matches made again); shared: one empty cache for the run",
+    )
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--render", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -234,25 +243,33 @@ def main() -> dict:
     if not args.no_seam:
         cases.append(("seam", 1))
     rows = []
-    for view, scale in cases:
-        command = [sys.executable, __file__, "--case", f"{view}:{scale}"]
-        command += ["--render"] if view == "seam" or scale in args.render_scales else []
-        command += ["--resolution", str(args.resolution), "--samples", str(args.samples)]
-        done = subprocess.run(command, capture_output=True, text=True)
-        lines = [x for x in done.stdout.splitlines() if x.startswith("CASE ")]
-        if done.returncode or not lines:
-            rows.append({"view": view, "area_factor": scale * scale, "error": done.stderr[-800:]})
-        else:
-            rows.append(json.loads(lines[-1][5:]))
-        print(json.dumps(rows[-1]), flush=True)
+    with tempfile.TemporaryDirectory() as caches:
+        for number, (view, scale) in enumerate(cases):
+            command = [sys.executable, __file__, "--case", f"{view}:{scale}"]
+            command += ["--render"] if view == "seam" or scale in args.render_scales else []
+            command += ["--resolution", str(args.resolution), "--samples", str(args.samples)]
+            cache = Path(caches) / (str(number) if args.cache == "fresh" else "shared")
+            env = {**os.environ, "FIBERCLOTH_CACHE": str(cache)}
+            rows.append(run_child(command, env, view, scale))
+            print(json.dumps(rows[-1]), flush=True)
     result = {
         "machine": cli.machine_facts(),
         "resolution": args.resolution,
         "samples": args.samples,
+        "cache": args.cache,
     }
     result["cases"] = rows
     write_json(OUT / "bench_garment.json", result)
     return result
+
+
+def run_child(command: list, env: dict, view: str, scale: int) -> dict:
+    """One case's row from its own process (its error's tail when it failed)."""
+    done = subprocess.run(command, capture_output=True, text=True, env=env)
+    lines = [x for x in done.stdout.splitlines() if x.startswith("CASE ")]
+    if done.returncode or not lines:
+        return {"view": view, "area_factor": scale * scale, "error": done.stderr[-800:]}
+    return json.loads(lines[-1][5:])
 
 
 if __name__ == "__main__":
