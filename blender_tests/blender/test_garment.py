@@ -103,7 +103,7 @@ def test_a_cloth_simulated_drape_is_followed(blender):
         assert nearest.max() <= grid_step
 
 
-def test_garment_builds_fibers_near_and_sparse_volumes_far(blender):
+def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, monkeypatch):
     """A 10 cm plane seen from 3 cm at a grazing angle with representation 'auto':
     fiber curves (every fiber, and thinned levels widened to pass the fibers' light)
     and one Volume object per level (in view and the shadow level); each VDB holds
@@ -111,6 +111,7 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender):
     plus half the fabric's thickness and a hair's reach of the plane (the file holds
     occupied blocks only: its active voxels are its non-zero ones); a second build
     reuses every VDB ('hit') without generating a segment."""
+    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))  # the first build misses
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.1)
     plane = bpy.context.active_object
