@@ -435,7 +435,8 @@ def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int
     islands touch) is off the chart too, so the yarn is cut there."""
     ends = np.r_[np.arange(0, len(uv), stride), starts, np.asarray(starts) - 1, len(uv) - 1]
     probe = np.unique(ends.astype(np.int64))
-    inside = surface.locate(uv[probe])[0] >= 0
+    probe_tri, probe_weights = surface.locate(uv[probe])
+    inside = probe_tri >= 0
     valid = np.repeat(inside[:-1], np.diff(probe))
     valid = np.r_[valid, inside[-1]]
     differ = np.flatnonzero(inside[:-1] != inside[1:])
@@ -450,7 +451,11 @@ def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int
     pair = np.flatnonzero(inside[:-1] & inside[1:] & ~first[probe[1:]])
     # Between probes a jump adds to up to ``stride`` honest steps: screen them finer.
     screen = 1.0 + (JUMP_RATIO - 1.0) / stride
-    suspect = pair[steps_that_jump(surface, uv[probe[pair]], uv[probe[pair + 1]], screen)]
+    located = (
+        (probe_tri[pair], probe_weights[pair]),
+        (probe_tri[pair + 1], probe_weights[pair + 1]),
+    )
+    suspect = pair[steps_that_jump(surface, uv[probe[pair]], uv[probe[pair + 1]], screen, located)]
     if len(suspect):
         step = np.concatenate([np.arange(probe[k], probe[k + 1]) for k in suspect])
         step = step[~first[step + 1]]
@@ -463,14 +468,18 @@ JUMP_RATIO = 2.0  # a step this many times what the UV map predicts crosses a 3D
 
 
 def steps_that_jump(
-    surface: UVSurface, uv_from: np.ndarray, uv_to: np.ndarray, ratio: float = JUMP_RATIO
+    surface: UVSurface,
+    uv_from: np.ndarray,
+    uv_to: np.ndarray,
+    ratio: float = JUMP_RATIO,
+    located: "tuple | None" = None,
 ) -> np.ndarray:
     """Whether each step between UV points (both on the chart) goes further in 3D than
     ``ratio`` times what either end's triangle maps the UV step to: the surface
     is not continuous there (UV islands that touch while their panels are apart, a
-    seam's two sides). Steps with an end off the chart are False."""
-    tri_a, w_a = surface.locate(uv_from)
-    tri_b, w_b = surface.locate(uv_to)
+    seam's two sides). Steps with an end off the chart are False. ``located``: both
+    ends' ``UVSurface.locate`` when the caller has them."""
+    (tri_a, w_a), (tri_b, w_b) = located or (surface.locate(uv_from), surface.locate(uv_to))
     both = (tri_a >= 0) & (tri_b >= 0)
     tri_a, tri_b = np.maximum(tri_a, 0), np.maximum(tri_b, 0)
     moved = np.linalg.norm(
