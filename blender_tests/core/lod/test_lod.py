@@ -358,3 +358,40 @@ def test_a_garment_too_big_for_its_centrelines_is_refused_before_any_is_made():
     camera = look_at([1.5, -1.0, 1.0], [1.5, 1.5, 0.0])
     with pytest.raises(InputError, match="MAX_PATH_POINTS"):
         garment_on_surface(plane(3.0, 4), fabric, "silk", default_yarn("silk"), camera)
+
+
+def test_a_far_garment_makes_only_the_yarns_its_levels_keep(monkeypatch):
+    """Seen whole from afar (volume levels only), a garment makes the centreline of no
+    yarn that its levels drop (every yarn_stride-th is kept), and builds exactly what
+    it builds when every centreline is made and cut."""
+    from fibercloth_addon.core.textile import surface as surface_module
+
+    monkeypatch.setattr(MatchPatch, "spacings", 4)
+    surface = plane(0.03, 6)
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    camera = look_at([0.015, -1.0, 0.6], [0.015, 0.015, 0.0])  # level 6: every 6th yarn
+    made = []  # the yarns made for a caller that filters them (the garment)
+    original = surface_module.set_paths
+
+    def counted(*args, only=None, ignore_filter=False):
+        for index, path in original(*args, only=None if ignore_filter else only):
+            made.extend([index] if only is not None else [])
+            yield index, path
+
+    def every_yarn(*args, only=None):  # the garment's filter ignored: every yarn made
+        return counted(*args, only=only, ignore_filter=True)
+
+    monkeypatch.setattr(surface_module, "set_paths", counted)
+    parts = garment_on_surface(surface, fabric, "wool", default_yarn("wool"), camera)
+    kept = len(made)
+    assert parts.volumes and not parts.warp and not parts.weft
+    monkeypatch.setattr(surface_module, "set_paths", every_yarn)
+    made.clear()
+    everything = garment_on_surface(surface, fabric, "wool", default_yarn("wool"), camera)
+    layout = surface_layout(surface, fabric, "wool")
+    assert len(made) == layout.warps + layout.wefts and kept < len(made) / 2
+    assert parts.summary == everything.summary
+    for level, volume in parts.volumes.items():
+        other = everything.volumes[level].segments
+        assert np.array_equal(volume.segments.start, other.start)
+        assert np.array_equal(volume.segments.end, other.end)

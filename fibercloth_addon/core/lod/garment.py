@@ -8,7 +8,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..fiber.fibers import get_fiber
-from ..textile.surface import UVSurface, bundles_on_surface, runs_on_surface, surface_layout
+from ..textile.surface import (
+    UVSurface,
+    bundles_on_surface,
+    numbered_runs_on_surface,
+    surface_layout,
+)
 from ..textile.yarn import FiberBundle
 from ..volume.level_match import LevelMatch, matched_grid
 from ..volume.voxelize import Segments, VoxelGrid, fiber_segments, voxelize
@@ -73,11 +78,21 @@ def garment_on_surface(
     sections = (geometry.warp_section, geometry.weft_section)
     plan = plan or plan_for(surface, fabric, spec, yarn, camera, policy, layout)
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
-    # The centrelines are streamed: only the pieces a built level keeps are copied out,
-    # so memory follows what the camera needs, not the cloth's area.
+    # The centrelines are streamed: a yarn no built level keeps is never made, and only
+    # the pieces a built level keeps are copied out, so memory and time follow what the
+    # camera needs rather than the cloth's area.
+    built = [int(j) for j in np.unique(plan.level) if is_built(j) and j not in (skip_levels or ())]
+    every_yarn = any(is_curves(j) for j in built)
     runs: dict[int, tuple[list, list]] = {}
     for k in (0, 1):
-        for yarn_index, run in runs_on_surface(surface, layout.set_paths(k), layout.origin, True):
+
+        def needed(index: int, k=k) -> bool:
+            return every_yarn or any(
+                keeps_yarn(index, plan.voxel_size(j), spacings[k]) for j in built
+            )
+
+        paths = layout.set_paths(k, needed)
+        for yarn_index, run in numbered_runs_on_surface(surface, paths, layout.origin):
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if not is_built(level) or level in (skip_levels or ()):
                     continue

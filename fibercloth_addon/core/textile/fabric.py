@@ -307,7 +307,7 @@ def fabric_paths(
     (each (n, 3), m) of ``warps`` x ``wefts`` yarns of ``fabric``, the fabric's mid-plane
     at z = 0 (``set_paths`` of both sets, as lists)."""
     return tuple(
-        list(set_paths(fabric, fiber, warps, wefts, which, samples_per_crossing))
+        [path for _, path in set_paths(fabric, fiber, warps, wefts, which, samples_per_crossing)]
         for which in (0, 1)
     )
 
@@ -319,11 +319,13 @@ def set_paths(
     wefts: int,
     which: int,
     samples_per_crossing: int = 16,
-) -> Iterator[np.ndarray]:
-    """The centrelines of one thread set (``which``: 0 the warps, 1 the wefts) of
-    ``fabric_paths``, made one at a time (a garment streams them: none is kept unless
-    its consumer keeps it). A yarn's crimp follows the weave's column (warp) or row
-    (weft) it lies in, so each of the pattern's few profiles is computed once."""
+    only=None,
+) -> Iterator[tuple[int, np.ndarray]]:
+    """(index, centreline) of each yarn of one thread set (``which``: 0 the warps, 1
+    the wefts) of ``fabric_paths``, made one at a time (a garment streams them: none is
+    kept unless its consumer keeps it); with ``only`` (index -> bool), only the yarns it
+    accepts are made. A yarn's crimp follows the weave's column (warp) or row (weft) it
+    lies in, so each of the pattern's few profiles is computed once."""
     matrix = WEAVE_PATTERNS[fabric.pattern]
     rows, cols = matrix.shape
     g = fabric.geometry(fiber)
@@ -339,12 +341,14 @@ def set_paths(
         flat = g.weft_flat_m
     profiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for k in range(count):
+        if only is not None and not only(k):
+            continue
         if k % period not in profiles:
             over = np.array(overs[k % period], bool)
             profiles[k % period] = crossing_profile(over, *shape, flat, samples_per_crossing)
         along, z = profiles[k % period]
         across = np.full_like(along, k * spacing)
-        yield np.stack([along, across, z] if which == 0 else [across, along, z], 1)
+        yield k, np.stack([along, across, z] if which == 0 else [across, along, z], 1)
 
 
 @dataclass(frozen=True)

@@ -290,10 +290,14 @@ class SurfaceLayout:
         size = f"{self.width_m:.3g} x {self.height_m:.3g} m"
         return f"{self.warps} x {self.wefts} yarns over a {size} mesh"
 
-    def set_paths(self, which: int) -> Iterator[np.ndarray]:
+    def set_paths(self, which: int, only=None) -> Iterator[np.ndarray]:
         """The flat centrelines of the warp (``which`` 0) or the weft (1), made one at a
-        time and kept by no one but the caller (``fabric.set_paths``)."""
-        return set_paths(self.fabric, self.fiber, self.warps, self.wefts, which, PATH_SAMPLES)
+        time and kept by no one but the caller (``fabric.set_paths``); with ``only``
+        (a yarn's index -> bool), only those yarns, as (index, centreline) pairs."""
+        paths = set_paths(
+            self.fabric, self.fiber, self.warps, self.wefts, which, PATH_SAMPLES, only=only
+        )
+        return paths if only is not None else (path for _, path in paths)
 
     @property
     def warp_paths(self) -> list:
@@ -402,27 +406,36 @@ def runs_on_surface(
     the UV chart (located in batches of about ``LOCATE_BATCH`` points, see
     ``on_chart``), as the polylines arrive; with ``with_index``, (index of its
     polyline, run) pairs. A run is a view into its polyline."""
-    batch, size, first = [], 0, 0
-    for path in paths:
-        batch.append(path)
+    numbered = numbered_runs_on_surface(surface, enumerate(paths), origin)
+    return numbered if with_index else (run for _, run in numbered)
+
+
+def numbered_runs_on_surface(
+    surface: UVSurface, numbered: Iterable[tuple[int, np.ndarray]], origin: np.ndarray
+) -> Iterator[tuple[int, np.ndarray]]:
+    """``runs_on_surface`` of (number, polyline) pairs: (number, run) pairs."""
+    batch, size = [], 0
+    for number, path in numbered:
+        batch.append((number, path))
         size += len(path)
         if size >= LOCATE_BATCH:
-            yield from _runs_of_batch(surface, batch, origin, first, with_index)
-            first, batch, size = first + len(batch), [], 0
+            yield from _runs_of_batch(surface, batch, origin)
+            batch, size = [], 0
     if batch:
-        yield from _runs_of_batch(surface, batch, origin, first, with_index)
+        yield from _runs_of_batch(surface, batch, origin)
 
 
-def _runs_of_batch(surface, batch: list, origin, first: int, with_index: bool) -> Iterator:
-    flat = np.concatenate(batch)
-    cuts = np.cumsum([len(b) for b in batch])[:-1]
+def _runs_of_batch(surface, batch: list, origin) -> Iterator[tuple[int, np.ndarray]]:
+    paths = [path for _, path in batch]
+    flat = np.concatenate(paths)
+    cuts = np.cumsum([len(p) for p in paths])[:-1]
     uv = surface.uv_of_flat(flat[:, :2], origin)
     on = on_chart(surface, uv, cuts)
-    for number, (part, valid) in enumerate(zip(batch, np.split(on, cuts), strict=True)):
+    for (number, part), valid in zip(batch, np.split(on, cuts), strict=True):
         edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
         for a, b in zip(edges[::2], edges[1::2], strict=True):
             if b - a >= 2:
-                yield (first + number, part[a:b]) if with_index else part[a:b]
+                yield number, part[a:b]
 
 
 def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int = 8) -> np.ndarray:
