@@ -360,16 +360,23 @@ def test_a_garment_too_big_for_its_centrelines_is_refused_before_any_is_made():
         garment_on_surface(plane(3.0, 4), fabric, "silk", default_yarn("silk"), camera)
 
 
-def test_a_far_garment_makes_only_the_yarns_its_levels_keep(monkeypatch):
-    """Seen whole from afar (volume levels only), a garment makes the centreline of no
-    yarn that its levels drop (every yarn_stride-th is kept), and builds exactly what
-    it builds when every centreline is made and cut."""
+@pytest.mark.parametrize(
+    "eye, at_most",
+    [
+        ([0.015, -1.0, 0.6], 0.5),  # whole, from afar: volume level 6 keeps every 6th yarn
+        ([0.015, -0.002, 0.004], 1.0),  # close, grazing: every line crosses fiber tiles
+    ],
+)
+def test_a_garment_makes_only_the_yarns_its_levels_keep(monkeypatch, eye, at_most):
+    """A garment makes the centreline of no yarn that the levels of the tiles along
+    its line drop (fiber curves keep every yarn, a volume level every yarn_stride-th),
+    and builds exactly what it builds when every centreline is made and cut."""
     from fibercloth_addon.core.textile import surface as surface_module
 
     monkeypatch.setattr(MatchPatch, "spacings", 4)
     surface = plane(0.03, 6)
     fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
-    camera = look_at([0.015, -1.0, 0.6], [0.015, 0.015, 0.0])  # level 6: every 6th yarn
+    camera = look_at(eye, [0.015, 0.01, 0.0])
     made = []  # the yarns made for a caller that filters them (the garment)
     original = surface_module.set_paths
 
@@ -382,15 +389,19 @@ def test_a_far_garment_makes_only_the_yarns_its_levels_keep(monkeypatch):
         return counted(*args, only=only, ignore_filter=True)
 
     monkeypatch.setattr(surface_module, "set_paths", counted)
-    parts = garment_on_surface(surface, fabric, "wool", default_yarn("wool"), camera)
+    policy = LevelPolicy(tile_m=2.5e-3)
+    parts = garment_on_surface(surface, fabric, "wool", default_yarn("wool"), camera, policy)
     kept = len(made)
-    assert parts.volumes and not parts.warp and not parts.weft
+    assert parts.volumes
     monkeypatch.setattr(surface_module, "set_paths", every_yarn)
     made.clear()
-    everything = garment_on_surface(surface, fabric, "wool", default_yarn("wool"), camera)
+    everything = garment_on_surface(surface, fabric, "wool", default_yarn("wool"), camera, policy)
     layout = surface_layout(surface, fabric, "wool")
-    assert len(made) == layout.warps + layout.wefts and kept < len(made) / 2
+    assert len(made) == layout.warps + layout.wefts and kept <= at_most * len(made)
     assert parts.summary == everything.summary
+    for mine, theirs in ((parts.warp, everything.warp), (parts.weft, everything.weft)):
+        assert len(mine) == len(theirs)
+        assert all(np.array_equal(a.points, b.points) for a, b in zip(mine, theirs, strict=True))
     for level, volume in parts.volumes.items():
         other = everything.volumes[level].segments
         assert np.array_equal(volume.segments.start, other.start)

@@ -3,6 +3,7 @@ volume levels of proxy fibers, and the summary a build records."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -78,19 +79,12 @@ def garment_on_surface(
     sections = (geometry.warp_section, geometry.weft_section)
     plan = plan or plan_for(surface, fabric, spec, yarn, camera, policy, layout)
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
-    # The centrelines are streamed: a yarn no built level keeps is never made, and only
-    # the pieces a built level keeps are copied out, so memory and time follow what the
-    # camera needs rather than the cloth's area.
-    built = [int(j) for j in np.unique(plan.level) if is_built(j) and j not in (skip_levels or ())]
-    every_yarn = any(is_curves(j) for j in built)
+    # The centrelines are streamed: a yarn that no level of the tiles along its line
+    # keeps is never made, and only the pieces a built level keeps are copied out, so
+    # memory and time follow what the camera needs rather than the cloth's area.
     runs: dict[int, tuple[list, list]] = {}
     for k in (0, 1):
-
-        def needed(index: int, k=k) -> bool:
-            return every_yarn or any(
-                keeps_yarn(index, plan.voxel_size(j), spacings[k]) for j in built
-            )
-
+        needed = yarns_needed(plan, k, spacings[k], skip_levels or set())
         paths = layout.set_paths(k, needed)
         for yarn_index, run in numbered_runs_on_surface(surface, paths, layout.origin):
             for level, piece in split_by_level(run, plan.levels_at(run)):
@@ -125,6 +119,24 @@ def garment_on_surface(
             volumes[level] = level_volume(mapped, level, h, patch)
     summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes, widths)}
     return GarmentParts(warp, weft, volumes, plan, summary)
+
+
+def yarns_needed(plan: TilePlan, which: int, spacing_m: float, skip: set) -> Callable:
+    """Whether the ``index``-th yarn of a set (``which`` 0: warps along x at y = index x
+    spacing, 1: wefts along y) is kept by some built level of the tiles along its
+    line: fiber curves keep every yarn, a volume level every ``yarn_stride``-th."""
+    lines = plan.level if which == 1 else plan.level.T  # tiles along each yarn's line
+    levels = [
+        [int(j) for j in np.unique(line) if is_built(j) and int(j) not in skip] for line in lines
+    ]
+
+    def needed(index: int) -> bool:
+        line = min(int(index * spacing_m // plan.tile_m), len(levels) - 1)
+        return any(
+            is_curves(j) or keeps_yarn(index, plan.voxel_size(j), spacing_m) for j in levels[line]
+        )
+
+    return needed
 
 
 def scaled_radii(bundles: list[FiberBundle], factor: float) -> list[FiberBundle]:
