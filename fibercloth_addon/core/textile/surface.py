@@ -135,8 +135,8 @@ class UVSurface:
         """The triangles' UV boxes on a grid of cells the median box's size, and each
         triangle's inverse UV edge matrix (for barycentric coordinates)."""
         low, high = self.uv.min(axis=1), self.uv.max(axis=1)
-        self.uv_low = low.min(axis=0)
-        span = np.maximum(high.max(axis=0) - self.uv_low, 1e-12)
+        self.uv_low, self.uv_high = low.min(axis=0), high.max(axis=0)
+        span = np.maximum(self.uv_high - self.uv_low, 1e-12)
         self.grid = BoxGrid(low, high, np.maximum(np.median(high - low, axis=0), 1e-6 * span))
         edges = np.stack([self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]], axis=2)
         self._uv_inverse = np.linalg.inv(edges)  # (T, 2, 2): uv offset -> (w1, w2)
@@ -161,8 +161,9 @@ class UVSurface:
 
     @property
     def uv_span(self) -> np.ndarray:
-        """Width and height of the UV chart's bounds (UV units)."""
-        return self.uv.reshape(-1, 2).max(axis=0) - self.uv_low
+        """Width and height of the UV chart's bounds (UV units; found once, every
+        ``locate`` asks)."""
+        return self.uv_high - self.uv_low
 
     @property
     def metres_per_uv(self) -> np.ndarray:
