@@ -8,8 +8,8 @@ PY := $(VENV)/bin/python
 DEMO_OUT ?= out/drape.png
 
 LTS ?= 4.2.23,4.5.15
-# test processes: one per core (pytest-xdist); a file with a module fixture (marked
-# xdist_group) stays on one worker, other tests spread
+# test processes: one per core (pytest-xdist); a test file stays on one worker (its module
+# fixtures built once; --dist loadgroup left one of two workers idle here)
 WORKERS ?= auto
 
 .PHONY: env demo test test-lts lint zip
@@ -24,7 +24,7 @@ lint: env
 	$(VENV)/bin/ruff format --check .
 
 test: lint
-	$(PY) -m pytest blender_tests -q -n $(WORKERS) --dist loadgroup
+	$(PY) -m pytest blender_tests -q -n $(WORKERS) --dist loadfile
 
 # The Blender tests on the LTS lines too (one environment per pinned bpy; see the
 # README's table). Core and dev tests import no bpy: `make test` runs them once.

@@ -17,9 +17,6 @@ import pytest
 
 from support.cli_runs import CLI, run_cli
 
-# Its module-scoped fixture is built once: the whole file runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_farm_safety")
-
 
 def small_swatch(*extra) -> list:
     return [

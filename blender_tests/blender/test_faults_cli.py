@@ -13,9 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# Its module-scoped fixture is built once: the whole file runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_faults_cli")
-
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / "scripts"
 
@@ -56,7 +53,7 @@ def layout(tmp_path_factory) -> Path:
         "bpy.context.active_object.scale = (0.002, 0.002, 0.002);"
         "bpy.ops.mesh.primitive_cube_add(); bpy.context.active_object.name = 'Box';"
         "bpy.ops.object.empty_add(); bpy.context.active_object.name = 'Marker';"
-        "bpy.ops.mesh.primitive_plane_add(size=2.0); bpy.context.active_object.name = 'Sheet';"
+        "bpy.ops.mesh.primitive_plane_add(size=6.0); bpy.context.active_object.name = 'Sheet';"
         "bpy.ops.mesh.primitive_grid_add(size=0.02); g = bpy.context.active_object;"
         "g.name = 'Pinched'; uv = g.data.uv_layers.active.data; p = g.data.polygons[3];"
         "c = uv[p.loop_start].uv.copy();"
@@ -162,10 +159,10 @@ CASES = [
     ("preset is a device", ["bake", "--preset", "/dev/zero"], 2, ["not a regular file"]),
     ("preset with a key twice", ["bake", "--preset", "{T}/twice.json"], 2,
      ["twice.json: key 'fiber' appears twice"]),
-    ("level of detail on a 2 m sheet", ["build", "--input", "{L}", "--mesh", "Sheet",
+    ("level of detail on a 6 m sheet", ["build", "--input", "{L}", "--mesh", "Sheet",
                                         "--representation", "auto", "--output", "{T}/s.blend"],
      2, ["MAX_PATH_POINTS"]),
-    ("volume on a 2 m sheet", ["build", "--input", "{L}", "--mesh", "Sheet", "--representation",
+    ("volume on a 6 m sheet", ["build", "--input", "{L}", "--mesh", "Sheet", "--representation",
                                "volume", "--output", "{T}/s.blend"], 2, ["MAX_PATH_POINTS"]),
     ("degenerate uvs", ["build", "--input", "{L}", "--mesh", "Pinched", "--output",
                         "{T}/s.blend"], 2,

@@ -23,9 +23,6 @@ from fibercloth_dev.reference.scene import (
 )
 from fibercloth_dev.reference.table_bcsdf import TableBCSDF
 
-# Its module-scoped fixture is built once: the whole file runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_reference_renderer")
-
 WOOL_LIKE = ChiangParams(0.25, 0.45, 0.06, 1.55, (0.2, 0.6, 1.5))  # tilted: not z-symmetric
 
 

@@ -21,9 +21,6 @@ from fibercloth_addon.core.optics.tables import Table
 from fibercloth_addon.core.optics.tracer import Optics
 from fibercloth_addon.core.optics.volume_scattering import volume_scattering
 
-# Its module-scoped fixture is built once: the whole file runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_bcsdf")
-
 ROUGH = Optics(1.55, 1.55, math.tan(math.radians(25.0)), (0.5, 1.0, 2.0))
 
 

@@ -16,9 +16,6 @@ from fibercloth_addon.core.textile.yarn import default_yarn
 from fibercloth_addon.core.volume.level_match import level_transmittance, matched_grid
 from fibercloth_addon.core.volume.voxelize import subvoxels_for
 
-# Its module-scoped fixture is built once: the whole file runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_level_match")
-
 # Normal incidence and 57 deg off the normal between warp and weft: not among the
 # eight cosine-weighted directions the match uses.
 HELD_OUT = np.array([[0.0, 0.0, -1.0], [0.6 * math.sin(1.0), 0.8 * math.sin(1.0), -math.cos(1.0)]])
