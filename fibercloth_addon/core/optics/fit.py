@@ -33,7 +33,7 @@ reach ``SECOND_IOR_HIGH``), its weight (at most ``SECOND_WEIGHT_HIGH``) and its
 absorption as a factor of the first's; the mix's energy is then matched as above,
 every lobe's absorption scaled alike. The mix is kept only when it lowers the full
 model's error by ``LOBE_GAIN`` of the one lobe's; silk's draft table: 0.387 -> 0.368
-(24 s for the whole fit on this machine), its back-scattered sheen at the specular cone
+(6 s for the whole fit on this machine), its back-scattered sheen at the specular cone
 about doubled (``lobes``).
 """
 
