@@ -6,13 +6,14 @@ physical curves, gamma and Beer-Lambert volumes. The fitted closure is also rend
 by the reference, which splits the curves' error into the fit's part (same renderer,
 closure instead of table) and the renderer's (Cycles' near-field closure and bounce
 limits against the far-field reference, same closure); both for the fitted closure
-(``core.optics.lobes``: two lobes where the fit keeps them) and for the best single
-lobe beside it (the closure before the lobe mix). Mean-colour CIEDE2000, mean
+(``core.optics.lobes``: Chiang lobes and a reflection lobe where the fit keeps them)
+and for the old closure beside it (the fit's Chiang lobes alone, ``reflection=False``:
+the closure before the reflection lobe). Mean-colour CIEDE2000, mean
 radiance ratio per channel and pixel RMS against the reference; noise (RMS difference
 of two seeds / sqrt 2) and render time per variant. Every Cycles render uses a 1-pixel
 box filter, as the reference does; "reference settings" also turns Cycles' clamping and
 glossy filter off. out/appearance_<fiber>_zoom<z>.png: reference (table) | reference
-(one lobe) | reference (fitted closure) | Cycles curves one lobe | Cycles curves fitted
+(old closure) | reference (fitted closure) | Cycles curves old closure | Cycles curves fitted
 | Cycles volume gamma.
 
     python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 96]
@@ -35,9 +36,8 @@ from fibercloth_addon.blender.materials import preset_table
 from fibercloth_addon.core.base.options import MAX_RESOLUTION
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber import colour
-from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.fiber.fibers import FIBERS, get_fiber
 from fibercloth_addon.core.optics import fit
-from fibercloth_addon.core.optics.chiang import ChiangParams
 from fibercloth_addon.core.optics.lobes import LobeMix
 from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_dev import cli_contract as cli
@@ -47,7 +47,7 @@ from fibercloth_dev.reference.table_bcsdf import TableBCSDF
 from fibercloth_dev.render_helpers import match_reference_settings, reference_scene, render_linear
 
 VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)
-    "curves one lobe": ("curves", "one lobe", "gamma", None),
+    "curves old closure": ("curves", "old closure", "gamma", None),
     "curves fitted": ("curves", "fitted", "gamma", None),
     "curves fitted, reference settings": ("curves", "fitted", "gamma", 64),
     "curves physical": ("curves", "physical", "gamma", None),
@@ -56,14 +56,19 @@ VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the 
 }
 
 
-def one_lobe_closure(preset) -> ChiangParams:
-    """The best single lobe of the preset's fit (cached with the fit)."""
-    return fit.fit_fiber(preset.bake_inputs())[1].one_lobe
+def old_closure(preset) -> LobeMix:
+    """The preset's fit without its reflection lobe (cached beside the fit)."""
+    inputs = preset.bake_inputs()
+    table, result = fit.fit_fiber(inputs)
+    bounds = fit.ior_bounds(get_fiber(preset.fiber_type))
+    return fit.fit_table(
+        table, result.default, inputs.cache_dir, ior_range=bounds, reflection=False
+    ).closure
 
 
-def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one_lobe=None):
+def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, closure=None):
     """A fresh scene of ``preset`` framed like the demo (box filter; ``bounces`` of
-    every kind when given; ``one_lobe``, a ChiangParams, shading the curves instead of
+    every kind when given; ``closure``, a LobeMix, shading the curves instead of
     the fitted closure); returns the built objects."""
     import bpy
 
@@ -74,8 +79,8 @@ def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     objects, _ = api.build(preset)
-    if one_lobe is not None:
-        material = fitted_material("FC bench one lobe", one_lobe)
+    if closure is not None:
+        material = fitted_material("FC bench old closure", closure)
         for obj in objects:
             obj.data.materials[0] = material
     api.setup_render(objects, resolution=resolution, samples=samples, zoom=zoom)
@@ -87,7 +92,7 @@ def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, one
 
 
 def cycles_render(
-    preset, zoom: float, resolution: int, samples: int, seed: int, bounces, one_lobe=None
+    preset, zoom: float, resolution: int, samples: int, seed: int, bounces, closure=None
 ):
     """(linear RGB, render seconds) of a fresh build (``fresh_build``)."""
     import bpy
@@ -95,7 +100,7 @@ def cycles_render(
     import fibercloth_addon
 
     try:
-        fresh_build(preset, zoom, resolution, samples, bounces, one_lobe)
+        fresh_build(preset, zoom, resolution, samples, bounces, closure)
         bpy.context.scene.cycles.seed = seed
         start = time.perf_counter()
         pixels = render_linear()[..., :3].astype(np.float64)
@@ -104,10 +109,10 @@ def cycles_render(
         fibercloth_addon.unregister()
 
 
-def reference_renders(preset, single: ChiangParams, zoom: float, args, folder: Path) -> tuple:
-    """The reference of the exact table, of the fitted closure and of its best single
-    lobe ``single``, the pixels a fiber's diameter covers at the swatch centre, and the
-    fitted closure's lobes."""
+def reference_renders(preset, old: LobeMix, zoom: float, args, folder: Path) -> tuple:
+    """The reference of the exact table, of the fitted closure and of the ``old``
+    closure, the pixels a fiber's diameter covers at the swatch centre, and the
+    fitted closure (a LobeMix)."""
     import fibercloth_addon
     from fibercloth_addon.blender import api
 
@@ -120,15 +125,15 @@ def reference_renders(preset, single: ChiangParams, zoom: float, args, folder: P
         fits = {m.name: LobeMix.from_dict(m["fibercloth_lobes"].to_dict()) for m in materials}
         exact = {name: TableBCSDF.from_table(table) for name in fits}
         fitted = {name: TableBCSDF.from_closure(closure) for name, closure in fits.items()}
-        one_lobe = {name: TableBCSDF.from_closure(single) for name in fits}
+        before = {name: TableBCSDF.from_closure(old) for name in fits}
         scenes = [
             reference_scene(tables, samples=args.reference_samples, max_depth=args.max_depth)
-            for tables in (exact, fitted, one_lobe)
+            for tables in (exact, fitted, before)
         ]
         start = time.perf_counter()
         rendered = render_in_subprocess(scenes, folder, reuse=args.reuse_references)
         print(f"  reference: {time.perf_counter() - start:.0f} s for three")
-        return *rendered, fiber_px, len(next(iter(fits.values())).lobes)
+        return *rendered, fiber_px, next(iter(fits.values()))
     finally:
         fibercloth_addon.unregister()
 
@@ -169,27 +174,25 @@ def case(fiber: str, zoom: float, args) -> dict:
         yarn=replace(base.yarn, fibers_per_ply=60),
     )
     folder = args.output.parent / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
-    best_single = one_lobe_closure(base)
-    truth, closure, single, fiber_px, lobes = reference_renders(
-        base, best_single, zoom, args, folder
-    )
+    old = old_closure(base)
+    truth, closure, single, fiber_px, fitted = reference_renders(base, old, zoom, args, folder)
     # The reference renderer's rows run bottom-up, render_linear's top-down.
     reference, closure, single = (image["mean"][::-1] for image in (truth, closure, single))
     rows = []
-    for name, image in (("reference, one lobe", single), ("reference, fitted closure", closure)):
+    for name, image in (("reference, old closure", single), ("reference, fitted closure", closure)):
         rows.append({"variant": name, **errors(image, reference)})
         report(fiber, zoom, fiber_px, rows[-1])
     pictures = [reference, single, closure]
     for name, (representation, closure_name, law, bounces) in VARIANTS.items():
-        one_lobe = best_single if closure_name == "one lobe" else None
-        closure_name = "fitted" if one_lobe is not None else closure_name
+        override = old if closure_name == "old closure" else None
+        closure_name = "fitted" if override is not None else closure_name
         preset = replace(base, representation=representation, closure=closure_name, volume_law=law)
         for samples in args.samples:
             first, seconds, second = (
-                *cycles_render(preset, zoom, args.resolution, samples, 0, bounces, one_lobe),
-                cycles_render(preset, zoom, args.resolution, samples, 1, bounces, one_lobe)[0],
+                *cycles_render(preset, zoom, args.resolution, samples, 0, bounces, override),
+                cycles_render(preset, zoom, args.resolution, samples, 1, bounces, override)[0],
             )
-            shown = ("curves one lobe", "curves fitted", "volume gamma")
+            shown = ("curves old closure", "curves fitted", "volume gamma")
             if samples == args.samples[-1] and name in shown:
                 pictures.append(0.5 * (first + second))
             rows.append(
@@ -209,7 +212,9 @@ def case(fiber: str, zoom: float, args) -> dict:
         "fiber": fiber,
         "zoom": zoom,
         "fiber_pixels": fiber_px,
-        "fitted_lobes": lobes,
+        "fitted_lobes": len(fitted.lobes),
+        "fitted_closure": fitted.as_dict(),
+        "old_closure": old.as_dict(),
         "reference_noise_rms": reference_noise,
         "reference_mean": reference.mean(axis=(0, 1)).tolist(),
         "rows": rows,

@@ -2,6 +2,7 @@
 fitted fiber materials."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from fibercloth_addon.blender import api
 from fibercloth_addon.blender.fiber_shaders import fitted_material
 from fibercloth_addon.core.optics.baking import BakeInputs
 from fibercloth_addon.core.optics.chiang import ChiangParams, far_field
+from fibercloth_addon.core.optics.hair_reflection import ReflectionLobe
 from fibercloth_addon.core.optics.lobes import LobeMix, closure_far_field
 from fibercloth_addon.core.textile.yarn import FiberBundle
 from fibercloth_dev.render_helpers import render_linear
@@ -20,6 +22,13 @@ COATED = ChiangParams(0.4, 0.4, 0.0, 1.55, (0.2, 0.6, 1.5), coat=0.6)  # a sharp
 # Two lobes as a fit mixes them: a glossy high-index lobe of 35 % weight beside PARAMS
 # (the Mix Shader's Fac is the second lobe's weight).
 MIXED = LobeMix((PARAMS, ChiangParams(0.15, 0.2, 0.05, 2.2, (0.4, 1.0, 2.0))), (0.65, 0.35))
+# A Chiang lobe with a coloured reflection lobe (Hair BSDF, Reflection) of 30 %, as a
+# fit adds for silk's sheen, and the reflection lobe alone (weight 1): its longitudinal
+# and azimuthal shape, its offset's sign and the lit fraction of the width.
+SHEEN = ReflectionLobe(0.3, (0.9, 0.5, 0.2), 0.1, 0.2, 0.05)
+SHEENED = LobeMix((PARAMS,), (1.0,), SHEEN)
+REFLECTION = LobeMix((PARAMS,), (1.0,), replace(SHEEN, weight=1.0))
+WIDE_REFLECTION = LobeMix((PARAMS,), (1.0,), ReflectionLobe(1.0, (0.9, 0.5, 0.2), 0.2, 0.45, -0.1))
 
 
 def direction(theta, phi):
@@ -106,6 +115,9 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
         (COATED, 0.3, -0.3, 0.2),
         (MIXED, 0.3, -0.3, 0.2),
         (MIXED, 0.5, -0.4, 2.6),
+        (SHEENED, 0.3, -0.3, 0.2),
+        (REFLECTION, 0.6, -0.45, 0.6),
+        (WIDE_REFLECTION, 1.0, -0.8, 1.2),
     ],
 )
 def test_cycles_chiang_matches_the_numpy_evaluator(

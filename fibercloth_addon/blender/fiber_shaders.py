@@ -10,6 +10,7 @@ import bpy
 from ..core.base.errors import InputError
 from ..core.optics.chiang import ChiangParams
 from ..core.optics.closure import HairClosureParams
+from ..core.optics.hair_reflection import ReflectionLobe
 from ..core.optics.lobes import LobeMix
 from .osl import script_node
 
@@ -53,7 +54,8 @@ def fitted_material(
     shading: str = "svm",
 ) -> bpy.types.Material:
     """The fitted closure - one Chiang lobe, or a ``LobeMix`` of them as a Mix Shader
-    of one node per lobe (Fac = the second lobe's weight) - with per-fiber variation
+    of one node per lobe (Fac = the second lobe's weight), its reflection lobe mixed
+    in last (Fac = its weight) - with per-fiber variation
     from the curve attributes: both roughnesses x (1 +- ``random_roughness``) by
     ``fiber_random``, the absorption x (1 - ``ply_shade`` + ``ply_shade`` (ply mod 3))
     by ``fiber_ply``. ``shading``: 'svm' (Principled Hair BSDF, model Chiang, native
@@ -90,16 +92,38 @@ def fitted_material(
             _svm_lobe(tree, lobe, random, shade, random_roughness, k)
             for k, lobe in enumerate(mix.lobes)
         ]
-    if len(sockets) == 1:
-        tree.links.new(sockets[0], output.inputs["Surface"])
-        return material
-    blend = tree.nodes.new("ShaderNodeMixShader")
-    blend.location = (250, 0)
-    blend.inputs["Fac"].default_value = mix.weights[1]
-    tree.links.new(sockets[0], blend.inputs[1])
-    tree.links.new(sockets[1], blend.inputs[2])
-    tree.links.new(blend.outputs["Shader"], output.inputs["Surface"])
+    shader = sockets[0]
+    if len(sockets) == 2:
+        shader = _mix_shaders(tree, shader, sockets[1], mix.weights[1], (250, 0))
+    if mix.reflection is not None:
+        sheen = _reflection_lobe(tree, mix.reflection)
+        shader = _mix_shaders(tree, shader, sheen, mix.reflection.weight, (350, -200))
+    tree.links.new(shader, output.inputs["Surface"])
     return material
+
+
+def _mix_shaders(tree, first, second, fac: float, location) -> bpy.types.NodeSocket:
+    """A Mix Shader of ``first`` and ``second`` at Fac ``fac`` (the second's weight)."""
+    blend = tree.nodes.new("ShaderNodeMixShader")
+    blend.location = location
+    blend.inputs["Fac"].default_value = fac
+    tree.links.new(first, blend.inputs[1])
+    tree.links.new(second, blend.inputs[2])
+    return blend.outputs["Shader"]
+
+
+def _reflection_lobe(tree, lobe: ReflectionLobe) -> bpy.types.NodeSocket:
+    """Cycles' Hair BSDF, Reflection component, of ``lobe`` (Offset negated: the
+    kernel negates it, ``core.optics.hair_reflection``); its BSDF output. SVM and OSL
+    both have the node."""
+    node = tree.nodes.new("ShaderNodeBsdfHair")
+    node.component = "Reflection"
+    node.location = (0, -900)
+    node.inputs["Color"].default_value = (*lobe.colour, 1.0)
+    node.inputs["Offset"].default_value = -lobe.offset_rad
+    node.inputs["RoughnessU"].default_value = lobe.roughness
+    node.inputs["RoughnessV"].default_value = lobe.radial_roughness
+    return node.outputs["BSDF"]
 
 
 def _ply_shade(tree, ply, ply_shade: float) -> bpy.types.NodeSocket:

@@ -24,6 +24,7 @@ from ..core.base.errors import InputError
 from ..core.base.progress import Progress
 from ..core.lod.knit_garment import cloth_patch
 from ..core.lod.levels import LOD_VERSION
+from ..core.optics.fit import FIT_VERSION as CLOSURE_FIT_VERSION
 from ..core.optics.phase import Phase
 from ..core.presets.schema import Preset, preset_to_dict
 from ..core.textile.fabric import Fabric
@@ -71,6 +72,7 @@ def fit_key(preset: Preset, cloth: "Fabric | Knit") -> str:
             "look": look,
             "cloth": [type(cloth).__name__, cloth.__dict__],
             "fit": FIT_VERSION,
+            "closure_fit": CLOSURE_FIT_VERSION,  # the fibers' closure the renders shade
             "lod": LOD_VERSION,
             "voxelizer": VOXELIZER_VERSION,
             "views": FIT_VIEWS,

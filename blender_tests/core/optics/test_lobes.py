@@ -1,5 +1,5 @@
-"""A fiber closure of two Chiang lobes: refused when malformed, fitted where a table
-holds what one lobe cannot, its energy the table's."""
+"""A fiber closure of two Chiang lobes and a reflection lobe: refused when malformed,
+fitted where a table holds what one lobe cannot, its energy the table's."""
 
 import numpy as np
 import pytest
@@ -7,6 +7,7 @@ import pytest
 from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.optics.chiang import ChiangParams
 from fibercloth_addon.core.optics.fit import LOBE_GAIN, TableErrorModel, fit_table
+from fibercloth_addon.core.optics.hair_reflection import ReflectionLobe
 from fibercloth_addon.core.optics.lobes import LobeMix
 from fibercloth_addon.core.optics.tables import Table
 
@@ -83,3 +84,35 @@ def test_one_lobe_where_one_holds_the_table(tmp_path):
     result = fit_table(table, start, cache_dir=tmp_path, ior_range=(1.45, 1.65))
     assert result.closure == LobeMix.single(result.params) and result.one_lobe == result.params
     assert result.error == result.one_lobe_error
+
+
+SHEEN = ReflectionLobe(0.25, (0.85, 0.45, 0.1), 0.08, 0.18, -0.02)  # silk-like sheen
+
+
+def test_a_reflection_lobe_round_trips_and_is_refused_by_name():
+    mix = LobeMix((ROUGH,), (1.0,), SHEEN)
+    assert LobeMix.from_dict(mix.as_dict()) == mix
+    with pytest.raises(InputError, match="radial_roughness"):
+        ReflectionLobe(0.2, (1.0, 1.0, 1.0), 0.1, 0.7)
+    with pytest.raises(InputError, match=r"colour\[2\]"):
+        ReflectionLobe(0.2, (1.0, 1.0, 1.5), 0.1, 0.2)
+    with pytest.raises(InputError, match="reflection must be"):
+        LobeMix((ROUGH,), (1.0,), {"weight": 0.2})
+
+
+def test_a_chiang_lobe_and_a_sheen_are_fitted_with_the_reflection_lobe(tmp_path):
+    """A table of a rough Chiang lobe with a narrow coloured reflection lobe (25 %):
+    the fit keeps a reflection lobe, which lowers the error to under half of what the
+    Chiang lobes alone reach, and the closure scatters the table's energy."""
+    table = mix_table(LobeMix((ROUGH,), (1.0,), SHEEN))
+    start = ChiangParams(0.25, 0.4, 0.0, 1.55, ROUGH.absorption)
+    with_sheen = fit_table(table, start, cache_dir=tmp_path, ior_range=(1.45, 1.65))
+    without = fit_table(table, start, cache_dir=tmp_path, ior_range=(1.45, 1.65), reflection=False)
+    assert with_sheen.closure.reflection is not None and without.closure.reflection is None
+    assert with_sheen.error < 0.5 * without.error, (with_sheen.error, without.error)
+    model = TableErrorModel(table)
+    np.testing.assert_allclose(
+        model.closure_energy(with_sheen.closure), model.table_energy(), rtol=1e-4
+    )
+    again = fit_table(table, start, cache_dir=tmp_path, ior_range=(1.45, 1.65))
+    assert again.cache == "hit" and again.closure == with_sheen.closure

@@ -35,6 +35,13 @@ every lobe's absorption scaled alike. The mix is kept only when it lowers the fu
 model's error by ``LOBE_GAIN`` of the one lobe's; silk's draft table: 0.387 -> 0.368
 (6 s for the whole fit on this machine), its back-scattered sheen at the specular cone
 about doubled (``lobes``).
+
+Last a reflection lobe (``hair_reflection``: Cycles' Hair BSDF Reflection) beside the
+Chiang lobes, for the narrow coloured sheen they cannot place: Nelder-Mead on the full
+model over its weight, roughnesses, offset and the depth of dye its light crossed (its
+colour exp(-depth sigma), sigma the first lobe's absorption, so the energy match scales
+it with the dye), the Chiang lobes fixed; then the energy match, and the same
+``LOBE_GAIN`` rule.
 """
 
 from __future__ import annotations
@@ -59,11 +66,13 @@ from ..fiber.fibers import FiberSpec, get_fiber, own_cross_section
 from .baking import BakeInputs, bake
 from .chiang import ChiangParams, longitudinal_variance
 from .closure import physical_hair_params
+from .hair_reflection import ReflectionLobe
+from .hair_reflection import shape as reflection_shape
 from .lobes import MAX_LOBES, LobeMix, closure_far_field
 from .quality import sin_theta_centres
 from .tables import Table
 
-FIT_VERSION = 8  # part of the cache key: bump when the fit changes
+FIT_VERSION = 9  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -88,7 +97,19 @@ SECOND_EVALUATIONS = 120
 # Start: a moderately rough, high-index lobe (of three starts tried on silk's table
 # this one fitted best: 0.358 against 0.368 and 0.371).
 SECOND_START = {"roughness": 0.2, "radial_roughness": 0.2, "ior": 2.2, "tilt_rad": 0.05}
-LOBE_GAIN = 0.02  # relative error drop that earns the second lobe
+LOBE_GAIN = 0.02  # relative error drop that earns the second lobe (or the reflection)
+# The reflection lobe's free parameters: its weight, the depth (in units of the first
+# lobe's absorption) its colour crossed, its roughnesses (Cycles' RoughnessU and V) and
+# offset; its search budget (each evaluation is cheap: the Chiang part is fixed).
+REFLECTION_BOUNDS = (
+    ("weight", 0.0, 0.7),
+    ("depth", 0.0, 6.0),
+    ("roughness", 0.02, 0.5),
+    ("radial_roughness", 0.03, 0.5),
+    ("offset_rad", -0.2, 0.2),
+)
+REFLECTION_START = np.array([-1.0, 0.0, -1.0, -1.0, 0.0])
+REFLECTION_EVALUATIONS = 300
 # The fitted IOR stays within this margin of the fiber's two measured indices: left free
 # (1.2-2.0) it drifted to 1.78-2.0, standing in for energy redistribution the closure
 # family lacks, with twice the specular energy at normal incidence.
@@ -220,6 +241,14 @@ class TableErrorModel:
             out.append((s * weight).mean(axis=(3, 4)))
         return np.concatenate(out)[:, None]
 
+    def reflection(self, lobe: ReflectionLobe) -> np.ndarray:
+        """The bin-averaged shape of a reflection lobe at colour 1, shape (n_ti, 1,
+        n_t, n_p, 1) (``closure``'s, one channel)."""
+        s = reflection_shape(
+            lobe, self.theta_i.reshape(-1, 1, 1, 1, 1), self.theta_o, self.phi_o, self.phi_bin
+        )
+        return s.mean(axis=(3, 4))[:, None, ..., None]
+
     def error(self, params: "ChiangParams | LobeMix") -> float:
         return self.error_of(self.closure(params))
 
@@ -285,6 +314,32 @@ def second_lobe(
 
     start = np.concatenate([_to_x(replace(first, **SECOND_START), SECOND_BOUNDS), [-1.0, 0.0]])
     x, _, _ = nelder_mead(mix_error, start, max_evaluations=max_evaluations)
+    return unpack(x)
+
+
+def reflection_lobe(
+    model: TableErrorModel, closure: LobeMix, max_evaluations: int = REFLECTION_EVALUATIONS
+) -> tuple[ReflectionLobe, float]:
+    """The reflection lobe (at colour 1) and the depth of its colour (``exp(-depth
+    sigma)``, sigma the closure's first lobe's absorption) that minimise ``model``'s
+    error beside ``closure`` (fixed, its closure computed once)."""
+    fixed = model.closure(closure)
+    sigma = np.asarray(closure.lobes[0].absorption, np.float64)
+
+    def unpack(x: np.ndarray) -> tuple[ReflectionLobe, float]:
+        v = {
+            name: lo + (hi - lo) / (1.0 + math.exp(-float(xi)))
+            for xi, (name, lo, hi) in zip(x, REFLECTION_BOUNDS, strict=True)
+        }
+        depth = v.pop("depth")
+        return ReflectionLobe(colour=(1.0, 1.0, 1.0), **v), depth
+
+    def error(x: np.ndarray) -> float:
+        lobe, depth = unpack(x)
+        sheen = np.exp(-depth * sigma) * model.reflection(lobe)
+        return model.error_of((1.0 - lobe.weight) * fixed + lobe.weight * sheen)
+
+    x, _, _ = nelder_mead(error, REFLECTION_START, max_evaluations=max_evaluations)
     return unpack(x)
 
 
@@ -369,11 +424,13 @@ def fit_table(
     max_evaluations: int = 160,
     ior_range: Optional[tuple[float, float]] = None,
     max_lobes: int = MAX_LOBES,
+    reflection: bool = True,
 ) -> FitResult:
     """Fit the closure to the psi average of ``table`` starting from ``default`` (see
     the module docstring), the IOR within ``ior_range`` (default: the default's +-
-    0.1), with up to ``max_lobes`` lobes; cached by the table's key, the default, the
-    range and the lobes."""
+    0.1), with up to ``max_lobes`` Chiang lobes and, with ``reflection``, a
+    reflection lobe where it earns its place; cached by the table's key, the default,
+    the range and the lobes."""
     ior_range = ior_range or (default.ior - 0.1, default.ior + 0.1)
     bounds = _bounds(ior_range)
     key = "fit-" + storage.content_key(
@@ -384,6 +441,7 @@ def fit_table(
             "max_evaluations": max_evaluations,
             "ior_range": list(ior_range),
             "max_lobes": max_lobes,
+            "reflection": reflection,
         },
         24,
     )
@@ -408,22 +466,35 @@ def fit_table(
     params = match_energy(model, params)
     error = one_lobe_error = model.error(params)
     one_lobe, closure = params, LobeMix.single(params)
+
+    first = params  # the first lobe's shape (its absorption is what the matches set)
+
+    def build(sigma) -> LobeMix:  # the closure so far with the first lobe's absorption
+        return LobeMix.single(replace(first, absorption=sigma))
+
     if max_lobes > 1:  # a sharp second lobe needs more offsets than the first's search
         lobe, weight, factor = second_lobe(TableErrorModel(table, 24, 2, 8), params)
-        mix = match_energy(
-            model,
-            params,
-            build=lambda sigma: LobeMix(
-                (
-                    replace(params, absorption=sigma),
-                    replace(lobe, absorption=tuple(factor * a for a in sigma)),
-                ),
-                (1.0 - weight, weight),
-            ),
-        )
+
+        def build_mix(sigma) -> LobeMix:
+            second = replace(lobe, absorption=tuple(factor * a for a in sigma))
+            return LobeMix((replace(first, absorption=sigma), second), (1.0 - weight, weight))
+
+        mix = match_energy(model, params, build=build_mix)
         mix_error = model.error(mix)
         if mix_error <= (1.0 - LOBE_GAIN) * one_lobe_error:
-            closure, params, error = mix, mix.lobes[0], mix_error
+            closure, params, error, build = mix, mix.lobes[0], mix_error, build_mix
+    if reflection:
+        sheen, depth = reflection_lobe(model, closure)
+        chiang_build = build
+
+        def build_sheen(sigma) -> LobeMix:
+            colour = tuple(math.exp(-depth * a) for a in sigma)
+            return replace(chiang_build(sigma), reflection=replace(sheen, colour=colour))
+
+        with_sheen = match_energy(model, params, build=build_sheen)
+        sheen_error = model.error(with_sheen)
+        if sheen_error <= (1.0 - LOBE_GAIN) * error:
+            closure, params, error = with_sheen, with_sheen.lobes[0], sheen_error
     seconds = time.perf_counter() - start
     floor = model.floor()
     result = FitResult(

@@ -10,6 +10,10 @@ conserves energy, so the mix does, and the mix of two lobes fitted to silk's tab
 doubles that sheen (0.117 1/sr) at the same energy. Lobes share the fiber's dye: lobe
 k's absorption is lobe 0's times one factor, so the energy match (``fit``) scales
 every lobe's absorption by the same per-channel multiplier.
+
+What no Chiang lobe holds, the narrow coloured sheen itself, a ``reflection`` lobe
+(``hair_reflection``, Cycles' Hair BSDF Reflection) takes: S = (1 - b) sum_k w_k S_k
++ b S_refl with b its weight, its colour the light's after crossing the dyed fiber.
 """
 
 from __future__ import annotations
@@ -19,16 +23,20 @@ from dataclasses import dataclass
 from ..base.errors import InputError
 from ..base.validation import check_real
 from .chiang import ChiangParams, far_field
+from .hair_reflection import ReflectionLobe
+from .hair_reflection import far_field as reflection_far_field
 
 MAX_LOBES = 2  # lobes a fitted fiber closure may have
 
 
 @dataclass(frozen=True)
 class LobeMix:
-    """Chiang ``lobes`` mixed by ``weights`` (each in [0, 1], summing to 1)."""
+    """Chiang ``lobes`` mixed by ``weights`` (each in [0, 1], summing to 1), and an
+    optional ``reflection`` lobe taking its weight of the whole."""
 
     lobes: tuple[ChiangParams, ...]
     weights: tuple[float, ...]
+    reflection: "ReflectionLobe | None" = None
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.lobes) <= MAX_LOBES or len(self.weights) != len(self.lobes):
@@ -42,27 +50,45 @@ class LobeMix:
             check_real(f"weights[{k}]", weight, 0.0, 1.0)
         if abs(sum(self.weights) - 1.0) > 1e-9:
             raise InputError(f"lobe weights must sum to 1, got {sum(self.weights)!r}")
+        if self.reflection is not None and not isinstance(self.reflection, ReflectionLobe):
+            raise InputError(
+                f"reflection must be a ReflectionLobe, got {type(self.reflection).__name__}"
+            )
 
     @classmethod
     def single(cls, params: ChiangParams) -> "LobeMix":
         return cls((params,), (1.0,))
 
     def far_field(self, theta_i, theta_o, phi_o, n_h: int = 24, phi_bin: float = 0.0):
-        """S (1/sr, RGB) of the mix: the weighted sum of its lobes' ``chiang.far_field``."""
-        return sum(
+        """S (1/sr, RGB) of the mix: the weighted sum of its lobes' ``chiang.far_field``
+        (and of the reflection lobe's, where there is one)."""
+        chiang = sum(
             w * far_field(lobe, theta_i, theta_o, phi_o, n_h=n_h, phi_bin=phi_bin)
             for lobe, w in zip(self.lobes, self.weights, strict=True)
         )
+        if self.reflection is None:
+            return chiang
+        b = self.reflection.weight
+        sheen = reflection_far_field(self.reflection, theta_i, theta_o, phi_o, phi_bin=phi_bin)
+        return (1.0 - b) * chiang + b * sheen
 
     def as_dict(self) -> dict:
-        return {"lobes": [lobe.as_dict() for lobe in self.lobes], "weights": list(self.weights)}
+        record = {"lobes": [lobe.as_dict() for lobe in self.lobes], "weights": list(self.weights)}
+        if self.reflection is not None:
+            record["reflection"] = self.reflection.as_dict()
+        return record
 
     @classmethod
     def from_dict(cls, record: dict) -> "LobeMix":
         """The mix an ``as_dict`` record holds (range-checked; KeyError or TypeError
         for a malformed record)."""
         lobes = tuple(ChiangParams.from_dict(lobe) for lobe in record["lobes"])
-        return cls(lobes, tuple(float(w) for w in record["weights"]))
+        reflection = record.get("reflection")
+        return cls(
+            lobes,
+            tuple(float(w) for w in record["weights"]),
+            None if reflection is None else ReflectionLobe.from_dict(reflection),
+        )
 
 
 def closure_far_field(closure: "ChiangParams | LobeMix", theta_i, theta_o, phi_o, **options):
