@@ -79,6 +79,18 @@ BENCHMARKS = (
         ),
     ),
     Benchmark(
+        "bench_appearance",
+        "Appearance: Cycles against the exact-table reference",
+        "python scripts/bench_appearance.py --fibers silk,polyester,cotton,cotton_mercerized,"
+        "wool --output docs/benchmarks/bench_appearance.json",
+        "The bench's 5 x 5 twill of each fiber (draft table, 1 % dye where the preset has "
+        "one, 96^2, front-lit) at the demo framing (zoom 1) and 4x closer, against the "
+        "reference renderer shading every fiber with its baked table: mean-colour "
+        "CIEDE2000, per-channel mean ratio, pixel RMS, render seconds and noise, for the "
+        "fitted closure alone (reference renderer), the old closure (the Chiang lobes "
+        "without the reflection lobe) and Cycles' curves and volumes.",
+    ),
+    Benchmark(
         "bench_geometry",
         "Geometry: yarn, swatch and knit build times and sizes",
         "python scripts/bench_geometry.py --output docs/benchmarks/bench_geometry.json",

@@ -46,11 +46,12 @@ def test_help_and_exit_codes(tmp_path):
 
 def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
     """Build a volume swatch with the CLI and render it in the same process (add-on on,
-    VDB fresh from the voxelizer); move the shot folder; render it again in a fresh
-    process from another working directory with plain bpy (no add-on registered, an
-    empty cache). Same image within noise."""
+    VDB fresh from the voxelizer; the table, fits and VDB from the suite's cache);
+    move the shot folder; render it again in a fresh process from another working
+    directory with plain bpy (no add-on registered, an empty cache, and every file the
+    scene names - volumes, images, libraries - relative to the moved .blend and
+    there). Same image within noise."""
     shot = tmp_path / "shot"
-    cache = tmp_path / "cache"
     built = run_cli(
         "--json",
         "build",
@@ -67,7 +68,6 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
         "--render",
         str(shot / "reference.png"),
         cwd=tmp_path,
-        env={"FIBERCLOTH_CACHE": str(cache)},
     )
     assert built.returncode == 0, built.stderr[-2000:]
     summary = json.loads(built.stdout.strip().splitlines()[-1])
@@ -77,13 +77,14 @@ def test_farm_file_renders_the_same_without_the_addon(blender, tmp_path):
     moved = tmp_path / "farm" / "job"
     shutil.copytree(shot, moved)
     shutil.rmtree(shot)
-    shutil.rmtree(cache, ignore_errors=True)  # nothing of the cache may be needed
     elsewhere = tmp_path / "worker"
     elsewhere.mkdir()
     script = (
-        f"import bpy; bpy.ops.wm.open_mainfile(filepath={str(moved / 'scene.blend')!r});"
-        "vol = [o for o in bpy.data.objects if o.type == 'VOLUME'][0];"
-        "assert vol.data.filepath.startswith('//'), vol.data.filepath;"
+        f"import bpy, os; bpy.ops.wm.open_mainfile(filepath={str(moved / 'scene.blend')!r});"
+        "named = [d.filepath for c in (bpy.data.volumes, bpy.data.images, bpy.data.libraries)"
+        " for d in c if d.filepath];"
+        "assert named and all(f.startswith('//') for f in named), named;"
+        "assert all(os.path.isfile(bpy.path.abspath(f)) for f in named), named;"
         f"bpy.context.scene.render.filepath = {str(elsewhere / 'farm.png')!r};"
         "bpy.ops.render.render(write_still=True)"
     )
