@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.optics.hair_reflection import ReflectionLobe, shape
+from fibercloth_addon.core.optics.hair_reflection import ReflectionLobe, albedo_over_light, shape
 
 LOBES = [
     ReflectionLobe(1.0, (1.0, 1.0, 1.0), 0.08, 0.18, -0.02),
@@ -36,7 +36,8 @@ def test_over_the_light_sphere_the_lobe_scatters_its_lit_width(lobe):
     integral S cos(theta_i) dw_i = integral h(phi) (1 + cos phi) / 2 dphi with h the
     unit raised cosine cos(phi / (2 r2)) / (4 r2) on |phi| < pi r2 (its own 1-D
     quadrature): a 2-D midpoint quadrature over the light sphere (uniform in
-    theta_i: 4 000 x 720) agrees to 1e-3."""
+    theta_i: 4 000 x 720) agrees to 1e-3, and ``albedo_over_light`` (closed form) to
+    the 1-D quadrature."""
     theta = -0.5 * math.pi + (np.arange(4000) + 0.5) * math.pi / 4000
     phi = -math.pi + (np.arange(720) + 0.5) * 2.0 * math.pi / 720
     ti, pp = np.meshgrid(theta, phi, indexing="ij")
@@ -47,3 +48,4 @@ def test_over_the_light_sphere_the_lobe_scatters_its_lit_width(lobe):
     h = np.cos(x / (2.0 * r2)) / (4.0 * r2)
     lit = np.trapz(h * (1.0 + np.cos(x)) / 2.0, x)
     assert sphere == pytest.approx(lit, rel=1e-3)
+    assert albedo_over_light(lobe) == pytest.approx(lit, rel=1e-6)

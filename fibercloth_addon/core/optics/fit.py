@@ -40,8 +40,8 @@ Last a reflection lobe (``hair_reflection``: Cycles' Hair BSDF Reflection) besid
 Chiang lobes, for the narrow coloured sheen they cannot place: Nelder-Mead on the full
 model over its weight, roughnesses, offset and the depth of dye its light crossed (its
 colour exp(-depth sigma), sigma the first lobe's absorption, so the energy match scales
-it with the dye), the Chiang lobes fixed; then the energy match, and the same
-``LOBE_GAIN`` rule.
+it with the dye), the Chiang lobes fixed, among lobes near reciprocal
+(``RECIPROCITY_TOLERANCE``); then the energy match, and the same ``LOBE_GAIN`` rule.
 """
 
 from __future__ import annotations
@@ -66,13 +66,13 @@ from ..fiber.fibers import FiberSpec, get_fiber, own_cross_section
 from .baking import BakeInputs, bake
 from .chiang import ChiangParams, longitudinal_variance
 from .closure import physical_hair_params
-from .hair_reflection import ReflectionLobe
+from .hair_reflection import ReflectionLobe, albedo_over_light
 from .hair_reflection import shape as reflection_shape
 from .lobes import MAX_LOBES, LobeMix, closure_far_field
 from .quality import sin_theta_centres
 from .tables import Table
 
-FIT_VERSION = 9  # part of the cache key: bump when the fit changes
+FIT_VERSION = 10  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -110,6 +110,13 @@ REFLECTION_BOUNDS = (
 )
 REFLECTION_START = np.array([-1.0, 0.0, -1.0, -1.0, 0.0])
 REFLECTION_EVALUATIONS = 300
+# The lobe (unlike a table) is not reciprocal: Cycles normalizes it over the light's
+# direction, the energy match counts it over exits. Lobes whose two energies differ by
+# more than this are refused in the search: cotton's draft table took a broad lobe at
+# the bounds' corner (offset -0.2, RoughnessV 0.5) whose exit energy was 0.59 of its
+# 0.89 albedo, and its closure rendered the swatch's blue 13 % darker than the table
+# (CIEDE2000 0.23 -> 2.26 close up, the reference renderer); silk's sheen differs by 7 %.
+RECIPROCITY_TOLERANCE = 0.1
 # The fitted IOR stays within this margin of the fiber's two measured indices: left free
 # (1.2-2.0) it drifted to 1.78-2.0, standing in for energy redistribution the closure
 # family lacks, with twice the specular energy at normal incidence.
@@ -241,13 +248,21 @@ class TableErrorModel:
             out.append((s * weight).mean(axis=(3, 4)))
         return np.concatenate(out)[:, None]
 
-    def reflection(self, lobe: ReflectionLobe) -> np.ndarray:
+    def reflection(self, lobe: ReflectionLobe, cosine: bool = False) -> np.ndarray:
         """The bin-averaged shape of a reflection lobe at colour 1, shape (n_ti, 1,
-        n_t, n_p, 1) (``closure``'s, one channel)."""
+        n_t, n_p, 1) (``closure``'s, one channel); with ``cosine`` of S cos(theta_o)."""
         s = reflection_shape(
             lobe, self.theta_i.reshape(-1, 1, 1, 1, 1), self.theta_o, self.phi_o, self.phi_bin
         )
+        s = s * np.cos(self.theta_o) if cosine else s
         return s.mean(axis=(3, 4))[:, None, ..., None]
+
+    def reflection_reciprocity(self, lobe: ReflectionLobe) -> float:
+        """How far the lobe is from reciprocal where the table is: its exit energy
+        (``closure_energy``'s measure, which the energy match sets) over what a path
+        tracer sees it scatter (``albedo_over_light``), less 1."""
+        exit_energy = float(self._incidence_mean(self.reflection(lobe, cosine=True))[0])
+        return exit_energy / albedo_over_light(lobe) - 1.0
 
     def error(self, params: "ChiangParams | LobeMix") -> float:
         return self.error_of(self.closure(params))
@@ -322,7 +337,8 @@ def reflection_lobe(
 ) -> tuple[ReflectionLobe, float]:
     """The reflection lobe (at colour 1) and the depth of its colour (``exp(-depth
     sigma)``, sigma the closure's first lobe's absorption) that minimise ``model``'s
-    error beside ``closure`` (fixed, its closure computed once)."""
+    error beside ``closure`` (fixed, its closure computed once), among lobes within
+    ``RECIPROCITY_TOLERANCE`` of reciprocal."""
     fixed = model.closure(closure)
     sigma = np.asarray(closure.lobes[0].absorption, np.float64)
 
@@ -334,8 +350,12 @@ def reflection_lobe(
         depth = v.pop("depth")
         return ReflectionLobe(colour=(1.0, 1.0, 1.0), **v), depth
 
+    alone = model.error_of(fixed)
+
     def error(x: np.ndarray) -> float:
         lobe, depth = unpack(x)
+        if abs(model.reflection_reciprocity(lobe)) > RECIPROCITY_TOLERANCE:
+            return alone + 1.0  # refused: worse than no lobe
         sheen = np.exp(-depth * sigma) * model.reflection(lobe)
         return model.error_of((1.0 - lobe.weight) * fixed + lobe.weight * sheen)
 

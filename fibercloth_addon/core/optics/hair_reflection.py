@@ -116,6 +116,15 @@ def _azimuth_integral(x: np.ndarray, r2: float) -> np.ndarray:
     return total / (8.0 * r2)
 
 
+def albedo_over_light(lobe: ReflectionLobe) -> float:
+    """What a path tracer sees the lobe scatter (at colour 1) for any view: its
+    integral of S cos(theta_i) over the light's sphere, the lit width's share of the
+    azimuth lobe (the longitudinal lobe integrates to 1)."""
+    edge = min(math.pi * lobe.radial_roughness, 0.5 * math.pi)
+    r2 = lobe.radial_roughness
+    return float(_azimuth_integral(np.array(edge), r2) - _azimuth_integral(np.array(-edge), r2))
+
+
 def far_field(lobe: ReflectionLobe, theta_i, theta_o, phi_o, phi_bin: float = 0.0) -> np.ndarray:
     """S (1/sr, RGB: shape (..., 3)) of the lobe with its colour (its weight not
     applied: the mix weighs it)."""
