@@ -72,7 +72,7 @@ from .lobes import MAX_LOBES, LobeMix, closure_far_field
 from .quality import sin_theta_centres
 from .tables import Table
 
-FIT_VERSION = 10  # part of the cache key: bump when the fit changes
+FIT_VERSION = 11  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -105,9 +105,14 @@ REFLECTION_BOUNDS = (
     ("weight", 0.0, 0.7),
     ("depth", 0.0, 6.0),
     ("roughness", 0.02, 0.5),
-    ("radial_roughness", 0.03, 0.5),
+    ("radial_roughness", 0.03, 0.3),
     ("offset_rad", -0.2, 0.2),
 )
+# RoughnessV stays at most 0.3: Cycles evaluates the lobe only for light on the
+# shading normal's side (the lit width, ``hair_reflection``) but samples it without
+# that test, so paths it samples into the fiber carry the whole lobe; at 0.3 the two
+# differ by 4 % (albedo_over_light 0.96), at Cycles' 0.5 by 11 %, which made Cycles
+# render cotton's closure 7 % brighter in blue than the reference renderer.
 REFLECTION_START = np.array([-1.0, 0.0, -1.0, -1.0, 0.0])
 REFLECTION_EVALUATIONS = 300
 # The lobe (unlike a table) is not reciprocal: Cycles normalizes it over the light's
