@@ -23,7 +23,10 @@ shading normal's side; on a thick curve the visible normal's azimuth is uniform 
 offset h across the width, which keeps a fraction (1 + cos phi) / 2 of the width lit.
 In our tables' convention (``chiang``: L_o = integral S L_i cos(theta_i) dw_i) the
 width-averaged S is eval (1 + cos phi) / (2 cos(theta_l)); Cycles' node Offset is the
-negative of ``offset_rad`` (the kernel negates it).
+negative of ``offset_rad`` (the kernel negates it). Cycles' sampling of the lobe makes
+no such test (a path it samples into the fiber carries the whole lobe), so its
+indirect light sees up to 1 / ``albedo_over_light`` more of a wide lobe: the fit keeps
+RoughnessV small (``fit.REFLECTION_BOUNDS``), where the two agree within 4 %.
 """
 
 from __future__ import annotations
