@@ -12,9 +12,9 @@ the closure before the reflection lobe). Mean-colour CIEDE2000, mean
 radiance ratio per channel and pixel RMS against the reference; noise (RMS difference
 of two seeds / sqrt 2) and render time per variant. Every Cycles render uses a 1-pixel
 box filter, as the reference does; "reference settings" also turns Cycles' clamping and
-glossy filter off. out/appearance_<fiber>_zoom<z>.png: reference (table) | reference
-(old closure) | reference (fitted closure) | Cycles curves old closure | Cycles curves fitted
-| Cycles volume gamma.
+glossy filter off. WORK/appearance_<fiber>_zoom<z>.png (WORK: --work, out/ unless named):
+reference (table) | reference (old closure) | reference (fitted closure) | Cycles curves
+old closure | Cycles curves fitted | Cycles volume gamma.
 
     python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 96]
 """
@@ -173,7 +173,7 @@ def case(fiber: str, zoom: float, args) -> dict:
         representation="curves",
         yarn=replace(base.yarn, fibers_per_ply=60),
     )
-    folder = args.output.parent / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
+    folder = args.work / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
     old = old_closure(base)
     truth, closure, single, fiber_px, fitted = reference_renders(base, old, zoom, args, folder)
     # The reference renderer's rows run bottom-up, render_linear's top-down.
@@ -206,7 +206,7 @@ def case(fiber: str, zoom: float, args) -> dict:
             )
             report(fiber, zoom, fiber_px, rows[-1])
     strip = np.concatenate(pictures, axis=1)
-    write_png(args.output.parent / f"appearance_{fiber}_zoom{zoom:g}.png", strip ** (1 / 2.2))
+    write_png(args.work / f"appearance_{fiber}_zoom{zoom:g}.png", strip ** (1 / 2.2))
     reference_noise = float(np.sqrt(np.mean(truth["stderr"] ** 2)))
     return {
         "fiber": fiber,
@@ -225,6 +225,12 @@ def main() -> None:
     parser = cli.ScriptParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_appearance.json")
     parser.add_argument(
+        "--work",
+        type=Path,
+        default=ROOT / "out",
+        help="folder of the reference renders and the comparison pictures",
+    )
+    parser.add_argument(
         "--fibers", type=cli.name_list(FIBERS), default=["silk", "cotton", "polyester"]
     )
     parser.add_argument("--resolution", type=cli.bounded_int(8, MAX_RESOLUTION), default=96)
@@ -234,7 +240,7 @@ def main() -> None:
     parser.add_argument(
         "--reuse-references",
         action="store_true",
-        help="keep reference renders whose scene is unchanged (out/bench_appearance_reference)",
+        help="keep reference renders whose scene is unchanged (WORK/bench_appearance_reference)",
     )
     parser.add_argument(
         "--zooms",
