@@ -14,6 +14,8 @@ from fibercloth_addon.core.volume.volume_look import (
     ALBEDO_STEPS,
     PHASE_GRID,
     VolumeLook,
+    _phase_search,
+    _refined_minimum,
     fit_volume_look,
 )
 
@@ -49,7 +51,25 @@ def test_the_phase_is_found_on_and_between_grid_points():
         look = fit_volume_look(reference, render, TRUE_ALBEDO, 0.9)
         assert abs(look.g - best) <= (1e-9 if best in PHASE_GRID else 0.05), look.g
         assert max(look.delta_e) < 0.5 and min(look.table_delta_e) > 5.0
-        assert look.renders == len(PHASE_GRID) + 2 + ALBEDO_STEPS
+        # the grid's middle three points suffice when the least miss is between them
+        assert look.renders == 3 + 2 + ALBEDO_STEPS
+
+
+@pytest.mark.parametrize("best", [-0.5, -0.3, -0.2, 0.0, 0.1, 0.3, 0.45, 0.6, 0.7, 0.85, 0.95])
+def test_the_phase_search_finds_what_the_whole_grid_finds(best):
+    """On a miss with one minimum (a parabola, and a skewed one) the search that widens
+    from the grid's middle three points returns the g that rendering every grid point
+    and refining gives, calling the miss only on grid points, each at most once."""
+    for miss in (lambda g: (g - best) ** 2, lambda g: abs(g - best) ** 1.5 + 0.2 * (g - best)):
+        calls = []
+
+        def counted(g, miss=miss, calls=calls):
+            calls.append(g)
+            return miss(g)
+
+        whole = _refined_minimum(PHASE_GRID, [miss(g) for g in PHASE_GRID])
+        assert _phase_search(counted) == pytest.approx(whole, abs=1e-12)
+        assert set(calls) <= set(PHASE_GRID) and len(calls) == len(set(calls)) >= 3
 
 
 def test_the_albedo_is_found_per_channel():

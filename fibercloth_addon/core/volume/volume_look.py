@@ -14,9 +14,12 @@ one), the volume's Henyey-Greenstein g and RGB albedo are fitted so that a flat 
 of it renders, in a few views, the colour the same patch renders as fibers
 (``fit_volume_look``; the renders are the Blender layer's). The fit:
 
-1. g: the volume is rendered at each of ``PHASE_GRID`` with the table's albedo; the g
-   whose luminance is closest to the fibers' in every view (sum of squared log ratios)
-   is refined by a parabola through it and its neighbours;
+1. g: the volume is rendered at points of ``PHASE_GRID`` with the table's albedo; the
+   g whose luminance is closest to the fibers' in every view (sum of squared log
+   ratios) is refined by a parabola through it and its neighbours. The search starts
+   at the grid's middle three points and adds a neighbour only while the least miss
+   is at an end of those rendered (``_phase_search``): the same g as rendering the
+   whole grid wherever the miss falls to one minimum and rises, at fewer renders;
 2. albedo, per channel at that g: the sum over views of the channel is matched by
    secant steps in s = sqrt(1 - albedo), in which a thick slab's diffuse reflectance,
    about (1 - s) / (1 + s), is nearly linear (the first step uses that model), the
@@ -126,6 +129,26 @@ def _refined_minimum(xs: Sequence[float], ys: Sequence[float]) -> float:
     return float(np.clip(-b / (2 * a), x0, x2))
 
 
+def _phase_search(miss: Callable[[float], float]) -> float:
+    """The refined least-miss g over ``PHASE_GRID``, ``miss`` called on a contiguous
+    run of grid points: the middle three, widened by one point at a time on the side
+    of the least miss while it is at an end of the run and the grid goes on."""
+    first = max(0, len(PHASE_GRID) // 2 - 1)
+    last = min(len(PHASE_GRID), first + 3)
+    misses = {k: miss(PHASE_GRID[k]) for k in range(first, last)}
+    while True:
+        k = min(misses, key=misses.get)
+        if k == first and first > 0:
+            first -= 1
+            misses[first] = miss(PHASE_GRID[first])
+        elif k == last - 1 and last < len(PHASE_GRID):
+            misses[last] = miss(PHASE_GRID[last])
+            last += 1
+        else:
+            keys = range(first, last)
+            return _refined_minimum([PHASE_GRID[j] for j in keys], [misses[j] for j in keys])
+
+
 def _model_s(reflectance: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """s = sqrt(1 - albedo) at which ``scale`` (1 - s) / (1 + s) equals ``reflectance``."""
     r = np.clip(reflectance / np.maximum(scale, DARK), 0.0, 1.0)
@@ -158,7 +181,7 @@ def fit_volume_look(
     views = len(reference)
     albedo0 = np.clip(np.asarray(table_albedo, dtype=np.float64), 0.0, 1.0)
     tried: list[tuple[np.ndarray, "float | None", np.ndarray]] = []
-    total = len(PHASE_GRID) + 2 + ALBEDO_STEPS
+    total = len(PHASE_GRID) + 2 + ALBEDO_STEPS  # at most
 
     def shade(albedo: np.ndarray, g: "float | None") -> np.ndarray:
         rgb = _checked(render(albedo, g), views, "a volume render")
@@ -168,8 +191,7 @@ def fit_volume_look(
         return rgb
 
     table_rgb = shade(albedo0, None)
-    misses = [_luminance_miss(shade(albedo0, g), reference) for g in PHASE_GRID]
-    g = _refined_minimum(PHASE_GRID, misses)
+    g = _phase_search(lambda g: _luminance_miss(shade(albedo0, g), reference))
     target = reference.sum(axis=0)
     s = [np.sqrt(1.0 - albedo0)]
     sums = [shade(albedo0, g).sum(axis=0)]
@@ -179,6 +201,8 @@ def fit_volume_look(
         sums.append(shade(1.0 - s[-1] ** 2, g).sum(axis=0))
         if step < ALBEDO_STEPS - 1:
             s.append(_secant(s[-2:], sums[-2:], target))
+    if progress:
+        progress(1.0)
     fitted = tried[1:]  # HG candidates (the table's own phase is reported, not chosen)
     errors = [float(np.sum(rgb_delta_e(rgb, reference) ** 2)) for _, _, rgb in fitted]
     best_albedo, best_g, best_rgb = fitted[int(np.argmin(errors))]
