@@ -96,6 +96,15 @@ BENCHMARKS = (
         "python scripts/bench_geometry.py --output docs/benchmarks/bench_geometry.json",
         "Median build times over repeats, point counts and memory.",
     ),
+    Benchmark(
+        "bench_look_views",
+        "Volume look: how far a fitted volume follows its fibers over views",
+        "python scripts/bench_look_views.py --output docs/benchmarks/bench_look_views.json",
+        "The look fit's flat patch as fibers and as its volume (fitted look, and the table's "
+        "albedo and phase) in the fit's two views and five it never saw, two of them on a "
+        "warp's or weft's specular cone: CIEDE2000 of the mean colour against the fibers and "
+        "the fitted volume's luminance over the fibers'.",
+    ),
 )
 
 
