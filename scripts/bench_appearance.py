@@ -14,9 +14,13 @@ of two seeds / sqrt 2) and render time per variant. Every Cycles render uses a 1
 box filter, as the reference does; "reference settings" also turns Cycles' clamping and
 glossy filter off. WORK/appearance_<fiber>_zoom<z>.png (WORK: --work, out/ unless named):
 reference (table) | reference (old closure) | reference (fitted closure) | Cycles curves
-old closure | Cycles curves fitted | Cycles volume gamma.
+old closure | Cycles curves fitted | Cycles volume gamma. With several ``--samples``,
+each case's ``time_to_error``: the render time at which the fitted curves and the gamma
+volume reach the least pixel RMS both reach, as an artist who stops at a noise level
+waits.
 
     python scripts/bench_appearance.py [--fibers silk,cotton,polyester] [--resolution 96]
+        [--samples 8,16,32,64] [--variants "curves fitted" "volume gamma"]
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from fibercloth_dev.reference.scene import render_in_subprocess
 from fibercloth_dev.reference.table_bcsdf import TableBCSDF
 from fibercloth_dev.render_helpers import match_reference_settings, reference_scene, render_linear
 
+EQUAL_ERROR_VARIANTS = ("curves fitted", "volume gamma")
 VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the add-on's)
     "curves old closure": ("curves", "old closure", "gamma", None),
     "curves fitted": ("curves", "fitted", "gamma", None),
@@ -54,6 +59,37 @@ VARIANTS = {  # name: (representation, closure, volume law, bounces: None = the 
     "volume gamma": ("volume", "fitted", "gamma", None),
     "volume Beer-Lambert": ("volume", "fitted", "beer_lambert", None),
 }
+
+
+def time_to_error(rows: list[dict], variants: tuple[str, ...] = EQUAL_ERROR_VARIANTS) -> dict:
+    """Render time to equal error: per ``variants`` (those rendered at several sample
+    counts), the seconds of the fewest samples whose pixel RMS against the reference
+    is at most the least error all of them reach (the largest of their floors, 2 %
+    over it); that level, and each variant's floor (its least pixel RMS). Pixel RMS
+    holds both the render's noise and its bias, so a variant whose bias is above
+    another's floor only reaches the common level, never the other's error."""
+    curves = {
+        name: sorted((r for r in rows if r["variant"] == name and "seconds" in r), key=_spp)
+        for name in variants
+    }
+    curves = {name: runs for name, runs in curves.items() if len(runs) > 1}
+    if not curves:
+        return {}
+    floors = {name: min(r["pixel_rms"] for r in runs) for name, runs in curves.items()}
+    level = 1.02 * max(floors.values())
+    reached = {
+        name: next(
+            {"samples": r["samples"], "seconds": r["seconds"]}
+            for r in runs
+            if r["pixel_rms"] <= level
+        )
+        for name, runs in curves.items()
+    }
+    return {"pixel_rms_level": level, "floors": floors, "reached": reached}
+
+
+def _spp(row: dict) -> int:
+    return row["samples"]
 
 
 def old_closure(preset) -> LobeMix:
@@ -183,7 +219,8 @@ def case(fiber: str, zoom: float, args) -> dict:
         rows.append({"variant": name, **errors(image, reference)})
         report(fiber, zoom, fiber_px, rows[-1])
     pictures = [reference, single, closure]
-    for name, (representation, closure_name, law, bounces) in VARIANTS.items():
+    for name in args.variants:
+        representation, closure_name, law, bounces = VARIANTS[name]
         override = old if closure_name == "old closure" else None
         closure_name = "fitted" if override is not None else closure_name
         preset = replace(base, representation=representation, closure=closure_name, volume_law=law)
@@ -218,6 +255,7 @@ def case(fiber: str, zoom: float, args) -> dict:
         "reference_noise_rms": reference_noise,
         "reference_mean": reference.mean(axis=(0, 1)).tolist(),
         "rows": rows,
+        "time_to_error": time_to_error(rows),
     }
 
 
@@ -234,7 +272,19 @@ def main() -> None:
         "--fibers", type=cli.name_list(FIBERS), default=["silk", "cotton", "polyester"]
     )
     parser.add_argument("--resolution", type=cli.bounded_int(8, MAX_RESOLUTION), default=96)
-    parser.add_argument("--samples", type=cli.int_list(1, 4096), default=[32])
+    parser.add_argument(
+        "--samples",
+        type=cli.int_list(1, 4096),
+        default=[32],
+        help="Cycles samples per pixel; several give each variant's time to equal error",
+    )
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        choices=tuple(VARIANTS),
+        default=list(VARIANTS),
+        help="the Cycles variants to render (each name quoted)",
+    )
     parser.add_argument("--reference-samples", type=cli.bounded_int(1, 65536), default=64)
     parser.add_argument("--max-depth", type=cli.bounded_int(1, 1024), default=64)
     parser.add_argument(
