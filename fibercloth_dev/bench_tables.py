@@ -97,6 +97,16 @@ BENCHMARKS = (
         "Median build times over repeats, point counts and memory.",
     ),
     Benchmark(
+        "bench_swatch_look",
+        "Swatch path: one cloth as curves and as its volume",
+        "python scripts/bench_swatch_look.py --presets silk_thread_orange,cotton_twill_blue "
+        "--output docs/benchmarks/bench_swatch_look.json",
+        "A 16 x 16 swatch (96^2, 32 spp) as fiber curves, as its volume with the fitted look "
+        "(what `api.build` makes) and with the table's albedo and phase, front-lit "
+        "(`light_scene`) and in a light no fit saw: mean sRGB of the frame's central half, "
+        "CIEDE2000 of its mean linear colour against the curves', render seconds.",
+    ),
+    Benchmark(
         "bench_look_views",
         "Volume look: how far a fitted volume follows its fibers over views",
         "python scripts/bench_look_views.py --output docs/benchmarks/bench_look_views.json",

@@ -12,7 +12,7 @@ a volume with the baked table's albedo and phase and the fibers' own variance (t
 swatch path before the fitted look). Every render uses the curves' camera (framing
 their bounds, ``setup_render``). Reported per light: the mean sRGB over the frame's
 central half (the cloth), the CIEDE2000 of its mean linear colour against the curves'
-and the render time. Writes the JSON and each render as PNG beside it.
+and the render time. Writes the JSON, and each render as PNG in ``--work`` (out/).
 """
 
 from __future__ import annotations
@@ -50,6 +50,9 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--resolution", type=cli.bounded_int(16, 1024), default=96)
     parser.add_argument("--samples", type=cli.bounded_int(1, 4096), default=32)
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_swatch_look.json")
+    parser.add_argument(
+        "--work", type=Path, default=ROOT / "out", help="folder of the renders (PNG)"
+    )
     return parser.parse_args()
 
 
@@ -128,6 +131,22 @@ def measure(preset_name: str, args: argparse.Namespace, folder: Path) -> dict:
     return rows
 
 
+def flat_rows(results: dict) -> list[dict]:
+    """One record per preset, light and variant (its build seconds beside its render)."""
+    return [
+        {
+            "preset": name,
+            "light": light,
+            "variant": variant,
+            "build_s": rows["build_s"][variant],
+            **rows[light][variant],
+        }
+        for name, rows in results.items()
+        for light in LIGHTS
+        for variant in VARIANTS
+    ]
+
+
 def main() -> dict:
     args = parse_args()
     import bpy
@@ -136,11 +155,11 @@ def main() -> dict:
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
-    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.work.mkdir(parents=True, exist_ok=True)
     results = {}
     try:
         for name in args.presets:
-            results[name] = rows = measure(name, args, args.output.parent)
+            results[name] = rows = measure(name, args, args.work)
             for light in LIGHTS:
                 for variant in VARIANTS:
                     row = rows[light][variant]
@@ -162,7 +181,7 @@ def main() -> dict:
         "warps": args.warps,
         "resolution": args.resolution,
         "samples": args.samples,
-        "presets": results,
+        "renders": flat_rows(results),
     }
     write_json(args.output, result)
     return result
