@@ -44,7 +44,10 @@ FIT_VIEWS = ((35.0, 30.0, 45.0, 110.0), (65.0, 200.0, 45.0, 110.0))
 FIT_SUN_IRRADIANCE = 3.0  # W/m^2
 FIT_SKY = 0.25  # grey world radiance
 FIT_RESOLUTION = 32
-FIT_SAMPLES = 16
+# 8 spp fits the same look as 16 (silk's and cotton's fitted volumes, rendered at 64 spp
+# in the fit's two views and five others, within 0.17 CIEDE2000 per view of the
+# 16-spp fit's, either way) in 27 % and 19 % less time (docs/measurements.md, stop 34).
+FIT_SAMPLES = 8
 FIT_DISTANCE_M = 0.05  # orthographic camera's distance from the patch
 _KINDS = (
     "objects",
