@@ -11,6 +11,7 @@ import pytest
 
 from fibercloth_addon.blender import api, look_fit
 from fibercloth_addon.blender.materials import volume_scattering_for
+from fibercloth_addon.core.base.cache_entries import CacheWarning
 from fibercloth_addon.core.fiber.colour import rgb_delta_e
 from fibercloth_addon.core.optics.phase import Phase
 from fibercloth_addon.core.presets.schema import default_preset
@@ -73,8 +74,8 @@ class GreyPatch:
 
 
 def test_a_corrupt_fit_in_the_cache_is_refitted(blender, tmp_path, monkeypatch):
-    """A truncated cache entry is not trusted: the fit runs again (on a stand-in
-    patch that counts its renders) and the entry is rewritten whole."""
+    """A truncated cache entry is not trusted: it is reported, the fit runs again (on
+    a stand-in patch that counts its renders) and the entry is rewritten whole."""
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
     preset = default_preset("wool", "garment").replace(fabric=FABRIC, quality="draft")
     path = tmp_path / "volume_looks" / f"{look_fit.fit_key(preset, FABRIC)}.json"
@@ -83,7 +84,8 @@ def test_a_corrupt_fit_in_the_cache_is_refitted(blender, tmp_path, monkeypatch):
     monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))  # counts the fits it makes
     calls = []
     monkeypatch.setattr(look_fit, "fit_patch", lambda *args: nullcontext(GreyPatch(calls)))
-    look = look_fit.fitted_volume_look(preset, FABRIC)
+    with pytest.warns(CacheWarning, match="volume look .* is unusable"):
+        look = look_fit.fitted_volume_look(preset, FABRIC)
     assert calls.count("fibers") == 1 and calls.count("volume") == look.renders
     assert look_fit.fitted_volume_look(preset, FABRIC) == look  # now read back
     assert len(calls) == 1 + look.renders and '"renders"' in path.read_text()

@@ -8,7 +8,6 @@ renders it once."""
 
 from __future__ import annotations
 
-import json
 import math
 import tempfile
 from collections.abc import Iterator
@@ -20,7 +19,7 @@ import numpy as np
 from mathutils import Vector
 
 from ..core.base import storage
-from ..core.base.errors import InputError
+from ..core.base.cache_entries import remembered_json
 from ..core.base.progress import Progress
 from ..core.lod.knit_garment import cloth_patch
 from ..core.lod.levels import LOD_VERSION
@@ -116,13 +115,19 @@ def fitted_volume_look(
 ) -> VolumeLook:
     """The look's fitted volume albedo and phase over ``cloth``: read from the cache,
     or fitted (``core.volume.volume_look.fit_volume_look`` on this module's renders) and
-    cached. A corrupt cache entry is refitted."""
+    cached. A corrupt cache entry is reported and refitted."""
     path = storage.cache_dir(cache_dir) / "volume_looks" / f"{fit_key(preset, cloth)}.json"
-    if path.is_file():
-        try:
-            return VolumeLook.from_dict(json.loads(path.read_text()))
-        except (InputError, ValueError, OSError):
-            pass  # refitted and rewritten below
+    return remembered_json(
+        path,
+        lambda: _fitted_look(preset, cloth, cache_dir, progress),
+        VolumeLook.as_dict,
+        VolumeLook.from_dict,
+        "volume look",
+    )
+
+
+def _fitted_look(preset: Preset, cloth, cache_dir, progress: Progress) -> VolumeLook:
+    """The volume look fitted on this module's renders of the look's patch."""
     table_albedo, table_phase = volume_scattering_for(preset, cache_dir)
     with fit_patch(preset, cloth, cache_dir) as patch:
         reference = patch.fiber_rgb()
@@ -130,9 +135,7 @@ def fitted_volume_look(
         def render(albedo: np.ndarray, g: "float | None") -> np.ndarray:
             return patch.volume_rgb(albedo, table_phase if g is None else Phase("hg", g))
 
-        look = fit_volume_look(reference, render, table_albedo, table_phase.mean_cosine(), progress)
-    storage.write_json(path, look.as_dict())
-    return look
+        return fit_volume_look(reference, render, table_albedo, table_phase.mean_cosine(), progress)
 
 
 class FitPatch:

@@ -10,15 +10,13 @@ cloth trace the fibers once, and a second build traces nothing."""
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Callable
 from typing import TypeVar
 
 import numpy as np
 
 from ..base import storage
-from ..base.cache_entries import discard_entry
+from ..base.cache_entries import remembered_json
 from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.yarn import FiberBundle
@@ -160,17 +158,7 @@ class FlatPatch:
             24,
         )
         path = storage.cache_dir(self.cache_dir) / "level_matches" / f"{key}.json"
-        if path.is_file():
-            try:
-                entry = json.loads(path.read_text())
-                if not all(math.isfinite(x) for x in _numbers(entry)):
-                    raise ValueError("a number that is not finite")
-                return restore(entry)
-            except (ValueError, TypeError, KeyError, OSError) as error:
-                discard_entry(path, f"level match {path.name} is unusable ({error})")
-        measured = measure()
-        storage.write_json(path, record(measured))
-        return measured
+        return remembered_json(path, measure, record, restore, "level match")
 
     def width_match(self, stride: int) -> WidthMatch:
         """The radius factor of the curve level keeping every ``stride``-th fiber
@@ -296,14 +284,6 @@ class MatchPatch(FlatPatch):
 def cloth_content(cloth, spec, yarn) -> dict:
     """A cloth's (a ``Fabric``'s or ``Knit``'s fields), its fiber's and its yarn's content."""
     return {"cloth": cloth.__dict__, "fiber": spec.__dict__, "yarn": yarn.as_dict()}
-
-
-def _numbers(entry: object) -> list[float]:
-    if isinstance(entry, dict):
-        return [x for v in entry.values() for x in _numbers(v)]
-    if isinstance(entry, list):
-        return [x for v in entry for x in _numbers(v)]
-    return [float(entry)]
 
 
 def _as_dict(match) -> dict:

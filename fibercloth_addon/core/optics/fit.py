@@ -46,7 +46,6 @@ it with the dye), the Chiang lobes fixed, among lobes near reciprocal
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -57,7 +56,7 @@ from typing import Optional
 import numpy as np
 
 from ..base import storage
-from ..base.cache_entries import discard_entry
+from ..base.cache_entries import remembered_json
 from ..base.errors import WorkError
 from ..base.optimize import nelder_mead
 from ..fiber.crosssection import get_cross_section
@@ -471,9 +470,24 @@ def fit_table(
         24,
     )
     path = storage.cache_dir(cache_dir) / f"{key}.json"
-    cached = _load_fit(path, key, default)
-    if cached is not None:
-        return cached
+    return remembered_json(
+        path,
+        lambda: _fitted(table, default, bounds, max_evaluations, max_lobes, reflection),
+        lambda result: _fit_record(result, key, table.meta.get("key")),
+        lambda data: _fit_restored(data, key, default),
+        "closure fit",
+    )
+
+
+def _fitted(
+    table: Table,
+    default: ChiangParams,
+    bounds,
+    max_evaluations: int,
+    max_lobes: int,
+    reflection: bool,
+) -> FitResult:
+    """The fit ``fit_table`` caches (its cache field "miss")."""
     start = time.perf_counter()
     # Search on a coarser model; report both errors on the full one.
     coarse = TableErrorModel(table, n_h=12, sub=2, max_incidences=6)
@@ -537,51 +551,43 @@ def fit_table(
     )
     if not (math.isfinite(error) and math.isfinite(default_error)):
         raise WorkError("the fit produced a non-finite error (is the table finite?)")
-    storage.write_json(
-        path,
-        {
-            "key": key,
-            "params": params.as_dict(),
-            "error": error,
-            "default_error": default_error,
-            "evaluations": evaluations,
-            "seconds": seconds,
-            "floor": floor,
-            "closure": closure.as_dict(),
-            "one_lobe": one_lobe.as_dict(),
-            "one_lobe_error": one_lobe_error,
-            "table_key": table.meta.get("key"),
-        },
+    return result
+
+
+def _fit_record(result: FitResult, key: str, table_key) -> dict:
+    """The cache entry of a fit: its key, the table's and every field but the default
+    and the cache state."""
+    return {
+        "key": key,
+        "params": result.params.as_dict(),
+        "error": result.error,
+        "default_error": result.default_error,
+        "evaluations": result.evaluations,
+        "seconds": result.seconds,
+        "floor": result.floor,
+        "closure": result.closure.as_dict(),
+        "one_lobe": result.one_lobe.as_dict(),
+        "one_lobe_error": result.one_lobe_error,
+        "table_key": table_key,
+    }
+
+
+def _fit_restored(data: dict, key: str, default: ChiangParams) -> FitResult:
+    """The fit a cache entry holds (its cache field "hit"); an entry of another key or
+    with a field missing or out of range is refused (ValueError, KeyError)."""
+    if data.get("key") != key:
+        raise ValueError(f"holds the entry {data.get('key')!r}, not {key!r}")
+    params, one_lobe = (ChiangParams.from_dict(data[k]) for k in ("params", "one_lobe"))
+    return FitResult(
+        params=params,
+        error=float(data["error"]),
+        default=default,
+        default_error=float(data["default_error"]),
+        evaluations=int(data["evaluations"]),
+        seconds=float(data["seconds"]),
+        cache="hit",
+        floor=float(data["floor"]),
+        closure=LobeMix.from_dict(data["closure"]),
+        one_lobe=one_lobe,
+        one_lobe_error=float(data["one_lobe_error"]),
     )
-    return result
-
-
-def _load_fit(path, key: str, default: ChiangParams) -> Optional[FitResult]:
-    """The cached fit at ``path`` if it is this key's, complete and finite; a corrupt
-    or foreign entry is reported and removed (the caller refits)."""
-    if not path.exists():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-        if data.get("key") != key:
-            raise ValueError(f"holds the entry {data.get('key')!r}, not {key!r}")
-        params, one_lobe = (ChiangParams.from_dict(data[k]) for k in ("params", "one_lobe"))
-        result = FitResult(
-            params=params,
-            error=float(data["error"]),
-            default=default,
-            default_error=float(data["default_error"]),
-            evaluations=int(data["evaluations"]),
-            seconds=float(data["seconds"]),
-            cache="hit",
-            floor=float(data["floor"]),
-            closure=LobeMix.from_dict(data["closure"]),
-            one_lobe=one_lobe,
-            one_lobe_error=float(data["one_lobe_error"]),
-        )
-        if not (math.isfinite(result.error) and math.isfinite(result.default_error)):
-            raise ValueError("non-finite errors")  # parameters are range-checked
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
-        discard_entry(path, f"{path.name}: {error}")
-        return None
-    return result
