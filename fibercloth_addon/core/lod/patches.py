@@ -165,7 +165,10 @@ class FlatPatch:
         that passes the real fibers' light on the same rays (once per stride)."""
         if stride not in self._widths:
             self._widths[stride] = self.remembered(
-                {"width": stride}, lambda: self._measure_width(stride), _as_dict, _width_match
+                {"width": stride},
+                lambda: self._measure_width(stride),
+                _as_dict,
+                _restorer(WidthMatch),
             )
         return self._widths[stride]
 
@@ -212,7 +215,7 @@ class FlatPatch:
             {"fiber_grid": [voxel_m, subvoxels]},
             lambda: self._match_grid(*self.fiber_grid(voxel_m, subvoxels), voxel_m),
             _as_dict,
-            _level_match,
+            _restorer(LevelMatch),
         )
 
     def _match_grid(self, grid: VoxelGrid, side: float, voxel_m: float) -> LevelMatch:
@@ -226,7 +229,9 @@ class FlatPatch:
         def measure() -> LevelMatch:
             return self._match_grid(*(grid or self.level_grid(level, voxel_m)), voxel_m)
 
-        return self.remembered({"level": [level, voxel_m]}, measure, _as_dict, _level_match)
+        return self.remembered(
+            {"level": [level, voxel_m]}, measure, _as_dict, _restorer(LevelMatch)
+        )
 
     def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
         """Level ``level``'s grid over the patch with its variance matched, and the match."""
@@ -290,12 +295,10 @@ def _as_dict(match) -> dict:
     return match.as_dict()
 
 
-def _level_match(entry: dict) -> LevelMatch:
-    return LevelMatch(**{k: float(v) for k, v in entry.items()})
-
-
-def _width_match(entry: dict) -> WidthMatch:
-    return WidthMatch(**{k: float(v) for k, v in entry.items()})
+def _restorer(kind: type) -> "Callable[[dict], object]":
+    """What reads a match of float fields (``LevelMatch``, ``WidthMatch``) back from
+    its entry (an unknown or missing field: TypeError)."""
+    return lambda entry: kind(**{k: float(v) for k, v in entry.items()})
 
 
 def _floats(values) -> list[float]:
