@@ -6,9 +6,9 @@ and in views it never saw, including the two on a warp's or a weft's specular co
         [--output out/bench_look_views.json]
 
 Per preset and view (camera elevation and azimuth from the warp, sun elevation and
-azimuth, deg; the fit's sun, grey sky, 32^2 orthographic at 16 spp): the fibers', the
-fitted volume's and the table volume's mean linear RGB and CIEDE2000 against the
-fibers, and the luminance of the volume at each g of the look fit's phase grid (fitted
+azimuth, deg; the fit's sun, grey sky, orthographic camera, resolution and samples):
+the fibers', the fitted volume's and the table volume's mean linear RGB and CIEDE2000
+against the fibers, and the luminance of the volume at each g of the look fit's phase grid (fitted
 albedo), of which the one closest to the fibers' luminance per view is reported: a
 phase of the scattering angle alone cannot tell a view on a fiber's specular cone
 (light and camera at opposite angles to the fiber) from one off it, so no g brings
