@@ -91,6 +91,17 @@ BENCHMARKS = (
         "without the reflection lobe) and Cycles' curves and volumes.",
     ),
     Benchmark(
+        "bench_appearance_time",
+        "Appearance: render time to equal error, curves and volume",
+        "python scripts/bench_appearance.py --fibers silk --samples 4,8,16,32,64 --variants "
+        "'curves fitted' 'volume gamma' --reuse-references "
+        "--output docs/benchmarks/bench_appearance_time.json",
+        "The appearance bench's silk at the demo framing (where the automatic "
+        "representation switches) and 4x closer, the fitted curves and the gamma volume at "
+        "five sample counts: per case the least pixel RMS against the reference both reach "
+        "and the seconds each takes to reach it (`time_to_error`).",
+    ),
+    Benchmark(
         "bench_geometry",
         "Geometry: yarn, swatch and knit build times and sizes",
         "python scripts/bench_geometry.py --output docs/benchmarks/bench_geometry.json",
