@@ -53,6 +53,7 @@ def gonio_scene(bpy, theta_i, theta_o, phi_o, make_material, resolution=48, samp
         np.zeros(1, np.int32),
         np.full(1, 0.5, np.float32),
         np.zeros(1, np.int32),
+        np.zeros(1, np.int32),
     )
     from fibercloth_addon.blender.curves import curves_from_fibers
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.presets.schema import PresetError
 from fibercloth_addon.core.textile.yarn import YarnSpec
 
 
@@ -157,8 +158,12 @@ def test_panel_draws_every_property_it_names(blender):
     ):
         s.dye, s.fiber_type, s.closure, s.representation = dye, fiber, closure, representation
         VIEW3D_PT_fibercloth.draw(Host(), bpy.context)
+    assert bpy.ops.fibercloth.preset_apply(name="cotton_gingham_blue") == {"FINISHED"}
+    VIEW3D_PT_fibercloth.draw(Host(), bpy.context)  # the design: looks and strips
     VIEW3D_PT_fibercloth.draw_header_preset(Host(), bpy.context)
     FIBERCLOTH_MT_presets.draw(Host(), bpy.context)
+    assert {"warp_sequence", "weft_sequence", "preview"} <= set(drawn)
+    assert {"fibercloth.look_add", "fibercloth.copy_sequence"} <= set(operators)
     assert {
         "fiber_type",
         "cross_section",
@@ -178,6 +183,29 @@ def test_panel_draws_every_property_it_names(blender):
     for idname in operators:
         category, name = idname.split(".")
         assert getattr(getattr(bpy.ops, category), name).get_rna_type() is not None
+
+
+def test_design_operators_add_remove_and_copy(blender):
+    """Looks are added (unique names), removed, and a set's sequence copied to the
+    other; the panel's design reaches the preset, and a sequence naming a look the
+    design lacks is refused by name."""
+    bpy = blender
+    s = bpy.context.scene.fibercloth
+    s.fiber_type = "cotton"
+    for _ in range(2):
+        assert bpy.ops.fibercloth.look_add() == {"FINISHED"}
+    assert [look.name for look in s.looks] == ["look1", "look2"]
+    s.looks[0].name, s.looks[0].dye = "navy", "reactive_blue_19"
+    s.looks_index = 1
+    assert bpy.ops.fibercloth.look_remove() == {"FINISHED"}
+    s.warp_sequence = "4 main, 2 navy"
+    assert bpy.ops.fibercloth.copy_sequence(to_weft=True) == {"FINISHED"}
+    preset = s.to_preset()
+    assert preset.weft_sequence.text() == "4 main, 2 navy"
+    assert preset.look_named("navy").dye == "reactive_blue_19"
+    s.weft_sequence = "4 main, 2 red"
+    with pytest.raises(PresetError, match=r"weft_sequence names look\(s\) \['red'\]"):
+        s.to_preset()
 
 
 RELOAD_SCRIPT = """

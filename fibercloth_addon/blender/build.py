@@ -38,6 +38,7 @@ from .curves import curves_from_fibers
 from .look_fit import volume_look
 from .materials import preset_material, uses_osl
 from .scene import choose_representation
+from .sets import set_objects
 
 
 def look(
@@ -101,14 +102,12 @@ def swatch_from_preset(
     progress: Progress = None,
     cache_dir: "str | None" = None,
 ) -> list[bpy.types.Object]:
-    """Warp and weft Curves objects of the look's woven swatch, sharing its material."""
+    """Warp and weft Curves objects of the look's woven swatch, each set's yarns of
+    the looks its colour sequence lays out (an object per look, ``set_objects``)."""
     weave = weave or preset_weave(preset)
-    warp, weft = swatch_bundles(preset.fiber_type, preset.yarn, weave, progress)
-    material = preset_material(preset, cache_dir)
-    return [
-        _yarn_object(warp, f"{name}_warp", material),
-        _yarn_object(weft, f"{name}_weft", material),
-    ]
+    designs = preset.designs()
+    sets = swatch_bundles(preset.fiber_type, preset.yarn, weave, progress, designs)
+    return set_objects(preset, sets, designs, name, cache_dir)
 
 
 def volume_from_preset(

@@ -21,6 +21,7 @@ from .curves import curves_from_fibers, wrong_object
 from .garment import garment_on_mesh
 from .materials import preset_material
 from .scene import require_osl_where_used
+from .sets import set_objects
 
 NEVER_PX = 1e3  # fiber_px no camera reaches: 'volume' builds no fiber curves
 
@@ -114,18 +115,15 @@ def _woven_objects(preset, obj, name, progress, cache_dir, representation, polic
         return garment_on_mesh(
             preset, surface, obj.name, policy, name, progress, cache_dir, directory
         )
+    designs = preset.designs()
     warp, weft, summary = fabric_on_surface(
-        surface, fabric, preset.fiber_type, preset.yarn, progress
+        surface, fabric, preset.fiber_type, preset.yarn, progress, designs
     )
     if not warp or not weft:
         raise InputError(f"mesh {obj.name!r}: no whole yarn fits on its UV chart")
-    material = preset_material(preset, cache_dir)
-    objects = []
-    for bundles, part in ((warp, "warp"), (weft, "weft")):
-        made = curves_from_fibers(bundles, f"{name}_{part}")
-        made.data.materials.append(material)
+    objects = set_objects(preset, (warp, weft), designs, name, cache_dir)
+    for made in objects:
         made["fibercloth_surface"] = json.dumps({**summary, "mesh": obj.name})
-        objects.append(made)
     return objects
 
 

@@ -8,6 +8,7 @@ import time
 import bpy
 
 from ..core.base.errors import FiberClothError, InputError
+from ..core.textile.design.looks import MAX_LOOKS
 from ..core.textile.swatch import default_path
 from . import api
 from .curves import polylines_from_curve_object
@@ -240,7 +241,60 @@ class FIBERCLOTH_OT_setup_render(FiberClothOperator, bpy.types.Operator):
         return f"Framed {len(targets)} object(s) with camera 'FC Camera'"
 
 
+class FIBERCLOTH_OT_look_add(FiberClothOperator, bpy.types.Operator):
+    """Add a named look to the cloth's design (the panel's fiber, undyed): colour
+    sequences call it by its name"""
+
+    bl_idname = "fibercloth.look_add"
+    bl_label = "Add Look"
+
+    def run(self, context: bpy.types.Context) -> str:
+        settings = context.scene.fibercloth
+        if len(settings.looks) >= MAX_LOOKS:
+            raise InputError(f"a design holds at most {MAX_LOOKS} named looks besides 'main'")
+        taken = {look.name for look in settings.looks}
+        name = next(f"look{i}" for i in range(1, MAX_LOOKS + 2) if f"look{i}" not in taken)
+        look = settings.looks.add()
+        look.name, look.fiber_type = name, settings.fiber_type
+        settings.looks_index = len(settings.looks) - 1
+        return f"Added look {name!r}: name it, then use it in the warp or weft sequence"
+
+
+class FIBERCLOTH_OT_look_remove(FiberClothOperator, bpy.types.Operator):
+    """Remove the selected look from the cloth's design"""
+
+    bl_idname = "fibercloth.look_remove"
+    bl_label = "Remove Look"
+
+    def run(self, context: bpy.types.Context) -> str:
+        settings = context.scene.fibercloth
+        if not 0 <= settings.looks_index < len(settings.looks):
+            raise InputError("no look is selected")
+        name = settings.looks[settings.looks_index].name
+        settings.looks.remove(settings.looks_index)
+        settings.looks_index = max(0, settings.looks_index - 1)
+        return f"Removed look {name!r}"
+
+
+class FIBERCLOTH_OT_copy_sequence(FiberClothOperator, bpy.types.Operator):
+    """Copy one thread set's colour sequence to the other (a check from stripes)"""
+
+    bl_idname = "fibercloth.copy_sequence"
+    bl_label = "Copy Sequence"
+
+    to_weft: bpy.props.BoolProperty(name="Warp to Weft", default=True)
+
+    def run(self, context: bpy.types.Context) -> str:
+        settings = context.scene.fibercloth
+        source, target = ("warp", "weft") if self.to_weft else ("weft", "warp")
+        setattr(settings, f"{target}_sequence", getattr(settings, f"{source}_sequence"))
+        return f"The {target} follows the {source}'s sequence"
+
+
 CLASSES = (
+    FIBERCLOTH_OT_look_add,
+    FIBERCLOTH_OT_look_remove,
+    FIBERCLOTH_OT_copy_sequence,
     FIBERCLOTH_OT_generate_yarn,
     FIBERCLOTH_OT_generate_swatch,
     FIBERCLOTH_OT_weave_onto_mesh,

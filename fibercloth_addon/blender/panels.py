@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.base.errors import InputError
 from ..core.fiber.dyes import absorption_coefficient, get_dye
 from ..core.fiber.fibers import get_fiber
 from ..core.optics.baking import BakeInputs, table_location
 from ..core.optics.quality import QUALITY_LEVELS
+from ..core.textile.design.looks import MAIN
+from ..core.textile.design.sequence import parse_sequence
 from .preferences import cache_folder
 from .volume import volume_file_problems
 
@@ -79,6 +82,8 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row = box.row(align=True)
             row.prop(s, "yarn_packing")
             row.prop(s, "flattening")
+        if not s.use_knit:
+            draw_design(box, s)
         box.prop(s, "use_knit")
         if s.use_knit:
             col = box.column(align=True)
@@ -137,6 +142,69 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row.operator("fibercloth.bake_scene", icon="SCENE_DATA")
 
 
-CLASSES = (VIEW3D_PT_fibercloth,)
+class FIBERCLOTH_UL_looks(bpy.types.UIList):
+    """The design's named looks: name, colour, fiber and dye."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname):
+        row = layout.row(align=True)
+        row.prop(item, "name", text="", emboss=False)
+        sub = row.row()
+        sub.ui_units_x = 1.2
+        sub.prop(item, "preview", text="")
+        row.prop(item, "fiber_type", text="")
+        row.prop(item, "dye", text="")
+
+
+STRIP_UNITS = 12.0  # width of a sequence's colour strip (UI units)
+MAX_STRIP_ENTRIES = 32
+
+
+def draw_design(layout: bpy.types.UILayout, s) -> None:
+    """The cloth's design: named looks, and the warp's and the weft's colour sequences
+    each with a strip of its colours, or the error that refuses it."""
+    box = layout.box()
+    box.label(text="Design: warp and weft looks", icon="COLOR")
+    row = box.row()
+    row.template_list("FIBERCLOTH_UL_looks", "", s, "looks", s, "looks_index", rows=2)
+    col = row.column(align=True)
+    col.operator("fibercloth.look_add", text="", icon="ADD")
+    col.operator("fibercloth.look_remove", text="", icon="REMOVE")
+    if 0 <= s.looks_index < len(s.looks):
+        look = s.looks[s.looks_index]
+        row = box.row(align=True)
+        row.prop(look, "cross_section", text="")
+        sub = row.row()
+        sub.enabled = look.dye_name() is not None
+        sub.prop(look, "depth_of_shade")
+    looks = {look.name: look for look in s.looks}
+    for part in ("warp", "weft"):
+        row = box.row(align=True)
+        row.prop(s, f"{part}_sequence")
+        op = row.operator("fibercloth.copy_sequence", text="", icon="ARROW_LEFTRIGHT")
+        op.to_weft = part == "warp"
+        text = getattr(s, f"{part}_sequence")
+        if text.strip():
+            draw_strip(box, text, part, s, looks)
+
+
+def draw_strip(layout: bpy.types.UILayout, text: str, part: str, s, looks: dict) -> None:
+    """One repeat of a sequence as colour swatches as wide as their counts."""
+    try:
+        sequence = parse_sequence(text, f"{part.capitalize()} sequence")
+        missing = [n for n in sequence.names() if n != MAIN and n not in looks]
+        if missing:
+            raise InputError(f"{part} sequence: no look named {', '.join(missing)}")
+    except InputError as error:
+        layout.label(text=str(error), icon="ERROR")
+        return
+    strip = layout.row(align=True)
+    for count, name in sequence.entries[:MAX_STRIP_ENTRIES]:
+        cell = strip.row(align=True)
+        cell.ui_units_x = max(0.3, STRIP_UNITS * count / sequence.repeat)
+        owner, colour = (s, "dye_preview") if name == MAIN else (looks[name], "preview")
+        cell.prop(owner, colour, text="")
+
+
+CLASSES = (FIBERCLOTH_UL_looks, VIEW3D_PT_fibercloth)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

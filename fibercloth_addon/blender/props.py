@@ -3,9 +3,9 @@
 import json
 
 import bpy
-import numpy as np
 from bpy.props import (
     BoolProperty,
+    CollectionProperty,
     EnumProperty,
     FloatProperty,
     FloatVectorProperty,
@@ -26,10 +26,11 @@ from ..core.fiber.crosssection import cross_sections
 from ..core.fiber.dyes import (
     DEPTH_OF_SHADE_UI_RANGE,
     DYES,
+    absorption_coefficient,
     depth_of_shade_from_percent,
     depth_of_shade_percent,
 )
-from ..core.fiber.fibers import FIBER_TYPES
+from ..core.fiber.fibers import FIBER_TYPES, own_cross_section
 from ..core.presets.schema import Preset, default_preset
 from ..core.presets.settings import (
     fiber_yarn_settings,
@@ -85,16 +86,61 @@ def _single(value: float) -> float:
     return float(f"{value:.7g}")
 
 
-def _dye_preview(settings: "FiberClothSettings") -> tuple[float, float, float]:
+def _dye_preview(settings: "FiberClothSettings | FiberClothLook") -> tuple[float, float, float]:
     """Linear RGB transmitted through one fiber's mean chord: the dye's colour."""
-    from ..core.fiber.dyes import absorption_coefficient
-
     if settings.dye_name() is None:
         return (1.0, 1.0, 1.0)
-    a = absorption_coefficient(
-        settings.dye_name(), settings.depth_of_shade_fraction(), settings.fiber_type
+    fraction = depth_of_shade_from_percent(_single(settings.depth_of_shade), "Depth of Shade")
+    absorption = absorption_coefficient(settings.dye_name(), fraction, settings.fiber_type)
+    return absorption.transmitted_rgb()
+
+
+class FiberClothLook(bpy.types.PropertyGroup):
+    """A named look of the cloth's design (its yarn: the fiber's typical one, or the
+    preset's as JSON); its name is what sequences call it."""
+
+    fiber_type: EnumProperty(name="Fiber", items=FIBER_ITEMS, default="cotton")
+    dye: EnumProperty(name="Dye", items=DYE_ITEMS, default=NO_DYE)
+    depth_of_shade: FloatProperty(
+        name="Depth of Shade",
+        subtype="PERCENTAGE",
+        default=1.0,
+        min=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[0]),
+        max=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[1]),
+        precision=2,
     )
-    return tuple(float(x) for x in np.exp(-a.rgb * a.rgb_path_length_m))
+    cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS)
+    yarn: StringProperty(name="Yarn", default="{}", options={"HIDDEN"})
+    preview: FloatVectorProperty(
+        name="Colour", subtype="COLOR", size=3, get=_dye_preview, description="Its dye's hue"
+    )
+
+    def dye_name(self) -> "str | None":
+        return None if self.dye == NO_DYE else self.dye
+
+    def block(self) -> dict:
+        """The look as a preset's named look (``schema.look_dict`` form)."""
+        section = own_cross_section(self.fiber_type) if self.cross_section == OWN_SECTION else None
+        dye = self.dye_name()
+        return {
+            "fiber": {"type": self.fiber_type, "cross_section": section or self.cross_section},
+            "dye": None
+            if dye is None
+            else {"name": dye, "depth_of_shade_percent": _single(self.depth_of_shade)},
+            "yarn": json.loads(self.yarn or "{}"),
+        }
+
+    def set_block(self, name: str, block: dict) -> None:
+        """Set from a preset's named look."""
+        self.name = name
+        self.fiber_type = block["fiber"]["type"]
+        section = block["fiber"].get("cross_section")
+        own = section in (None, own_cross_section(self.fiber_type))
+        self.cross_section = OWN_SECTION if own else section
+        self.dye = NO_DYE if block["dye"] is None else block["dye"]["name"]
+        if block["dye"] is not None:
+            self.depth_of_shade = block["dye"]["depth_of_shade_percent"]
+        self.yarn = json.dumps(block.get("yarn", {}))
 
 
 class FiberClothSettings(bpy.types.PropertyGroup):
@@ -265,6 +311,19 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         get=_dye_preview,
         description="Light through one dyed fiber (mean chord): the dye's hue",
     )
+    looks: CollectionProperty(type=FiberClothLook, name="Looks")
+    looks_index: IntProperty(name="Look", default=0, min=0)
+    warp_sequence: StringProperty(
+        name="Warp",
+        default="",
+        description="The warp's colour sequence over the looks, repeated across the cloth: "
+        "e.g. '8 main, 8 white' ('main' is the look above; empty: all main)",
+    )
+    weft_sequence: StringProperty(
+        name="Weft",
+        default="",
+        description="The weft's colour sequence over the looks (as the warp's)",
+    )
     yarn_overrides: StringProperty(
         name="Yarn Overrides",
         default="{}",
@@ -333,9 +392,10 @@ class FiberClothSettings(bpy.types.PropertyGroup):
     def values(self) -> dict[str, object]:
         """The look settings (``core.presets.settings``) these properties hold: the
         panel's sentinels as None, float properties at the 7 digits they hold."""
-        values = {name: getattr(self, name) for name in LOOK_SETTINGS}
+        values = {name: getattr(self, name) for name in LOOK_SETTINGS if name != "looks"}
         values.update(
             {name: _single(v) for name, v in values.items() if isinstance(v, float)},
+            looks={look.name: look.block() for look in self.looks},
             cross_section=self.section_name(),
             dye=self.dye_name(),
             quality=self.bake_quality(),
@@ -348,6 +408,11 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         depth of shade keeps the panel's)."""
         sentinels = {"cross_section": OWN_SECTION, "dye": NO_DYE}
         for name, value in values.items():
+            if name == "looks":
+                self.looks.clear()
+                for look_name, block in value.items():
+                    self.looks.add().set_block(look_name, block)
+                continue
             if name == "yarn_overrides":
                 value = json.dumps(value)
             elif value is None and name in sentinels:
@@ -374,7 +439,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         return yarn_spec(self.values())
 
 
-CLASSES = (FiberClothSettings,)
+CLASSES = (FiberClothLook, FiberClothSettings)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(CLASSES)
 

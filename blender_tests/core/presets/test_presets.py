@@ -20,6 +20,9 @@ def test_bundled_library_covers_the_required_looks():
         "cotton_twill_blue",
         "cotton_mercerized_black",
         "wool_plain_undyed",
+        "cotton_denim_indigo",
+        "silk_taffeta_shot",
+        "cotton_gingham_blue",
     } <= set(files)
     loaded = {name: load_preset(path) for name, path in files.items()}
     silk = loaded["silk_thread_orange"]
@@ -140,3 +143,63 @@ def test_fabric_block_loads_validates_and_is_optional():
     with pytest.raises(PresetError, match=r"preset\.cloth\.fabric: ends_per_cm"):
         preset_from_dict(bad)
     assert preset.replace(weave="plain").fabric.pattern == "plain"
+
+
+def test_every_older_version_migrates_to_the_same_look():
+    """A one-look preset read as each older version (2-5 only added optional blocks)
+    is the look the current version reads; version 1 is tested above."""
+    data = preset_to_dict(load_preset(preset_files()["cotton_twill_blue"]))
+    current = preset_from_dict(data)
+    for version in (2, 3, 4, 5):
+        older = {**data, "version": version}
+        if version < 4:
+            older["cloth"] = {k: v for k, v in data["cloth"].items() if k != "fabric"}
+        migrated = preset_from_dict(older)
+        assert migrated.replace(fabric=current.fabric) == current
+
+
+def test_designs_load_round_trip_and_one_look_stays_one_block():
+    denim = load_preset(preset_files()["cotton_denim_indigo"])
+    assert denim.warp_sequence is None and denim.weft_sequence.text() == "1 ecru"
+    warp, weft = denim.designs()
+    assert warp is None and [look.dye for look in weft.looks] == [None]
+    assert denim.main_look().dye == "reactive_blue_19"
+    single = preset_to_dict(load_preset(preset_files()["cotton_twill_blue"]))
+    assert "looks" not in single and not {"warp_sequence", "weft_sequence"} & set(single["cloth"])
+
+
+def gingham():
+    return preset_to_dict(load_preset(preset_files()["cotton_gingham_blue"]))
+
+
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (
+            lambda d: d["cloth"].update(warp_sequence="8 main, 8 red"),
+            r"preset\.cloth\.warp_sequence names look\(s\) \['red'\] that preset\.looks",
+        ),
+        (lambda d: d["cloth"].update(weft_sequence=""), r"preset\.cloth\.weft_sequence is empty"),
+        (lambda d: d["cloth"].update(weft_sequence="0 blue"), "the count must be in"),
+        (lambda d: d["looks"].update(main=d["looks"]["blue"]), r"preset\.looks\.main: 'main'"),
+        (lambda d: d["looks"]["blue"]["fiber"].update(type="nylon"), r"preset\.looks\.blue\.fiber"),
+        (
+            lambda d: d["looks"]["blue"]["dye"].update(depth_of_shade_percent=9),
+            r"preset\.looks\.blue\.dye\.depth_of_shade_percent",
+        ),
+        (lambda d: d["looks"].update(blue=3), r"preset\.looks\.blue must be an object"),
+        (
+            lambda d: d["looks"].update({f"c{i}": d["looks"]["blue"] for i in range(8)}),
+            "defines 9 looks, over the limit of 8",
+        ),
+        (
+            lambda d: d["cloth"].update(knit={"pattern": "stockinette"}),
+            r"preset\.cloth\.warp_sequence: a knit has no warp",
+        ),
+    ],
+)
+def test_bad_designs_are_refused_by_name(edit, field):
+    data = gingham()
+    edit(data)
+    with pytest.raises(PresetError, match=field):
+        preset_from_dict(data)

@@ -152,6 +152,11 @@ class Absorption:
         (their chord length through the fiber is measured in fiber radii)."""
         return self.rgb * radius_m
 
+    def transmitted_rgb(self) -> tuple[float, float, float]:
+        """Linear RGB transmitted along the RGB path length: the dye's hue, for
+        previews."""
+        return tuple(float(x) for x in np.exp(-self.rgb * self.rgb_path_length_m))
+
 
 def mean_chord_length_m(fiber: FiberSpec) -> float:
     """Mean chord of a disc of the fiber's diameter, 4A/P = pi d / 4 (Cauchy), in m:

@@ -1,6 +1,6 @@
 """Preset library: a versioned JSON schema for a whole cloth look (no bpy).
 
-Schema ``fibercloth.preset`` version 5:
+Schema ``fibercloth.preset`` version 6:
 
     {"schema": "fibercloth.preset", "version": 5, "name": "...",
      "fiber": {"type": "silk", "cross_section": "silk_triangular"},
@@ -10,18 +10,26 @@ Schema ``fibercloth.preset`` version 5:
                "fabric": {"ends_per_cm": 40, "picks_per_cm": 30, "warp_tex": 15,
                           "weft_tex": 15, "packing": 0.6, "flattening": 1.4},   (optional)
                "knit": {"pattern": "stockinette", "wales_per_cm": 5, "courses_per_cm": 7,
-                        "tex": 60, "packing": 0.6}},   (optional: the cloth is knitted)
+                        "tex": 60, "packing": 0.6},   (optional: the cloth is knitted)
+               "warp_sequence": "8 main, 8 white", "weft_sequence": "8 main, 8 white"},
+                                                      (optional: the weaver's colour plan)
+     "looks": {"white": {"fiber": {...}, "dye": null, "yarn": {...}}},   (optional)
      "render": {"representation": "curves", "closure": "fitted", "quality": "draft",
                 "fiber_shading": "svm", "volume_law": "gamma", "volume_shading": "svm"}}
 
 "cloth.fabric" gives the cloth in textile units (``fabric.Fabric``, its pattern the
 weave); without it the yarns are spaced by their own radius (``swatch.swatch_weave``).
 "cloth.knit" makes the cloth a weft knit (``knit.Knit``) wherever it is laid on a mesh.
-Version 4 (no knit), version 3 (no fabric), version 2 (no shading fields in "render":
-the defaults above) and version 1 (flat: fiber, dye, depth_of_shade as a fraction,
-plies, fibers_per_ply, weave, warps, wefts)
-are migrated on load. Every error names the field that is wrong, in the file's own
-version's terms; unknown keys are refused. Writes are atomic (``storage``).
+The preset's own fiber, dye and yarn are its look named "main"; "looks" adds named looks
+of the same three blocks, and a set's sequence (``textile.design.sequence``: counts and look
+names) lays them out yarn by yarn - denim's weft is "1 ecru", a gingham's warp
+"8 main, 8 white". A set without a sequence is all "main"; a single-look preset has
+neither block.
+Version 5 (no looks or sequences), version 4 (no knit), version 3 (no fabric), version 2
+(no shading fields in "render": the defaults above) and version 1 (flat: fiber, dye,
+depth_of_shade as a fraction, plies, fibers_per_ply, weave, warps, wefts) are migrated on load.
+Every error names the field that is wrong, in the file's own version's terms; unknown
+keys are refused. Writes are atomic (``storage``).
 """
 
 from __future__ import annotations
@@ -43,13 +51,16 @@ from ..fiber.dyes import (
 from ..fiber.fibers import FIBERS, own_cross_section
 from ..optics.baking import BakeInputs
 from ..optics.quality import QUALITIES
+from ..textile.design.looks import MAIN, MAX_LOOKS, YarnLook, check_look_name
+from ..textile.design.sequence import ColourSequence, parse_sequence
+from ..textile.design.sets import SetDesign
 from ..textile.fabric import FABRIC_FIELDS, Fabric
 from ..textile.knit import KNIT_FIELDS, KNIT_PATTERNS, Knit
 from ..textile.weave import WEAVE_PATTERNS
 from ..textile.yarn import YarnSpec, default_yarn
 
 SCHEMA = "fibercloth.preset"
-VERSION = 5
+VERSION = 6
 MAX_NESTING = 8  # presets are 3 levels deep; deeper JSON is refused, not recursed
 
 
@@ -75,6 +86,47 @@ class Preset:
     volume_shading: str = "svm"
     fabric: Optional[Fabric] = None
     knit: Optional[Knit] = None
+    looks: tuple[tuple[str, YarnLook], ...] = ()
+    warp_sequence: Optional[ColourSequence] = None
+    weft_sequence: Optional[ColourSequence] = None
+
+    def main_look(self) -> YarnLook:
+        """The preset's own look (named ``MAIN`` in sequences)."""
+        return YarnLook(
+            self.fiber_type, self.cross_section, self.dye, self.depth_of_shade, self.yarn
+        )
+
+    def look_named(self, name: str) -> YarnLook:
+        """The look a sequence names."""
+        return self.main_look() if name == MAIN else dict(self.looks)[name]
+
+    def set_design(self, which: int) -> Optional[SetDesign]:
+        """The warp's (``which`` 0) or the weft's (1) design, None when the set is all
+        the main look."""
+        sequence = (self.warp_sequence, self.weft_sequence)[which]
+        if sequence is None:
+            return None
+        looks = tuple(self.look_named(n) for n in sequence.names())
+        return SetDesign(looks, sequence, self.yarn)
+
+    def designs(self) -> "tuple[Optional[SetDesign], Optional[SetDesign]]":
+        """The warp's and the weft's designs (``set_design``)."""
+        return self.set_design(0), self.set_design(1)
+
+    def with_look(self, look: YarnLook) -> "Preset":
+        """This preset with ``look`` as its own and no design: what one material of
+        the cloth is baked, fitted and built from."""
+        return replace(
+            self,
+            fiber_type=look.fiber_type,
+            cross_section=look.cross_section,
+            dye=look.dye,
+            depth_of_shade=look.depth_of_shade,
+            yarn=look.yarn,
+            looks=(),
+            warp_sequence=None,
+            weft_sequence=None,
+        )
 
     def bake_inputs(self, cache_dir: "str | Path | None" = None) -> BakeInputs:
         """What baking this look's table depends on (seed 0)."""
@@ -217,6 +269,8 @@ def migrate(data: dict) -> dict:
         data = {**data, "version": 4}  # v4 only adds the optional cloth.fabric
     if data.get("version") == 4:
         data = {**data, "version": 5}  # v5 only adds the optional cloth.knit
+    if data.get("version") == 5:
+        data = {**data, "version": 6}  # v6 only adds the optional looks and sequences
     return data
 
 
@@ -226,45 +280,25 @@ def preset_from_dict(raw: dict) -> Preset:
     if data.get("schema") != SCHEMA:
         raise PresetError(f"preset.schema must be {SCHEMA!r}, got {data.get('schema')!r}")
     _known_keys(
-        data, "preset", {"schema", "version", "name", "fiber", "dye", "yarn", "cloth", "render"}
+        data,
+        "preset",
+        {"schema", "version", "name", "fiber", "dye", "yarn", "cloth", "render", "looks"},
     )
     name = _get(data, "name", "preset", str)
-    fiber = _get(data, "fiber", "preset", dict)
-    _known_keys(fiber, "preset.fiber", {"type", "cross_section"})
-    fiber_type = _choice(_get(fiber, "type", "preset.fiber", str), FIBERS, "preset.fiber.type")
-    section = _choice(
-        _get(fiber, "cross_section", "preset.fiber", str, own_cross_section(fiber_type)),
-        cross_sections(),
-        "preset.fiber.cross_section",
-    )
-    dye_block = _get(data, "dye", "preset", (dict, type(None)), None)
-    dye, dos = None, 0.0
-    if dye_block is not None:
-        _known_keys(dye_block, "preset.dye", {"name", "depth_of_shade_percent"})
-        dye = _choice(_get(dye_block, "name", "preset.dye", str), DYES, "preset.dye.name")
-        percent = _get(dye_block, "depth_of_shade_percent", "preset.dye", float)
-        try:
-            dos = depth_of_shade_from_percent(percent, "preset.dye.depth_of_shade_percent")
-        except InputError as error:
-            raise PresetError(str(error)) from None
-    yarn_block = _get(data, "yarn", "preset", dict, {})
-    known = {f.name for f in fields(YarnSpec)}
-    for key in yarn_block:
-        if key not in known:
-            raise PresetError(f"preset.yarn.{key} is not a yarn parameter (known: {sorted(known)})")
-        expected = type(getattr(YarnSpec(), key))
-        _get(yarn_block, key, "preset.yarn", float if expected is float else expected)
-    try:
-        yarn = default_yarn(fiber_type, **yarn_block)
-    except ValueError as error:
-        raise PresetError(f"preset.yarn: {error}") from None
+    main = _look(data, "preset")
     cloth = _get(data, "cloth", "preset", dict, {})
-    _known_keys(cloth, "preset.cloth", {"weave", "warps", "wefts", "fabric", "knit"})
+    _known_keys(
+        cloth,
+        "preset.cloth",
+        {"weave", "warps", "wefts", "fabric", "knit", "warp_sequence", "weft_sequence"},
+    )
     weave = _choice(
         _get(cloth, "weave", "preset.cloth", str, "plain"), WEAVE_PATTERNS, "preset.cloth.weave"
     )
     fabric = _fabric(_get(cloth, "fabric", "preset.cloth", (dict, type(None)), None), weave)
     knit = _knit(_get(cloth, "knit", "preset.cloth", (dict, type(None)), None))
+    looks = _named_looks(_get(data, "looks", "preset", dict, {}))
+    sequences = _sequences(cloth, looks, knit)
     counts = {}
     for key in ("warps", "wefts"):
         counts[key] = _get(cloth, key, "preset.cloth", int, 4)
@@ -280,18 +314,98 @@ def preset_from_dict(raw: dict) -> Preset:
     _known_keys(render, "preset.render", set(RENDER_CHOICES))
     return Preset(
         name,
-        fiber_type,
-        section,
-        dye,
-        dos,
-        yarn,
+        main.fiber_type,
+        main.cross_section,
+        main.dye,
+        main.depth_of_shade,
+        main.yarn,
         weave,
         counts["warps"],
         counts["wefts"],
         **choices,
         fabric=fabric,
         knit=knit,
+        looks=looks,
+        **sequences,
     )
+
+
+def _look(data: dict, where: str) -> YarnLook:
+    """The fiber, dye and yarn blocks of ``data`` (a preset or one of its named looks)."""
+    fiber = _get(data, "fiber", where, dict)
+    _known_keys(fiber, f"{where}.fiber", {"type", "cross_section"})
+    fiber_type = _choice(_get(fiber, "type", f"{where}.fiber", str), FIBERS, f"{where}.fiber.type")
+    section = _choice(
+        _get(fiber, "cross_section", f"{where}.fiber", str, own_cross_section(fiber_type)),
+        cross_sections(),
+        f"{where}.fiber.cross_section",
+    )
+    dye_block = _get(data, "dye", where, (dict, type(None)), None)
+    dye, dos = None, 0.0
+    if dye_block is not None:
+        _known_keys(dye_block, f"{where}.dye", {"name", "depth_of_shade_percent"})
+        dye = _choice(_get(dye_block, "name", f"{where}.dye", str), DYES, f"{where}.dye.name")
+        percent = _get(dye_block, "depth_of_shade_percent", f"{where}.dye", float)
+        try:
+            dos = depth_of_shade_from_percent(percent, f"{where}.dye.depth_of_shade_percent")
+        except InputError as error:
+            raise PresetError(str(error)) from None
+    yarn_block = _get(data, "yarn", where, dict, {})
+    known = {f.name for f in fields(YarnSpec)}
+    for key in yarn_block:
+        if key not in known:
+            raise PresetError(
+                f"{where}.yarn.{key} is not a yarn parameter (known: {sorted(known)})"
+            )
+        expected = type(getattr(YarnSpec(), key))
+        _get(yarn_block, key, f"{where}.yarn", float if expected is float else expected)
+    try:
+        yarn = default_yarn(fiber_type, **yarn_block)
+    except ValueError as error:
+        raise PresetError(f"{where}.yarn: {error}") from None
+    return YarnLook(fiber_type, section, dye, dos, yarn)
+
+
+def _named_looks(block: dict) -> tuple[tuple[str, YarnLook], ...]:
+    """The ``looks`` block: name -> look (at most ``MAX_LOOKS``, none named ``MAIN``)."""
+    if len(block) > MAX_LOOKS:
+        raise PresetError(f"preset.looks defines {len(block)} looks, over the limit of {MAX_LOOKS}")
+    looks = []
+    for name, look in block.items():
+        where = f"preset.looks.{name}"
+        check_look_name(name, "preset.looks")
+        if name == MAIN:
+            raise PresetError(f"{where}: {MAIN!r} is the preset's own look (its fiber, dye, yarn)")
+        if not isinstance(look, dict):
+            raise PresetError(f"{where} must be an object, got {type(look).__name__}")
+        _known_keys(look, where, {"fiber", "dye", "yarn"})
+        looks.append((name, _look(look, where)))
+    return tuple(looks)
+
+
+def _sequences(cloth: dict, looks, knit) -> dict:
+    """The warp's and the weft's colour sequences, every name defined."""
+    defined = {MAIN, *(name for name, _ in looks)}
+    out = {}
+    for key in ("warp_sequence", "weft_sequence"):
+        text = _get(cloth, key, "preset.cloth", str, None)
+        if text is None:
+            out[key] = None
+            continue
+        if knit is not None:
+            raise PresetError(f"preset.cloth.{key}: a knit has no warp or weft to lay out")
+        try:
+            sequence = parse_sequence(text, f"preset.cloth.{key}")
+        except InputError as error:
+            raise PresetError(str(error)) from None
+        missing = [name for name in sequence.names() if name not in defined]
+        if missing:
+            raise PresetError(
+                f"preset.cloth.{key} names look(s) {missing} that preset.looks does not "
+                f"define (defined: {sorted(defined)})"
+            )
+        out[key] = sequence
+    return out
 
 
 def _knit(block: Optional[dict]) -> Optional[Knit]:
@@ -333,29 +447,39 @@ RENDER_CHOICES = {
 }
 
 
-def _dye_block(preset: Preset) -> dict:
+def look_dict(look: YarnLook) -> dict:
+    """The fiber, dye and yarn blocks of ``look`` (yarn fields that differ from the
+    fiber's default)."""
+    base = default_yarn(look.fiber_type).as_dict()
     return {
-        "name": preset.dye,
-        "depth_of_shade_percent": depth_of_shade_percent(preset.depth_of_shade),
+        "fiber": {"type": look.fiber_type, "cross_section": look.cross_section},
+        "dye": None
+        if look.dye is None
+        else {
+            "name": look.dye,
+            "depth_of_shade_percent": depth_of_shade_percent(look.depth_of_shade),
+        },
+        "yarn": {k: v for k, v in look.yarn.as_dict().items() if base[k] != v},
     }
 
 
 def preset_to_dict(preset: Preset) -> dict:
-    """The current-version JSON form (yarn fields that differ from the fiber's default)."""
-    base = default_yarn(preset.fiber_type).as_dict()
-    yarn = {k: v for k, v in preset.yarn.as_dict().items() if base[k] != v}
+    """The current-version JSON form; "looks" and the sequences only where the preset
+    has them."""
+    sequences = {
+        key: sequence.text()
+        for key, sequence in (
+            ("warp_sequence", preset.warp_sequence),
+            ("weft_sequence", preset.weft_sequence),
+        )
+        if sequence is not None
+    }
     return {
         "schema": SCHEMA,
         "version": VERSION,
         "name": preset.name,
-        "fiber": {"type": preset.fiber_type, "cross_section": preset.cross_section},
-        "dye": None
-        if preset.dye is None
-        else {
-            "name": preset.dye,
-            "depth_of_shade_percent": depth_of_shade_percent(preset.depth_of_shade),
-        },
-        "yarn": yarn,
+        **look_dict(preset.main_look()),
+        **({"looks": {n: look_dict(look) for n, look in preset.looks}} if preset.looks else {}),
         "cloth": {
             "weave": preset.weave,
             "warps": preset.warps,
@@ -375,6 +499,7 @@ def preset_to_dict(preset: Preset) -> dict:
                     }
                 }
             ),
+            **sequences,
         },
         "render": {key: getattr(preset, key) for key in RENDER_CHOICES},
     }

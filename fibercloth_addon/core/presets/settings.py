@@ -20,7 +20,7 @@ from ..fiber.fibers import own_cross_section
 from ..textile.fabric import FABRIC_FIELDS, Fabric
 from ..textile.knit import KNIT_FIELDS, Knit
 from ..textile.yarn import YarnSpec, default_yarn
-from .schema import Preset
+from .schema import Preset, look_dict, preset_from_dict, preset_to_dict
 
 # Fields a fabric and a knit share with each other (or with the yarn) get a setting
 # name of their own; every other field is its own setting.
@@ -35,6 +35,9 @@ YARN_SETTINGS = {
     "fiber_pitch": "fiber_pitch_m",
     "handedness": "handedness",
 }
+# The design: each set's colour sequence in the weaver's notation ("" for all "main");
+# the named looks travel as ``looks``, name -> their preset blocks (``schema.look_dict``).
+DESIGN_SETTINGS = ("warp_sequence", "weft_sequence")
 RENDER_SETTINGS = (
     "representation",
     "closure",
@@ -83,6 +86,10 @@ def look_settings(preset: Preset) -> dict[str, object]:
     settings.update({name: getattr(fabric, field) for field, name in FABRIC_SETTINGS.items()})
     settings.update({name: getattr(knit, field) for field, name in KNIT_SETTINGS.items()})
     settings.update({name: getattr(preset, name) for name in RENDER_SETTINGS})
+    settings["looks"] = {name: look_dict(look) for name, look in preset.looks}
+    for key in DESIGN_SETTINGS:
+        sequence = getattr(preset, key)
+        settings[key] = "" if sequence is None else sequence.text()
     return settings
 
 
@@ -136,7 +143,12 @@ def preset_from_settings(
         knit=knit,
         **{key: str(settings[key]) for key in RENDER_SETTINGS},
     )
-    return preset.replace()  # validated as a preset file is
+    data = preset_to_dict(preset)  # validated as a preset file is, with the design
+    sequences = {key: str(settings[key]) for key in DESIGN_SETTINGS if str(settings[key]).strip()}
+    looks = dict(settings["looks"])
+    return preset_from_dict(
+        {**data, **({"looks": looks} if looks else {}), "cloth": {**data["cloth"], **sequences}}
+    )
 
 
 def yarn_spec(settings: Mapping[str, object]) -> YarnSpec:

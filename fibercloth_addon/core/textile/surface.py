@@ -23,7 +23,7 @@ from ..base.boxgrid import BoxGrid
 from ..base.errors import InputError
 from ..base.memory import check_memory
 from .fabric import set_paths
-from .swatch import fabric_set_bundles, fabric_yarn
+from .swatch import NO_DESIGN, Designs, fabric_set_bundles, fabric_yarn
 from .yarn import FiberBundle, estimated_points
 from .yarn_sets import MAX_BUILD_POINTS
 
@@ -333,20 +333,25 @@ def surface_layout(surface: UVSurface, fabric, fiber) -> SurfaceLayout:
 
 
 def fabric_on_surface(
-    surface: UVSurface, fabric, fiber, yarn, progress=None
+    surface: UVSurface, fabric, fiber, yarn, progress=None, designs: Designs = NO_DESIGN
 ) -> tuple[list, list, dict]:
     """Warp (along U) and weft (along V) fiber bundles of ``fabric`` covering the
     surface's UV chart (``surface_layout``), generated flat
-    (``swatch.fabric_set_bundles``) and mapped point by point; a yarn is cut where its
+    (``swatch.fabric_set_bundles``, each yarn of the look its set's design lays at its
+    index across the chart) and mapped point by point; a yarn is cut where its
     centreline leaves the chart, and fibers of a cut yarn that run off the mesh are
     dropped. Returns the bundles and a summary (yarn counts, scales, stretch)."""
     layout = surface_layout(surface, fabric, fiber)
     layout.check_memory_to_hold()
     _check_size(fabric, fiber, yarn, layout)
-    flat_warps, flat_wefts = (
-        list(runs_on_surface(surface, layout.set_paths(which), layout.origin)) for which in (0, 1)
+    flat, indices = [], []
+    for which in (0, 1):
+        runs = list(runs_on_surface(surface, layout.set_paths(which), layout.origin, True))
+        flat.append([run for _, run in runs])
+        indices.append([index for index, _ in runs])
+    sets = fabric_set_bundles(
+        fabric, fiber, yarn, *flat, progress, designs=designs, indices=(indices[0], indices[1])
     )
-    sets = fabric_set_bundles(fabric, fiber, yarn, flat_warps, flat_wefts, progress)
     warp, weft = (bundles_on_surface(surface, bundles, layout.origin) for bundles in sets)
     return warp, weft, layout.summary(surface)
 
@@ -370,13 +375,7 @@ def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
     keep = valid.reshape(shape[:2]).all(axis=1)
     if not keep.any():
         return None
-    return FiberBundle(
-        points.reshape(shape)[keep].astype(np.float32),
-        bundle.radius_m[keep],
-        bundle.ply[keep],
-        bundle.random[keep],
-        bundle.flyaway[keep],
-    )
+    return replace(bundle.select(keep), points=points.reshape(shape)[keep].astype(np.float32))
 
 
 def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):

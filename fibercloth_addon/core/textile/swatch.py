@@ -3,13 +3,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, replace
+from typing import Optional
 
 import numpy as np
 
 from ..base.progress import Progress
 from ..fiber.fibers import FiberSpec, get_fiber
+from .design.sets import SetDesign
 from .fabric import Fabric, FabricSwatch, fabric_paths, fibers_in_yarn
 from .weave import Weave
 from .yarn import FiberBundle, YarnSpec
@@ -17,6 +19,9 @@ from .yarn_sets import yarn_set_bundles
 
 # Seeds of the first warp and weft yarn (yarn i gets seed + i).
 WARP_SEED, WEFT_SEED = 0, 10_000
+# The warp's and the weft's designs (``schema.Preset.designs``); None: all one look.
+Designs = tuple[Optional[SetDesign], Optional[SetDesign]]
+NO_DESIGN: Designs = (None, None)
 
 
 def swatch_weave(
@@ -39,19 +44,47 @@ def swatch_bundles(
     yarn: YarnSpec,
     weave: "Weave | FabricSwatch",
     progress: Progress = None,
+    designs: Designs = NO_DESIGN,
 ) -> tuple[list[FiberBundle], list[FiberBundle]]:
     """Warp and weft fiber bundles of a swatch, both generated before anything is built
-    (a failure leaves nothing); a ``FabricSwatch`` goes through ``fabric_bundles``."""
+    (a failure leaves nothing), each set's yarns of the looks its design lays out; a
+    ``FabricSwatch`` goes through ``fabric_bundles``."""
     if isinstance(weave, FabricSwatch):
-        return fabric_bundles(fiber, yarn, weave.fabric, weave.warps, weave.wefts, progress)
+        return fabric_bundles(
+            fiber, yarn, weave.fabric, weave.warps, weave.wefts, progress, designs
+        )
     spec = get_fiber(fiber)
 
     def half(offset: float) -> Progress:
         return (lambda f: progress(offset + 0.5 * f)) if progress else None
 
-    warp = yarn_set_bundles(weave.warp_paths(), spec, yarn, WARP_SEED, half(0.0))
-    weft = yarn_set_bundles(weave.weft_paths(), spec, yarn, WEFT_SEED, half(0.5))
-    return warp, weft
+    sets = []
+    for k, (paths, seed) in enumerate(
+        ((weave.warp_paths(), WARP_SEED), (weave.weft_paths(), WEFT_SEED))
+    ):
+        looks = set_looks(designs[k], range(len(paths)), yarn, lambda _, own: own)
+        sets.append(yarn_set_bundles(paths, spec, yarn, seed, half(0.5 * k), looks=looks))
+    return sets[0], sets[1]
+
+
+def set_looks(
+    design: Optional[SetDesign],
+    indices: Sequence[int],
+    yarn: YarnSpec,
+    counted: Callable[[FiberSpec, YarnSpec], YarnSpec],
+) -> Optional[list[tuple[FiberSpec, YarnSpec, int]]]:
+    """Each yarn's fiber, yarn and look slot in a set of ``design`` (None: the set is
+    all the cloth's own look), for yarn ``indices``; ``yarn`` is the cloth's yarn as
+    the builder samples it, ``counted`` gives a look's yarn its fiber count (from the
+    set's tex in a fabric)."""
+    if design is None:
+        return None
+    slots = design.slots(list(indices))
+    kinds = {}
+    for slot in sorted(set(slots.tolist())):
+        spec = get_fiber(design.looks[slot].fiber_type)
+        kinds[slot] = (spec, counted(spec, design.look_yarn(slot, yarn)), slot)
+    return [kinds[slot] for slot in slots.tolist()]
 
 
 def fabric_yarn(fabric: Fabric, fiber: "str | FiberSpec", yarn: YarnSpec, tex: float) -> YarnSpec:
@@ -67,12 +100,13 @@ def fabric_bundles(
     warps: int,
     wefts: int,
     progress: Progress = None,
+    designs: Designs = NO_DESIGN,
 ) -> tuple[list[FiberBundle], list[FiberBundle]]:
     """Warp and weft fiber bundles of ``warps`` x ``wefts`` yarns of ``fabric``: paths
     from ``fabric_paths``, fibers from ``fabric_set_bundles``."""
     spec = get_fiber(fiber)
     warp_paths, weft_paths = fabric_paths(fabric, spec, warps, wefts)
-    return fabric_set_bundles(fabric, spec, yarn, warp_paths, weft_paths, progress)
+    return fabric_set_bundles(fabric, spec, yarn, warp_paths, weft_paths, progress, designs=designs)
 
 
 def fabric_set_bundles(
@@ -83,11 +117,16 @@ def fabric_set_bundles(
     weft_paths: Sequence[np.ndarray],
     progress: Progress = None,
     every: tuple[int, int] = (1, 1),
+    designs: Designs = NO_DESIGN,
+    indices: "tuple[Optional[Sequence[int]], Optional[Sequence[int]]]" = (None, None),
 ) -> tuple[list[FiberBundle], list[FiberBundle]]:
     """Warp and weft fiber bundles along the given (flat fabric) centrelines: each
     set's fiber count from its tex (``yarn``'s plies, twist and hair kept), its fibers
     squeezed into its section of ``fabric.geometry``, every ``every[set]``-th fiber
-    only (``yarn.yarn_bundles``); an empty set gives no bundles."""
+    only (``yarn.yarn_bundles``); an empty set gives no bundles. With a design, the
+    yarn at set index ``indices[set][i]`` (default i) is of the look its sequence
+    lays there: that look's fiber (its count from the set's tex) and yarn, the set's
+    section (the geometry follows the cloth's own fiber)."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     sets = []
@@ -97,6 +136,15 @@ def fabric_set_bundles(
             (weft_paths, fabric.weft_tex, geometry.weft_section, WEFT_SEED),
         )
     ):
+        if not len(paths):
+            sets.append([])
+            continue
+        looks = set_looks(
+            designs[k],
+            range(len(paths)) if indices[k] is None else indices[k],
+            yarn,
+            lambda own_spec, own, tex=tex: fabric_yarn(fabric, own_spec, own, tex),
+        )
         sets.append(
             yarn_set_bundles(
                 paths,
@@ -106,9 +154,8 @@ def fabric_set_bundles(
                 (lambda f, k=k: progress(0.5 * (k + f))) if progress else None,
                 section=(section.width_m, section.height_m),
                 every=every[k],
+                looks=looks,
             )
-            if len(paths)
-            else []
         )
     return sets[0], sets[1]
 

@@ -130,14 +130,25 @@ def default_yarn(fiber_name: str, **overrides: object) -> YarnSpec:
 @dataclass(frozen=True)
 class FiberBundle:
     """Fiber centerlines: ``points`` (n_fibers, n_points, 3) float32 in m, ``radius_m``
-    (n_fibers,) float32, ``ply`` (n_fibers,) int32, a per-fiber ``random`` in [0, 1)
-    and ``flyaway`` (n_fibers,) int32: 0 regular, 1 a fiber with a loop, 2 a hair."""
+    (n_fibers,) float32, ``ply`` (n_fibers,) int32, a per-fiber ``random`` in [0, 1),
+    ``flyaway`` (n_fibers,) int32: 0 regular, 1 a fiber with a loop, 2 a hair, and
+    ``look`` (n_fibers,) int32: the fiber's look among its set's (its material slot;
+    0 where the cloth has one look)."""
 
     points: np.ndarray
     radius_m: np.ndarray
     ply: np.ndarray
     random: np.ndarray
     flyaway: np.ndarray
+    look: np.ndarray
+
+    def select(self, which: "np.ndarray | slice") -> "FiberBundle":
+        """The bundle of the fibers ``which`` picks (a mask, indices or a slice)."""
+        return FiberBundle(*(getattr(self, f.name)[which] for f in fields(FiberBundle)))
+
+    def with_look(self, slot: int) -> "FiberBundle":
+        """The bundle with every fiber of look ``slot``."""
+        return replace(self, look=np.full(self.fiber_count, slot, dtype=np.int32))
 
     @property
     def fiber_count(self) -> int:
@@ -300,6 +311,7 @@ def yarn_fibers(
         ply=ply.astype(np.int32),
         random=rng.random(n)[chosen].astype(np.float32),
         flyaway=flyaway,
+        look=np.zeros(len(chosen), dtype=np.int32),
     )
 
 
@@ -370,6 +382,7 @@ def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 
         ply=ply.astype(np.int32),
         random=rng.random(n).astype(np.float32),
         flyaway=np.full(n, 2, dtype=np.int32),
+        look=np.zeros(n, dtype=np.int32),
     )
 
 
@@ -388,7 +401,7 @@ def yarn_bundles(
     bundles = [yarn_fibers(axis, spec, fiber_radius_m, seed, section, every)]
     hairs = yarn_hairs(axis, spec, fiber_radius_m, seed)
     if hairs.fiber_count:
-        kept = FiberBundle(*(getattr(hairs, f.name)[::every] for f in fields(FiberBundle)))
+        kept = hairs.select(slice(None, None, every))
         widen = hairs.fiber_count / kept.fiber_count
         bundles.append(replace(kept, radius_m=(kept.radius_m * widen).astype(np.float32)))
     return bundles

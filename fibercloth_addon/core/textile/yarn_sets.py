@@ -6,6 +6,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Optional
 
+import numpy as np
+
 from ..base.errors import InputError
 from ..base.progress import Progress
 from ..fiber.fibers import FiberSpec
@@ -25,16 +27,21 @@ def yarn_set_bundles(
     names: Optional[Sequence[str]] = None,
     section: Optional[tuple[float, float]] = None,
     every: int = 1,
+    looks: Optional[Sequence[tuple[FiberSpec, YarnSpec, int]]] = None,
 ) -> list[FiberBundle]:
     """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
     ``section`` (width, height in m) when given, every ``every``-th fiber only
-    (``yarn.yarn_bundles``); validates every path first, naming the bad one (by
-    ``names`` when given, e.g. the Blender objects they came from)."""
+    (``yarn.yarn_bundles``); ``looks`` gives each path its own fiber, yarn and look
+    slot (``FiberBundle.look``) in place of ``fiber`` and ``yarn``. Validates every
+    path first, naming the bad one (by ``names`` when given, e.g. the Blender objects
+    they came from)."""
     labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
     polylines = [as_polyline(p, label) for p, label in zip(paths, labels, strict=True)]
     if not polylines:
         raise InputError("paths is empty: give at least one polyline")
-    total = sum(estimated_points(p, yarn) for p in polylines) // every
+    looks = looks if looks is not None else [(fiber, yarn, 0)] * len(polylines)
+    pairs = zip(polylines, looks, strict=True)
+    total = sum(estimated_points(p, own) for p, (_, own, _) in pairs) // every
     if total > MAX_BUILD_POINTS:
         raise InputError(
             f"{len(polylines)} yarn(s) of {yarn.plies} x {yarn.fibers_per_ply} fibers need "
@@ -42,8 +49,20 @@ def yarn_set_bundles(
             f"(yarn_sets.MAX_BUILD_POINTS, ~16 bytes each in Blender); use fewer yarns or fibers"
         )
     bundles = []
-    for i, polyline in enumerate(polylines):
-        bundles.extend(yarn_bundles(polyline, yarn, fiber.radius_m, seed + i, section, every))
+    for i, (polyline, (spec, own, slot)) in enumerate(zip(polylines, looks, strict=True)):
+        made = yarn_bundles(polyline, own, spec.radius_m, seed + i, section, every)
+        bundles.extend(b.with_look(slot) if slot else b for b in made)
         if progress:
             progress((i + 1) / len(polylines))
     return bundles
+
+
+def split_by_look(bundles: Sequence[FiberBundle]) -> dict[int, list[FiberBundle]]:
+    """The bundles' fibers by look slot (``FiberBundle.look``), slots in order; each
+    bundle's fibers of a slot stay one bundle."""
+    slots: dict[int, list[FiberBundle]] = {}
+    for bundle in bundles:
+        for slot in np.unique(bundle.look).tolist():
+            mask = bundle.look == slot
+            slots.setdefault(slot, []).append(bundle if mask.all() else bundle.select(mask))
+    return dict(sorted(slots.items()))

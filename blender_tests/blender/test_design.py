@@ -1,0 +1,42 @@
+"""Designed cloth in Blender: a colour sequence lays out exactly its looks - each
+yarn's fibers, found by their position across the set, are in the Curves object of
+the look its sequence puts there, with that look's material."""
+
+import numpy as np
+
+from fibercloth_addon.blender import api
+from fibercloth_addon.core.presets.library import resolve_preset
+from fibercloth_addon.core.textile.design.sequence import parse_sequence
+
+
+def curve_points(obj):
+    """Each curve's points of a Curves object, as a list of (n, 3) arrays."""
+    data = obj.data
+    points = np.empty(len(data.points) * 3, np.float32)
+    data.position_data.foreach_get("vector", points)
+    sizes = np.array([c.points_length for c in data.curves])
+    return np.split(points.reshape(-1, 3), np.cumsum(sizes)[:-1])
+
+
+def test_a_check_lays_out_exactly_its_looks_yarn_by_yarn(blender):
+    preset = resolve_preset("cotton_gingham_blue").replace(warps=12, wefts=10)
+    preset = preset.replace(warp_sequence=parse_sequence("3 main, 2 blue, 1 main", "warp"))
+    objects, _ = api.build(preset)
+    by_name = {obj.name: obj for obj in objects}
+    assert set(by_name) == {
+        f"FiberSwatch_{part}_{look}" for part in ("warp", "weft") for look in ("main", "blue")
+    }
+    dyes = {look: preset.look_named(look).dye for look in ("main", "blue")}
+    for part, axis, spacing, count, sequence in (
+        ("warp", 1, preset.fabric.warp_spacing_m, 12, ["main"] * 3 + ["blue"] * 2 + ["main"]),
+        ("weft", 0, preset.fabric.weft_spacing_m, 10, ["main"] * 8 + ["blue"] * 8),
+    ):
+        for look in ("main", "blue"):
+            obj = by_name[f"FiberSwatch_{part}_{look}"]
+            assert obj["fibercloth_look"] == look and len(obj.data.materials) == 1
+            material = obj.data.materials[0]
+            assert material["fibercloth_bake"]["dye"] == dyes[look]
+            # a fiber's yarn: the nearest centreline to its mean position across the set
+            yarns = {round(float(p[:, axis].mean()) / spacing) for p in curve_points(obj)}
+            expected = {i for i in range(count) if sequence[i % len(sequence)] == look}
+            assert yarns == expected, (part, look)
