@@ -23,17 +23,19 @@ from .curves import curves_from_fibers
 from .materials import preset_material
 
 
-def set_materials(
+def cloth_materials(
     preset: Preset,
-    design: Optional[SetDesign],
+    designs: Sequence[Optional[SetDesign]],
     cache_dir: "str | None" = None,
     progress: Progress = None,
-) -> list[bpy.types.Material]:
-    """A thread set's materials by look slot (``FiberBundle.look``): one per look of
-    its ``design``, else the preset's own (a look two sets share is one material)."""
+) -> tuple[tuple[str, ...], list[bpy.types.Material]]:
+    """The cloth's look names and materials by slot (``FiberBundle.look``): one per
+    look of its design, else the preset's own."""
+    design = designs[0] or designs[1]
     if design is None:
-        return [preset_material(preset, cache_dir, progress)]
-    return [preset_material(preset.with_look(look), cache_dir, progress) for look in design.looks]
+        return (MAIN,), [preset_material(preset, cache_dir, progress)]
+    looks = design.looks
+    return design.names, [preset_material(preset.with_look(k), cache_dir, progress) for k in looks]
 
 
 def set_objects(
@@ -44,14 +46,11 @@ def set_objects(
     cache_dir: "str | None" = None,
     parts: Sequence[str] = ("warp", "weft"),
 ) -> list[bpy.types.Object]:
-    """Curves objects of each set's bundles: ``name_<part>`` for a set of one look,
-    ``name_<part>_<look>`` per look of a designed set (empty sets and looks make none)."""
+    """Curves objects of each set's bundles: ``name_<part>`` for a cloth of one look,
+    else ``name_<part>_<look>`` per look the set uses (empty sets make none)."""
+    names, materials = cloth_materials(preset, designs, cache_dir)
     objects = []
-    for bundles, design, part in zip(sets, designs, parts, strict=True):
-        if not bundles:
-            continue
-        materials = set_materials(preset, design, cache_dir)
-        names = (MAIN,) if design is None else design.sequence.names()
+    for bundles, part in zip(sets, parts, strict=True):
         for slot, fibers in split_by_look(bundles).items():
             label = f"{name}_{part}" if len(names) == 1 else f"{name}_{part}_{names[slot]}"
             obj = curves_from_fibers(fibers, label)

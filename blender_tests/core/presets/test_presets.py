@@ -162,7 +162,9 @@ def test_designs_load_round_trip_and_one_look_stays_one_block():
     denim = load_preset(preset_files()["cotton_denim_indigo"])
     assert denim.warp_sequence is None and denim.weft_sequence.text() == "1 ecru"
     warp, weft = denim.designs()
-    assert warp is None and [look.dye for look in weft.looks] == [None]
+    assert warp.names == weft.names == ("main", "ecru")
+    assert warp.slots([0, 1]).tolist() == [0, 0] and weft.slots([0, 5]).tolist() == [1, 1]
+    assert [look.dye for look in weft.looks] == ["reactive_blue_19", None]
     assert denim.main_look().dye == "reactive_blue_19"
     single = preset_to_dict(load_preset(preset_files()["cotton_twill_blue"]))
     assert "looks" not in single and not {"warp_sequence", "weft_sequence"} & set(single["cloth"])

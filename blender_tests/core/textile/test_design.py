@@ -69,5 +69,5 @@ def test_a_look_of_another_fiber_gets_that_fibers_count_from_the_sets_tex():
     expected = fibers_in_yarn(denim.fabric.weft_tex, "silk")
     plies = denim.yarn.plies
     assert per_yarn == plies * max(1, round(expected / plies))
-    assert np.all(weft[0].look == 0) and np.all(warp[0].look == 0)
+    assert np.all(weft[0].look == 1) and np.all(warp[0].look == 0)  # slots: main, ecru
     assert warp[0].fiber_count == plies * max(1, round(fibers_in_yarn(60.0, "cotton") / plies))

@@ -100,18 +100,18 @@ class Preset:
         """The look a sequence names."""
         return self.main_look() if name == MAIN else dict(self.looks)[name]
 
-    def set_design(self, which: int) -> Optional[SetDesign]:
-        """The warp's (``which`` 0) or the weft's (1) design, None when the set is all
-        the main look."""
-        sequence = (self.warp_sequence, self.weft_sequence)[which]
-        if sequence is None:
-            return None
-        looks = tuple(self.look_named(n) for n in sequence.names())
-        return SetDesign(looks, sequence, self.yarn)
-
     def designs(self) -> "tuple[Optional[SetDesign], Optional[SetDesign]]":
-        """The warp's and the weft's designs (``set_design``)."""
-        return self.set_design(0), self.set_design(1)
+        """The warp's and the weft's designs over the cloth's looks (those its
+        sequences name, ``MAIN`` for a set without one); (None, None) for a cloth of
+        one look."""
+        sequences = (self.warp_sequence, self.weft_sequence)
+        if sequences == (None, None):
+            return None, None
+        own = ColourSequence(((1, MAIN),))
+        sequences = tuple(sequence or own for sequence in sequences)
+        names = tuple(dict.fromkeys(n for sequence in sequences for n in sequence.names()))
+        looks = tuple(self.look_named(n) for n in names)
+        return tuple(SetDesign(names, looks, sequence, self.yarn) for sequence in sequences)
 
     def with_look(self, look: YarnLook) -> "Preset":
         """This preset with ``look`` as its own and no design: what one material of

@@ -1,5 +1,7 @@
-"""A thread set's design (no bpy): its looks in material-slot order and the colour
-sequence that lays them out, what the fiber builders and the Blender layer share."""
+"""A thread set's design (no bpy): the cloth's looks in slot order and the set's colour
+sequence that lays them out, what the fiber builders and the Blender layer share.
+Slots are the cloth's, not the set's: a look both sets use is one slot, one material
+and, in a volume, one share grid."""
 
 from __future__ import annotations
 
@@ -14,16 +16,19 @@ from .sequence import ColourSequence
 
 @dataclass(frozen=True)
 class SetDesign:
-    """``looks``: the set's looks, slot k the k-th of ``sequence.names()``;
-    ``base_yarn``: the cloth's own (main) yarn, which builders resample per level."""
+    """``names`` and ``looks``: every look of the cloth, slot k the k-th; ``sequence``:
+    the set's; ``base_yarn``: the cloth's own (main) yarn, which builders resample per
+    level."""
 
+    names: tuple[str, ...]
     looks: tuple[YarnLook, ...]
     sequence: ColourSequence
     base_yarn: YarnSpec
 
     def slots(self, indices: "np.ndarray | list[int]") -> np.ndarray:
-        """The material slot of each yarn index (``ColourSequence.slots``)."""
-        return self.sequence.slots(indices)
+        """The cloth's slot of each yarn index of the set (``ColourSequence.slots``)."""
+        to_cloth = np.array([self.names.index(n) for n in self.sequence.names()], np.int32)
+        return to_cloth[self.sequence.slots(indices)]
 
     def look_yarn(self, slot: int, yarn: YarnSpec) -> YarnSpec:
         """Look ``slot``'s yarn as a builder samples it: ``yarn`` is the base yarn as a
