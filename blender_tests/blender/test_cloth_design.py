@@ -40,3 +40,36 @@ def test_a_check_lays_out_exactly_its_looks_yarn_by_yarn(blender):
             yarns = {round(float(p[:, axis].mean()) / spacing) for p in curve_points(obj)}
             expected = {i for i in range(count) if sequence[i % len(sequence)] == look}
             assert yarns == expected, (part, look)
+
+
+def test_a_checked_volume_holds_each_looks_share_and_albedo(blender, tmp_path):
+    """A gingham as a volume: one VDB with the share grid of its second look (the
+    first has the rest), written over the fibers' voxels and the ring around them; the
+    material mixes the looks' albedos, each the one its look alone is given (its table,
+    without the look fit)."""
+    from fibercloth_addon.blender.build import volume_from_preset
+    from fibercloth_addon.blender.materials import volume_scattering_for
+    from fibercloth_addon.blender.volume import grid_metadata
+
+    preset = resolve_preset("cotton_gingham_blue").replace(warps=6, wefts=6)
+    preset = preset.replace(
+        warp_sequence=parse_sequence("3 main, 3 blue", "w"),
+        weft_sequence=parse_sequence("3 main, 3 blue", "w"),
+    )
+    obj = volume_from_preset(preset, directory=str(tmp_path), fit_look=False)
+    path = bpy_path(obj)
+    grids = grid_metadata(path)
+    assert "look_share_1" in grids and "look_share_0" not in grids
+    assert "dilated" in grids["look_share_1"]["meaning"]
+    material = obj.data.materials[0]
+    looks = material["fibercloth_volume"]["look_albedos"]
+    for mixed, name in zip(looks, ("main", "blue"), strict=True):
+        own, _ = volume_scattering_for(preset.with_look(preset.look_named(name)))
+        np.testing.assert_allclose(list(mixed), own, rtol=1e-6)
+    assert looks[1][2] > 2 * looks[1][0]  # the blue look's albedo is blue
+
+
+def bpy_path(obj):
+    import bpy
+
+    return bpy.path.abspath(obj.data.filepath)

@@ -38,7 +38,7 @@ from .curves import curves_from_fibers
 from .look_fit import volume_look
 from .materials import preset_material, uses_osl
 from .scene import choose_representation
-from .sets import set_objects
+from .sets import cloth_looks, design_record, set_objects
 
 
 def look(
@@ -150,10 +150,13 @@ def volume_from_preset(
         else check_real("voxel_size_m", voxel_size_m, 0.0, 1.0, low_open=True)
     )
     k = subvoxels_for(h, 2.0 * spec.radius_m)
-    names = volume.grids_read(preset.volume_law, directional)
+    designs = preset.designs()
+    _, looks = cloth_looks(preset, designs)
+    names = volume.grids_read(preset.volume_law, directional) + volume.share_grids(len(looks))
     fitted = fit_look and isinstance(weave, FabricSwatch)
     key = storage.content_key(
         {
+            **({"design": design_record(preset)} if len(looks) > 1 else {}),
             "fiber": spec.name,
             "fiber_radius_m": spec.radius_m,
             "yarn": preset.yarn.as_dict(),
@@ -170,29 +173,31 @@ def volume_from_preset(
     path = folder / f"{name}-{key}.vdb"
     status = "hit" if volume.verified_vdb(path, key, names) else "miss"
     if status == "miss":
-        warp, weft = swatch_bundles(spec, preset.yarn, weave, progress)
+        warp, weft = swatch_bundles(spec, preset.yarn, weave, progress, designs)
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
         if fitted:
             patch = cloth_patch(weave.fabric, spec, preset.yarn, cache_dir)
             grid = matched_grid(grid, patch.fiber_grid_match(h, k).offset)
         volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
     if albedo is not None and anisotropy is not None:  # the caller's look: nothing fitted
-        look_albedo, phase, record = tuple(albedo), float(anisotropy), {"fitted": False}
+        albedos, phases, record = [tuple(albedo)], [float(anisotropy)], {"fitted": False}
     else:
-        look_albedo, phase, record = volume_look(
-            preset, weave.fabric if fitted else None, fitted, cache_dir, progress
-        )
-        look_albedo = look_albedo if albedo is None else tuple(albedo)
-        phase = phase if anisotropy is None else float(anisotropy)
+        cloth = weave.fabric if fitted else None
+        found = [volume_look(look, cloth, fitted, cache_dir, progress) for look in looks]
+        albedos = [tuple(albedo)] if albedo is not None else [a for a, _, _ in found]
+        phases = [p for _, p, _ in found] if anisotropy is None else [float(anisotropy)]
+        record = found[0][2] if len(found) == 1 else {"looks": [r for _, _, r in found]}
     record = {**record, "overridden": [albedo is not None, anisotropy is not None]}
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
         h,
         preset.volume_law,
         directional,
-        look_albedo,
-        phase,
+        albedos[0],
+        phases[0],
         preset.volume_shading,
+        albedos if len(albedos) > 1 else (),
+        phases if len(phases) > 1 else (),
     )
     obj = volume.volume_object(path, name)
     obj.data.materials.append(material)

@@ -22,10 +22,9 @@ from ..core.textile.knit import Knit
 from ..core.textile.surface import UVSurface
 from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
-from .curves import curves_from_fibers
 from .look_fit import look_cloth, volume_look
-from .materials import preset_material
 from .scene import camera_view
+from .sets import cloth_looks, design_record, set_objects
 
 
 def surface_digest(surface: UVSurface) -> str:
@@ -55,9 +54,12 @@ def garment_on_mesh(
     cloth = look_cloth(preset)
     knit = isinstance(cloth, Knit)
     camera = camera_view(bpy.context.scene)
-    names = volume.grids_read(preset.volume_law, True)
+    designs = preset.designs()
+    look_names, _ = cloth_looks(preset, designs)
+    names = volume.grids_read(preset.volume_law, True) + volume.share_grids(len(look_names))
     folder = volume.volume_folder(directory, cache_dir)
     record = {
+        **({"design": design_record(preset)} if len(look_names) > 1 else {}),
         "surface": surface_digest(surface),
         "knit" if knit else "fabric": cloth.__dict__,
         "fiber": preset.fiber_type,
@@ -97,6 +99,7 @@ def garment_on_mesh(
         cached,
         plan,
         cache_dir,
+        *(() if knit else (designs,)),
     )
     written = {}
     for level in sorted(set(parts.volumes) | cached):
@@ -110,20 +113,17 @@ def garment_on_mesh(
             )
         written[level] = (path, "hit" if level in cached else "miss")
     built = {**parts.summary, "mesh": mesh_name}
-    if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
-        albedo, phase, built["volume_look"] = volume_look(
-            preset, cloth, policy.fit_look, cache_dir, progress
-        )
+    if written:  # each look's table (baked if missing), fitted to its fibers' look if asked
+        _, looks = cloth_looks(preset, designs)
+        fitted = [volume_look(look, cloth, policy.fit_look, cache_dir, progress) for look in looks]
+        albedos = [albedo for albedo, _, _ in fitted]
+        phases = [phase for _, phase, _ in fitted]
+        built["volume_look"] = fitted[0][2] if len(fitted) == 1 else [f[2] for f in fitted]
     summary = json.dumps(built)
-    objects = []
-    if parts.warp or parts.weft:
-        material = preset_material(preset, cache_dir)
-        sets = [(parts.warp, "knit")] if knit else [(parts.warp, "warp"), (parts.weft, "weft")]
-        for bundles, part in sets:
-            if bundles:
-                made = curves_from_fibers(bundles, f"{name}_{part}")
-                made.data.materials.append(material)
-                objects.append(made)
+    if knit:
+        objects = set_objects(preset, [parts.warp], (None,), name, cache_dir, ("knit",))
+    else:
+        objects = set_objects(preset, (parts.warp, parts.weft), designs, name, cache_dir)
     for level, (path, status) in written.items():
         h = plan.voxel_size(level)
         obj = volume.volume_object(path, f"{name}_volume_L{level}")
@@ -133,9 +133,11 @@ def garment_on_mesh(
                 h,
                 preset.volume_law,
                 True,
-                albedo,
-                phase,
+                albedos[0],
+                phases[0],
                 preset.volume_shading,
+                albedos if len(albedos) > 1 else (),
+                phases if len(phases) > 1 else (),
             )
         )
         obj["fibercloth_cache"] = status

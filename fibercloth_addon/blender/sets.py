@@ -14,13 +14,34 @@ from typing import Optional
 import bpy
 
 from ..core.base.progress import Progress
-from ..core.presets.schema import Preset
+from ..core.presets.schema import Preset, preset_to_dict
+from ..core.presets.settings import DESIGN_SETTINGS
 from ..core.textile.design.looks import MAIN
 from ..core.textile.design.sets import SetDesign
 from ..core.textile.yarn import FiberBundle
 from ..core.textile.yarn_sets import split_by_look
+from ..core.volume.shares import SHARES_VERSION
 from .curves import curves_from_fibers
 from .materials import preset_material
+
+
+def cloth_looks(
+    preset: Preset, designs: Sequence[Optional[SetDesign]]
+) -> tuple[tuple[str, ...], list[Preset]]:
+    """The cloth's look names and, by slot, each look as a preset of its own
+    (``Preset.with_look``; the preset itself for a cloth of one look)."""
+    design = next((d for d in designs if d is not None), None)
+    if design is None:
+        return (MAIN,), [preset]
+    return design.names, [preset.with_look(look) for look in design.looks]
+
+
+def design_record(preset: Preset) -> list:
+    """What a cloth's design is, for its volumes' content keys (with how its share
+    grids are made)."""
+    data = preset_to_dict(preset)
+    sequences = [data["cloth"].get(k) for k in DESIGN_SETTINGS]
+    return [data.get("looks", {}), *sequences, SHARES_VERSION]
 
 
 def cloth_materials(
@@ -31,11 +52,8 @@ def cloth_materials(
 ) -> tuple[tuple[str, ...], list[bpy.types.Material]]:
     """The cloth's look names and materials by slot (``FiberBundle.look``): one per
     look of its design, else the preset's own."""
-    design = designs[0] or designs[1]
-    if design is None:
-        return (MAIN,), [preset_material(preset, cache_dir, progress)]
-    looks = design.looks
-    return design.names, [preset_material(preset.with_look(k), cache_dir, progress) for k in looks]
+    names, looks = cloth_looks(preset, designs)
+    return names, [preset_material(look, cache_dir, progress) for look in looks]
 
 
 def set_objects(

@@ -15,6 +15,7 @@ from ..textile.surface import (
     numbered_runs_on_surface,
     surface_layout,
 )
+from ..textile.swatch import NO_DESIGN
 from ..textile.yarn import FiberBundle
 from ..volume.level_match import LevelMatch, matched_grid
 from ..volume.voxelize import Segments, VoxelGrid, fiber_segments, voxelize
@@ -66,13 +67,16 @@ def garment_on_surface(
     skip_levels: "set[int] | None" = None,
     plan: "TilePlan | None" = None,
     cache_dir=None,
+    designs=NO_DESIGN,
 ) -> GarmentParts:
     """``surface.fabric_on_surface`` at the detail ``camera`` needs: the fabric's
     yarn runs split by tile level (``plan``, by default ``plan_for``); curve runs
     built as fibers (thinned ones every m-th, width matched), volume runs as the
     level's (proxy) fibers and returned as segments; the matches are cached in
     ``cache_dir`` (``patches``). ``skip_levels`` names volume levels whose segments
-    are not needed (their VDB is already cached)."""
+    are not needed (their VDB is already cached). With ``designs`` every yarn, curve
+    or proxy, is of the look its set's sequence lays at its index
+    (``FiberBundle.look``; a volume level's grid holds each look's share)."""
     spec = get_fiber(fiber)
     geometry = fabric.geometry(spec)
     layout = surface_layout(surface, fabric, spec)
@@ -82,7 +86,7 @@ def garment_on_surface(
     # The centrelines are streamed: a yarn that no level of the tiles along its line
     # keeps is never made, and only the pieces a built level keeps are copied out, so
     # memory and time follow what the camera needs rather than the cloth's area.
-    runs: dict[int, tuple[list, list]] = {}
+    runs: dict[int, tuple[list, list]] = {}  # level -> each set's (yarn index, run) pairs
     for k in (0, 1):
         needed = yarns_needed(plan, k, spacings[k], skip_levels or set())
         paths = layout.set_paths(k, needed)
@@ -91,7 +95,7 @@ def garment_on_surface(
                 if not is_built(level) or level in (skip_levels or ()):
                     continue
                 if is_curves(level) or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
-                    runs.setdefault(level, ([], []))[k].append(piece.copy())
+                    runs.setdefault(level, ([], []))[k].append((yarn_index, piece.copy()))
     total = max(1, len(runs))
 
     def stage(index: int):
@@ -100,10 +104,13 @@ def garment_on_surface(
     warp, weft, volumes, widths = [], [], {}, {}
     patch = MatchPatch(fabric, spec, yarn, cache_dir)
     for index, level in enumerate(sorted(runs)):
-        warp_runs, weft_runs = runs[level]
+        warp_runs, weft_runs = ([run for _, run in pairs] for pairs in runs[level])
+        design = (designs, tuple([i for i, _ in pairs] for pairs in runs[level]))
         if is_curves(level):
             m = curve_stride(level)
-            sets = thinned_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, m, stage(index))
+            sets = thinned_set_bundles(
+                fabric, spec, yarn, warp_runs, weft_runs, m, stage(index), design
+            )
             factor = patch.curve_factor(level, widths)
             warp_part, weft_part = (
                 bundles_on_surface(surface, scaled_radii(b, factor), layout.origin) for b in sets
@@ -112,7 +119,7 @@ def garment_on_surface(
             continue
         h = plan.voxel_size(level)
         bundles = level_bundles(
-            fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, stage(index)
+            fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, stage(index), design
         )
         mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:

@@ -8,12 +8,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..textile.swatch import fabric_set_bundles, fabric_yarn
+from ..textile.swatch import NO_DESIGN, fabric_set_bundles, fabric_yarn
 from ..textile.yarn import FiberBundle
 
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 MIN_PROXIES_PER_PLY = 3  # a thinned curve level keeps at least this many fibers per ply
 MIN_THINNED_SAMPLES = 8  # samples per twist pitch a thinned curve level keeps at least
+# A level's (designs, yarn indices of its warp and weft runs): ``fabric_set_bundles``'s
+# last two arguments; the runs of a garment are pieces of numbered yarns.
+DESIGNED_NONE = (NO_DESIGN, (None, None))
 
 
 def thinned_yarn(yarn, stride: int):
@@ -25,11 +28,16 @@ def thinned_yarn(yarn, stride: int):
     return replace(yarn, samples_per_pitch=min(yarn.samples_per_pitch, fewer))
 
 
-def thinned_set_bundles(fabric, spec, yarn, warp_runs, weft_runs, every: int, progress=None):
+def thinned_set_bundles(
+    fabric, spec, yarn, warp_runs, weft_runs, every: int, progress=None, design=DESIGNED_NONE
+):
     """Warp and weft bundles of a curve level keeping every ``every``-th fiber along
-    flat runs (``swatch.fabric_set_bundles`` of the ``thinned_yarn``)."""
+    flat runs (``swatch.fabric_set_bundles`` of the ``thinned_yarn``); ``design``:
+    the sets' designs and the runs' yarn indices (``Designed``)."""
     thinned = thinned_yarn(yarn, every)
-    return fabric_set_bundles(fabric, spec, thinned, warp_runs, weft_runs, progress, (every,) * 2)
+    return fabric_set_bundles(
+        fabric, spec, thinned, warp_runs, weft_runs, progress, (every,) * 2, *design
+    )
 
 
 def max_stride(fibers_per_ply: int) -> int:
@@ -43,10 +51,13 @@ def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
     return int(min(fibers_per_ply, max(1, math.ceil(ply_area_m2 / (0.5 * voxel_m) ** 2))))
 
 
-def level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress):
+def level_bundles(
+    fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress, design=DESIGNED_NONE
+):
     """Flat fibers of volume ``level`` (voxel ``h``): every m-th real fiber (and hair)
     of each yarn, m from ``proxy_count``, widened to the same projected width, its
-    twist sampled about twice per voxel (``volume_sampling``)."""
+    twist sampled about twice per voxel (``volume_sampling``); each of its look
+    (``design``, as for ``thinned_set_bundles``)."""
     every = []
     for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
         real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
@@ -54,7 +65,7 @@ def level_bundles(fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, 
         every.append(real // proxy_count(real, area, h))
     coarse, widen = volume_sampling(fabric, spec, yarn, h, warp_runs or weft_runs, every)
     sets = fabric_set_bundles(
-        fabric, spec, coarse, warp_runs, weft_runs, progress, (every[0], every[1])
+        fabric, spec, coarse, warp_runs, weft_runs, progress, (every[0], every[1]), *design
     )
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
     return [

@@ -17,6 +17,9 @@ size h the grid stores, over its k^3 sub-voxels of size h/k:
   sigma_var, so alpha = mean^2/var does not depend on w.
 * ``volume_fraction`` (fiber volume pi r^2 L / V) and, derived from M, the mean fiber
   direction (its principal axis).
+* ``look_share`` where the segments carry looks (a designed cloth: ``FiberBundle.look``):
+  per look, its fraction of the voxel's extinction perpendicular to the fibers (sum
+  2 r L of its pieces over all), so a shader mixes the looks' albedos voxel by voxel.
 
 The sub-voxel scale h/k sets what the variance sees. Below about a fiber diameter the
 centreline model puts a fiber's whole width into one sub-voxel and the variance grows
@@ -47,30 +50,40 @@ VOXELIZER_VERSION = 2  # part of cache keys: bump when the voxelization changes
 
 @dataclass(frozen=True)
 class Segments:
-    """Straight fiber pieces: ``start``, ``end`` (n, 3) float64 in m, ``radius`` (n,) m."""
+    """Straight fiber pieces: ``start``, ``end`` (n, 3) float64 in m, ``radius`` (n,) m
+    and, for a cloth of several looks, each piece's ``look`` (n,) int32."""
 
     start: np.ndarray
     end: np.ndarray
     radius: np.ndarray
+    look: Optional[np.ndarray] = None
 
     @property
     def count(self) -> int:
         return int(len(self.radius))
 
+    def select(self, keep: np.ndarray) -> "Segments":
+        """The segments ``keep`` picks (a mask or indices)."""
+        look = None if self.look is None else self.look[keep]
+        return Segments(self.start[keep], self.end[keep], self.radius[keep], look)
+
 
 def fiber_segments(bundles: Sequence[FiberBundle]) -> Segments:
-    """All consecutive point pairs of every fiber of the bundles as segments."""
-    starts, ends, radii = [], [], []
+    """All consecutive point pairs of every fiber of the bundles as segments (with their
+    looks where some fiber's look is not the first)."""
+    starts, ends, radii, looks = [], [], [], []
     for bundle in bundles:
         pts = bundle.points.astype(np.float64)
         starts.append(pts[:, :-1].reshape(-1, 3))
         ends.append(pts[:, 1:].reshape(-1, 3))
         radii.append(np.repeat(bundle.radius_m.astype(np.float64), pts.shape[1] - 1))
+        looks.append(np.repeat(bundle.look, pts.shape[1] - 1))
     if not starts:
         raise InputError("bundles is empty: give at least one fiber bundle")
     start, end = np.concatenate(starts), np.concatenate(ends)
-    keep = np.any(start != end, axis=1)
-    return Segments(start[keep], end[keep], np.concatenate(radii)[keep])
+    look = np.concatenate(looks).astype(np.int32)
+    segments = Segments(start, end, np.concatenate(radii), look if look.any() else None)
+    return segments.select(np.any(start != end, axis=1))
 
 
 @dataclass(frozen=True)
@@ -89,6 +102,7 @@ class VoxelGrid:
     volume_fraction: np.ndarray
     orientation: np.ndarray
     direction: Optional[tuple[float, float, float]] = None
+    look_share: Optional[np.ndarray] = None
 
     @property
     def occupied(self) -> int:
@@ -184,7 +198,7 @@ def voxelize(
     if not np.any(keep):
         raise InputError("segments all have zero length: nothing to voxelize")
     if not np.all(keep):
-        segments = Segments(segments.start[keep], segments.end[keep], segments.radius[keep])
+        segments = segments.select(keep)
     pad = check_int("padding_voxels", padding_voxels, 0, 64)
     r_max = float(segments.radius.max())
     low = np.minimum(segments.start.min(0), segments.end.min(0)) - r_max
@@ -276,6 +290,17 @@ def voxelize(
         [per_voxel(piece_len * tangent[:, a] * tangent[:, b]) for a, b in pairs], 1
     )
     orientation /= weight[:, None]
+    share = None
+    if segments.look is not None:
+        width_perp = 2.0 * segments.radius * piece_len
+        total_width = per_voxel(width_perp)
+        share = np.stack(
+            [
+                per_voxel(np.where(segments.look == k, width_perp, 0.0)) / total_width
+                for k in range(int(segments.look.max()) + 1)
+            ],
+            1,
+        ).astype(np.float32)
     ijk = np.stack(np.unravel_index(vox_ids, shape), axis=1).astype(np.int32)
     return VoxelGrid(
         origin_m=origin,
@@ -288,6 +313,7 @@ def voxelize(
         volume_fraction=volume.astype(np.float32),
         orientation=orientation.astype(np.float32),
         direction=None if w is None else tuple(float(x) for x in w),
+        look_share=share,
     )
 
 

@@ -1,0 +1,66 @@
+"""A designed cloth's look shares (no bpy): each look's share of a voxel is its own
+fibers' extinction over all fibers' (voxelizing each look alone is the reference), and
+the shares are dilated one voxel with occupied voxels unchanged."""
+
+import numpy as np
+import pytest
+
+from fibercloth_addon.core.volume.shares import dilated_shares
+from fibercloth_addon.core.volume.voxelize import Segments, VoxelGrid, voxelize
+
+
+def test_each_looks_share_is_its_own_extinction_over_all():
+    """The reference: the same segments voxelized with every other look's fibers made
+    1e9 times thinner (same bounds, so the same voxels) give look k's own extinction."""
+    rng = np.random.default_rng(3)
+    n = 1200
+    start = rng.uniform(0, 1e-3, (n, 3))
+    end = start + rng.normal(0, 1e-4, (n, 3))
+    look = np.repeat(np.arange(3, dtype=np.int32), n // 3)
+    radius = np.full(n, 5e-6)
+    grid = voxelize(Segments(start, end, radius, look), voxel_size_m=1e-4, subvoxels=4)
+    assert grid.look_share.shape == (grid.occupied, 3)
+    np.testing.assert_allclose(grid.look_share.sum(1), 1.0, rtol=1e-5)
+    for k in range(3):
+        thin = np.where(look == k, radius, radius * 1e-9)
+        alone = voxelize(Segments(start, end, thin), voxel_size_m=1e-4, subvoxels=4)
+        np.testing.assert_array_equal(alone.ijk, grid.ijk)
+        expected = alone.sigma_mean.astype(np.float64) / grid.sigma_mean
+        np.testing.assert_allclose(grid.look_share[:, k], expected, rtol=1e-4, atol=1e-6)
+    plain = voxelize(Segments(start, end, radius), voxel_size_m=1e-4, subvoxels=4)
+    assert plain.look_share is None  # one look: no shares
+
+
+def grid_of(ijk, mean, shares, shape=(4, 4, 4)):
+    n = len(ijk)
+    return VoxelGrid(
+        origin_m=np.zeros(3),
+        voxel_size_m=1.0,
+        shape=shape,
+        subvoxels=1,
+        ijk=np.array(ijk, np.int32),
+        sigma_mean=np.array(mean, np.float32),
+        sigma_var=np.zeros(n, np.float32),
+        volume_fraction=np.zeros(n, np.float32),
+        orientation=np.zeros((n, 6), np.float32),
+        look_share=None if shares is None else np.array(shares, np.float32),
+    )
+
+
+def test_shares_spread_one_voxel_as_the_weighted_mean_of_their_neighbours():
+    grid = grid_of([(1, 1, 1), (2, 1, 1)], [3.0, 1.0], [(1.0, 0.0), (0.0, 1.0)])
+    ijk, shares = dilated_shares(grid, 2)
+    found = dict(zip(map(tuple, ijk.tolist()), shares.tolist(), strict=True))
+    assert found[(1, 1, 1)] == [1.0, 0.0] and found[(2, 1, 1)] == [0.0, 1.0]
+    # (1, 2, 1) and (2, 2, 2) touch both: 3:1 weights; (0, 1, 1) only the first;
+    # (3, 1, 1) only the second; (-1, ...) lies outside the grid and is not written
+    assert found[(1, 2, 1)] == pytest.approx([0.75, 0.25])
+    assert found[(2, 2, 2)] == pytest.approx([0.75, 0.25])
+    assert found[(0, 1, 1)] == [1.0, 0.0] and found[(3, 1, 1)] == [0.0, 1.0]
+    assert len(found) == len(ijk) == 4 * 3 * 3  # the 4 x 3 x 3 block around them
+    assert np.all(ijk >= 0) and np.all(ijk < 4)
+
+
+def test_a_grid_of_one_look_shares_all_with_the_first_and_pads_the_rest():
+    ijk, shares = dilated_shares(grid_of([(0, 0, 0)], [2.0], None, (2, 2, 2)), 3)
+    assert len(ijk) == 8 and np.all(shares == [1.0, 0.0, 0.0])
