@@ -60,16 +60,21 @@ def _mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, uv_vertex: 
 
 
 def folded_scarf(
-    width_m: float, length_m: float, quads_per_m: float = 200.0, fold_m: float = 0.015
+    width_m: float,
+    length_m: float,
+    quads_per_m: float = 200.0,
+    fold_m: float = 0.015,
+    sag: float = 0.04,
 ):
     """A ``width_m`` x ``length_m`` sheet (UV 0-1) in soft folds: height ``fold_m`` x
-    sin(2 pi x / 8 cm) across, sagging 4 % of its length along y; returns the object."""
+    sin(2 pi x / 8 cm) across, sagging ``sag`` of its length along y (flat with both
+    0); returns the object."""
 
     nx = max(2, round(width_m * quads_per_m))
     ny = max(2, round(length_m * quads_per_m))
     s, t = np.meshgrid(np.linspace(0, 1, nx + 1), np.linspace(0, 1, ny + 1), indexing="ij")
     x, y = (s - 0.5) * width_m, (t - 0.5) * length_m
-    z = fold_m * np.sin(2 * np.pi * x / 0.08) + 0.04 * length_m * (2 * t - 1) ** 2
+    z = fold_m * np.sin(2 * np.pi * x / 0.08) + sag * length_m * (2 * t - 1) ** 2
     vertices = np.stack([x, y, z], -1).reshape(-1, 3)
     return _grid_object("Scarf", vertices, s, t)
 

@@ -6,6 +6,7 @@
     --ends-per-cm 40  --picks-per-cm 30  --tex 15 (textile units)  --no-fabric
     --closure fitted|physical  --quality draft|default|high  --shading svm|osl
     --representation curves|volume|auto  --volume-law gamma|beer_lambert  --volume-shading svm|osl
+    --look NAME=FIBER[:DYE:DOS]  --warp-sequence "8 main, 8 NAME"  --weft-sequence ... (design)
 """
 
 from __future__ import annotations
@@ -59,6 +60,21 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--representation", choices=sorted(REPRESENTATIONS))
     group.add_argument("--volume-law", choices=sorted(VOLUME_LAWS))
     group.add_argument("--volume-shading", choices=sorted(VOLUME_SHADINGS))
+    design = parser.add_argument_group("design (looks laid yarn by yarn)")
+    design.add_argument(
+        "--look",
+        action="append",
+        default=[],
+        metavar="NAME=FIBER[:DYE:DOS]",
+        help="a named look for the sequences (repeatable), e.g. white=cotton or "
+        "navy=cotton:reactive_blue_19:2 (depth of shade in %%); 'main' is the look above",
+    )
+    design.add_argument(
+        "--warp-sequence",
+        metavar="TEXT",
+        help="the warp's colour sequence, e.g. '8 main, 8 navy' ('' for all main)",
+    )
+    design.add_argument("--weft-sequence", metavar="TEXT", help="the weft's, as the warp's")
 
 
 # Options that set one look setting each (``core.presets.settings``), by their dest.
@@ -76,6 +92,8 @@ DIRECT_SETTINGS = {
     "representation": "representation",
     "volume_law": "volume_law",
     "volume_shading": "volume_shading",
+    "warp_sequence": "warp_sequence",
+    "weft_sequence": "weft_sequence",
 }
 # Options that switch the cloth to textile units (from ``Fabric``'s defaults when the
 # look had none): option dest -> the fabric settings it sets.
@@ -112,7 +130,31 @@ def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> P
             settings.update({name: getattr(args, dest) for name in names}, use_fabric=True)
     if args.no_fabric:
         settings["use_fabric"] = False
+    for text in args.look:
+        name, block = look_option(text)
+        settings["looks"] = {**settings["looks"], name: block}
     return preset_from_settings(settings, preset.name, {"depth_of_shade": "--dos"})
+
+
+def look_option(text: str) -> tuple[str, dict]:
+    """A ``--look NAME=FIBER[:DYE:DOS]`` as a preset's named look (its name, its block)."""
+    name, _, spec = text.partition("=")
+    parts = spec.split(":")
+    if not name or len(parts) not in (1, 3) or not parts[0]:
+        raise InputError(
+            f"--look {text!r}: write NAME=FIBER or NAME=FIBER:DYE:DOS, e.g. "
+            "navy=cotton:reactive_blue_19:2"
+        )
+    dye = None
+    if len(parts) == 3:
+        try:
+            percent = float(parts[2])
+        except ValueError:
+            raise InputError(
+                f"--look {text!r}: the depth of shade {parts[2]!r} is not a number"
+            ) from None
+        dye = {"name": parts[1], "depth_of_shade_percent": percent}
+    return name, {"fiber": {"type": parts[0]}, "dye": dye, "yarn": {}}
 
 
 # What a look option sets, for the rules below (option dest -> what it is about).

@@ -3,6 +3,7 @@ yarn's fibers, found by their position across the set, are in the Curves object 
 the look its sequence puts there, with that look's material."""
 
 import numpy as np
+import pytest
 
 from fibercloth_addon.blender import api
 from fibercloth_addon.core.presets.library import resolve_preset
@@ -42,14 +43,14 @@ def test_a_check_lays_out_exactly_its_looks_yarn_by_yarn(blender):
             assert yarns == expected, (part, look)
 
 
-def test_a_checked_volume_holds_each_looks_share_and_albedo(blender, tmp_path):
-    """A gingham as a volume: one VDB with the share grid of its second look (the
-    first has the rest), written over the fibers' voxels and the ring around them; the
-    material mixes the looks' albedos, each the one its look alone is given (its table,
-    without the look fit)."""
+def test_a_checked_volume_holds_each_voxels_look(blender, tmp_path):
+    """A gingham as a volume: one VDB with the per-voxel look grids (albedo and HG mean
+    cosine), written over the fibers' voxels and the ring around them; a voxel of one
+    look holds exactly that look's albedo (its table's, without the look fit), and the
+    material reads them instead of a constant colour."""
     from fibercloth_addon.blender.build import volume_from_preset
     from fibercloth_addon.blender.materials import volume_scattering_for
-    from fibercloth_addon.blender.volume import grid_metadata
+    from fibercloth_addon.blender.volume import LOOK_GRIDS, grid_metadata
 
     preset = resolve_preset("cotton_gingham_blue").replace(warps=6, wefts=6)
     preset = preset.replace(
@@ -57,16 +58,28 @@ def test_a_checked_volume_holds_each_looks_share_and_albedo(blender, tmp_path):
         weft_sequence=parse_sequence("3 main, 3 blue", "w"),
     )
     obj = volume_from_preset(preset, directory=str(tmp_path), fit_look=False)
-    path = bpy_path(obj)
-    grids = grid_metadata(path)
-    assert "look_share_1" in grids and "look_share_0" not in grids
-    assert "dilated" in grids["look_share_1"]["meaning"]
-    material = obj.data.materials[0]
-    looks = material["fibercloth_volume"]["look_albedos"]
-    for mixed, name in zip(looks, ("main", "blue"), strict=True):
-        own, _ = volume_scattering_for(preset.with_look(preset.look_named(name)))
-        np.testing.assert_allclose(list(mixed), own, rtol=1e-6)
-    assert looks[1][2] > 2 * looks[1][0]  # the blue look's albedo is blue
+    grids = grid_metadata(bpy_path(obj))
+    assert set(LOOK_GRIDS) <= set(grids) and "reflectance" in grids["look_albedo_r"]["meaning"]
+    settings = obj.data.materials[0]["fibercloth_volume"]
+    assert settings["per_voxel_look"] and set(LOOK_GRIDS) <= set(settings["grids"])
+    albedo = {}
+    for name in ("main", "blue"):
+        albedo[name], _ = volume_scattering_for(preset.with_look(preset.look_named(name)))
+    values = read_grid_values(bpy_path(obj), "look_albedo_b")
+    for name in ("main", "blue"):  # the pure voxels hold the look's own albedo
+        assert np.isclose(values, albedo[name][2], rtol=1e-5).sum() > 20
+
+
+def read_grid_values(path, name):
+    """A grid's active values, read with Blender's OpenVDB module (skipped without it)."""
+    import bpy
+
+    bpy.utils.expose_bundled_modules()
+    openvdb = pytest.importorskip("openvdb")
+    grid = openvdb.read(path, name)
+    array = np.zeros(grid.evalActiveVoxelBoundingBox()[1], np.float32)
+    grid.copyToArray(array)
+    return array[array > 0]
 
 
 def bpy_path(obj):

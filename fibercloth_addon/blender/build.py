@@ -23,11 +23,18 @@ from ..core.lod.knit_garment import cloth_patch
 from ..core.lod.levels import LOD_VERSION
 from ..core.lod.patches import MATCH_PATCH_SPACINGS
 from ..core.optics.closure import physical_hair_params
+from ..core.optics.phase import Phase
 from ..core.optics.quality import Quality
 from ..core.presets.schema import Preset
 from ..core.textile.fabric import FabricSwatch
 from ..core.textile.knit import check_knit_representation, knit_bundles, knit_paths
-from ..core.textile.swatch import preset_weave, swatch_bundles, volume_voxel_size, weave_record
+from ..core.textile.swatch import (
+    NO_DESIGN,
+    preset_weave,
+    swatch_bundles,
+    volume_voxel_size,
+    weave_record,
+)
 from ..core.textile.weave import Weave
 from ..core.textile.yarn import FiberBundle, YarnSpec, default_yarn
 from ..core.textile.yarn_sets import yarn_set_bundles
@@ -35,10 +42,10 @@ from ..core.volume.level_match import matched_grid
 from ..core.volume.voxelize import VOXELIZER_VERSION, fiber_segments, subvoxels_for, voxelize
 from . import volume
 from .curves import curves_from_fibers
-from .look_fit import volume_look
+from .look_fit import ClothLooks, cloth_volume_looks
 from .materials import preset_material, uses_osl
 from .scene import choose_representation
-from .sets import cloth_looks, design_record, set_objects
+from .sets import design_record, set_objects
 
 
 def look(
@@ -151,12 +158,24 @@ def volume_from_preset(
     )
     k = subvoxels_for(h, 2.0 * spec.radius_m)
     designs = preset.designs()
-    _, looks = cloth_looks(preset, designs)
-    names = volume.grids_read(preset.volume_law, directional) + volume.share_grids(len(looks))
     fitted = fit_look and isinstance(weave, FabricSwatch)
+    if albedo is not None and anisotropy is not None:  # the caller's look: nothing fitted
+        looks = ClothLooks(
+            (tuple(albedo),), (Phase("hg", float(anisotropy)),), ({"fitted": False},)
+        )
+    else:
+        looks = cloth_volume_looks(
+            preset, weave.fabric if fitted else None, fitted, cache_dir, progress
+        )
+        if albedo is not None or anisotropy is not None:  # one of them the caller's
+            own = Phase("hg", float(anisotropy)) if anisotropy is not None else looks.phases[0]
+            looks = ClothLooks((tuple(albedo or looks.albedos[0]),), (own,), looks.records[:1])
+    mixed = looks.vdb_looks()
+    names = volume.grids_read(preset.volume_law, directional)
+    names += volume.LOOK_GRIDS if mixed else ()
     key = storage.content_key(
         {
-            **({"design": design_record(preset)} if len(looks) > 1 else {}),
+            **({"design": [design_record(preset), mixed]} if mixed else {}),
             "fiber": spec.name,
             "fiber_radius_m": spec.radius_m,
             "yarn": preset.yarn.as_dict(),
@@ -173,31 +192,26 @@ def volume_from_preset(
     path = folder / f"{name}-{key}.vdb"
     status = "hit" if volume.verified_vdb(path, key, names) else "miss"
     if status == "miss":
-        warp, weft = swatch_bundles(spec, preset.yarn, weave, progress, designs)
+        warp, weft = swatch_bundles(
+            spec, preset.yarn, weave, progress, designs if mixed else NO_DESIGN
+        )
         grid = voxelize(fiber_segments(warp + weft), voxel_size_m=h, subvoxels=k)
         if fitted:
             patch = cloth_patch(weave.fabric, spec, preset.yarn, cache_dir)
             grid = matched_grid(grid, patch.fiber_grid_match(h, k).offset)
-        volume.write_vdb(grid, path, names, {"fibercloth_key": key, "fiber": spec.name})
-    if albedo is not None and anisotropy is not None:  # the caller's look: nothing fitted
-        albedos, phases, record = [tuple(albedo)], [float(anisotropy)], {"fitted": False}
-    else:
-        cloth = weave.fabric if fitted else None
-        found = [volume_look(look, cloth, fitted, cache_dir, progress) for look in looks]
-        albedos = [tuple(albedo)] if albedo is not None else [a for a, _, _ in found]
-        phases = [p for _, p, _ in found] if anisotropy is None else [float(anisotropy)]
-        record = found[0][2] if len(found) == 1 else {"looks": [r for _, _, r in found]}
-    record = {**record, "overridden": [albedo is not None, anisotropy is not None]}
+        meta = {"fibercloth_key": key, "fiber": spec.name}
+        volume.write_vdb(grid, path, names, meta, mixed)
+    record = {"looks": looks.record()} if mixed else dict(looks.record())
+    record["overridden"] = [albedo is not None, anisotropy is not None]
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",
         h,
         preset.volume_law,
         directional,
-        albedos[0],
-        phases[0],
+        looks.albedos[0],
+        looks.phases[0],
         preset.volume_shading,
-        albedos if len(albedos) > 1 else (),
-        phases if len(phases) > 1 else (),
+        per_voxel_look=mixed is not None,
     )
     obj = volume.volume_object(path, name)
     obj.data.materials.append(material)

@@ -22,7 +22,7 @@ from ..core.textile.knit import Knit
 from ..core.textile.surface import UVSurface
 from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
-from .look_fit import look_cloth, volume_look
+from .look_fit import cloth_volume_looks, look_cloth
 from .scene import camera_view
 from .sets import cloth_looks, design_record, set_objects
 
@@ -55,11 +55,19 @@ def garment_on_mesh(
     knit = isinstance(cloth, Knit)
     camera = camera_view(bpy.context.scene)
     designs = preset.designs()
-    look_names, _ = cloth_looks(preset, designs)
-    names = volume.grids_read(preset.volume_law, True) + volume.share_grids(len(look_names))
+    plan = (knit_plan if knit else plan_for)(
+        surface, cloth, preset.fiber_type, preset.yarn, camera, policy
+    )
+    # A designed cloth's volumes hold each voxel's look, so its looks come first; one
+    # look's are found only once some volume is written.
+    designed = len(cloth_looks(preset, designs)[0]) > 1 and bool(np.any(plan.level >= 0))
+    fit = policy.fit_look
+    looks = cloth_volume_looks(preset, cloth, fit, cache_dir, progress) if designed else None
+    mixed = looks.vdb_looks() if looks else None
+    names = volume.grids_read(preset.volume_law, True) + (volume.LOOK_GRIDS if mixed else ())
     folder = volume.volume_folder(directory, cache_dir)
     record = {
-        **({"design": design_record(preset)} if len(look_names) > 1 else {}),
+        **({"design": [design_record(preset), mixed]} if mixed else {}),
         "surface": surface_digest(surface),
         "knit" if knit else "fabric": cloth.__dict__,
         "fiber": preset.fiber_type,
@@ -80,9 +88,6 @@ def garment_on_mesh(
         key = storage.content_key({**record, **tiles}, 16)
         return folder / f"{name}-L{level}-{key}.vdb", key
 
-    plan = (knit_plan if knit else plan_for)(
-        surface, cloth, preset.fiber_type, preset.yarn, camera, policy
-    )
     cached = {
         int(j)
         for j in np.unique(plan.level)
@@ -110,15 +115,13 @@ def garment_on_mesh(
                 path,
                 names,
                 {"fibercloth_key": key, "fiber": preset.fiber_type},
+                mixed,
             )
         written[level] = (path, "hit" if level in cached else "miss")
     built = {**parts.summary, "mesh": mesh_name}
-    if written:  # each look's table (baked if missing), fitted to its fibers' look if asked
-        _, looks = cloth_looks(preset, designs)
-        fitted = [volume_look(look, cloth, policy.fit_look, cache_dir, progress) for look in looks]
-        albedos = [albedo for albedo, _, _ in fitted]
-        phases = [phase for _, phase, _ in fitted]
-        built["volume_look"] = fitted[0][2] if len(fitted) == 1 else [f[2] for f in fitted]
+    if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
+        looks = looks or cloth_volume_looks(preset, cloth, fit, cache_dir, progress)
+        built["volume_look"] = looks.record()
     summary = json.dumps(built)
     if knit:
         objects = set_objects(preset, [parts.warp], (None,), name, cache_dir, ("knit",))
@@ -133,11 +136,10 @@ def garment_on_mesh(
                 h,
                 preset.volume_law,
                 True,
-                albedos[0],
-                phases[0],
+                looks.albedos[0],
+                looks.phases[0],
                 preset.volume_shading,
-                albedos if len(albedos) > 1 else (),
-                phases if len(phases) > 1 else (),
+                per_voxel_look=mixed is not None,
             )
         )
         obj["fibercloth_cache"] = status

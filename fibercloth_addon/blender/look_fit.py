@@ -12,6 +12,7 @@ import math
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import bpy
@@ -34,6 +35,7 @@ from . import volume
 from .curves import curves_from_fibers
 from .materials import preset_material, uses_osl, volume_scattering_for
 from .scene import render_linear, set_cycles
+from .sets import cloth_looks
 
 # Camera elevation and azimuth from the warp, then the sun's (deg). Two cameras under
 # each of two suns fitted no better (silk's 16 x 16 swatch against its fibers:
@@ -105,6 +107,41 @@ def volume_look(
         return fitted.albedo, Phase("hg", fitted.g), {"fitted": True, **fitted.as_dict()}
     albedo, phase = volume_scattering_for(preset, cache_dir, progress)
     return albedo, phase, {"fitted": False, "albedo": albedo, "g": phase.mean_cosine()}
+
+
+@dataclass(frozen=True)
+class ClothLooks:
+    """The volume albedo and phase of each look of a cloth (one for a cloth of one
+    look) and what each came from (``volume_look``)."""
+
+    albedos: tuple[tuple[float, float, float], ...]
+    phases: tuple[Phase, ...]
+    records: tuple[dict, ...]
+
+    @property
+    def designed(self) -> bool:
+        """Whether the volumes read the look per voxel (several looks)."""
+        return len(self.albedos) > 1
+
+    def vdb_looks(self) -> "tuple[list, list] | None":
+        """What ``volume.write_vdb`` mixes per voxel: each look's albedo and HG mean
+        cosine (None for one look)."""
+        if not self.designed:
+            return None
+        return [list(a) for a in self.albedos], [p.mean_cosine() for p in self.phases]
+
+    def record(self) -> "dict | list":
+        """What the looks came from, as objects record it."""
+        return self.records[0] if not self.designed else list(self.records)
+
+
+def cloth_volume_looks(
+    preset: Preset, cloth: "Fabric | Knit | None", fit: bool, cache_dir=None, progress=None
+) -> ClothLooks:
+    """``volume_look`` of each look of the cloth (``sets.cloth_looks``)."""
+    _, looks = cloth_looks(preset, preset.designs())
+    found = [volume_look(look, cloth, fit, cache_dir, progress) for look in looks]
+    return ClothLooks(*(tuple(part) for part in zip(*found, strict=True)))
 
 
 def fitted_volume_look(

@@ -15,7 +15,7 @@ from ..core.base.cache_entries import discard_entry
 from ..core.base.errors import InputError
 from ..core.base.options import VOLUME_LAWS
 from ..core.optics.phase import Phase
-from ..core.volume.shares import dilated_shares
+from ..core.volume.shares import dilated_shares, voxel_looks
 from ..core.volume.transmittance import SERIES_CUTOFF, effective_extinction
 from ..core.volume.vdb_format import FloatGrid, read_vdb_metadata, write_vdb_file
 from ..core.volume.voxelize import ORIENTATION_COMPONENTS, VoxelGrid
@@ -32,7 +32,8 @@ OSL_SOCKETS = {
     VAR: "Variance",
     **{g: f"M{g[-2:]}" for g in ORIENT},
 }
-SHARE_PREFIX = "look_share_"  # + k: look k's share of the extinction (a designed cloth)
+# A designed cloth's look per voxel (``core.volume.shares``): its albedo and HG mean cosine.
+LOOK_GRIDS = ("look_albedo_r", "look_albedo_g", "look_albedo_b", "look_g")
 SHADER_FILE = Path(__file__).resolve().parent.parent / "shaders" / "gamma_volume.osl"
 SHADER_TEXT = "fibercloth_gamma_volume.osl"
 
@@ -53,17 +54,12 @@ def grids_read(law: str, directional: bool) -> tuple[str, ...]:
     return ((MEAN, VAR) if law == "gamma" else (MEAN,)) + ORIENT
 
 
-def share_grids(looks: int) -> tuple[str, ...]:
-    """The share grids of a cloth of ``looks`` looks: look k's share for k >= 1 (look
-    0 has the rest); none for one look."""
-    return tuple(f"{SHARE_PREFIX}{k}" for k in range(1, looks))
-
-
 def write_vdb(
     grid: VoxelGrid,
     filepath: "str | os.PathLike",
     names: Sequence[str],
     metadata: "dict[str, object] | None" = None,
+    looks: "tuple[Sequence, Sequence] | None" = None,
 ) -> Path:
     """Write the named grids of ``grid`` to an OpenVDB file (atomically: a temporary
     file renamed into place) with ``core.volume.vdb_format``: one writer on every Blender,
@@ -81,6 +77,9 @@ def write_vdb(
     a metre-based transform and micrometre voxels that moves the mesh off the fibers
     and the volume renders empty; in index space it is a fraction of a voxel.
     Metadata names the units, the voxel size and origin and the voxelization.
+    ``looks`` (a designed cloth: each look's albedo and HG mean cosine) adds the
+    ``LOOK_GRIDS`` over the fibers' voxels and the ring around them
+    (``core.volume.shares``).
     """
     h = grid.voxel_size_m
     arrays = {
@@ -112,20 +111,19 @@ def write_vdb(
             {"units": arrays[name][1], "meaning": arrays[name][2], **shared},
         )
         for name in names
-        if not name.startswith(SHARE_PREFIX)
+        if name not in LOOK_GRIDS
     ]
-    share_names = [name for name in names if name.startswith(SHARE_PREFIX)]
-    if share_names:  # over the occupied voxels and their neighbours (``core.volume.shares``)
-        ijk, shares = dilated_shares(grid, len(share_names) + 1)
-        meaning = "look {}'s share of the extinction (dilated one voxel)"
+    if looks is not None:
+        albedos, anisotropies = looks
+        ijk, shares = dilated_shares(grid, len(albedos))
+        albedo, g = voxel_looks(shares, albedos, anisotropies)
+        values = [albedo[:, 0], albedo[:, 1], albedo[:, 2], g]
+        meanings = [f"albedo, {c} (looks mixed in reflectance)" for c in "RGB"] + [
+            "HG mean cosine (looks mixed by share)"
+        ]
         grids += [
-            FloatGrid(
-                name,
-                ijk,
-                shares[:, k + 1],
-                {"units": "1", "meaning": meaning.format(k + 1), **shared},
-            )
-            for k, name in enumerate(share_names)
+            FloatGrid(name, ijk, v.astype(np.float32), {"units": "1", "meaning": m, **shared})
+            for name, v, m in zip(LOOK_GRIDS, values, meanings, strict=True)
         ]
     return write_vdb_file(filepath, grids)
 
@@ -201,36 +199,26 @@ def volume_material(
     albedo: Sequence[float] = (0.0, 0.0, 0.0),
     phase: "Phase | float" = 0.0,
     shading: str = "svm",
-    look_albedos: Sequence[Sequence[float]] = (),
-    look_phases: Sequence[Phase] = (),
+    per_voxel_look: bool = False,
 ) -> bpy.types.Material:
     """A volume material applying ``law`` ('gamma' or 'beer_lambert') to the fiber
     grids, as an OSL script node (``shading='osl'``) or native nodes ('svm'). Albedo
     (RGB) and the phase function (a ``core.optics.phase.Phase``, or a Henyey-Greenstein g)
     shape the scattering: the nodes build HG, Draine or a two-lobe HG (Draine needs
     Blender 4.3+; before, its mean cosine as HG); the OSL shader uses HG with the
-    phase's mean cosine. ``look_albedos`` (a designed cloth: one per look, ``albedo``
-    unused) mixes them voxel by voxel by the share grids (``share_grids``): colour =
-    c_0 + sum_k share_k (c_k - c_0), linear in what is read, so SVM reads stay exact;
-    ``look_phases`` (one per look) mix the same way where all are HG (the look fit's),
-    else the cloth's first look's ``phase`` holds for all.
+    phase's mean cosine. With ``per_voxel_look`` (a designed cloth) the albedo and an
+    HG mean cosine are read per voxel from the ``LOOK_GRIDS`` instead (``albedo`` and
+    ``phase`` unused): read and combined linearly, so SVM reads stay exact.
 
     The material of that name is rebuilt if it exists.
     """
     if shading not in ("svm", "osl"):
         raise InputError(f"shading must be 'svm' or 'osl', got {shading!r}")
     phase = phase if isinstance(phase, Phase) else Phase("hg", float(phase))
-    albedos = [tuple(a) for a in look_albedos] or [tuple(albedo)]
     names = grids_read(law, directional)
     material, tree = fresh_material(name)
     attrs = {grid: _attribute(tree, grid, 300 - 150 * i) for i, grid in enumerate(names)}
-    shares = [
-        _attribute(tree, g, -150 * (len(names) + i)).outputs["Fac"]
-        for i, g in enumerate(share_grids(len(albedos)))
-    ]
-    mixed = LookColours(tree, shares)
-    hg = len(look_phases) > 1 and all(p.kind == "hg" for p in look_phases)
-    anisotropies = [p.g for p in look_phases] if hg else [phase.mean_cosine()]
+    look = _look_sockets(tree, len(names)) if per_voxel_look else None
     output = tree.nodes.new("ShaderNodeOutputMaterial")
     output.location = (500, 0)
     if shading == "osl":
@@ -241,8 +229,12 @@ def volume_material(
         node.inputs["SeriesCutoff"].default_value = SERIES_CUTOFF
         node.inputs["UseGamma"].default_value = int(law == "gamma" and directional)
         node.inputs["Directional"].default_value = int(directional)
-        mixed.set(node.inputs["Albedo"], albedos)
-        LookColours(tree, shares if hg else []).set(node.inputs["Anisotropy"], anisotropies)
+        if look is None:
+            node.inputs["Albedo"].default_value = (*albedo, 1.0)
+            node.inputs["Anisotropy"].default_value = phase.mean_cosine()
+        else:
+            tree.links.new(look[0], node.inputs["Albedo"])
+            tree.links.new(look[1], node.inputs["Anisotropy"])
         tree.links.new(node.outputs["Volume"], output.inputs["Volume"])
     else:
         group = tree.nodes.new("ShaderNodeGroup")
@@ -250,62 +242,61 @@ def volume_material(
         for grid, attr in attrs.items():
             tree.links.new(attr.outputs["Fac"], group.inputs[grid])
         group.inputs["voxel_size"].default_value = voxel_size_m
-        closure = _svm_closure(
-            tree, group.outputs["extinction"], albedos, phase, mixed, anisotropies if hg else ()
-        )
+        if look is None:
+            closure = _svm_closure(tree, group.outputs["extinction"], albedo, phase)
+        else:
+            closure = _svm_look_closure(tree, group.outputs["extinction"], *look)
         tree.links.new(closure, output.inputs["Volume"])
     material["fibercloth_volume"] = {
         "law": law,
         "directional": directional,
         "shading": shading,
         "voxel_size_m": voxel_size_m,
-        "grids": list(names),
-        "albedo": [float(a) for a in albedos[0]],
-        "look_albedos": [[float(a) for a in c] for c in albedos] if len(albedos) > 1 else [],
-        "look_g": anisotropies if hg else [],
+        "grids": list(names) + (list(LOOK_GRIDS) if per_voxel_look else []),
+        "per_voxel_look": per_voxel_look,
+        "albedo": [float(a) for a in albedo],
         "phase": {k: v for k, v in phase.__dict__.items()},
     }
     return material
 
 
-class LookColours:
-    """Sets an input to one value per look, mixed by the looks' share sockets:
-    v_0 + sum_k share_k (v_k - v_0) in Vector Math (colours) or Math (numbers) nodes,
-    linear in what the shares read; a constant for one look."""
+def _look_sockets(tree: bpy.types.NodeTree, after: int) -> tuple:
+    """The designed cloth's per-voxel albedo (a vector of the three albedo grids) and
+    HG mean cosine sockets, from Attribute nodes of the ``LOOK_GRIDS``."""
+    reads = [
+        _attribute(tree, g, -150 * (after + i)).outputs["Fac"] for i, g in enumerate(LOOK_GRIDS)
+    ]
+    combine = tree.nodes.new("ShaderNodeCombineXYZ")
+    for k in range(3):
+        tree.links.new(reads[k], combine.inputs[k])
+    return combine.outputs[0], reads[3]
 
-    def __init__(self, tree: bpy.types.NodeTree, shares: Sequence[bpy.types.NodeSocket]):
-        self.tree, self.shares = tree, list(shares)
 
-    def set(self, socket: bpy.types.NodeSocket, values: Sequence) -> None:
-        """``socket`` to ``values`` (one per look: RGB triples, or numbers)."""
-        colour = not isinstance(values[0], (int, float))
-        base = tuple(values[0]) if colour else float(values[0])
-        if not self.shares:
-            socket.default_value = (*base, 1.0) if colour else base
-            return
-        value = None
-        for share, own in zip(self.shares, values[1:], strict=True):
-            node = self.tree.nodes.new("ShaderNodeVectorMath" if colour else "ShaderNodeMath")
-            node.operation = "MULTIPLY_ADD"
-            self.tree.links.new(share, node.inputs[0])
-            node.inputs[1].default_value = (
-                tuple(c - b for c, b in zip(own, base, strict=True)) if colour else own - base
-            )
-            if value is None:
-                node.inputs[2].default_value = base
-            else:
-                self.tree.links.new(value, node.inputs[2])
-            value = node.outputs[0]
-        self.tree.links.new(value, socket)
+def _svm_look_closure(
+    tree: bpy.types.NodeTree,
+    extinction: bpy.types.NodeSocket,
+    albedo: bpy.types.NodeSocket,
+    anisotropy: bpy.types.NodeSocket,
+) -> bpy.types.NodeSocket:
+    """Volume Absorption (sigma (1 - albedo)) plus an HG Volume Scatter (sigma albedo)
+    of the per-voxel ``albedo`` and ``anisotropy`` sockets: two closure nodes."""
+    absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
+    scatter = tree.nodes.new("ShaderNodeVolumeScatter")
+    for node in (absorb, scatter):
+        tree.links.new(albedo, node.inputs["Color"])
+        tree.links.new(extinction, node.inputs["Density"])
+    tree.links.new(anisotropy, scatter.inputs["Anisotropy"])
+    add = tree.nodes.new("ShaderNodeAddShader")
+    tree.links.new(absorb.outputs[0], add.inputs[0])
+    tree.links.new(scatter.outputs[0], add.inputs[1])
+    return add.outputs[0]
 
 
 def _svm_closure(
     tree: bpy.types.NodeTree,
     extinction: bpy.types.NodeSocket,
-    albedos: Sequence[Sequence[float]],
+    albedo: Sequence[float],
     phase: Phase,
-    mixed: LookColours,
-    anisotropies: Sequence[float] = (),
 ) -> bpy.types.NodeSocket:
     """Extinction ``sigma`` with scattering ``sigma albedo`` in ``phase``, in at most
     two volume closure nodes: Cycles counts every volume closure node as
@@ -313,29 +304,24 @@ def _svm_closure(
     get_num_closures``), and warns past it. One lobe: Volume Absorption (sigma
     (1 - albedo)) plus Volume Scatter (HG, or Draine on 4.3+). Two HG lobes of weights
     w and 1 - w: Principled Volume for the first (``two_lobe_principled``) and a
-    Volume Scatter of colour (1 - w) albedo for the second. Each colour is one per
-    look of ``albedos``, mixed by ``mixed``, as the HG anisotropy is where
-    ``anisotropies`` gives one per look."""
+    Volume Scatter of colour (1 - w) albedo for the second."""
     if phase.kind == "hg2":
-        pairs = [two_lobe_principled(a, phase.weight) for a in albedos]
+        first, absorption = two_lobe_principled(albedo, phase.weight)
         principled = tree.nodes.new("ShaderNodeVolumePrincipled")
-        mixed.set(principled.inputs["Color"], [first for first, _ in pairs])
-        mixed.set(principled.inputs["Absorption Color"], [absorbed for _, absorbed in pairs])
+        principled.inputs["Color"].default_value = (*first, 1.0)
+        principled.inputs["Absorption Color"].default_value = (*absorption, 1.0)
         principled.inputs["Anisotropy"].default_value = phase.g
         principled.inputs["Density Attribute"].default_value = ""
         tree.links.new(extinction, principled.inputs["Density"])
         head = principled.outputs[0]
-        second = [[(1.0 - phase.weight) * a for a in albedo] for albedo in albedos]
-        lobe = _scatter(tree, extinction, second, phase.g2, mixed)
+        lobe = _scatter(tree, extinction, [(1.0 - phase.weight) * a for a in albedo], phase.g2)
     else:
         absorb = tree.nodes.new("ShaderNodeVolumeAbsorption")
-        mixed.set(absorb.inputs["Color"], albedos)  # absorbs density * (1 - color)
+        absorb.inputs["Color"].default_value = (*albedo, 1.0)  # absorbs density * (1 - color)
         tree.links.new(extinction, absorb.inputs["Density"])
         head = absorb.outputs[0]
-        lobe = _scatter(tree, extinction, albedos, phase.g, mixed)
-        if anisotropies:
-            mixed.set(lobe.node.inputs["Anisotropy"], anisotropies)
-        elif phase.kind == "draine":
+        lobe = _scatter(tree, extinction, albedo, phase.g)
+        if phase.kind == "draine":
             if has_phase_functions():
                 lobe.node.phase = "DRAINE"
                 lobe.node.inputs["Alpha"].default_value = phase.alpha
@@ -349,17 +335,12 @@ def _svm_closure(
 
 
 def _scatter(
-    tree: bpy.types.NodeTree,
-    extinction: bpy.types.NodeSocket,
-    colours: Sequence[Sequence[float]],
-    g: float,
-    mixed: LookColours,
+    tree: bpy.types.NodeTree, extinction: bpy.types.NodeSocket, colour: Sequence[float], g: float
 ) -> bpy.types.NodeSocket:
-    """A Volume Scatter node (HG, anisotropy ``g``) of colour (one per look, mixed by
-    ``mixed``) x ``extinction``."""
+    """A Volume Scatter node (HG, anisotropy ``g``) of ``colour`` x ``extinction``."""
     scatter = tree.nodes.new("ShaderNodeVolumeScatter")
     scatter.location = (100, -150)
-    mixed.set(scatter.inputs["Color"], colours)
+    scatter.inputs["Color"].default_value = (*colour, 1.0)
     scatter.inputs["Anisotropy"].default_value = g
     tree.links.new(extinction, scatter.inputs["Density"])
     return scatter.outputs[0]

@@ -1,11 +1,17 @@
-"""A designed cloth's look shares (no bpy): each look's share of a voxel is its own
-fibers' extinction over all fibers' (voxelizing each look alone is the reference), and
-the shares are dilated one voxel with occupied voxels unchanged."""
+"""A designed cloth's looks per voxel (no bpy): each look's share of a voxel is its own
+fibers' extinction over all fibers' (voxelizing each look alone is the reference); the
+shares are dilated one voxel with occupied voxels unchanged; looks mix in reflectance
+(a voxel of one look keeps its albedo exactly) and their mean cosines by share."""
 
 import numpy as np
 import pytest
 
-from fibercloth_addon.core.volume.shares import dilated_shares
+from fibercloth_addon.core.volume.shares import (
+    albedo_of_reflectance,
+    dilated_shares,
+    reflectance,
+    voxel_looks,
+)
 from fibercloth_addon.core.volume.voxelize import Segments, VoxelGrid, voxelize
 
 
@@ -64,3 +70,19 @@ def test_shares_spread_one_voxel_as_the_weighted_mean_of_their_neighbours():
 def test_a_grid_of_one_look_shares_all_with_the_first_and_pads_the_rest():
     ijk, shares = dilated_shares(grid_of([(0, 0, 0)], [2.0], None, (2, 2, 2)), 3)
     assert len(ijk) == 8 and np.all(shares == [1.0, 0.0, 0.0])
+
+
+def test_looks_mix_in_reflectance_and_pure_voxels_keep_their_own():
+    a = np.linspace(0.0, 1.0, 101)
+    np.testing.assert_allclose(albedo_of_reflectance(reflectance(a)), a, atol=1e-12)
+    assert reflectance(0.0) == 0.0 and reflectance(1.0) == 1.0
+    assert np.all(np.diff(reflectance(a)) > 0)
+    albedos = np.array([[1.0, 1.0, 1.0], [0.22, 0.29, 0.92]])
+    shares = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
+    mixed, g = voxel_looks(shares, albedos, np.array([-0.2, 0.5]))
+    np.testing.assert_allclose(mixed[:2], albedos, atol=1e-12)
+    np.testing.assert_allclose(g, [-0.2, 0.5, 0.15])
+    # side by side, the 50/50 voxel reflects the mean of the two reflectances - far
+    # more than a medium of their mean albedo would (reflectance is convex)
+    np.testing.assert_allclose(reflectance(mixed[2]), reflectance(albedos).mean(0))
+    assert np.all(mixed[2] > albedos.mean(0))

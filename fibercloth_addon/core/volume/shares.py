@@ -1,14 +1,27 @@
-"""Each look's share of a designed cloth's extinction, as the grids a shader reads
-(no bpy).
+"""A designed cloth's looks voxel by voxel (no bpy): each voxel's albedo and phase
+from its looks' shares of its extinction, as the grids a volume shader reads.
 
-A volume shader mixes the looks' albedos by the shares it reads at a point, and Cycles
-reads a grid by interpolating between voxel centres (trilinear, or one stochastic tap
-in 5.0). At the cloth's surface a point between a fiber voxel and an empty one would
-read a share pulled towards 0 - the first look's colour - while the extinction there
-is still the fibers': a thin cloth is mostly surface, and a blue stripe over a white
-ground rendered far too pale. So the shares are written over the occupied voxels and
+Looks are laid yarn by yarn, so within a voxel that holds two (a stripe's edge, or a
+blue warp over a white weft in a volume voxel wider than a yarn) their fibers lie side
+by side, not intimately mixed: each look's yarns reflect with their own albedo and the
+voxel's colour is their reflectances' average, not the reflectance of their averaged
+albedo (multiple scattering makes reflectance convex in the albedo - a 50/50 voxel of
+white and blue would render as dark as a mostly blue one). So a voxel's albedo, per RGB
+channel, is the one whose reflectance is the share-weighted mean of the looks'
+reflectances, with the diffusive reflectance of a semi-infinite medium of isotropic
+scatterers in the two-stream approximation, R(a) = (1 - g) / (1 + g), g = sqrt(1 - a)
+(Hapke 1981, "Bidirectional reflectance spectroscopy 1. Theory", J. Geophys. Res. 86,
+3039), inverted by a = 4 R / (1 + R)^2. A voxel of one look keeps that look's albedo
+exactly. The HG
+mean cosine mixes linearly by share (the mean cosine of a mixture of scatterers).
+
+Cycles reads a grid by interpolating between voxel centres (trilinear, or one
+stochastic tap in 5.0), so at the cloth's surface a point between a fiber voxel and an
+empty one would read a value pulled towards the empty voxel's 0 while the extinction
+there is still the fibers': the look grids are written over the occupied voxels and
 their 26 neighbours, each neighbour taking the extinction-weighted mean share of the
-occupied voxels around it; an occupied voxel keeps its own."""
+occupied voxels beside it. Everything is precomputed in float64, so the shader only
+reads: no nonlinear maths on stochastic reads."""
 
 from __future__ import annotations
 
@@ -16,17 +29,41 @@ import numpy as np
 
 from .voxelize import VoxelGrid
 
-SHARES_VERSION = 1  # part of a designed cloth's VDB keys: bump when the shares change
+SHARES_VERSION = 2  # part of a designed cloth's VDB keys: bump when the look grids change
 STEPS = (-1, 0, 1)
 NEIGHBOURS = np.array([(i, j, k) for i in STEPS for j in STEPS for k in STEPS if i or j or k])
 
 
+def reflectance(albedo: np.ndarray) -> np.ndarray:
+    """Two-stream diffusive reflectance of a semi-infinite medium of isotropic
+    scatterers of single-scattering ``albedo`` in [0, 1]."""
+    root = np.sqrt(np.clip(1.0 - np.asarray(albedo, np.float64), 0.0, 1.0))
+    return (1.0 - root) / (1.0 + root)
+
+
+def albedo_of_reflectance(r: np.ndarray) -> np.ndarray:
+    """The albedo whose ``reflectance`` is ``r`` in [0, 1]."""
+    r = np.clip(np.asarray(r, np.float64), 0.0, 1.0)
+    return 4.0 * r / (1.0 + r) ** 2
+
+
+def voxel_looks(
+    shares: np.ndarray, albedos: np.ndarray, anisotropies: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per voxel (shares (n, L), summing to 1) its albedo (n, 3), the looks' albedos
+    ((L, 3)) mixed in reflectance, and its HG mean cosine (n,), the looks' (L,) mixed
+    by share."""
+    weights = np.asarray(shares, np.float64)
+    mixed = albedo_of_reflectance(weights @ reflectance(np.asarray(albedos, np.float64)))
+    return mixed, weights @ np.asarray(anisotropies, np.float64)
+
+
 def dilated_shares(grid: VoxelGrid, looks: int) -> tuple[np.ndarray, np.ndarray]:
-    """The voxels (ijk, (m, 3) int32) the share grids are written over and each
-    one's share per look ((m, looks) float32; zeros where the grid has no fiber of a
-    look): the occupied voxels with their own, and their neighbours inside the grid's
-    bounds with the extinction-weighted mean of the occupied ones beside them."""
-    shares = np.zeros((grid.occupied, looks), np.float32)
+    """The voxels (ijk, (m, 3) int32) the look grids are written over and each one's
+    share per look ((m, looks) float64; zeros where the grid has no fiber of a look):
+    the occupied voxels with their own, and their neighbours inside the grid's bounds
+    with the extinction-weighted mean of the occupied ones beside them."""
+    shares = np.zeros((grid.occupied, looks), np.float64)
     if grid.look_share is None:
         shares[:, 0] = 1.0
     else:
@@ -53,4 +90,4 @@ def dilated_shares(grid: VoxelGrid, looks: int) -> tuple[np.ndarray, np.ndarray]
     new = ~np.isin(around, occupied)
     mean = summed[new] / np.maximum(total[new], 1e-300)[:, None]
     ring = np.stack(np.unravel_index(around[new], tuple(shape)), axis=1).astype(np.int32)
-    return (np.concatenate([grid.ijk, ring]), np.concatenate([shares, mean.astype(np.float32)]))
+    return np.concatenate([grid.ijk, ring]), np.concatenate([shares, mean])
