@@ -15,7 +15,8 @@ design cost?
 
     python scripts/bench_design.py [--cases checks,scarf] [--resolution 256] [--samples 16]
 
-Writes out/bench_design.json (or --output) and out/design_checks_<distance>.png.
+Writes out/bench_design.json (or --output), and per distance out/design_checks_<d>.png
+(every fiber | level of detail) and out/design_checks_<d>.json (every check).
 """
 
 from __future__ import annotations
@@ -172,10 +173,10 @@ def checks_case(resolution: int, samples: int) -> dict:
                 "lod_tiles": tiles,
                 "fibers_build_s": fibers_s,
                 "lod_build_s": lod_s,
-                "per_check": checks,
             }
         )
-        print(json.dumps({k: v for k, v in rows[-1].items() if k != "per_check"}), flush=True)
+        write_json(OUT / f"design_checks_{factor:g}.json", checks)
+        print(json.dumps(rows[-1]), flush=True)
     return {"switch_distance_m": switch, "distances": rows}
 
 

@@ -68,26 +68,30 @@ def dilated_shares(grid: VoxelGrid, looks: int) -> tuple[np.ndarray, np.ndarray]
         shares[:, 0] = 1.0
     else:
         shares[:, : grid.look_share.shape[1]] = grid.look_share
-    shape = np.array(grid.shape, np.int64)
-
-    def key(ijk: np.ndarray) -> np.ndarray:
-        return (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
-
-    occupied = key(grid.ijk.astype(np.int64))
-    weight = grid.sigma_mean.astype(np.float64)
+    # Keys in the grid's index box padded by one voxel each side, so a neighbour's key
+    # is its voxel's key plus a constant (no wrapping) and the keys stay sorted.
+    padded = np.array(grid.shape, np.int64) + 2
+    ijk = grid.ijk.astype(np.int64) + 1
+    keys_all = (ijk[:, 0] * padded[1] + ijk[:, 1]) * padded[2] + ijk[:, 2]
+    order = np.argsort(keys_all)
+    occupied = keys_all[order]
+    weight = grid.sigma_mean.astype(np.float64)[order]
+    weighted = shares[order] * weight[:, None]
     keys, sums, weights = [], [], []
-    for offset in NEIGHBOURS:
-        ijk = grid.ijk.astype(np.int64) + offset
-        inside = np.all((ijk >= 0) & (ijk < shape), axis=1)
-        keys.append(key(ijk[inside]))
-        sums.append(shares[inside] * weight[inside, None])
-        weights.append(weight[inside])
-    around, slot = np.unique(np.concatenate(keys), return_inverse=True)
-    total = np.bincount(slot, np.concatenate(weights), minlength=len(around))
+    for offset in NEIGHBOURS:  # the neighbours that are not occupied themselves
+        around = occupied + int((offset[0] * padded[1] + offset[1]) * padded[2] + offset[2])
+        at = np.minimum(np.searchsorted(occupied, around), len(occupied) - 1)
+        new = occupied[at] != around
+        keys.append(around[new])
+        sums.append(weighted[new])
+        weights.append(weight[new])
+    ring_keys, slot = np.unique(np.concatenate(keys), return_inverse=True)
+    total = np.bincount(slot, np.concatenate(weights), minlength=len(ring_keys))
     summed = np.stack(
-        [np.bincount(slot, s, minlength=len(around)) for s in np.concatenate(sums).T], 1
+        [np.bincount(slot, s, minlength=len(ring_keys)) for s in np.concatenate(sums).T], 1
     )
-    new = ~np.isin(around, occupied)
-    mean = summed[new] / np.maximum(total[new], 1e-300)[:, None]
-    ring = np.stack(np.unravel_index(around[new], tuple(shape)), axis=1).astype(np.int32)
+    ring = np.stack(np.unravel_index(ring_keys, tuple(padded)), axis=1) - 1
+    inside = np.all((ring >= 0) & (ring < padded - 2), axis=1)
+    mean = (summed / np.maximum(total, 1e-300)[:, None])[inside]
+    ring = ring[inside].astype(np.int32)
     return np.concatenate([grid.ijk, ring]), np.concatenate([shares, mean])
