@@ -263,7 +263,7 @@ def _build_objects(preset, paths, path_names, representation, name, directory, c
         ], "curves"
     if preset.knit is not None:
         check_knit_representation(chosen)
-        return [knit_swatch_from_preset(preset, name or "FiberKnit", progress, cache_dir)], chosen
+        return knit_swatch_from_preset(preset, name or "FiberKnit", progress, cache_dir), chosen
     weave = preset_weave(preset)
     if chosen == "auto":
         chosen = choose_representation(preset.fiber_type, weave.centre_m())
@@ -285,14 +285,16 @@ def _build_objects(preset, paths, path_names, representation, name, directory, c
 
 def knit_swatch_from_preset(
     preset: Preset, name: str, progress: Progress = None, cache_dir: "str | None" = None
-) -> bpy.types.Object:
+) -> list[bpy.types.Object]:
     """A flat knitted swatch of the look's knit: ``warps`` wales x ``wefts`` courses
-    (``core.textile.knit``), one Curves object of the look's fiber material."""
+    (``core.textile.knit``), a Curves object of the look's fiber material (one per look
+    where its courses follow a weft sequence)."""
     paths, _ = knit_paths(preset.knit, preset.fiber_type, preset.warps, preset.wefts)
-    bundles = knit_bundles(preset.knit, preset.fiber_type, preset.yarn, paths, progress)
-    obj = curves_from_fibers(bundles, name)
-    obj.data.materials.append(preset_material(preset, cache_dir))
-    return obj
+    designs = (None, preset.designs()[1])  # courses follow the weft's sequence
+    bundles = knit_bundles(
+        preset.knit, preset.fiber_type, preset.yarn, paths, progress, design=designs[1]
+    )
+    return set_objects(preset, [bundles], designs[1:], name, cache_dir, ("",))
 
 
 # Keyword forms of the builders (the scripting API's first generation, kept stable).

@@ -104,7 +104,7 @@ def garment_on_mesh(
         cached,
         plan,
         cache_dir,
-        *(() if knit else (designs,)),
+        designs[1] if knit else designs,
     )
     written = {}
     for level in sorted(set(parts.volumes) | cached):
@@ -124,7 +124,7 @@ def garment_on_mesh(
         built["volume_look"] = looks.record()
     summary = json.dumps(built)
     if knit:
-        objects = set_objects(preset, [parts.warp], (None,), name, cache_dir, ("knit",))
+        objects = set_objects(preset, [parts.warp], designs[1:], name, cache_dir, ("knit",))
     else:
         objects = set_objects(preset, (parts.warp, parts.weft), designs, name, cache_dir)
     for level, (path, status) in written.items():

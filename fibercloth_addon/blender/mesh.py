@@ -17,9 +17,8 @@ from ..core.presets.schema import Preset
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit_layout import knit_on_surface
 from ..core.textile.surface import UVSurface, fabric_on_surface
-from .curves import curves_from_fibers, wrong_object
+from .curves import wrong_object
 from .garment import garment_on_mesh
-from .materials import preset_material
 from .scene import require_osl_where_used
 from .sets import set_objects
 
@@ -131,12 +130,13 @@ def _knit_onto_mesh(preset: Preset, surface, mesh_name: str, name: str, progress
     """The look's knit over the surface as one Curves object of its fiber material
     (``core.textile.knit_layout.knit_on_surface``), recording the layout
     (``fibercloth_surface``)."""
+    courses = preset.designs()[1]  # a weft knit's courses follow the weft's sequence
     bundles, summary = knit_on_surface(
-        surface, preset.knit, preset.fiber_type, preset.yarn, progress
+        surface, preset.knit, preset.fiber_type, preset.yarn, progress, courses
     )
     if not bundles:
         raise InputError(f"mesh {mesh_name!r}: no whole course fits on its UV chart")
-    made = curves_from_fibers(bundles, f"{name}_knit")
-    made.data.materials.append(preset_material(preset, cache_dir))
-    made["fibercloth_surface"] = json.dumps({**summary, "mesh": mesh_name})
-    return [made]
+    objects = set_objects(preset, [bundles], [courses], name, cache_dir, ("knit",))
+    for made in objects:
+        made["fibercloth_surface"] = json.dumps({**summary, "mesh": mesh_name})
+    return objects

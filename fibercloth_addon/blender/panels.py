@@ -82,8 +82,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             row = box.row(align=True)
             row.prop(s, "yarn_packing")
             row.prop(s, "flattening")
-        if not s.use_knit:
-            draw_design(box, s)
+        draw_design(box, s)
         box.prop(s, "use_knit")
         if s.use_knit:
             col = box.column(align=True)
@@ -143,7 +142,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
 
 
 class FIBERCLOTH_UL_looks(bpy.types.UIList):
-    """The design's named looks: name, colour, fiber and dye."""
+    """The design's named looks: name, colour, fiber and dye (a blend: its components)."""
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname):
         row = layout.row(align=True)
@@ -151,6 +150,9 @@ class FIBERCLOTH_UL_looks(bpy.types.UIList):
         sub = row.row()
         sub.ui_units_x = 1.2
         sub.prop(item, "preview", text="")
+        if item.blend:
+            row.prop(item, "blend", text="")
+            return
         row.prop(item, "fiber_type", text="")
         row.prop(item, "dye", text="")
 
@@ -161,7 +163,8 @@ MAX_STRIP_ENTRIES = 32
 
 def draw_design(layout: bpy.types.UILayout, s) -> None:
     """The cloth's design: named looks, and the warp's and the weft's colour sequences
-    each with a strip of its colours, or the error that refuses it."""
+    (a weft knit's courses: the weft's only) each with a strip of its colours, or the
+    error that refuses it."""
     box = layout.box()
     box.label(text="Design: warp and weft looks", icon="COLOR")
     row = box.row()
@@ -171,17 +174,22 @@ def draw_design(layout: bpy.types.UILayout, s) -> None:
     col.operator("fibercloth.look_remove", text="", icon="REMOVE")
     if 0 <= s.looks_index < len(s.looks):
         look = s.looks[s.looks_index]
+        box.prop(look, "blend")
         row = box.row(align=True)
-        row.prop(look, "cross_section", text="")
-        sub = row.row()
-        sub.enabled = look.dye_name() is not None
-        sub.prop(look, "depth_of_shade")
+        if look.blend:
+            row.prop(look, "placement", text="")
+        else:
+            row.prop(look, "cross_section", text="")
+            sub = row.row()
+            sub.enabled = look.dye_name() is not None
+            sub.prop(look, "depth_of_shade")
     looks = {look.name: look for look in s.looks}
-    for part in ("warp", "weft"):
+    for part in ("weft",) if s.use_knit else ("warp", "weft"):
         row = box.row(align=True)
-        row.prop(s, f"{part}_sequence")
-        op = row.operator("fibercloth.copy_sequence", text="", icon="ARROW_LEFTRIGHT")
-        op.to_weft = part == "warp"
+        row.prop(s, f"{part}_sequence", **({"text": "Courses"} if s.use_knit else {}))
+        if not s.use_knit:
+            op = row.operator("fibercloth.copy_sequence", text="", icon="ARROW_LEFTRIGHT")
+            op.to_weft = part == "warp"
         text = getattr(s, f"{part}_sequence")
         if text.strip():
             draw_strip(box, text, part, s, looks)

@@ -3,6 +3,7 @@
 import json
 
 import bpy
+import numpy as np
 from bpy.props import (
     BoolProperty,
     CollectionProperty,
@@ -14,6 +15,7 @@ from bpy.props import (
     StringProperty,
 )
 
+from ..core.base.errors import InputError
 from ..core.base.options import (
     CLOSURES,
     FIBER_SHADINGS,
@@ -38,6 +40,7 @@ from ..core.presets.settings import (
     preset_from_settings,
     yarn_spec,
 )
+from ..core.textile.design.looks import MAIN, blend_text, parse_blend
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit import KNIT_PATTERNS, Knit
 from ..core.textile.weave import WEAVE_LABELS
@@ -87,12 +90,32 @@ def _single(value: float) -> float:
 
 
 def _dye_preview(settings: "FiberClothSettings | FiberClothLook") -> tuple[float, float, float]:
-    """Linear RGB transmitted through one fiber's mean chord: the dye's colour."""
+    """Linear RGB transmitted through one fiber's mean chord: the dye's colour (a
+    blend's: its components' by mass; grey while its text is refused)."""
+    if getattr(settings, "blend", ""):
+        return _blend_preview(settings)
     if settings.dye_name() is None:
         return (1.0, 1.0, 1.0)
     fraction = depth_of_shade_from_percent(_single(settings.depth_of_shade), "Depth of Shade")
     absorption = absorption_coefficient(settings.dye_name(), fraction, settings.fiber_type)
     return absorption.transmitted_rgb()
+
+
+def _blend_preview(look: "FiberClothLook") -> tuple[float, float, float]:
+    """A blend's preview: its components' previews weighted by mass."""
+    panel = look.id_data.fibercloth
+    try:
+        components = parse_blend(look.blend, "Blend")
+    except InputError:
+        return (0.5, 0.5, 0.5)
+    named = {other.name: other for other in panel.looks if not other.blend}
+    mixed = np.zeros(3)
+    for name, fraction in components:
+        source = panel if name == MAIN else named.get(name)
+        if source is None:
+            return (0.5, 0.5, 0.5)
+        mixed += fraction * np.array(_dye_preview(source))
+    return tuple(float(x) for x in mixed)
 
 
 class FiberClothLook(bpy.types.PropertyGroup):
@@ -111,6 +134,20 @@ class FiberClothLook(bpy.types.PropertyGroup):
     )
     cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS)
     yarn: StringProperty(name="Yarn", default="{}", options={"HIDDEN"})
+    blend: StringProperty(
+        name="Blend",
+        default="",
+        description="Spin this look from other looks' fibers, percent by mass: e.g. "
+        "'70 main, 30 ecru' (empty: a look of its own fiber and dye)",
+    )
+    placement: EnumProperty(
+        name="Placement",
+        items=[
+            ("random", "Intimate", "Each fiber drawn from a component by its share"),
+            ("core_sheath", "Core / Sheath", "The first component's fibers at the core"),
+        ],
+        default="random",
+    )
     preview: FloatVectorProperty(
         name="Colour", subtype="COLOR", size=3, get=_dye_preview, description="Its dye's hue"
     )
@@ -120,6 +157,9 @@ class FiberClothLook(bpy.types.PropertyGroup):
 
     def block(self) -> dict:
         """The look as a preset's named look (``schema.look_dict`` form)."""
+        if self.blend.strip():
+            components = dict(parse_blend(self.blend, f"look {self.name!r} Blend"))
+            return {"blend": {"components": components, "placement": self.placement}}
         section = own_cross_section(self.fiber_type) if self.cross_section == OWN_SECTION else None
         dye = self.dye_name()
         return {
@@ -133,6 +173,11 @@ class FiberClothLook(bpy.types.PropertyGroup):
     def set_block(self, name: str, block: dict) -> None:
         """Set from a preset's named look."""
         self.name = name
+        if "blend" in block:
+            self.blend = blend_text(tuple(block["blend"]["components"].items()))
+            self.placement = block["blend"]["placement"]
+            return
+        self.blend = ""
         self.fiber_type = block["fiber"]["type"]
         section = block["fiber"].get("cross_section")
         own = section in (None, own_cross_section(self.fiber_type))

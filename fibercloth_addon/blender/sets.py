@@ -64,13 +64,15 @@ def set_objects(
     cache_dir: "str | None" = None,
     parts: Sequence[str] = ("warp", "weft"),
 ) -> list[bpy.types.Object]:
-    """Curves objects of each set's bundles: ``name_<part>`` for a cloth of one look,
-    else ``name_<part>_<look>`` per look the set uses (empty sets make none)."""
+    """Curves objects of each set's bundles: ``name_<part>`` (``name`` for a part "")
+    for a cloth of one look, else ``name_<part>_<look>`` per look the set uses (empty
+    sets make none)."""
     names, materials = cloth_materials(preset, designs, cache_dir)
     objects = []
     for bundles, part in zip(sets, parts, strict=True):
+        base = f"{name}_{part}" if part else name
         for slot, fibers in split_by_look(bundles).items():
-            label = f"{name}_{part}" if len(names) == 1 else f"{name}_{part}_{names[slot]}"
+            label = base if len(names) == 1 else f"{base}_{names[slot]}"
             obj = curves_from_fibers(fibers, label)
             obj.data.materials.append(materials[slot])
             obj["fibercloth_look"] = names[slot]

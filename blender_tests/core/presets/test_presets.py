@@ -23,6 +23,7 @@ def test_bundled_library_covers_the_required_looks():
         "cotton_denim_indigo",
         "silk_taffeta_shot",
         "cotton_gingham_blue",
+        "wool_jersey_heather",
     } <= set(files)
     loaded = {name: load_preset(path) for name, path in files.items()}
     silk = loaded["silk_thread_orange"]
@@ -196,12 +197,57 @@ def gingham():
         ),
         (
             lambda d: d["cloth"].update(knit={"pattern": "stockinette"}),
-            r"preset\.cloth\.warp_sequence: a knit has no warp",
+            r"preset\.cloth\.warp_sequence: a weft knit has no warp",
         ),
     ],
 )
 def test_bad_designs_are_refused_by_name(edit, field):
     data = gingham()
+    edit(data)
+    with pytest.raises(PresetError, match=field):
+        preset_from_dict(data)
+
+
+def heather():
+    return preset_to_dict(load_preset(preset_files()["wool_jersey_heather"]))
+
+
+NESTED = {"blend": {"components": {"heather": 0.5, "ecru": 0.5}}}
+
+
+def components(data):
+    return data["looks"]["heather"]["blend"]["components"]
+
+
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: components(d).update(main=0.6), r"the fractions sum to 0\.9, not 1"),
+        (lambda d: components(d).update(main=0.0), r"components\.main must be a mass fraction"),
+        (lambda d: components(d).pop("ecru"), "must name 2 to 4 looks, got 1"),
+        (
+            lambda d: components(d).update({f"c{i}": 0.1 for i in range(4)}),
+            "must name 2 to 4 looks, got 6",
+        ),
+        (
+            lambda d: components(d).update(silk=components(d).pop("ecru")),
+            r"'silk' is not a look of fibers",
+        ),
+        (
+            lambda d: d["looks"].update(
+                h2={"blend": {"components": {"heather": 0.5, "main": 0.5}}}
+            ),
+            "a blend cannot hold a blend",
+        ),
+        (
+            lambda d: d["looks"]["heather"]["blend"].update(placement="plied"),
+            r"heather\.blend\.placement must be one of",
+        ),
+        (lambda d: d["looks"]["heather"].update(dye=None), r"preset\.looks\.heather has unknown"),
+    ],
+)
+def test_bad_blends_are_refused_by_name(edit, field):
+    data = heather()
     edit(data)
     with pytest.raises(PresetError, match=field):
         preset_from_dict(data)

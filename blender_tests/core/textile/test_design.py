@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.base.errors import InputError
+from fibercloth_addon.core.fiber.fibers import get_fiber
 from fibercloth_addon.core.presets.library import load_preset, preset_files
-from fibercloth_addon.core.textile.design.looks import YarnLook
+from fibercloth_addon.core.textile.design.looks import Blend, YarnLook
 from fibercloth_addon.core.textile.design.sequence import MAX_REPEAT, parse_sequence
 from fibercloth_addon.core.textile.fabric import fibers_in_yarn
 from fibercloth_addon.core.textile.swatch import fabric_bundles
@@ -71,3 +72,55 @@ def test_a_look_of_another_fiber_gets_that_fibers_count_from_the_sets_tex():
     assert per_yarn == plies * max(1, round(expected / plies))
     assert np.all(weft[0].look == 1) and np.all(warp[0].look == 0)  # slots: main, ecru
     assert warp[0].fiber_count == plies * max(1, round(fibers_in_yarn(60.0, "cotton") / plies))
+
+
+def blended(placement="random", fractions=(0.65, 0.35)):
+    """The twill preset with a polyester/cotton blend (by mass) in both sets."""
+    base = load_preset(preset_files()["cotton_twill_blue"])
+    poly = YarnLook("polyester", "polyester_trilobal", None, 0.0, base.yarn)
+    blend = Blend((("poly", fractions[0]), ("main", fractions[1])), placement)
+    sequence = parse_sequence("1 pc", "x")
+    return base.replace(
+        looks=(("poly", poly), ("pc", blend)), warp_sequence=sequence, weft_sequence=sequence
+    )
+
+
+def test_a_blends_fibers_follow_its_mass_fractions_within_binomial_error():
+    """65/35 polyester/cotton by mass: a fiber is polyester with probability
+    p = (0.65 / (rho_p r_p^2)) / sum_k (f_k / (rho_k r_k^2)); over N fibers the count is
+    within 4 binomial standard deviations of N p; each fiber has its fiber's radius;
+    the yarn holds the fibers its tex gives each component by mass."""
+    preset = blended()
+    warp, _ = fabric_bundles(
+        preset.fiber_type, preset.yarn, preset.fabric, 12, 1, designs=preset.designs()
+    )
+    fibers = [b for b in warp if not np.all(b.flyaway == 2)]
+    looks = np.concatenate([b.look for b in fibers])
+    radii = np.concatenate([b.radius_m for b in fibers])
+    poly, cotton = get_fiber("polyester"), get_fiber("cotton")
+    per_mass = [0.65 / (poly.density_g_cm3 * poly.radius_m**2)]
+    per_mass.append(0.35 / (cotton.density_g_cm3 * cotton.radius_m**2))
+    p = per_mass[0] / sum(per_mass)
+    n, k = len(looks), int(np.sum(looks == preset.designs()[0].names.index("poly")))
+    assert abs(k - n * p) < 4 * np.sqrt(n * p * (1 - p)), (k, n * p)
+    slot = preset.designs()[0].names.index("poly")
+    np.testing.assert_allclose(radii[looks == slot], poly.radius_m, rtol=1e-6)
+    np.testing.assert_allclose(radii[looks != slot], cotton.radius_m, rtol=1e-6)
+    tex = preset.fabric.warp_tex
+    plies = preset.yarn.plies
+    expected = 0.65 * round(fibers_in_yarn(tex, "polyester") / plies)
+    expected += 0.35 * round(fibers_in_yarn(tex, "cotton") / plies)
+    assert fibers[0].fiber_count == plies * round(expected)
+
+
+def test_a_core_sheath_blend_puts_its_first_component_inside():
+    preset = blended("core_sheath", (0.4, 0.6))
+    warp, _ = fabric_bundles(
+        preset.fiber_type, preset.yarn, preset.fabric, 2, 1, designs=preset.designs()
+    )
+    core = preset.designs()[0].names.index("poly")
+    for bundle in (b for b in warp if not np.all(b.flyaway == 2)):
+        points = bundle.points.astype(np.float64)
+        radial = np.linalg.norm(points - points.mean(axis=0), axis=2).mean(axis=1)
+        inside, outside = radial[bundle.look == core], radial[bundle.look != core]
+        assert len(inside) and len(outside) and inside.max() <= outside.min()

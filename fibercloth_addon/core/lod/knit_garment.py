@@ -81,18 +81,23 @@ class KnitMatchPatch(FlatPatch):
     def fibers_over(self, side_m: float, every: int = 1) -> list[FiberBundle]:
         return self.fibers_along(self._courses(side_m), every)
 
-    def fibers_along(self, runs: list[np.ndarray], every: int, progress=None) -> list[FiberBundle]:
-        """A curve level's fibers (every ``every``-th, ``thinned_yarn``) along flat runs."""
+    def fibers_along(
+        self, runs: list[np.ndarray], every: int, progress=None, design=None, indices=None
+    ) -> list[FiberBundle]:
+        """A curve level's fibers (every ``every``-th, ``thinned_yarn``) along flat runs
+        (course ``indices`` of the weft ``design``, as ``knit_bundles``)."""
         yarn = thinned_yarn(self.yarn, every)
-        return knit_bundles(self.knit, self.spec, yarn, runs, progress, every)
+        return knit_bundles(self.knit, self.spec, yarn, runs, progress, every, design, indices)
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         return self.proxies(self._courses(side_m), voxel_m)
 
-    def proxies(self, runs: list[np.ndarray], voxel_m: float, progress=None) -> list[FiberBundle]:
+    def proxies(
+        self, runs: list[np.ndarray], voxel_m: float, progress=None, design=None, indices=None
+    ) -> list[FiberBundle]:
         """The proxy fibers of a volume of voxel ``voxel_m`` along flat course runs."""
         every = proxy_every(self.knit, self.spec, self.yarn, self.shape, voxel_m)
-        return knit_bundles(self.knit, self.spec, self.yarn, runs, progress, every)
+        return knit_bundles(self.knit, self.spec, self.yarn, runs, progress, every, design, indices)
 
 
 def knit_plan(
@@ -129,34 +134,37 @@ def knit_garment_on_surface(
     skip_levels: "set[int] | None" = None,
     plan: "TilePlan | None" = None,
     cache_dir=None,
+    design=None,
 ) -> GarmentParts:
     """``knit_layout.knit_on_surface`` at the detail ``camera`` needs: the courses split by
     tile level, fiber runs as fibers (``GarmentParts.warp``; ``weft`` stays empty),
     volume runs as the level's proxies (``LevelVolume``, matched on a
     ``KnitMatchPatch``, its matches cached in ``cache_dir``). ``skip_levels``: volume
-    levels already cached."""
+    levels already cached. ``design``: the weft's, laying each course's look."""
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     wales, courses, reach = knit_extent(surface, knit, shape)
     plan = plan or knit_plan(surface, knit, spec, yarn, camera, policy)
     origin = knit_origin(surface, reach)
     paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
-    runs: dict[int, list] = {}
-    for run in runs_on_surface(surface, paths, origin):
+    runs: dict[int, list] = {}  # level -> (course index, run) pairs
+    for course, run in runs_on_surface(surface, paths, origin, True):
         for level, piece in split_by_level(run, plan.levels_at(run)):
             if is_built(level) and level not in (skip_levels or ()):
-                runs.setdefault(level, []).append(piece)
+                runs.setdefault(level, []).append((course, piece))
     patch = KnitMatchPatch(knit, spec, yarn, cache_dir)
     fibers, volumes, widths = [], {}, {}
     for index, level in enumerate(sorted(runs)):
         stage = (lambda f, i=index: progress((i + f) / len(runs))) if progress else None
+        pieces, numbers = [p for _, p in runs[level]], [c for c, _ in runs[level]]
         if is_curves(level):
-            flat = patch.fibers_along(runs[level], curve_stride(level), stage)
+            flat = patch.fibers_along(pieces, curve_stride(level), stage, design, numbers)
             flat = scaled_radii(flat, patch.curve_factor(level, widths))
             fibers += bundles_on_surface(surface, flat, origin)
             continue
         h = plan.voxel_size(level)
-        mapped = bundles_on_surface(surface, patch.proxies(runs[level], h, stage), origin)
+        proxies = patch.proxies(pieces, h, stage, design, numbers)
+        mapped = bundles_on_surface(surface, proxies, origin)
         if mapped:
             volumes[level] = level_volume(mapped, level, h, patch)
     summary = {

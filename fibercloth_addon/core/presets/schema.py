@@ -51,7 +51,15 @@ from ..fiber.dyes import (
 from ..fiber.fibers import FIBERS, own_cross_section
 from ..optics.baking import BakeInputs
 from ..optics.quality import QUALITIES
-from ..textile.design.looks import MAIN, MAX_LOOKS, YarnLook, check_look_name
+from ..textile.design.looks import (
+    MAIN,
+    MAX_COMPONENTS,
+    MAX_LOOKS,
+    PLACEMENTS,
+    Blend,
+    YarnLook,
+    check_look_name,
+)
 from ..textile.design.sequence import ColourSequence, parse_sequence
 from ..textile.design.sets import SetDesign
 from ..textile.fabric import FABRIC_FIELDS, Fabric
@@ -86,7 +94,7 @@ class Preset:
     volume_shading: str = "svm"
     fabric: Optional[Fabric] = None
     knit: Optional[Knit] = None
-    looks: tuple[tuple[str, YarnLook], ...] = ()
+    looks: "tuple[tuple[str, YarnLook | Blend], ...]" = ()
     warp_sequence: Optional[ColourSequence] = None
     weft_sequence: Optional[ColourSequence] = None
 
@@ -96,8 +104,8 @@ class Preset:
             self.fiber_type, self.cross_section, self.dye, self.depth_of_shade, self.yarn
         )
 
-    def look_named(self, name: str) -> YarnLook:
-        """The look a sequence names."""
+    def look_named(self, name: str) -> "YarnLook | Blend":
+        """The look (or blend) a sequence names."""
         return self.main_look() if name == MAIN else dict(self.looks)[name]
 
     def designs(self) -> "tuple[Optional[SetDesign], Optional[SetDesign]]":
@@ -109,9 +117,18 @@ class Preset:
             return None, None
         own = ColourSequence(((1, MAIN),))
         sequences = tuple(sequence or own for sequence in sequences)
-        names = tuple(dict.fromkeys(n for sequence in sequences for n in sequence.names()))
+        laid = dict.fromkeys(n for sequence in sequences for n in sequence.names())
+        named = dict(self.looks)
+        blends = {n: named[n] for n in laid if isinstance(named.get(n), Blend)}
+        names = tuple(
+            dict.fromkeys(
+                c
+                for n in laid
+                for c in ([c for c, _ in blends[n].components] if n in blends else [n])
+            )
+        )
         looks = tuple(self.look_named(n) for n in names)
-        return tuple(SetDesign(names, looks, sequence, self.yarn) for sequence in sequences)
+        return tuple(SetDesign(names, looks, sequence, self.yarn, blends) for sequence in sequences)
 
     def with_look(self, look: YarnLook) -> "Preset":
         """This preset with ``look`` as its own and no design: what one material of
@@ -378,9 +395,49 @@ def _named_looks(block: dict) -> tuple[tuple[str, YarnLook], ...]:
             raise PresetError(f"{where}: {MAIN!r} is the preset's own look (its fiber, dye, yarn)")
         if not isinstance(look, dict):
             raise PresetError(f"{where} must be an object, got {type(look).__name__}")
+        if "blend" in look:
+            _known_keys(look, where, {"blend"})
+            looks.append((name, _blend(_get(look, "blend", where, dict), f"{where}.blend")))
+            continue
         _known_keys(look, where, {"fiber", "dye", "yarn"})
         looks.append((name, _look(look, where)))
+    plain = {MAIN, *(n for n, look in looks if isinstance(look, YarnLook))}
+    for name, look in looks:
+        if isinstance(look, Blend):
+            for component, _ in look.components:
+                if component not in plain:
+                    raise PresetError(
+                        f"preset.looks.{name}.blend.components: {component!r} is not a look "
+                        f"of fibers (looks: {sorted(plain)}; a blend cannot hold a blend)"
+                    )
     return tuple(looks)
+
+
+def _blend(block: dict, where: str) -> Blend:
+    """A look's ``blend`` block: components (look name -> mass fraction, summing to 1)
+    and placement."""
+    _known_keys(block, where, {"components", "placement"})
+    components = _get(block, "components", where, dict)
+    if not 2 <= len(components) <= MAX_COMPONENTS:
+        raise PresetError(
+            f"{where}.components must name 2 to {MAX_COMPONENTS} looks, got {len(components)}"
+        )
+    fractions = []
+    for name in components:
+        check_look_name(name, f"{where}.components")
+        fraction = _get(components, name, f"{where}.components", float)
+        if not 0.0 < fraction <= 1.0:
+            raise PresetError(
+                f"{where}.components.{name} must be a mass fraction in (0, 1], got {fraction!r}"
+            )
+        fractions.append((name, fraction))
+    total = sum(f for _, f in fractions)
+    if abs(total - 1.0) > 1e-6:
+        raise PresetError(f"{where}.components: the fractions sum to {total:g}, not 1")
+    placement = _choice(
+        _get(block, "placement", where, str, "random"), PLACEMENTS, f"{where}.placement"
+    )
+    return Blend(tuple(fractions), placement)
 
 
 def _sequences(cloth: dict, looks, knit) -> dict:
@@ -392,8 +449,10 @@ def _sequences(cloth: dict, looks, knit) -> dict:
         if text is None:
             out[key] = None
             continue
-        if knit is not None:
-            raise PresetError(f"preset.cloth.{key}: a knit has no warp or weft to lay out")
+        if knit is not None and key == "warp_sequence":
+            raise PresetError(
+                f"preset.cloth.{key}: a weft knit has no warp (its courses follow weft_sequence)"
+            )
         try:
             sequence = parse_sequence(text, f"preset.cloth.{key}")
         except InputError as error:
@@ -447,9 +506,11 @@ RENDER_CHOICES = {
 }
 
 
-def look_dict(look: YarnLook) -> dict:
+def look_dict(look: "YarnLook | Blend") -> dict:
     """The fiber, dye and yarn blocks of ``look`` (yarn fields that differ from the
-    fiber's default)."""
+    fiber's default), or a blend's block."""
+    if isinstance(look, Blend):
+        return {"blend": {"components": dict(look.components), "placement": look.placement}}
     base = default_yarn(look.fiber_type).as_dict()
     return {
         "fiber": {"type": look.fiber_type, "cross_section": look.cross_section},

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -56,8 +57,10 @@ from ..base.errors import InputError
 from ..base.progress import Progress
 from ..base.validation import check_int, check_real
 from ..fiber.fibers import FiberSpec, get_fiber
+from .design.sets import SetDesign
 from .fabric import DEFAULT_PACKING, fibers_in_yarn, yarn_diameter_m
 from .paths import arc_lengths, resample
+from .swatch import set_looks
 from .yarn import FiberBundle, YarnSpec
 from .yarn_sets import yarn_set_bundles
 
@@ -311,21 +314,31 @@ def knit_bundles(
     paths: list,
     progress: Progress = None,
     every: int = 1,
+    design: "SetDesign | None" = None,
+    indices: "Sequence[int] | None" = None,
 ) -> list[FiberBundle]:
     """Fiber bundles along course centrelines: the yarn (its plies, twist and hair)
     with as many fibers as the knit's tex holds, in a round section of the yarn's
-    diameter (``yarn_sets.yarn_set_bundles``)."""
+    diameter (``yarn_sets.yarn_set_bundles``); with a ``design`` (its courses', the
+    preset's weft design) course ``indices[i]`` (default i) is of the look its
+    sequence lays there."""
     spec = get_fiber(fiber)
     if not paths:
         return []
-    per_ply = max(1, round(fibers_in_yarn(knit.tex, spec) / yarn.plies))
+
+    def counted(own_spec: FiberSpec, own: YarnSpec) -> YarnSpec:
+        per_ply = max(1, round(fibers_in_yarn(knit.tex, own_spec) / own.plies))
+        return replace(own, fibers_per_ply=per_ply)
+
     d = yarn_diameter_m(knit.tex, spec, knit.packing)
+    numbers = range(len(paths)) if indices is None else indices
     return yarn_set_bundles(
         paths,
         spec,
-        replace(yarn, fibers_per_ply=per_ply),
+        counted(spec, yarn),
         COURSE_SEED,
         progress,
         section=(d, d),
         every=every,
+        looks=set_looks(design, numbers, yarn, counted),
     )

@@ -53,16 +53,21 @@ def knit_summary(surface: UVSurface, knit, shape, wales: int, courses: int) -> d
     }
 
 
-def knit_on_surface(surface: UVSurface, knit, fiber, yarn, progress=None) -> tuple[list, dict]:
+def knit_on_surface(
+    surface: UVSurface, knit, fiber, yarn, progress=None, design=None
+) -> tuple[list, dict]:
     """Course bundles of a weft ``knit`` covering the surface's UV chart: courses run
     along U (``knit_extent``), the loops' depth along the interpolated normal about the
-    surface; a course is cut where it leaves the chart. Returns the bundles and a
+    surface; a course is cut where it leaves the chart; with a ``design`` (the weft's)
+    each course of the look its sequence lays at its index. Returns the bundles and a
     summary (``knit_summary``)."""
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     wales, courses, reach = knit_extent(surface, knit, shape)
     paths = course_paths(knit, shape, stitch_types(knit.pattern, wales, courses + 1))
     origin = knit_origin(surface, reach)
-    runs = list(runs_on_surface(surface, paths, origin))
-    bundles = bundles_on_surface(surface, knit_bundles(knit, spec, yarn, runs, progress), origin)
+    numbered = list(runs_on_surface(surface, paths, origin, True))
+    runs, indices = [run for _, run in numbered], [index for index, _ in numbered]
+    flat = knit_bundles(knit, spec, yarn, runs, progress, 1, design, indices)
+    bundles = bundles_on_surface(surface, flat, origin)
     return bundles, knit_summary(surface, knit, shape, wales, courses)

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..base.progress import Progress
 from ..fiber.fibers import FiberSpec, get_fiber
-from .design.sets import SetDesign
+from .design.sets import BlendFibers, SetDesign
 from .fabric import Fabric, FabricSwatch, fabric_paths, fibers_in_yarn
 from .weave import Weave
 from .yarn import FiberBundle, YarnSpec
@@ -72,19 +72,24 @@ def set_looks(
     indices: Sequence[int],
     yarn: YarnSpec,
     counted: Callable[[FiberSpec, YarnSpec], YarnSpec],
-) -> Optional[list[tuple[FiberSpec, YarnSpec, int]]]:
-    """Each yarn's fiber, yarn and look slot in a set of ``design`` (None: the set is
-    all the cloth's own look), for yarn ``indices``; ``yarn`` is the cloth's yarn as
-    the builder samples it, ``counted`` gives a look's yarn its fiber count (from the
-    set's tex in a fabric)."""
+) -> "Optional[list[tuple[FiberSpec, YarnSpec, int | BlendFibers]]]":
+    """Each yarn's fiber, yarn and look slot (or, for a blend, how its fibers take
+    their components) in a set of ``design`` (None: the set is all the cloth's own
+    look), for yarn ``indices``; ``yarn`` is the cloth's yarn as the builder samples
+    it, ``counted`` gives a look's yarn its fiber count (from the set's tex in a
+    fabric)."""
     if design is None:
         return None
-    slots = design.slots(list(indices))
+    names = design.yarn_names(list(indices))
     kinds = {}
-    for slot in sorted(set(slots.tolist())):
+    for name in dict.fromkeys(names):
+        if name in design.blends:
+            kinds[name] = design.blend_yarn(name, yarn, counted)
+            continue
+        slot = design.names.index(name)
         spec = get_fiber(design.looks[slot].fiber_type)
-        kinds[slot] = (spec, counted(spec, design.look_yarn(slot, yarn)), slot)
-    return [kinds[slot] for slot in slots.tolist()]
+        kinds[name] = (spec, counted(spec, design.look_yarn(slot, yarn)), slot)
+    return [kinds[name] for name in names]
 
 
 def fabric_yarn(fabric: Fabric, fiber: "str | FiberSpec", yarn: YarnSpec, tex: float) -> YarnSpec:

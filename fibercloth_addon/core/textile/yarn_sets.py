@@ -11,6 +11,7 @@ import numpy as np
 from ..base.errors import InputError
 from ..base.progress import Progress
 from ..fiber.fibers import FiberSpec
+from .design.sets import BlendFibers
 from .paths import as_polyline
 from .yarn import FiberBundle, YarnSpec, estimated_points, yarn_bundles
 
@@ -27,12 +28,13 @@ def yarn_set_bundles(
     names: Optional[Sequence[str]] = None,
     section: Optional[tuple[float, float]] = None,
     every: int = 1,
-    looks: Optional[Sequence[tuple[FiberSpec, YarnSpec, int]]] = None,
+    looks: "Optional[Sequence[tuple[FiberSpec, YarnSpec, int | BlendFibers]]]" = None,
 ) -> list[FiberBundle]:
     """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
     ``section`` (width, height in m) when given, every ``every``-th fiber only
     (``yarn.yarn_bundles``); ``looks`` gives each path its own fiber, yarn and look
-    slot (``FiberBundle.look``) in place of ``fiber`` and ``yarn``. Validates every
+    slot (``FiberBundle.look``; a blend's ``BlendFibers`` draws each fiber's) in place
+    of ``fiber`` and ``yarn``. Validates every
     path first, naming the bad one (by ``names`` when given, e.g. the Blender objects
     they came from)."""
     labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
@@ -51,7 +53,11 @@ def yarn_set_bundles(
     bundles = []
     for i, (polyline, (spec, own, slot)) in enumerate(zip(polylines, looks, strict=True)):
         made = yarn_bundles(polyline, own, spec.radius_m, seed + i, section, every)
-        bundles.extend(b.with_look(slot) if slot else b for b in made)
+        if isinstance(slot, BlendFibers):
+            made = [slot.apply(b, seed + i) for b in made]
+        elif slot:
+            made = [b.with_look(slot) for b in made]
+        bundles.extend(made)
         if progress:
             progress((i + 1) / len(polylines))
     return bundles

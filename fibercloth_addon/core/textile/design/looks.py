@@ -1,9 +1,11 @@
 """A yarn's look (no bpy): the fiber, cross-section, dye, depth of shade and yarn one
-yarn of a cloth is made of. A preset's own look is named ``MAIN``; a design adds
-named looks beside it (denim's undyed weft, a gingham's white)."""
+yarn of a cloth is made of, or a blend of such looks' fibers spun into one yarn (a
+polyester/cotton shirting, a heather). A preset's own look is named ``MAIN``; a design
+adds named looks beside it (denim's undyed weft, a gingham's white)."""
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import Optional
@@ -13,6 +15,8 @@ from ..yarn import YarnSpec
 
 MAIN = "main"  # the name sequences give the preset's own look
 MAX_LOOKS = 8  # named looks a design may define besides its main look
+MAX_COMPONENTS = 4  # looks one blend spins together
+PLACEMENTS = ("random", "core_sheath")
 LOOK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_\-]{0,31}")
 
 
@@ -36,3 +40,45 @@ def check_look_name(name: object, where: str) -> str:
             "letters, digits, '_' or '-'"
         )
     return name
+
+
+@dataclass(frozen=True)
+class Blend:
+    """A yarn spun of the fibers of several looks: ``components`` (look name, mass
+    fraction) summing to 1, each fiber drawn from one; ``placement`` 'random' (an
+    intimate blend: each fiber's component drawn by its share of the fiber count) or
+    'core_sheath' (the first component's fibers at the yarn's core, the rest around)."""
+
+    components: tuple[tuple[str, float], ...]
+    placement: str = "random"
+
+
+def parse_blend(text: object, where: str) -> tuple[tuple[str, float], ...]:
+    """A blend's components from the spinner's notation, percent by mass per look
+    ("70 navy, 30 ecru"): (name, fraction) pairs; the percents must sum to 100."""
+    if not isinstance(text, str) or not text.strip():
+        raise InputError(f"{where} must be a text like '70 navy, 30 ecru', got {text!r}")
+    components = []
+    for number, part in enumerate(text.split(","), 1):
+        words = part.split()
+        try:
+            percent = float(words[0]) if len(words) == 2 else math.nan
+        except ValueError:
+            percent = math.nan
+        if not 0.0 < percent <= 100.0:
+            raise InputError(
+                f"{where}, entry {number} {part.strip()!r}: write a percent in (0, 100] and "
+                "a look name, e.g. '70 navy'"
+            )
+        components.append((check_look_name(words[1], f"{where}, entry {number}"), percent / 100))
+    if not 2 <= len(components) <= MAX_COMPONENTS:
+        raise InputError(f"{where} must blend 2 to {MAX_COMPONENTS} looks, got {len(components)}")
+    total = 100.0 * sum(f for _, f in components)
+    if abs(total - 100.0) > 1e-4:
+        raise InputError(f"{where}: the percents sum to {total:g}, not 100")
+    return tuple(components)
+
+
+def blend_text(components: "tuple[tuple[str, float], ...]") -> str:
+    """The spinner's notation of blend ``components`` (``parse_blend`` reads it back)."""
+    return ", ".join(f"{100.0 * f:.10g} {name}" for name, f in components)
