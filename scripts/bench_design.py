@@ -202,9 +202,18 @@ def scarf_child(design: bool) -> dict:
         "design": design,
         "objects": len(objects),
         "build_s": build_s,
-        "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2,
+        "peak_rss_gb": peak_rss_gb(),
         "tiles": json.loads(objects[0]["fibercloth_lod"])["tiles"],
     }
+
+
+def peak_rss_gb() -> float:
+    """This process's peak resident memory since it started its program (VmHWM: the
+    rusage maximum would carry over the parent's peak across fork and exec)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024**2
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
 
 
 def scarf_case() -> dict:

@@ -54,22 +54,22 @@ def grid_of(ijk, mean, shares, shape=(4, 4, 4)):
 
 
 def test_shares_spread_one_voxel_as_the_weighted_mean_of_their_neighbours():
-    grid = grid_of([(1, 1, 1), (2, 1, 1)], [3.0, 1.0], [(1.0, 0.0), (0.0, 1.0)])
+    grid = grid_of([(1, 1, 1), (1, 3, 1)], [3.0, 1.0], [(1.0, 0.0), (0.0, 1.0)])
     ijk, shares = dilated_shares(grid, 2)
     found = dict(zip(map(tuple, ijk.tolist()), shares.tolist(), strict=True))
-    assert found[(1, 1, 1)] == [1.0, 0.0] and found[(2, 1, 1)] == [0.0, 1.0]
-    # (1, 2, 1) and (2, 2, 2) touch both: 3:1 weights; (0, 1, 1) only the first;
-    # (3, 1, 1) only the second; (-1, ...) lies outside the grid and is not written
+    assert found[(1, 1, 1)] == [1.0, 0.0] and found[(1, 3, 1)] == [0.0, 1.0]
+    # (1, 2, 1) faces both: 3:1 weights; (0, 1, 1) only the first, (1, 3, 0) only the
+    # second; a diagonal neighbour is not written, nor (1, 4, 1) outside the grid
     assert found[(1, 2, 1)] == pytest.approx([0.75, 0.25])
-    assert found[(2, 2, 2)] == pytest.approx([0.75, 0.25])
-    assert found[(0, 1, 1)] == [1.0, 0.0] and found[(3, 1, 1)] == [0.0, 1.0]
-    assert len(found) == len(ijk) == 4 * 3 * 3  # the 4 x 3 x 3 block around them
+    assert found[(0, 1, 1)] == [1.0, 0.0] and found[(1, 3, 0)] == [0.0, 1.0]
+    assert (2, 2, 2) not in found and (1, 4, 1) not in found
+    assert len(found) == len(ijk) == 2 + 6 + 6 - 1 - 1  # (1, 4, 1) lies outside
     assert np.all(ijk >= 0) and np.all(ijk < 4)
 
 
 def test_a_grid_of_one_look_shares_all_with_the_first_and_pads_the_rest():
     ijk, shares = dilated_shares(grid_of([(0, 0, 0)], [2.0], None, (2, 2, 2)), 3)
-    assert len(ijk) == 8 and np.all(shares == [1.0, 0.0, 0.0])
+    assert len(ijk) == 4 and np.all(shares == [1.0, 0.0, 0.0])
 
 
 def test_looks_mix_in_reflectance_and_pure_voxels_keep_their_own():

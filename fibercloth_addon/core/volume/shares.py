@@ -19,7 +19,7 @@ Cycles reads a grid by interpolating between voxel centres (trilinear, or one
 stochastic tap in 5.0), so at the cloth's surface a point between a fiber voxel and an
 empty one would read a value pulled towards the empty voxel's 0 while the extinction
 there is still the fibers': the look grids are written over the occupied voxels and
-their 26 neighbours, each neighbour taking the extinction-weighted mean share of the
+their face neighbours, each neighbour taking the extinction-weighted mean share of the
 occupied voxels beside it. Everything is precomputed in float64, so the shader only
 reads: no nonlinear maths on stochastic reads."""
 
@@ -29,9 +29,12 @@ import numpy as np
 
 from .voxelize import VoxelGrid
 
-SHARES_VERSION = 2  # part of a designed cloth's VDB keys: bump when the look grids change
-STEPS = (-1, 0, 1)
-NEIGHBOURS = np.array([(i, j, k) for i in STEPS for j in STEPS for k in STEPS if i or j or k])
+SHARES_VERSION = 3  # part of a designed cloth's VDB keys: bump when the look grids change
+# The six face neighbours: on a sheet of voxels, even one stepping through a fold, every
+# empty voxel a point inside an occupied one interpolates from faces some occupied voxel
+# (all 26 neighbours took four times as long and add only voxels beside the cloth's
+# outer edges and corners).
+NEIGHBOURS = np.array([(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)])
 
 
 def reflectance(albedo: np.ndarray) -> np.ndarray:
@@ -77,19 +80,26 @@ def dilated_shares(grid: VoxelGrid, looks: int) -> tuple[np.ndarray, np.ndarray]
     occupied = keys_all[order]
     weight = grid.sigma_mean.astype(np.float64)[order]
     weighted = shares[order] * weight[:, None]
-    keys, sums, weights = [], [], []
+    # The ring is merged offset by offset into sorted arrays (a neighbour list of all
+    # offsets at once held 26 entries per voxel of a coarse level one voxel thick:
+    # 4.8 GB for 3 M voxels; merged, 1.3 GB).
+    ring_keys = np.empty(0, np.int64)
+    total = np.empty(0)
+    summed = np.empty((0, looks))
     for offset in NEIGHBOURS:  # the neighbours that are not occupied themselves
         around = occupied + int((offset[0] * padded[1] + offset[1]) * padded[2] + offset[2])
         at = np.minimum(np.searchsorted(occupied, around), len(occupied) - 1)
         new = occupied[at] != around
-        keys.append(around[new])
-        sums.append(weighted[new])
-        weights.append(weight[new])
-    ring_keys, slot = np.unique(np.concatenate(keys), return_inverse=True)
-    total = np.bincount(slot, np.concatenate(weights), minlength=len(ring_keys))
-    summed = np.stack(
-        [np.bincount(slot, s, minlength=len(ring_keys)) for s in np.concatenate(sums).T], 1
-    )
+        found, w, ws = around[new], weight[new], weighted[new]  # sorted, unique
+        where = np.searchsorted(ring_keys, found)
+        hit = where < len(ring_keys)
+        hit[hit] = ring_keys[where[hit]] == found[hit]
+        total[where[hit]] += w[hit]
+        summed[where[hit]] += ws[hit]
+        miss = ~hit
+        ring_keys = np.insert(ring_keys, where[miss], found[miss])
+        total = np.insert(total, where[miss], w[miss])
+        summed = np.insert(summed, where[miss], ws[miss], axis=0)
     ring = np.stack(np.unravel_index(ring_keys, tuple(padded)), axis=1) - 1
     inside = np.all((ring >= 0) & (ring < padded - 2), axis=1)
     mean = (summed / np.maximum(total, 1e-300)[:, None])[inside]
