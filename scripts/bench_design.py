@@ -177,7 +177,7 @@ def checks_case(resolution: int, samples: int) -> dict:
         )
         write_json(OUT / f"design_checks_{factor:g}.json", checks)
         print(json.dumps(rows[-1]), flush=True)
-    return {"switch_distance_m": switch, "distances": rows}
+    return {"switch_distance_m": switch, "checks": rows}
 
 
 def scarf_child(design: bool) -> dict:
@@ -240,8 +240,8 @@ def scarf_case() -> dict:
         return pick[True] / pick[False]
 
     return {
-        "builds": rows,
-        "gingham_over_one_look": {
+        "scarf_builds": rows,
+        "scarf_gingham_over_one_look": {
             state: {key: ratio(state, key) for key in ("build_s", "peak_rss_gb")}
             for state in ("cold", "warm")
         },
@@ -264,9 +264,9 @@ def main() -> dict:
     result = {"machine": cli.machine_facts(), "resolution": args.resolution}
     result["samples"] = args.samples
     if "checks" in args.cases:
-        result["checks"] = checks_case(args.resolution, args.samples)
+        result.update(checks_case(args.resolution, args.samples))
     if "scarf" in args.cases:
-        result["scarf"] = scarf_case()
+        result.update(scarf_case())
     write_json(args.output, result)
     return result
 
