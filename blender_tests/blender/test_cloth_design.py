@@ -20,7 +20,8 @@ def curve_points(obj):
 
 
 def test_a_check_lays_out_exactly_its_looks_yarn_by_yarn(blender):
-    preset = resolve_preset("cotton_gingham_blue").replace(warps=12, wefts=10)
+    # the physical closure: no table to bake, the dye named in each material's name
+    preset = resolve_preset("cotton_gingham_blue").replace(warps=12, wefts=10, closure="physical")
     preset = preset.replace(warp_sequence=parse_sequence("3 main, 2 blue, 1 main", "warp"))
     objects, _ = api.build(preset)
     by_name = {obj.name: obj for obj in objects}
@@ -36,7 +37,7 @@ def test_a_check_lays_out_exactly_its_looks_yarn_by_yarn(blender):
             obj = by_name[f"FiberSwatch_{part}_{look}"]
             assert obj["fibercloth_look"] == look and len(obj.data.materials) == 1
             material = obj.data.materials[0]
-            assert material["fibercloth_bake"]["dye"] == dyes[look]
+            assert material.name.startswith(f"FC cotton {dyes[look] or 'undyed'} ")
             # a fiber's yarn: the nearest centreline to its mean position across the set
             yarns = {round(float(p[:, axis].mean()) / spacing) for p in curve_points(obj)}
             expected = {i for i in range(count) if sequence[i % len(sequence)] == look}
@@ -72,10 +73,10 @@ def test_a_checked_volume_holds_each_voxels_look(blender, tmp_path):
 
 def read_grid_values(path, name):
     """A grid's active values, read with Blender's OpenVDB module (skipped without it)."""
-    import bpy
+    from fibercloth_addon.blender.osl import expose_bundled_modules
 
-    bpy.utils.expose_bundled_modules()
-    openvdb = pytest.importorskip("openvdb")
+    expose_bundled_modules()
+    openvdb = pytest.importorskip("openvdb", reason="this Blender build bundles no OpenVDB module")
     grid = openvdb.read(path, name)
     array = np.zeros(grid.evalActiveVoxelBoundingBox()[1], np.float32)
     grid.copyToArray(array)
