@@ -43,6 +43,11 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--cross-section", choices=sorted(cross_sections()))
     group.add_argument("--dye", choices=sorted(DYES) + [NO_DYE], help=f"'{NO_DYE}' for undyed")
     group.add_argument("--dos", type=float, help="depth of shade in %% (0.1 pale - 4 deep)")
+    group.add_argument(
+        "--shade-spread",
+        type=float,
+        help="yarn-to-yarn spread of the depth of shade in %% (0-50; 15: a streaky denim)",
+    )
     group.add_argument("--weave", choices=sorted(WEAVE_PATTERNS))
     group.add_argument("--warps", type=int)
     group.add_argument("--wefts", type=int)
@@ -81,6 +86,7 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
 DIRECT_SETTINGS = {
     "cross_section": "cross_section",
     "dos": "depth_of_shade",
+    "shade_spread": "shade_spread",
     "weave": "weave_pattern",
     "warps": "warps",
     "wefts": "wefts",

@@ -46,9 +46,10 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         box = layout.box()
         box.label(text="Dye", icon="COLOR")
         box.prop(s, "dye")
-        row = box.row()
+        row = box.row(align=True)
         row.enabled = s.dye_name() is not None
         row.prop(s, "depth_of_shade")
+        row.prop(s, "shade_spread")
         if s.dye_name() is not None:
             dye = get_dye(s.dye_name())
             row = box.row()
@@ -180,9 +181,10 @@ def draw_design(layout: bpy.types.UILayout, s) -> None:
             row.prop(look, "placement", text="")
         else:
             row.prop(look, "cross_section", text="")
-            sub = row.row()
+            sub = row.row(align=True)
             sub.enabled = look.dye_name() is not None
             sub.prop(look, "depth_of_shade")
+            sub.prop(look, "shade_spread", text="Spread")
     looks = {look.name: look for look in s.looks}
     for part in ("weft",) if s.use_knit else ("warp", "weft"):
         row = box.row(align=True)

@@ -40,7 +40,7 @@ from ..core.presets.settings import (
     preset_from_settings,
     yarn_spec,
 )
-from ..core.textile.design.looks import MAIN, blend_text, parse_blend
+from ..core.textile.design.looks import MAIN, MAX_SHADE_SPREAD, blend_text, parse_blend
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit import KNIT_PATTERNS, Knit
 from ..core.textile.weave import WEAVE_LABELS
@@ -133,6 +133,17 @@ class FiberClothLook(bpy.types.PropertyGroup):
         precision=2,
     )
     cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS)
+    shade_spread: FloatProperty(
+        name="Shade Spread",
+        subtype="PERCENTAGE",
+        default=0.0,
+        min=0.0,
+        max=100.0 * MAX_SHADE_SPREAD,
+        precision=1,
+        description="Yarn-to-yarn spread of the depth of shade (standard deviation of its "
+        "logarithm; about 15 % for a streaky denim): each yarn dyed at one of five depths "
+        "standing for it, each its own table and material",
+    )
     yarn: StringProperty(name="Yarn", default="{}", options={"HIDDEN"})
     blend: StringProperty(
         name="Blend",
@@ -166,7 +177,11 @@ class FiberClothLook(bpy.types.PropertyGroup):
             "fiber": {"type": self.fiber_type, "cross_section": section or self.cross_section},
             "dye": None
             if dye is None
-            else {"name": dye, "depth_of_shade_percent": _single(self.depth_of_shade)},
+            else {
+                "name": dye,
+                "depth_of_shade_percent": _single(self.depth_of_shade),
+                "spread_percent": _single(self.shade_spread),
+            },
             "yarn": json.loads(self.yarn or "{}"),
         }
 
@@ -185,6 +200,7 @@ class FiberClothLook(bpy.types.PropertyGroup):
         self.dye = NO_DYE if block["dye"] is None else block["dye"]["name"]
         if block["dye"] is not None:
             self.depth_of_shade = block["dye"]["depth_of_shade_percent"]
+            self.shade_spread = block["dye"].get("spread_percent", 0.0)
         self.yarn = json.dumps(block.get("yarn", {}))
 
 
@@ -355,6 +371,17 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         size=3,
         get=_dye_preview,
         description="Light through one dyed fiber (mean chord): the dye's hue",
+    )
+    shade_spread: FloatProperty(
+        name="Shade Spread",
+        subtype="PERCENTAGE",
+        default=0.0,
+        min=0.0,
+        max=100.0 * MAX_SHADE_SPREAD,
+        precision=1,
+        description="Yarn-to-yarn spread of the depth of shade (standard deviation of its "
+        "logarithm; about 15 % for a streaky denim): each yarn dyed at one of five depths "
+        "standing for it, each its own table and material",
     )
     looks: CollectionProperty(type=FiberClothLook, name="Looks")
     looks_index: IntProperty(name="Look", default=0, min=0)

@@ -2,6 +2,8 @@
 bad sequences are refused by name; a design's yarns carry their look's slot, fiber and
 fiber count."""
 
+from statistics import NormalDist
+
 import numpy as np
 import pytest
 
@@ -124,3 +126,26 @@ def test_a_core_sheath_blend_puts_its_first_component_inside():
         radial = np.linalg.norm(points - points.mean(axis=0), axis=2).mean(axis=1)
         inside, outside = radial[bundle.look == core], radial[bundle.look != core]
         assert len(inside) and len(outside) and inside.max() <= outside.min()
+
+
+def test_a_streaky_warp_dyes_each_yarn_at_one_of_five_shades_equally_often():
+    """A 15 % shade spread on denim's warp: five shade levels, the medians of equally
+    likely bins of a log-normal (their log mean the depth of shade itself); each warp
+    yarn keeps its level wherever it is built, levels fall equally often (binomial,
+    4 deviations), and the weft draws its own."""
+    denim = load_preset(preset_files()["cotton_denim_indigo"])
+    streaky = denim.replace(depth_of_shade=0.03, shade_spread=0.15)
+    warp, weft = streaky.designs()
+    assert warp.names[:5] == tuple(f"main~{j}" for j in range(1, 6)) and "ecru" in warp.names
+    shades = np.array([look.depth_of_shade for look in warp.looks[:5]])
+    z = np.array([NormalDist().inv_cdf((j + 0.5) / 5) for j in range(5)])
+    np.testing.assert_allclose(shades, 0.03 * np.exp(0.15 * z), rtol=1e-9)
+    n = 5000
+    names = warp.yarn_names(np.arange(n))
+    counts = np.array([names.count(f"main~{j}") for j in range(1, 6)])
+    assert np.all(np.abs(counts - n / 5) < 4 * np.sqrt(n * 0.2 * 0.8)), counts
+    assert warp.yarn_names([17, 4000]) == [names[17], names[4000]]
+    assert weft.yarn_names(np.arange(8)) == ["ecru"] * 8  # undyed: no spread
+    other = streaky.replace(weft_sequence=None).designs()[1]  # a weft of main too
+    assert other.yarn_names(np.arange(200)) != names[:200]
+    assert streaky.replace(dye=None).shade_spread == 0.0

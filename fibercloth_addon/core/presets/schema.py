@@ -52,9 +52,11 @@ from ..fiber.fibers import FIBERS, own_cross_section
 from ..optics.baking import BakeInputs
 from ..optics.quality import QUALITIES
 from ..textile.design.looks import (
+    LEVEL_MARK,
     MAIN,
     MAX_COMPONENTS,
     MAX_LOOKS,
+    MAX_SHADE_SPREAD,
     PLACEMENTS,
     Blend,
     YarnLook,
@@ -97,11 +99,17 @@ class Preset:
     looks: "tuple[tuple[str, YarnLook | Blend], ...]" = ()
     warp_sequence: Optional[ColourSequence] = None
     weft_sequence: Optional[ColourSequence] = None
+    shade_spread: float = 0.0
 
     def main_look(self) -> YarnLook:
         """The preset's own look (named ``MAIN`` in sequences)."""
         return YarnLook(
-            self.fiber_type, self.cross_section, self.dye, self.depth_of_shade, self.yarn
+            self.fiber_type,
+            self.cross_section,
+            self.dye,
+            self.depth_of_shade,
+            self.yarn,
+            self.shade_spread,
         )
 
     def look_named(self, name: str) -> "YarnLook | Blend":
@@ -113,7 +121,7 @@ class Preset:
         sequences name, ``MAIN`` for a set without one); (None, None) for a cloth of
         one look."""
         sequences = (self.warp_sequence, self.weft_sequence)
-        if sequences == (None, None):
+        if sequences == (None, None) and not (self.shade_spread and self.dye):
             return None, None
         own = ColourSequence(((1, MAIN),))
         sequences = tuple(sequence or own for sequence in sequences)
@@ -127,8 +135,19 @@ class Preset:
                 for c in ([c for c, _ in blends[n].components] if n in blends else [n])
             )
         )
-        looks = tuple(self.look_named(n) for n in names)
-        return tuple(SetDesign(names, looks, sequence, self.yarn, blends) for sequence in sequences)
+        slot_names, looks, levels = [], [], {}
+        for name in names:  # a look with a shade spread: a slot per shade level
+            shades = self.look_named(name).shade_levels()
+            if len(shades) > 1:
+                levels[name] = len(shades)
+                slot_names += [f"{name}{LEVEL_MARK}{j + 1}" for j in range(len(shades))]
+            else:
+                slot_names.append(name)
+            looks += shades
+        return tuple(
+            SetDesign(tuple(slot_names), tuple(looks), seq, self.yarn, blends, levels, k)
+            for k, seq in enumerate(sequences)
+        )
 
     def with_look(self, look: YarnLook) -> "Preset":
         """This preset with ``look`` as its own and no design: what one material of
@@ -140,6 +159,7 @@ class Preset:
             dye=look.dye,
             depth_of_shade=look.depth_of_shade,
             yarn=look.yarn,
+            shade_spread=look.shade_spread,
             looks=(),
             warp_sequence=None,
             weft_sequence=None,
@@ -160,7 +180,7 @@ class Preset:
         """A validated copy with ``changes`` (a dye of None sets the depth of shade to 0)."""
         preset = replace(self, **changes)
         if preset.dye is None:
-            preset = replace(preset, depth_of_shade=0.0)
+            preset = replace(preset, depth_of_shade=0.0, shade_spread=0.0)
         return preset_from_dict(preset_to_dict(preset))
 
 
@@ -344,6 +364,7 @@ def preset_from_dict(raw: dict) -> Preset:
         knit=knit,
         looks=looks,
         **sequences,
+        shade_spread=main.shade_spread,
     )
 
 
@@ -358,9 +379,15 @@ def _look(data: dict, where: str) -> YarnLook:
         f"{where}.fiber.cross_section",
     )
     dye_block = _get(data, "dye", where, (dict, type(None)), None)
-    dye, dos = None, 0.0
+    dye, dos, spread = None, 0.0, 0.0
     if dye_block is not None:
-        _known_keys(dye_block, f"{where}.dye", {"name", "depth_of_shade_percent"})
+        _known_keys(dye_block, f"{where}.dye", {"name", "depth_of_shade_percent", "spread_percent"})
+        spread = _get(dye_block, "spread_percent", f"{where}.dye", float, 0.0) / 100.0
+        if not 0.0 <= spread <= MAX_SHADE_SPREAD:
+            raise PresetError(
+                f"{where}.dye.spread_percent (the yarns' spread of the depth of shade) must "
+                f"be in [0, {100 * MAX_SHADE_SPREAD:g}], got {100 * spread:g}"
+            )
         dye = _choice(_get(dye_block, "name", f"{where}.dye", str), DYES, f"{where}.dye.name")
         percent = _get(dye_block, "depth_of_shade_percent", f"{where}.dye", float)
         try:
@@ -380,7 +407,7 @@ def _look(data: dict, where: str) -> YarnLook:
         yarn = default_yarn(fiber_type, **yarn_block)
     except ValueError as error:
         raise PresetError(f"{where}.yarn: {error}") from None
-    return YarnLook(fiber_type, section, dye, dos, yarn)
+    return YarnLook(fiber_type, section, dye, dos, yarn, spread)
 
 
 def _named_looks(block: dict) -> tuple[tuple[str, YarnLook], ...]:
@@ -519,6 +546,9 @@ def look_dict(look: "YarnLook | Blend") -> dict:
         else {
             "name": look.dye,
             "depth_of_shade_percent": depth_of_shade_percent(look.depth_of_shade),
+            **(
+                {"spread_percent": round(100.0 * look.shade_spread, 9)} if look.shade_spread else {}
+            ),
         },
         "yarn": {k: v for k, v in look.yarn.as_dict().items() if base[k] != v},
     }

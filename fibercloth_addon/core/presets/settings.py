@@ -74,6 +74,7 @@ def look_settings(preset: Preset) -> dict[str, object]:
         "cross_section": None if own else preset.cross_section,
         "dye": preset.dye,
         "depth_of_shade": depth_of_shade_percent(preset.depth_of_shade) if preset.dye else None,
+        "shade_spread": round(100.0 * preset.shade_spread, 9),
         "weave_pattern": preset.weave,
         "warps": preset.warps,
         "wefts": preset.wefts,
@@ -141,6 +142,7 @@ def preset_from_settings(
         wefts=int(settings["wefts"]),
         fabric=fabric,
         knit=knit,
+        shade_spread=float(settings["shade_spread"]) / 100.0 if dye is not None else 0.0,
         **{key: str(settings[key]) for key in RENDER_SETTINGS},
     )
     data = preset_to_dict(preset)  # validated as a preset file is, with the design

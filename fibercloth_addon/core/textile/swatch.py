@@ -86,7 +86,7 @@ def set_looks(
         if name in design.blends:
             kinds[name] = design.blend_yarn(name, yarn, counted)
             continue
-        slot = design.names.index(name)
+        slot = design.names.index(name)  # a plain look or one shade level of it
         spec = get_fiber(design.looks[slot].fiber_type)
         kinds[name] = (spec, counted(spec, design.look_yarn(slot, yarn)), slot)
     return [kinds[name] for name in names]

@@ -7,29 +7,57 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 from ...base.errors import InputError
+from ...fiber.dyes import DEPTH_OF_SHADE_UI_RANGE
 from ..yarn import YarnSpec
 
 MAIN = "main"  # the name sequences give the preset's own look
 MAX_LOOKS = 8  # named looks a design may define besides its main look
 MAX_COMPONENTS = 4  # looks one blend spins together
 PLACEMENTS = ("random", "core_sheath")
+MAX_SHADE_SPREAD = 0.5  # the standard deviation of log(depth of shade) between yarns
+SHADE_LEVELS = 5  # depths of shade (each its own table and material) a spread stands for
+# Standard normal quantiles at (j + 1/2) / 5: the medians of five equally likely bins.
+SHADE_QUANTILES = (-1.2815515655, -0.5244005127, 0.0, 0.5244005127, 1.2815515655)
+LEVEL_MARK = "~"  # a shade level's name: look~1 .. look~5 (no look name holds "~")
 LOOK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_\-]{0,31}")
 
 
 @dataclass(frozen=True)
 class YarnLook:
     """What one yarn is made of: ``fiber_type``, ``cross_section``, ``dye`` (None:
-    undyed), ``depth_of_shade`` (a fraction, 0.01 = 1 %) and ``yarn``."""
+    undyed), ``depth_of_shade`` (a fraction, 0.01 = 1 %), ``yarn`` and
+    ``shade_spread``: the yarn-to-yarn spread of the depth of shade (the standard
+    deviation of its logarithm; 0.15 is a streaky denim's warp)."""
 
     fiber_type: str
     cross_section: str
     dye: Optional[str]
     depth_of_shade: float
     yarn: YarnSpec
+    shade_spread: float = 0.0
+
+    def shade_levels(self) -> "tuple[YarnLook, ...]":
+        """The look at ``SHADE_LEVELS`` depths of shade standing for its spread: the
+        medians of equally likely bins of a log-normal of median ``depth_of_shade``
+        (DoS exp(s z_j), z_j the standard normal's quantile at (j + 1/2) / n), kept
+        in the dyes' range; itself alone without a spread or a dye."""
+        if not self.shade_spread or self.dye is None:
+            return (self,)
+        low, high = DEPTH_OF_SHADE_UI_RANGE
+        return tuple(
+            replace(
+                self,
+                depth_of_shade=min(
+                    max(self.depth_of_shade * math.exp(self.shade_spread * z), low), high
+                ),
+                shade_spread=0.0,
+            )
+            for z in SHADE_QUANTILES
+        )
 
 
 def check_look_name(name: object, where: str) -> str:

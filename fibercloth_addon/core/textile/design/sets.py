@@ -13,7 +13,7 @@ import numpy as np
 
 from ...fiber.fibers import FiberSpec, get_fiber
 from ..yarn import FiberBundle, YarnSpec
-from .looks import Blend, YarnLook
+from .looks import LEVEL_MARK, Blend, YarnLook
 from .sequence import ColourSequence
 
 BLEND_STREAM = 0xB1E9D  # a blend's fiber draws: their own random stream beside the yarn's
@@ -65,16 +65,32 @@ class SetDesign:
     sequence: ColourSequence
     base_yarn: YarnSpec
     blends: dict = field(default_factory=dict)
+    levels: dict = field(default_factory=dict)  # look name -> its shade levels
+    stream: int = 0  # the set's (0 warp, 1 weft): its yarns draw their shade levels apart
 
     def yarn_names(self, indices: "np.ndarray | list[int]") -> list[str]:
-        """The look (or blend) the sequence lays at each yarn index of the set."""
+        """The look (or blend) the sequence lays at each yarn index of the set; a look
+        with a shade spread as the level (``name~j``) the yarn's index draws
+        (``shade_level``)."""
         names = self.sequence.names()
-        return [names[k] for k in self.sequence.slots(indices).tolist()]
+        laid = [names[k] for k in self.sequence.slots(indices).tolist()]
+        if not self.levels:
+            return laid
+        drawn = {n: shade_level(indices, self.stream, count) for n, count in self.levels.items()}
+        return [
+            f"{n}{LEVEL_MARK}{drawn[n][i] + 1}" if n in drawn else n for i, n in enumerate(laid)
+        ]
+
+    def slot_of(self, name: str) -> int:
+        """The slot of a look (a look with shade levels: its middle level's)."""
+        if name in self.levels:
+            name = f"{name}{LEVEL_MARK}{(self.levels[name] + 1) // 2}"
+        return self.names.index(name)
 
     def slots(self, indices: "np.ndarray | list[int]") -> np.ndarray:
         """The cloth's slot of each yarn index of the set (-1 for a blend's yarn)."""
         return np.array(
-            [self.names.index(n) if n not in self.blends else -1 for n in self.yarn_names(indices)],
+            [-1 if n in self.blends else self.names.index(n) for n in self.yarn_names(indices)],
             np.int32,
         )
 
@@ -105,7 +121,7 @@ class SetDesign:
         fraction f of a fiber of density rho and radius r is a share of the count
         proportional to f / (rho r^2)."""
         blend: Blend = self.blends[name]
-        slots = tuple(self.names.index(n) for n, _ in blend.components)
+        slots = tuple(self.slot_of(n) for n, _ in blend.components)
         specs = [get_fiber(self.looks[k].fiber_type) for k in slots]
         fractions = np.array([f for _, f in blend.components])
         per_mass = fractions / np.array([s.density_g_cm3 * s.radius_m**2 for s in specs])
@@ -120,3 +136,15 @@ class SetDesign:
         spec = specs[0].replace(diameter_um=2e6 * radius)
         fibers = BlendFibers(slots, tuple(counts), tuple(radii), blend.placement, radius)
         return spec, built, fibers
+
+
+def shade_level(indices: "np.ndarray | list[int]", stream: int, count: int) -> np.ndarray:
+    """Each yarn index's shade level in [0, count): a fixed hash (splitmix64) of the
+    index and the set's stream, so a yarn keeps its shade wherever it is built and
+    levels fall equally often."""
+    x = np.asarray(indices, np.uint64) * np.uint64(2) + np.uint64(stream)
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    x = x ^ (x >> np.uint64(31))
+    return (x % np.uint64(count)).astype(np.int64)
