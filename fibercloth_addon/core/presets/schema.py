@@ -13,7 +13,9 @@ Schema ``fibercloth.preset`` version 6:
                         "tex": 60, "packing": 0.6},   (optional: the cloth is knitted)
                "warp_sequence": "8 main, 8 white", "weft_sequence": "8 main, 8 white"},
                                                       (optional: the weaver's colour plan)
-     "looks": {"white": {"fiber": {...}, "dye": null, "yarn": {...}}},   (optional)
+     "looks": {"white": {"fiber": {...}, "dye": null, "yarn": {...}},   (optional)
+               "heather": {"blend": {"components": {"main": 0.7, "white": 0.3},
+                                     "placement": "random"}}},
      "render": {"representation": "curves", "closure": "fitted", "quality": "draft",
                 "fiber_shading": "svm", "volume_law": "gamma", "volume_shading": "svm"}}
 
@@ -23,8 +25,10 @@ weave); without it the yarns are spaced by their own radius (``swatch.swatch_wea
 The preset's own fiber, dye and yarn are its look named "main"; "looks" adds named looks
 of the same three blocks, and a set's sequence (``textile.design.sequence``: counts and look
 names) lays them out yarn by yarn - denim's weft is "1 ecru", a gingham's warp
-"8 main, 8 white". A set without a sequence is all "main"; a single-look preset has
-neither block.
+"8 main, 8 white"; a weft knit's courses follow "weft_sequence". A blend spins named
+looks' fibers into one yarn by mass fraction; a dye block's optional
+"spread_percent" spreads the depth of shade yarn to yarn. A set without a sequence is
+all "main"; a single-look preset has neither block.
 Version 5 (no looks or sequences), version 4 (no knit), version 3 (no fabric), version 2
 (no shading fields in "render": the defaults above) and version 1 (flat: fiber, dye,
 depth_of_shade as a fraction, plies, fibers_per_ply, weave, warps, wefts) are migrated on load.
