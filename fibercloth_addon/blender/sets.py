@@ -37,8 +37,8 @@ def cloth_looks(
 
 
 def design_record(preset: Preset) -> list:
-    """What a cloth's design is, for its volumes' content keys (with how its share
-    grids are made)."""
+    """What a cloth's design is, for its volumes' content keys (with the version of
+    how its look grids are made, ``core.volume.shares``)."""
     data = preset_to_dict(preset)
     sequences = [data["cloth"].get(k) for k in DESIGN_SETTINGS]
     return [data.get("looks", {}), *sequences, SHARES_VERSION]
