@@ -44,14 +44,17 @@ def test_a_check_lays_out_exactly_its_looks_yarn_by_yarn(blender):
             assert yarns == expected, (part, look)
 
 
-def test_a_checked_volume_holds_each_voxels_look(blender, tmp_path):
+def test_a_checked_volume_holds_each_voxels_look(blender, tmp_path, capfd):
     """A gingham as a volume: one VDB with the per-voxel look grids (albedo and HG mean
     cosine), written over the fibers' voxels and the ring around them; a voxel of one
     look holds exactly that look's albedo (its table's, without the look fit), and the
-    material reads them instead of a constant colour."""
+    material reads them instead of a constant colour; it renders, not empty, with no
+    closure dropped."""
+    from fibercloth_addon.blender import api
     from fibercloth_addon.blender.build import volume_from_preset
     from fibercloth_addon.blender.materials import volume_scattering_for
     from fibercloth_addon.blender.volume import LOOK_GRIDS, grid_metadata
+    from fibercloth_dev.render_helpers import render_linear
 
     preset = resolve_preset("cotton_gingham_blue").replace(warps=6, wefts=6)
     preset = preset.replace(
@@ -66,6 +69,11 @@ def test_a_checked_volume_holds_each_voxels_look(blender, tmp_path):
     albedo = {}
     for name in ("main", "blue"):
         albedo[name], _ = volume_scattering_for(preset.with_look(preset.look_named(name)))
+    api.setup_render([obj], resolution=24, samples=2)
+    capfd.readouterr()
+    pixels = render_linear()[..., :3]
+    assert "closures exceeded" not in capfd.readouterr().err
+    assert np.abs(pixels - pixels[0, 0]).max() > 0.05
     values = read_grid_values(bpy_path(obj), "look_albedo_b")
     for name in ("main", "blue"):  # the pure voxels hold the look's own albedo
         assert np.isclose(values, albedo[name][2], rtol=1e-5).sum() > 20
