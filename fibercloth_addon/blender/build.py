@@ -290,11 +290,11 @@ def knit_swatch_from_preset(
     (``core.textile.knit``), a Curves object of the look's fiber material (one per look
     where its courses follow a weft sequence)."""
     paths, _ = knit_paths(preset.knit, preset.fiber_type, preset.warps, preset.wefts)
-    designs = (None, preset.designs()[1])  # courses follow the weft's sequence
+    courses = preset.designs()[1]  # a weft knit's courses follow the weft's sequence
     bundles = knit_bundles(
-        preset.knit, preset.fiber_type, preset.yarn, paths, progress, design=designs[1]
+        preset.knit, preset.fiber_type, preset.yarn, paths, progress, design=courses
     )
-    return set_objects(preset, [bundles], designs[1:], name, cache_dir, ("",))
+    return set_objects(preset, [bundles], [courses], name, cache_dir, ("",))
 
 
 # Keyword forms of the builders (the scripting API's first generation, kept stable).

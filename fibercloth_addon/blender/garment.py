@@ -24,7 +24,7 @@ from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
 from .look_fit import cloth_volume_looks, look_cloth
 from .scene import camera_view
-from .sets import cloth_looks, design_record, set_objects
+from .sets import design_record, set_objects
 
 
 def surface_digest(surface: UVSurface) -> str:
@@ -60,7 +60,7 @@ def garment_on_mesh(
     )
     # A designed cloth's volumes hold each voxel's look, so its looks come first; one
     # look's are found only once some volume is written.
-    designed = len(cloth_looks(preset, designs)[0]) > 1 and bool(np.any(plan.level >= 0))
+    designed = any(designs) and bool(np.any(plan.level >= 0))
     fit = policy.fit_look
     looks = cloth_volume_looks(preset, cloth, fit, cache_dir, progress) if designed else None
     mixed = looks.vdb_looks() if looks else None
@@ -123,8 +123,8 @@ def garment_on_mesh(
         looks = looks or cloth_volume_looks(preset, cloth, fit, cache_dir, progress)
         built["volume_look"] = looks.record()
     summary = json.dumps(built)
-    if knit:
-        objects = set_objects(preset, [parts.warp], designs[1:], name, cache_dir, ("knit",))
+    if knit:  # a weft knit's courses follow the weft's sequence
+        objects = set_objects(preset, [parts.warp], [designs[1]], name, cache_dir, ("knit",))
     else:
         objects = set_objects(preset, (parts.warp, parts.weft), designs, name, cache_dir)
     for level, (path, status) in written.items():

@@ -101,6 +101,34 @@ def _dye_preview(settings: "FiberClothSettings | FiberClothLook") -> tuple[float
     return absorption.transmitted_rgb()
 
 
+def depth_of_shade_property() -> FloatProperty:
+    """The depth of shade (percent) the panel and each named look set."""
+    return FloatProperty(
+        name="Depth of Shade",
+        subtype="PERCENTAGE",
+        default=1.0,
+        min=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[0]),
+        max=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[1]),
+        precision=2,
+        description="Grams of dye per 100 g of fiber: 0.1 % is a pale shade, 4 % a deep one",
+    )
+
+
+def shade_spread_property() -> FloatProperty:
+    """The yarn-to-yarn spread of the depth of shade (percent), the panel's and a look's."""
+    return FloatProperty(
+        name="Shade Spread",
+        subtype="PERCENTAGE",
+        default=0.0,
+        min=0.0,
+        max=100.0 * MAX_SHADE_SPREAD,
+        precision=1,
+        description="Yarn-to-yarn spread of the depth of shade (standard deviation of its "
+        "logarithm; about 15 % for a streaky denim): each yarn dyed at one of five depths "
+        "standing for it, each its own table and material",
+    )
+
+
 def _blend_preview(look: "FiberClothLook") -> tuple[float, float, float]:
     """A blend's preview: its components' previews weighted by mass."""
     panel = look.id_data.fibercloth
@@ -124,26 +152,9 @@ class FiberClothLook(bpy.types.PropertyGroup):
 
     fiber_type: EnumProperty(name="Fiber", items=FIBER_ITEMS, default="cotton")
     dye: EnumProperty(name="Dye", items=DYE_ITEMS, default=NO_DYE)
-    depth_of_shade: FloatProperty(
-        name="Depth of Shade",
-        subtype="PERCENTAGE",
-        default=1.0,
-        min=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[0]),
-        max=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[1]),
-        precision=2,
-    )
+    depth_of_shade: depth_of_shade_property()
     cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS)
-    shade_spread: FloatProperty(
-        name="Shade Spread",
-        subtype="PERCENTAGE",
-        default=0.0,
-        min=0.0,
-        max=100.0 * MAX_SHADE_SPREAD,
-        precision=1,
-        description="Yarn-to-yarn spread of the depth of shade (standard deviation of its "
-        "logarithm; about 15 % for a streaky denim): each yarn dyed at one of five depths "
-        "standing for it, each its own table and material",
-    )
+    shade_spread: shade_spread_property()
     yarn: StringProperty(name="Yarn", default="{}", options={"HIDDEN"})
     blend: StringProperty(
         name="Blend",
@@ -222,15 +233,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         default="disperse_orange_3",
         description="Dye applied to the fiber",
     )
-    depth_of_shade: FloatProperty(
-        name="Depth of Shade",
-        subtype="PERCENTAGE",
-        default=1.0,
-        min=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[0]),
-        max=depth_of_shade_percent(DEPTH_OF_SHADE_UI_RANGE[1]),
-        precision=2,
-        description="Grams of dye per 100 g of fiber: 0.1 % is a pale shade, 4 % a deep one",
-    )
+    depth_of_shade: depth_of_shade_property()
     plies: IntProperty(
         name="Plies",
         default=_YARN_DEFAULTS.plies,
@@ -372,17 +375,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         get=_dye_preview,
         description="Light through one dyed fiber (mean chord): the dye's hue",
     )
-    shade_spread: FloatProperty(
-        name="Shade Spread",
-        subtype="PERCENTAGE",
-        default=0.0,
-        min=0.0,
-        max=100.0 * MAX_SHADE_SPREAD,
-        precision=1,
-        description="Yarn-to-yarn spread of the depth of shade (standard deviation of its "
-        "logarithm; about 15 % for a streaky denim): each yarn dyed at one of five depths "
-        "standing for it, each its own table and material",
-    )
+    shade_spread: shade_spread_property()
     looks: CollectionProperty(type=FiberClothLook, name="Looks")
     looks_index: IntProperty(name="Look", default=0, min=0)
     warp_sequence: StringProperty(

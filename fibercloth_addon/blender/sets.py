@@ -13,7 +13,6 @@ from typing import Optional
 
 import bpy
 
-from ..core.base.progress import Progress
 from ..core.presets.schema import Preset, preset_to_dict
 from ..core.presets.settings import DESIGN_SETTINGS
 from ..core.textile.design.looks import MAIN
@@ -44,18 +43,6 @@ def design_record(preset: Preset) -> list:
     return [data.get("looks", {}), *sequences, SHARES_VERSION]
 
 
-def cloth_materials(
-    preset: Preset,
-    designs: Sequence[Optional[SetDesign]],
-    cache_dir: "str | None" = None,
-    progress: Progress = None,
-) -> tuple[tuple[str, ...], list[bpy.types.Material]]:
-    """The cloth's look names and materials by slot (``FiberBundle.look``): one per
-    look of its design, else the preset's own."""
-    names, looks = cloth_looks(preset, designs)
-    return names, [preset_material(look, cache_dir, progress) for look in looks]
-
-
 def set_objects(
     preset: Preset,
     sets: Sequence[Sequence[FiberBundle]],
@@ -66,12 +53,16 @@ def set_objects(
 ) -> list[bpy.types.Object]:
     """Curves objects of each set's bundles: ``name_<part>`` (``name`` for a part "")
     for a cloth of one look, else ``name_<part>_<look>`` per look the set uses (empty
-    sets make none)."""
-    names, materials = cloth_materials(preset, designs, cache_dir)
+    sets make none), each with its look's material - made (baked and fitted if need
+    be) only for the looks some object uses."""
+    names, looks = cloth_looks(preset, designs)
+    materials: dict[int, bpy.types.Material] = {}
     objects = []
     for bundles, part in zip(sets, parts, strict=True):
         base = f"{name}_{part}" if part else name
         for slot, fibers in split_by_look(bundles).items():
+            if slot not in materials:
+                materials[slot] = preset_material(looks[slot], cache_dir)
             label = base if len(names) == 1 else f"{base}_{names[slot]}"
             obj = curves_from_fibers(fibers, label)
             obj.data.materials.append(materials[slot])

@@ -286,9 +286,17 @@ def _svm_look_closure(
         tree.links.new(albedo, node.inputs["Color"])
         tree.links.new(extinction, node.inputs["Density"])
     tree.links.new(anisotropy, scatter.inputs["Anisotropy"])
+    return _added(tree, absorb.outputs[0], scatter.outputs[0])
+
+
+def _added(
+    tree: bpy.types.NodeTree, first: bpy.types.NodeSocket, second: bpy.types.NodeSocket
+) -> bpy.types.NodeSocket:
+    """An Add Shader of two closures."""
     add = tree.nodes.new("ShaderNodeAddShader")
-    tree.links.new(absorb.outputs[0], add.inputs[0])
-    tree.links.new(scatter.outputs[0], add.inputs[1])
+    add.location = (300, 0)
+    tree.links.new(first, add.inputs[0])
+    tree.links.new(second, add.inputs[1])
     return add.outputs[0]
 
 
@@ -327,11 +335,7 @@ def _svm_closure(
                 lobe.node.inputs["Alpha"].default_value = phase.alpha
             else:  # Blender 4.2: HG of the same mean cosine
                 lobe.node.inputs["Anisotropy"].default_value = phase.mean_cosine()
-    add = tree.nodes.new("ShaderNodeAddShader")
-    add.location = (300, 0)
-    tree.links.new(head, add.inputs[0])
-    tree.links.new(lobe, add.inputs[1])
-    return add.outputs[0]
+    return _added(tree, head, lobe)
 
 
 def _scatter(

@@ -33,7 +33,7 @@ def thinned_set_bundles(
 ):
     """Warp and weft bundles of a curve level keeping every ``every``-th fiber along
     flat runs (``swatch.fabric_set_bundles`` of the ``thinned_yarn``); ``design``:
-    the sets' designs and the runs' yarn indices (``Designed``)."""
+    the sets' designs and the runs' yarn indices (as ``DESIGNED_NONE``)."""
     thinned = thinned_yarn(yarn, every)
     return fabric_set_bundles(
         fabric, spec, thinned, warp_runs, weft_runs, progress, (every,) * 2, *design

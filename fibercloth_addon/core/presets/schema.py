@@ -132,13 +132,8 @@ class Preset:
         laid = dict.fromkeys(n for sequence in sequences for n in sequence.names())
         named = dict(self.looks)
         blends = {n: named[n] for n in laid if isinstance(named.get(n), Blend)}
-        names = tuple(
-            dict.fromkeys(
-                c
-                for n in laid
-                for c in ([c for c, _ in blends[n].components] if n in blends else [n])
-            )
-        )
+        spun = {n: [c for c, _ in blend.components] for n, blend in blends.items()}
+        names = tuple(dict.fromkeys(c for n in laid for c in spun.get(n, [n])))
         slot_names, looks, levels = [], [], {}
         for name in names:  # a look with a shade spread: a slot per shade level
             shades = self.look_named(name).shade_levels()

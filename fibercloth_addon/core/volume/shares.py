@@ -5,15 +5,15 @@ Looks are laid yarn by yarn, so within a voxel that holds two (a stripe's edge, 
 blue warp over a white weft in a volume voxel wider than a yarn) their fibers lie side
 by side, not intimately mixed: each look's yarns reflect with their own albedo and the
 voxel's colour is their reflectances' average, not the reflectance of their averaged
-albedo (multiple scattering makes reflectance convex in the albedo - a 50/50 voxel of
-white and blue would render as dark as a mostly blue one). So a voxel's albedo, per RGB
+albedo (multiple scattering makes reflectance convex in the albedo, so the averaged
+albedo reflects less than the looks do side by side). So a voxel's albedo, per RGB
 channel, is the one whose reflectance is the share-weighted mean of the looks'
 reflectances, with the diffusive reflectance of a semi-infinite medium of isotropic
 scatterers in the two-stream approximation, R(a) = (1 - g) / (1 + g), g = sqrt(1 - a)
 (Hapke 1981, "Bidirectional reflectance spectroscopy 1. Theory", J. Geophys. Res. 86,
 3039), inverted by a = 4 R / (1 + R)^2. A voxel of one look keeps that look's albedo
-exactly. The HG
-mean cosine mixes linearly by share (the mean cosine of a mixture of scatterers).
+exactly. The HG mean cosine mixes linearly by share (the mean cosine of a mixture of
+scatterers).
 
 Cycles reads a grid by interpolating between voxel centres (trilinear, or one
 stochastic tap in 5.0), so at the cloth's surface a point between a fiber voxel and an

@@ -71,18 +71,20 @@ class Segments:
 def fiber_segments(bundles: Sequence[FiberBundle]) -> Segments:
     """All consecutive point pairs of every fiber of the bundles as segments (with their
     looks where some fiber's look is not the first)."""
+    designed = any(bundle.look.any() for bundle in bundles)
     starts, ends, radii, looks = [], [], [], []
     for bundle in bundles:
         pts = bundle.points.astype(np.float64)
         starts.append(pts[:, :-1].reshape(-1, 3))
         ends.append(pts[:, 1:].reshape(-1, 3))
         radii.append(np.repeat(bundle.radius_m.astype(np.float64), pts.shape[1] - 1))
-        looks.append(np.repeat(bundle.look, pts.shape[1] - 1))
+        if designed:
+            looks.append(np.repeat(bundle.look, pts.shape[1] - 1))
     if not starts:
         raise InputError("bundles is empty: give at least one fiber bundle")
     start, end = np.concatenate(starts), np.concatenate(ends)
-    look = np.concatenate(looks).astype(np.int32)
-    segments = Segments(start, end, np.concatenate(radii), look if look.any() else None)
+    look = np.concatenate(looks).astype(np.int32) if designed else None
+    segments = Segments(start, end, np.concatenate(radii), look)
     return segments.select(np.any(start != end, axis=1))
 
 

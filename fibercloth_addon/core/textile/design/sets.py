@@ -7,6 +7,7 @@ fibers takes its component's (``BlendFibers``)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -38,13 +39,13 @@ class BlendFibers:
         mean distance from the yarn's centroid - the first component's; each fiber's
         radius scaled to its component's."""
         n = bundle.fiber_count
-        rng = np.random.default_rng([seed, BLEND_STREAM])
         if self.placement == "core_sheath" and not np.all(bundle.flyaway == 2) and n > 1:
             points = bundle.points.astype(np.float64)
             radial = np.linalg.norm(points - points.mean(axis=0), axis=2).mean(axis=1)
             edges = np.round(np.cumsum(self.counts) * n).astype(int)
             component = np.searchsorted(edges, np.argsort(np.argsort(radial)), side="right")
         else:
+            rng = np.random.default_rng([seed, BLEND_STREAM])
             component = rng.choice(len(self.slots), n, p=np.array(self.counts))
         scale = np.array(self.radii)[component] / self.radius_m
         return replace(
@@ -112,7 +113,7 @@ class SetDesign:
         )
 
     def blend_yarn(
-        self, name: str, yarn: YarnSpec, counted
+        self, name: str, yarn: YarnSpec, counted: Callable[[FiberSpec, YarnSpec], YarnSpec]
     ) -> tuple[FiberSpec, YarnSpec, BlendFibers]:
         """A blend's yarn as a builder samples it: the first component's yarn with the
         fibers the components' mass fractions give (``counted(spec, yarn)``: a look's
