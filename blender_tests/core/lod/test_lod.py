@@ -24,7 +24,13 @@ from fibercloth_addon.core.lod.levels import (
 )
 from fibercloth_addon.core.lod.patches import MatchPatch
 from fibercloth_addon.core.lod.plan import LevelPolicy, plan_tiles, split_by_level
-from fibercloth_addon.core.lod.sampling import level_bundles, thinned_yarn, yarn_stride
+from fibercloth_addon.core.lod.sampling import (
+    length_factor,
+    level_bundles,
+    thinned_yarn,
+    volume_run,
+    yarn_stride,
+)
 from fibercloth_addon.core.textile.fabric import Fabric
 from fibercloth_addon.core.textile.surface import UVSurface, fabric_on_surface, surface_layout
 from fibercloth_addon.core.textile.swatch import fabric_set_bundles, fabric_yarn
@@ -91,6 +97,35 @@ def test_tile_levels_follow_distance_and_skip_what_is_unseen():
     )
     unseen = shadow.level[~seen]
     assert len(np.unique(unseen)) == 1 and unseen[0] >= max(2, plan.level.max())
+
+
+def test_the_shadow_coarsens_with_distance():
+    """A close-up of a 1 m cloth: off screen, the shadow's level is at least the
+    coarsest in view and a tile's size, never finer farther away, and where it is
+    coarser than that, its voxel spans at most voxel_px pixels at the tile's distance."""
+    surface = plane(1.0)
+    camera = look_at([0.05, 0.04, 0.03], [0.05, 0.05, 0.0])
+    policy = LevelPolicy(tile_m=5e-3)
+    args = (surface, np.zeros(2), (1.0, 1.0), 5e-4, camera, 1e-5, 1e-4)
+    plan = plan_tiles(*args, policy)
+    seen = plan_tiles(*args, replace(policy, offscreen="drop")).level != OFFSCREEN
+    unseen = plan.level[~seen]
+    assert unseen.min() >= max(math.floor(math.log2(policy.tile_m / 1e-4)), plan.level[seen].max())
+    centres = tile_centres(surface, plan)[~seen]
+    distance = np.linalg.norm(centres - camera.position, axis=1)
+    assert np.all(np.diff(unseen[np.argsort(distance)]) >= 0)
+    coarser = unseen > unseen.min()
+    voxel = np.array([plan.voxel_size(j) for j in unseen[coarser]])
+    pixel = camera.metres_per_pixel(distance[coarser])
+    assert coarser.any() and np.all(voxel <= policy.voxel_px * pixel * (1 + 1e-12))
+
+
+def tile_centres(surface: UVSurface, plan) -> np.ndarray:
+    """The centre of each tile of ``plan`` (laid from UV (0, 0)) on ``surface`` (nx, ny, 3)."""
+    nx, ny = plan.level.shape
+    i, j = np.meshgrid(np.arange(nx) + 0.5, np.arange(ny) + 0.5, indexing="ij")
+    flat = np.stack([i.ravel(), j.ravel(), np.zeros(i.size)], 1) * [plan.tile_m, plan.tile_m, 0]
+    return surface.map_flat(flat, np.zeros(2))[0].reshape(nx, ny, 3)
 
 
 def test_thinned_curves_bridge_fibers_and_volume():
@@ -193,11 +228,14 @@ def test_yarn_runs_partition_the_yarn():
     np.testing.assert_array_equal(joined, path)
 
 
+@pytest.mark.parametrize("thinned", [False, True])
 @pytest.mark.parametrize("voxel_m", [2e-4, 4e-4, 8e-4])
-def test_proxies_keep_the_real_fibers_extinction(voxel_m):
+def test_proxies_keep_the_real_fibers_extinction(voxel_m, thinned):
     """Projected width per yarn length, sum 2 r L, of the proxies of a level equals
     the real fibers' (the mean extinction a voxel holds), within 5 standard errors of
-    the proxies' mean helix length (estimated from the real fibers' own spread)."""
+    the proxies' mean helix length (estimated from the real fibers' own spread) - also
+    along runs a garment keeps a few points per voxel of (``volume_run``: ends exact,
+    crimp averaged away, its length restored by ``length_factor``)."""
     fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
     spec, yarn = (
         get_fiber("wool"),
@@ -208,7 +246,22 @@ def test_proxies_keep_the_real_fibers_extinction(voxel_m):
     geometry = fabric.geometry(spec)
     sections = (geometry.warp_section, geometry.weft_section)
     real = sum(fabric_set_bundles(fabric, spec, yarn, warp_runs, weft_runs), [])
-    proxies = level_bundles(fabric, spec, yarn, sections, 1, voxel_m, warp_runs, weft_runs, None)
+    factors = (1.0, 1.0)
+    if thinned:
+        kept = [[volume_run(run, voxel_m) for run in runs] for runs in (warp_runs, weft_runs)]
+        for runs, pairs in zip((warp_runs, weft_runs), kept, strict=True):
+            for run, (short, _, _) in zip(runs, pairs, strict=True):
+                np.testing.assert_array_equal(short[[0, -1]], run[[0, -1]])
+                step = np.median(np.linalg.norm(np.diff(run, axis=0), axis=1))
+                assert (
+                    len(short) <= math.ceil((len(run) - 2) / max(1, int(0.25 * voxel_m / step))) + 2
+                )
+        warp_runs, weft_runs = ([short for short, _, _ in pairs] for pairs in kept)
+        factors = tuple(length_factor([(a, b) for _, a, b in pairs]) for pairs in kept)
+        assert min(factors) >= 1.0 and (voxel_m < 4e-4 or min(factors) > 1.0)
+    proxies = level_bundles(
+        fabric, spec, yarn, sections, 1, voxel_m, warp_runs, weft_runs, None, length_factors=factors
+    )
 
     def widths(bundles):
         out = []

@@ -23,7 +23,7 @@ from .camera import CameraView
 from .levels import curve_stride, is_built, is_curves
 from .patches import MatchPatch, proxy_subvoxels
 from .plan import LevelPolicy, TilePlan, plan_for, split_by_level
-from .sampling import keeps_yarn, level_bundles, thinned_set_bundles
+from .sampling import keeps_yarn, length_factor, level_bundles, thinned_set_bundles, volume_run
 
 
 @dataclass(frozen=True)
@@ -84,9 +84,11 @@ def garment_on_surface(
     plan = plan or plan_for(surface, fabric, spec, yarn, camera, policy, layout)
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
     # The centrelines are streamed: a yarn that no level of the tiles along its line
-    # keeps is never made, and only the pieces a built level keeps are copied out, so
-    # memory and time follow what the camera needs rather than the cloth's area.
+    # keeps is never made, and only the pieces a built level keeps are copied out (a
+    # volume level's a few points per voxel), so memory and time follow what the camera
+    # needs rather than the cloth's area.
     runs: dict[int, tuple[list, list]] = {}  # level -> each set's (yarn index, run) pairs
+    lengths: dict[int, tuple[list, list]] = {}  # level -> each set's (run, kept) lengths
     for k in (0, 1):
         needed = yarns_needed(plan, k, spacings[k], skip_levels or set())
         paths = layout.set_paths(k, needed)
@@ -94,8 +96,12 @@ def garment_on_surface(
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if not is_built(level) or level in (skip_levels or ()):
                     continue
-                if is_curves(level) or keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
+                if is_curves(level):
                     runs.setdefault(level, ([], []))[k].append((yarn_index, piece.copy()))
+                elif keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
+                    kept, length, kept_length = volume_run(piece, plan.voxel_size(level))
+                    runs.setdefault(level, ([], []))[k].append((yarn_index, kept))
+                    lengths.setdefault(level, ([], []))[k].append((length, kept_length))
     total = max(1, len(runs))
 
     def stage(index: int):
@@ -118,8 +124,19 @@ def garment_on_surface(
             warp, weft = warp + warp_part, weft + weft_part
             continue
         h = plan.voxel_size(level)
+        factors = tuple(length_factor(pairs) for pairs in lengths[level])
         bundles = level_bundles(
-            fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, stage(index), design
+            fabric,
+            spec,
+            yarn,
+            sections,
+            level,
+            h,
+            warp_runs,
+            weft_runs,
+            stage(index),
+            design,
+            factors,
         )
         mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:

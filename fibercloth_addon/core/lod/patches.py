@@ -41,7 +41,7 @@ from ..volume.voxelize import (
 )
 from .levels import LOD_VERSION, curve_stride
 from .plan import finest_voxel_m
-from .sampling import keeps_yarn, level_bundles, thinned_set_bundles
+from .sampling import keeps_yarn, length_factor, level_bundles, thinned_set_bundles, volume_run
 
 MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
 MATCH_CACHE_VERSION = 1  # part of the cached matches' keys: bump when a match changes
@@ -274,15 +274,25 @@ class MatchPatch(FlatPatch):
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         layout = self._layout(side_m)
-        runs = [
-            [p for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
+        kept = [
+            [volume_run(p, voxel_m) for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
             for paths, spacing in (
                 (layout.warp_paths, self.fabric.warp_spacing_m),
                 (layout.weft_paths, self.fabric.weft_spacing_m),
             )
         ]
+        runs = [[run for run, _, _ in pairs] for pairs in kept]
+        factors = tuple(length_factor([(a, b) for _, a, b in pairs]) for pairs in kept)
         return level_bundles(
-            self.fabric, self.spec, self.yarn, self.sections, level, voxel_m, *runs, None
+            self.fabric,
+            self.spec,
+            self.yarn,
+            self.sections,
+            level,
+            voxel_m,
+            *runs,
+            None,
+            length_factors=factors,
         )
 
 

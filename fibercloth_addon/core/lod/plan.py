@@ -13,7 +13,7 @@ from ..base.validation import check_int, check_real
 from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.swatch import fabric_yarn
-from .camera import CameraView
+from .camera import NEAREST_M, CameraView
 from .levels import EVERY_FIBER, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, is_volume, level_name
 from .sampling import max_stride
 
@@ -23,8 +23,9 @@ class LevelPolicy:
     """How detail is chosen: tile size (m of flat fabric), the pixels a fiber's
     diameter (or a thinned level's widened one) must cover to be built as curves, the
     pixels a yarn spacing must span for thinned curves, the most pixels a voxel may span, the
-    coarsest volume level, and what happens outside the frustum ('volume': the
-    coarsest level in use; 'drop'), and whether the volume's albedo and phase are
+    coarsest volume level, and what happens outside the frustum ('volume': a shadow of
+    voxels at least a tile and the coarsest level in use, coarser with distance;
+    'drop'), and whether the volume's albedo and phase are
     fitted to the fibers' rendered look (``fit_look``, ``core.volume.volume_look``; else the
     table's)."""
 
@@ -32,7 +33,7 @@ class LevelPolicy:
     fiber_px: float = 0.5
     yarn_px: float = 2.0
     voxel_px: float = 2.0
-    max_level: int = 6
+    max_level: int = 8
     offscreen: str = "volume"
     fit_look: bool = True
 
@@ -123,19 +124,31 @@ def plan_tiles(
     footprint = camera.footprint_m(flat_centre, flat_radius).reshape(nx, ny)
     footprint = np.where(seen, footprint, np.inf)
     fiber_px = 2.0 * fiber_radius_m / footprint
-    ratio = np.where(np.isfinite(footprint), footprint * policy.voxel_px, voxel_m) / voxel_m
-    volume_level = np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level)
+    volume_level = _volume_levels(footprint, voxel_m, policy)
     with np.errstate(divide="ignore"):
         thin = np.ceil(np.log2(np.maximum(policy.fiber_px / fiber_px, 1.0)))
     curves = (thin <= math.log2(most_stride)) & (spacing_m >= policy.yarn_px * footprint)
     level = np.where(curves, EVERY_FIBER - thin, volume_level).astype(np.int64)
     level[~seen] = OFFSCREEN
-    if policy.offscreen == "volume":  # voxels as big as a tile: the cloth's shadow
+    if policy.offscreen == "volume":
+        # The cloth's shadow: voxels at least a tile in size and the coarsest level in
+        # view, coarser where a tile is farther away than a pixel of that size reaches.
         shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))
         used = level[is_volume(level)]
-        level[~seen] = min(policy.max_level, max(shadow, int(used.max(initial=0))))
+        nearest = min(policy.max_level, max(shadow, int(used.max(initial=0))))
+        distance = np.linalg.norm(flat_centre - camera.position, axis=1) - flat_radius
+        away = camera.metres_per_pixel(np.maximum(distance, NEAREST_M)).reshape(nx, ny)
+        level[~seen] = np.maximum(nearest, _volume_levels(away, voxel_m, policy))[~seen]
     level[count == 0] = OFF_MESH
     return TilePlan(level, footprint, t, voxel_m, policy)
+
+
+def _volume_levels(footprint_m: np.ndarray, voxel_m: float, policy: LevelPolicy) -> np.ndarray:
+    """The coarsest volume level whose voxel (``voxel_m`` 2^j) spans at most
+    ``policy.voxel_px`` pixels of ``footprint_m`` metres (level 0 where unseen: inf),
+    at most ``policy.max_level``."""
+    ratio = np.where(np.isfinite(footprint_m), footprint_m * policy.voxel_px, voxel_m) / voxel_m
+    return np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level).astype(np.int64)
 
 
 def split_by_level(path: np.ndarray, levels: np.ndarray) -> list[tuple[int, np.ndarray]]:

@@ -14,6 +14,7 @@ from ..textile.yarn import FiberBundle
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 MIN_PROXIES_PER_PLY = 3  # a thinned curve level keeps at least this many fibers per ply
 MIN_THINNED_SAMPLES = 8  # samples per twist pitch a thinned curve level keeps at least
+RUN_POINTS_PER_VOXEL = 4  # centreline points per voxel a volume level keeps of a flat run
 # A level's (designs, yarn indices of its warp and weft runs): ``fabric_set_bundles``'s
 # last two arguments; the runs of a garment are pieces of numbered yarns.
 DESIGNED_NONE = (NO_DESIGN, (None, None))
@@ -51,13 +52,53 @@ def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
     return int(min(fibers_per_ply, max(1, math.ceil(ply_area_m2 / (0.5 * voxel_m) ** 2))))
 
 
+def volume_run(run: np.ndarray, voxel_m: float) -> tuple[np.ndarray, float, float]:
+    """A flat yarn run (N, 3) as a volume level of ``voxel_m`` voxels keeps it: the
+    means of consecutive windows of its points about 1 / ``RUN_POINTS_PER_VOXEL`` of a
+    voxel long, between its exact end points (so the runs of neighbouring levels still
+    meet), as a new array; the run's length and the kept polyline's (m). Its crimp,
+    a fraction of a voxel, is averaged away; ``length_factor`` restores the length.
+    A run already that coarse is returned as it is."""
+    steps = np.linalg.norm(np.diff(run, axis=0), axis=1)
+    length = float(steps.sum())
+    window = int(0.25 * voxel_m / max(float(np.median(steps)) if len(steps) else 0.0, 1e-300))
+    if window < 2 or len(run) <= 2 * window:
+        return run.copy(), length, length
+    starts = np.arange(1, len(run) - 1, window)
+    middle = (
+        np.add.reduceat(run[1:-1], starts - 1, axis=0)
+        / np.diff(np.r_[starts, len(run) - 1])[:, None]
+    )
+    kept = np.concatenate([run[:1], middle, run[-1:]])
+    return kept, length, float(np.linalg.norm(np.diff(kept, axis=0), axis=1).sum())
+
+
+def length_factor(lengths: "list[tuple[float, float]]") -> float:
+    """How much longer a set's runs were than ``volume_run`` kept them: the sum of
+    their lengths over the sum of the kept lengths (1 for none)."""
+    kept = sum(k for _, k in lengths)
+    return sum(full for full, _ in lengths) / kept if kept > 0 else 1.0
+
+
 def level_bundles(
-    fabric, spec, yarn, sections, level, h, warp_runs, weft_runs, progress, design=DESIGNED_NONE
+    fabric,
+    spec,
+    yarn,
+    sections,
+    level,
+    h,
+    warp_runs,
+    weft_runs,
+    progress,
+    design=DESIGNED_NONE,
+    length_factors=(1.0, 1.0),
 ):
     """Flat fibers of volume ``level`` (voxel ``h``): every m-th real fiber (and hair)
     of each yarn, m from ``proxy_count``, widened to the same projected width, its
     twist sampled about twice per voxel (``volume_sampling``); each of its look
-    (``design``, as for ``thinned_set_bundles``)."""
+    (``design``, as for ``thinned_set_bundles``). Runs kept by ``volume_run`` give
+    each set's ``length_factor``: its radii are widened by it too, so the proxies
+    hold the crimped yarns' fiber length."""
     every = []
     for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
         real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
@@ -69,8 +110,10 @@ def level_bundles(
     )
     spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
     return [
-        replace(b, radius_m=(b.radius_m * widen * yarn_stride(h, spacing)).astype(np.float32))
-        for bundles, spacing in zip(sets, spacings, strict=True)
+        replace(
+            b, radius_m=(b.radius_m * widen * yarn_stride(h, spacing) * factor).astype(np.float32)
+        )
+        for bundles, spacing, factor in zip(sets, spacings, length_factors, strict=True)
         for b in bundles
     ]
 
