@@ -23,15 +23,16 @@ from fibercloth_addon.core.lod.levels import (
     is_curves,
 )
 from fibercloth_addon.core.lod.patches import MatchPatch
-from fibercloth_addon.core.lod.plan import LevelPolicy, plan_tiles, split_by_level
+from fibercloth_addon.core.lod.plan import SHADOW_BLUR, LevelPolicy, plan_tiles, split_by_level
 from fibercloth_addon.core.lod.sampling import (
     length_factor,
     level_bundles,
+    path_samples,
     thinned_yarn,
     volume_run,
     yarn_stride,
 )
-from fibercloth_addon.core.textile.fabric import Fabric
+from fibercloth_addon.core.textile.fabric import Fabric, set_length_ratio, set_paths
 from fibercloth_addon.core.textile.surface import UVSurface, fabric_on_surface, surface_layout
 from fibercloth_addon.core.textile.swatch import fabric_set_bundles, fabric_yarn
 from fibercloth_addon.core.textile.yarn import default_yarn
@@ -101,8 +102,10 @@ def test_tile_levels_follow_distance_and_skip_what_is_unseen():
 
 def test_the_shadow_coarsens_with_distance():
     """A close-up of a 1 m cloth: off screen, the shadow's level is at least the
-    coarsest in view and a tile's size, never finer farther away, and where it is
-    coarser than that, its voxel spans at most voxel_px pixels at the tile's distance."""
+    coarsest in view and a tile's size, and where it is coarser than that, its voxel is
+    at most the sun's penumbra at the tile's distance from the nearest tile in view
+    (no shadow it casts into view is sharper than its voxels); the far corner's
+    voxels are 2 levels coarser than the tile-sized shadow."""
     surface = plane(1.0)
     camera = look_at([0.05, 0.04, 0.03], [0.05, 0.05, 0.0])
     policy = LevelPolicy(tile_m=5e-3)
@@ -110,14 +113,14 @@ def test_the_shadow_coarsens_with_distance():
     plan = plan_tiles(*args, policy)
     seen = plan_tiles(*args, replace(policy, offscreen="drop")).level != OFFSCREEN
     unseen = plan.level[~seen]
-    assert unseen.min() >= max(math.floor(math.log2(policy.tile_m / 1e-4)), plan.level[seen].max())
-    centres = tile_centres(surface, plan)[~seen]
-    distance = np.linalg.norm(centres - camera.position, axis=1)
-    assert np.all(np.diff(unseen[np.argsort(distance)]) >= 0)
+    tile_sized = math.floor(math.log2(policy.tile_m / 1e-4))
+    assert unseen.min() >= max(tile_sized, plan.level[seen].max())
+    centres = tile_centres(surface, plan)
+    nearest = np.array([np.linalg.norm(centres[seen] - c, axis=1).min() for c in centres[~seen]])
     coarser = unseen > unseen.min()
     voxel = np.array([plan.voxel_size(j) for j in unseen[coarser]])
-    pixel = camera.metres_per_pixel(distance[coarser])
-    assert coarser.any() and np.all(voxel <= policy.voxel_px * pixel * (1 + 1e-12))
+    assert coarser.any() and np.all(voxel <= SHADOW_BLUR * nearest[coarser])
+    assert plan.level[-1, -1] >= tile_sized + 1
 
 
 def tile_centres(surface: UVSurface, plan) -> np.ndarray:
@@ -228,14 +231,15 @@ def test_yarn_runs_partition_the_yarn():
     np.testing.assert_array_equal(joined, path)
 
 
-@pytest.mark.parametrize("thinned", [False, True])
+@pytest.mark.parametrize("runs", ["as made", "kept", "kept of coarse paths"])
 @pytest.mark.parametrize("voxel_m", [2e-4, 4e-4, 8e-4])
-def test_proxies_keep_the_real_fibers_extinction(voxel_m, thinned):
+def test_proxies_keep_the_real_fibers_extinction(voxel_m, runs):
     """Projected width per yarn length, sum 2 r L, of the proxies of a level equals
     the real fibers' (the mean extinction a voxel holds), within 5 standard errors of
     the proxies' mean helix length (estimated from the real fibers' own spread) - also
     along runs a garment keeps a few points per voxel of (``volume_run``: ends exact,
-    crimp averaged away, its length restored by ``length_factor``)."""
+    crimp averaged away, its length restored by ``length_factor``), and of centrelines
+    made with only the samples per crossing such a volume needs (``path_samples``)."""
     fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
     spec, yarn = (
         get_fiber("wool"),
@@ -247,18 +251,38 @@ def test_proxies_keep_the_real_fibers_extinction(voxel_m, thinned):
     sections = (geometry.warp_section, geometry.weft_section)
     real = sum(fabric_set_bundles(fabric, spec, yarn, warp_runs, weft_runs), [])
     factors = (1.0, 1.0)
-    if thinned:
-        kept = [[volume_run(run, voxel_m) for run in runs] for runs in (warp_runs, weft_runs)]
-        for runs, pairs in zip((warp_runs, weft_runs), kept, strict=True):
-            for run, (short, _, _) in zip(runs, pairs, strict=True):
+    if runs != "as made":
+        if runs == "kept of coarse paths":
+            crossing = (fabric.weft_spacing_m, fabric.warp_spacing_m)
+            warp_runs, weft_runs = (
+                [
+                    path
+                    for _, path in set_paths(
+                        fabric,
+                        spec,
+                        layout.warps,
+                        layout.wefts,
+                        k,
+                        16,
+                        lambda i, k=k: path_samples(voxel_m, crossing[k], 16) * (i < 6),
+                    )
+                ]
+                for k in (0, 1)
+            )
+            assert len(warp_runs[0]) < len(layout.warp_paths[0]) or voxel_m < 4e-4
+        ratios = [set_length_ratio(fabric, spec, k) for k in (0, 1)]
+        kept = [
+            [volume_run(run, voxel_m, ratio) for run in set_runs]
+            for set_runs, ratio in zip((warp_runs, weft_runs), ratios, strict=True)
+        ]
+        for set_runs, pairs in zip((warp_runs, weft_runs), kept, strict=True):
+            for run, (short, _, _) in zip(set_runs, pairs, strict=True):
                 np.testing.assert_array_equal(short[[0, -1]], run[[0, -1]])
                 step = np.median(np.linalg.norm(np.diff(run, axis=0), axis=1))
-                assert (
-                    len(short) <= math.ceil((len(run) - 2) / max(1, int(0.25 * voxel_m / step))) + 2
-                )
+                window = max(1, int(0.25 * voxel_m / step))
+                assert len(short) <= math.ceil((len(run) - 2) / window) + 2
         warp_runs, weft_runs = ([short for short, _, _ in pairs] for pairs in kept)
         factors = tuple(length_factor([(a, b) for _, a, b in pairs]) for pairs in kept)
-        assert min(factors) >= 1.0 and (voxel_m < 4e-4 or min(factors) > 1.0)
     proxies = level_bundles(
         fabric, spec, yarn, sections, 1, voxel_m, warp_runs, weft_runs, None, length_factors=factors
     )
@@ -433,13 +457,15 @@ def test_a_garment_makes_only_the_yarns_its_levels_keep(monkeypatch, eye, at_mos
     made = []  # the yarns made for a caller that filters them (the garment)
     original = surface_module.set_paths
 
-    def counted(*args, only=None, ignore_filter=False):
-        for index, path in original(*args, only=None if ignore_filter else only):
-            made.extend([index] if only is not None else [])
+    def counted(*args, every=False):
+        *args, samples_of = args
+        unfiltered = (lambda i: samples_of(i) or 16) if every else samples_of
+        for index, path in original(*args, unfiltered):
+            made.extend([index] if samples_of is not None else [])
             yield index, path
 
-    def every_yarn(*args, only=None):  # the garment's filter ignored: every yarn made
-        return counted(*args, only=only, ignore_filter=True)
+    def every_yarn(*args):  # the garment's filter ignored: every yarn made, 16 per crossing
+        return counted(*args, every=True)  # where it would make none
 
     monkeypatch.setattr(surface_module, "set_paths", counted)
     policy = LevelPolicy(tile_m=2.5e-3)

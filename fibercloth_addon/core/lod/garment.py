@@ -10,6 +10,7 @@ import numpy as np
 
 from ..fiber.fibers import get_fiber
 from ..textile.surface import (
+    PATH_SAMPLES,
     UVSurface,
     bundles_on_surface,
     numbered_runs_on_surface,
@@ -23,7 +24,14 @@ from .camera import CameraView
 from .levels import curve_stride, is_built, is_curves
 from .patches import MatchPatch, proxy_subvoxels
 from .plan import LevelPolicy, TilePlan, plan_for, split_by_level
-from .sampling import keeps_yarn, length_factor, level_bundles, thinned_set_bundles, volume_run
+from .sampling import (
+    keeps_yarn,
+    length_factor,
+    level_bundles,
+    path_samples,
+    thinned_set_bundles,
+    volume_run,
+)
 
 
 @dataclass(frozen=True)
@@ -87,11 +95,12 @@ def garment_on_surface(
     # keeps is never made, and only the pieces a built level keeps are copied out (a
     # volume level's a few points per voxel), so memory and time follow what the camera
     # needs rather than the cloth's area.
+    patch = MatchPatch(fabric, spec, yarn, cache_dir)
     runs: dict[int, tuple[list, list]] = {}  # level -> each set's (yarn index, run) pairs
     lengths: dict[int, tuple[list, list]] = {}  # level -> each set's (run, kept) lengths
     for k in (0, 1):
-        needed = yarns_needed(plan, k, spacings[k], skip_levels or set())
-        paths = layout.set_paths(k, needed)
+        samples = yarn_samples(plan, k, spacings[k], spacings[1 - k], skip_levels or set())
+        paths = layout.set_paths(k, samples)
         for yarn_index, run in numbered_runs_on_surface(surface, paths, layout.origin):
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if not is_built(level) or level in (skip_levels or ()):
@@ -99,7 +108,8 @@ def garment_on_surface(
                 if is_curves(level):
                     runs.setdefault(level, ([], []))[k].append((yarn_index, piece.copy()))
                 elif keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
-                    kept, length, kept_length = volume_run(piece, plan.voxel_size(level))
+                    h = plan.voxel_size(level)
+                    kept, length, kept_length = volume_run(piece, h, patch.length_ratios[k])
                     runs.setdefault(level, ([], []))[k].append((yarn_index, kept))
                     lengths.setdefault(level, ([], []))[k].append((length, kept_length))
     total = max(1, len(runs))
@@ -108,7 +118,6 @@ def garment_on_surface(
         return (lambda f: progress((index + f) / total)) if progress else None
 
     warp, weft, volumes, widths = [], [], {}, {}
-    patch = MatchPatch(fabric, spec, yarn, cache_dir)
     for index, level in enumerate(sorted(runs)):
         warp_runs, weft_runs = ([run for _, run in pairs] for pairs in runs[level])
         design = (designs, tuple([i for i, _ in pairs] for pairs in runs[level]))
@@ -145,22 +154,30 @@ def garment_on_surface(
     return GarmentParts(warp, weft, volumes, plan, summary)
 
 
-def yarns_needed(plan: TilePlan, which: int, spacing_m: float, skip: set) -> Callable:
-    """Whether the ``index``-th yarn of a set (``which`` 0: warps along x at y = index x
-    spacing, 1: wefts along y) is kept by some built level of the tiles along its
-    line: fiber curves keep every yarn, a volume level every ``yarn_stride``-th."""
+def yarn_samples(
+    plan: TilePlan, which: int, spacing_m: float, crossing_m: float, skip: set
+) -> Callable[[int], int]:
+    """The centreline samples per crossing (``crossing_m`` apart) the ``index``-th yarn
+    of a set needs (``which`` 0: warps along x at y = index x spacing, 1: wefts along
+    y): ``PATH_SAMPLES`` where a fiber-curve tile lies along its line (curves keep every
+    yarn), else what the finest volume level along it that keeps the yarn (every
+    ``yarn_stride``-th) needs (``path_samples``); 0 (not made) where no built level
+    keeps it."""
     lines = plan.level if which == 1 else plan.level.T  # tiles along each yarn's line
     levels = [
         [int(j) for j in np.unique(line) if is_built(j) and int(j) not in skip] for line in lines
     ]
 
-    def needed(index: int) -> bool:
+    def samples(index: int) -> int:
         line = min(int(index * spacing_m // plan.tile_m), len(levels) - 1)
-        return any(
-            is_curves(j) or keeps_yarn(index, plan.voxel_size(j), spacing_m) for j in levels[line]
-        )
+        if any(is_curves(j) for j in levels[line]):
+            return PATH_SAMPLES
+        keeping = [j for j in levels[line] if keeps_yarn(index, plan.voxel_size(j), spacing_m)]
+        if not keeping:
+            return 0
+        return path_samples(plan.voxel_size(min(keeping)), crossing_m, PATH_SAMPLES)
 
-    return needed
+    return samples
 
 
 def scaled_radii(bundles: list[FiberBundle], factor: float) -> list[FiberBundle]:

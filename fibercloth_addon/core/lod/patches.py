@@ -18,6 +18,7 @@ import numpy as np
 from ..base import storage
 from ..base.cache_entries import remembered_json
 from ..fiber.fibers import get_fiber
+from ..textile.fabric import set_length_ratio
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.yarn import FiberBundle
 from ..volume.level_match import (
@@ -250,6 +251,7 @@ class MatchPatch(FlatPatch):
         geometry = fabric.geometry(self.spec)
         self.sections = (geometry.warp_section, geometry.weft_section)
         spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
+        self.length_ratios = tuple(set_length_ratio(fabric, self.spec, k) for k in (0, 1))
         super().__init__(spacing, geometry.thickness_m, cache_dir)
 
     def content(self) -> dict:
@@ -275,10 +277,14 @@ class MatchPatch(FlatPatch):
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         layout = self._layout(side_m)
         kept = [
-            [volume_run(p, voxel_m) for i, p in enumerate(paths) if keeps_yarn(i, voxel_m, spacing)]
-            for paths, spacing in (
-                (layout.warp_paths, self.fabric.warp_spacing_m),
-                (layout.weft_paths, self.fabric.weft_spacing_m),
+            [
+                volume_run(p, voxel_m, ratio)
+                for i, p in enumerate(paths)
+                if keeps_yarn(i, voxel_m, spacing)
+            ]
+            for paths, spacing, ratio in (
+                (layout.warp_paths, self.fabric.warp_spacing_m, self.length_ratios[0]),
+                (layout.weft_paths, self.fabric.weft_spacing_m, self.length_ratios[1]),
             )
         ]
         runs = [[run for run, _, _ in pairs] for pairs in kept]

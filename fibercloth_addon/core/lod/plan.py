@@ -13,9 +13,14 @@ from ..base.validation import check_int, check_real
 from ..fiber.fibers import get_fiber
 from ..textile.surface import UVSurface, surface_layout
 from ..textile.swatch import fabric_yarn
-from .camera import NEAREST_M, CameraView
+from .camera import CameraView
 from .levels import EVERY_FIBER, OFF_MESH, OFFSCREEN, OFFSCREEN_CHOICES, is_volume, level_name
 from .sampling import max_stride
+
+# The sun's angular diameter, 0.53 degrees (its penumbra per metre between a shadow's
+# caster and where it falls): off-screen cloth a distance d from the view casts no
+# shadow sharper than this times d, so its voxels may be that large.
+SHADOW_BLUR = math.radians(0.53)
 
 
 @dataclass(frozen=True)
@@ -24,8 +29,8 @@ class LevelPolicy:
     diameter (or a thinned level's widened one) must cover to be built as curves, the
     pixels a yarn spacing must span for thinned curves, the most pixels a voxel may span, the
     coarsest volume level, and what happens outside the frustum ('volume': a shadow of
-    voxels at least a tile and the coarsest level in use, coarser with distance;
-    'drop'), and whether the volume's albedo and phase are
+    voxels at least a tile and the coarsest level in use, coarser with distance from
+    the view, ``shadow_levels``; 'drop'), and whether the volume's albedo and phase are
     fitted to the fibers' rendered look (``fit_look``, ``core.volume.volume_look``; else the
     table's)."""
 
@@ -131,24 +136,52 @@ def plan_tiles(
     level = np.where(curves, EVERY_FIBER - thin, volume_level).astype(np.int64)
     level[~seen] = OFFSCREEN
     if policy.offscreen == "volume":
-        # The cloth's shadow: voxels at least a tile in size and the coarsest level in
-        # view, coarser where a tile is farther away than a pixel of that size reaches.
-        shadow = math.floor(math.log2(max(t / voxel_m, 1.0)))
-        used = level[is_volume(level)]
-        nearest = min(policy.max_level, max(shadow, int(used.max(initial=0))))
-        distance = np.linalg.norm(flat_centre - camera.position, axis=1) - flat_radius
-        away = camera.metres_per_pixel(np.maximum(distance, NEAREST_M)).reshape(nx, ny)
-        level[~seen] = np.maximum(nearest, _volume_levels(away, voxel_m, policy))[~seen]
+        level[~seen] = shadow_levels(
+            flat_centre.reshape(nx, ny, 3), radius, seen, level, t, voxel_m, policy
+        )[~seen]
     level[count == 0] = OFF_MESH
     return TilePlan(level, footprint, t, voxel_m, policy)
 
 
 def _volume_levels(footprint_m: np.ndarray, voxel_m: float, policy: LevelPolicy) -> np.ndarray:
-    """The coarsest volume level whose voxel (``voxel_m`` 2^j) spans at most
-    ``policy.voxel_px`` pixels of ``footprint_m`` metres (level 0 where unseen: inf),
-    at most ``policy.max_level``."""
-    ratio = np.where(np.isfinite(footprint_m), footprint_m * policy.voxel_px, voxel_m) / voxel_m
-    return np.clip(np.floor(np.log2(np.maximum(ratio, 1.0))), 0, policy.max_level).astype(np.int64)
+    """The coarsest volume level whose voxel spans at most ``policy.voxel_px`` pixels of
+    ``footprint_m`` metres (level 0 where unseen: inf)."""
+    return _coarsest_levels(
+        np.where(np.isfinite(footprint_m), footprint_m * policy.voxel_px, 0.0), voxel_m, policy
+    )
+
+
+def _coarsest_levels(allowed_m: np.ndarray, voxel_m: float, policy: LevelPolicy) -> np.ndarray:
+    """The coarsest volume level j whose voxel ``voxel_m`` 2^j is at most ``allowed_m``,
+    0 to ``policy.max_level``."""
+    ratio = np.maximum(np.nan_to_num(allowed_m / voxel_m, posinf=2.0**policy.max_level), 1.0)
+    return np.clip(np.floor(np.log2(ratio)), 0, policy.max_level).astype(np.int64)
+
+
+def shadow_levels(
+    centres: np.ndarray,
+    radii: np.ndarray,
+    seen: np.ndarray,
+    level: np.ndarray,
+    tile_m: float,
+    voxel_m: float,
+    policy: LevelPolicy,
+) -> np.ndarray:
+    """The level of each tile as the off-screen shadow: voxels at least a tile in size
+    and the coarsest level in view, and coarser with the tile's distance d from what
+    the camera sees (the box of the seen tiles' spheres; ``centres`` (nx, ny, 3),
+    ``radii`` (nx, ny) m) - at most ``SHADOW_BLUR`` d, the penumbra the sun (the
+    sharpest common light) gives a shadow cast from d away, so no shadow the cloth
+    casts into view is sharper than its voxels."""
+    shadow = math.floor(math.log2(max(tile_m / voxel_m, 1.0)))
+    nearest = min(policy.max_level, max(shadow, int(level[seen & is_volume(level)].max(initial=0))))
+    if not seen.any():
+        return np.full(level.shape, policy.max_level, dtype=np.int64)
+    reach = radii[seen][:, None]
+    low, high = (centres[seen] - reach).min(axis=0), (centres[seen] + reach).max(axis=0)
+    outside = np.maximum(np.maximum(low - centres, centres - high), 0.0)
+    distance = np.maximum(np.linalg.norm(outside, axis=2) - radii, 0.0)
+    return np.maximum(nearest, _coarsest_levels(SHADOW_BLUR * distance, voxel_m, policy))
 
 
 def split_by_level(path: np.ndarray, levels: np.ndarray) -> list[tuple[int, np.ndarray]]:

@@ -52,25 +52,36 @@ def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
     return int(min(fibers_per_ply, max(1, math.ceil(ply_area_m2 / (0.5 * voxel_m) ** 2))))
 
 
-def volume_run(run: np.ndarray, voxel_m: float) -> tuple[np.ndarray, float, float]:
+def volume_run(
+    run: np.ndarray, voxel_m: float, length_ratio: float
+) -> tuple[np.ndarray, float, float]:
     """A flat yarn run (N, 3) as a volume level of ``voxel_m`` voxels keeps it: the
     means of consecutive windows of its points about 1 / ``RUN_POINTS_PER_VOXEL`` of a
     voxel long, between its exact end points (so the runs of neighbouring levels still
-    meet), as a new array; the run's length and the kept polyline's (m). Its crimp,
-    a fraction of a voxel, is averaged away; ``length_factor`` restores the length.
-    A run already that coarse is returned as it is."""
-    steps = np.linalg.norm(np.diff(run, axis=0), axis=1)
-    length = float(steps.sum())
-    window = int(0.25 * voxel_m / max(float(np.median(steps)) if len(steps) else 0.0, 1e-300))
+    meet), as a new array (a run already that coarse: a copy); the yarn's length there
+    - ``length_ratio`` (its set's, ``fabric.set_length_ratio``) times the run's length
+    across the fabric's plane, however finely the run is sampled - and the kept
+    polyline's (m). Its crimp, a fraction of a voxel, is averaged away;
+    ``length_factor`` restores the length."""
+    steps = np.diff(run, axis=0)
+    length = length_ratio * float(np.linalg.norm(steps[:, :2], axis=1).sum())
+    step = float(np.median(np.linalg.norm(steps, axis=1))) if len(steps) else 0.0
+    window = int(voxel_m / RUN_POINTS_PER_VOXEL / max(step, 1e-300))
     if window < 2 or len(run) <= 2 * window:
-        return run.copy(), length, length
-    starts = np.arange(1, len(run) - 1, window)
-    middle = (
-        np.add.reduceat(run[1:-1], starts - 1, axis=0)
-        / np.diff(np.r_[starts, len(run) - 1])[:, None]
-    )
-    kept = np.concatenate([run[:1], middle, run[-1:]])
+        kept = run.copy()
+    else:
+        starts = np.arange(1, len(run) - 1, window)
+        sizes = np.diff(np.r_[starts, len(run) - 1])[:, None]
+        middle = np.add.reduceat(run[1:-1], starts - 1, axis=0) / sizes
+        kept = np.concatenate([run[:1], middle, run[-1:]])
     return kept, length, float(np.linalg.norm(np.diff(kept, axis=0), axis=1).sum())
+
+
+def path_samples(voxel_m: float, crossing_m: float, most: int) -> int:
+    """Centreline samples per crossing (``crossing_m`` apart) that a volume of
+    ``voxel_m`` voxels needs: two per window ``volume_run`` keeps, at least 2, at most
+    ``most``."""
+    return int(min(most, max(2, math.ceil(2 * RUN_POINTS_PER_VOXEL * crossing_m / voxel_m))))
 
 
 def length_factor(lengths: "list[tuple[float, float]]") -> float:

@@ -319,13 +319,14 @@ def set_paths(
     wefts: int,
     which: int,
     samples_per_crossing: int = 16,
-    only=None,
+    samples_of=None,
 ) -> Iterator[tuple[int, np.ndarray]]:
     """(index, centreline) of each yarn of one thread set (``which``: 0 the warps, 1
     the wefts) of ``fabric_paths``, made one at a time (a garment streams them: none is
-    kept unless its consumer keeps it); with ``only`` (index -> bool), only the yarns it
-    accepts are made. A yarn's crimp follows the weave's column (warp) or row (weft) it
-    lies in, so each of the pattern's few profiles is computed once."""
+    kept unless its consumer keeps it); with ``samples_of`` (a yarn's index -> its
+    samples per crossing, 0: not made), only the yarns it gives samples, each at its
+    own. A yarn's crimp follows the weave's column (warp) or row (weft) it lies in, so
+    each of the pattern's few profiles is computed once per sampling."""
     matrix = WEAVE_PATTERNS[fabric.pattern]
     rows, cols = matrix.shape
     g = fabric.geometry(fiber)
@@ -339,16 +340,32 @@ def set_paths(
         overs = [[not matrix[i, j % cols] for j in range(warps)] for i in range(rows)]
         shape = (fabric.warp_spacing_m, g.weft_crimp_height_m, g.contact_m, g.weft_angle)
         flat = g.weft_flat_m
-    profiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    profiles: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
     for k in range(count):
-        if only is not None and not only(k):
+        samples = samples_per_crossing if samples_of is None else int(samples_of(k))
+        if samples <= 0:
             continue
-        if k % period not in profiles:
+        if (k % period, samples) not in profiles:
             over = np.array(overs[k % period], bool)
-            profiles[k % period] = crossing_profile(over, *shape, flat, samples_per_crossing)
-        along, z = profiles[k % period]
+            profiles[k % period, samples] = crossing_profile(over, *shape, flat, samples)
+        along, z = profiles[k % period, samples]
         across = np.full_like(along, k * spacing)
         yield k, np.stack([along, across, z] if which == 0 else [across, along, z], 1)
+
+
+def set_length_ratio(
+    fabric: Fabric, fiber: "str | FiberSpec", which: int, samples_per_crossing: int = 16
+) -> float:
+    """How much longer one thread set's centrelines (``set_paths`` at
+    ``samples_per_crossing``) are than their run across the fabric's plane: their
+    length over its projection, over every crimp profile of the weave along 64
+    repeats (1 + the crimp, as the polylines hold it)."""
+    rows, cols = WEAVE_PATTERNS[fabric.pattern].shape
+    yarns, crossings = rows * cols, 64 * rows * cols
+    counts = (yarns, crossings) if which == 0 else (crossings, yarns)
+    paths = [path for _, path in set_paths(fabric, fiber, *counts, which, samples_per_crossing)]
+    steps = np.concatenate([np.diff(path, axis=0) for path in paths])
+    return float(np.linalg.norm(steps, axis=1).sum() / np.linalg.norm(steps[:, :2], axis=1).sum())
 
 
 @dataclass(frozen=True)

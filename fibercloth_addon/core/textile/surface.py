@@ -291,14 +291,15 @@ class SurfaceLayout:
         size = f"{self.width_m:.3g} x {self.height_m:.3g} m"
         return f"{self.warps} x {self.wefts} yarns over a {size} mesh"
 
-    def set_paths(self, which: int, only=None) -> Iterator[np.ndarray]:
+    def set_paths(self, which: int, samples_of=None) -> Iterator[np.ndarray]:
         """The flat centrelines of the warp (``which`` 0) or the weft (1), made one at a
-        time and kept by no one but the caller (``fabric.set_paths``); with ``only``
-        (a yarn's index -> bool), only those yarns, as (index, centreline) pairs."""
+        time and kept by no one but the caller (``fabric.set_paths``, ``PATH_SAMPLES``
+        per crossing); with ``samples_of`` (a yarn's index -> its samples per crossing,
+        0: not made), only those yarns, as (index, centreline) pairs."""
         paths = set_paths(
-            self.fabric, self.fiber, self.warps, self.wefts, which, PATH_SAMPLES, only=only
+            self.fabric, self.fiber, self.warps, self.wefts, which, PATH_SAMPLES, samples_of
         )
-        return paths if only is not None else (path for _, path in paths)
+        return paths if samples_of is not None else (path for _, path in paths)
 
     @property
     def warp_paths(self) -> list:

@@ -486,12 +486,12 @@ def _draw_loops(
     fibers, centres = [], []
     for p in range(spec.plies):
         members = np.flatnonzero(ply == p)
-        for _ in range(rng.poisson(spec.loop_density_per_m * length)):
-            fibers.append(members[rng.integers(len(members))])
-            centres.append(rng.uniform(0.0, length))
+        count = rng.poisson(spec.loop_density_per_m * length)
+        fibers.append(members[rng.integers(len(members), size=count)])
+        centres.append(rng.uniform(0.0, length, count))
     return _Loops(
-        np.array(fibers, dtype=np.int64),
-        np.array(centres),
+        np.concatenate(fibers).astype(np.int64),
+        np.concatenate(centres),
         spec.loop_length_m,
         spec.loop_reach * ply_radius,
         len(ply),
