@@ -127,6 +127,19 @@ BENCHMARKS = (
         "the fitted volume's luminance over the fibers'.",
     ),
     Benchmark(
+        "bench_garment",
+        "Garment: build time and memory as the cloth grows",
+        "python scripts/bench_garment.py --scales 1,4,8 --no-seam --render-views overview "
+        "--output docs/benchmarks/bench_garment.json",
+        "A wool twill 2/2 scarf (20 x 60 cm at 30 x 30 /cm of 30 tex, in soft folds) woven "
+        "onto its mesh with level of detail, and the same at 16x and 64x its area (both "
+        "sides 4x and 8x): seen whole (the camera pulled back as far) and from 4 cm off its "
+        "middle (close-up, the rest of the cloth off screen as a shadow volume). Each case "
+        "in its own process with its own empty cache (the closure fit, look fit and level "
+        "matches paid in every build): build seconds, peak memory (RSS, the whole view x1 "
+        "with its 512^2 render), fiber points and volume segments per level, VDB bytes.",
+    ),
+    Benchmark(
         "bench_design",
         "Designed cloth: a check at the switch distance, and what a design costs",
         "python scripts/bench_design.py --output docs/benchmarks/bench_design.json",

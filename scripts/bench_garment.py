@@ -9,10 +9,12 @@ strip seen along its length with every fiber and with level of detail, and repor
 the mean-colour CIEDE2000 between the two in bands of distance (where the levels
 change) beside the noise floor (two seeds of every fiber).
 
-    python scripts/bench_garment.py [--scales 1,2,4] [--render-scales 1] [--resolution 512]
+    python scripts/bench_garment.py [--scales 1,2,4] [--render-scales 1]
+                                    [--render-views overview,closeup] [--resolution 512]
                                     [--samples 8] [--cache fresh|shared]
+                                    [--output out/bench_garment.json]
 
-Writes out/bench_garment.json and out/garment_<view>_x<area>.png.
+Writes the JSON (``--output``) and out/garment_<view>_x<area>.png.
 """
 
 from __future__ import annotations
@@ -225,6 +227,13 @@ def main() -> dict:
     parser.add_argument(
         "--render-scales", type=cli.int_list(1, 8), default=[1], help="scales also rendered"
     )
+    parser.add_argument(
+        "--render-views",
+        type=cli.name_list(list(VIEWS)),
+        default=list(VIEWS),
+        help="views whose --render-scales cases are rendered",
+    )
+    parser.add_argument("--output", type=Path, default=OUT / "bench_garment.json")
     parser.add_argument("--no-seam", action="store_true")
     parser.add_argument(
         "--cache",
@@ -246,7 +255,8 @@ def main() -> dict:
     with tempfile.TemporaryDirectory() as caches:
         for number, (view, scale) in enumerate(cases):
             command = [sys.executable, __file__, "--case", f"{view}:{scale}"]
-            command += ["--render"] if view == "seam" or scale in args.render_scales else []
+            rendered = view in args.render_views and scale in args.render_scales
+            command += ["--render"] if view == "seam" or rendered else []
             command += ["--resolution", str(args.resolution), "--samples", str(args.samples)]
             cache = Path(caches) / (str(number) if args.cache == "fresh" else "shared")
             env = {**os.environ, "FIBERCLOTH_CACHE": str(cache)}
@@ -259,7 +269,7 @@ def main() -> dict:
         "cache": args.cache,
     }
     result["cases"] = rows
-    write_json(OUT / "bench_garment.json", result)
+    write_json(args.output, result)
     return result
 
 
