@@ -333,9 +333,13 @@ def flatten_offsets(
     return axis[None] + along + height_scale * height + width_scale * width
 
 
-def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0) -> FiberBundle:
+def yarn_hairs(
+    path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 0, every: int = 1
+) -> FiberBundle:
     """Hair flyaways of the yarn along ``path`` (m): short fibers (``flyaway`` = 2) of
-    ``spec.hair_points`` points each, rooted in the ply and leaving it [ZLB16].
+    ``spec.hair_points`` points each, rooted in the ply and leaving it [ZLB16]; with
+    ``every`` = m > 1 only every m-th (the same hairs, a subset), each as much wider as
+    keeps the bundle's projected width.
 
     Per ply, a Poisson number of hairs with mean ``hair_density_per_m`` x length; each
     starts at a uniform arc length and angle, its radius growing linearly from
@@ -350,17 +354,25 @@ def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 
     counts = rng.poisson(spec.hair_density_per_m * length, spec.plies)
     ply = np.repeat(np.arange(spec.plies), counts)
     n, m = len(ply), spec.hair_points
-    extent = spec.hair_length_m * rng.uniform(0.5, 1.5, n)
-    extent = np.minimum(extent, length)
+    extent = np.minimum(spec.hair_length_m * rng.uniform(0.5, 1.5, n), length)
     start = rng.uniform(0.0, 1.0, n) * (length if yarn.closed else length - extent)
+    reach = spec.hair_reach * rng.uniform(0.8, 1.2, n)
+    turn = rng.uniform(0.0, 2.0 * np.pi, n)
+    random = rng.random(n)
+    # Every draw made (the kept hairs are those of every build), then the subset placed.
+    kept = slice(None, None, check_int("every", every, 1, 1 << 30))
+    ply, extent, start, reach, turn, random = (
+        a[kept] for a in (ply, extent, start, reach, turn, random)
+    )
+    width = radius * n / max(len(ply), 1)
+    n = len(ply)
     t = np.linspace(0.0, 1.0, m)
     s = start[:, None] + extent[:, None] * t[None]  # (n, m)
     if yarn.closed:
         s = np.mod(s, length)
     ply_radius = spec.ply_radius_m(radius)
-    reach = spec.hair_reach * rng.uniform(0.8, 1.2, n)
     r = ply_radius * (spec.hair_start + (reach - spec.hair_start)[:, None] * t[None])
-    theta = rng.uniform(0.0, 2.0 * np.pi, n)[:, None] + spec.hair_turn_rad * t[None]
+    theta = turn[:, None] + spec.hair_turn_rad * t[None]
     axis, normal, binormal = (
         _interpolate_along(yarn.s, a, s) for a in (yarn.points, yarn.normal, yarn.binormal)
     )
@@ -378,9 +390,9 @@ def yarn_hairs(path: object, spec: YarnSpec, fiber_radius_m: float, seed: int = 
     )
     return FiberBundle(
         points=points.reshape(n, m, 3).astype(np.float32),
-        radius_m=np.full(n, radius, dtype=np.float32),
+        radius_m=np.full(n, width, dtype=np.float32),
         ply=ply.astype(np.int32),
-        random=rng.random(n).astype(np.float32),
+        random=random.astype(np.float32),
         flyaway=np.full(n, 2, dtype=np.int32),
         look=np.zeros(n, dtype=np.int32),
     )
@@ -399,12 +411,8 @@ def yarn_bundles(
     projected width."""
     axis = _yarn_axis(path, spec)  # shared by the fibers and the hairs
     bundles = [yarn_fibers(axis, spec, fiber_radius_m, seed, section, every)]
-    hairs = yarn_hairs(axis, spec, fiber_radius_m, seed)
-    if hairs.fiber_count:
-        kept = hairs.select(slice(None, None, every))
-        widen = hairs.fiber_count / kept.fiber_count
-        bundles.append(replace(kept, radius_m=(kept.radius_m * widen).astype(np.float32)))
-    return bundles
+    hairs = yarn_hairs(axis, spec, fiber_radius_m, seed, every)
+    return bundles + ([hairs] if hairs.fiber_count else [])
 
 
 def _interpolate_along(s: np.ndarray, values: np.ndarray, s_query: np.ndarray) -> np.ndarray:
@@ -462,9 +470,8 @@ class _Loops:
         row = np.full(self.count, -1)
         row[chosen] = np.arange(len(chosen))
         half = 0.5 * self.length_m
-        for fiber, centre in zip(self.fibers, self.centres, strict=True):
-            if row[fiber] < 0:
-                continue
+        lifted = row[self.fibers] >= 0
+        for fiber, centre in zip(self.fibers[lifted], self.centres[lifted], strict=True):
             lo, hi = np.searchsorted(self.s, [centre - half, centre + half])  # s ascends
             x = (self.s[lo:hi] - centre) / self.length_m
             window = np.where(np.abs(x) < 0.5, np.cos(np.pi * x) ** 2, 0.0)
