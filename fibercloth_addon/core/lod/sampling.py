@@ -79,9 +79,9 @@ def volume_run(
 
 def path_samples(voxel_m: float, crossing_m: float, most: int) -> int:
     """Centreline samples per crossing (``crossing_m`` apart) that a volume of
-    ``voxel_m`` voxels needs: two per window ``volume_run`` keeps, at least 2, at most
+    ``voxel_m`` voxels needs: two per window ``volume_run`` keeps, at least 1, at most
     ``most``."""
-    return int(min(most, max(2, math.ceil(2 * RUN_POINTS_PER_VOXEL * crossing_m / voxel_m))))
+    return int(min(most, max(1, math.ceil(2 * RUN_POINTS_PER_VOXEL * crossing_m / voxel_m))))
 
 
 def length_factor(lengths: "list[tuple[float, float]]") -> float:
