@@ -105,10 +105,10 @@ def garment_on_surface(
             for level, piece in split_by_level(run, plan.levels_at(run)):
                 if not is_built(level) or level in (skip_levels or ()):
                     continue
+                h = plan.voxel_size(level)
                 if is_curves(level):
                     runs.setdefault(level, ([], []))[k].append((yarn_index, piece.copy()))
-                elif keeps_yarn(yarn_index, plan.voxel_size(level), spacings[k]):
-                    h = plan.voxel_size(level)
+                elif keeps_yarn(yarn_index, h, spacings[k]):
                     kept, length, kept_length = volume_run(piece, h, patch.length_ratios[k])
                     runs.setdefault(level, ([], []))[k].append((yarn_index, kept))
                     lengths.setdefault(level, ([], []))[k].append((length, kept_length))
