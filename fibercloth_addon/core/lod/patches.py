@@ -11,6 +11,7 @@ cloth trace the fibers once, and a second build traces nothing."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import cached_property
 from typing import TypeVar
 
 import numpy as np
@@ -251,11 +252,16 @@ class MatchPatch(FlatPatch):
         geometry = fabric.geometry(self.spec)
         self.sections = (geometry.warp_section, geometry.weft_section)
         spacing = max(fabric.warp_spacing_m, fabric.weft_spacing_m)
-        self.length_ratios = tuple(set_length_ratio(fabric, self.spec, k) for k in (0, 1))
         super().__init__(spacing, geometry.thickness_m, cache_dir)
 
     def content(self) -> dict:
         return cloth_content(self.fabric, self.spec, self.yarn)
+
+    @cached_property
+    def length_ratios(self) -> tuple[float, float]:
+        """Each set's ``fabric.set_length_ratio`` (found once, when volume runs are first
+        thinned: a build whose level volumes are all read back never needs it)."""
+        return tuple(set_length_ratio(self.fabric, self.spec, k) for k in (0, 1))
 
     def finest_voxel_m(self) -> float:
         height = min(section.height_m for section in self.sections)
