@@ -22,11 +22,13 @@ because zlib would not make them smaller).
 
 from __future__ import annotations
 
+import functools
 import os
 import struct
 import uuid
 import zlib
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +44,7 @@ GRID_TYPE = "Tree_float_5_4_3"
 NO_MASK_AND_ALL_VALS = 6
 COMPRESS_ZIP = 1
 LOG2 = (5, 4, 3)  # root children (4096^3), internal (128^3), leaves (8^3)
+SHIFTS = (12, 7, 3)  # log2 of each level's node width in voxels
 
 
 @dataclass(frozen=True)
@@ -113,32 +116,44 @@ def _mask(bits: np.ndarray, size: int) -> bytes:
     return np.packbits(mask.reshape(-1, 8), axis=1, bitorder="little").tobytes()
 
 
-def _spans(keys: np.ndarray, start: int, end: int) -> tuple[np.ndarray, list]:
-    """The distinct node keys of rows start:end (sorted, contiguous) and each one's rows."""
-    found, first = np.unique(keys[start:end], axis=0, return_index=True)
-    edges = [start + int(f) for f in first] + [end]
-    return found, list(zip(edges[:-1], edges[1:], strict=True))
+def _node_starts(keys: np.ndarray) -> np.ndarray:
+    """Row indices where a run of equal node keys (rows of a sorted (n, 3)) begins."""
+    return np.flatnonzero(np.r_[True, np.any(keys[1:] != keys[:-1], axis=1)])
 
 
 def _internal(children: np.ndarray, log2: int) -> list[bytes]:
     """An internal node's topology: child mask, (empty) value mask, zero tile values."""
     size = (1 << log2) ** 3
     local = _offsets(children & ((1 << log2) - 1), log2)
-    return [_mask(local, size), _mask([], size), _values(np.zeros(size))]
+    return [_mask(local, size), _mask([], size), _zero_values(size)]
 
 
-def _tree(grid: FloatGrid) -> tuple[bytes, bytes]:
-    """(topology, leaf buffers) of a grid's non-zero voxels."""
-    ijk = np.asarray(grid.ijk, dtype=np.int64).reshape(-1, 3)
-    values = np.asarray(grid.values, dtype=np.float32).ravel()
-    keep = values != 0.0
-    ijk, values = ijk[keep], values[keep]
-    if np.any(np.abs(ijk) >= 2**31 - 4096):
-        raise InputError("VDB voxel indices must fit in int32")
-    shifts = (12, 7, 3)  # log2 of each level's node width in voxels
-    keys = [ijk >> s for s in shifts]
-    # Depth-first coordinate order: by root child, internal child, leaf, voxel.
-    rank = np.lexsort(
+@functools.cache
+def _zero_values(size: int) -> bytes:
+    """``_values`` of ``size`` zeros (every internal node's tile values)."""
+    return _values(np.zeros(size))
+
+
+def _leaves(ijk: np.ndarray, values: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, list]:
+    """Value masks (L, 64) uint8 and value buffers of the 8^3 leaves beginning at rows
+    ``starts`` of the sorted voxels, all at once."""
+    first = np.zeros(len(ijk), dtype=bool)
+    first[starts] = True
+    leaf = np.cumsum(first) - 1
+    bits = _offsets(ijk & 7, 3)
+    dense = np.zeros((len(starts), 512), np.float32)
+    dense[leaf, bits] = values
+    active = np.zeros((len(starts), 512), bool)
+    active[leaf, bits] = True
+    masks = np.packbits(active.reshape(-1, 64, 8), axis=2, bitorder="little").reshape(-1, 64)
+    return masks, [_values(row) for row in dense]
+
+
+def _depth_first(ijk: np.ndarray) -> np.ndarray:
+    """The order of voxels (n, 3) int64 in a tree's depth-first coordinate order: by
+    root child, internal child, leaf, voxel."""
+    keys = [ijk >> s for s in SHIFTS]
+    return np.lexsort(
         [
             _offsets(ijk & 7, 3),
             _offsets(keys[2] & 15, 4),
@@ -148,26 +163,43 @@ def _tree(grid: FloatGrid) -> tuple[bytes, bytes]:
             keys[0][:, 0],
         ]
     )
-    ijk, values = ijk[rank], values[rank]
-    keys = [ijk >> s for s in shifts]
+
+
+def _voxels(grid: FloatGrid) -> np.ndarray:
+    """A grid's voxel indices as (n, 3) int64, refused unless they fit in int32."""
+    ijk = np.asarray(grid.ijk, dtype=np.int64).reshape(-1, 3)
+    if np.any(np.abs(ijk) >= 2**31 - 4096):
+        raise InputError("VDB voxel indices must fit in int32")
+    return ijk
+
+
+def _tree(grid: FloatGrid, rank: np.ndarray) -> tuple[bytes, bytes]:
+    """(topology, leaf buffers) of a grid's non-zero voxels, ``rank`` their
+    ``_depth_first`` order."""
+    values = np.asarray(grid.values, dtype=np.float32).ravel()[rank]
+    keep = values != 0.0
+    ijk, values = _voxels(grid)[rank][keep], values[keep]
+    keys = [ijk >> s for s in SHIFTS]
+    leaf_rows = _node_starts(keys[2])
+    masks, leaf_values = _leaves(ijk, values, leaf_rows)
+    leaf_keys = keys[2][leaf_rows]
+    mid_of_leaf = np.r_[_node_starts(leaf_keys >> 4), len(leaf_rows)]
+    mid_keys = (leaf_keys >> 4)[mid_of_leaf[:-1]]
+    root_of_mid = np.r_[_node_starts(mid_keys >> 5), len(mid_keys)]
     topology = [struct.pack("<i", 1), struct.pack("<f", 0.0)]
-    roots, root_spans = _spans(keys[0], 0, len(ijk))
-    topology.append(struct.pack("<II", 0, len(roots)))
-    buffers = []
-    for root, (a, b) in zip(roots, root_spans, strict=True):
-        topology.append(struct.pack("<3i", *(int(c) << 12 for c in root)))
-        mids, mid_spans = _spans(keys[1], a, b)
-        topology += _internal(mids, 5)
-        for c, d in mid_spans:
-            leaves, leaf_spans = _spans(keys[2], c, d)
-            topology += _internal(leaves, 4)
-            for e, g in leaf_spans:
-                bits = _offsets(ijk[e:g] & 7, 3)
-                mask = _mask(bits, 512)
-                dense = np.zeros(512, np.float32)
-                dense[bits] = values[e:g]
-                topology.append(mask)
-                buffers += [mask, _values(dense)]
+    topology.append(struct.pack("<II", 0, len(root_of_mid) - 1))
+    for a, b in zip(root_of_mid[:-1], root_of_mid[1:], strict=True):
+        topology.append(struct.pack("<3i", *(int(c) << 12 for c in mid_keys[a] >> 5)))
+        topology += _internal(mid_keys[a:b], 5)
+        for m in range(a, b):
+            c, d = mid_of_leaf[m], mid_of_leaf[m + 1]
+            topology += _internal(leaf_keys[c:d], 4)
+            topology.append(masks[c:d].tobytes())
+    buffers = [
+        part
+        for mask, data in zip(masks, leaf_values, strict=True)
+        for part in (mask.tobytes(), data)
+    ]
     return b"".join(topology), b"".join(buffers)
 
 
@@ -177,16 +209,24 @@ def write_vdb_file(path: "str | os.PathLike", grids: Sequence[FloatGrid]) -> Pat
     header += str(uuid.uuid4()).encode("ascii") + _meta_map({})
     header += struct.pack("<i", len(grids))
 
+    ranks: dict[int, np.ndarray] = {}  # the grids of one volume share their voxels' order
+    for grid in grids:
+        if id(grid.ijk) not in ranks:
+            ranks[id(grid.ijk)] = _depth_first(_voxels(grid))
+    # zlib and numpy's copies release the GIL: the trees are made in threads (the same
+    # bytes as one at a time).
+    with ThreadPoolExecutor(max(1, min(len(grids), os.cpu_count() or 1))) as pool:
+        trees = list(pool.map(lambda grid: _tree(grid, ranks[id(grid.ijk)]), grids))
+
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as handle:
             handle.write(header)
-            for grid in grids:
+            for grid, (topology, buffers) in zip(grids, trees, strict=True):
                 handle.write(_string(grid.name) + _string(GRID_TYPE) + _string(""))
                 offsets_at = handle.tell()
                 handle.write(struct.pack("<3q", 0, 0, 0))
                 grid_pos = handle.tell()
                 meta = {"class": "fog volume", "name": grid.name, **grid.metadata}
-                topology, buffers = _tree(grid)
                 handle.write(struct.pack("<I", COMPRESS_ZIP) + _meta_map(meta) + _unit_transform())
                 handle.write(topology)
                 block_pos = handle.tell()
