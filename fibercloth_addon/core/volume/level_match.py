@@ -160,9 +160,17 @@ def _samples(grid: VoxelGrid, origins: list[np.ndarray], directions: np.ndarray)
     h = grid.voxel_size_m
     step = h / 4.0
     shape = np.array(grid.shape)
-    lookup = grid.dense(np.arange(grid.occupied, dtype=np.int64), fill=grid.occupied)
+    # Voxel -> its index among the occupied ones (``occupied``: empty), padded by one
+    # empty voxel on every side so that the 8 corners of any point whose lower corner
+    # lies in [-1, shape - 1] are read without a bounds test.
+    lookup = np.pad(
+        grid.dense(np.arange(grid.occupied, dtype=np.int64), fill=grid.occupied),
+        1,
+        constant_values=grid.occupied,
+    ).ravel()
+    strides = np.array([(shape[1] + 2) * (shape[2] + 2), shape[2] + 2, 1])
+    offsets = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)]) @ strides
     z_low, z_high = grid.origin_m[2], grid.origin_m[2] + shape[2] * h
-    corners = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
     out = _Samples([], [], [], [], step, len(origins[0]))
     for o, w in zip(origins, directions, strict=True):
         near = max(0.0, (o[0, 2] - z_high) / -w[2])
@@ -170,11 +178,13 @@ def _samples(grid: VoxelGrid, origins: list[np.ndarray], directions: np.ndarray)
         f = (o[:, None, :] + t[None, :, None] * w - grid.origin_m) / h - 0.5
         base = np.floor(f).astype(np.int64)
         frac = (f - base).astype(np.float32)
-        index = base[..., None, :] + corners  # (rays, steps, 8, 3)
-        inside = np.all((index >= 0) & (index < shape), axis=-1)
-        which = np.full(inside.shape, grid.occupied, dtype=np.int64)
-        which[inside] = lookup[tuple(index[inside].T)]
-        weight = np.prod(np.where(corners == 1, frac[..., None, :], 1 - frac[..., None, :]), -1)
+        near_grid = np.all((base >= -1) & (base < shape), axis=-1)
+        which = np.full(near_grid.shape + (8,), grid.occupied, dtype=np.int64)
+        which[near_grid] = lookup[((base[near_grid] + 1) @ strides)[:, None] + offsets]
+        fx, fy, fz = (np.stack([1 - frac[..., k], frac[..., k]], -1) for k in range(3))
+        weight = (fx[..., :, None, None] * fy[..., None, :, None] * fz[..., None, None, :]).reshape(
+            which.shape
+        )
         used = np.any(which < grid.occupied, axis=-1)
         out.corner.append(which[used])
         out.weight.append(weight[used])
