@@ -195,9 +195,15 @@ class FitPatch:
         self.cloud.data.materials.append(None)
 
     def fiber_rgb(self, views=FIT_VIEWS) -> np.ndarray:
-        """Mean linear RGB of the fibers in each view (V, 3)."""
+        """Mean linear RGB of the fibers in each view (V, 3). Cycles keeps the curves'
+        BVH between the views (persistent data: only the camera and sun move; the
+        demo's silk patch 2.19 -> 1.24 s, the same means), then frees it."""
         self.fibers.hide_render, self.cloud.hide_render = False, True
-        return self._render(views)
+        self.scene.render.use_persistent_data = True
+        try:
+            return self._render(views)
+        finally:
+            self.scene.render.use_persistent_data = False
 
     def volume_rgb(self, albedo, phase: Phase, views=FIT_VIEWS) -> np.ndarray:
         """Mean linear RGB of the volume with ``albedo`` and ``phase`` in each view."""

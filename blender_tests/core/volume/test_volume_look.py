@@ -51,8 +51,11 @@ def test_the_phase_is_found_on_and_between_grid_points():
         look = fit_volume_look(reference, render, TRUE_ALBEDO, 0.9)
         assert abs(look.g - best) <= (1e-9 if best in PHASE_GRID else 0.05), look.g
         assert max(look.delta_e) < 0.5 and min(look.table_delta_e) > 5.0
-        # the grid's middle three points suffice when the least miss is between them
-        assert look.renders == 3 + 2 + ALBEDO_STEPS
+        # the grid's middle three points suffice when the least miss is between them;
+        # on a grid point the table's albedo already matches: no albedo step renders
+        assert look.renders <= 1 + 3 + 1 + ALBEDO_STEPS
+        if best in PHASE_GRID:
+            assert look.renders == 1 + 3 + 1
 
 
 @pytest.mark.parametrize("best", [-0.5, -0.3, -0.2, 0.0, 0.1, 0.3, 0.45, 0.6, 0.7, 0.85, 0.95])
@@ -84,6 +87,8 @@ def test_the_albedo_is_found_per_channel():
         assert np.allclose(look.albedo, TRUE_ALBEDO, atol=tolerance, rtol=0), look.albedo
         assert look.g == pytest.approx(0.3)
         assert max(look.delta_e) < 0.3
+        # the model's one step lands within ALBEDO_TOLERANCE: the stage stops there
+        assert look.renders == 1 + 3 + 1 + (1 if power == 1.0 else ALBEDO_STEPS)
 
 
 def test_a_look_brighter_than_any_volume_keeps_the_albedo_physical():

@@ -28,7 +28,6 @@ import struct
 import uuid
 import zlib
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +35,7 @@ import numpy as np
 
 from ..base.errors import InputError, WorkError
 from ..base.storage import atomic_write_path
+from ..base.threads import thread_map
 
 MAGIC = 0x56444220
 FILE_VERSION = 224
@@ -215,8 +215,7 @@ def write_vdb_file(path: "str | os.PathLike", grids: Sequence[FloatGrid]) -> Pat
             ranks[id(grid.ijk)] = _depth_first(_voxels(grid))
     # zlib and numpy's copies release the GIL: the trees are made in threads (the same
     # bytes as one at a time).
-    with ThreadPoolExecutor(max(1, min(len(grids), os.cpu_count() or 1))) as pool:
-        trees = list(pool.map(lambda grid: _tree(grid, ranks[id(grid.ijk)]), grids))
+    trees = thread_map(lambda grid: _tree(grid, ranks[id(grid.ijk)]), grids)
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as handle:

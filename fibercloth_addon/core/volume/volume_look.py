@@ -23,7 +23,8 @@ of it renders, in a few views, the colour the same patch renders as fibers
 2. albedo, per channel at that g: the sum over views of the channel is matched by
    secant steps in s = sqrt(1 - albedo), in which a thick slab's diffuse reflectance,
    about (1 - s) / (1 + s), is nearly linear (the first step uses that model), the
-   albedo kept in [0, 1]; channels are independent in an RGB renderer.
+   albedo kept in [0, 1]; channels are independent in an RGB renderer. The steps stop
+   once every channel is within ``ALBEDO_TOLERANCE`` of the fibers'.
 
 Every HG candidate is kept; the one with the smallest colour error (CIEDE2000, summed
 squares over views) wins.
@@ -41,9 +42,13 @@ from ..base.errors import InputError
 from ..base.progress import Progress
 from ..fiber.colour import rgb_delta_e
 
-FIT_VERSION = 1  # part of cached fits' keys: bump when the fit or its renders change
+FIT_VERSION = 2  # part of cached fits' keys: bump when the fit or its renders change
 PHASE_GRID = (-0.3, 0.0, 0.3, 0.6, 0.85)
-ALBEDO_STEPS = 3  # renders of the albedo stage
+ALBEDO_STEPS = 3  # renders of the albedo stage at most
+# The albedo stage stops once every channel's sum over the views is this close to the
+# fibers' (relative): 0.5 % of luminance is 0.1 in CIELAB L* at the cloth's lightness
+# (Y ~ 0.1-0.5), and the secant's next step changes the albedo by less than that again.
+ALBEDO_TOLERANCE = 0.005
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])  # Rec. 709 / linear sRGB Y weights
 DARK = 1e-4  # radiance floor in ratios (a black channel of a render)
 
@@ -166,6 +171,12 @@ def _secant(s: list[np.ndarray], sums: list[np.ndarray], target: np.ndarray) -> 
     return np.clip(s[1] + step, 0.0, 1.0)
 
 
+def _matched(sums: np.ndarray, target: np.ndarray) -> bool:
+    """Whether every channel's rendered sum is within ``ALBEDO_TOLERANCE`` of the
+    target's (relative, above the ``DARK`` floor)."""
+    return bool(np.all(np.abs(sums - target) <= ALBEDO_TOLERANCE * np.maximum(target, DARK)))
+
+
 def fit_volume_look(
     fiber_rgb: np.ndarray,
     render: Renderer,
@@ -198,6 +209,8 @@ def fit_volume_look(
     scale = sums[0] * (1.0 + s[0]) / np.maximum(1.0 - s[0], DARK)
     s.append(np.where(s[0] < 1.0, _model_s(target, scale), s[0]))
     for step in range(ALBEDO_STEPS):
+        if _matched(sums[-1], target):
+            break
         sums.append(shade(1.0 - s[-1] ** 2, g).sum(axis=0))
         if step < ALBEDO_STEPS - 1:
             s.append(_secant(s[-2:], sums[-2:], target))
