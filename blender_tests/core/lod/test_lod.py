@@ -30,6 +30,9 @@ from fibercloth_addon.core.lod.sampling import (
     path_samples,
     thinned_yarn,
     volume_run,
+    yarn_proxies_at,
+    yarn_proxy_bundles,
+    yarn_proxy_radii,
     yarn_stride,
 )
 from fibercloth_addon.core.textile.fabric import Fabric, set_length_ratio, set_paths
@@ -299,6 +302,58 @@ def test_proxies_keep_the_real_fibers_extinction(voxel_m, runs):
     stderr = real_w.std() / real_w.mean() / math.sqrt(len(proxy_w) / len(real_w) * len(real_w))
     ratio = proxy_w.sum() / real_w.sum()
     assert abs(ratio - 1.0) <= 5.0 * stderr + 0.005, (ratio, stderr)
+
+
+def projected_widths(bundles) -> np.ndarray:
+    """Per fiber, sum 2 r L (m^2)."""
+    out = []
+    for b in bundles:
+        length = np.linalg.norm(np.diff(b.points.astype(np.float64), axis=1), axis=2).sum(1)
+        out.append(2.0 * b.radius_m.astype(np.float64) * length)
+    return np.concatenate(out)
+
+
+def test_yarn_proxies_keep_the_real_yarns_extinction():
+    """A level of voxels many yarn widths wide is built of yarn proxies (one per ply
+    along each kept run), finer levels and designed cloths of fiber proxies; the yarn
+    proxies along runs a garment keeps (``volume_run`` at 2 points per voxel, every
+    q-th yarn) carry the projected width, sum 2 r L, of every real fiber and hair
+    flyaway of those 12 q yarns, within 5 standard errors: the hairs' Poisson counts
+    in the yarns and in the proxies' 5 cm calibration, and the fibers' helix length
+    spread."""
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    spec, yarn = get_fiber("wool"), default_yarn("wool")
+    geometry = fabric.geometry(spec)
+    sections = (geometry.warp_section, geometry.weft_section)
+    width = max(section.width_m for section in sections)
+    assert not yarn_proxies_at(fabric, spec, yarn, sections, 2.0 * width, False)
+    h = 16.0 * width
+    assert yarn_proxies_at(fabric, spec, yarn, sections, h, False)
+    assert not yarn_proxies_at(fabric, spec, yarn, sections, h, True)
+    layout = surface_layout(plane(0.04, 4), fabric, spec)
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    q = [yarn_stride(h, spacing) for spacing in spacings]
+    assert min(q) >= 2
+    every = [paths[: 12 * q[k]] for k, paths in enumerate((layout.warp_paths, layout.weft_paths))]
+    ratios = [set_length_ratio(fabric, spec, k) for k in (0, 1)]
+    kept = [[volume_run(run, h, ratios[k], 2) for run in every[k][:: q[k]]] for k in (0, 1)]
+    factors = tuple(length_factor([(a, b) for _, a, b in pairs]) for pairs in kept)
+    radii = yarn_proxy_radii(fabric, spec, yarn, h, factors)
+    proxies = yarn_proxy_bundles(
+        [[run for run, _, _ in pairs] for pairs in kept], radii, yarn.plies
+    )
+    assert all(b.fiber_count == yarn.plies for b in proxies)
+    real = sum(fabric_set_bundles(fabric, spec, yarn, *every), [])
+    real_w, proxy_w = projected_widths(real), projected_widths(proxies)
+    hairs = np.concatenate([b.flyaway == 2 for b in real])
+    share = real_w[hairs].sum() / real_w.sum()
+    in_calibration = yarn.hair_density_per_m * sampling.YARN_CALIBRATION_M * yarn.plies
+    fibers = real_w[~hairs]
+    variance = share**2 * (1.0 / hairs.sum() + 1.0 / in_calibration) + (
+        fibers.std() / fibers.mean()
+    ) ** 2 / len(fibers)
+    ratio = proxy_w.sum() / real_w.sum()
+    assert abs(ratio - 1.0) <= 5.0 * math.sqrt(variance), (ratio, variance, share)
 
 
 def test_first_order_map_follows_a_curved_surface():

@@ -15,6 +15,9 @@ def ranges(start: np.ndarray, count: np.ndarray) -> np.ndarray:
 
 
 EDGE = 1e-9  # cells: a box this near a cell boundary stays out of the cell beyond it
+# Grids of at most this many cells keep each cell's first entry in a dense table (8 bytes
+# a cell), so a query reads its cell's boxes without a binary search.
+DENSE_CELLS = 1 << 23
 
 
 class BoxGrid:
@@ -44,6 +47,10 @@ class BoxGrid:
         ids = np.ravel_multi_index(cells.T, self.dims)
         order = np.argsort(ids, kind="stable")
         self.ids, self.boxes = ids[order], owner[order]
+        size = int(np.prod(self.dims))
+        self.first = (
+            np.searchsorted(self.ids, np.arange(size + 1), "left") if size <= DENSE_CELLS else None
+        )
 
     def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point index, box index) pairs: every box listed in each point's cell
@@ -53,6 +60,10 @@ class BoxGrid:
         c = np.floor((points - self.origin) / self.cell).astype(np.int64)
         inside = np.all((points >= self.origin) & (points <= self.high), axis=1)
         ids = np.ravel_multi_index(np.clip(c, 0, self.dims - 1).T, self.dims)
-        start = np.searchsorted(self.ids, ids, "left")
-        count = np.where(inside, np.searchsorted(self.ids, ids, "right") - start, 0)
+        if self.first is not None:
+            start = self.first[ids]
+            count = np.where(inside, self.first[ids + 1] - start, 0)
+        else:
+            start = np.searchsorted(self.ids, ids, "left")
+            count = np.where(inside, np.searchsorted(self.ids, ids, "right") - start, 0)
         return np.repeat(np.arange(len(c)), count), self.boxes[ranges(start, count)]

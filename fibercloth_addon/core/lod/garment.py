@@ -14,6 +14,7 @@ from ..textile.surface import (
     UVSurface,
     bundles_on_surface,
     numbered_runs_on_surface,
+    polylines_on_surface,
     surface_layout,
 )
 from ..textile.swatch import NO_DESIGN
@@ -29,8 +30,12 @@ from .sampling import (
     length_factor,
     level_bundles,
     path_samples,
+    run_points_per_voxel,
     thinned_set_bundles,
     volume_run,
+    yarn_proxies_at,
+    yarn_proxy_bundles,
+    yarn_proxy_radii,
 )
 
 
@@ -96,6 +101,12 @@ def garment_on_surface(
     # volume level's a few points per voxel), so memory and time follow what the camera
     # needs rather than the cloth's area.
     patch = MatchPatch(fabric, spec, yarn, cache_dir)
+    designed = designs != NO_DESIGN
+    yarn_levels = {
+        j: yarn_proxies_at(fabric, spec, yarn, sections, plan.voxel_size(j), designed)
+        for j in np.unique(plan.level).tolist()
+        if is_built(j) and not is_curves(j)
+    }
     runs: dict[int, tuple[list, list]] = {}  # level -> each set's (yarn index, run) pairs
     lengths: dict[int, tuple[list, list]] = {}  # level -> each set's (run, kept) lengths
     for k in (0, 1):
@@ -109,7 +120,9 @@ def garment_on_surface(
                 if is_curves(level):
                     runs.setdefault(level, ([], []))[k].append((yarn_index, piece.copy()))
                 elif keeps_yarn(yarn_index, h, spacings[k]):
-                    kept, length, kept_length = volume_run(piece, h, patch.length_ratios[k])
+                    kept, length, kept_length = volume_run(
+                        piece, h, patch.length_ratios[k], run_points_per_voxel(yarn_levels[level])
+                    )
                     runs.setdefault(level, ([], []))[k].append((yarn_index, kept))
                     lengths.setdefault(level, ([], []))[k].append((length, kept_length))
     total = max(1, len(runs))
@@ -134,20 +147,27 @@ def garment_on_surface(
             continue
         h = plan.voxel_size(level)
         factors = tuple(length_factor(pairs) for pairs in lengths[level])
-        bundles = level_bundles(
-            fabric,
-            spec,
-            yarn,
-            sections,
-            level,
-            h,
-            warp_runs,
-            weft_runs,
-            stage(index),
-            design,
-            factors,
-        )
-        mapped = bundles_on_surface(surface, bundles, layout.origin)
+        if yarn_levels[level]:
+            mapped = yarn_proxy_bundles(
+                [polylines_on_surface(surface, r, layout.origin) for r in (warp_runs, weft_runs)],
+                yarn_proxy_radii(fabric, spec, yarn, h, factors),
+                yarn.plies,
+            )
+        else:
+            bundles = level_bundles(
+                fabric,
+                spec,
+                yarn,
+                sections,
+                level,
+                h,
+                warp_runs,
+                weft_runs,
+                stage(index),
+                design,
+                factors,
+            )
+            mapped = bundles_on_surface(surface, bundles, layout.origin)
         if mapped:
             volumes[level] = level_volume(mapped, level, h, patch)
     summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes, widths)}

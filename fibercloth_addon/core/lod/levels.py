@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 EVERY_FIBER, OFFSCREEN, OFF_MESH = -1, -100, -101  # thinned curves: EVERY_FIBER - k (curve_level)
-LOD_VERSION = 5  # part of the level VDBs' content keys: bump when what a level holds changes
+LOD_VERSION = 6  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 
 

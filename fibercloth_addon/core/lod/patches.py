@@ -43,10 +43,20 @@ from ..volume.voxelize import (
 )
 from .levels import LOD_VERSION, curve_stride
 from .plan import finest_voxel_m
-from .sampling import keeps_yarn, length_factor, level_bundles, thinned_set_bundles, volume_run
+from .sampling import (
+    keeps_yarn,
+    length_factor,
+    level_bundles,
+    run_points_per_voxel,
+    thinned_set_bundles,
+    volume_run,
+    yarn_proxies_at,
+    yarn_proxy_bundles,
+    yarn_proxy_radii,
+)
 
 MATCH_PATCH_SPACINGS = 16  # side of the flat patch a level is matched on, in yarn spacings
-MATCH_CACHE_VERSION = 1  # part of the cached matches' keys: bump when a match changes
+MATCH_CACHE_VERSION = 2  # part of the cached matches' keys: bump when a match changes
 Measured = TypeVar("Measured")
 
 
@@ -282,9 +292,12 @@ class MatchPatch(FlatPatch):
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         layout = self._layout(side_m)
+        yarn_proxies = yarn_proxies_at(
+            self.fabric, self.spec, self.yarn, self.sections, voxel_m, False
+        )
         kept = [
             [
-                volume_run(p, voxel_m, ratio)
+                volume_run(p, voxel_m, ratio, run_points_per_voxel(yarn_proxies))
                 for i, p in enumerate(paths)
                 if keeps_yarn(i, voxel_m, spacing)
             ]
@@ -295,6 +308,9 @@ class MatchPatch(FlatPatch):
         ]
         runs = [[run for run, _, _ in pairs] for pairs in kept]
         factors = tuple(length_factor([(a, b) for _, a, b in pairs]) for pairs in kept)
+        if yarn_proxies:
+            radii = yarn_proxy_radii(self.fabric, self.spec, self.yarn, voxel_m, factors)
+            return yarn_proxy_bundles(runs, radii, self.yarn.plies)
         return level_bundles(
             self.fabric,
             self.spec,

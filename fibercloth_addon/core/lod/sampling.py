@@ -5,16 +5,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
 from ..textile.swatch import NO_DESIGN, fabric_set_bundles, fabric_yarn
 from ..textile.yarn import FiberBundle
+from ..volume.voxelize import subvoxels_for
 
 CALIBRATION_PITCHES = 20  # twist pitches of yarn measuring a coarse sampling's length loss
 MIN_PROXIES_PER_PLY = 3  # a thinned curve level keeps at least this many fibers per ply
 MIN_THINNED_SAMPLES = 8  # samples per twist pitch a thinned curve level keeps at least
 RUN_POINTS_PER_VOXEL = 4  # centreline points per voxel a volume level keeps of a flat run
+YARN_PROXY_POINTS_PER_VOXEL = 2  # what a yarn proxy keeps: as fiber proxies sample their twist
+# A volume level whose sub-voxels span this many yarn widths is built of yarn proxies
+# (``yarn_proxies_at``): a yarn's plies and fibers then lie within an eighth of a
+# sub-voxel of its axis, below what the level's variance resolves.
+YARN_PROXY_WIDTHS = 4.0
+YARN_CALIBRATION_M = 0.05  # straight yarn measuring a set's projected width per metre
 # A level's (designs, yarn indices of its warp and weft runs): ``fabric_set_bundles``'s
 # last two arguments; the runs of a garment are pieces of numbered yarns.
 DESIGNED_NONE = (NO_DESIGN, (None, None))
@@ -53,10 +61,10 @@ def proxy_count(fibers_per_ply: int, ply_area_m2: float, voxel_m: float) -> int:
 
 
 def volume_run(
-    run: np.ndarray, voxel_m: float, length_ratio: float
+    run: np.ndarray, voxel_m: float, length_ratio: float, per_voxel: int = RUN_POINTS_PER_VOXEL
 ) -> tuple[np.ndarray, float, float]:
     """A flat yarn run (N, 3) as a volume level of ``voxel_m`` voxels keeps it: the
-    means of consecutive windows of its points about 1 / ``RUN_POINTS_PER_VOXEL`` of a
+    means of consecutive windows of its points about 1 / ``per_voxel`` of a
     voxel long, between its exact end points (so the runs of neighbouring levels still
     meet), as a new array (a run already that coarse: a copy); the yarn's length there
     - ``length_ratio`` (its set's, ``fabric.set_length_ratio``) times the run's length
@@ -66,7 +74,7 @@ def volume_run(
     steps = np.diff(run, axis=0)
     length = length_ratio * float(np.linalg.norm(steps[:, :2], axis=1).sum())
     step = float(np.median(np.linalg.norm(steps, axis=1))) if len(steps) else 0.0
-    window = int(voxel_m / RUN_POINTS_PER_VOXEL / max(step, 1e-300))
+    window = int(voxel_m / per_voxel / max(step, 1e-300))
     if window < 2 or len(run) <= 2 * window:
         kept = run.copy()
     else:
@@ -110,11 +118,9 @@ def level_bundles(
     (``design``, as for ``thinned_set_bundles``). Runs kept by ``volume_run`` give
     each set's ``length_factor``: its radii are widened by it too, so the proxies
     hold the crimped yarns' fiber length."""
-    every = []
-    for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
-        real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
-        area = math.pi * section.width_m * section.height_m / 4.0 / yarn.plies
-        every.append(real // proxy_count(real, area, h))
+    every = [
+        real // proxies for real, proxies in _fiber_proxies_per_set(fabric, spec, yarn, sections, h)
+    ]
     coarse, widen = volume_sampling(fabric, spec, yarn, h, warp_runs or weft_runs, every)
     sets = fabric_set_bundles(
         fabric, spec, coarse, warp_runs, weft_runs, progress, (every[0], every[1]), *design
@@ -175,3 +181,86 @@ def _projected_width(bundle: FiberBundle) -> float:
     """sum 2 r L over the bundle's fibers (m^2)."""
     steps = np.linalg.norm(np.diff(bundle.points.astype(np.float64), axis=1), axis=2)
     return float(np.sum(2.0 * bundle.radius_m * steps.sum(axis=1)))
+
+
+def _fiber_proxies_per_set(fabric, spec, yarn, sections, h: float) -> list[tuple[int, int]]:
+    """Per set, (real fibers per ply, the level's proxies per ply) (``proxy_count``)."""
+    out = []
+    for tex, section in zip((fabric.warp_tex, fabric.weft_tex), sections, strict=True):
+        real = fabric_yarn(fabric, spec, yarn, tex).fibers_per_ply
+        area = math.pi * section.width_m * section.height_m / 4.0 / yarn.plies
+        out.append((real, proxy_count(real, area, h)))
+    return out
+
+
+def run_points_per_voxel(yarn_proxies: bool) -> int:
+    """Points per voxel ``volume_run`` keeps for a level of yarn proxies or of fiber
+    proxies (which resample their runs along the twist)."""
+    return YARN_PROXY_POINTS_PER_VOXEL if yarn_proxies else RUN_POINTS_PER_VOXEL
+
+
+def yarn_proxies_at(fabric, spec, yarn, sections, h: float, designed: bool) -> bool:
+    """Whether volume level of voxel ``h`` is built of yarn proxies - per kept yarn one
+    capsule chain per ply along its centreline run, together carrying the yarn's whole
+    projected width (``yarn_proxy_bundles``) - in place of fiber proxies: for a one-look
+    cloth (``designed`` False) whose fiber proxies at ``h`` are one per ply, where their
+    sub-voxels (``subvoxels_for`` of the proxies' diameter) span ``YARN_PROXY_WIDTHS``
+    yarn widths. Such a level costs per voxel, not per fiber: no fibers are twisted, no
+    hairs placed, no ply frames made, and its sub-voxels are those of its fiber proxies."""
+    if designed:
+        return False
+    width = max(section.width_m for section in sections)
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    for (real, proxies), spacing in zip(
+        _fiber_proxies_per_set(fabric, spec, yarn, sections, h), spacings, strict=True
+    ):
+        diameter = 2.0 * spec.radius_m * (real // proxies) * yarn_stride(h, spacing)
+        if proxies != 1 or h / subvoxels_for(h, diameter) < YARN_PROXY_WIDTHS * width:
+            return False
+    return True
+
+
+@lru_cache(maxsize=64)
+def yarn_width_per_m(fabric, spec, yarn, which: int) -> float:
+    """A set's real yarn's projected width per metre of its axis (m^2 / m): sum 2 r L
+    over its fibers and hair flyaways along ``YARN_CALIBRATION_M`` of straight yarn,
+    over that length (found once per cloth and set in a process)."""
+    samples = max(2, math.ceil(YARN_CALIBRATION_M / min(yarn.ply_pitch_m, yarn.fiber_pitch_m)))
+    straight = np.c_[np.linspace(0.0, YARN_CALIBRATION_M, samples + 1), np.zeros((samples + 1, 2))]
+    runs = ([straight], []) if which == 0 else ([], [straight])
+    bundles = fabric_set_bundles(fabric, spec, yarn, *runs)[which]
+    return sum(_projected_width(b) for b in bundles) / YARN_CALIBRATION_M
+
+
+def yarn_proxy_radii(fabric, spec, yarn, h: float, length_factors) -> tuple[float, float]:
+    """Each set's yarn proxy radius (m) per ply at voxel ``h``: half its real yarn's
+    projected width per metre (``yarn_width_per_m``) shared by its plies, times the yarn
+    stride it stands for and the set's ``length_factor`` (the crimp its kept run
+    averaged away)."""
+    spacings = (fabric.warp_spacing_m, fabric.weft_spacing_m)
+    return tuple(
+        0.5
+        * yarn_width_per_m(fabric, spec, yarn, k)
+        / yarn.plies
+        * yarn_stride(h, spacings[k])
+        * factor
+        for k, factor in zip((0, 1), length_factors, strict=True)
+    )
+
+
+def yarn_proxy_bundles(runs_by_set, radii, plies: int) -> list[FiberBundle]:
+    """Per run (N, 3) of each set a bundle of ``plies`` fibers along it, of that set's
+    radius (``yarn_proxy_radii``)."""
+    return [
+        FiberBundle(
+            points=np.repeat(np.asarray(run, dtype=np.float32)[None], plies, axis=0),
+            radius_m=np.full(plies, radius, dtype=np.float32),
+            ply=np.arange(plies, dtype=np.int32),
+            random=np.zeros(plies, dtype=np.float32),
+            flyaway=np.zeros(plies, dtype=np.int32),
+            look=np.zeros(plies, dtype=np.int32),
+        )
+        for runs, radius in zip(runs_by_set, radii, strict=True)
+        for run in runs
+        if len(run) >= 2
+    ]

@@ -139,7 +139,12 @@ class UVSurface:
         span = np.maximum(self.uv_high - self.uv_low, 1e-12)
         self.grid = BoxGrid(low, high, np.maximum(np.median(high - low, axis=0), 1e-6 * span))
         edges = np.stack([self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]], axis=2)
-        self._uv_inverse = np.linalg.inv(edges)  # (T, 2, 2): uv offset -> (w1, w2)
+        inverse = np.linalg.inv(edges)  # (T, 2, 2): uv offset -> (w1, w2)
+        # w_k = c_k0 + c_k1 u + c_k2 v for corners k = 1, 2: one row of 6 per triangle
+        offset = -np.einsum("tij,tj->ti", inverse, self.uv[:, 0])
+        self._barycentric = np.concatenate(
+            [offset[:, :1], inverse[:, 0], offset[:, 1:], inverse[:, 1]], axis=1
+        )
 
     def locate(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For UV points (N, 2): the triangle holding each (-1 outside every one) and
@@ -150,13 +155,17 @@ class UVSurface:
         edge = UV_TOLERANCE * np.maximum(self.uv_span, 1e-12)
         uv = np.where((uv >= low - edge) & (uv <= high + edge), np.clip(uv, low, high), uv)
         point, tri = self.grid.candidates(uv)
-        w = np.einsum("nij,nj->ni", self._uv_inverse[tri], uv[point] - self.uv[tri, 0])
-        bary = np.stack([1.0 - w[:, 0] - w[:, 1], w[:, 0], w[:, 1]], axis=1)
-        hit = np.all(bary >= -1e-9, axis=1)
+        c = self._barycentric[tri]
+        u, v = uv[point, 0], uv[point, 1]
+        w1 = c[:, 0] + c[:, 1] * u + c[:, 2] * v
+        w2 = c[:, 3] + c[:, 4] * u + c[:, 5] * v
+        w0 = 1.0 - w1 - w2
+        hit = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
         found = np.full(len(uv), -1)
         weights = np.zeros((len(uv), 3))
-        found[point[hit]] = tri[hit]
-        weights[point[hit]] = bary[hit]
+        at = point[hit]
+        found[at] = tri[hit]
+        weights[at] = np.stack([w0[hit], w1[hit], w2[hit]], axis=1)
         return found, weights
 
     @property
@@ -360,6 +369,26 @@ def fabric_on_surface(
 def bundles_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> list:
     """Flat bundles mapped onto the surface (``_on_surface``), the emptied ones dropped."""
     return [m for m in (_on_surface(surface, b, origin) for b in bundles) if m is not None]
+
+
+def polylines_on_surface(
+    surface: UVSurface, polylines: list[np.ndarray], origin: np.ndarray
+) -> list[np.ndarray]:
+    """Flat polylines (each (N, 3)) mapped onto the surface point by point
+    (``map_flat``), all in one batch; a polyline with points off the mesh is split
+    there into its stretches of at least two points on it."""
+    if not polylines:
+        return []
+    points, valid = surface.map_flat(np.concatenate(polylines).astype(np.float64), origin)
+    cuts = np.cumsum([len(p) for p in polylines])[:-1]
+    out = []
+    for mapped, on in zip(np.split(points, cuts), np.split(valid, cuts), strict=True):
+        if on.all():
+            out.append(mapped)
+            continue
+        edges = np.flatnonzero(np.diff(np.r_[0, on.astype(np.int8), 0]))
+        out += [mapped[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+    return out
 
 
 def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
