@@ -16,7 +16,8 @@ from fibercloth_addon.core.volume.vdb_format import (
 
 def sparse_grids() -> list[FloatGrid]:
     """Voxels scattered over +-5000 (several 4096^3 root children, negative indices)
-    and a dense 40^3 corner; metadata of every supported type."""
+    and a dense 40^3 corner; metadata of every supported type; a grid sharing those
+    voxels with every value 0 (written empty)."""
     rng = np.random.default_rng(0)
     ijk = np.unique(
         np.concatenate([rng.integers(-5000, 5000, (3000, 3)), rng.integers(0, 40, (2000, 3))]),
@@ -24,7 +25,11 @@ def sparse_grids() -> list[FloatGrid]:
     )
     values = rng.uniform(0.1, 5.0, len(ijk)).astype(np.float32)
     meta = {"voxel_size_m": 1.25e-6, "units": "1/m", "subvoxels": 3, "flag": True}
-    return [FloatGrid("sigma_mean", ijk, values, meta), FloatGrid("few", ijk[:7], values[:7], {})]
+    return [
+        FloatGrid("sigma_mean", ijk, values, meta),
+        FloatGrid("few", ijk[:7], values[:7], {}),
+        FloatGrid("zero", ijk, np.zeros_like(values), {}),
+    ]
 
 
 def sorted_voxels(ijk, values):
@@ -36,8 +41,11 @@ def test_own_reader_reads_back_every_voxel_and_value(tmp_path):
     path = write_vdb_file(tmp_path / "grids.vdb", sparse_grids())
     for grid in sparse_grids():
         back = read_vdb_grid(path, grid.name)
+        active = grid.values != 0
         for got, want in zip(
-            sorted_voxels(back.ijk, back.values), sorted_voxels(grid.ijk, grid.values), strict=True
+            sorted_voxels(back.ijk, back.values),
+            sorted_voxels(grid.ijk[active], grid.values[active]),
+            strict=True,
         ):
             np.testing.assert_array_equal(got, want)
         assert back.metadata == {"class": "fog volume", "name": grid.name, **grid.metadata}
@@ -60,7 +68,7 @@ def test_blenders_openvdb_reads_the_same_voxels(blender, tmp_path):
     path = write_vdb_file(tmp_path / "grids.vdb", sparse_grids())
     for grid in sparse_grids():
         vdb = openvdb.read(str(path), grid.name)
-        assert vdb.activeVoxelCount() == len(grid.ijk)
+        assert vdb.activeVoxelCount() == np.count_nonzero(grid.values)
         assert vdb.gridClass == openvdb.GridClass.FOG_VOLUME
         accessor = vdb.getConstAccessor()
         got = [accessor.getValue(tuple(int(c) for c in p)) for p in grid.ijk]
@@ -75,5 +83,5 @@ def test_blenders_volume_loader_reads_the_grids(blender, tmp_path):
     volume = bpy.data.volumes.new("check")
     volume.filepath = str(path)
     assert volume.grids.load()
-    assert sorted(g.name for g in volume.grids) == ["few", "sigma_mean"]
+    assert sorted(g.name for g in volume.grids) == ["few", "sigma_mean", "zero"]
     assert {g.data_type for g in volume.grids} == {"FLOAT"}

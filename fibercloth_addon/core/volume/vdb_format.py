@@ -118,6 +118,8 @@ def _mask(bits: np.ndarray, size: int) -> bytes:
 
 def _node_starts(keys: np.ndarray) -> np.ndarray:
     """Row indices where a run of equal node keys (rows of a sorted (n, 3)) begins."""
+    if not len(keys):
+        return np.zeros(0, dtype=np.int64)
     return np.flatnonzero(np.r_[True, np.any(keys[1:] != keys[:-1], axis=1)])
 
 
