@@ -16,11 +16,17 @@ R = TypeVar("R")
 MAX_THREADS = 4
 
 
+def thread_count(items: int) -> int:
+    """Threads ``thread_map`` runs ``items`` pieces of work on: one per core, at most
+    ``MAX_THREADS`` and the pieces (a caller sizes each piece's arrays by it)."""
+    return max(1, min(items, os.cpu_count() or 1, MAX_THREADS))
+
+
 def thread_map(function: Callable[[T], R], items: Iterable[T]) -> list[R]:
-    """``[function(item) for item in items]`` on up to ``MAX_THREADS`` threads (one
-    per core), in the items' order; the first exception raised is re-raised."""
+    """``[function(item) for item in items]`` on ``thread_count`` threads, in the
+    items' order; the first exception raised is re-raised."""
     items = list(items)
-    workers = max(1, min(len(items), os.cpu_count() or 1, MAX_THREADS))
+    workers = thread_count(len(items))
     if workers == 1:
         return [function(item) for item in items]
     with ThreadPoolExecutor(workers) as pool:

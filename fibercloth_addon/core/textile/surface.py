@@ -37,6 +37,7 @@ MAX_PATH_POINTS = 5_000_000_000
 PATH_POINT_BYTES = 24
 SMALLER = "weave a smaller mesh or a lower density"  # the advice a refused size gets
 LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
+LOCATE_CHUNK = 131_072  # points whose candidate triangles ``locate`` tests at once (~60 MB)
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
 # A face whose UV area is this much smaller, for its 3D area, than the mesh's median
 # (100x the median stretch along a side) has degenerate UVs: yarns would bunch there.
@@ -154,18 +155,20 @@ class UVSurface:
         low, high = self.uv_low, self.uv_low + self.uv_span
         edge = UV_TOLERANCE * np.maximum(self.uv_span, 1e-12)
         uv = np.where((uv >= low - edge) & (uv <= high + edge), np.clip(uv, low, high), uv)
-        point, tri = self.grid.candidates(uv)
-        c = self._barycentric[tri]
-        u, v = uv[point, 0], uv[point, 1]
-        w1 = c[:, 0] + c[:, 1] * u + c[:, 2] * v
-        w2 = c[:, 3] + c[:, 4] * u + c[:, 5] * v
-        w0 = 1.0 - w1 - w2
-        hit = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
         found = np.full(len(uv), -1)
         weights = np.zeros((len(uv), 3))
-        at = point[hit]
-        found[at] = tri[hit]
-        weights[at] = np.stack([w0[hit], w1[hit], w2[hit]], axis=1)
+        for start in range(0, len(uv), LOCATE_CHUNK):  # a point has ~8 candidates
+            part = uv[start : start + LOCATE_CHUNK]
+            point, tri = self.grid.candidates(part)
+            c = self._barycentric[tri]
+            u, v = part[point, 0], part[point, 1]
+            w1 = c[:, 0] + c[:, 1] * u + c[:, 2] * v
+            w2 = c[:, 3] + c[:, 4] * u + c[:, 5] * v
+            w0 = 1.0 - w1 - w2
+            hit = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
+            at = start + point[hit]
+            found[at] = tri[hit]
+            weights[at] = np.stack([w0[hit], w1[hit], w2[hit]], axis=1)
         return found, weights
 
     @property

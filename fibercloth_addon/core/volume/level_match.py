@@ -36,13 +36,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..base.threads import thread_map
+from ..base.threads import thread_count, thread_map
 from .transmittance import clearances, log1p_ratio
 from .voxelize import Segments, VoxelGrid
 
 MATCH_RAYS = 2500  # rays per direction: binomial stderr <= 0.5 / sqrt(2500 x 8) = 0.0035
 MATCH_STEPS = 60  # regula falsi steps at most (about 10 are taken)
 MATCH_TOLERANCE = 1e-5  # transmittance: far below the reference's stderr
+CLEARANCE_PAIRS = 4_000_000  # ray-capsule pairs a fiber trace holds at once (~0.5 GB of float64)
 # Eight directions into the cloth, cosine-weighted over the hemisphere (stratified in
 # cos^2 theta, golden-angle azimuths): light from all sides, as a diffuse sky gives.
 _U = (np.arange(8) + 0.5) / 8.0
@@ -124,9 +125,13 @@ def fiber_clearances(
 ) -> np.ndarray:
     """Every ray's clearance (``transmittance.clearances``) over every direction: it
     meets a fiber capsule within ``reach_m`` iff this is <= 1. Directions run in
-    threads (the demo's silk patch, 1.5 M segments: 5.0 -> 3.0 s on 2 cores)."""
+    threads (the demo's silk patch, 1.5 M segments: 5.0 -> 3.0 s on 2 cores), each
+    with its share of ``CLEARANCE_PAIRS`` ray-capsule pairs at once (the memory of one)."""
     pairs = list(zip(origins, directions, strict=True))
-    return np.concatenate(thread_map(lambda pair: clearances(segments, *pair, reach_m), pairs))
+    chunk = CLEARANCE_PAIRS // thread_count(len(pairs))
+    return np.concatenate(
+        thread_map(lambda pair: clearances(segments, *pair, reach_m, chunk), pairs)
+    )
 
 
 def fibers_transmittance(
