@@ -48,6 +48,11 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
         type=float,
         help="yarn-to-yarn spread of the depth of shade in %% (0-50; 15: a streaky denim)",
     )
+    group.add_argument(
+        "--colour-spread",
+        type=float,
+        help="fiber-to-fiber spread of colour in %% (0-50; 10-20: cotton or wool)",
+    )
     group.add_argument("--weave", choices=sorted(WEAVE_PATTERNS))
     group.add_argument("--warps", type=int)
     group.add_argument("--wefts", type=int)
@@ -87,6 +92,7 @@ DIRECT_SETTINGS = {
     "cross_section": "cross_section",
     "dos": "depth_of_shade",
     "shade_spread": "shade_spread",
+    "colour_spread": "colour_spread",
     "weave": "weave_pattern",
     "warps": "warps",
     "wefts": "wefts",

@@ -248,3 +248,81 @@ def test_reference_renderer_agrees_with_cycles_on_the_same_closure(
     print(f"Cycles {cycles} reference {reference} grid error {grid_error}")
     tolerance = 5.0 * (se_cycles + se_reference) + grid_error
     assert np.all(np.abs(cycles - reference) <= tolerance), (cycles, reference, tolerance)
+
+
+SPREAD_RANDOMS = (0.05, 0.3, 0.62, 0.91)  # the four fibers' fiber_random
+
+
+def spread_scene(bpy, osl: bool) -> None:
+    """Four thick fibers along x side by side in y under a sun and a grey sky, seen
+    straight down by an orthographic camera (a fiber per quarter of the image's rows)."""
+    from mathutils import Vector
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    sun_data = bpy.data.lights.new("sun", "SUN")
+    sun_data.energy = 2.0
+    sun = bpy.data.objects.new("sun", sun_data)
+    scene.collection.objects.link(sun)
+    sun.rotation_euler = Vector((0.3, -0.2, 1.0)).to_track_quat("Z", "Y").to_euler()
+    cam_data = bpy.data.cameras.new("cam")
+    cam_data.type, cam_data.ortho_scale = "ORTHO", 1.6
+    camera = bpy.data.objects.new("cam", cam_data)
+    scene.collection.objects.link(camera)
+    camera.location = (0.0, 0.0, 5.0)
+    scene.camera = camera
+    scene.world = bpy.data.worlds.new("grey")
+    scene.world.use_nodes = True
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.3, 0.3, 0.3, 1)
+    scene.render.engine = "CYCLES"
+    scene.cycles.device, scene.cycles.samples, scene.cycles.use_denoising = "CPU", 16, False
+    scene.cycles.seed = 0
+    scene.cycles.shading_system = osl
+    scene.cycles_curves.shape = "THICK"
+    scene.view_settings.view_transform = "Standard"
+    scene.render.resolution_x = scene.render.resolution_y = 48
+
+
+def spread_fiber(k: int) -> FiberBundle:
+    """Fiber k of ``spread_scene`` (its fiber_random ``SPREAD_RANDOMS[k]``)."""
+    y = -0.6 + 0.4 * k
+    pts = np.stack([np.linspace(-1, 1, 8), np.full(8, y), np.zeros(8)], 1)[None]
+    return FiberBundle(
+        pts.astype(np.float32),
+        np.full(1, 0.12, np.float32),
+        np.zeros(1, np.int32),
+        np.full(1, SPREAD_RANDOMS[k], np.float32),
+        np.zeros(1, np.int32),
+        np.zeros(1, np.int32),
+    )
+
+
+@pytest.mark.parametrize("shading", ["svm", "osl"])
+def test_colour_spread_scales_each_fibers_absorption(blender, shading):
+    """A material with a colour spread of 30 % renders each fiber as the same closure
+    without a spread, its absorption times ``fiber_absorption_factor`` of the fiber's
+    fiber_random, renders it (the same paths: equal within 1 % + 1e-4 per fiber's
+    mean), while the four fibers differ by far more than that."""
+    from fibercloth_addon.blender.curves import curves_from_fibers
+    from fibercloth_addon.core.fiber.dyes import fiber_absorption_factor
+
+    bpy = blender
+    spread_scene(bpy, shading == "osl")
+    together = curves_from_fibers([spread_fiber(k) for k in range(4)], "spread")
+    together.data.materials.append(
+        fitted_material("spread", PARAMS, shading=shading, colour_spread=0.3)
+    )
+    spread = render_linear()[..., :3]
+    bpy.data.objects.remove(together)
+    factors = fiber_absorption_factor(np.array(SPREAD_RANDOMS, np.float32), 0.3)
+    for k, factor in enumerate(factors):
+        alone = curves_from_fibers([spread_fiber(k)], f"fiber {k}")
+        scaled = replace(PARAMS, absorption=tuple(factor * a for a in PARAMS.absorption))
+        alone.data.materials.append(fitted_material(f"scaled {k}", scaled, shading=shading))
+    scaled = render_linear()[..., :3]
+    rows = np.array_split(np.arange(48), 4)[::-1]  # image rows top down: +y first
+    means = [[image[r].reshape(-1, 3).mean(0) for r in rows] for image in (spread, scaled)]
+    for got, want in zip(*means, strict=True):
+        np.testing.assert_allclose(got, want, rtol=0.01, atol=1e-4)
+    blue = [m[2] for m in means[0]]
+    assert max(blue) - min(blue) > 0.1 * max(blue)

@@ -40,6 +40,14 @@ def test_an_empty_sequence_option_makes_the_set_its_main_look():
     assert preset.warp_sequence is None and preset.weft_sequence.text() == "8 main, 8 blue"
 
 
+def test_a_colour_spread_option_reaches_the_look_and_a_bad_one_is_refused():
+    assert parse("--preset", "cotton_twill_blue", "--colour-spread", "12").colour_spread == (
+        pytest.approx(0.12)
+    )
+    with pytest.raises(InputError, match="colour_spread_percent"):
+        parse("--preset", "cotton_twill_blue", "--colour-spread", "80")
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [

@@ -3,11 +3,13 @@ Chiang closure fitted to a baked table."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import bpy
 
 from ..core.base.errors import InputError
+from ..core.fiber.dyes import COLOUR_HASH
 from ..core.optics.chiang import ChiangParams
 from ..core.optics.closure import HairClosureParams
 from ..core.optics.hair_reflection import ReflectionLobe
@@ -29,13 +31,24 @@ def fresh_material(name: str) -> tuple[bpy.types.Material, bpy.types.NodeTree]:
     return material, tree
 
 
-def hair_material(name: str, params: HairClosureParams) -> bpy.types.Material:
-    """A Principled Hair BSDF (Huang, direct absorption) material with ``params``."""
+def hair_material(
+    name: str, params: HairClosureParams, colour_spread: float = 0.0
+) -> bpy.types.Material:
+    """A Principled Hair BSDF (Huang, direct absorption) material with ``params``, its
+    absorption x ``fiber.dyes.fiber_absorption_factor`` of ``fiber_random`` where
+    ``colour_spread`` > 0."""
     material, tree = fresh_material(name)
     hair = tree.nodes.new("ShaderNodeBsdfHairPrincipled")
     hair.model = "HUANG"
     hair.parametrization = "ABSORPTION"
     hair.inputs["Absorption Coefficient"].default_value = params.absorption
+    if colour_spread > 0.0:
+        tint = tree.nodes.new("ShaderNodeVectorMath")
+        tint.operation = "SCALE"
+        tint.inputs[0].default_value = params.absorption
+        factor = _colour_factor(tree, _random_attribute(tree).outputs["Fac"], colour_spread)
+        tree.links.new(factor, tint.inputs["Scale"])
+        tree.links.new(tint.outputs["Vector"], hair.inputs["Absorption Coefficient"])
     hair.inputs["IOR"].default_value = params.ior
     hair.inputs["Roughness"].default_value = params.roughness
     hair.inputs["Aspect Ratio"].default_value = params.aspect_ratio
@@ -52,13 +65,16 @@ def fitted_material(
     random_roughness: float = 0.1,
     ply_shade: float = 0.05,
     shading: str = "svm",
+    colour_spread: float = 0.0,
 ) -> bpy.types.Material:
     """The fitted closure - one Chiang lobe, or a ``LobeMix`` of them as a Mix Shader
     of one node per lobe (Fac = the second lobe's weight), its reflection lobe mixed
     in last (Fac = its weight) - with per-fiber variation
     from the curve attributes: both roughnesses x (1 +- ``random_roughness``) by
     ``fiber_random``, the absorption x (1 - ``ply_shade`` + ``ply_shade`` (ply mod 3))
-    by ``fiber_ply``. ``shading``: 'svm' (Principled Hair BSDF, model Chiang, native
+    by ``fiber_ply``, and x ``fiber.dyes.fiber_absorption_factor`` of ``fiber_random``
+    by ``colour_spread`` (a fiber-to-fiber spread of colour, mean kept; 0: none).
+    ``shading``: 'svm' (Principled Hair BSDF, model Chiang, native
     nodes: CPU and GPU) or 'osl' (shaders/fiber_chiang.osl as an internal text block:
     CPU and OptiX, the scene's OSL shading system).
 
@@ -69,12 +85,7 @@ def fitted_material(
         raise InputError(f"shading must be 'svm' or 'osl', got {shading!r}")
     mix = params if isinstance(params, LobeMix) else LobeMix.single(params)
     material, tree = fresh_material(name)
-    random = tree.nodes.new("ShaderNodeAttribute")
-    random.attribute_name, random.attribute_type, random.location = (
-        "fiber_random",
-        "GEOMETRY",
-        (-900, 100),
-    )
+    random = _random_attribute(tree)
     ply = tree.nodes.new("ShaderNodeAttribute")
     ply.attribute_name, ply.attribute_type, ply.location = "fiber_ply", "GEOMETRY", (-900, -150)
     output = tree.nodes.new("ShaderNodeOutputMaterial")
@@ -83,11 +94,15 @@ def fitted_material(
     material["fibercloth_lobes"] = mix.as_dict()
     if shading == "osl":
         sockets = [
-            _osl_lobe(tree, lobe, random, ply, random_roughness, ply_shade, k)
+            _osl_lobe(tree, lobe, random, ply, random_roughness, ply_shade, colour_spread, k)
             for k, lobe in enumerate(mix.lobes)
         ]
     else:
         shade = _ply_shade(tree, ply, ply_shade)
+        if colour_spread > 0.0:
+            shade = _multiply(
+                tree, shade, _colour_factor(tree, random.outputs["Fac"], colour_spread)
+            )
         sockets = [
             _svm_lobe(tree, lobe, random, shade, random_roughness, k)
             for k, lobe in enumerate(mix.lobes)
@@ -124,6 +139,45 @@ def _reflection_lobe(tree, lobe: ReflectionLobe) -> bpy.types.NodeSocket:
     node.inputs["RoughnessU"].default_value = lobe.roughness
     node.inputs["RoughnessV"].default_value = lobe.radial_roughness
     return node.outputs["BSDF"]
+
+
+def _random_attribute(tree) -> bpy.types.Node:
+    """An Attribute node reading the curves' ``fiber_random``."""
+    random = tree.nodes.new("ShaderNodeAttribute")
+    random.attribute_name, random.attribute_type, random.location = (
+        "fiber_random",
+        "GEOMETRY",
+        (-900, 100),
+    )
+    return random
+
+
+def _math(tree, operation: str, first, *values: float) -> bpy.types.NodeSocket:
+    """A Math node of ``operation`` on the socket ``first`` and constant ``values``."""
+    node = tree.nodes.new("ShaderNodeMath")
+    node.operation = operation
+    tree.links.new(first, node.inputs[0])
+    for k, value in enumerate(values, start=1):
+        node.inputs[k].default_value = value
+    return node.outputs[0]
+
+
+def _multiply(tree, first, second) -> bpy.types.NodeSocket:
+    """A Math node multiplying two sockets."""
+    node = tree.nodes.new("ShaderNodeMath")
+    node.operation = "MULTIPLY"
+    tree.links.new(first, node.inputs[0])
+    tree.links.new(second, node.inputs[1])
+    return node.outputs[0]
+
+
+def _colour_factor(tree, random, spread: float) -> bpy.types.NodeSocket:
+    """``fiber.dyes.fiber_absorption_factor`` of the socket ``random`` (u): exp(a (2
+    frac(617 u) - 1)) a / sinh(a), a = sqrt(3) ``spread``."""
+    a = math.sqrt(3.0) * spread
+    v = _math(tree, "FRACT", _math(tree, "MULTIPLY", random, COLOUR_HASH))
+    log_factor = _math(tree, "MULTIPLY_ADD", v, 2.0 * a, -a)
+    return _math(tree, "MULTIPLY", _math(tree, "EXPONENT", log_factor), a / math.sinh(a))
 
 
 def _ply_shade(tree, ply, ply_shade: float) -> bpy.types.NodeSocket:
@@ -164,7 +218,9 @@ def _svm_lobe(tree, params, random, shade, random_roughness: float, k: int):
     return hair.outputs["BSDF"]
 
 
-def _osl_lobe(tree, params, random, ply, random_roughness: float, ply_shade: float, k: int):
+def _osl_lobe(
+    tree, params, random, ply, random_roughness: float, ply_shade: float, spread: float, k: int
+):
     """One fiber_chiang.osl script node of ``params``; its BSDF output."""
     node = script_node(tree, FIBER_SHADER_FILE, FIBER_SHADER_TEXT, "BSDF")
     node.location = (0, 300 - 600 * k)
@@ -177,6 +233,7 @@ def _osl_lobe(tree, params, random, ply, random_roughness: float, ply_shade: flo
         ("Coat", params.coat),
         ("RandomRoughness", random_roughness),
         ("PlyShade", ply_shade),
+        ("ColourSpread", spread),
     ):
         node.inputs[socket].default_value = value
     tree.links.new(random.outputs["Fac"], node.inputs["Random"])

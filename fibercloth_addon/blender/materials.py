@@ -65,14 +65,18 @@ def material_name(
 
 
 def fiber_material(
-    inputs: BakeInputs, closure: str = "physical", shading: str = "svm", progress: Progress = None
+    inputs: BakeInputs,
+    closure: str = "physical",
+    shading: str = "svm",
+    progress: Progress = None,
+    colour_spread: float = 0.0,
 ) -> bpy.types.Material:
     """The fibers' material. ``closure='physical'``: Principled Hair (Huang) from the
     measured values. ``'fitted'``: the Chiang closure fitted to the fiber's baked
     table (``quality`` of the bake; both the table and the fit are cached by their
     inputs), as native nodes or the OSL shader (``shading``; OSL needs the scene's OSL
     shading system); the fit's and the physical default's errors are kept on the
-    material."""
+    material. ``colour_spread`` varies each fiber's absorption (``fiber_shaders``)."""
     spec = get_fiber(inputs.fiber)
     dye, depth_of_shade = inputs.dye, inputs.depth_of_shade
     if closure not in CLOSURES:
@@ -86,11 +90,12 @@ def fiber_material(
         "dye": dye_name(dye),
         "depth_of_shade": depth_of_shade,
         "closure": closure,
+        **({"colour_spread": colour_spread} if colour_spread else {}),
     }
     if closure == "physical":
         key = content_key(record)
         material = hair_material(
-            material_name(spec, dye, depth_of_shade, closure, shading, key), physical
+            material_name(spec, dye, depth_of_shade, closure, shading, key), physical, colour_spread
         )
         material["fibercloth_key"] = key
         return material
@@ -105,6 +110,7 @@ def fiber_material(
         material_name(spec, dye, depth_of_shade, closure, shading, key),
         result.closure,
         shading=shading,
+        colour_spread=colour_spread,
     )
     material["fibercloth_key"] = key
     material["fibercloth_bake"] = {k: v for k, v in record.items() if k != "spec"}
@@ -120,7 +126,11 @@ def preset_material(
 ) -> bpy.types.Material:
     """The fiber material ``preset`` describes."""
     return fiber_material(
-        preset.bake_inputs(cache_dir), preset.closure, preset.fiber_shading, progress
+        preset.bake_inputs(cache_dir),
+        preset.closure,
+        preset.fiber_shading,
+        progress,
+        preset.colour_spread,
     )
 
 
@@ -148,7 +158,10 @@ class BakeSession:
     def finish(self) -> bpy.types.Material:
         """The fitted material of the look this session baked."""
         return fiber_material(
-            self.preset.bake_inputs(self.cache_dir), "fitted", self.preset.fiber_shading
+            self.preset.bake_inputs(self.cache_dir),
+            "fitted",
+            self.preset.fiber_shading,
+            colour_spread=self.preset.colour_spread,
         )
 
 
@@ -183,7 +196,12 @@ def bake_scene(
             quality_from_record(record["quality"]),
             cache_dir=cache_dir,
         )
-        rebuilt = fiber_material(inputs, "fitted", record.get("shading", "svm"))
+        rebuilt = fiber_material(
+            inputs,
+            "fitted",
+            record.get("shading", "svm"),
+            colour_spread=record.get("colour_spread", 0.0),
+        )
         records.append(
             {
                 "material": rebuilt.name,

@@ -38,6 +38,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         box.label(text="Fiber", icon="OUTLINER_DATA_CURVES")
         box.prop(s, "fiber_type")
         box.prop(s, "cross_section")
+        box.prop(s, "colour_spread")
         box.label(
             text=f"{fiber.diameter_um:g} um, IOR {fiber.ior_parallel:g} / "
             f"{fiber.ior_perpendicular:g}, facets {fiber.microfacet_angle_deg:g} deg"
@@ -181,6 +182,7 @@ def draw_design(layout: bpy.types.UILayout, s) -> None:
             row.prop(look, "placement", text="")
         else:
             row.prop(look, "cross_section", text="")
+            row.prop(look, "colour_spread", text="Fibers")
             sub = row.row(align=True)
             sub.enabled = look.dye_name() is not None
             sub.prop(look, "depth_of_shade")

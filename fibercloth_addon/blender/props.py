@@ -40,7 +40,13 @@ from ..core.presets.settings import (
     preset_from_settings,
     yarn_spec,
 )
-from ..core.textile.design.looks import MAIN, MAX_SHADE_SPREAD, blend_text, parse_blend
+from ..core.textile.design.looks import (
+    MAIN,
+    MAX_COLOUR_SPREAD,
+    MAX_SHADE_SPREAD,
+    blend_text,
+    parse_blend,
+)
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit import KNIT_PATTERNS, Knit
 from ..core.textile.weave import WEAVE_LABELS
@@ -129,6 +135,21 @@ def shade_spread_property() -> FloatProperty:
     )
 
 
+def colour_spread_property() -> FloatProperty:
+    """The fiber-to-fiber spread of absorption (percent), the panel's and a look's."""
+    return FloatProperty(
+        name="Colour Spread",
+        subtype="PERCENTAGE",
+        default=0.0,
+        min=0.0,
+        max=100.0 * MAX_COLOUR_SPREAD,
+        precision=1,
+        description="Fiber-to-fiber spread of colour (standard deviation of the logarithm "
+        "of each fiber's absorption, its mean kept): a natural fiber's uneven dye uptake "
+        "and pigment, about 10-20 % for cotton and wool; 0 for filaments",
+    )
+
+
 def _blend_preview(look: "FiberClothLook") -> tuple[float, float, float]:
     """A blend's preview: its components' previews weighted by mass."""
     panel = look.id_data.fibercloth
@@ -155,6 +176,7 @@ class FiberClothLook(bpy.types.PropertyGroup):
     depth_of_shade: depth_of_shade_property()
     cross_section: EnumProperty(name="Cross-Section", items=SECTION_ITEMS)
     shade_spread: shade_spread_property()
+    colour_spread: colour_spread_property()
     yarn: StringProperty(name="Yarn", default="{}", options={"HIDDEN"})
     blend: StringProperty(
         name="Blend",
@@ -185,7 +207,11 @@ class FiberClothLook(bpy.types.PropertyGroup):
         section = own_cross_section(self.fiber_type) if self.cross_section == OWN_SECTION else None
         dye = self.dye_name()
         return {
-            "fiber": {"type": self.fiber_type, "cross_section": section or self.cross_section},
+            "fiber": {
+                "type": self.fiber_type,
+                "cross_section": section or self.cross_section,
+                "colour_spread_percent": _single(self.colour_spread),
+            },
             "dye": None
             if dye is None
             else {
@@ -208,6 +234,7 @@ class FiberClothLook(bpy.types.PropertyGroup):
         section = block["fiber"].get("cross_section")
         own = section in (None, own_cross_section(self.fiber_type))
         self.cross_section = OWN_SECTION if own else section
+        self.colour_spread = block["fiber"].get("colour_spread_percent", 0.0)
         self.dye = NO_DYE if block["dye"] is None else block["dye"]["name"]
         if block["dye"] is not None:
             self.depth_of_shade = block["dye"]["depth_of_shade_percent"]
@@ -376,6 +403,7 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         description="Light through one dyed fiber (mean chord): the dye's hue",
     )
     shade_spread: shade_spread_property()
+    colour_spread: colour_spread_property()
     looks: CollectionProperty(type=FiberClothLook, name="Looks")
     looks_index: IntProperty(name="Look", default=0, min=0)
     warp_sequence: StringProperty(

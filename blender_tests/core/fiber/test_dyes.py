@@ -112,3 +112,15 @@ def test_sigma_per_radius_uses_fiber_radius():
     np.testing.assert_allclose(a.sigma_per_radius(3.75e-6), a.rgb * 3.75e-6)
     assert a.rgb_path_length_m == pytest.approx(math.pi * 7.5e-6 / 4)
     assert dyes.DEPTH_OF_SHADE_UI_RANGE == (0.001, 0.04)
+
+
+@pytest.mark.parametrize("spread", [0.0, 0.1, 0.3, 0.5])
+def test_the_fibers_colour_factor_keeps_the_mean_and_has_the_asked_spread(spread):
+    """fiber_absorption_factor over fibers whose random u is uniform (2^16 midpoints:
+    frac(617 u) is then uniform to the grid's resolution): mean 1 (the yarn keeps its
+    dye) and log standard deviation ``spread``, both to the midpoint rule's 1e-6."""
+    u = (np.arange(1 << 16) + 0.5) / (1 << 16)
+    factor = dyes.fiber_absorption_factor(u, spread)
+    assert np.all(np.isfinite(factor)) and np.all(factor > 0)
+    assert factor.mean() == pytest.approx(1.0, abs=1e-6)
+    assert np.log(factor).std() == pytest.approx(spread, abs=1e-6)

@@ -90,6 +90,11 @@ def good():
             lambda d: d["dye"].update(depth_of_shade_percent="1"),
             "preset.dye.depth_of_shade_percent must be float",
         ),
+        (
+            lambda d: d["fiber"].update(colour_spread_percent=60.0),
+            "preset.fiber.colour_spread_percent",
+        ),
+        (lambda d: d["fiber"].update(colour_spread_percent=-1.0), "fibers' spread of absorption"),
         (lambda d: d["yarn"].update(plies=0), "preset.yarn: plies"),
         (lambda d: d["yarn"].update(plies=2.5), "preset.yarn.plies must be int"),
         (lambda d: d["yarn"].update(twist=3), "preset.yarn.twist is not a yarn parameter"),
@@ -251,3 +256,17 @@ def test_bad_blends_are_refused_by_name(edit, field):
     edit(data)
     with pytest.raises(PresetError, match=field):
         preset_from_dict(data)
+
+
+def test_a_colour_spread_round_trips_in_the_fiber_block():
+    """A look's fiber-to-fiber colour spread is read from and written to its fiber
+    block (in percent), the main look's and a named look's; without one the block has
+    no such key."""
+    data = good()
+    data["fiber"]["colour_spread_percent"] = 15.0
+    preset = preset_from_dict(data)
+    assert preset.colour_spread == pytest.approx(0.15)
+    assert preset.main_look().colour_spread == pytest.approx(0.15)
+    assert preset_to_dict(preset)["fiber"]["colour_spread_percent"] == pytest.approx(15.0)
+    assert preset_from_dict(preset_to_dict(preset)) == preset
+    assert "colour_spread_percent" not in preset_to_dict(preset_from_dict(good()))["fiber"]

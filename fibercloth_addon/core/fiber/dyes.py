@@ -191,3 +191,22 @@ def _absorption(dye_rec: Dye, zeta: float, fiber_rec: FiberSpec) -> Absorption:
     for array in (spectral, rgb):
         array.setflags(write=False)
     return Absorption(lam, spectral, rgb, path)
+
+
+# A second uniform per fiber from its one random attribute u: frac(617 u) is uniform
+# when u is, and nearly uncorrelated with it (u sets the roughness's jitter).
+COLOUR_HASH = 617.0
+
+
+def fiber_absorption_factor(u: object, spread: float) -> np.ndarray:
+    """Per fiber, the factor on its absorption coefficient for a fiber-to-fiber spread
+    of dye uptake and pigment (``spread``: the standard deviation of log absorption;
+    mu_a = kappa c is linear in each fiber's concentration c): exp(a (2 v - 1)) a /
+    sinh(a), a = sqrt(3) spread, v = frac(``COLOUR_HASH`` u) for the fiber's uniform
+    ``u`` in [0, 1) - log-uniform with that standard deviation (the shader computes it
+    from u with five maths nodes) and mean exactly 1, so the yarn holds its dye."""
+    v = np.mod(COLOUR_HASH * np.asarray(u, dtype=np.float64), 1.0)
+    a = math.sqrt(3.0) * float(spread)
+    if a == 0.0:
+        return np.ones_like(v)
+    return np.exp(a * (2.0 * v - 1.0)) * (a / math.sinh(a))

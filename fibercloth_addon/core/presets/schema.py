@@ -3,7 +3,7 @@
 Schema ``fibercloth.preset`` version 6:
 
     {"schema": "fibercloth.preset", "version": 5, "name": "...",
-     "fiber": {"type": "silk", "cross_section": "silk_triangular"},
+     "fiber": {"type": "silk", "cross_section": "silk_triangular"},   (+ "colour_spread_percent")
      "dye": {"name": "disperse_orange_3", "depth_of_shade_percent": 1.0},   (or null)
      "yarn": {"plies": 3, "fibers_per_ply": 90, ...any YarnSpec field...},
      "cloth": {"weave": "twill_2_2", "warps": 5, "wefts": 5,
@@ -27,7 +27,8 @@ of the same three blocks, and a set's sequence (``textile.design.sequence``: cou
 names) lays them out yarn by yarn - denim's weft is "1 ecru", a gingham's warp
 "8 main, 8 white"; a weft knit's courses follow "weft_sequence". A blend spins named
 looks' fibers into one yarn by mass fraction; a dye block's optional
-"spread_percent" spreads the depth of shade yarn to yarn. A set without a sequence is
+"spread_percent" spreads the depth of shade yarn to yarn, a fiber block's optional
+"colour_spread_percent" the absorption fiber to fiber. A set without a sequence is
 all "main"; a single-look preset has neither block.
 Version 5 (no looks or sequences), version 4 (no knit), version 3 (no fabric), version 2
 (no shading fields in "render": the defaults above) and version 1 (flat: fiber, dye,
@@ -58,6 +59,7 @@ from ..optics.quality import QUALITIES
 from ..textile.design.looks import (
     LEVEL_MARK,
     MAIN,
+    MAX_COLOUR_SPREAD,
     MAX_COMPONENTS,
     MAX_LOOKS,
     MAX_SHADE_SPREAD,
@@ -104,6 +106,7 @@ class Preset:
     warp_sequence: Optional[ColourSequence] = None
     weft_sequence: Optional[ColourSequence] = None
     shade_spread: float = 0.0
+    colour_spread: float = 0.0
 
     def main_look(self) -> YarnLook:
         """The preset's own look (named ``MAIN`` in sequences)."""
@@ -114,6 +117,7 @@ class Preset:
             self.depth_of_shade,
             self.yarn,
             self.shade_spread,
+            self.colour_spread,
         )
 
     def look_named(self, name: str) -> "YarnLook | Blend":
@@ -159,6 +163,7 @@ class Preset:
             depth_of_shade=look.depth_of_shade,
             yarn=look.yarn,
             shade_spread=look.shade_spread,
+            colour_spread=look.colour_spread,
             looks=(),
             warp_sequence=None,
             weft_sequence=None,
@@ -364,14 +369,21 @@ def preset_from_dict(raw: dict) -> Preset:
         looks=looks,
         **sequences,
         shade_spread=main.shade_spread,
+        colour_spread=main.colour_spread,
     )
 
 
 def _look(data: dict, where: str) -> YarnLook:
     """The fiber, dye and yarn blocks of ``data`` (a preset or one of its named looks)."""
     fiber = _get(data, "fiber", where, dict)
-    _known_keys(fiber, f"{where}.fiber", {"type", "cross_section"})
+    _known_keys(fiber, f"{where}.fiber", {"type", "cross_section", "colour_spread_percent"})
     fiber_type = _choice(_get(fiber, "type", f"{where}.fiber", str), FIBERS, f"{where}.fiber.type")
+    colour_spread = _get(fiber, "colour_spread_percent", f"{where}.fiber", float, 0.0) / 100.0
+    if not 0.0 <= colour_spread <= MAX_COLOUR_SPREAD:
+        raise PresetError(
+            f"{where}.fiber.colour_spread_percent (the fibers' spread of absorption) must "
+            f"be in [0, {100 * MAX_COLOUR_SPREAD:g}], got {100 * colour_spread:g}"
+        )
     section = _choice(
         _get(fiber, "cross_section", f"{where}.fiber", str, own_cross_section(fiber_type)),
         cross_sections(),
@@ -406,7 +418,7 @@ def _look(data: dict, where: str) -> YarnLook:
         yarn = default_yarn(fiber_type, **yarn_block)
     except ValueError as error:
         raise PresetError(f"{where}.yarn: {error}") from None
-    return YarnLook(fiber_type, section, dye, dos, yarn, spread)
+    return YarnLook(fiber_type, section, dye, dos, yarn, spread, colour_spread)
 
 
 def _named_looks(block: dict) -> tuple[tuple[str, YarnLook], ...]:
@@ -539,7 +551,15 @@ def look_dict(look: "YarnLook | Blend") -> dict:
         return {"blend": {"components": dict(look.components), "placement": look.placement}}
     base = default_yarn(look.fiber_type).as_dict()
     return {
-        "fiber": {"type": look.fiber_type, "cross_section": look.cross_section},
+        "fiber": {
+            "type": look.fiber_type,
+            "cross_section": look.cross_section,
+            **(
+                {"colour_spread_percent": round(100.0 * look.colour_spread, 9)}
+                if look.colour_spread
+                else {}
+            ),
+        },
         "dye": None
         if look.dye is None
         else {

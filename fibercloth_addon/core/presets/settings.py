@@ -75,6 +75,7 @@ def look_settings(preset: Preset) -> dict[str, object]:
         "dye": preset.dye,
         "depth_of_shade": depth_of_shade_percent(preset.depth_of_shade) if preset.dye else None,
         "shade_spread": round(100.0 * preset.shade_spread, 9),
+        "colour_spread": round(100.0 * preset.colour_spread, 9),
         "weave_pattern": preset.weave,
         "warps": preset.warps,
         "wefts": preset.wefts,
@@ -143,6 +144,7 @@ def preset_from_settings(
         fabric=fabric,
         knit=knit,
         shade_spread=float(settings["shade_spread"]) / 100.0 if dye is not None else 0.0,
+        colour_spread=float(settings["colour_spread"]) / 100.0,
         **{key: str(settings[key]) for key in RENDER_SETTINGS},
     )
     data = preset_to_dict(preset)  # validated as a preset file is, with the design

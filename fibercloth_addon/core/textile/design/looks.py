@@ -19,6 +19,7 @@ MAX_LOOKS = 8  # named looks a design may define besides its main look
 MAX_COMPONENTS = 4  # looks one blend spins together
 PLACEMENTS = ("random", "core_sheath")
 MAX_SHADE_SPREAD = 0.5  # the standard deviation of log(depth of shade) between yarns
+MAX_COLOUR_SPREAD = 0.5  # the standard deviation of log(absorption) between fibers
 SHADE_LEVELS = 5  # depths of shade (each its own table and material) a spread stands for
 # Standard normal quantiles at (j + 1/2) / 5: the medians of five equally likely bins.
 SHADE_QUANTILES = (-1.2815515655, -0.5244005127, 0.0, 0.5244005127, 1.2815515655)
@@ -31,7 +32,9 @@ class YarnLook:
     """What one yarn is made of: ``fiber_type``, ``cross_section``, ``dye`` (None:
     undyed), ``depth_of_shade`` (a fraction, 0.01 = 1 %), ``yarn`` and
     ``shade_spread``: the yarn-to-yarn spread of the depth of shade (the standard
-    deviation of its logarithm; 0.15 is a streaky denim's warp)."""
+    deviation of its logarithm; 0.15 is a streaky denim's warp); ``colour_spread``: the
+    fiber-to-fiber spread of absorption (the standard deviation of its logarithm: a
+    natural fiber's uneven dye uptake and pigment, ``fiber.dyes.fiber_absorption_factor``)."""
 
     fiber_type: str
     cross_section: str
@@ -39,6 +42,7 @@ class YarnLook:
     depth_of_shade: float
     yarn: YarnSpec
     shade_spread: float = 0.0
+    colour_spread: float = 0.0
 
     def shade_levels(self) -> "tuple[YarnLook, ...]":
         """The look at ``SHADE_LEVELS`` depths of shade standing for its spread: the
