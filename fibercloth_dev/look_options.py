@@ -49,6 +49,11 @@ def add_look_options(parser: argparse.ArgumentParser) -> None:
         help="yarn-to-yarn spread of the depth of shade in %% (0-50; 15: a streaky denim)",
     )
     group.add_argument(
+        "--diameter-spread",
+        type=float,
+        help="yarn-to-yarn spread of diameter in %% (0-30; 3: an even yarn, 10: slubby)",
+    )
+    group.add_argument(
         "--colour-spread",
         type=float,
         help="fiber-to-fiber spread of colour in %% (0-50; 10-20: cotton or wool)",
@@ -137,6 +142,8 @@ def look_from_args(args: argparse.Namespace, base: Optional[Preset] = None) -> P
             if getattr(args, dest) is not None
         }
     )
+    if args.diameter_spread is not None:
+        settings["diameter_spread"] = args.diameter_spread / 100.0
     for dest, names in FABRIC_OPTIONS.items():
         if getattr(args, dest) is not None:
             settings.update({name: getattr(args, dest) for name in names}, use_fabric=True)

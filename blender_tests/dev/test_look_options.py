@@ -40,12 +40,17 @@ def test_an_empty_sequence_option_makes_the_set_its_main_look():
     assert preset.warp_sequence is None and preset.weft_sequence.text() == "8 main, 8 blue"
 
 
-def test_a_colour_spread_option_reaches_the_look_and_a_bad_one_is_refused():
+def test_spread_options_reach_the_look_and_bad_ones_are_refused():
     assert parse("--preset", "cotton_twill_blue", "--colour-spread", "12").colour_spread == (
         pytest.approx(0.12)
     )
     with pytest.raises(InputError, match="colour_spread_percent"):
         parse("--preset", "cotton_twill_blue", "--colour-spread", "80")
+    assert parse(
+        "--preset", "cotton_twill_blue", "--diameter-spread", "5"
+    ).yarn.diameter_spread == (pytest.approx(0.05))
+    with pytest.raises(InputError, match="diameter_spread"):
+        parse("--preset", "cotton_twill_blue", "--diameter-spread", "40")
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,7 @@ from ..core.fiber.dyes import absorption_coefficient, get_dye
 from ..core.fiber.fibers import get_fiber
 from ..core.optics.baking import BakeInputs, table_location
 from ..core.optics.quality import QUALITY_LEVELS
+from ..core.presets.settings import YARN_SETTINGS
 from ..core.textile.design.looks import MAIN
 from ..core.textile.design.sequence import parse_sequence
 from .preferences import cache_folder
@@ -66,7 +67,7 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
         box = layout.box()
         box.label(text="Yarn", icon="MOD_SCREW")
         col = box.column(align=True)
-        for name in ("plies", "fibers_per_ply", "ply_pitch", "fiber_pitch", "handedness"):
+        for name in YARN_SETTINGS:
             col.prop(s, name)
         box.operator("fibercloth.generate_yarn", icon="CURVE_PATH")
 

@@ -50,7 +50,7 @@ from ..core.textile.design.looks import (
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit import KNIT_PATTERNS, Knit
 from ..core.textile.weave import WEAVE_LABELS
-from ..core.textile.yarn import YarnSpec, default_yarn
+from ..core.textile.yarn import MAX_DIAMETER_SPREAD, YarnSpec, default_yarn
 from .preferences import QUALITY_ITEMS, default_quality
 
 NO_DYE = "NONE"
@@ -294,6 +294,16 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         max=1.0,
         precision=5,
         description="Ply length of one full fiber turn",
+    )
+    diameter_spread: FloatProperty(
+        name="Diameter Spread",
+        subtype="FACTOR",
+        default=_YARN_DEFAULTS.diameter_spread,
+        min=0.0,
+        max=MAX_DIAMETER_SPREAD,
+        precision=3,
+        description="Yarn-to-yarn spread of diameter (standard deviation of its logarithm: "
+        "0.03 an even commercial yarn, 0.1 a slubby hand-spun one); the mean tex is kept",
     )
     handedness: EnumProperty(
         name="Twist",

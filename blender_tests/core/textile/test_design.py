@@ -149,3 +149,48 @@ def test_a_streaky_warp_dyes_each_yarn_at_one_of_five_shades_equally_often():
     other = streaky.replace(weft_sequence=None).designs()[1]  # a weft of main too
     assert other.yarn_names(np.arange(200)) != names[:200]
     assert streaky.replace(dye=None).shade_spread == 0.0
+
+
+@pytest.mark.parametrize("spread", [0.05, 0.2])
+def test_the_diameter_factor_keeps_the_mean_tex_and_has_the_asked_spread(spread):
+    """diameter_factor over uniform draws (2^16 midpoints): its square (the tex) has
+    mean 1 and its logarithm standard deviation ``spread``, to the midpoint rule's 1e-6."""
+    from fibercloth_addon.core.textile.yarn_sets import diameter_factor
+
+    g = diameter_factor((np.arange(1 << 16) + 0.5) / (1 << 16), spread)
+    assert (g**2).mean() == pytest.approx(1.0, abs=1e-6)
+    assert np.log(g).std() == pytest.approx(spread, abs=1e-6)
+
+
+def test_yarns_of_a_diameter_spread_differ_and_keep_their_own_wherever_built():
+    """A cloth whose yarn has a 15 % diameter spread: each yarn's fibers per ply are
+    round(n g^2) for its own fixed draw (``yarn_uniform`` of its index and set), its
+    fibers spread g times as wide, the set's mean count within 4 standard errors of
+    the count without a spread, and a yarn built alone (by its index) is the same."""
+    from dataclasses import replace
+
+    from fibercloth_addon.core.base.spread import yarn_uniform
+    from fibercloth_addon.core.textile.fabric import Fabric
+    from fibercloth_addon.core.textile.swatch import DIAMETER_SALT, fabric_set_bundles, fabric_yarn
+    from fibercloth_addon.core.textile.yarn import default_yarn
+    from fibercloth_addon.core.textile.yarn_sets import diameter_factor
+
+    fabric = Fabric("plain", 20.0, 20.0, 30.0, 30.0)
+    spec = get_fiber("wool")
+    yarn = replace(
+        default_yarn("wool", hair_density_per_m=0.0, loop_density_per_m=0.0), diameter_spread=0.15
+    )
+    run = np.c_[np.linspace(0, 2e-3, 9), np.zeros(9), np.zeros(9)]
+    runs = [run + [0, 5e-4 * i, 0] for i in range(60)]
+    warp, _ = fabric_set_bundles(fabric, spec, yarn, runs, [])
+    base = fabric_yarn(fabric, spec, yarn, fabric.warp_tex).fibers_per_ply
+    g = diameter_factor(yarn_uniform(list(range(60)), 0, DIAMETER_SALT), 0.15)
+    counts = np.array([b.fiber_count for b in warp]) / yarn.plies
+    np.testing.assert_array_equal(counts, np.maximum(1, np.round(base * g * g)))
+    assert counts.std() > 0.1 * counts.mean()
+    assert abs(counts.mean() - base) <= 4 * counts.std() / np.sqrt(len(counts)) + 0.5
+    width = np.array([np.ptp(b.points[:, :, 1]) for b in warp])
+    slope = np.polyfit(g, width, 1)
+    assert np.corrcoef(g, width)[0, 1] > 0.9 and slope[0] > 0
+    alone, _ = fabric_set_bundles(fabric, spec, yarn, [runs[17]], [], indices=([17], None))
+    assert alone[0].fiber_count == warp[17].fiber_count

@@ -39,6 +39,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..base.errors import InputError
+from ..base.spread import log_uniform_factor
 from ..base.validation import check_real, lookup
 from .colour import spectral_absorption_to_rgb_over_paths, wavelengths_nm
 from .fibers import FiberSpec, get_fiber
@@ -204,9 +205,7 @@ def fiber_absorption_factor(u: object, spread: float) -> np.ndarray:
     mu_a = kappa c is linear in each fiber's concentration c): exp(a (2 v - 1)) a /
     sinh(a), a = sqrt(3) spread, v = frac(``COLOUR_HASH`` u) for the fiber's uniform
     ``u`` in [0, 1) - log-uniform with that standard deviation (the shader computes it
-    from u with five maths nodes) and mean exactly 1, so the yarn holds its dye."""
+    from u with five maths nodes) and mean exactly 1, so the yarn holds its dye
+    (``base.spread.log_uniform_factor``)."""
     v = np.mod(COLOUR_HASH * np.asarray(u, dtype=np.float64), 1.0)
-    a = math.sqrt(3.0) * float(spread)
-    if a == 0.0:
-        return np.ones_like(v)
-    return np.exp(a * (2.0 * v - 1.0)) * (a / math.sinh(a))
+    return log_uniform_factor(v, spread)

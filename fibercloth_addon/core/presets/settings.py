@@ -34,6 +34,7 @@ YARN_SETTINGS = {
     "ply_pitch": "ply_pitch_m",
     "fiber_pitch": "fiber_pitch_m",
     "handedness": "handedness",
+    "diameter_spread": "diameter_spread",
 }
 # The design: each set's colour sequence in the weaver's notation ("" for all "main");
 # the named looks travel as ``looks``, name -> their preset blocks (``schema.look_dict``).

@@ -10,6 +10,7 @@ from typing import Optional
 import numpy as np
 
 from ..base.progress import Progress
+from ..base.spread import yarn_uniform
 from ..fiber.fibers import FiberSpec, get_fiber
 from .design.sets import BlendFibers, SetDesign
 from .fabric import Fabric, FabricSwatch, fabric_paths, fibers_in_yarn
@@ -22,6 +23,7 @@ WARP_SEED, WEFT_SEED = 0, 10_000
 # The warp's and the weft's designs (``schema.Preset.designs``); None: all one look.
 Designs = tuple[Optional[SetDesign], Optional[SetDesign]]
 NO_DESIGN: Designs = (None, None)
+DIAMETER_SALT = 1  # ``base.spread.yarn_uniform``'s salt for the yarns' diameter draws
 
 
 def swatch_weave(
@@ -144,9 +146,10 @@ def fabric_set_bundles(
         if not len(paths):
             sets.append([])
             continue
+        numbers = range(len(paths)) if indices[k] is None else indices[k]
         looks = set_looks(
             designs[k],
-            range(len(paths)) if indices[k] is None else indices[k],
+            numbers,
             yarn,
             lambda own_spec, own, tex=tex: fabric_yarn(fabric, own_spec, own, tex),
         )
@@ -160,6 +163,7 @@ def fabric_set_bundles(
                 section=(section.width_m, section.height_m),
                 every=every[k],
                 looks=looks,
+                uniforms=yarn_uniform(list(numbers), k, DIAMETER_SALT),
             )
         )
     return sets[0], sets[1]

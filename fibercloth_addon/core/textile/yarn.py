@@ -34,10 +34,16 @@ from ..base.validation import check_int, check_real
 from ..fiber.fibers import FIBER_TYPES
 from .paths import as_polyline, is_closed, path_tangents, resample, rotation_minimizing_frames
 
+# The most yarn-to-yarn spread of diameter (standard deviation of its logarithm): a
+# few % is an even commercial yarn, 10 % a slubby hand-spun one.
+MAX_DIAMETER_SPREAD = 0.3
+
 
 @dataclass(frozen=True)
 class YarnSpec:
-    """Ply and fiber counts, twist pitches (m per turn) and handedness ('S' or 'Z').
+    """Ply and fiber counts, twist pitches (m per turn) and handedness ('S' or 'Z');
+    ``diameter_spread``: the yarn-to-yarn spread of diameter in a cloth (standard
+    deviation of its logarithm, the set's mean tex kept; ``yarn_sets``).
 
     Defaults: the poster's silk thread has 3 plies x 90 fibers [AL16]; pitches are
     typical of sewing threads (ply twist ~ 400 turns/m, fibers ~ 3x that).
@@ -67,6 +73,7 @@ class YarnSpec:
     hair_length_m: float = 1.0e-3
     hair_turn_rad: float = 1.0
     hair_points: int = 8
+    diameter_spread: float = 0.0
 
     def __post_init__(self) -> None:
         check_int("plies", self.plies, 1, 16)
@@ -94,6 +101,7 @@ class YarnSpec:
         check_real("hair_length_m", self.hair_length_m, 0.0, 1.0, low_open=True)
         check_real("hair_turn_rad", self.hair_turn_rad, -20.0, 20.0)
         check_int("hair_points", self.hair_points, 2, 64)
+        check_real("diameter_spread", self.diameter_spread, 0.0, MAX_DIAMETER_SPREAD)
 
     def radial_density(self, r: np.ndarray) -> np.ndarray:
         """p(R) of [ZLB16] for R in [0, 1] of the ply radius (density per unit area)."""

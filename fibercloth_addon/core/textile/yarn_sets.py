@@ -4,12 +4,14 @@ create."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
 
 from ..base.errors import InputError
 from ..base.progress import Progress
+from ..base.spread import log_uniform_factor
 from ..fiber.fibers import FiberSpec
 from .design.sets import BlendFibers
 from .paths import as_polyline
@@ -29,12 +31,16 @@ def yarn_set_bundles(
     section: Optional[tuple[float, float]] = None,
     every: int = 1,
     looks: "Optional[Sequence[tuple[FiberSpec, YarnSpec, int | BlendFibers]]]" = None,
+    uniforms: Optional[Sequence[float]] = None,
 ) -> list[FiberBundle]:
     """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
     ``section`` (width, height in m) when given, every ``every``-th fiber only
     (``yarn.yarn_bundles``); ``looks`` gives each path its own fiber, yarn and look
     slot (``FiberBundle.look``; a blend's ``BlendFibers`` draws each fiber's) in place
-    of ``fiber`` and ``yarn``. Validates every
+    of ``fiber`` and ``yarn``. A yarn with a ``diameter_spread`` is made g times as
+    thick - g^2 times its fibers per ply, its section g times as wide and high - with
+    g = ``diameter_factor`` of the path's ``uniforms`` entry (each yarn's own, fixed
+    draw). Validates every
     path first, naming the bad one (by ``names`` when given, e.g. the Blender objects
     they came from)."""
     labels = list(names) if names is not None else [f"paths[{i}]" for i in range(len(paths))]
@@ -52,7 +58,12 @@ def yarn_set_bundles(
         )
     bundles = []
     for i, (polyline, (spec, own, slot)) in enumerate(zip(polylines, looks, strict=True)):
-        made = yarn_bundles(polyline, own, spec.radius_m, seed + i, section, every)
+        own_section = section
+        if own.diameter_spread and uniforms is not None:
+            g = float(diameter_factor(uniforms[i], own.diameter_spread))
+            own = replace(own, fibers_per_ply=max(1, round(own.fibers_per_ply * g * g)))
+            own_section = None if section is None else (section[0] * g, section[1] * g)
+        made = yarn_bundles(polyline, own, spec.radius_m, seed + i, own_section, every)
         if isinstance(slot, BlendFibers):
             made = [slot.apply(b, seed + i) for b in made]
         elif slot:
@@ -61,6 +72,13 @@ def yarn_set_bundles(
         if progress:
             progress((i + 1) / len(polylines))
     return bundles
+
+
+def diameter_factor(u: object, spread: float) -> np.ndarray:
+    """A yarn's diameter factor for its uniform ``u`` and the yarn's ``diameter_spread``:
+    log-uniform of that standard deviation, its square (the tex) of mean 1
+    (``base.spread.log_uniform_factor``, moment 2)."""
+    return log_uniform_factor(u, spread, moment=2)
 
 
 def split_by_look(bundles: Sequence[FiberBundle]) -> dict[int, list[FiberBundle]]:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ...base.spread import yarn_hash
 from ...fiber.fibers import FiberSpec, get_fiber
 from ..yarn import FiberBundle, YarnSpec
 from .looks import LEVEL_MARK, Blend, YarnLook
@@ -140,12 +141,7 @@ class SetDesign:
 
 
 def shade_level(indices: "np.ndarray | list[int]", stream: int, count: int) -> np.ndarray:
-    """Each yarn index's shade level in [0, count): a fixed hash (splitmix64) of the
-    index and the set's stream, so a yarn keeps its shade wherever it is built and
-    levels fall equally often."""
-    x = np.asarray(indices, np.uint64) * np.uint64(2) + np.uint64(stream)
-    x = x + np.uint64(0x9E3779B97F4A7C15)
-    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    x = x ^ (x >> np.uint64(31))
-    return (x % np.uint64(count)).astype(np.int64)
+    """Each yarn index's shade level in [0, count): a fixed hash (``base.spread.yarn_hash``,
+    splitmix64) of the index and the set's stream, so a yarn keeps its shade wherever
+    it is built and levels fall equally often."""
+    return (yarn_hash(indices, stream) % np.uint64(count)).astype(np.int64)
