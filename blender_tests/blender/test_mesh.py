@@ -81,6 +81,55 @@ def test_weave_follows_the_evaluated_mesh(blender):
     assert abs(float(np.ptp(points[:, 2])) - span) <= thickness + 1e-6
 
 
+def evaluated_core_points(bpy, objects) -> np.ndarray:
+    """``core_points`` of the objects as the depsgraph evaluates them (modifiers)."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    depsgraph.update()
+    return core_points([obj.evaluated_get(depsgraph) for obj in objects])
+
+
+def test_fibers_follow_the_mesh_as_it_deforms(blender):
+    """Built on a flat plane, the fibers carry the follow modifier; after the plane is
+    curved by a shape key (z = 200 x^2 plus a ripple along y) and moved 5 cm, the
+    depsgraph's fibers lie within half the fabric's thickness of the deformed mesh
+    (+10 um: the normal's interpolation over the curved faces), every curve kept; at
+    rest the modifier leaves the fibers where they were built (a flat plane's map is
+    exact)."""
+    from mathutils.bvhtree import BVHTree
+
+    from fibercloth_addon.blender.follow import FOLLOW_GROUP
+
+    bpy = blender
+    target = plane(bpy)
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.subdivide(number_cuts=15)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    objects = api.weave_onto_mesh(look(), target)
+    assert all(o.modifiers[0].node_group.name == FOLLOW_GROUP for o in objects)
+    built = core_points(objects)
+    np.testing.assert_allclose(evaluated_core_points(bpy, objects), built, atol=1e-8)
+    curves = [len(o.data.curves) for o in objects]
+    target.shape_key_add(name="Basis")
+    key = target.shape_key_add(name="curved")
+    for point in key.data:
+        point.co.z = 200.0 * point.co.x**2 + 2e-4 * np.sin(2000.0 * point.co.y)
+    key.value = 1.0
+    target.location = (0.0, 0.0, 0.05)
+    moved = evaluated_core_points(bpy, objects)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    mesh = target.evaluated_get(depsgraph).to_mesh()
+    tree = BVHTree.FromPolygons(
+        [target.matrix_world @ v.co for v in mesh.vertices],
+        [tuple(p.vertices) for p in mesh.polygons],
+    )
+    target.evaluated_get(depsgraph).to_mesh_clear()
+    distance = np.array([tree.find_nearest(p)[3] for p in moved[::7]])
+    half = 0.5 * FABRIC.geometry("cotton").thickness_m
+    assert distance.max() <= half + 1e-5, (distance.max(), half)
+    assert moved[:, 2].min() > 0.045  # they moved with the mesh
+    assert [len(o.data.curves) for o in objects] == curves
+
+
 @pytest.mark.parametrize("case", ["no uv map", "no faces", "curve object", "nothing active"])
 def test_bad_meshes_are_refused_and_nothing_is_added(blender, case):
     bpy = blender

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..core.base.errors import InputError
 from ..core.textile.yarn import FiberBundle
+from .follow import UVH_ATTRIBUTE
 
 
 def curves_from_fibers(
@@ -16,8 +17,9 @@ def curves_from_fibers(
 ) -> bpy.types.Object:
     """A Curves object holding one curve per fiber of every bundle, with per-point
     ``radius`` (m) and per-curve ``fiber_ply`` (int), ``fiber_random`` (float in
-    [0, 1)) and ``fiber_flyaway`` (int: 1 loop, 2 hair flyaway) attributes. Bundles may
-    differ in points per fiber.
+    [0, 1)) and ``fiber_flyaway`` (int: 1 loop, 2 hair flyaway) attributes, and where
+    every bundle lies on a surface per-point ``fibercloth_uvh`` (its UV and height,
+    ``blender.follow``). Bundles may differ in points per fiber.
 
     Everything is written with ``foreach_set``; no per-point Python loop. On failure
     nothing is left in ``bpy.data``.
@@ -39,6 +41,10 @@ def curves_from_fibers(
             values = np.concatenate([getattr(b, key) for b in bundles])
             attribute = data.attributes.new(attr_name, attr_type, "CURVE")
             attribute.data.foreach_set("value", values)
+        if bundles and all(b.surface_uvh is not None for b in bundles):
+            uvh = np.concatenate([b.surface_uvh.reshape(-1, 3) for b in bundles])
+            bound = data.attributes.new(UVH_ATTRIBUTE, "FLOAT_VECTOR", "POINT")
+            bound.data.foreach_set("vector", uvh.astype(np.float32).ravel())
         obj = bpy.data.objects.new(name, data)
     except Exception:
         bpy.data.hair_curves.remove(data)

@@ -18,6 +18,7 @@ from ..core.textile.fabric import Fabric
 from ..core.textile.knit_layout import knit_on_surface
 from ..core.textile.surface import UVSurface, fabric_on_surface
 from .curves import wrong_object
+from .follow import follow_surface
 from .garment import garment_on_mesh
 from .scene import require_osl_where_used
 from .sets import set_objects
@@ -70,6 +71,7 @@ def weave_onto_mesh(
     representation: "str | None" = None,
     policy: "LevelPolicy | None" = None,
     directory: "str | None" = None,
+    follow: bool = True,
 ) -> list[bpy.types.Object]:
     """The look's cloth over the mesh: its ``knit`` (courses along U, ``_knit_onto_mesh``)
     when it has one, else its fabric (its ``fabric``, else the textile defaults of
@@ -85,7 +87,8 @@ def weave_onto_mesh(
     Everything is checked and generated before anything is added to the scene; each
     object records the layout (``fibercloth_surface``: yarn counts, metres per UV
     unit, stretch). Cycles' OSL shading system is switched on when a material built
-    needs it."""
+    needs it. With ``follow`` every fiber Curves object follows the mesh as it deforms
+    (``blender.follow``: each point bound to its UV and height; volumes do not follow)."""
     check_instance("preset", preset, Preset, "e.g. resolve_preset('silk_thread_orange')")
     if obj is not None:
         check_instance("obj", obj, bpy.types.Object, "e.g. bpy.data.objects['Scarf']")
@@ -94,6 +97,8 @@ def weave_onto_mesh(
     objects = _woven_objects(
         preset, obj, name, progress, cache_dir, representation, policy, directory
     )
+    if follow:
+        follow_surface(objects, obj)
     require_osl_where_used(bpy.context.scene)
     return objects
 

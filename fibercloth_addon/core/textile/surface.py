@@ -398,17 +398,21 @@ def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
     """A flat bundle mapped onto the surface, less the fibers with a point off the mesh
     (None when none is left): a yarn's fibers by ``UVSurface.map_yarn`` while all
     its axis samples are on the mesh, hairs and yarns at the chart's edge point by
-    point (``map_flat``)."""
+    point (``map_flat``); each point's UV and height kept as ``surface_uvh``."""
     shape = bundle.points.shape
+    uvh = np.concatenate(
+        [surface.uv_of_flat(bundle.points[..., :2], origin), bundle.points[..., 2:]], axis=-1
+    ).astype(np.float32)
     if shape[0] > 1 and not np.all(bundle.flyaway == 2):
         points, on_mesh = surface.map_yarn(bundle.points, origin)
         if on_mesh.all():
-            return replace(bundle, points=points.astype(np.float32))
+            return replace(bundle, points=points.astype(np.float32), surface_uvh=uvh)
     points, valid = surface.map_flat(bundle.points.reshape(-1, 3).astype(np.float64), origin)
     keep = valid.reshape(shape[:2]).all(axis=1)
     if not keep.any():
         return None
-    return replace(bundle.select(keep), points=points.reshape(shape)[keep].astype(np.float32))
+    mapped = points.reshape(shape)[keep].astype(np.float32)
+    return replace(bundle.select(keep), points=mapped, surface_uvh=uvh[keep])
 
 
 def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):

@@ -141,7 +141,9 @@ class FiberBundle:
     (n_fibers,) float32, ``ply`` (n_fibers,) int32, a per-fiber ``random`` in [0, 1),
     ``flyaway`` (n_fibers,) int32: 0 regular, 1 a fiber with a loop, 2 a hair, and
     ``look`` (n_fibers,) int32: the fiber's look among its set's (its material slot;
-    0 where the cloth has one look)."""
+    0 where the cloth has one look); on a surface, ``surface_uvh`` (n_fibers, n_points,
+    3) float32: each point's UV and height (m) along the surface normal, what it is
+    bound to (``surface.bundles_on_surface``; None for fibers not on a surface)."""
 
     points: np.ndarray
     radius_m: np.ndarray
@@ -149,10 +151,16 @@ class FiberBundle:
     random: np.ndarray
     flyaway: np.ndarray
     look: np.ndarray
+    surface_uvh: "np.ndarray | None" = None
 
     def select(self, which: "np.ndarray | slice") -> "FiberBundle":
         """The bundle of the fibers ``which`` picks (a mask, indices or a slice)."""
-        return FiberBundle(*(getattr(self, f.name)[which] for f in fields(FiberBundle)))
+        return FiberBundle(
+            *(
+                None if getattr(self, f.name) is None else getattr(self, f.name)[which]
+                for f in fields(FiberBundle)
+            )
+        )
 
     def with_look(self, slot: int) -> "FiberBundle":
         """The bundle with every fiber of look ``slot``."""
