@@ -130,6 +130,60 @@ def test_fibers_follow_the_mesh_as_it_deforms(blender):
     assert [len(o.data.curves) for o in objects] == curves
 
 
+def test_fibers_follow_a_cloth_simulation(blender):
+    """A 10 cm sheet (15 x 15 cuts) cloth-simulated falling onto a 3 cm sphere, woven
+    at frame 1 (flat, an open 4 x 4 /cm cloth of coarse twist so the test stays
+    small): at frames 6 and 12 (draped, 5 cm deep) every regular fiber point lies
+    within half the fabric's thickness of the evaluated cloth (a point sits at its
+    height along the interpolated normal above its UV's surface point, so no farther
+    from the faceted mesh than that), the yarns' count kept."""
+    from mathutils.bvhtree import BVHTree
+
+    from fibercloth_addon.core.textile.yarn import default_yarn
+
+    bpy = blender
+    sheet = plane(bpy, 0.1)
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.subdivide(number_cuts=15)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.03, location=(0.0, 0.0, -0.035))
+    ball = bpy.context.active_object
+    ball.modifiers.new("collision", "COLLISION")
+    ball.collision.thickness_outer = 0.001
+    cloth = sheet.modifiers.new("cloth", "CLOTH")
+    cloth.collision_settings.distance_min = 0.001
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, 12
+    cloth.point_cache.frame_start, cloth.point_cache.frame_end = 1, 12
+    scene.frame_set(1)
+    fabric = Fabric("plain", 4.0, 4.0, 14.0, 14.0)
+    yarn = default_yarn(
+        "cotton",
+        ply_pitch_m=0.01,
+        fiber_pitch_m=0.01,
+        samples_per_pitch=4,
+        hair_density_per_m=0.0,
+        loop_density_per_m=0.0,
+    )
+    objects = api.weave_onto_mesh(look().replace(fabric=fabric, yarn=yarn), sheet)
+    curves = [len(o.data.curves) for o in objects]
+    half = 0.5 * fabric.geometry("cotton").thickness_m
+    for frame in (6, 12):
+        scene.frame_set(frame)
+        points = evaluated_core_points(bpy, objects)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        mesh = sheet.evaluated_get(depsgraph).to_mesh()
+        mesh.calc_loop_triangles()  # Blender's own triangulation, as the modifier samples
+        corners = [sheet.matrix_world @ v.co for v in mesh.vertices]
+        tree = BVHTree.FromPolygons(corners, [tuple(t.vertices) for t in mesh.loop_triangles])
+        depth = min(c.z for c in corners)
+        sheet.evaluated_get(depsgraph).to_mesh_clear()
+        distance = np.array([tree.find_nearest(p)[3] for p in points[::5]])
+        assert depth < -0.02  # draped over the ball
+        assert distance.max() <= half + 1e-6, (frame, distance.max(), half)
+    assert [len(o.data.curves) for o in objects] == curves
+
+
 @pytest.mark.parametrize("case", ["no uv map", "no faces", "curve object", "nothing active"])
 def test_bad_meshes_are_refused_and_nothing_is_added(blender, case):
     bpy = blender

@@ -43,6 +43,9 @@ MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is d
 # (100x the median stretch along a side) has degenerate UVs: yarns would bunch there.
 MAX_AREA_STRETCH = 1e4
 UV_TOLERANCE = 1e-6  # of the chart's span: float32 fiber points on its edge stay on it
+# A bound point's UV is kept this far inside the chart's bounds (of its span; 10 nm on
+# a 10 cm sheet): Blender's Sample UV Surface finds no face for a UV past them.
+BOUND_INSET = 1e-7
 
 
 @dataclass
@@ -170,6 +173,14 @@ class UVSurface:
             found[at] = tri[hit]
             weights[at] = np.stack([w0[hit], w1[hit], w2[hit]], axis=1)
         return found, weights
+
+    def bound_uv(self, uv: np.ndarray) -> np.ndarray:
+        """The UV a fiber point (..., 2) is bound to for following the mesh: its own,
+        clipped ``BOUND_INSET`` inside the chart's bounds - a fiber sticking past the
+        chart's edge (a yarn radius at most, where a yarn is cut there) follows the
+        edge."""
+        span = np.maximum(self.uv_span, 1e-12)
+        return np.clip(uv, self.uv_low + BOUND_INSET * span, self.uv_low + (1 - BOUND_INSET) * span)
 
     @property
     def uv_span(self) -> np.ndarray:
@@ -401,7 +412,11 @@ def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
     point (``map_flat``); each point's UV and height kept as ``surface_uvh``."""
     shape = bundle.points.shape
     uvh = np.concatenate(
-        [surface.uv_of_flat(bundle.points[..., :2], origin), bundle.points[..., 2:]], axis=-1
+        [
+            surface.bound_uv(surface.uv_of_flat(bundle.points[..., :2], origin)),
+            bundle.points[..., 2:],
+        ],
+        axis=-1,
     ).astype(np.float32)
     if shape[0] > 1 and not np.all(bundle.flyaway == 2):
         points, on_mesh = surface.map_yarn(bundle.points, origin)
