@@ -140,6 +140,18 @@ BENCHMARKS = (
         "with its 512^2 render), fiber points and volume segments per level, VDB bytes.",
     ),
     Benchmark(
+        "bench_animation",
+        "Cloth that moves: fibers following an animated mesh",
+        "python scripts/bench_animation.py --frames 8 --render --resolution 128 --samples 4 "
+        "--output docs/benchmarks/bench_animation.json",
+        "The scarf's close-up (bench_garment's scarf and camera, level of detail, at the "
+        "render's resolution) built once, then swung by an animated shape key: per frame "
+        "the seconds the depsgraph takes to move the fiber curves with the mesh (the follow "
+        "modifier), the render seconds and the process's peak memory. Volume levels do not "
+        "follow yet. It uses the cache as it finds it (this run: tables, fits and level VDBs "
+        "already cached, so build_s is a warm build).",
+    ),
+    Benchmark(
         "bench_design",
         "Designed cloth: a check at the switch distance, and what a design costs",
         "python scripts/bench_design.py --output docs/benchmarks/bench_design.json",

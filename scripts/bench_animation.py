@@ -91,8 +91,9 @@ def main() -> dict:
         start = time.perf_counter()
         bpy.context.scene.frame_set(frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
-        first = [tuple(o.evaluated_get(depsgraph).data.points[0].position) for o in curves]
-        row = {"frame": frame, "deform_s": time.perf_counter() - start, "first_points": first}
+        for obj in curves:  # reading a point makes the depsgraph move them
+            obj.evaluated_get(depsgraph).data.points[0].position.copy()
+        row = {"frame": frame, "deform_s": time.perf_counter() - start}
         if args.render:
             start = time.perf_counter()
             api.render_png(OUT / "animation" / f"frame_{frame:04d}.png")
