@@ -8,7 +8,8 @@
             [--input garment.blend --mesh Scarf]   (weave the fabric onto a UV-mapped mesh)
             [--render shot/check.png]
     render  --input shot/scene.blend --output shot/frame.png [--samples 32] [--resolution 320]
-            [--frame 1]     or   render [look options] --output frame.png
+            [--frame 1 | --frames 1-24 (--output frame_####.png: the frame number)]
+            or   render [look options] --output frame.png
 
 build and render take --noise-threshold T (Cycles' adaptive sampling: each pixel stops
 at that noise, --samples the most) and --denoise (OpenImageDenoise); without them every
@@ -37,6 +38,7 @@ render of a scene whose volume files are missing or damaged fails (exit 3) namin
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from pathlib import Path
@@ -92,7 +94,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     render.add_argument("--samples", type=int, default=None)
     render.add_argument("--resolution", type=int, default=None)
     add_stopping_options(render)
-    render.add_argument("--frame", type=int, default=None)
+    frames = render.add_mutually_exclusive_group()
+    frames.add_argument("--frame", type=int, default=None)
+    frames.add_argument(
+        "--frames",
+        default=None,
+        metavar="A-B",
+        help="render frames A to B of --input, each to --output with its run of '#' "
+        "replaced by the frame number (Blender's convention; none: 4 digits appended)",
+    )
     args = parser.parse_args(argv)
     if args.command == "build" and args.curves and args.input is None:
         parser.error("--curves names objects in --input: give --input too")
@@ -105,6 +115,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
             check_int(f"--{name}", getattr(args, name), 1, high)
     if getattr(args, "frame", None) is not None:
         check_int("--frame", args.frame, -1_048_574, 1_048_574)
+    if getattr(args, "frames", None) is not None:
+        args.frames = frame_range(args.frames)
+        if args.input is None:
+            parser.error("--frames renders an animation: give --input too")
     if getattr(args, "noise_threshold", None) is not None:
         check_real("--noise-threshold", args.noise_threshold, 0.0, 1.0)
     for name in ("output", "render"):
@@ -299,6 +313,32 @@ def _save(bpy, tmp: Path, output: Path) -> None:
         ) from None
 
 
+MAX_FRAMES = 100_000  # frames one render command takes at most
+
+
+def frame_range(text: str) -> range:
+    """The frames of ``--frames`` 'A-B' (or 'A'), A <= B, refused by name otherwise."""
+    first, _, last = text.partition("-") if not text.startswith("-") else ("", "", "")
+    try:
+        a, b = int(first), int(last or first)
+    except ValueError:
+        raise InputError(f"--frames {text!r}: write A-B, e.g. 1-24") from None
+    check_int("--frames' first frame", a, -1_048_574, 1_048_574)
+    check_int("--frames' last frame", b, a, min(1_048_574, a + MAX_FRAMES - 1))
+    return range(a, b + 1)
+
+
+def frame_path(path: Path, frame: int) -> Path:
+    """``path`` with its name's last run of '#' replaced by ``frame`` zero-padded to its
+    length (Blender's convention), or with 4 digits appended to the name without one."""
+    runs = list(re.finditer(r"#+", path.stem))
+    if not runs:
+        return path.with_name(f"{path.stem}{frame:04d}{path.suffix}")
+    run = runs[-1]
+    name = path.stem[: run.start()] + f"{frame:0{len(run.group())}d}" + path.stem[run.end() :]
+    return path.with_name(name + path.suffix)
+
+
 def _render_to(path: Path) -> Path:
     from fibercloth_addon.blender.scene import render_png
 
@@ -341,6 +381,8 @@ def command_render(args: argparse.Namespace) -> dict:
     if args.frame is not None:
         scene.frame_set(args.frame)
     load_s = time.perf_counter() - start
+    if args.frames is not None:
+        return {"command": "render", **summary, **_render_frames(scene, args, load_s)}
     start = time.perf_counter()
     output = _render_to(args.output)
     return {
@@ -352,6 +394,28 @@ def command_render(args: argparse.Namespace) -> dict:
             "load_s": load_s,
             "render_s": time.perf_counter() - start,
         },
+    }
+
+
+def _render_frames(scene, args: argparse.Namespace, load_s: float) -> dict:
+    """Each frame of ``args.frames`` rendered to its ``frame_path``, a progress line per
+    frame on stderr; the outputs and each frame's render time."""
+    rows = []
+    for k, frame in enumerate(args.frames):
+        scene.frame_set(frame)
+        start = time.perf_counter()
+        output = _render_to(frame_path(args.output, frame))
+        rows.append(
+            {"frame": frame, "output": str(output), "render_s": time.perf_counter() - start}
+        )
+        sys.stderr.write(
+            f"frame {frame} ({k + 1} of {len(args.frames)}) rendered in "
+            f"{rows[-1]['render_s']:.1f} s\n"
+        )
+    return {
+        "outputs": [row["output"] for row in rows],
+        "frames": rows,
+        "timings": {"load_s": load_s, "render_s": sum(row["render_s"] for row in rows)},
     }
 
 

@@ -176,3 +176,36 @@ def assert_volume_files_checked_by_render(out: Path) -> None:
     vdb.write_bytes(whole)
     fine = run_cli(*render, "--output", frame, cwd=out.parent)
     assert fine.returncode == 0 and frame.is_file(), fine.stderr[-1500:]
+
+
+def test_cli_renders_the_frames_of_a_shot_whose_mesh_moves(blender, tmp_path):
+    """A saved shot: a 4 mm plane keyed to rise 2 mm from frame 1 to 2, a camera and a
+    sun; build --mesh weaves onto it (the fibers bound to it); render --frames 1-2
+    --output frame_##.png writes frame_01.png and frame_02.png (Blender's '#'
+    convention), a progress line per frame, one JSON with both outputs; the frames
+    differ (the fibers rose with the mesh) and a --frames without --input or with a
+    bad range is refused by name."""
+    bpy = blender
+    scene = (
+        "bpy.ops.mesh.primitive_plane_add(size=0.004); p = bpy.context.active_object;"
+        "p.name = 'Patch'; p.keyframe_insert('location', frame=1);"
+        "p.location.z = 0.002; p.keyframe_insert('location', frame=2);"
+        "cam = bpy.data.objects.new('Cam', bpy.data.cameras.new('Cam'));"
+        "bpy.context.scene.collection.objects.link(cam); bpy.context.scene.camera = cam;"
+        "cam.location = (0, 0, 0.012); cam.data.clip_start = 1e-4;"
+        "sun = bpy.data.objects.new('Sun', bpy.data.lights.new('Sun', 'SUN'));"
+        "bpy.context.scene.collection.objects.link(sun); bpy.context.scene.frame_set(1)"
+    )
+    out = build_on_saved_mesh(tmp_path, scene, "Patch", "--preset", "cotton_twill_blue")
+    render = ["--json", "render", "--input", out, "--resolution", "24", "--samples", "2"]
+    done = run_cli(*render, "--frames", "1-2", "--output", "frame_##.png", cwd=out.parent)
+    assert done.returncode == 0, done.stderr[-1500:]
+    written = [out.parent / "frame_01.png", out.parent / "frame_02.png"]
+    assert json.loads(done.stdout)["outputs"] == [str(p) for p in written]
+    assert done.stderr.count("rendered in") == 2
+    first, second = (load_pixels(bpy, p)[..., :3] for p in written)
+    assert np.abs(first - second).mean() > 0.01  # the cloth rose towards the camera
+    refused = run_cli("render", "--frames", "1-2", "--output", "x.png", cwd=tmp_path)
+    assert refused.returncode == 2 and "give --input too" in refused.stderr
+    backwards = run_cli(*render, "--frames", "3-1", "--output", "x.png", cwd=out.parent)
+    assert backwards.returncode == 2 and "--frames' last frame" in backwards.stderr
