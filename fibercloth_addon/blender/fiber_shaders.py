@@ -43,12 +43,8 @@ def hair_material(
     hair.parametrization = "ABSORPTION"
     hair.inputs["Absorption Coefficient"].default_value = params.absorption
     if colour_spread > 0.0:
-        tint = tree.nodes.new("ShaderNodeVectorMath")
-        tint.operation = "SCALE"
-        tint.inputs[0].default_value = params.absorption
         factor = _colour_factor(tree, _random_attribute(tree).outputs["Fac"], colour_spread)
-        tree.links.new(factor, tint.inputs["Scale"])
-        tree.links.new(tint.outputs["Vector"], hair.inputs["Absorption Coefficient"])
+        _scaled_absorption(tree, params.absorption, factor, hair)
     hair.inputs["IOR"].default_value = params.ior
     hair.inputs["Roughness"].default_value = params.roughness
     hair.inputs["Aspect Ratio"].default_value = params.aspect_ratio
@@ -210,12 +206,17 @@ def _svm_lobe(tree, params, random, shade, random_roughness: float, k: int):
     ):
         hair.inputs[socket].default_value = value
     tree.links.new(random.outputs["Fac"], hair.inputs["Random"])
+    _scaled_absorption(tree, params.absorption, shade, hair)
+    return hair.outputs["BSDF"]
+
+
+def _scaled_absorption(tree, absorption, scale, hair) -> None:
+    """``hair``'s Absorption Coefficient: ``absorption`` times the socket ``scale``."""
     tint = tree.nodes.new("ShaderNodeVectorMath")
     tint.operation = "SCALE"
-    tint.inputs[0].default_value = params.absorption
-    tree.links.new(shade, tint.inputs["Scale"])
+    tint.inputs[0].default_value = absorption
+    tree.links.new(scale, tint.inputs["Scale"])
     tree.links.new(tint.outputs["Vector"], hair.inputs["Absorption Coefficient"])
-    return hair.outputs["BSDF"]
 
 
 def _osl_lobe(

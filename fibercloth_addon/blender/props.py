@@ -120,16 +120,25 @@ def depth_of_shade_property() -> FloatProperty:
     )
 
 
-def shade_spread_property() -> FloatProperty:
-    """The yarn-to-yarn spread of the depth of shade (percent), the panel's and a look's."""
+def _spread_property(name: str, most: float, description: str) -> FloatProperty:
+    """A spread in percent (the standard deviation of a logarithm), 0 to ``most``."""
     return FloatProperty(
-        name="Shade Spread",
+        name=name,
         subtype="PERCENTAGE",
         default=0.0,
         min=0.0,
-        max=100.0 * MAX_SHADE_SPREAD,
+        max=100.0 * most,
         precision=1,
-        description="Yarn-to-yarn spread of the depth of shade (standard deviation of its "
+        description=description,
+    )
+
+
+def shade_spread_property() -> FloatProperty:
+    """The yarn-to-yarn spread of the depth of shade (percent), the panel's and a look's."""
+    return _spread_property(
+        "Shade Spread",
+        MAX_SHADE_SPREAD,
+        "Yarn-to-yarn spread of the depth of shade (standard deviation of its "
         "logarithm; about 15 % for a streaky denim): each yarn dyed at one of five depths "
         "standing for it, each its own table and material",
     )
@@ -137,14 +146,10 @@ def shade_spread_property() -> FloatProperty:
 
 def colour_spread_property() -> FloatProperty:
     """The fiber-to-fiber spread of absorption (percent), the panel's and a look's."""
-    return FloatProperty(
-        name="Colour Spread",
-        subtype="PERCENTAGE",
-        default=0.0,
-        min=0.0,
-        max=100.0 * MAX_COLOUR_SPREAD,
-        precision=1,
-        description="Fiber-to-fiber spread of colour (standard deviation of the logarithm "
+    return _spread_property(
+        "Colour Spread",
+        MAX_COLOUR_SPREAD,
+        "Fiber-to-fiber spread of colour (standard deviation of the logarithm "
         "of each fiber's absorption, its mean kept): a natural fiber's uneven dye uptake "
         "and pigment, about 10-20 % for cotton and wool; 0 for filaments",
     )

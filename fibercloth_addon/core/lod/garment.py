@@ -167,7 +167,7 @@ def garment_on_surface(
                 design,
                 factors,
             )
-            mapped = bundles_on_surface(surface, bundles, layout.origin)
+            mapped = bundles_on_surface(surface, bundles, layout.origin, bind=False)
         if mapped:
             volumes[level] = level_volume(mapped, level, h, patch)
     summary = {**layout.summary(surface), **parts_summary(plan, warp + weft, volumes, widths)}

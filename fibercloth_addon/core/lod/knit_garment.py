@@ -164,7 +164,7 @@ def knit_garment_on_surface(
             continue
         h = plan.voxel_size(level)
         proxies = patch.proxies(pieces, h, stage, design, numbers)
-        mapped = bundles_on_surface(surface, proxies, origin)
+        mapped = bundles_on_surface(surface, proxies, origin, bind=False)
         if mapped:
             volumes[level] = level_volume(mapped, level, h, patch)
     summary = {

@@ -380,9 +380,19 @@ def fabric_on_surface(
     return warp, weft, layout.summary(surface)
 
 
-def bundles_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> list:
-    """Flat bundles mapped onto the surface (``_on_surface``), the emptied ones dropped."""
-    return [m for m in (_on_surface(surface, b, origin) for b in bundles) if m is not None]
+def bundles_on_surface(
+    surface: UVSurface, bundles: list, origin: np.ndarray, bind: bool = True
+) -> list:
+    """Flat bundles mapped onto the surface (``_on_surface``), the emptied ones dropped;
+    with ``bind`` (fibers built as curves; not a volume's proxies) each point's UV and
+    height kept as ``surface_uvh``."""
+    return [m for m in (_on_surface(surface, b, origin, bind) for b in bundles) if m is not None]
+
+
+def _stretches(valid: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of each run of at least two consecutive True values of ``valid``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(np.int8), [0]])))
+    return [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
 
 
 def polylines_on_surface(
@@ -397,27 +407,21 @@ def polylines_on_surface(
     cuts = np.cumsum([len(p) for p in polylines])[:-1]
     out = []
     for mapped, on in zip(np.split(points, cuts), np.split(valid, cuts), strict=True):
-        if on.all():
-            out.append(mapped)
-            continue
-        edges = np.flatnonzero(np.diff(np.r_[0, on.astype(np.int8), 0]))
-        out += [mapped[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+        out += [mapped] if on.all() else [mapped[a:b] for a, b in _stretches(on)]
     return out
 
 
-def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
+def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray, bind: bool):
     """A flat bundle mapped onto the surface, less the fibers with a point off the mesh
     (None when none is left): a yarn's fibers by ``UVSurface.map_yarn`` while all
     its axis samples are on the mesh, hairs and yarns at the chart's edge point by
-    point (``map_flat``); each point's UV and height kept as ``surface_uvh``."""
+    point (``map_flat``); with ``bind`` each point's UV and height kept as
+    ``surface_uvh``."""
     shape = bundle.points.shape
-    uvh = np.concatenate(
-        [
-            surface.bound_uv(surface.uv_of_flat(bundle.points[..., :2], origin)),
-            bundle.points[..., 2:],
-        ],
-        axis=-1,
-    ).astype(np.float32)
+    uvh = None
+    if bind:
+        uv = surface.bound_uv(surface.uv_of_flat(bundle.points[..., :2], origin))
+        uvh = np.concatenate([uv, bundle.points[..., 2:]], axis=-1).astype(np.float32)
     if shape[0] > 1 and not np.all(bundle.flyaway == 2):
         points, on_mesh = surface.map_yarn(bundle.points, origin)
         if on_mesh.all():
@@ -427,7 +431,9 @@ def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray):
     if not keep.any():
         return None
     mapped = points.reshape(shape)[keep].astype(np.float32)
-    return replace(bundle.select(keep), points=mapped, surface_uvh=uvh[keep])
+    return replace(
+        bundle.select(keep), points=mapped, surface_uvh=None if uvh is None else uvh[keep]
+    )
 
 
 def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
@@ -484,10 +490,8 @@ def _runs_of_batch(surface, batch: list, origin) -> Iterator[tuple[int, np.ndarr
     uv = surface.uv_of_flat(flat[:, :2], origin)
     on = on_chart(surface, uv, cuts)
     for (number, part), valid in zip(batch, np.split(on, cuts), strict=True):
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
-        for a, b in zip(edges[::2], edges[1::2], strict=True):
-            if b - a >= 2:
-                yield number, part[a:b]
+        for a, b in _stretches(valid):
+            yield number, part[a:b]
 
 
 def on_chart(surface: UVSurface, uv: np.ndarray, starts: np.ndarray, stride: int = 8) -> np.ndarray:

@@ -175,12 +175,13 @@ def _voxels(grid: FloatGrid) -> np.ndarray:
     return ijk
 
 
-def _tree(grid: FloatGrid, rank: np.ndarray) -> tuple[bytes, bytes]:
-    """(topology, leaf buffers) of a grid's non-zero voxels, ``rank`` their
-    ``_depth_first`` order."""
+def _tree(grid: FloatGrid, ordered: tuple[np.ndarray, np.ndarray]) -> tuple[bytes, bytes]:
+    """(topology, leaf buffers) of a grid's non-zero voxels; ``ordered``: its voxels in
+    their ``_depth_first`` order and that order."""
+    ijk, rank = ordered
     values = np.asarray(grid.values, dtype=np.float32).ravel()[rank]
     keep = values != 0.0
-    ijk, values = _voxels(grid)[rank][keep], values[keep]
+    ijk, values = ijk[keep], values[keep]
     keys = [ijk >> s for s in SHIFTS]
     leaf_rows = _node_starts(keys[2])
     masks, leaf_values = _leaves(ijk, values, leaf_rows)
@@ -211,13 +212,16 @@ def write_vdb_file(path: "str | os.PathLike", grids: Sequence[FloatGrid]) -> Pat
     header += str(uuid.uuid4()).encode("ascii") + _meta_map({})
     header += struct.pack("<i", len(grids))
 
-    ranks: dict[int, np.ndarray] = {}  # the grids of one volume share their voxels' order
+    # The grids of one volume share their voxels: sorted once, (sorted voxels, order).
+    ordered: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for grid in grids:
-        if id(grid.ijk) not in ranks:
-            ranks[id(grid.ijk)] = _depth_first(_voxels(grid))
+        if id(grid.ijk) not in ordered:
+            ijk = _voxels(grid)
+            rank = _depth_first(ijk)
+            ordered[id(grid.ijk)] = (ijk[rank], rank)
     # zlib and numpy's copies release the GIL: the trees are made in threads (the same
     # bytes as one at a time).
-    trees = thread_map(lambda grid: _tree(grid, ranks[id(grid.ijk)]), grids)
+    trees = thread_map(lambda grid: _tree(grid, ordered[id(grid.ijk)]), grids)
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as handle:
