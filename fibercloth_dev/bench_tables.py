@@ -42,7 +42,9 @@ BENCHMARKS = (
         "Tracer: throughput, and bake time against table error",
         "python scripts/bench_tracer.py --fibers polyester,silk "
         "--output docs/benchmarks/bench_tracer.json",
-        "Path segments per second of the Monte-Carlo tracer, and each fiber's table error "
+        "Path segments per second of the Monte-Carlo tracer (and of Mitsuba 3 tracing the "
+        "same smooth fiber as a prism, alternated with it, where Mitsuba is installed), "
+        "and each fiber's table error "
         "against a reference traced with 16x the largest budget, at the default quality's "
         "resolution (relative L1 on a subset of incidence nodes), as the budget grows.",
     ),

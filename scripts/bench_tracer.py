@@ -3,9 +3,11 @@
     python scripts/bench_tracer.py [--output out/bench_tracer.json] [--fibers silk,wool]
 
 1. Throughput: a trilobal profile with 64 and with 256 spline segments, IOR 1.55,
-   absorbing (mu_a = 0.5, 1, 2 per diameter), smooth, over 16 incidences, with one and
+   absorbing (mu_a = 0.5, 1, 2 per diameter), smooth, over 12 incidences, with one and
    with two processes. "Segments" are boundary-to-boundary path segments (one
-   intersection query each).
+   intersection query each). Where Mitsuba 3 and LLVM 19 are installed, the same
+   fiber traced by Mitsuba (``fibercloth_dev.mitsuba_tracer``: the outline as a prism
+   of 4 edges per spline segment) on one and two threads, alternated with ours.
 2. Time against error: for each fiber (its default profile, the poster's pale orange
    dye, 0.1 %), tables at four ray budgets against a reference with 16x the largest.
    Error = relative L1 over the sphere, sum |S - S_ref| cos(theta_o) dw / sum S_ref
@@ -27,6 +29,7 @@ sys.path.insert(0, str(ROOT))  # fibercloth_addon and fibercloth_dev
 
 import numpy as np
 
+from fibercloth_addon.core.base.errors import WorkError
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber.crosssection import get_cross_section, trilobal_profile
 from fibercloth_addon.core.fiber.fibers import FIBERS, own_cross_section
@@ -42,33 +45,60 @@ from fibercloth_addon.core.optics.table_trace import trace_incidences, trace_tab
 from fibercloth_addon.core.optics.tables import Table
 from fibercloth_addon.core.optics.tracer import Optics, line_grid
 from fibercloth_dev import cli_contract as cli
+from fibercloth_dev.mitsuba_tracer import trace_throughput
+from fibercloth_dev.reference.geometry import use_llvm19
+
+
+def _mitsuba_available() -> bool:
+    try:
+        use_llvm19()
+        import mitsuba  # noqa: F401
+    except (ImportError, WorkError) as error:
+        print(f"  (no Mitsuba yardstick: {error})")
+        return False
+    return True
 
 
 def throughput(repeats: int) -> list[dict]:
+    """Our tracer and, where installed, Mitsuba 3 on the same profile and incidences,
+    alternated repeat by repeat (one process or thread, then two)."""
     rows = []
     optics = Optics(1.55, 1.55, 0.0, (0.5, 1.0, 2.0))
     quality = Quality(8, 32, 7, 100_000)  # 4 theta_i x 3 psi nodes
+    mitsuba = _mitsuba_available()
     for segments in (64, 256):
         section = trilobal_profile(segments)
         grid = line_grid(section)
+        theta, psi = incidence_nodes(section, quality)
+        incidences = [(float(t), float(p)) for t in theta for p in psi]
         for workers in (1, 2):
-            rates = []
+            rates, theirs = [], []
             for _ in range(repeats):
                 start = time.perf_counter()
                 table = trace_table(section, optics, quality, workers=workers)
                 rates.append(table.meta["stats"]["segments"] / (time.perf_counter() - start))
-            rows.append(
-                {
-                    "profile_segments": segments,
-                    "workers": workers,
-                    "segments_per_s_median": statistics.median(rates),
-                    "segments_per_s_all": rates,
-                    "candidates_per_cell_mean": grid.mean_candidates,
-                }
-            )
+                if mitsuba:
+                    run = trace_throughput(
+                        section, optics, incidences, quality.rays_per_incidence, workers
+                    )
+                    theirs.append(run.segments_per_s)
+            row = {
+                "profile_segments": segments,
+                "workers": workers,
+                "segments_per_s_median": statistics.median(rates),
+                "segments_per_s_all": rates,
+                "candidates_per_cell_mean": grid.mean_candidates,
+            }
+            line = f"{statistics.median(rates) / 1e6:5.2f} M segments/s"
+            if theirs:
+                row["mitsuba_segments_per_s_median"] = statistics.median(theirs)
+                row["mitsuba_segments_per_s_all"] = theirs
+                ratio = statistics.median(rates) / statistics.median(theirs)
+                line += f", Mitsuba 3 {statistics.median(theirs) / 1e6:5.2f} M/s ({ratio:.2f}x)"
+            rows.append(row)
             print(
-                f"  {segments:4d}-segment profile, {workers} process(es): "
-                f"{statistics.median(rates) / 1e6:5.2f} M segments/s (median of {repeats})"
+                f"  {segments:4d}-segment profile, {workers} process(es): {line} "
+                f"(median of {repeats})"
             )
     return rows
 

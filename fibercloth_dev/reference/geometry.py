@@ -16,7 +16,7 @@ from fibercloth_addon.core.base.errors import WorkError
 from .scene import ReferenceScene, catmull_rom_polylines
 
 
-def _llvm_library() -> None:
+def use_llvm19() -> None:
     """Point Dr.Jit at LLVM 19 (Mitsuba 3.9 aborts on LLVM 15) unless already set."""
     if os.environ.get("DRJIT_LIBLLVM_PATH"):
         return
@@ -35,7 +35,7 @@ class CurveGeometry:
     """The polylines in Mitsuba (normalised to a unit-sized scene) and their segments."""
 
     def __init__(self, scene: ReferenceScene, subdivisions: int = 4) -> None:
-        _llvm_library()
+        use_llvm19()
         import mitsuba as mi
 
         mi.set_variant("llvm_ad_rgb")

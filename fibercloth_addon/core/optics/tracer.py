@@ -137,7 +137,7 @@ def build_line_grid(section: CrossSection, n_angle: int = 1024, n_offset: int = 
     radius = section.bounding_radius * 1.0001
     d_alpha = 2.0 * np.pi / n_angle
     d_rho = 2.0 * radius / n_offset
-    alpha = (np.arange(n_angle) + 0.5) * d_alpha
+    alpha = (np.arange(n_angle) + 0.5) * d_alpha - np.pi
     normal = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)  # (A, 2)
     hull = np.stack([section.p0, section.p1, section.p2], axis=1)  # (S, 3, 2)
     proj = np.einsum("ad,skd->ask", normal, hull)  # (A, S, 3)
@@ -188,18 +188,25 @@ def intersect(
     """
     n = len(origin)
     dx, dy = direction[:, 0], direction[:, 1]
-    alpha = np.mod(np.arctan2(dy, dx), 2.0 * np.pi)
+    ox, oy = origin[:, 0], origin[:, 1]
+    alpha = np.arctan2(dy, dx) + np.pi  # the grid's angle bins start at -pi
     a = np.minimum((alpha * (grid.n_angle / (2.0 * np.pi))).astype(np.int64), grid.n_angle - 1)
-    rho = dx * origin[:, 1] - dy * origin[:, 0]
+    rho = dx * oy - dy * ox
     i = np.floor((rho + grid.radius) * (grid.n_offset / (2.0 * grid.radius))).astype(np.int64)
     inside = (i >= 0) & (i < grid.n_offset)
     cell = a * grid.n_offset + np.clip(i, 0, grid.n_offset - 1)
-    count = np.where(inside, grid.cell_count[cell], 0)
+    count = np.where(inside, np.take(grid.cell_count, cell), 0)
+    best_t = np.full(n, np.inf)
+    best_seg = np.zeros(n, dtype=np.int64)
+    best_u = np.zeros(n)
     ray = np.repeat(np.arange(n), count)
+    if len(ray) == 0:
+        return best_t, best_seg, best_u
     first = np.cumsum(count) - count
-    seg = grid.segments[np.repeat(grid.cell_start[cell] - first, count) + np.arange(len(ray))]
-    p0x, p0y, p1x, p1y, p2x, p2y, w = (column[seg] for column in grid.segment_columns)
-    ox, oy, ddx, ddy = origin[ray, 0], origin[ray, 1], dx[ray], dy[ray]
+    slot = np.repeat(np.take(grid.cell_start, cell) - first, count) + np.arange(len(ray))
+    seg = np.take(grid.segments, slot)
+    p0x, p0y, p1x, p1y, p2x, p2y, w = (np.take(column, seg) for column in grid.segment_columns)
+    ox, oy, ddx, ddy = (np.take(v, ray) for v in (ox, oy, dx, dy))
     for px in (p0x, p1x, p2x):
         px -= ox
     for py in (p0y, p1y, p2y):
@@ -212,33 +219,56 @@ def intersect(
     s2 = ddx * p2x + ddy * p2y
     qa = c0 - 2.0 * c1 + c2
     qb = 2.0 * (c1 - c0)
-    best_t = np.full(n, np.inf)
-    best_seg = np.zeros(n, dtype=np.int64)
-    best_u = np.zeros(n)
-    if len(ray) == 0:
-        return best_t, best_seg, best_u
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         disc = qb * qb - 4.0 * qa * c0
+        real = disc >= 0.0
         root = np.sqrt(np.maximum(disc, 0.0))
         q = -0.5 * (qb + np.copysign(root, qb))
         linear = np.abs(qa) <= 1e-12 * (np.abs(qb) + np.abs(c0))
         roots = (np.where(linear, -c0 / qb, q / qa), np.where(linear, np.inf, c0 / q))
+        # t(u) = N(u) / W(u) in the power basis; W = 1 + 2 (w - 1) u (1 - u) > 0, and a
+        # root in [0, 1] (never NaN) gives a finite t.
+        n1, n2 = 2.0 * (s1 - s0), s0 - 2.0 * s1 + s2
+        w1 = 2.0 * (w - 1.0)
         ts = []
         for u in roots:
-            v = 1.0 - u
-            t = (s0 * v * v + 2.0 * s1 * u * v + s2 * u * u) / (v * v + 2.0 * w * u * v + u * u)
-            ok = (disc >= 0.0) & (u >= 0.0) & (u <= 1.0) & (t > EPS_T) & np.isfinite(t)
+            t = (s0 + u * (n1 + u * n2)) / (1.0 + w1 * (u * (1.0 - u)))
+            ok = real & (u >= 0.0) & (u <= 1.0) & (t > EPS_T)
             ts.append(np.where(ok, t, np.inf))
     second = ts[1] < ts[0]
     t_pair = np.where(second, ts[1], ts[0])
     u_pair = np.where(second, roots[1], roots[0])
-    starts = np.flatnonzero(np.r_[True, ray[1:] != ray[:-1]])
-    rays_with_pairs = ray[starts]
-    best_t[rays_with_pairs] = np.minimum.reduceat(t_pair, starts)
-    winner = np.isfinite(t_pair) & (t_pair == best_t[ray])
-    best_seg[ray[winner]] = seg[winner]
-    best_u[ray[winner]] = u_pair[winner]
+    rays_with_pairs = np.flatnonzero(count)
+    best_t[rays_with_pairs] = np.minimum.reduceat(t_pair, np.take(first, rays_with_pairs))
+    winner = np.flatnonzero(np.isfinite(t_pair) & (t_pair == np.take(best_t, ray)))
+    hit_ray = np.take(ray, winner)
+    best_seg[hit_ray] = np.take(seg, winner)
+    best_u[hit_ray] = np.take(u_pair, winner)
     return best_t, best_seg, best_u
+
+
+def boundary_points(
+    grid: LineGrid, segment: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points B(u) (N, 2) on ``segment`` and their unit normals (material -> air) as
+    3-D vectors (N, 3) with z = 0: ``CrossSection.points_and_normals`` computed column
+    by column."""
+    p0x, p0y, p1x, p1y, p2x, p2y, w = (np.take(c, segment) for c in grid.segment_columns)
+    a = 1.0 - u
+    aa, ab2, bb = a * a, 2.0 * a * u, u * u
+    inv = 1.0 / (aa + w * ab2 + bb)
+    point = np.empty((len(u), 2))
+    point[:, 0] = (aa * p0x + ab2 * w * p1x + bb * p2x) * inv
+    point[:, 1] = (aa * p0y + ab2 * w * p1y + bb * p2y) * inv
+    # Tangent of the rational curve: N'(u) - B(u) W'(u) (up to the factor 1/W).
+    dw = 2.0 * (w - 1.0) * (1.0 - 2.0 * u)
+    tx = 2.0 * (a * (w * p1x - p0x) + u * (p2x - w * p1x)) - point[:, 0] * dw
+    ty = 2.0 * (a * (w * p1y - p0y) + u * (p2y - w * p1y)) - point[:, 1] * dw
+    norm = 1.0 / np.hypot(tx, ty)
+    normal = np.zeros((len(u), 3))
+    normal[:, 0] = ty * norm
+    normal[:, 1] = -tx * norm
+    return point, normal
 
 
 # ------------------------------------------------------------------ interface physics
@@ -264,20 +294,24 @@ def sample_visible_facet(
     u = rng.random((len(n), 3))
     tan2 = -roughness * roughness * np.log1p(-u[:, 0])
     cos_t = 1.0 / np.sqrt(1.0 + tan2)
-    sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
+    sin_t = np.sqrt(tan2) * cos_t
     phi = 2.0 * np.pi * u[:, 1]
     t1, t2 = _orthonormal_basis(n)
-    lateral = (sin_t * np.cos(phi))[:, None] * t1 + (sin_t * np.sin(phi))[:, None] * t2
-    normal_part = cos_t[:, None] * n
-    m, m_mirror = normal_part + lateral, normal_part - lateral
-    seen = np.maximum(-np.einsum("ij,ij->i", d, m), 0.0)
-    seen_mirror = np.maximum(-np.einsum("ij,ij->i", d, m_mirror), 0.0)
-    pick = u[:, 2] * (seen + seen_mirror) < seen
-    facet = np.where(pick[:, None], m, m_mirror)
+    lat1, lat2 = sin_t * np.cos(phi), sin_t * np.sin(phi)
+    # The facet m = cos_t n + lateral and its mirror cos_t n - lateral, seen by d:
+    normal_part = cos_t * np.einsum("ij,ij->i", d, n)
+    lateral_part = lat1 * np.einsum("ij,ij->i", d, t1) + lat2 * np.einsum("ij,ij->i", d, t2)
+    seen = np.maximum(-(normal_part + lateral_part), 0.0)
+    seen_mirror = np.maximum(-(normal_part - lateral_part), 0.0)
     # A distribution centred off the geometric normal (cuticle tilt) can leave a grazing
-    # ray no visible facet of the pair: it then meets the mean surface.
+    # ray no visible facet of the pair: it then meets the mean surface (no lateral part).
     hidden = (seen + seen_mirror) <= 0.0
-    return np.where(hidden[:, None], n, facet)
+    sign = np.where(u[:, 2] * (seen + seen_mirror) < seen, 1.0, -1.0)
+    sign[hidden] = 0.0
+    cos_t[hidden] = 1.0
+    lat1 *= sign
+    lat2 *= sign
+    return cos_t[:, None] * n + lat1[:, None] * t1 + lat2[:, None] * t2
 
 
 def vcavity_escape(o: np.ndarray, m: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -316,49 +350,63 @@ def scatter_at_interface(
     Returns the new directions, the new in-material flags and the number of rays forced
     out after ``MICROSURFACE_TRIES`` bounces.
     """
-    d, n_f, g_f = d.copy(), n_facing.copy(), g_facing.copy()
-    eta, inside = eta_rel.copy(), in_material.copy()
-    facet = sample_visible_facet(n_f, d, roughness, rng)
-    pending = None  # None: every ray (no gather on the first pass)
-    for _ in range(MICROSURFACE_TRIES):
-        rows = slice(None) if pending is None else pending
-        dp, nfp, gfp, etap, m = d[rows], n_f[rows], g_f[rows], eta[rows], facet[rows]
-        cos_i = np.clip(-np.einsum("ij,ij->i", dp, m), 0.0, 1.0)
-        reflectance, cos_t = fresnel_dielectric(cos_i, etap)
-        reflect = rng.random(len(dp)) < reflectance
-        reflected = dp + (2.0 * cos_i)[:, None] * m
-        refracted = dp / etap[:, None] + (cos_i / etap - cos_t)[:, None] * m
-        new_d = np.where(reflect[:, None], reflected, refracted)
-        new_d /= np.sqrt(np.einsum("ij,ij->i", new_d, new_d))[:, None]
-        crossed = ~reflect
-        side = np.where(crossed, -1.0, 1.0)[:, None]
-        n_new, g_new = side * nfp, side * gfp
-        d[rows], n_f[rows], g_f[rows] = new_d, n_new, g_new
-        eta[rows] = np.where(crossed, 1.0 / etap, etap)
-        inside[rows] ^= crossed
-        done = np.einsum("ij,ij->i", new_d, g_new) > 0.0
-        if roughness > 0.0:
-            m_side = side * m
-            done &= rng.random(len(dp)) < vcavity_escape(new_d, m_side, n_new)
-        if done.all():
+    facet = sample_visible_facet(n_facing, d, roughness, rng)
+    event = _facet_event(d, n_facing, g_facing, eta_rel, in_material, facet, roughness, rng)
+    d, n_f, g_f, eta, inside, m_side, done = event
+    pending = np.flatnonzero(~done)
+    for _ in range(MICROSURFACE_TRIES - 1):
+        if len(pending) == 0:
             return d, inside, 0
         # Masked rays meet the cavity's other facet, seen from their side; if that one
         # faces away (tilted mean normal), they meet the geometric surface instead.
-        stay = ~done
+        dp, ns, gs = d[pending], n_f[pending], g_f[pending]
         if roughness > 0.0:
-            ms, ns = m_side[stay], n_new[stay]
+            ms = m_side[pending]
             other = 2.0 * np.einsum("ij,ij->i", ms, ns)[:, None] * ns - ms
-            other = np.where(
-                (np.einsum("ij,ij->i", new_d[stay], other) < 0.0)[:, None], other, g_new[stay]
-            )
+            faces = np.einsum("ij,ij->i", dp, other) < 0.0
+            other = np.where(faces[:, None], other, gs)
         else:
-            other = g_new[stay]
-        pending = np.flatnonzero(stay) if pending is None else pending[stay]
-        facet[pending] = other
+            other = gs
+        event = _facet_event(dp, ns, gs, eta[pending], inside[pending], other, roughness, rng)
+        d[pending], n_f[pending], g_f[pending], eta[pending], inside[pending] = event[:5]
+        m_side[pending] = event[5]
+        pending = pending[~event[6]]
     # Still trapped: mirror about the geometric normal (energy kept; counted, ~0).
     dp, gfp = d[pending], g_f[pending]
     d[pending] = dp - (2.0 * np.einsum("ij,ij->i", dp, gfp))[:, None] * gfp
     return d, inside, len(pending)
+
+
+def _facet_event(
+    d: np.ndarray,
+    n_facing: np.ndarray,
+    g_facing: np.ndarray,
+    eta_rel: np.ndarray,
+    in_material: np.ndarray,
+    facet: np.ndarray,
+    roughness: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, ...]:
+    """One facet of a V-cavity: Fresnel choice of reflection or refraction, then whether
+    the ray leaves the cavity. Returns the new direction, the facing normals (mean,
+    geometric) and relative IOR of the side it is on, its in-material flag, the facet
+    as seen from that side, and whether it left."""
+    cos_i = np.clip(-np.einsum("ij,ij->i", d, facet), 0.0, 1.0)
+    reflectance, cos_t = fresnel_dielectric(cos_i, eta_rel)
+    crossed = rng.random(len(d)) >= reflectance
+    inv_eta = 1.0 / eta_rel
+    # reflected d + 2 cos_i m; refracted d / eta + (cos_i / eta - cos_t) m
+    along_d = np.where(crossed, inv_eta, 1.0)
+    along_m = np.where(crossed, cos_i * inv_eta - cos_t, 2.0 * cos_i)
+    new_d = along_d[:, None] * d + along_m[:, None] * facet
+    new_d /= np.sqrt(np.einsum("ij,ij->i", new_d, new_d))[:, None]
+    side = np.where(crossed, -1.0, 1.0)[:, None]
+    n_new, g_new, m_side = side * n_facing, side * g_facing, side * facet
+    done = np.einsum("ij,ij->i", new_d, g_new) > 0.0
+    if roughness > 0.0:
+        done &= rng.random(len(d)) < vcavity_escape(new_d, m_side, n_new)
+    eta_new = np.where(crossed, inv_eta, eta_rel)
+    return new_d, n_new, g_new, eta_new, in_material ^ crossed, m_side, done
 
 
 # ------------------------------------------------------------------------- tracing
@@ -417,8 +465,9 @@ class _Paths:
     def _fields(self) -> tuple[np.ndarray, ...]:
         return self.pos, self.d, self.weight, self.inside, self.events, self.eta
 
-    def select(self, mask: np.ndarray) -> "_Paths":
-        return _Paths(*(a[mask] for a in self._fields()))
+    def select(self, rows: np.ndarray) -> "_Paths":
+        """The paths at indices ``rows``."""
+        return _Paths(*(np.take(a, rows, axis=0) for a in self._fields()))
 
     def join(self, other: "_Paths") -> "_Paths":
         pairs = zip(self._fields(), other._fields(), strict=True)
@@ -432,7 +481,7 @@ def trace_incidence(
     psi: float,
     n_rays: int,
     rng: np.random.Generator,
-    batch: int = 16384,
+    batch: int = 32768,
 ) -> tuple[ExitRecords, TraceStats]:
     """Trace ``n_rays`` paths of light arriving from direction
     omega_i = (cos theta_i, 0, sin theta_i) at a fiber rotated by ``psi`` about its
@@ -485,6 +534,7 @@ class _Stepper:
         self.section, self.grid, self.optics = section, grid, optics
         self.psi, self.rng, self.records, self.stats = psi, rng, records, stats
         self.mu = np.asarray(optics.mu_a, dtype=np.float64)
+        self.absorbs = bool(np.any(self.mu > 0.0))
         tilt = math.radians(section.cuticle_tilt_deg)
         self.tilt, self.cos_tilt, self.sin_tilt = tilt, math.cos(tilt), math.sin(tilt)
 
@@ -501,16 +551,15 @@ class _Stepper:
             self.records.order.append(np.minimum(p.events[leave] - 1, ORDERS - 1))
         stats.lost += int(np.count_nonzero(miss & p.inside))
         if miss.any():
-            hit = ~miss
+            hit = np.flatnonzero(~miss)
             p = p.select(hit)
-            t, seg, u, c = t[hit], seg[hit], u[hit], c[hit]
+            t, seg, u, c = (np.take(a, hit) for a in (t, seg, u, c))
         stats.hits += int(np.count_nonzero(p.events == 0))
-        if np.any(p.inside) and np.any(self.mu > 0.0):
-            length = np.where(p.inside, t / c, 0.0)
-            p.weight *= np.exp(-length[:, None] * self.mu[None]).astype(np.float32)
-        p.pos, n2 = section.points_and_normals(u, seg)
-        geometric = np.zeros((len(p), 3))
-        geometric[:, :2] = n2
+        if self.absorbs:
+            rows = np.flatnonzero(p.inside)
+            length = np.take(t, rows) / np.take(c, rows)
+            p.weight[rows] *= np.exp(-length[:, None] * self.mu[None]).astype(np.float32)
+        p.pos, geometric = boundary_points(self.grid, seg, u)
         shading = geometric
         if self.tilt:
             outer = ~section.hole[seg]
@@ -537,7 +586,7 @@ class _Stepper:
             if np.any(guided):
                 stats.guided += int(np.count_nonzero(guided))
                 stats.guided_energy += float(p.weight[guided].mean(axis=1).sum())
-                p = p.select(~guided)
+                p = p.select(np.flatnonzero(~guided))
         # Russian roulette after rr_start events; hard cap at max_events.
         roulette = p.events > self.optics.rr_start
         if np.any(roulette):
@@ -547,5 +596,5 @@ class _Stepper:
             p.weight[boost] /= survive[boost, None].astype(np.float32)
             capped = p.events >= self.optics.max_events
             stats.capped += int(np.count_nonzero(capped & alive))
-            p = p.select(alive & ~capped)
+            p = p.select(np.flatnonzero(alive & ~capped))
         return p
