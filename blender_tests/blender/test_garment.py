@@ -3,6 +3,7 @@ it, a cloth-simulated drape followed, fiber curves near and sparse VDB levels fa
 VDB levels reused when nothing changed, no camera refused with the scene unchanged."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -152,6 +153,34 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
         kinds.count("VOLUME")
     )
     assert json.loads(again[0]["fibercloth_lod"])["volume_segments"] == {}
+    assert_each_level_shows_its_own_look(plane, monkeypatch)
+
+
+def assert_each_level_shows_its_own_look(plane, monkeypatch) -> None:
+    """With the fitted look, each volume level in view shades with the look fitted at
+    that level and the shadow (the coarsest) with the coarsest in view's: the fits
+    stubbed (a look per level, recorded), the VDBs read back, not rebuilt."""
+    from fibercloth_addon.blender import look_fit
+    from fibercloth_addon.core.volume.volume_look import VolumeLook
+
+    asked = []
+
+    def fitted(preset, cloth, cache_dir=None, progress=None, level=0):
+        asked.append(level)
+        rgb = (0.05 * level, 0.5, 0.9)
+        return VolumeLook(rgb, 0.1 * level, rgb, 0.0, (rgb,), (rgb,), (0.0,), (0.0,), 1)
+
+    monkeypatch.setattr(look_fit, "fitted_volume_look", fitted)
+    objects = api.weave_onto_mesh(look(), plane, policy=LevelPolicy())
+    level_of = {o: re.search(r"_L(\d+)", o.name) for o in objects if o.type == "VOLUME"}
+    volumes = {int(found[1]): o for o, found in level_of.items()}
+    assert all(o["fibercloth_cache"] == "hit" for o in volumes.values())
+    records = {j: json.loads(o["fibercloth_volume_look"]) for j, o in volumes.items()}
+    *seen, shadow = sorted(volumes)
+    assert sorted(asked) == seen  # one fit per level in view, none for the shadow
+    for j, record in records.items():
+        at = j if j in seen else max(seen)
+        assert record["level"] == at and record["albedo"] == [0.05 * at, 0.5, 0.9]
 
 
 def test_a_shots_volumes_follow_the_mesh_frame_by_frame(blender, tmp_path, monkeypatch):

@@ -24,7 +24,7 @@ from ..core.textile.knit import Knit, cloth_record
 from ..core.textile.surface import UVSurface
 from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
-from .look_fit import cloth_volume_looks, look_cloth
+from .look_fit import ClothLooks, cloth_volume_looks, look_cloth
 from .scene import camera_view
 from .sets import design_record, set_objects
 
@@ -71,16 +71,27 @@ def garment_on_mesh(
         for on, view in [(surface, camera)] + [(f.surface, f.camera) for f in shot]
     ]
     plan = shot_plan(plans) if shot else plans[0]
+    # Each volume level's look is fitted at the level it is seen at (``look_levels``).
     # A designed cloth's volumes hold each voxel's look, so its looks come first; one
     # look's are found only once some volume is written.
     designed = any(designs) and bool(np.any(plan.level >= 0))
-    fit = policy.fit_look
-    looks = cloth_volume_looks(preset, cloth, fit, cache_dir, progress) if designed else None
-    mixed = looks.vdb_looks() if looks else None
-    names = volume.grids_read(preset.volume_law, True) + (volume.LOOK_GRIDS if mixed else ())
+    fit, fitted_at = policy.fit_look, plan.look_levels()
+    found: dict[int, ClothLooks] = {}
+
+    def looks_at(level: int) -> ClothLooks:
+        """The cloth's looks on volume ``level`` (fitted once per fitted level)."""
+        at = fitted_at[level] if fit else 0
+        if at not in found:
+            found[at] = cloth_volume_looks(preset, cloth, fit, cache_dir, progress, at)
+        return found[at]
+
+    def mixed_at(level: int) -> "tuple[list, list] | None":
+        return looks_at(level).vdb_looks() if designed else None
+
+    names = volume.grids_read(preset.volume_law, True)
+    names += volume.LOOK_GRIDS if designed else ()
     folder = volume.volume_folder(directory, cache_dir)
     record = {
-        **({"design": [design_record(preset), mixed]} if mixed else {}),
         "knit" if knit else "fabric": cloth_record(cloth),
         "fiber": preset.fiber_type,
         "yarn": preset.yarn.as_dict(),
@@ -102,10 +113,12 @@ def garment_on_mesh(
             "shape": list(plan.level.shape),
             "tile": plan.tile_m,
         }
-        key = storage.content_key({**record, "surface": digests[index], **tiles}, 16)
+        design = {"design": [design_record(preset), mixed_at(level)]} if designed else {}
+        keyed = {**record, **design}
+        key = storage.content_key({**keyed, "surface": digests[index], **tiles}, 16)
         if not shot:
             return folder / f"{name}-L{level}-{key}.vdb", key
-        sequence = storage.content_key({**record, "frames": digests, **tiles}, 16)
+        sequence = storage.content_key({**keyed, "frames": digests, **tiles}, 16)
         return folder / f"{name}-L{level}-{sequence}-{index + 1:04d}.vdb", key
 
     def build(on: UVSurface, skip: set, part) -> GarmentParts:
@@ -149,7 +162,7 @@ def garment_on_mesh(
                     path,
                     names,
                     {"fibercloth_key": key, "fiber": preset.fiber_type},
-                    mixed,
+                    mixed_at(level),
                 )
             written.setdefault(level, []).append((path, "hit" if level in cached else "miss"))
     if any(len(files) != len(frames) for files in written.values()):
@@ -161,8 +174,7 @@ def garment_on_mesh(
     if shot:
         built["shot"] = {"frames": [shot[0].frame, shot[-1].frame], "tiles": plan.counts()}
     if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
-        looks = looks or cloth_volume_looks(preset, cloth, fit, cache_dir, progress)
-        built["volume_look"] = looks.record()
+        built["volume_look"] = looks_at(min(written)).record()
     summary = json.dumps(built)
     if knit:  # a weft knit's courses follow the weft's sequence
         objects = set_objects(preset, [parts.warp], [designs[1]], name, cache_dir, ("knit",))
@@ -177,6 +189,7 @@ def garment_on_mesh(
             if shot
             else volume.volume_object(paths[0], label)
         )
+        looks = looks_at(level)
         obj.data.materials.append(
             volume.volume_material(
                 f"FC garment {preset.volume_law} {preset.fiber_type} L{level} {paths[0].stem[-6:]}",
@@ -186,9 +199,10 @@ def garment_on_mesh(
                 looks.albedos[0],
                 looks.phases[0],
                 preset.volume_shading,
-                per_voxel_look=mixed is not None,
+                per_voxel_look=designed,
             )
         )
+        obj["fibercloth_volume_look"] = json.dumps(looks.record())
         obj["fibercloth_cache"] = "hit" if all(s == "hit" for _, s in files) else "miss"
         obj["fibercloth_voxel_size_m"] = h
         objects.append(obj)

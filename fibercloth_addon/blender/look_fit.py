@@ -1,10 +1,22 @@
 """The renders behind a cloth volume's fitted look (``core.volume.volume_look``): a flat
 patch of the cloth (``knit_garment.cloth_patch``: a weave's or a knit's) as the
-look's fiber curves and as its finest volume level, in a scene of its own (nothing
-of the user's scene is touched or rendered), seen in ``FIT_VIEWS`` (cameras and suns)
-under a grey sky, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached by
-content (the look, the cloth, the fit's settings, the Blender line), so each look
-renders it once."""
+look's fiber curves and as one volume level, in a scene of its own (nothing of the
+user's scene is touched or rendered), seen in ``FIT_VIEWS`` (cameras and suns) under a
+grey sky above the patch, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is cached
+by content (the look, the cloth, the level, the fit's settings, the Blender line), so
+each look renders it once per level.
+
+A look is fitted at each volume level a garment shows, as Zhao et al. (2016,
+"Downsampling scattering parameters for rendering anisotropic media", ACM TOG 35(6))
+fit each coarser resolution of a medium: the coarser a level's voxels, the more of
+the cloth's gaps each one averages, and one level's look does not carry to another
+(the gingham's white at nadir 0.97 of its fibers' radiance with level 0's look on
+level 0, 0.90-0.94 on levels 2-5; its blue's red 0.92 -> 1.07-1.12).
+
+The sky lights the patch from above only: cloth lies over a body, a table or its own
+other layers, not over a glowing world, and light a volume passes up through the
+cloth is not light its fibers pass (a sky all round fitted the gingham's blue so that
+under a sun alone its volume was 0.6-0.8 of its fibers)."""
 
 from __future__ import annotations
 
@@ -64,9 +76,9 @@ _KINDS = (
 )  # what a fit makes and removes
 
 
-def fit_key(preset: Preset, cloth: "Fabric | Knit") -> str:
-    """Content key of a look's fit over ``cloth`` (a woven fabric or a knit):
-    everything its renders depend on."""
+def fit_key(preset: Preset, cloth: "Fabric | Knit", level: int = 0) -> str:
+    """Content key of a look's fit over ``cloth`` (a woven fabric or a knit) at volume
+    ``level``: everything its renders depend on."""
     record = preset_to_dict(preset)
     look = {k: v for k, v in record.items() if k not in ("name", "cloth", "render")}
     # the swatch's size and the representation asked for do not change the fit's renders
@@ -79,6 +91,7 @@ def fit_key(preset: Preset, cloth: "Fabric | Knit") -> str:
             "closure_fit": CLOSURE_FIT_VERSION,  # the fibers' closure the renders shade
             "lod": LOD_VERSION,
             "voxelizer": VOXELIZER_VERSION,
+            "level": level,
             "views": FIT_VIEWS,
             "sun": FIT_SUN_IRRADIANCE,
             "sky": FIT_SKY,
@@ -96,15 +109,16 @@ def look_cloth(preset: Preset) -> "Fabric | Knit":
 
 
 def volume_look(
-    preset: Preset, cloth: "Fabric | Knit", fit: bool, cache_dir=None, progress=None
+    preset: Preset, cloth: "Fabric | Knit", fit: bool, cache_dir=None, progress=None, level: int = 0
 ) -> tuple[tuple[float, float, float], Phase, dict]:
-    """Albedo and phase of every volume of ``preset`` over ``cloth`` (a garment's
-    levels, a swatch), and what they came from: fitted to its fibers' rendered look
-    (``fitted_volume_look``, cached by content) when ``fit``, else the table's
-    (``volume_scattering_for``)."""
+    """Albedo and phase of a volume of ``preset`` over ``cloth`` (a garment's volume
+    ``level``, a swatch at level 0), and what they came from: fitted to its fibers'
+    rendered look at that level (``fitted_volume_look``, cached by content) when
+    ``fit``, else the table's (``volume_scattering_for``, the same at every level)."""
     if fit:
-        fitted = fitted_volume_look(preset, cloth, cache_dir, progress)
-        return fitted.albedo, Phase("hg", fitted.g), {"fitted": True, **fitted.as_dict()}
+        fitted = fitted_volume_look(preset, cloth, cache_dir, progress, level)
+        record = {"fitted": True, "level": level, **fitted.as_dict()}
+        return fitted.albedo, Phase("hg", fitted.g), record
     albedo, phase = volume_scattering_for(preset, cache_dir, progress)
     return albedo, phase, {"fitted": False, "albedo": albedo, "g": phase.mean_cosine()}
 
@@ -136,11 +150,16 @@ class ClothLooks:
 
 
 def cloth_volume_looks(
-    preset: Preset, cloth: "Fabric | Knit | None", fit: bool, cache_dir=None, progress=None
+    preset: Preset,
+    cloth: "Fabric | Knit | None",
+    fit: bool,
+    cache_dir=None,
+    progress=None,
+    level: int = 0,
 ) -> ClothLooks:
-    """``volume_look`` of each look of the cloth (``sets.cloth_looks``)."""
+    """``volume_look`` of each look of the cloth (``sets.cloth_looks``) at ``level``."""
     _, looks = cloth_looks(preset, preset.designs())
-    found = [volume_look(look, cloth, fit, cache_dir, progress) for look in looks]
+    found = [volume_look(look, cloth, fit, cache_dir, progress, level) for look in looks]
     return ClothLooks(*(tuple(part) for part in zip(*found, strict=True)))
 
 
@@ -149,24 +168,27 @@ def fitted_volume_look(
     cloth: "Fabric | Knit",
     cache_dir: "str | None" = None,
     progress: Progress = None,
+    level: int = 0,
 ) -> VolumeLook:
-    """The look's fitted volume albedo and phase over ``cloth``: read from the cache,
-    or fitted (``core.volume.volume_look.fit_volume_look`` on this module's renders) and
-    cached. A corrupt cache entry is reported and refitted."""
-    path = storage.cache_dir(cache_dir) / "volume_looks" / f"{fit_key(preset, cloth)}.json"
+    """The look's fitted volume albedo and phase over ``cloth`` at volume ``level``:
+    read from the cache, or fitted (``core.volume.volume_look.fit_volume_look`` on
+    this module's renders of that level's patch) and cached. A corrupt cache entry is
+    reported and refitted."""
+    key = fit_key(preset, cloth, level)
+    path = storage.cache_dir(cache_dir) / "volume_looks" / f"{key}.json"
     return remembered_json(
         path,
-        lambda: _fitted_look(preset, cloth, cache_dir, progress),
+        lambda: _fitted_look(preset, cloth, cache_dir, progress, level),
         VolumeLook.as_dict,
         VolumeLook.from_dict,
         "volume look",
     )
 
 
-def _fitted_look(preset: Preset, cloth, cache_dir, progress: Progress) -> VolumeLook:
-    """The volume look fitted on this module's renders of the look's patch."""
+def _fitted_look(preset: Preset, cloth, cache_dir, progress: Progress, level: int) -> VolumeLook:
+    """The volume look fitted on this module's renders of the look's patch at ``level``."""
     table_albedo, table_phase = volume_scattering_for(preset, cache_dir)
-    with fit_patch(preset, cloth, cache_dir) as patch:
+    with fit_patch(preset, cloth, cache_dir, level) as patch:
         reference = patch.fiber_rgb()
 
         def render(albedo: np.ndarray, g: "float | None") -> np.ndarray:
@@ -177,19 +199,21 @@ def _fitted_look(preset: Preset, cloth, cache_dir, progress: Progress) -> Volume
 
 class FitPatch:
     """The look's flat patch in its own scene: its fibers (``FlatPatch.fibers``) and
-    its finest volume level (variance matched), rendered one at a time."""
+    its volume ``level`` (variance matched, as a garment's), rendered one at a time."""
 
-    def __init__(self, scene: bpy.types.Scene, preset: Preset, cloth, cache_dir, folder):
+    def __init__(
+        self, scene: bpy.types.Scene, preset: Preset, cloth, cache_dir, folder, level: int = 0
+    ):
         self.scene, self.preset = scene, preset
         patch = cloth_patch(cloth, preset.fiber_type, preset.yarn, cache_dir)
         self.target = np.array([0.5 * patch.fiber_side()] * 2 + [0.0])
         self.size_m = patch.inner_side()
         self.fibers = curves_from_fibers(patch.fibers(), "FC fit fibers", scene.collection)
         self.fibers.data.materials.append(preset_material(preset, cache_dir))
-        self.voxel_m = patch.finest_voxel_m()
+        self.voxel_m = patch.finest_voxel_m() * 2.0**level
         path = Path(folder) / "patch.vdb"
         names = volume.grids_read(preset.volume_law, True)
-        grid = patch.matched_level(0, self.voxel_m)[0]
+        grid = patch.matched_level(level, self.voxel_m)[0]
         volume.write_vdb(grid, path, names, {"fiber": preset.fiber_type})
         self.cloud = volume.volume_object(path, "FC fit volume", scene.collection)
         self.cloud.data.materials.append(None)
@@ -241,16 +265,18 @@ class FitPatch:
 
 
 @contextmanager
-def fit_patch(preset: Preset, cloth: "Fabric | Knit", cache_dir=None) -> Iterator[FitPatch]:
-    """The look's ``FitPatch`` in a scene of its own (a sun, a grey sky, an
-    orthographic camera, OSL where the look's shaders need it); the scene and
-    everything made for it are removed afterwards, the user's scene untouched."""
+def fit_patch(
+    preset: Preset, cloth: "Fabric | Knit", cache_dir=None, level: int = 0
+) -> Iterator[FitPatch]:
+    """The look's ``FitPatch`` at volume ``level`` in a scene of its own (a sun, a
+    grey sky above, an orthographic camera, OSL where the look's shaders need it); the
+    scene and everything made for it are removed afterwards, the user's scene untouched."""
     before = {kind: set(getattr(bpy.data, kind)) for kind in _KINDS}
     scene = bpy.data.scenes.new("FiberCloth look fit")
     try:
         with tempfile.TemporaryDirectory() as folder:
             _set_up(scene, preset)
-            yield FitPatch(scene, preset, cloth, cache_dir, folder)
+            yield FitPatch(scene, preset, cloth, cache_dir, folder, level)
     finally:
         bpy.data.scenes.remove(scene)
         for kind in _KINDS:
@@ -266,7 +292,7 @@ def _set_up(scene: bpy.types.Scene, preset: Preset) -> None:
     scene.render.film_transparent = False
     world = bpy.data.worlds.new("FC fit sky")
     world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (FIT_SKY,) * 3 + (1,)
+    _hemisphere_sky(world)
     scene.world = world
     sun = bpy.data.lights.new("FC fit sun", "SUN")
     sun.energy, sun.angle = FIT_SUN_IRRADIANCE, math.radians(2.0)
@@ -276,6 +302,21 @@ def _set_up(scene: bpy.types.Scene, preset: Preset) -> None:
     camera.data.clip_start, camera.data.clip_end = 1e-4, 2.0 * FIT_DISTANCE_M
     scene.collection.objects.link(camera)
     scene.camera = camera
+
+
+def _hemisphere_sky(world: bpy.types.World) -> None:
+    """A grey sky of radiance ``FIT_SKY`` above the patch's plane and black below it."""
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    background = nodes["Background"]
+    background.inputs["Color"].default_value = (FIT_SKY,) * 3 + (1,)
+    coordinates = nodes.new("ShaderNodeTexCoord")
+    axes = nodes.new("ShaderNodeSeparateXYZ")
+    above = nodes.new("ShaderNodeMath")
+    above.operation = "GREATER_THAN"
+    above.inputs[1].default_value = 0.0
+    links.new(coordinates.outputs["Generated"], axes.inputs[0])
+    links.new(axes.outputs["Z"], above.inputs[0])
+    links.new(above.outputs[0], background.inputs["Strength"])
 
 
 def _direction(elevation_deg: float, azimuth_deg: float) -> Vector:

@@ -27,6 +27,7 @@ from fibercloth_addon.core.lod.patches import MatchPatch
 from fibercloth_addon.core.lod.plan import (
     SHADOW_BLUR,
     LevelPolicy,
+    TilePlan,
     plan_tiles,
     shot_plan,
     split_by_level,
@@ -164,6 +165,18 @@ def test_the_shadow_coarsens_with_distance():
     voxel = np.array([plan.voxel_size(j) for j in unseen[coarser]])
     assert coarser.any() and np.all(voxel <= SHADOW_BLUR * nearest[coarser])
     assert plan.level[-1, -1] >= tile_sized + 1
+
+
+def test_each_seen_volume_level_has_its_own_look_and_a_shadow_the_coarsest_seen():
+    """``look_levels``: on a plan of seen volume levels 1 and 2 and shadow levels 4 and
+    5, levels 1 and 2 are fitted at themselves, 4 and 5 at 2 (no fit of their own);
+    with nothing seen as volume (fibers in view), the shadow levels share the coarsest."""
+    level = np.array([[1, 2, 4], [5, EVERY_FIBER, OFF_MESH]])
+    seen = np.array([[True, True, False], [False, True, False]])
+    plan = TilePlan(level, np.where(seen, 1e-4, np.inf), 0.01, 1e-4, LevelPolicy())
+    assert plan.look_levels() == {1: 1, 2: 2, 4: 2, 5: 2}
+    level[0, :2] = EVERY_FIBER
+    assert plan.look_levels() == {4: 5, 5: 5}
 
 
 def tile_centres(surface: UVSurface, plan) -> np.ndarray:

@@ -93,6 +93,17 @@ class TilePlan:
         """Voxel size (m) of volume ``level``."""
         return self.voxel_m * 2.0**level
 
+    def look_levels(self) -> dict[int, int]:
+        """Each volume level of the plan and the level its look is fitted at: itself
+        where some tile of it is seen, else (a shadow's, off screen) the coarsest seen
+        volume level, or with none seen the coarsest volume level - a shadow is not
+        looked at, so it costs no fit of its own beside a seen level's."""
+        volume = self.level >= 0
+        levels = sorted({int(j) for j in np.unique(self.level[volume])})
+        seen = {int(j) for j in np.unique(self.level[volume & np.isfinite(self.footprint_m)])}
+        fallback = max(seen) if seen else max(levels, default=0)
+        return {j: j if j in seen else fallback for j in levels}
+
 
 @dataclass(frozen=True)
 class ShotFrame:

@@ -42,7 +42,7 @@ from ..base.errors import InputError
 from ..base.progress import Progress
 from ..fiber.colour import rgb_delta_e
 
-FIT_VERSION = 2  # part of cached fits' keys: bump when the fit or its renders change
+FIT_VERSION = 3  # part of cached fits' keys: bump when the fit or its renders change
 PHASE_GRID = (-0.3, 0.0, 0.3, 0.6, 0.85)
 ALBEDO_STEPS = 3  # renders of the albedo stage at most
 # The albedo stage stops once every channel's sum over the views is this close to the
