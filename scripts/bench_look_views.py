@@ -3,7 +3,7 @@
 and in views it never saw, including the two on a warp's or a weft's specular cone.
 
     python scripts/bench_look_views.py [--presets silk_thread_orange,cotton_twill_blue]
-        [--output out/bench_look_views.json]
+        [--levels 2,4] [--output out/bench_look_views.json]
 
 Per preset and view (camera elevation and azimuth from the warp, sun elevation and
 azimuth, deg; the fit's sun, grey sky, orthographic camera, resolution and samples):
@@ -13,6 +13,11 @@ albedo), of which the one closest to the fibers' luminance per view is reported:
 phase of the scattering angle alone cannot tell a view on a fiber's specular cone
 (light and camera at opposite angles to the fiber) from one off it, so no g brings
 such a view up to its fibers.
+
+Per preset and each of ``--levels`` (volume levels a garment shows farther away): the
+look fitted at that level and level 0's look, each on that level's patch volume,
+against the fibers in every view - what fitting each level, rather than carrying level
+0's look to it, buys.
 """
 
 from __future__ import annotations
@@ -41,8 +46,17 @@ UNSEEN_VIEWS = {
 }
 
 
-def measure(preset_name: str) -> dict:
-    """Fibers, fitted and table volumes of one preset's fit patch in every view."""
+def named_views() -> tuple[list[str], tuple]:
+    """The fit's views and the unseen ones: their names and (camera, sun) angles."""
+    from fibercloth_addon.blender import look_fit
+
+    names = [f"fit view {k + 1}" for k in range(len(look_fit.FIT_VIEWS))] + list(UNSEEN_VIEWS)
+    return names, tuple(look_fit.FIT_VIEWS) + tuple(UNSEEN_VIEWS.values())
+
+
+def measure(preset_name: str, levels: list[int]) -> dict:
+    """Fibers, fitted and table volumes of one preset's fit patch in every view, and
+    per level of ``levels`` its own look and level 0's (``measure_level``)."""
     from fibercloth_addon.blender import look_fit
     from fibercloth_addon.blender.materials import volume_scattering_for
     from fibercloth_addon.core.optics.phase import Phase
@@ -51,8 +65,7 @@ def measure(preset_name: str) -> dict:
     cloth = look_fit.look_cloth(preset)
     look = look_fit.fitted_volume_look(preset, cloth)
     table_albedo, table_phase = volume_scattering_for(preset)
-    names = [f"fit view {k + 1}" for k in range(len(look_fit.FIT_VIEWS))] + list(UNSEEN_VIEWS)
-    views = tuple(look_fit.FIT_VIEWS) + tuple(UNSEEN_VIEWS.values())
+    names, views = named_views()
     with look_fit.fit_patch(preset, cloth) as patch:
         fibers = patch.fiber_rgb(views)
         fitted = patch.volume_rgb(look.albedo, Phase("hg", look.g), views)
@@ -82,6 +95,28 @@ def measure(preset_name: str) -> dict:
         "fitted_g": look.g,
         "fibers_luminance_spread": float(luminance.max() / luminance.min()),
         "views": rows,
+        "levels": [measure_level(preset, cloth, look, level) for level in levels],
+    }
+
+
+def measure_level(preset, cloth, finest, level: int) -> dict:
+    """On volume ``level``'s patch: CIEDE2000 per view against the fibers of the look
+    fitted at that level and of level 0's look (``finest``)."""
+    from fibercloth_addon.blender import look_fit
+    from fibercloth_addon.core.optics.phase import Phase
+
+    own = look_fit.fitted_volume_look(preset, cloth, level=level)
+    _, views = named_views()
+    with look_fit.fit_patch(preset, cloth, level=level) as patch:
+        fibers = patch.fiber_rgb(views)
+        fitted = patch.volume_rgb(own.albedo, Phase("hg", own.g), views)
+        carried = patch.volume_rgb(finest.albedo, Phase("hg", finest.g), views)
+    return {
+        "level": level,
+        "fitted_albedo": list(own.albedo),
+        "fitted_g": own.g,
+        "own_look_de2000": rgb_delta_e(fitted, fibers).tolist(),
+        "level0_look_de2000": rgb_delta_e(carried, fibers).tolist(),
     }
 
 
@@ -92,6 +127,7 @@ def main() -> dict:
         type=cli.name_list(sorted(preset_files())),
         default=["silk_thread_orange", "cotton_twill_blue"],
     )
+    parser.add_argument("--levels", type=cli.int_list(1, 8), default=[2, 4])
     parser.add_argument("--output", type=Path, default=ROOT / "out" / "bench_look_views.json")
     args = parser.parse_args()
     import bpy
@@ -101,7 +137,7 @@ def main() -> dict:
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     try:
-        results = [measure(name) for name in args.presets]
+        results = [measure(name, args.levels) for name in args.presets]
     finally:
         fibercloth_addon.unregister()
     for result in results:
@@ -117,6 +153,13 @@ def main() -> dict:
                 f"{row['fitted_de2000']:5.2f} (luminance x{row['fitted_luminance_ratio']:.2f}), "
                 f"table {row['table_de2000']:5.2f}; closest HG g {row['closest_hg_g']:.2f} "
                 f"x{row['closest_hg_luminance_ratio']:.2f}"
+            )
+        for row in result["levels"]:
+            own, carried = row["own_look_de2000"], row["level0_look_de2000"]
+            print(
+                f"  level {row['level']}: its own look dE00 median {np.median(own):.2f} "
+                f"(max {max(own):.2f}), level 0's look {np.median(carried):.2f} "
+                f"(max {max(carried):.2f})"
             )
     output = {"machine": cli.machine_facts(), "presets": results}
     write_json(args.output, output)

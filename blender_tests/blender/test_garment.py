@@ -157,8 +157,9 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
 
 
 def assert_each_level_shows_its_own_look(plane, monkeypatch) -> None:
-    """With the fitted look, each volume level in view shades with the look fitted at
-    that level and the shadow (the coarsest) with the coarsest in view's: the fits
+    """With the fitted look, each volume level shades with the look fitted at the level
+    the plan gives it (``look_levels``, recorded in the summary: the finest and the
+    coarsest in view fitted, the shadow taking the coarsest in view's): the fits
     stubbed (a look per level, recorded), the VDBs read back, not rebuilt."""
     from fibercloth_addon.blender import look_fit
     from fibercloth_addon.core.volume.volume_look import VolumeLook
@@ -176,10 +177,11 @@ def assert_each_level_shows_its_own_look(plane, monkeypatch) -> None:
     volumes = {int(found[1]): o for o, found in level_of.items()}
     assert all(o["fibercloth_cache"] == "hit" for o in volumes.values())
     records = {j: json.loads(o["fibercloth_volume_look"]) for j, o in volumes.items()}
-    *seen, shadow = sorted(volumes)
-    assert sorted(asked) == seen  # one fit per level in view, none for the shadow
+    fitted_at = json.loads(objects[0]["fibercloth_lod"])["look_levels"]
+    shadow = max(volumes)  # off screen, the coarsest: no fit of its own
+    assert sorted(asked) == sorted(set(fitted_at.values())) and shadow not in asked
     for j, record in records.items():
-        at = j if j in seen else max(seen)
+        at = fitted_at[str(j)]
         assert record["level"] == at and record["albedo"] == [0.05 * at, 0.5, 0.9]
 
 

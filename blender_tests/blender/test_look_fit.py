@@ -14,6 +14,7 @@ from fibercloth_addon.blender.materials import volume_scattering_for
 from fibercloth_addon.core.base.cache_entries import CacheWarning
 from fibercloth_addon.core.fiber.colour import rgb_delta_e
 from fibercloth_addon.core.optics.phase import Phase
+from fibercloth_addon.core.presets.library import resolve_preset
 from fibercloth_addon.core.presets.schema import default_preset
 from fibercloth_addon.core.textile.fabric import Fabric
 
@@ -27,6 +28,16 @@ HELD_OUT = ((25.0, 120.0, 45.0, 110.0), (89.9, 0.0, 50.0, 30.0), (50.0, 55.0, 50
 # oriented lobes everywhere; measured 0.61, 0.27 and 1.01 (the table's volume: 1.20,
 # 1.94 and 1.93); on Blender 4.2, which has no Draine phase, the grazing view was 3.17.
 HELD_OUT_DELTA_E = 4.0
+# Every view scripts/bench_look_views.py measures beside the fit's, and HELD_OUT: where
+# the fibers' looks mix differs with the view (side by side at grazing, where the yarns'
+# crowns show; nearer intimate from above, where light runs between the yarns), so the
+# fitted intimacy is judged over all of them.
+MIXING_HELD_OUT = HELD_OUT + (
+    (50.0, -35.0, 50.0, 30.0),
+    (50.0, -35.0, 20.0, 210.0),
+    (80.0, 0.0, 30.0, 0.0),
+    (30.0, 90.0, 60.0, 270.0),
+)
 
 
 def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(blender, monkeypatch):
@@ -60,6 +71,36 @@ def test_a_fitted_volume_looks_like_its_fibers_in_views_it_was_not_fitted_in(ble
 
     monkeypatch.setattr(look_fit, "render_linear", no_render)
     assert look_fit.fitted_volume_look(preset, FABRIC) == look
+
+
+def test_a_designed_cloths_looks_mix_as_intimately_as_its_fibers(blender, monkeypatch):
+    """The gingham's white warp over its blue weft (draft tables, volume level 2 as at
+    the distance level of detail switches, each look fitted there): the intimacy
+    fitted in the fit's views lies inside (0, 1) and brings the two-look patch's volume
+    nearer its fibers in the held-out views than side by side (0) does (squared sum of
+    CIEDE2000); a second call reads it back without rendering."""
+    preset = resolve_preset("cotton_gingham_blue").replace(quality="draft")
+    cloth = look_fit.look_cloth(preset)
+    found = look_fit.cloth_volume_looks(preset, cloth, True, level=2)
+    looks = [preset.with_look(preset.main_look()), preset.with_look(preset.look_named("blue"))]
+    albedos, anisotropies = found.albedos, [p.mean_cosine() for p in found.phases]
+    pair = list(zip(looks, albedos, anisotropies, strict=True))
+    mixing = look_fit.fitted_look_mixing(pair, cloth, level=2)
+    assert mixing == found.mixing and 0.0 < mixing.intimacy < 1.0
+    with look_fit.fit_patch(looks[0], cloth, None, 2, looks[1]) as patch:
+        fibers = patch.fiber_rgb(MIXING_HELD_OUT)
+        fitted = patch.mixed_rgb(albedos, anisotropies, mixing.intimacy, MIXING_HELD_OUT)
+        side_by_side = patch.mixed_rgb(albedos, anisotropies, 0.0, MIXING_HELD_OUT)
+    fitted_error = rgb_delta_e(fitted, fibers)
+    side_error = rgb_delta_e(side_by_side, fibers)
+    print("intimacy", mixing.intimacy, "held-out dE", fitted_error, "side by side", side_error)
+    assert np.sum(fitted_error**2) < np.sum(side_error**2), (fitted_error, side_error)
+
+    def no_render(scene):
+        raise AssertionError("a cached mixing rendered")
+
+    monkeypatch.setattr(look_fit, "render_linear", no_render)
+    assert look_fit.fitted_look_mixing(pair, cloth, level=2) == mixing
 
 
 class GreyPatch:

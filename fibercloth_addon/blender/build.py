@@ -201,7 +201,7 @@ def volume_from_preset(
             grid = matched_grid(grid, patch.fiber_grid_match(h, k).offset)
         meta = {"fibercloth_key": key, "fiber": spec.name}
         volume.write_vdb(grid, path, names, meta, mixed)
-    record = {"looks": looks.record()} if mixed else dict(looks.record())
+    record = dict(looks.record())
     record["overridden"] = [albedo is not None, anisotropy is not None]
     material = volume.volume_material(
         f"FC volume {preset.volume_law} {preset.volume_shading} {spec.name} {key[:6]}",

@@ -175,6 +175,7 @@ def garment_on_mesh(
         built["shot"] = {"frames": [shot[0].frame, shot[-1].frame], "tiles": plan.counts()}
     if written:  # the look's table (baked if missing), fitted to the fibers' look if asked
         built["volume_look"] = looks_at(min(written)).record()
+        built["look_levels"] = {str(j): fitted_at[j] for j in sorted(written)} if fit else {}
     summary = json.dumps(built)
     if knit:  # a weft knit's courses follow the weft's sequence
         objects = set_objects(preset, [parts.warp], [designs[1]], name, cache_dir, ("knit",))

@@ -36,11 +36,14 @@ from ..core.base.cache_entries import remembered_json
 from ..core.base.progress import Progress
 from ..core.lod.knit_garment import cloth_patch
 from ..core.lod.levels import LOD_VERSION
+from ..core.lod.patches import looks_by_set
 from ..core.optics.fit import FIT_VERSION as CLOSURE_FIT_VERSION
 from ..core.optics.phase import Phase
 from ..core.presets.schema import Preset, preset_to_dict
 from ..core.textile.fabric import Fabric
 from ..core.textile.knit import Knit, cloth_record
+from ..core.volume.look_mixing import MIXING_VERSION, LookMixing, fit_intimacy
+from ..core.volume.shares import SHARES_VERSION
 from ..core.volume.volume_look import FIT_VERSION, VolumeLook, fit_volume_look
 from ..core.volume.voxelize import VOXELIZER_VERSION
 from . import volume
@@ -131,22 +134,26 @@ class ClothLooks:
     albedos: tuple[tuple[float, float, float], ...]
     phases: tuple[Phase, ...]
     records: tuple[dict, ...]
+    mixing: "LookMixing | None" = None  # how intimately a designed cloth's looks mix
 
     @property
     def designed(self) -> bool:
         """Whether the volumes read the look per voxel (several looks)."""
         return len(self.albedos) > 1
 
-    def vdb_looks(self) -> "tuple[list, list] | None":
+    def vdb_looks(self) -> "tuple[list, list, float] | None":
         """What ``volume.write_vdb`` mixes per voxel: each look's albedo and HG mean
-        cosine (None for one look)."""
+        cosine and the looks' intimacy (None for one look)."""
         if not self.designed:
             return None
-        return [list(a) for a in self.albedos], [p.mean_cosine() for p in self.phases]
+        intimacy = self.mixing.intimacy if self.mixing else 0.0
+        return [list(a) for a in self.albedos], [p.mean_cosine() for p in self.phases], intimacy
 
-    def record(self) -> "dict | list":
+    def record(self) -> dict:
         """What the looks came from, as objects record it."""
-        return self.records[0] if not self.designed else list(self.records)
+        if not self.designed:
+            return self.records[0]
+        return {"looks": list(self.records), "mixing": self.mixing and self.mixing.as_dict()}
 
 
 def cloth_volume_looks(
@@ -157,10 +164,53 @@ def cloth_volume_looks(
     progress=None,
     level: int = 0,
 ) -> ClothLooks:
-    """``volume_look`` of each look of the cloth (``sets.cloth_looks``) at ``level``."""
+    """``volume_look`` of each look of the cloth (``sets.cloth_looks``) at ``level``;
+    with the fit, a woven cloth of several looks has their intimacy fitted too
+    (``fitted_look_mixing`` on its two most different looks)."""
     _, looks = cloth_looks(preset, preset.designs())
     found = [volume_look(look, cloth, fit, cache_dir, progress, level) for look in looks]
-    return ClothLooks(*(tuple(part) for part in zip(*found, strict=True)))
+    albedos, phases, records = (tuple(part) for part in zip(*found, strict=True))
+    mixing = None
+    if fit and len(looks) > 1 and isinstance(cloth, Fabric):
+        spread = np.asarray(albedos)
+        apart = np.abs(spread[:, None, :] - spread[None, :, :]).sum(axis=2)
+        a, b = np.unravel_index(int(np.argmax(apart)), apart.shape)
+        pair = [(looks[k], albedos[k], phases[k].mean_cosine()) for k in (a, b)]
+        mixing = fitted_look_mixing(pair, cloth, cache_dir, progress, level)
+    return ClothLooks(albedos, phases, records, mixing)
+
+
+def fitted_look_mixing(
+    pair: "list[tuple[Preset, tuple, float]]",
+    cloth: Fabric,
+    cache_dir: "str | None" = None,
+    progress: Progress = None,
+    level: int = 0,
+) -> LookMixing:
+    """The intimacy of two looks' mixing in ``cloth``'s volume ``level`` (``pair``: each
+    look with its fitted albedo and HG g; the first as the warp, the second as the
+    weft): read from the cache, or fitted (``core.volume.look_mixing.fit_intimacy``)
+    on this module's renders of the two-look patch, and cached."""
+    key = storage.content_key(
+        {
+            "looks": [[fit_key(look, cloth, level), list(a), g] for look, a, g in pair],
+            "mixing": MIXING_VERSION,
+            "shares": SHARES_VERSION,
+        },
+        24,
+    )
+    path = storage.cache_dir(cache_dir) / "look_mixings" / f"{key}.json"
+
+    def fit() -> LookMixing:
+        (warp, *warp_look), (weft, *weft_look) = pair
+        albedos, anisotropies = [warp_look[0], weft_look[0]], [warp_look[1], weft_look[1]]
+        with fit_patch(warp, cloth, cache_dir, level, weft) as patch:
+            reference = patch.fiber_rgb()
+            return fit_intimacy(
+                reference, lambda t: patch.mixed_rgb(albedos, anisotropies, t), progress
+            )
+
+    return remembered_json(path, fit, LookMixing.as_dict, LookMixing.from_dict, "look mixing")
 
 
 def fitted_volume_look(
@@ -199,39 +249,81 @@ def _fitted_look(preset: Preset, cloth, cache_dir, progress: Progress, level: in
 
 class FitPatch:
     """The look's flat patch in its own scene: its fibers (``FlatPatch.fibers``) and
-    its volume ``level`` (variance matched, as a garment's), rendered one at a time."""
+    its volume ``level`` (variance matched, as a garment's), rendered one at a time.
+    With ``weft_look`` the patch is woven of two looks, ``preset`` the warp's and
+    ``weft_look`` the weft's (``patches.looks_by_set``), its voxels holding their shares."""
 
     def __init__(
-        self, scene: bpy.types.Scene, preset: Preset, cloth, cache_dir, folder, level: int = 0
+        self,
+        scene: bpy.types.Scene,
+        preset: Preset,
+        cloth,
+        cache_dir,
+        folder,
+        level: int = 0,
+        weft_look: "Preset | None" = None,
     ):
-        self.scene, self.preset = scene, preset
+        self.scene, self.preset, self.folder = scene, preset, Path(folder)
         patch = cloth_patch(cloth, preset.fiber_type, preset.yarn, cache_dir)
         self.target = np.array([0.5 * patch.fiber_side()] * 2 + [0.0])
         self.size_m = patch.inner_side()
-        self.fibers = curves_from_fibers(patch.fibers(), "FC fit fibers", scene.collection)
-        self.fibers.data.materials.append(preset_material(preset, cache_dir))
+        looks = [preset] if weft_look is None else [preset, weft_look]
+        fibers = patch.fibers() if weft_look is None else looks_by_set(patch.fibers())
+        self.fibers = []
+        for slot, look in enumerate(looks):
+            mine = [b for b in fibers if b.fiber_count and int(b.look[0]) == slot]
+            curves = curves_from_fibers(mine, f"FC fit fibers {slot}", scene.collection)
+            curves.data.materials.append(preset_material(look, cache_dir))
+            self.fibers.append(curves)
         self.voxel_m = patch.finest_voxel_m() * 2.0**level
-        path = Path(folder) / "patch.vdb"
-        names = volume.grids_read(preset.volume_law, True)
-        grid = patch.matched_level(level, self.voxel_m)[0]
-        volume.write_vdb(grid, path, names, {"fiber": preset.fiber_type})
+        self.names = volume.grids_read(preset.volume_law, True)
+        self.grid = patch.matched_level(level, self.voxel_m, weft_look is not None)[0]
+        path = self.folder / "patch.vdb"
+        volume.write_vdb(self.grid, path, self.names, {"fiber": preset.fiber_type})
         self.cloud = volume.volume_object(path, "FC fit volume", scene.collection)
         self.cloud.data.materials.append(None)
+
+    def _show(self, fibers: bool) -> None:
+        for curves in self.fibers:
+            curves.hide_render = not fibers
+        self.cloud.hide_render = fibers
 
     def fiber_rgb(self, views=FIT_VIEWS) -> np.ndarray:
         """Mean linear RGB of the fibers in each view (V, 3). Cycles keeps the curves'
         BVH between the views (persistent data: only the camera and sun move; the
         demo's silk patch 2.19 -> 1.24 s, the same means), then frees it."""
-        self.fibers.hide_render, self.cloud.hide_render = False, True
+        self._show(True)
         self.scene.render.use_persistent_data = True
         try:
             return self._render(views)
         finally:
             self.scene.render.use_persistent_data = False
 
+    def mixed_rgb(self, albedos, anisotropies, intimacy: float, views=FIT_VIEWS) -> np.ndarray:
+        """Mean linear RGB of the two-look patch's volume in each view, its voxels'
+        looks mixed at ``intimacy`` (``shares.voxel_looks``; a VDB of its own each)."""
+        self.cloud.hide_render = True
+        path = self.folder / f"mixed-{len(self.scene.collection.objects)}.vdb"
+        names = self.names + volume.LOOK_GRIDS
+        looks = (albedos, anisotropies, intimacy)
+        volume.write_vdb(self.grid, path, names, {"fiber": self.preset.fiber_type}, looks)
+        self.cloud = volume.volume_object(path, "FC fit mixed volume", self.scene.collection)
+        self.cloud.data.materials.append(
+            volume.volume_material(
+                "FC fit mixed volume",
+                self.voxel_m,
+                self.preset.volume_law,
+                True,
+                shading=self.preset.volume_shading,
+                per_voxel_look=True,
+            )
+        )
+        self._show(False)
+        return self._render(views)
+
     def volume_rgb(self, albedo, phase: Phase, views=FIT_VIEWS) -> np.ndarray:
         """Mean linear RGB of the volume with ``albedo`` and ``phase`` in each view."""
-        self.fibers.hide_render, self.cloud.hide_render = True, False
+        self._show(False)
         self.cloud.data.materials[0] = volume.volume_material(
             "FC fit volume",
             self.voxel_m,
@@ -266,17 +358,22 @@ class FitPatch:
 
 @contextmanager
 def fit_patch(
-    preset: Preset, cloth: "Fabric | Knit", cache_dir=None, level: int = 0
+    preset: Preset,
+    cloth: "Fabric | Knit",
+    cache_dir=None,
+    level: int = 0,
+    weft_look: "Preset | None" = None,
 ) -> Iterator[FitPatch]:
-    """The look's ``FitPatch`` at volume ``level`` in a scene of its own (a sun, a
-    grey sky above, an orthographic camera, OSL where the look's shaders need it); the
-    scene and everything made for it are removed afterwards, the user's scene untouched."""
+    """The look's ``FitPatch`` at volume ``level`` (of two looks with ``weft_look``) in
+    a scene of its own (a sun, a grey sky above, an orthographic camera, OSL where the
+    looks' shaders need it); the scene and everything made for it are removed
+    afterwards, the user's scene untouched."""
     before = {kind: set(getattr(bpy.data, kind)) for kind in _KINDS}
     scene = bpy.data.scenes.new("FiberCloth look fit")
     try:
         with tempfile.TemporaryDirectory() as folder:
-            _set_up(scene, preset)
-            yield FitPatch(scene, preset, cloth, cache_dir, folder, level)
+            _set_up(scene, [look for look in (preset, weft_look) if look is not None])
+            yield FitPatch(scene, preset, cloth, cache_dir, folder, level, weft_look)
     finally:
         bpy.data.scenes.remove(scene)
         for kind in _KINDS:
@@ -285,9 +382,11 @@ def fit_patch(
                 collection.remove(block)
 
 
-def _set_up(scene: bpy.types.Scene, preset: Preset) -> None:
+def _set_up(scene: bpy.types.Scene, looks: "list[Preset]") -> None:
     """Cycles at the fit's size, the sun (aimed per view), the sky and the camera."""
-    scene.cycles.shading_system = uses_osl(preset, "volume") or uses_osl(preset, "curves")
+    scene.cycles.shading_system = any(
+        uses_osl(look, "volume") or uses_osl(look, "curves") for look in looks
+    )
     set_cycles(scene, FIT_RESOLUTION, FIT_SAMPLES)
     scene.render.film_transparent = False
     world = bpy.data.worlds.new("FC fit sky")

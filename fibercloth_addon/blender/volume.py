@@ -60,7 +60,7 @@ def write_vdb(
     filepath: "str | os.PathLike",
     names: Sequence[str],
     metadata: "dict[str, object] | None" = None,
-    looks: "tuple[Sequence, Sequence] | None" = None,
+    looks: "tuple[Sequence, Sequence, float] | None" = None,
 ) -> Path:
     """Write the named grids of ``grid`` to an OpenVDB file (atomically: a temporary
     file renamed into place) with ``core.volume.vdb_format``: one writer on every Blender,
@@ -78,8 +78,8 @@ def write_vdb(
     a metre-based transform and micrometre voxels that moves the mesh off the fibers
     and the volume renders empty; in index space it is a fraction of a voxel.
     Metadata names the units, the voxel size and origin and the voxelization.
-    ``looks`` (a designed cloth: each look's albedo and HG mean cosine) adds the
-    ``LOOK_GRIDS`` over the fibers' voxels and the ring around them
+    ``looks`` (a designed cloth: each look's albedo and HG mean cosine, and their
+    intimacy) adds the ``LOOK_GRIDS`` over the fibers' voxels and the ring around them
     (``core.volume.shares``).
     """
     h = grid.voxel_size_m
@@ -115,13 +115,13 @@ def write_vdb(
         if name not in LOOK_GRIDS
     ]
     if looks is not None:
-        albedos, anisotropies = looks
+        albedos, anisotropies, intimacy = looks
         ijk, shares = dilated_shares(grid, len(albedos))
-        albedo, g = voxel_looks(shares, albedos, anisotropies)
+        albedo, g = voxel_looks(shares, albedos, anisotropies, intimacy)
         values = [albedo[:, 0], albedo[:, 1], albedo[:, 2], g]
-        meanings = [f"albedo, {c} (looks mixed in reflectance)" for c in "RGB"] + [
-            "HG mean cosine (looks mixed by share)"
-        ]
+        meanings = [
+            f"albedo, {c} (looks mixed in reflectance, intimacy {intimacy:.3f})" for c in "RGB"
+        ] + ["HG mean cosine (looks mixed by share)"]
         grids += [
             FloatGrid(name, ijk, v.astype(np.float32), {"units": "1", "meaning": m, **shared})
             for name, v, m in zip(LOOK_GRIDS, values, meanings, strict=True)

@@ -23,7 +23,7 @@ from fibercloth_addon.core.lod.levels import (
     detail_rank,
     is_curves,
 )
-from fibercloth_addon.core.lod.patches import MatchPatch
+from fibercloth_addon.core.lod.patches import MatchPatch, looks_by_set
 from fibercloth_addon.core.lod.plan import (
     SHADOW_BLUR,
     LevelPolicy,
@@ -36,6 +36,7 @@ from fibercloth_addon.core.lod.sampling import (
     length_factor,
     level_bundles,
     path_samples,
+    thinned_set_bundles,
     thinned_yarn,
     volume_run,
     yarn_proxies_at,
@@ -167,16 +168,36 @@ def test_the_shadow_coarsens_with_distance():
     assert plan.level[-1, -1] >= tile_sized + 1
 
 
-def test_each_seen_volume_level_has_its_own_look_and_a_shadow_the_coarsest_seen():
-    """``look_levels``: on a plan of seen volume levels 1 and 2 and shadow levels 4 and
-    5, levels 1 and 2 are fitted at themselves, 4 and 5 at 2 (no fit of their own);
-    with nothing seen as volume (fibers in view), the shadow levels share the coarsest."""
+def test_the_finest_and_coarsest_seen_levels_are_fitted_and_the_rest_take_the_nearer():
+    """``look_levels``: seen volume levels 1 and 2, shadow levels 4 and 5: 1 and 2 are
+    fitted at themselves, 4 and 5 at 2; seen 1-4: 2 takes 1, 3 takes 4 (the nearer); with
+    nothing seen as volume (fibers in view), the shadow levels share the coarsest."""
     level = np.array([[1, 2, 4], [5, EVERY_FIBER, OFF_MESH]])
     seen = np.array([[True, True, False], [False, True, False]])
     plan = TilePlan(level, np.where(seen, 1e-4, np.inf), 0.01, 1e-4, LevelPolicy())
     assert plan.look_levels() == {1: 1, 2: 2, 4: 2, 5: 2}
+    wide = TilePlan(np.array([[1, 2, 3, 4]]), np.full((1, 4), 1e-4), 0.01, 1e-4, LevelPolicy())
+    assert wide.look_levels() == {1: 1, 2: 1, 3: 4, 4: 4}
     level[0, :2] = EVERY_FIBER
     assert plan.look_levels() == {4: 5, 5: 5}
+
+
+def test_a_flat_patchs_warp_takes_look_0_and_its_weft_look_1():
+    """``looks_by_set``: each bundle of the patch's fibers takes its set's look, as the
+    patch laid the sets; a level's grid by set holds both looks' shares, about equal
+    in a balanced plain weave (each within 0.4-0.6 of the extinction overall)."""
+    fabric = Fabric("plain", 22.0, 20.0, 41.7, 41.7)
+    patch = MatchPatch(fabric, "wool", default_yarn("wool"))
+    layout = patch._layout(3e-3)
+    sets = thinned_set_bundles(
+        fabric, patch.spec, patch.yarn, layout.warp_paths, layout.weft_paths, 1
+    )
+    looks = [int(b.look[0]) for b in looks_by_set(sum(sets, []))]
+    assert looks == [0] * len(sets[0]) + [1] * len(sets[1])
+    grid, _ = patch.level_grid(1, 2 * patch.finest_voxel_m(), by_set=True)
+    weight = grid.sigma_mean.astype(np.float64)
+    overall = weight @ grid.look_share / weight.sum()
+    assert overall.shape == (2,) and np.all((overall > 0.4) & (overall < 0.6)), overall
 
 
 def tile_centres(surface: UVSurface, plan) -> np.ndarray:

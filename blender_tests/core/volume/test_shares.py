@@ -6,6 +6,7 @@ shares are dilated one voxel with occupied voxels unchanged; looks mix in reflec
 import numpy as np
 import pytest
 
+from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.volume.shares import (
     albedo_of_reflectance,
     dilated_shares,
@@ -86,3 +87,25 @@ def test_looks_mix_in_reflectance_and_pure_voxels_keep_their_own():
     # more than a medium of their mean albedo would (reflectance is convex)
     np.testing.assert_allclose(reflectance(mixed[2]), reflectance(albedos).mean(0))
     assert np.all(mixed[2] > albedos.mean(0))
+
+
+def test_intimacy_runs_from_side_by_side_to_the_share_averaged_albedo():
+    """At intimacy 0 the looks mix side by side, at 1 a voxel takes the share-averaged
+    albedo itself (Hapke's intimate mixture); between, its reflectance falls linearly
+    from one to the other; a voxel of one look keeps its albedo at every intimacy; an
+    intimacy outside [0, 1] is refused by name."""
+    albedos = np.array([[1.0, 1.0, 1.0], [0.22, 0.29, 0.92]])
+    shares = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.25, 0.75]])
+    anisotropies = np.array([0.0, 0.5])
+    side, _ = voxel_looks(shares, albedos, anisotropies, 0.0)
+    intimate, _ = voxel_looks(shares, albedos, anisotropies, 1.0)
+    np.testing.assert_allclose(intimate, shares @ albedos, atol=1e-12)
+    for t in (0.3, 0.7):
+        mixed, _ = voxel_looks(shares, albedos, anisotropies, t)
+        np.testing.assert_allclose(mixed[:2], albedos, atol=1e-12)
+        expected = (1 - t) * reflectance(side) + t * reflectance(intimate)
+        np.testing.assert_allclose(reflectance(mixed), expected, atol=1e-12)
+    assert np.all(intimate[2:] < side[2:])  # the intimate mixture reflects less
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(InputError, match="intimacy"):
+            voxel_looks(shares, albedos, anisotropies, bad)

@@ -205,11 +205,15 @@ class FlatPatch:
         margins and two voxels more on each side."""
         return self.inner_side() + 2.0 * self._margin(voxel_m) + 4.0 * voxel_m
 
-    def level_grid(self, level: int, voxel_m: float) -> tuple[VoxelGrid, float]:
+    def level_grid(
+        self, level: int, voxel_m: float, by_set: bool = False
+    ) -> tuple[VoxelGrid, float]:
         """Level ``level``'s proxies over the patch, voxelized (unmatched), and the
-        patch's side (m), sub-voxels as on a garment."""
+        patch's side (m), sub-voxels as on a garment; ``by_set``: the warp's proxies of
+        look 0 and the weft's of look 1 (``looks_by_set``), the grid holding their shares."""
         side = self.grid_side(voxel_m)
         bundles = self.proxies_over(level, voxel_m, side)
+        bundles = looks_by_set(bundles) if by_set else bundles
         segments = fiber_segments(bundles)
         k = proxy_subvoxels(bundles, voxel_m)
         return voxelize(segments, voxel_size_m=voxel_m, subvoxels=k), side
@@ -246,9 +250,12 @@ class FlatPatch:
             {"level": [level, voxel_m]}, measure, _as_dict, _restorer(LevelMatch)
         )
 
-    def matched_level(self, level: int, voxel_m: float) -> tuple[VoxelGrid, LevelMatch]:
-        """Level ``level``'s grid over the patch with its variance matched, and the match."""
-        grid = self.level_grid(level, voxel_m)
+    def matched_level(
+        self, level: int, voxel_m: float, by_set: bool = False
+    ) -> tuple[VoxelGrid, LevelMatch]:
+        """Level ``level``'s grid over the patch with its variance matched, and the
+        match (the same with ``by_set``: looks do not change the extinction)."""
+        grid = self.level_grid(level, voxel_m, by_set)
         match = self.match(level, voxel_m, grid)
         return matched_grid(grid[0], match.offset), match
 
@@ -323,6 +330,14 @@ class MatchPatch(FlatPatch):
             None,
             length_factors=factors,
         )
+
+
+def looks_by_set(bundles: list[FiberBundle]) -> list[FiberBundle]:
+    """A flat patch's bundles (one per yarn run), every fiber of look 0 in those that
+    run along x - the warp, as ``surface_layout`` lays it on the patch's square - and
+    of look 1 in those along y, the weft."""
+    runs = [np.abs(b.points[:, -1] - b.points[:, 0]).sum(axis=0) for b in bundles]
+    return [b.with_look(int(run[1] > run[0])) for b, run in zip(bundles, runs, strict=True)]
 
 
 def cloth_content(cloth, spec, yarn) -> dict:

@@ -94,15 +94,18 @@ class TilePlan:
         return self.voxel_m * 2.0**level
 
     def look_levels(self) -> dict[int, int]:
-        """Each volume level of the plan and the level its look is fitted at: itself
-        where some tile of it is seen, else (a shadow's, off screen) the coarsest seen
-        volume level, or with none seen the coarsest volume level - a shadow is not
-        looked at, so it costs no fit of its own beside a seen level's."""
+        """Each volume level of the plan and the level its look is fitted at: the finest
+        and the coarsest level in view are fitted, each level between takes the nearer
+        of them (the finer on a tie; neighbouring levels' looks differ by a few %), a
+        shadow's level (off screen) the coarsest in view's, and with none in view every
+        level the coarsest volume level's - so a look costs at most two fits."""
         volume = self.level >= 0
         levels = sorted({int(j) for j in np.unique(self.level[volume])})
         seen = {int(j) for j in np.unique(self.level[volume & np.isfinite(self.footprint_m)])}
-        fallback = max(seen) if seen else max(levels, default=0)
-        return {j: j if j in seen else fallback for j in levels}
+        if not seen:
+            return {j: max(levels) for j in levels}
+        finest, coarsest = min(seen), max(seen)
+        return {j: finest if j in seen and j - finest <= coarsest - j else coarsest for j in levels}
 
 
 @dataclass(frozen=True)

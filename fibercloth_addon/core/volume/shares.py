@@ -15,6 +15,16 @@ scatterers in the two-stream approximation, R(a) = (1 - g) / (1 + g), g = sqrt(1
 exactly. The HG mean cosine mixes linearly by share (the mean cosine of a mixture of
 scatterers).
 
+Side by side is a limit: a cloth is a few transport lengths thick and its yarns about
+as wide, so some of the light entering one look's yarn leaves through the other's, as
+in an intimate mixture (Hapke's other limit: the albedo itself averaged by share). The
+fibers of the gingham's blue x white checks reflect 0.81 of their pure checks' mean,
+where side-by-side mixing keeps the mean. So a cloth's ``intimacy`` t in [0, 1]
+(``look_mixing``: fitted, as its looks are, to its fibers' render) takes the voxel's
+reflectance that far from the side-by-side mean towards the reflectance of the
+share-averaged albedo: R = (1 - t) sum s_k R(a_k) + t R(sum s_k a_k); a voxel of one
+look keeps its albedo at any t.
+
 Cycles reads a grid by interpolating between voxel centres (trilinear, or one
 stochastic tap in 5.0), so at the cloth's surface a point between a fiber voxel and an
 empty one would read a value pulled towards the empty voxel's 0 while the extinction
@@ -27,9 +37,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..base.errors import InputError
 from .voxelize import VoxelGrid
 
-SHARES_VERSION = 3  # part of a designed cloth's VDB keys: bump when the look grids change
+SHARES_VERSION = 4  # part of a designed cloth's VDB keys: bump when the look grids change
 # The six face neighbours: on a sheet of voxels, even one stepping through a fold, every
 # empty voxel a point inside an occupied one interpolates from faces some occupied voxel
 # (all 26 neighbours took four times as long and add only voxels beside the cloth's
@@ -51,13 +62,19 @@ def albedo_of_reflectance(r: np.ndarray) -> np.ndarray:
 
 
 def voxel_looks(
-    shares: np.ndarray, albedos: np.ndarray, anisotropies: np.ndarray
+    shares: np.ndarray, albedos: np.ndarray, anisotropies: np.ndarray, intimacy: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per voxel (shares (n, L), summing to 1) its albedo (n, 3), the looks' albedos
-    ((L, 3)) mixed in reflectance, and its HG mean cosine (n,), the looks' (L,) mixed
-    by share."""
+    ((L, 3)) mixed in reflectance side by side, or ``intimacy`` of the way to the
+    reflectance of their share-averaged albedo, and its HG mean cosine (n,), the looks'
+    (L,) mixed by share."""
+    if not 0.0 <= intimacy <= 1.0:
+        raise InputError(f"intimacy must be in [0, 1], got {intimacy}")
     weights = np.asarray(shares, np.float64)
-    mixed = albedo_of_reflectance(weights @ reflectance(np.asarray(albedos, np.float64)))
+    looks = np.asarray(albedos, np.float64)
+    side_by_side = weights @ reflectance(looks)
+    intimate = reflectance(weights @ looks)
+    mixed = albedo_of_reflectance((1.0 - intimacy) * side_by_side + intimacy * intimate)
     return mixed, weights @ np.asarray(anisotropies, np.float64)
 
 
