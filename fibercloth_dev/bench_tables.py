@@ -122,11 +122,14 @@ BENCHMARKS = (
     Benchmark(
         "bench_look_views",
         "Volume look: how far a fitted volume follows its fibers over views",
-        "python scripts/bench_look_views.py --output docs/benchmarks/bench_look_views.json",
+        "python scripts/bench_look_views.py --levels 2,4 "
+        "--output docs/benchmarks/bench_look_views.json",
         "The look fit's flat patch as fibers and as its volume (fitted look, and the table's "
         "albedo and phase) in the fit's two views and five it never saw, two of them on a "
-        "warp's or weft's specular cone: CIEDE2000 of the mean colour against the fibers and "
-        "the fitted volume's luminance over the fibers'.",
+        "warp's or weft's specular cone, under the fit's sun and sky above: CIEDE2000 of the "
+        "mean colour against the fibers and the fitted volume's luminance over the fibers'. "
+        "Then on volume levels 2 and 4: CIEDE2000 per view of the look fitted at that level "
+        "and of level 0's look, each on that level's patch volume.",
     ),
     Benchmark(
         "bench_garment",

@@ -158,9 +158,9 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
 
 def assert_each_level_shows_its_own_look(plane, monkeypatch) -> None:
     """With the fitted look, each volume level shades with the look fitted at the level
-    the plan gives it (``look_levels``, recorded in the summary: the finest and the
-    coarsest in view fitted, the shadow taking the coarsest in view's): the fits
-    stubbed (a look per level, recorded), the VDBs read back, not rebuilt."""
+    the plan gives it (``look_levels``, recorded in the summary: the finest in view,
+    the shadow's too): the fits stubbed (a look per level, recorded), the VDBs read
+    back, not rebuilt."""
     from fibercloth_addon.blender import look_fit
     from fibercloth_addon.core.volume.volume_look import VolumeLook
 

@@ -71,7 +71,7 @@ def garment_on_mesh(
         for on, view in [(surface, camera)] + [(f.surface, f.camera) for f in shot]
     ]
     plan = shot_plan(plans) if shot else plans[0]
-    # Each volume level's look is fitted at the level it is seen at (``look_levels``).
+    # The volume levels' looks are fitted at the finest level in view (``look_levels``).
     # A designed cloth's volumes hold each voxel's look, so its looks come first; one
     # look's are found only once some volume is written.
     designed = any(designs) and bool(np.any(plan.level >= 0))

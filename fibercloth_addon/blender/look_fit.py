@@ -6,12 +6,13 @@ grey sky above the patch, at ``FIT_RESOLUTION`` and ``FIT_SAMPLES``. The fit is 
 by content (the look, the cloth, the level, the fit's settings, the Blender line), so
 each look renders it once per level.
 
-A look is fitted at each volume level a garment shows, as Zhao et al. (2016,
-"Downsampling scattering parameters for rendering anisotropic media", ACM TOG 35(6))
-fit each coarser resolution of a medium: the coarser a level's voxels, the more of
-the cloth's gaps each one averages, and one level's look does not carry to another
-(the gingham's white at nadir 0.97 of its fibers' radiance with level 0's look on
-level 0, 0.90-0.94 on levels 2-5; its blue's red 0.92 -> 1.07-1.12).
+A look is fitted at the finest volume level a garment shows (``TilePlan.look_levels``),
+as Zhao et al. (2016, "Downsampling scattering parameters for rendering anisotropic
+media", ACM TOG 35(6)) fit each coarser resolution of a medium: the coarser a level's
+voxels, the more of the cloth's gaps each one averages, and level 0's look does not
+carry to the levels a garment shows (the gingham's white at nadir 0.97 of its
+fibers' radiance with level 0's look on level 0, 0.90-0.94 on levels 2-5; its blue's
+red 0.92 -> 1.07-1.12), while levels 2 and up look nearly alike.
 
 The sky lights the patch from above only: cloth lies over a body, a table or its own
 other layers, not over a glowing world, and light a volume passes up through the

@@ -168,16 +168,14 @@ def test_the_shadow_coarsens_with_distance():
     assert plan.level[-1, -1] >= tile_sized + 1
 
 
-def test_the_finest_and_coarsest_seen_levels_are_fitted_and_the_rest_take_the_nearer():
-    """``look_levels``: seen volume levels 1 and 2, shadow levels 4 and 5: 1 and 2 are
-    fitted at themselves, 4 and 5 at 2; seen 1-4: 2 takes 1, 3 takes 4 (the nearer); with
-    nothing seen as volume (fibers in view), the shadow levels share the coarsest."""
+def test_every_volume_level_takes_the_look_of_the_finest_level_in_view():
+    """``look_levels``: seen volume levels 1 and 2, shadow levels 4 and 5: all take
+    level 1's look; with nothing seen as volume (fibers in view), the shadow levels
+    take the coarsest's."""
     level = np.array([[1, 2, 4], [5, EVERY_FIBER, OFF_MESH]])
     seen = np.array([[True, True, False], [False, True, False]])
     plan = TilePlan(level, np.where(seen, 1e-4, np.inf), 0.01, 1e-4, LevelPolicy())
-    assert plan.look_levels() == {1: 1, 2: 2, 4: 2, 5: 2}
-    wide = TilePlan(np.array([[1, 2, 3, 4]]), np.full((1, 4), 1e-4), 0.01, 1e-4, LevelPolicy())
-    assert wide.look_levels() == {1: 1, 2: 1, 3: 4, 4: 4}
+    assert plan.look_levels() == {1: 1, 2: 1, 4: 1, 5: 1}
     level[0, :2] = EVERY_FIBER
     assert plan.look_levels() == {4: 5, 5: 5}
 
