@@ -203,8 +203,8 @@ def fitted_look_mixing(
     path = storage.cache_dir(cache_dir) / "look_mixings" / f"{key}.json"
 
     def fit() -> LookMixing:
-        (warp, *warp_look), (weft, *weft_look) = pair
-        albedos, anisotropies = [warp_look[0], weft_look[0]], [warp_look[1], weft_look[1]]
+        (warp, _, _), (weft, _, _) = pair
+        albedos, anisotropies = [list(a) for _, a, _ in pair], [g for _, _, g in pair]
         with fit_patch(warp, cloth, cache_dir, level, weft) as patch:
             reference = patch.fiber_rgb()
             return fit_intimacy(
