@@ -85,7 +85,7 @@ def garment_on_mesh(
             found[at] = cloth_volume_looks(preset, cloth, fit, cache_dir, progress, at)
         return found[at]
 
-    def mixed_at(level: int) -> "tuple[list, list] | None":
+    def mixed_at(level: int) -> "tuple[list, list, float] | None":
         return looks_at(level).vdb_looks() if designed else None
 
     names = volume.grids_read(preset.volume_law, True)

@@ -29,6 +29,32 @@ from ..base.errors import InputError
 from ..base.validation import lookup
 
 
+def segment_points_and_normals(
+    p0x: np.ndarray,
+    p0y: np.ndarray,
+    p1x: np.ndarray,
+    p1y: np.ndarray,
+    p2x: np.ndarray,
+    p2y: np.ndarray,
+    w: np.ndarray,
+    u: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Points B(u) and unit normals (material -> air) of rational quadratic segments
+    given column by column (control points' x and y, middle weight ``w``; arrays of
+    one shape): x, y, normal x, normal y."""
+    a = 1.0 - u
+    aa, ab2, bb = a * a, 2.0 * a * u, u * u
+    inv = 1.0 / (aa + w * ab2 + bb)
+    x = (aa * p0x + ab2 * w * p1x + bb * p2x) * inv
+    y = (aa * p0y + ab2 * w * p1y + bb * p2y) * inv
+    # Tangent of the rational curve: N'(u) - B(u) W'(u) (up to the factor 1/W).
+    dw = 2.0 * (w - 1.0) * (1.0 - 2.0 * u)
+    tx = 2.0 * (a * (w * p1x - p0x) + u * (p2x - w * p1x)) - x * dw
+    ty = 2.0 * (a * (w * p1y - p0y) + u * (p2y - w * p1y)) - y * dw
+    norm = 1.0 / np.hypot(tx, ty)
+    return x, y, ty * norm, -tx * norm
+
+
 @dataclass(frozen=True, eq=False)
 class CrossSection:
     """A profile as quadratic segments (p0, p1, p2 each (S, 2); middle weights w (S,)).
@@ -58,17 +84,10 @@ class CrossSection:
         self, u: np.ndarray, segments: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Curve points B(u) and unit normals (material -> air) on ``segments``, (..., 2)."""
-        w = self.w[segments][..., None]
-        a, b = (1.0 - u)[..., None], u[..., None]
         p0, p1, p2 = self.p0[segments], self.p1[segments], self.p2[segments]
-        weight = a * a + 2.0 * w * a * b + b * b
-        point = (a * a * p0 + 2.0 * w * a * b * p1 + b * b * p2) / weight
-        # Tangent of the rational curve: N'(u) - B(u) W'(u) (up to the factor 1/W).
-        tangent = 2.0 * (a * (w * p1 - p0) + b * (p2 - w * p1)) - point * (
-            2.0 * (w - 1.0) * (1.0 - 2.0 * u)[..., None]
-        )
-        normal = np.stack([tangent[..., 1], -tangent[..., 0]], axis=-1)
-        return point, normal / np.linalg.norm(normal, axis=-1, keepdims=True)
+        columns = (p0[..., 0], p0[..., 1], p1[..., 0], p1[..., 1], p2[..., 0], p2[..., 1])
+        x, y, nx, ny = segment_points_and_normals(*columns, self.w[segments], u)
+        return np.stack([x, y], axis=-1), np.stack([nx, ny], axis=-1)
 
     def points(self, u: np.ndarray, segments: np.ndarray) -> np.ndarray:
         """Curve points B(u) on ``segments`` (arrays of equal shape), (..., 2)."""

@@ -100,7 +100,7 @@ class TilePlan:
         0.370, where level 0's was g 0.311), the shadow's too; with none in view (a
         shadow beside curves) the coarsest volume level - so a look costs one fit."""
         volume = self.level >= 0
-        levels = sorted({int(j) for j in np.unique(self.level[volume])})
+        levels = np.unique(self.level[volume]).tolist()
         seen = self.level[volume & np.isfinite(self.footprint_m)]
         at = int(seen.min()) if seen.size else max(levels, default=0)
         return {j: at for j in levels}

@@ -42,7 +42,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from ..fiber.crosssection import CrossSection
+from ..fiber.crosssection import CrossSection, segment_points_and_normals
 from .fresnel import fresnel_dielectric
 
 EPS_T = 1e-7  # minimum 2-D distance to a next hit (normalized diameters)
@@ -251,23 +251,14 @@ def boundary_points(
     grid: LineGrid, segment: np.ndarray, u: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Points B(u) (N, 2) on ``segment`` and their unit normals (material -> air) as
-    3-D vectors (N, 3) with z = 0: ``CrossSection.points_and_normals`` computed column
-    by column."""
-    p0x, p0y, p1x, p1y, p2x, p2y, w = (np.take(c, segment) for c in grid.segment_columns)
-    a = 1.0 - u
-    aa, ab2, bb = a * a, 2.0 * a * u, u * u
-    inv = 1.0 / (aa + w * ab2 + bb)
+    3-D vectors (N, 3) with z = 0, from the grid's segment columns
+    (``crosssection.segment_points_and_normals``)."""
+    columns = (np.take(c, segment) for c in grid.segment_columns)
+    x, y, nx, ny = segment_points_and_normals(*columns, u)
     point = np.empty((len(u), 2))
-    point[:, 0] = (aa * p0x + ab2 * w * p1x + bb * p2x) * inv
-    point[:, 1] = (aa * p0y + ab2 * w * p1y + bb * p2y) * inv
-    # Tangent of the rational curve: N'(u) - B(u) W'(u) (up to the factor 1/W).
-    dw = 2.0 * (w - 1.0) * (1.0 - 2.0 * u)
-    tx = 2.0 * (a * (w * p1x - p0x) + u * (p2x - w * p1x)) - point[:, 0] * dw
-    ty = 2.0 * (a * (w * p1y - p0y) + u * (p2y - w * p1y)) - point[:, 1] * dw
-    norm = 1.0 / np.hypot(tx, ty)
+    point[:, 0], point[:, 1] = x, y
     normal = np.zeros((len(u), 3))
-    normal[:, 0] = ty * norm
-    normal[:, 1] = -tx * norm
+    normal[:, 0], normal[:, 1] = nx, ny
     return point, normal
 
 

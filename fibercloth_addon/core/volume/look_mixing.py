@@ -22,7 +22,7 @@ import numpy as np
 from ..base.errors import InputError
 from ..base.progress import Progress
 from ..fiber.colour import rgb_delta_e
-from .volume_look import LUMINANCE
+from .volume_look import LUMINANCE, checked_rgb, rgb_triple
 
 MIXING_VERSION = 1  # part of cached mixing fits' keys: bump when the fit or its renders change
 MIXING_STEPS = 2  # renders inside the bracket at most
@@ -41,8 +41,8 @@ class LookMixing:
     ``renders`` volume renders used."""
 
     intimacy: float
-    fiber_rgb: tuple[tuple[float, ...], ...]
-    volume_rgb: tuple[tuple[float, ...], ...]
+    fiber_rgb: tuple[tuple[float, float, float], ...]
+    volume_rgb: tuple[tuple[float, float, float], ...]
     delta_e: tuple[float, ...]
     side_by_side_delta_e: tuple[float, ...]
     renders: int
@@ -56,8 +56,8 @@ class LookMixing:
         try:
             mixing = cls(
                 intimacy=float(record["intimacy"]),
-                fiber_rgb=tuple(tuple(float(x) for x in c) for c in record["fiber_rgb"]),
-                volume_rgb=tuple(tuple(float(x) for x in c) for c in record["volume_rgb"]),
+                fiber_rgb=tuple(rgb_triple(c) for c in record["fiber_rgb"]),
+                volume_rgb=tuple(rgb_triple(c) for c in record["volume_rgb"]),
                 delta_e=tuple(float(x) for x in record["delta_e"]),
                 side_by_side_delta_e=tuple(float(x) for x in record["side_by_side_delta_e"]),
                 renders=int(record["renders"]),
@@ -69,28 +69,21 @@ class LookMixing:
         return mixing
 
 
-def _luminance_sum(rgb: np.ndarray, views: int) -> float:
-    rgb = np.asarray(rgb, dtype=np.float64)
-    if rgb.shape != (views, 3) or not np.all(np.isfinite(rgb)) or np.any(rgb < 0):
-        raise InputError(f"a render must be finite non-negative RGB per view ({views}, 3)")
-    return float(np.sum(rgb @ LUMINANCE))
-
-
 def fit_intimacy(
     fiber_rgb: np.ndarray, render: MixRenderer, progress: Progress = None
 ) -> LookMixing:
     """The intimacy at which ``render(t)`` (the designed patch's volume, mean linear RGB
     per view) has the luminance of ``fiber_rgb`` (its fibers in the same views)."""
-    reference = np.asarray(fiber_rgb, dtype=np.float64)
-    views = len(reference)
-    target = _luminance_sum(reference, views)
-    tried: dict[float, np.ndarray] = {}
+    reference = checked_rgb(fiber_rgb, len(fiber_rgb), "fiber_rgb")
+    target = float(np.sum(reference @ LUMINANCE))
+    tried: dict[float, tuple[np.ndarray, float]] = {}  # t -> (its render, luminance sum)
 
     def shade(t: float) -> float:
-        tried[t] = np.asarray(render(t), dtype=np.float64)
+        rgb = checked_rgb(render(t), len(reference), "a render")
+        tried[t] = rgb, float(np.sum(rgb @ LUMINANCE))
         if progress:
             progress(len(tried) / (2 + MIXING_STEPS))
-        return _luminance_sum(tried[t], views)
+        return tried[t][1]
 
     low, high = (0.0, shade(0.0)), (1.0, shade(1.0))  # (t, luminance): falling in t
     for _ in range(MIXING_STEPS):
@@ -101,12 +94,12 @@ def fit_intimacy(
         if abs(found[1] - target) <= MIXING_TOLERANCE * target:
             break
         low, high = (found, high) if found[1] > target else (low, found)
-    best = min(tried, key=lambda t: abs(_luminance_sum(tried[t], views) - target))
+    best = min(tried, key=lambda t: abs(tried[t][1] - target))
     return LookMixing(
         intimacy=float(best),
-        fiber_rgb=tuple(tuple(map(float, c)) for c in reference),
-        volume_rgb=tuple(tuple(map(float, c)) for c in tried[best]),
-        delta_e=tuple(float(x) for x in rgb_delta_e(tried[best], reference)),
-        side_by_side_delta_e=tuple(float(x) for x in rgb_delta_e(tried[0.0], reference)),
+        fiber_rgb=tuple(rgb_triple(c) for c in reference),
+        volume_rgb=tuple(rgb_triple(c) for c in tried[best][0]),
+        delta_e=tuple(float(x) for x in rgb_delta_e(tried[best][0], reference)),
+        side_by_side_delta_e=tuple(float(x) for x in rgb_delta_e(tried[0.0][0], reference)),
         renders=len(tried),
     )

@@ -81,12 +81,12 @@ class VolumeLook:
         """The look a record of ``as_dict`` holds; a malformed record is refused."""
         try:
             look = cls(
-                albedo=_rgb(record["albedo"]),
+                albedo=rgb_triple(record["albedo"]),
                 g=float(record["g"]),
-                table_albedo=_rgb(record["table_albedo"]),
+                table_albedo=rgb_triple(record["table_albedo"]),
                 table_g=float(record["table_g"]),
-                fiber_rgb=tuple(_rgb(c) for c in record["fiber_rgb"]),
-                volume_rgb=tuple(_rgb(c) for c in record["volume_rgb"]),
+                fiber_rgb=tuple(rgb_triple(c) for c in record["fiber_rgb"]),
+                volume_rgb=tuple(rgb_triple(c) for c in record["volume_rgb"]),
                 delta_e=tuple(float(x) for x in record["delta_e"]),
                 table_delta_e=tuple(float(x) for x in record["table_delta_e"]),
                 renders=int(record["renders"]),
@@ -101,12 +101,12 @@ class VolumeLook:
         return look
 
 
-def _rgb(values: Sequence[float]) -> tuple[float, float, float]:
+def rgb_triple(values: Sequence[float]) -> tuple[float, float, float]:
     r, g, b = (float(v) for v in values)
     return r, g, b
 
 
-def _checked(rgb: np.ndarray, views: int, what: str) -> np.ndarray:
+def checked_rgb(rgb: np.ndarray, views: int, what: str) -> np.ndarray:
     rgb = np.asarray(rgb, dtype=np.float64)
     if rgb.shape != (views, 3) or not np.all(np.isfinite(rgb)) or np.any(rgb < 0):
         raise InputError(f"{what} must be finite non-negative RGB per view ({views}, 3)")
@@ -188,14 +188,14 @@ def fit_volume_look(
     RGB per view, (V, 3)) matches ``fiber_rgb`` (the fibers' renders of the same views);
     ``table_g`` is the mean cosine of the table's phase, which ``render(albedo, None)``
     applies (the table's look, reported, and a candidate like the others)."""
-    reference = _checked(fiber_rgb, len(fiber_rgb), "fiber_rgb")
+    reference = checked_rgb(fiber_rgb, len(fiber_rgb), "fiber_rgb")
     views = len(reference)
     albedo0 = np.clip(np.asarray(table_albedo, dtype=np.float64), 0.0, 1.0)
     tried: list[tuple[np.ndarray, "float | None", np.ndarray]] = []
     total = len(PHASE_GRID) + 2 + ALBEDO_STEPS  # at most
 
     def shade(albedo: np.ndarray, g: "float | None") -> np.ndarray:
-        rgb = _checked(render(albedo, g), views, "a volume render")
+        rgb = checked_rgb(render(albedo, g), views, "a volume render")
         tried.append((albedo.copy(), g, rgb))
         if progress:
             progress(len(tried) / total)
@@ -220,12 +220,12 @@ def fit_volume_look(
     errors = [float(np.sum(rgb_delta_e(rgb, reference) ** 2)) for _, _, rgb in fitted]
     best_albedo, best_g, best_rgb = fitted[int(np.argmin(errors))]
     return VolumeLook(
-        albedo=_rgb(best_albedo),
+        albedo=rgb_triple(best_albedo),
         g=float(best_g),
-        table_albedo=_rgb(albedo0),
+        table_albedo=rgb_triple(albedo0),
         table_g=float(table_g),
-        fiber_rgb=tuple(_rgb(c) for c in reference),
-        volume_rgb=tuple(_rgb(c) for c in best_rgb),
+        fiber_rgb=tuple(rgb_triple(c) for c in reference),
+        volume_rgb=tuple(rgb_triple(c) for c in best_rgb),
         delta_e=tuple(float(x) for x in rgb_delta_e(best_rgb, reference)),
         table_delta_e=tuple(float(x) for x in rgb_delta_e(table_rgb, reference)),
         renders=len(tried),
