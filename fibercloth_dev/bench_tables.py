@@ -192,6 +192,19 @@ BENCHMARKS = (
         "packing).",
     ),
     Benchmark(
+        "bench_renderer_split",
+        "Cycles against the reference on one closure, by path depth and packing",
+        "python scripts/bench_renderer_split.py --fibers polyester,silk,cotton "
+        "--output docs/benchmarks/bench_renderer_split.json",
+        "The appearance bench's swatch 4x closer (96^2), and in its place straight fibers "
+        "in two layers, spaced (a fiber's width of gap) or packed (the second layer in "
+        "the first's gaps), each shaded by its fitted closure in both renderers - the "
+        "reference with the closure averaged over the fiber's width, Cycles at each hit's "
+        "offset across it - at path depths 1 (direct light on the first fiber met), 2 and "
+        "64: mean colour of each, their ratio and CIEDE2000, and what the orders a depth "
+        "adds contribute (Cycles over the reference).",
+    ),
+    Benchmark(
         "bench_design",
         "Designed cloth: a check at the switch distance, and what a design costs",
         "python scripts/bench_design.py --output docs/benchmarks/bench_design.json",

@@ -163,3 +163,50 @@ def reference_scene(tables: dict, samples: int = 64, max_depth: int = 64, seed: 
         max_depth=max_depth,
         seed=seed,
     )
+
+
+def fiber_layers(objects: Sequence, pitch: float, spacing: float, layers: int = 2):
+    """Replace the fibers of ``objects`` (Curves; the first keeps its material, the
+    rest are hidden from renders) by ``layers`` layers of straight parallel fibers
+    along x across the objects' bounds: centres ``pitch`` fiber diameters apart in a
+    layer, each layer ``spacing`` diameters below the last and shifted half a pitch
+    (a known packing in place of a yarn's, for splitting a renderer's error from the
+    geometry's). The fibers keep the first fiber's radius; returns that object."""
+    import bpy
+
+    from fibercloth_addon.blender.scene import objects_bounds
+
+    curves = [o for o in objects if o.type == "CURVES"]
+    if not curves:
+        raise ValueError("fiber_layers: no Curves object")
+    low, high = objects_bounds(curves)
+    first = curves[0]
+    radius = float(first.data.attributes["radius"].data[0].value * first.matrix_world[0][0])
+    diameter = 2.0 * radius
+    ys = np.arange(low[1], high[1], pitch * diameter)
+    xs = np.linspace(low[0], high[0], 64)
+    paths = [
+        np.column_stack(
+            [xs, np.full_like(xs, y + 0.5 * pitch * diameter * (k % 2)), np.full_like(xs, z)]
+        )
+        for k in range(layers)
+        for z in [high[2] - radius - k * spacing * diameter]
+        for y in ys
+    ]
+    data = bpy.data.hair_curves.new(first.data.name + " layers")
+    data.add_curves([len(xs)] * len(paths))
+    world = np.concatenate(paths)
+    inverse = np.array(first.matrix_world.inverted())
+    local = world @ inverse[:3, :3].T + inverse[:3, 3]
+    data.position_data.foreach_set("vector", local.astype(np.float32).ravel())
+    local_radius = radius / first.matrix_world[0][0]
+    radii = data.attributes.get("radius") or data.attributes.new("radius", "FLOAT", "POINT")
+    radii.data.foreach_set("value", np.full(len(world), local_radius, np.float32))
+    for name, kind, value in (("fiber_ply", "INT", 1), ("fiber_random", "FLOAT", 0.5)):
+        attribute = data.attributes.new(name, kind, "CURVE")
+        attribute.data.foreach_set("value", np.full(len(paths), value))
+    data.materials.append(first.data.materials[0])
+    first.data = data
+    for other in curves[1:]:
+        other.hide_render = True
+    return first

@@ -197,9 +197,11 @@ def report(fiber: str, zoom: float, fiber_px: float, row: dict) -> None:
     )
 
 
-def case(fiber: str, zoom: float, args) -> dict:
+def bench_preset(fiber: str):
+    """The bench's swatch of ``fiber``: a 5 x 5 twill 2/2 of 60 fibers a ply, draft
+    table, fitted closure, as curves."""
     base = default_preset(fiber, "bench")
-    base = replace(
+    return replace(
         base,
         weave="twill_2_2",
         warps=5,
@@ -209,6 +211,10 @@ def case(fiber: str, zoom: float, args) -> dict:
         representation="curves",
         yarn=replace(base.yarn, fibers_per_ply=60),
     )
+
+
+def case(fiber: str, zoom: float, args) -> dict:
+    base = bench_preset(fiber)
     folder = args.work / "bench_appearance_reference" / f"{fiber}_zoom{zoom:g}"
     old = old_closure(base)
     truth, closure, single, fiber_px, fitted = reference_renders(base, old, zoom, args, folder)

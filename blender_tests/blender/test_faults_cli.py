@@ -293,6 +293,7 @@ def test_corrupt_cache_entry_is_rebuilt_by_the_cli(tmp_path):
         ("bench_volume.py", ["--rays", "0"]),
         ("bcsdf_pictures.py", ["--rays", "-10"]),
         ("bench_fit.py", ["--quality", "ultra"]),
+        ("bench_renderer_split.py", ["--geometries", "woven"]),
         ("dos_renders.py", ["--samples", "0"]),
         ("demo.py", ["--dos", "9"]),
         ("demo.py", ["--output", "x.jpg"]),
