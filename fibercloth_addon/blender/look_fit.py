@@ -290,15 +290,9 @@ class FitPatch:
         self.cloud.hide_render = fibers
 
     def fiber_rgb(self, views=FIT_VIEWS) -> np.ndarray:
-        """Mean linear RGB of the fibers in each view (V, 3). Cycles keeps the curves'
-        BVH between the views (persistent data: only the camera and sun move; the
-        demo's silk patch 2.19 -> 1.24 s, the same means), then frees it."""
+        """Mean linear RGB of the fibers in each view (V, 3)."""
         self._show(True)
-        self.scene.render.use_persistent_data = True
-        try:
-            return self._render(views)
-        finally:
-            self.scene.render.use_persistent_data = False
+        return self._render(views)
 
     def mixed_rgb(self, albedos, anisotropies, intimacy: float, views=FIT_VIEWS) -> np.ndarray:
         """Mean linear RGB of the two-look patch's volume in each view, its voxels'
@@ -376,6 +370,7 @@ def fit_patch(
             _set_up(scene, [look for look in (preset, weft_look) if look is not None])
             yield FitPatch(scene, preset, cloth, cache_dir, folder, level, weft_look)
     finally:
+        scene.render.use_persistent_data = False  # frees what Cycles kept
         bpy.data.scenes.remove(scene)
         for kind in _KINDS:
             collection = getattr(bpy.data, kind)
@@ -389,6 +384,10 @@ def _set_up(scene: bpy.types.Scene, looks: "list[Preset]") -> None:
         uses_osl(look, "volume") or uses_osl(look, "curves") for look in looks
     )
     set_cycles(scene, FIT_RESOLUTION, FIT_SAMPLES)
+    # Cycles keeps the scene between renders (persistent data: only the camera, sun,
+    # a material or which object shows change; the same means, a patch's fiber and
+    # volume renders in 4.6 s instead of 8.8); freed with the fit's scene.
+    scene.render.use_persistent_data = True
     scene.render.film_transparent = False
     world = bpy.data.worlds.new("FC fit sky")
     world.use_nodes = True
