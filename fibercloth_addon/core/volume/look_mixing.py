@@ -22,7 +22,7 @@ import numpy as np
 from ..base.errors import InputError
 from ..base.progress import Progress
 from ..fiber.colour import rgb_delta_e
-from .volume_look import LUMINANCE, checked_rgb, rgb_triple
+from .volume_look import LUMINANCE, checked_rgb, per_view_fields, rgb_triple
 
 MIXING_VERSION = 1  # part of cached mixing fits' keys: bump when the fit or its renders change
 MIXING_STEPS = 2  # renders inside the bracket at most
@@ -56,11 +56,8 @@ class LookMixing:
         try:
             mixing = cls(
                 intimacy=float(record["intimacy"]),
-                fiber_rgb=tuple(rgb_triple(c) for c in record["fiber_rgb"]),
-                volume_rgb=tuple(rgb_triple(c) for c in record["volume_rgb"]),
-                delta_e=tuple(float(x) for x in record["delta_e"]),
                 side_by_side_delta_e=tuple(float(x) for x in record["side_by_side_delta_e"]),
-                renders=int(record["renders"]),
+                **per_view_fields(record),
             )
         except (KeyError, TypeError, ValueError) as error:
             raise InputError(f"look mixing record is malformed: {error}") from None

@@ -85,11 +85,8 @@ class VolumeLook:
                 g=float(record["g"]),
                 table_albedo=rgb_triple(record["table_albedo"]),
                 table_g=float(record["table_g"]),
-                fiber_rgb=tuple(rgb_triple(c) for c in record["fiber_rgb"]),
-                volume_rgb=tuple(rgb_triple(c) for c in record["volume_rgb"]),
-                delta_e=tuple(float(x) for x in record["delta_e"]),
                 table_delta_e=tuple(float(x) for x in record["table_delta_e"]),
-                renders=int(record["renders"]),
+                **per_view_fields(record),
             )
         except (KeyError, TypeError, ValueError) as error:
             raise InputError(f"volume look record is malformed: {error}") from None
@@ -99,6 +96,17 @@ class VolumeLook:
         ):
             raise InputError(f"volume look record out of range: albedo {look.albedo}, g {look.g}")
         return look
+
+
+def per_view_fields(record: dict) -> dict:
+    """A fit record's per-view fields (``fiber_rgb``, ``volume_rgb``, ``delta_e``) and
+    its ``renders``, typed; KeyError, TypeError or ValueError where malformed."""
+    return {
+        "fiber_rgb": tuple(rgb_triple(c) for c in record["fiber_rgb"]),
+        "volume_rgb": tuple(rgb_triple(c) for c in record["volume_rgb"]),
+        "delta_e": tuple(float(x) for x in record["delta_e"]),
+        "renders": int(record["renders"]),
+    }
 
 
 def rgb_triple(values: Sequence[float]) -> tuple[float, float, float]:
