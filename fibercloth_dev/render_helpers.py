@@ -102,6 +102,12 @@ def match_reference_settings(scene, bounces: int = 64) -> None:
     scene.cycles.sample_clamp_direct = scene.cycles.sample_clamp_indirect = 0.0
 
 
+def uniform_scale(obj) -> float:
+    """The object's world scale as one factor (the cube root of its matrix's
+    determinant): what a curve's radius is multiplied by in the world."""
+    return float(np.cbrt(abs(np.linalg.det(np.array(obj.matrix_world)[:3, :3]))))
+
+
 def reference_scene(tables: dict, samples: int = 64, max_depth: int = 64, seed: int = 0):
     """The Blender scene as the reference renderer's ``ReferenceScene``: every Curves
     object (world-space points and radii), its material's BCSDF from ``tables``
@@ -125,7 +131,7 @@ def reference_scene(tables: dict, samples: int = 64, max_depth: int = 64, seed: 
         points.append(local.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3])
         r = np.empty(len(data.points), np.float32)
         data.attributes["radius"].data.foreach_get("value", r)
-        radius.append(r * float(np.cbrt(abs(np.linalg.det(m[:3, :3])))))
+        radius.append(r * uniform_scale(obj))
         offsets = np.empty(len(data.curves) + 1, np.int32)
         data.curve_offset_data.foreach_get("value", offsets)
         sizes.append(np.diff(offsets))
@@ -181,7 +187,8 @@ def fiber_layers(objects: Sequence, pitch: float, spacing: float, layers: int = 
         raise ValueError("fiber_layers: no Curves object")
     low, high = objects_bounds(curves)
     first = curves[0]
-    radius = float(first.data.attributes["radius"].data[0].value * first.matrix_world[0][0])
+    local_radius = float(first.data.attributes["radius"].data[0].value)
+    radius = local_radius * uniform_scale(first)
     diameter = 2.0 * radius
     ys = np.arange(low[1], high[1], pitch * diameter)
     xs = np.linspace(low[0], high[0], 64)
@@ -199,7 +206,6 @@ def fiber_layers(objects: Sequence, pitch: float, spacing: float, layers: int = 
     inverse = np.array(first.matrix_world.inverted())
     local = world @ inverse[:3, :3].T + inverse[:3, 3]
     data.position_data.foreach_set("vector", local.astype(np.float32).ravel())
-    local_radius = radius / first.matrix_world[0][0]
     radii = data.attributes.get("radius") or data.attributes.new("radius", "FLOAT", "POINT")
     radii.data.foreach_set("value", np.full(len(world), local_radius, np.float32))
     for name, kind, value in (("fiber_ply", "INT", 1), ("fiber_random", "FLOAT", 0.5)):

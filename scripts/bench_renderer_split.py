@@ -16,6 +16,7 @@ width-averaged table cannot know).
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,16 +54,14 @@ def build(preset, zoom: float, resolution: int, samples: int, depth: int, geomet
 
 
 def means(preset, zoom: float, depth: int, geometry: str, args) -> dict:
-    """Both renderers' mean linear RGB of one case (the reference's with its standard
-    error) and Cycles' render seconds."""
-    import time
-
+    """Both renderers' mean linear RGB of one case, from one build (the reference's
+    with its standard error) and Cycles' render seconds."""
     import bpy
 
     import fibercloth_addon
 
     try:
-        closure = build(preset, zoom, args.resolution, 1, depth, geometry)
+        closure = build(preset, zoom, args.resolution, args.samples, depth, geometry)
         materials = {
             o.data.materials[0].name
             for o in bpy.context.scene.objects
@@ -72,10 +71,6 @@ def means(preset, zoom: float, depth: int, geometry: str, args) -> dict:
         scene = reference_scene(tables, samples=args.reference_samples, max_depth=depth)
         folder = args.work / "bench_renderer_split" / f"{preset.fiber_type}_{zoom:g}_{geometry}"
         reference = render_in_subprocess([scene], folder / f"depth{depth}", reuse=True)[0]
-    finally:
-        fibercloth_addon.unregister()
-    try:
-        build(preset, zoom, args.resolution, args.samples, depth, geometry)
         start = time.perf_counter()
         cycles = render_linear()[..., :3].astype(np.float64)
         seconds = time.perf_counter() - start

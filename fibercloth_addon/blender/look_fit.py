@@ -386,7 +386,7 @@ def _set_up(scene: bpy.types.Scene, looks: "list[Preset]") -> None:
     set_cycles(scene, FIT_RESOLUTION, FIT_SAMPLES)
     # Cycles keeps the scene between renders (persistent data: only the camera, sun,
     # a material or which object shows change; the same means, a patch's fiber and
-    # volume renders in 4.6 s instead of 8.8); freed with the fit's scene.
+    # volume renders in 3.7-4.3 s instead of 8.8); freed with the fit's scene.
     scene.render.use_persistent_data = True
     scene.render.film_transparent = False
     world = bpy.data.worlds.new("FC fit sky")
