@@ -2,7 +2,8 @@
 the light a flat patch passes straight through its fibers (explicit rays against every
 fiber capsule, as the level match traces them: ``level_match.fibers_transmittance``)
 beside the cover its yarns give (the fraction of the same rays whose line passes within
-half a yarn diameter of a course's centreline in projection): the yarn's own
+half the yarn's width of a course's centreline in projection: ``knit.yarn_widths``,
+bulky where free, narrowed where pressed): the yarn's own
 openness (fibers at the knit's packing) is the difference. Rays fall on the central
 2 x 2 stitches of a 6 x 6 patch, stratified; core only.
 
@@ -23,7 +24,13 @@ import numpy as np
 
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.presets.library import resolve_preset
-from fibercloth_addon.core.textile.knit import Knit, knit_bundles, knit_densities, knit_paths
+from fibercloth_addon.core.textile.knit import (
+    Knit,
+    knit_bundles,
+    knit_densities,
+    knit_paths,
+    yarn_widths,
+)
 from fibercloth_addon.core.volume.level_match import fibers_transmittance
 from fibercloth_addon.core.volume.voxelize import fiber_segments
 from fibercloth_dev import cli_contract as cli
@@ -47,17 +54,19 @@ def ray_origins(knit: Knit, rays: int, seed: int = 7) -> np.ndarray:
     return np.stack([(low + CENTRE * unit[:, 0]) * w, (low + CENTRE * unit[:, 1]) * c], 1)
 
 
-def yarn_cover(paths: list[np.ndarray], points: np.ndarray, diameter_m: float) -> float:
-    """Fraction of ``points`` (N, 2) within half a yarn diameter of a centreline in xy."""
+def yarn_cover(paths: list[np.ndarray], points: np.ndarray, widths) -> float:
+    """Fraction of ``points`` (N, 2) within half its yarn's width (``widths``: the
+    knit's ``yarn_widths``, full widths at points) of a centreline segment in xy."""
     a = np.concatenate([p[:-1, :2] for p in paths])
     b = np.concatenate([p[1:, :2] for p in paths])
+    half = 0.25 * np.concatenate([widths(p[:-1]) + widths(p[1:]) for p in paths])
     covered = np.zeros(len(points), bool)
     for start in range(0, len(points), 1024):
         q = points[start : start + 1024, None, :]
         ab = b - a
         t = np.clip(np.einsum("pnk,nk->pn", q - a, ab) / np.einsum("nk,nk->n", ab, ab), 0, 1)
-        distance = np.linalg.norm(q - (a + t[..., None] * ab), axis=2).min(axis=1)
-        covered[start : start + 1024] = distance <= 0.5 * diameter_m
+        distance = np.linalg.norm(q - (a + t[..., None] * ab), axis=2)
+        covered[start : start + 1024] = (distance <= half).any(axis=1)
     return float(covered.mean())
 
 
@@ -71,7 +80,7 @@ def gauge_row(name: str, knit: Knit, yarn, rays: int) -> dict:
     passed, error = fibers_transmittance(
         segments, [origins], np.array([[0.0, 0.0, -1.0]]), 2.0 * above
     )
-    cover = yarn_cover(paths, points, shape.diameter_m)
+    cover = yarn_cover(paths, points, yarn_widths(knit, shape))
     return {
         "gauge": name,
         **knit_densities(knit, shape),

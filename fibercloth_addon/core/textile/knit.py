@@ -62,6 +62,7 @@ from ..base.validation import check_int, check_real
 from ..fiber.fibers import FiberSpec, get_fiber
 from .design.sets import SetDesign
 from .fabric import DEFAULT_PACKING, fibers_in_yarn, yarn_diameter_m
+from .knit_widths import FREE_PACKING, PeriodicWidths, free_half_width_m, room_half_widths
 from .paths import arc_lengths, resample
 from .swatch import set_looks
 from .yarn import FiberBundle, YarnSpec
@@ -86,10 +87,13 @@ OVERLAPS = tuple(np.arange(0.5, 3.01, 0.25))
 # How square the head and sinker turn (their outline's end slopes over a round arc's):
 # a tight knit's yarn wraps its neighbours closer than a circle (``Knit._relax``).
 SQUARENESS = (1.0, 1.5, 1.75, 2.0, 2.25, 2.5)
-LOOP_VERSION = 2  # part of knits' cache keys (``cloth_record``): bump when the loop changes
+LOOP_VERSION = 3  # part of knits' cache keys (``cloth_record``): bump when the loop changes
 # A yarn pressed by a neighbouring loop may flatten to this fraction less than its free
 # diameter at the contact (woven yarns flatten far more: width / height 1.2-2, Kemp 1958).
 CONTACT_SQUEEZE = 0.1
+# The yarn's widths are computed on centrelines sampled at most this many yarn
+# diameters apart (``yarn_widths``); a point takes its nearest sample's within SNAP d.
+WIDTH_SPACING, WIDTH_SNAP = 0.25, 0.45
 
 
 def check_knit_representation(representation: str) -> None:
@@ -416,6 +420,44 @@ def knit_paths(
     return course_paths(knit, shape, types, samples_per_loop), shape
 
 
+@functools.lru_cache(maxsize=16)
+def yarn_widths(knit: Knit, shape: KnitGeometry) -> PeriodicWidths:
+    """The knitted yarn's width (m) at any point of ``knit``'s flat courses with loops
+    ``shape``: bulky where free, narrowed where a neighbour presses it
+    (``knit_widths``), computed on one repeat of the stitch chart with enough
+    stitches round it to hold every neighbour."""
+    d = shape.diameter_m
+    free = free_half_width_m(d, knit.packing, FREE_PACKING)
+    chart = stitch_chart(knit.pattern)
+    rows, stitches = chart.shape
+    w, c = knit.wale_spacing_m, knit.course_spacing_m
+    reach = 2.0 * free + d
+    margin_w = math.ceil(reach / w) + 1
+    margin_c = math.ceil((0.5 * shape.loop_height_m + reach) / c) + 1
+    wales, courses = stitches + 2 * margin_w, rows + 2 * margin_c
+    # Wale margin_w and course margin_c are the chart's first stitch, as in the knit.
+    types = chart[
+        np.ix_((np.arange(courses + 1) - margin_c) % rows, (np.arange(wales) - margin_w) % stitches)
+    ]
+    samples = min(
+        4096,
+        max(
+            SAMPLES_PER_LOOP,
+            math.ceil(yarn_per_stitch(knit, shape, types[:2], 64) / (WIDTH_SPACING * d)),
+        ),
+    )
+    paths = course_paths(knit, shape, types, samples)
+    half = room_half_widths(paths, d, free, math.pi * d, CONTACT_SQUEEZE)
+    return PeriodicWidths(
+        np.concatenate(paths),
+        np.concatenate(half),
+        (margin_w * w, margin_c * c),
+        (stitches * w, rows * c),
+        d,
+        WIDTH_SNAP * d,
+    )
+
+
 def knit_bundles(
     knit: Knit,
     fiber: "str | FiberSpec",
@@ -427,8 +469,9 @@ def knit_bundles(
     indices: "Sequence[int] | None" = None,
 ) -> list[FiberBundle]:
     """Fiber bundles along course centrelines: the yarn (its plies, twist and hair)
-    with as many fibers as the knit's tex holds, in a round section of the yarn's
-    diameter (``yarn_sets.yarn_set_bundles``); with a ``design`` (its courses', the
+    with as many fibers as the knit's tex holds, in a section of the yarn's diameter
+    across the fabric and its width in the plane (``yarn_widths``: bulky where free,
+    narrowed where pressed; ``yarn_sets.yarn_set_bundles``); with a ``design`` (its courses', the
     preset's weft design) course ``indices[i]`` (default i) is of the look its
     sequence lays there."""
     spec = get_fiber(fiber)
@@ -439,7 +482,7 @@ def knit_bundles(
         per_ply = max(1, round(fibers_in_yarn(knit.tex, own_spec) / own.plies))
         return replace(own, fibers_per_ply=per_ply)
 
-    d = yarn_diameter_m(knit.tex, spec, knit.packing)
+    shape = knit.geometry(spec)
     numbers = range(len(paths)) if indices is None else indices
     return yarn_set_bundles(
         paths,
@@ -447,7 +490,7 @@ def knit_bundles(
         counted(spec, yarn),
         COURSE_SEED,
         progress,
-        section=(d, d),
+        section=(yarn_widths(knit, shape), shape.diameter_m),
         every=every,
         looks=set_looks(design, numbers, yarn, counted),
     )

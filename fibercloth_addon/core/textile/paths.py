@@ -66,6 +66,16 @@ def path_tangents(points: np.ndarray) -> np.ndarray:
     return tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
 
 
+def fabric_frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A yarn's frames in a flat fabric (+z its normal), each (n, 3) along the polyline:
+    the tangent, the normal made perpendicular to it (up) and the direction across the
+    yarn in the fabric plane (tangent x up)."""
+    tangent = path_tangents(points)
+    up = np.array([0.0, 0.0, 1.0]) - tangent[:, 2:3] * tangent
+    up /= np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-12)
+    return tangent, up, np.cross(tangent, up)
+
+
 def rotation_minimizing_frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tangent, normal, binormal (each (n, 3), orthonormal) along a polyline.
 

@@ -32,7 +32,7 @@ import numpy as np
 from ..base.errors import InputError
 from ..base.validation import check_int, check_real
 from ..fiber.fibers import FIBER_TYPES
-from .paths import as_polyline, is_closed, path_tangents, resample, rotation_minimizing_frames
+from .paths import as_polyline, fabric_frames, is_closed, resample, rotation_minimizing_frames
 
 # The most yarn-to-yarn spread of diameter (standard deviation of its logarithm): a
 # few % is an even commercial yarn, 10 % a slubby hand-spun one.
@@ -273,7 +273,9 @@ def yarn_fibers(
     [ZLB16]; h = +1 for S twist, -1 for Z, s arc length. Deterministic for a ``seed``.
     ``section`` = (width, height) in m squeezes the round envelope into that ellipse
     (a yarn in a fabric: height along +z made perpendicular to the yarn, width across
-    it), scaling each fiber's offset from the axis (``flatten_offsets``).
+    it), scaling each fiber's offset from the axis (``flatten_offsets``); the width may
+    be a function of the axis points (n_s, 3) giving one per point (a knitted yarn's,
+    ``knit_widths``).
     """
     radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
     yarn = _yarn_axis(path, spec)
@@ -320,7 +322,8 @@ def yarn_fibers(
     )
     if section is not None:
         envelope = 2.0 * spec.yarn_radius_m(radius)
-        points = flatten_offsets(points, yarn.points, section[0] / envelope, section[1] / envelope)
+        width = section[0](yarn.points) if callable(section[0]) else section[0]
+        points = flatten_offsets(points, yarn.points, width / envelope, section[1] / envelope)
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(len(chosen), radius * n / len(chosen), dtype=np.float32),
@@ -332,20 +335,18 @@ def yarn_fibers(
 
 
 def flatten_offsets(
-    points: np.ndarray, axis: np.ndarray, width_scale: float, height_scale: float
+    points: np.ndarray, axis: np.ndarray, width_scale: "float | np.ndarray", height_scale: float
 ) -> np.ndarray:
     """Fiber points (n, n_s, 3) with their offsets from the ``axis`` samples (n_s, 3)
     scaled by ``height_scale`` along the fabric normal (+z made perpendicular to the
-    axis) and by ``width_scale`` across the yarn in the fabric plane; along the axis
-    unchanged."""
-    tangent = path_tangents(axis)
-    up = np.array([0.0, 0.0, 1.0]) - tangent[:, 2:3] * tangent
-    up /= np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-12)
-    across = np.cross(tangent, up)
+    axis) and by ``width_scale`` (one, or one per axis sample) across the yarn in the
+    fabric plane; along the axis unchanged."""
+    tangent, up, across = fabric_frames(axis)
     offset = points - axis[None]
     along = np.einsum("fsk,sk->fs", offset, tangent)[..., None] * tangent[None]
     height = np.einsum("fsk,sk->fs", offset, up)[..., None] * up[None]
     width = np.einsum("fsk,sk->fs", offset, across)[..., None] * across[None]
+    width_scale = np.asarray(width_scale)[..., None]  # one per axis sample, or one for all
     return axis[None] + along + height_scale * height + width_scale * width
 
 

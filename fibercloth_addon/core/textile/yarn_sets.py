@@ -28,13 +28,14 @@ def yarn_set_bundles(
     seed: int,
     progress: Progress = None,
     names: Optional[Sequence[str]] = None,
-    section: Optional[tuple[float, float]] = None,
+    section: Optional[tuple] = None,
     every: int = 1,
     looks: "Optional[Sequence[tuple[FiberSpec, YarnSpec, int | BlendFibers]]]" = None,
     uniforms: Optional[Sequence[float]] = None,
 ) -> list[FiberBundle]:
     """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
-    ``section`` (width, height in m) when given, every ``every``-th fiber only
+    ``section`` (width, height in m; the width a number or a function of the axis
+    points, ``yarn.yarn_fibers``) when given, every ``every``-th fiber only
     (``yarn.yarn_bundles``); ``looks`` gives each path its own fiber, yarn and look
     slot (``FiberBundle.look``; a blend's ``BlendFibers`` draws each fiber's) in place
     of ``fiber`` and ``yarn``. A yarn with a ``diameter_spread`` is made g times as
@@ -62,7 +63,7 @@ def yarn_set_bundles(
         if own.diameter_spread and uniforms is not None:
             g = float(diameter_factor(uniforms[i], own.diameter_spread))
             own = replace(own, fibers_per_ply=max(1, round(own.fibers_per_ply * g * g)))
-            own_section = None if section is None else (section[0] * g, section[1] * g)
+            own_section = None if section is None else scaled_section(section, g)
         made = yarn_bundles(polyline, own, spec.radius_m, seed + i, own_section, every)
         if isinstance(slot, BlendFibers):
             made = [slot.apply(b, seed + i) for b in made]
@@ -72,6 +73,15 @@ def yarn_set_bundles(
         if progress:
             progress((i + 1) / len(polylines))
     return bundles
+
+
+def scaled_section(section: tuple, factor: float) -> tuple:
+    """A yarn section (width, height) ``factor`` times as wide and high (a width given
+    as a function of the axis points scaled with it)."""
+    width, height = section
+    if callable(width):
+        return (lambda points: factor * width(points)), factor * height
+    return width * factor, height * factor
 
 
 def diameter_factor(u: object, spread: float) -> np.ndarray:
