@@ -2,8 +2,8 @@
 the light a flat patch passes straight through its fibers (explicit rays against every
 fiber capsule, as the level match traces them: ``level_match.fibers_transmittance``)
 beside the cover its yarns give (the fraction of the same rays whose line passes within
-half the yarn's width of a course's centreline in projection: ``knit.yarn_widths``,
-bulky where free, narrowed where pressed): the yarn's own
+a course's section in projection: ``knit.yarn_reaches``, bulky where free, narrowed on
+the side where pressed): the yarn's own
 openness (fibers at the knit's packing) is the difference. Rays fall on the central
 2 x 2 stitches of a 6 x 6 patch, stratified; core only.
 
@@ -29,8 +29,9 @@ from fibercloth_addon.core.textile.knit import (
     knit_bundles,
     knit_densities,
     knit_paths,
-    yarn_widths,
+    yarn_reaches,
 )
+from fibercloth_addon.core.textile.paths import fabric_frames
 from fibercloth_addon.core.volume.level_match import fibers_transmittance
 from fibercloth_addon.core.volume.voxelize import fiber_segments
 from fibercloth_dev import cli_contract as cli
@@ -54,12 +55,18 @@ def ray_origins(knit: Knit, rays: int, seed: int = 7) -> np.ndarray:
     return np.stack([(low + CENTRE * unit[:, 0]) * w, (low + CENTRE * unit[:, 1]) * c], 1)
 
 
-def yarn_cover(paths: list[np.ndarray], points: np.ndarray, widths) -> float:
-    """Fraction of ``points`` (N, 2) within half its yarn's width (``widths``: the
-    knit's ``yarn_widths``, full widths at points) of a centreline segment in xy."""
-    a = np.concatenate([p[:-1, :2] for p in paths])
-    b = np.concatenate([p[1:, :2] for p in paths])
-    half = 0.25 * np.concatenate([widths(p[:-1]) + widths(p[1:]) for p in paths])
+def yarn_cover(paths: list[np.ndarray], points: np.ndarray, reaches) -> float:
+    """Fraction of ``points`` (N, 2) covered in xy by a yarn's section: within half its
+    width of its middle (``reaches``: the knit's ``yarn_reaches``, each centreline
+    point's reach to either side), segment by segment."""
+    bands = []
+    for path in paths:
+        reach = reaches(path)
+        middle = path + 0.5 * (reach[:, 1] - reach[:, 0])[:, None] * fabric_frames(path)[2]
+        bands.append((middle[:, :2], 0.5 * reach.sum(axis=1)))
+    a = np.concatenate([m[:-1] for m, _ in bands])
+    b = np.concatenate([m[1:] for m, _ in bands])
+    half = np.concatenate([0.5 * (h[:-1] + h[1:]) for _, h in bands])
     covered = np.zeros(len(points), bool)
     for start in range(0, len(points), 1024):
         q = points[start : start + 1024, None, :]
@@ -80,7 +87,7 @@ def gauge_row(name: str, knit: Knit, yarn, rays: int) -> dict:
     passed, error = fibers_transmittance(
         segments, [origins], np.array([[0.0, 0.0, -1.0]]), 2.0 * above
     )
-    cover = yarn_cover(paths, points, yarn_widths(knit, shape))
+    cover = yarn_cover(paths, points, yarn_reaches(knit, shape))
     return {
         "gauge": name,
         **knit_densities(knit, shape),

@@ -1,6 +1,7 @@
-"""A knitted yarn's width in the fabric plane: its closed form beside straight
-neighbours, the periodic lookup against the widths computed on the knit itself, and no
-fiber of a widened yarn deeper inside another yarn than the relaxed round yarns reach."""
+"""A knitted yarn's section in the fabric plane: its reaches' closed form beside
+straight neighbours, the periodic lookup against the reaches computed on the knit
+itself, and no fiber of a widened yarn deeper inside another yarn than a contact puts
+it."""
 
 import math
 
@@ -14,9 +15,9 @@ from fibercloth_addon.core.textile.knit import (
     Knit,
     course_paths,
     stitch_types,
-    yarn_widths,
+    yarn_reaches,
 )
-from fibercloth_addon.core.textile.knit_widths import free_half_width_m, room_half_widths
+from fibercloth_addon.core.textile.knit_widths import free_half_width_m, room_reaches
 from fibercloth_addon.core.textile.paths import fabric_frames
 from fibercloth_addon.core.textile.yarn import YarnSpec
 from fibercloth_addon.core.textile.yarn_sets import yarn_set_bundles
@@ -30,31 +31,41 @@ def straight(y: float, z: float = 0.0, n: int = 201) -> np.ndarray:
 
 
 @pytest.mark.parametrize(
-    "gap, lift, expected",
+    "gap, lift",
     [
-        (0.5e-3, 0.0, 0.25e-3),  # side by side: each takes half the gap
-        (0.25e-3, 0.0, D / 2),  # closer than two hard yarns: never under d / 2
-        (1.0e-3, 0.0, FREE),  # far apart: free
-        (0.5e-3, 0.15e-3, 0.25e-3 / math.sqrt(1 - (0.15 / 0.27) ** 2)),  # partly stacked
-        (0.1e-3, 0.28e-3, FREE),  # a layer apart (over d squeezed): no bound
+        (0.5e-3, 0.0),  # side by side: each takes half the gap
+        (0.25e-3, 0.0),  # closer than two hard yarns: never under d / 2
+        (1.0e-3, 0.0),  # far apart: free
+        (0.5e-3, 0.15e-3),  # partly stacked
+        (0.1e-3, 0.28e-3),  # nearly a layer apart
     ],
 )
-def test_two_straight_yarns_share_the_room_between_them(gap, lift, expected):
-    """Two parallel yarns at ``gap`` across and ``lift`` along the normal: away from
-    their ends each is |v_xy| / (2 sqrt(1 - (v_z / d_s)^2)) wide, in [d / 2, a_free]."""
-    halves = room_half_widths([straight(0.0), straight(gap, lift)], D, FREE, 1e-3, 0.1)
-    for half in halves:
-        assert np.allclose(half[50:150], min(max(expected, D / 2), FREE), rtol=1e-9)
+def test_two_straight_yarns_share_the_room_between_them(gap, lift):
+    """Two parallel yarns at ``gap`` across and ``lift`` along the normal, away from
+    their ends: the reach towards the other is the separating-axis bound
+    sqrt(|v|^2 / 4 - (d_s / 2)^2 (U . v^)^2) / |X . v^| (at least d / 2, at most
+    a_free), the reach away from it a_free and what the near side has no room for."""
+    reaches = room_reaches([straight(0.0), straight(gap, lift)], D, FREE, 1e-3, 0.1)
+    distance = math.hypot(gap, lift)
+    bound = math.sqrt(distance**2 / 4 - (0.45 * D * lift / distance) ** 2) * distance / gap
+    room = max(bound, D / 2)
+    toward, away = min(room, FREE), FREE + max(FREE - room, 0.0)
+    # X = tangent x up = -y along the first yarn: the second lies on its -X side.
+    assert np.allclose(reaches[0][50:150], [toward, away], rtol=1e-9)
+    assert np.allclose(reaches[1][50:150], [away, toward], rtol=1e-9)
 
 
 def test_a_lone_yarn_is_free_and_its_own_turns_bound_it():
-    """A lone straight yarn takes its free width; a hairpin's two legs 0.4 mm apart,
-    more than ``skip`` apart along it, press each other to half the gap."""
-    (alone,) = room_half_widths([straight(0.0)], D, FREE, 1e-3, 0.1)
+    """A lone straight yarn reaches a_free to both sides; a hairpin's two legs 0.4 mm
+    apart, more than ``skip`` apart along it, reach half the gap towards each other and
+    a_free plus the rest away."""
+    (alone,) = room_reaches([straight(0.0)], D, FREE, 1e-3, 0.1)
     assert np.all(alone == FREE)
     legs = np.concatenate([straight(0.0), straight(0.4e-3)[::-1]])
-    (half,) = room_half_widths([legs], D, FREE, 1e-3, 0.1)
-    assert np.allclose(half[50:150], 0.2e-3) and np.allclose(half[252:352], 0.2e-3)
+    (reach,) = room_reaches([legs], D, FREE, 1e-3, 0.1)
+    outer = 2 * FREE - 0.2e-3
+    assert np.allclose(reach[50:150], [0.2e-3, outer])  # the other leg on -X
+    assert np.allclose(reach[252:352], [0.2e-3, outer])  # reversed: -X points back at it
 
 
 def test_the_free_half_width_holds_the_fibers_at_the_free_packing():
@@ -68,41 +79,43 @@ KNITS = [Knit("stockinette", 5.0, 7.0, 60.0), Knit("KP/PK", 5.0, 7.0, 60.0)]
 
 
 @pytest.mark.parametrize("knit", KNITS, ids=lambda k: k.pattern)
-def test_the_periodic_widths_are_those_of_the_knit_itself(knit):
-    """On the inner courses of an 8 x 8 patch, ``yarn_widths`` (one repeat, the least
-    of its samples within WIDTH_SNAP d) against ``room_half_widths`` computed on the patch
-    itself: every point is found on the repeat, and the widths agree within the change
-    a width can make over the snap distance (its slope |da/ds| <= 1 between
-    neighbours' bounds) for 99 % of points."""
+def test_the_periodic_reaches_are_those_of_the_knit_itself(knit):
+    """On the inner courses of an 8 x 8 patch, ``yarn_reaches`` (one repeat, the least
+    of its samples within WIDTH_SNAP d) against ``room_reaches`` computed on the patch
+    itself at other samples: the reaches agree within what a reach may change over a
+    sample spacing and the snap distance (its slope, ``room_reaches``'s 0.5) for 99 %
+    of points; pressed somewhere, wide elsewhere."""
     shape = knit.geometry("wool")
     d = shape.diameter_m
     paths = course_paths(knit, shape, stitch_types(knit.pattern, 8, 9), 64)
-    direct = room_half_widths(
-        paths, d, free_half_width_m(d, knit.packing, 0.25), math.pi * d, CONTACT_SQUEEZE
-    )
-    lookup = yarn_widths(knit, shape)
+    free = free_half_width_m(d, knit.packing, 0.25)
+    direct = room_reaches(paths, d, free, math.pi * d, CONTACT_SQUEEZE)
+    lookup = yarn_reaches(knit, shape)
     inner = slice(3, 6)
     x = np.concatenate([p[:, 0] for p in paths[inner]])
     keep = (x > 3 * knit.wale_spacing_m) & (x < 5 * knit.wale_spacing_m)
-    ours = np.concatenate([lookup(p) / 2 for p in paths[inner]])[keep]
+    ours = np.concatenate([lookup(p) for p in paths[inner]])[keep]
     truth = np.concatenate(direct[inner])[keep]
-    assert np.quantile(np.abs(ours - truth), 0.99) <= WIDTH_SNAP * d
-    assert ours.min() >= 0.5 * d * (1 - 1e-9) and ours.max() > 0.9 * d  # pressed and wide
+    spacing = max(float(np.linalg.norm(np.diff(p, axis=0), axis=1).max()) for p in paths)
+    assert np.quantile(np.abs(ours - truth), 0.99) <= 0.5 * (spacing + WIDTH_SNAP * d)
+    assert ours.min() >= 0.5 * d * (1 - 1e-9) and ours.max() > 0.9 * d
 
 
 def envelope_depth(
-    points: np.ndarray, path: np.ndarray, widths: np.ndarray, d: float, mean: bool = False
+    points: np.ndarray, path: np.ndarray, reaches: np.ndarray, d: float, mean: bool = False
 ) -> float:
     """For fiber points (n, 3), the least (``mean``: the mean) elliptical radius
-    (x / a)^2 + (z / (d / 2))^2 of them about ``path``'s nearest centreline point (its
-    width 2 a there): < 1 inside that yarn's envelope."""
-    tangent, up, across = fabric_frames(path)
+    ((x - c) / a)^2 + (z / (d / 2))^2 of them about ``path``'s nearest centreline point,
+    its section there (half-width a = (l + r) / 2, off the axis by c = (r - l) / 2 along
+    X): < 1 inside that yarn's envelope."""
+    _, up, across = fabric_frames(path)
+    half, middle = reaches.sum(axis=1) / 2, (reaches[:, 1] - reaches[:, 0]) / 2
     radii = []
     for start in range(0, len(points), 2048):
         q = points[start : start + 2048]
         nearest = np.argmin(((q[:, None] - path[None]) ** 2).sum(axis=2), axis=1)
         v = q - path[nearest]
-        x = np.einsum("ij,ij->i", v, across[nearest]) / (0.5 * widths[nearest])
+        x = (np.einsum("ij,ij->i", v, across[nearest]) - middle[nearest]) / half[nearest]
         z = np.einsum("ij,ij->i", v, up[nearest]) / (0.5 * d)
         radii.append(x * x + z * z)
     radii = np.concatenate(radii)
@@ -122,15 +135,15 @@ def test_a_widened_yarns_fibers_reach_no_deeper_into_another_than_a_contact_lets
     yarn = YarnSpec(plies=2, fibers_per_ply=12, hair_density_per_m=0.0, loop_density_per_m=0.0)
     types = stitch_types(knit.pattern, 3, 4)
     paths, dense = course_paths(knit, shape, types, 32), course_paths(knit, shape, types, 128)
-    widths = yarn_widths(knit, shape)
-    sections = {"wide": ((widths, d), widths), "round": ((d, d), lambda p: np.full(len(p), d))}
+    reaches = yarn_reaches(knit, shape)
+    sections = {"wide": (reaches, reaches), "round": (d, lambda p: np.full((len(p), 2), d / 2))}
     depths, spread = {}, {}
     for name, (section, envelope) in sections.items():
         depths[name], offsets = math.inf, []
         for j, path in enumerate(paths):
-            (bundle,) = yarn_set_bundles([path], get_fiber("wool"), yarn, j, section=section)
+            (bundle,) = yarn_set_bundles([path], get_fiber("wool"), yarn, j, section=(section, d))
             mine = bundle.points.reshape(-1, 3).astype(np.float64)
-            offsets.append(envelope_depth(mine, path, np.full(len(path), d), d, mean=True))
+            offsets.append(envelope_depth(mine, path, np.full((len(path), 2), d / 2), d, True))
             for other in dense[:j] + dense[j + 1 :]:
                 depth = envelope_depth(mine, other, envelope(other), d)
                 depths[name] = min(depths[name], depth)

@@ -16,8 +16,11 @@ are), at t_u, its narrowest, +-b (the neck, where the feet pass through the loop
 below), at t_f = pi - t_u, and +-w/2 at the sinkers - a cubic Hermite through those
 points, level (dX/dt = 0) at the widest and narrowest and moving sideways over the
 head and the sinker so both are round arcs. a = (w - 1.1 d) / 2 keeps neighbouring
-wales' legs a yarn apart, b = 0.6 d the two feet of a loop; t_u is where the next
-course's sinker crosses the legs (cos t_u = 2c / H - 1).
+wales' legs a yarn apart; b = max(0.6 d, a - d) sets the feet as far apart as the old
+head they pass through lets them (inside it by a yarn diameter, as the legs of Peirce's
+loop pass through the head's arc: Peirce 1947, "Geometrical principles applicable to
+the design of functional fabrics", Textile Res. J. 17, 123), never closer than 0.6 d;
+t_u is where the next course's sinker crosses the legs (cos t_u = 2c / H - 1).
 
 A loop of height H > c reaches into the next course's loop, and along it four places
 meet other courses: its head crosses the feet of the loop above, its upper legs that
@@ -42,6 +45,7 @@ of yarn points more than half a turn apart along the yarn is at least the diamet
 squeezed by ``CONTACT_SQUEEZE`` apart (a scan, then bisection below its first
 clearing depth: the clearance is not monotone in D), over a 4 x 4 patch with the
 pattern's own stitches, and of those loops the one of least yarn per stitch is kept
+(searched from the shortest flat loop up)
 (a knit's loop length is the yarn its stitches need: dry-relaxed jersey at Munden's
 densities, K = 1.2-1.6, comes within 8 % of his loop length;
 ``scripts/bench_knit_density.py``). A density no depth clears is refused as jammed.
@@ -62,7 +66,7 @@ from ..base.validation import check_int, check_real
 from ..fiber.fibers import FiberSpec, get_fiber
 from .design.sets import SetDesign
 from .fabric import DEFAULT_PACKING, fibers_in_yarn, yarn_diameter_m
-from .knit_widths import FREE_PACKING, PeriodicWidths, free_half_width_m, room_half_widths
+from .knit_widths import FREE_PACKING, PeriodicReaches, free_half_width_m, room_reaches
 from .paths import arc_lengths, resample
 from .swatch import set_looks
 from .yarn import FiberBundle, YarnSpec
@@ -92,8 +96,8 @@ LOOP_VERSION = 3  # part of knits' cache keys (``cloth_record``): bump when the 
 # diameter at the contact (woven yarns flatten far more: width / height 1.2-2, Kemp 1958).
 CONTACT_SQUEEZE = 0.1
 # The yarn's widths are computed on centrelines sampled at most this many yarn
-# diameters apart (``yarn_widths``); a point takes its nearest sample's within SNAP d.
-WIDTH_SPACING, WIDTH_SNAP = 0.25, 0.45
+# diameters apart (``yarn_reaches``); a point takes the least of its samples' within SNAP d.
+WIDTH_SPACING, WIDTH_SNAP = 0.25, 0.2
 
 
 def check_knit_representation(representation: str) -> None:
@@ -190,23 +194,27 @@ class Knit:
         yarn per stitch: the loops pack."""
         d = yarn_diameter_m(self.tex, fiber, self.packing)
         w, c = self.wale_spacing_m, self.course_spacing_m
-        head, neck = 0.5 * (w - 1.1 * d), 0.6 * d
+        head = 0.5 * (w - 1.1 * d)
+        neck = max(0.6 * d, head - d)
         if head <= neck or c <= 2.0 * d:
             raise InputError(self._jammed(d))
         types = stitch_types(self.pattern, RELAX_LOOPS, RELAX_LOOPS + 1)
+        flat = [
+            KnitGeometry(d, c + overlap * d, head, neck, 0.0, 0.0, squareness)
+            for squareness in SQUARENESS
+            for overlap in OVERLAPS
+            if overlap * d < c  # the head short of the next course's middle
+        ]
+        lengths = [yarn_per_stitch(self, loop, types, SAMPLES_PER_LOOP) for loop in flat]
         best, shortest = None, math.inf
-        for squareness in SQUARENESS:
-            for overlap in OVERLAPS:
-                if overlap * d >= c:  # the head would pass the next course's middle
-                    break
-                loop = KnitGeometry(d, c + overlap * d, head, neck, 0.0, 0.0, squareness)
-                # A loop's yarn grows with its height and its depth: once the flat loop
-                # of this overlap is no shorter than the best, no higher one is.
-                if yarn_per_stitch(self, loop, types, SAMPLES_PER_LOOP) >= shortest:
-                    break
-                found = self._shallowest(loop, types, shortest)
-                if found is not None:
-                    best, shortest = found, yarn_per_stitch(self, found, types, SAMPLES_PER_LOOP)
+        # A loop's yarn grows with its depth: shortest flat loops first, and once a flat
+        # loop is no shorter than the best found, no loop after it can be shorter.
+        for k in np.argsort(lengths, kind="stable"):
+            if lengths[k] >= shortest:
+                break
+            found = self._shallowest(flat[k], types, shortest)
+            if found is not None:
+                best, shortest = found, yarn_per_stitch(self, found, types, SAMPLES_PER_LOOP)
         if best is None:
             raise InputError(self._jammed(d))
         return best
@@ -390,18 +398,17 @@ def knit_densities(knit: Knit, shape: KnitGeometry) -> dict[str, float]:
 def min_clearance(paths: list[np.ndarray], diameter_m: float) -> float:
     """Closest approach (m) of two yarn points: of different courses, or of one course
     more than half a turn (pi d) apart along it."""
-    points = np.concatenate(paths)
-    points = points - points.mean(axis=0)  # |a - b|^2 = |a|^2 + |b|^2 - 2 a.b, centred
-    squares = np.einsum("ij,ij->i", points, points)
-    course = np.concatenate([np.full(len(p), k) for k, p in enumerate(paths)])
-    arc = np.concatenate([arc_lengths(p) for p in paths])
+    centre = np.concatenate(paths).mean(axis=0)  # |a - b|^2 = |a|^2 + |b|^2 - 2 a.b, centred
+    points = [p - centre for p in paths]
+    squares = [np.einsum("ij,ij->i", p, p) for p in points]
+    arcs = [arc_lengths(p) for p in paths]
     best = math.inf
-    for start in range(0, len(points), 2048):
-        block = slice(start, start + 2048)
-        gap2 = squares[block, None] + squares[None, :] - 2.0 * (points[block] @ points.T)
-        same = course[block, None] == course[None, :]
-        near = same & (np.abs(arc[block, None] - arc[None, :]) <= math.pi * diameter_m)
-        best = min(best, float(np.where(near, np.inf, gap2).min()))
+    for i, (a, a2) in enumerate(zip(points, squares, strict=True)):
+        for j in range(i, len(points)):
+            gap2 = a2[:, None] + squares[j][None, :] - 2.0 * (a @ points[j].T)
+            if i == j:  # one course: only points over half a turn apart along it
+                gap2[np.abs(arcs[i][:, None] - arcs[i][None, :]) <= math.pi * diameter_m] = np.inf
+            best = min(best, float(gap2.min()))
     return math.sqrt(max(best, 0.0))
 
 
@@ -421,11 +428,11 @@ def knit_paths(
 
 
 @functools.lru_cache(maxsize=16)
-def yarn_widths(knit: Knit, shape: KnitGeometry) -> PeriodicWidths:
-    """The knitted yarn's width (m) at any point of ``knit``'s flat courses with loops
-    ``shape``: bulky where free, narrowed where a neighbour presses it
-    (``knit_widths``), computed on one repeat of the stitch chart with enough
-    stitches round it to hold every neighbour."""
+def yarn_reaches(knit: Knit, shape: KnitGeometry) -> PeriodicReaches:
+    """The knitted yarn's section at any point of ``knit``'s flat courses with loops
+    ``shape``, its reach to either side in the fabric plane (m): bulky where free,
+    narrowed on the side a neighbour presses (``knit_widths``), computed on one repeat
+    of the stitch chart with enough stitches round it to hold every neighbour."""
     d = shape.diameter_m
     free = free_half_width_m(d, knit.packing, FREE_PACKING)
     chart = stitch_chart(knit.pattern)
@@ -447,10 +454,10 @@ def yarn_widths(knit: Knit, shape: KnitGeometry) -> PeriodicWidths:
         ),
     )
     paths = course_paths(knit, shape, types, samples)
-    half = room_half_widths(paths, d, free, math.pi * d, CONTACT_SQUEEZE)
-    return PeriodicWidths(
+    reaches = room_reaches(paths, d, free, math.pi * d, CONTACT_SQUEEZE)
+    return PeriodicReaches(
         np.concatenate(paths),
-        np.concatenate(half),
+        np.concatenate(reaches),
         (margin_w * w, margin_c * c),
         (stitches * w, rows * c),
         d,
@@ -470,10 +477,10 @@ def knit_bundles(
 ) -> list[FiberBundle]:
     """Fiber bundles along course centrelines: the yarn (its plies, twist and hair)
     with as many fibers as the knit's tex holds, in a section of the yarn's diameter
-    across the fabric and its width in the plane (``yarn_widths``: bulky where free,
-    narrowed where pressed; ``yarn_sets.yarn_set_bundles``); with a ``design`` (its courses', the
-    preset's weft design) course ``indices[i]`` (default i) is of the look its
-    sequence lays there."""
+    across the fabric and its reach to either side in the plane (``yarn_reaches``: bulky
+    where free, narrowed on the side where pressed; ``yarn_sets.yarn_set_bundles``);
+    with a ``design`` (its courses', the preset's weft design) course ``indices[i]``
+    (default i) is of the look its sequence lays there."""
     spec = get_fiber(fiber)
     if not paths:
         return []
@@ -490,7 +497,7 @@ def knit_bundles(
         counted(spec, yarn),
         COURSE_SEED,
         progress,
-        section=(yarn_widths(knit, shape), shape.diameter_m),
+        section=(yarn_reaches(knit, shape), shape.diameter_m),
         every=every,
         looks=set_looks(design, numbers, yarn, counted),
     )

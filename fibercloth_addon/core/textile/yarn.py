@@ -273,9 +273,10 @@ def yarn_fibers(
     [ZLB16]; h = +1 for S twist, -1 for Z, s arc length. Deterministic for a ``seed``.
     ``section`` = (width, height) in m squeezes the round envelope into that ellipse
     (a yarn in a fabric: height along +z made perpendicular to the yarn, width across
-    it), scaling each fiber's offset from the axis (``flatten_offsets``); the width may
-    be a function of the axis points (n_s, 3) giving one per point (a knitted yarn's,
-    ``knit_widths``).
+    it), scaling each fiber's offset from the axis (``flatten_offsets``); in place of
+    the width, a function of the axis points (n_s, 3) may give each point's reaches (l,
+    r) (n_s, 2) along -X and +X (``paths.fabric_frames``): a section l + r wide, off the
+    axis by (r - l) / 2 (a knitted yarn's, ``knit_widths``).
     """
     radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
     yarn = _yarn_axis(path, spec)
@@ -322,8 +323,13 @@ def yarn_fibers(
     )
     if section is not None:
         envelope = 2.0 * spec.yarn_radius_m(radius)
-        width = section[0](yarn.points) if callable(section[0]) else section[0]
-        points = flatten_offsets(points, yarn.points, width / envelope, section[1] / envelope)
+        width, shift = section[0], 0.0
+        if callable(width):  # reaches (l, r) to either side: a section off the axis
+            reaches = width(yarn.points)
+            width, shift = reaches.sum(axis=1), 0.5 * (reaches[:, 1] - reaches[:, 0])
+        points = flatten_offsets(
+            points, yarn.points, width / envelope, section[1] / envelope, shift
+        )
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(len(chosen), radius * n / len(chosen), dtype=np.float32),
@@ -335,19 +341,25 @@ def yarn_fibers(
 
 
 def flatten_offsets(
-    points: np.ndarray, axis: np.ndarray, width_scale: "float | np.ndarray", height_scale: float
+    points: np.ndarray,
+    axis: np.ndarray,
+    width_scale: "float | np.ndarray",
+    height_scale: float,
+    shift_m: "float | np.ndarray" = 0.0,
 ) -> np.ndarray:
     """Fiber points (n, n_s, 3) with their offsets from the ``axis`` samples (n_s, 3)
     scaled by ``height_scale`` along the fabric normal (+z made perpendicular to the
     axis) and by ``width_scale`` (one, or one per axis sample) across the yarn in the
-    fabric plane; along the axis unchanged."""
+    fabric plane, then moved ``shift_m`` (m, likewise) across it; along the axis
+    unchanged."""
     tangent, up, across = fabric_frames(axis)
     offset = points - axis[None]
     along = np.einsum("fsk,sk->fs", offset, tangent)[..., None] * tangent[None]
     height = np.einsum("fsk,sk->fs", offset, up)[..., None] * up[None]
     width = np.einsum("fsk,sk->fs", offset, across)[..., None] * across[None]
     width_scale = np.asarray(width_scale)[..., None]  # one per axis sample, or one for all
-    return axis[None] + along + height_scale * height + width_scale * width
+    shift = np.asarray(shift_m)[..., None] * across
+    return axis[None] + along + height_scale * height + width_scale * width + shift[None]
 
 
 def yarn_hairs(

@@ -34,8 +34,8 @@ def yarn_set_bundles(
     uniforms: Optional[Sequence[float]] = None,
 ) -> list[FiberBundle]:
     """Fiber bundles of a yarn along each polyline (seed + i for the i-th), flattened to
-    ``section`` (width, height in m; the width a number or a function of the axis
-    points, ``yarn.yarn_fibers``) when given, every ``every``-th fiber only
+    ``section`` (width, height in m; in place of the width a function of the axis
+    points giving their reaches, ``yarn.yarn_fibers``) when given, every ``every``-th fiber only
     (``yarn.yarn_bundles``); ``looks`` gives each path its own fiber, yarn and look
     slot (``FiberBundle.look``; a blend's ``BlendFibers`` draws each fiber's) in place
     of ``fiber`` and ``yarn``. A yarn with a ``diameter_spread`` is made g times as
@@ -76,7 +76,7 @@ def yarn_set_bundles(
 
 
 def scaled_section(section: tuple, factor: float) -> tuple:
-    """A yarn section (width, height) ``factor`` times as wide and high (a width given
+    """A yarn section (width, height) ``factor`` times as wide and high (reaches given
     as a function of the axis points scaled with it)."""
     width, height = section
     if callable(width):
