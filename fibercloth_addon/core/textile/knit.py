@@ -446,13 +446,8 @@ def yarn_reaches(knit: Knit, shape: KnitGeometry) -> PeriodicReaches:
     types = chart[
         np.ix_((np.arange(courses + 1) - margin_c) % rows, (np.arange(wales) - margin_w) % stitches)
     ]
-    samples = min(
-        4096,
-        max(
-            SAMPLES_PER_LOOP,
-            math.ceil(yarn_per_stitch(knit, shape, types[:2], 64) / (WIDTH_SPACING * d)),
-        ),
-    )
+    loop_m = yarn_per_stitch(knit, shape, types[:2], 64)
+    samples = min(4096, max(SAMPLES_PER_LOOP, math.ceil(loop_m / (WIDTH_SPACING * d))))
     paths = course_paths(knit, shape, types, samples)
     reaches = room_reaches(paths, d, free, math.pi * d, CONTACT_SQUEEZE)
     return PeriodicReaches(
