@@ -20,6 +20,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Optional
 
 from fibercloth_addon.core.base.errors import InputError, WorkError
@@ -41,6 +42,16 @@ class ScriptParser(argparse.ArgumentParser):
     def error(self, message: str) -> None:
         self.print_usage(sys.stderr)
         raise ArgumentError(f"{self.prog}: {message}")
+
+
+def picture_parser(prog: str, doc: str, output: Path, resolution: int) -> ScriptParser:
+    """The parser of a script that renders pictures: ``--output`` (a folder, default
+    ``output``), ``--resolution`` (px, default ``resolution``) and ``--samples`` (16)."""
+    parser = ScriptParser(prog=prog, description=doc.split("\n\n")[0])
+    parser.add_argument("--output", type=Path, default=output)
+    parser.add_argument("--resolution", type=bounded_int(32, 2048), default=resolution)
+    parser.add_argument("--samples", type=bounded_int(1, 4096), default=16)
+    return parser
 
 
 def bounded_int(low: int, high: int) -> Callable[[str], int]:

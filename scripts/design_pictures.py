@@ -77,10 +77,7 @@ def swatch(preset_name: str, resolution: int, samples: int) -> np.ndarray:
 
 
 def main() -> dict:
-    parser = cli.ScriptParser(prog="design_pictures.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--output", type=Path, default=ROOT / "docs" / "images")
-    parser.add_argument("--resolution", type=cli.bounded_int(32, 2048), default=256)
-    parser.add_argument("--samples", type=cli.bounded_int(1, 4096), default=16)
+    parser = cli.picture_parser("design_pictures.py", __doc__, ROOT / "docs" / "images", 256)
     args = parser.parse_args()
     from fibercloth_dev.imaging import write_png
 

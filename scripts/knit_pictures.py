@@ -67,10 +67,7 @@ def knit_closeup(stitches: str, tex: float, resolution: int, samples: int) -> np
 
 
 def main() -> dict:
-    parser = cli.ScriptParser(prog="knit_pictures.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--output", type=Path, default=ROOT / "docs" / "images")
-    parser.add_argument("--resolution", type=cli.bounded_int(32, 2048), default=320)
-    parser.add_argument("--samples", type=cli.bounded_int(1, 4096), default=16)
+    parser = cli.picture_parser("knit_pictures.py", __doc__, ROOT / "docs" / "images", 320)
     args = parser.parse_args()
     from fibercloth_dev.imaging import write_png
 
