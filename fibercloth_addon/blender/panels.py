@@ -92,7 +92,13 @@ class VIEW3D_PT_fibercloth(bpy.types.Panel):
             col.prop(s, "knit_pattern")
             if s.knit_pattern == "chart":
                 col.prop(s, "knit_chart")
-            for name in ("wales_per_cm", "courses_per_cm", "knit_tex", "knit_packing"):
+            for name in (
+                "wales_per_cm",
+                "courses_per_cm",
+                "knit_tex",
+                "knit_packing",
+                "knit_free_packing",
+            ):
                 col.prop(s, name)
         row = box.row(align=True)
         row.operator("fibercloth.weave_onto_mesh", icon="MOD_CLOTH")

@@ -418,7 +418,16 @@ class FiberClothSettings(bpy.types.PropertyGroup):
         default=Knit.packing,
         min=0.1,
         max=0.91,
-        description="Fraction of the knitting yarn's cross-section its fibers fill",
+        description="Fraction of the knitting yarn's cross-section its fibers fill where "
+        "loops press it (the loop is shaped for this yarn)",
+    )
+    knit_free_packing: FloatProperty(
+        name="Free Packing",
+        default=Knit.free_packing,
+        min=0.1,
+        max=0.91,
+        description="Fraction the knitting yarn's fibers fill where nothing presses them: "
+        "lower is bulkier, the yarn spreading wider between its neighbours",
     )
     dye_preview: FloatVectorProperty(
         name="Colour",

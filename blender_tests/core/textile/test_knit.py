@@ -155,5 +155,7 @@ def test_bad_knits_are_refused_by_name():
         Knit("seed")
     with pytest.raises(InputError, match="wales_per_cm"):
         Knit("stockinette", 0.0)
+    with pytest.raises(InputError, match="free_packing"):
+        Knit(free_packing=0.0)
     with pytest.raises(InputError, match="jammed"):
         Knit("stockinette", 30.0, 40.0, 200.0).geometry("wool")

@@ -4,6 +4,7 @@ itself, and no fiber of a widened yarn deeper inside another yarn than a contact
 it."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -78,6 +79,19 @@ def test_the_free_half_width_holds_the_fibers_at_the_free_packing():
 KNITS = [Knit("stockinette", 5.0, 7.0, 60.0), Knit("KP/PK", 5.0, 7.0, 60.0)]
 
 
+def test_a_bulkier_yarn_spreads_wider_on_the_same_loops():
+    """Free packing 0.25 -> 0.15: the same loop (the hard yarn's), every reach at least
+    as wide, and wider where the yarn is free."""
+    knit = KNITS[0]
+    bulky = replace(knit, free_packing=0.15)
+    shape = knit.geometry("wool")
+    assert bulky.geometry("wool") == shape
+    paths = course_paths(knit, shape, stitch_types(knit.pattern, 3, 4), 32)
+    usual = np.concatenate([yarn_reaches(knit, shape)(p) for p in paths])
+    wider = np.concatenate([yarn_reaches(bulky, shape)(p) for p in paths])
+    assert np.all(wider >= usual - 1e-12) and wider.max() > usual.max()
+
+
 @pytest.mark.parametrize("knit", KNITS, ids=lambda k: k.pattern)
 def test_the_periodic_reaches_are_those_of_the_knit_itself(knit):
     """On the inner courses of an 8 x 8 patch, ``yarn_reaches`` (one repeat, the least
@@ -88,7 +102,7 @@ def test_the_periodic_reaches_are_those_of_the_knit_itself(knit):
     shape = knit.geometry("wool")
     d = shape.diameter_m
     paths = course_paths(knit, shape, stitch_types(knit.pattern, 8, 9), 64)
-    free = free_half_width_m(d, knit.packing, 0.25)
+    free = free_half_width_m(d, knit.packing, knit.free_packing)
     direct = room_reaches(paths, d, free, math.pi * d, CONTACT_SQUEEZE)
     lookup = yarn_reaches(knit, shape)
     inner = slice(3, 6)

@@ -26,7 +26,10 @@ from .schema import Preset, look_dict, preset_from_dict, preset_to_dict
 # name of their own; every other field is its own setting.
 FABRIC_SETTINGS = {f: {"packing": "yarn_packing"}.get(f, f) for f in FABRIC_FIELDS}
 CHART = "chart"  # the knit_pattern setting of a knit from its knit_chart
-KNIT_SETTINGS = {f: {"tex": "knit_tex", "packing": "knit_packing"}.get(f, f) for f in KNIT_FIELDS}
+KNIT_SETTINGS = {
+    f: {"tex": "knit_tex", "packing": "knit_packing", "free_packing": "knit_free_packing"}.get(f, f)
+    for f in KNIT_FIELDS
+}
 # The yarn fields shown as settings (setting -> YarnSpec field); the rest travel as
 # ``yarn_overrides`` where they differ from the fiber's typical yarn.
 YARN_SETTINGS = {

@@ -155,14 +155,17 @@ def stitch_types(pattern: str, wales: int, courses: int) -> np.ndarray:
 @dataclass(frozen=True)
 class Knit:
     """A weft knit: ``pattern`` (a name of ``KNIT_PATTERNS`` or a stitch chart,
-    ``stitch_chart``), wales and courses per cm, the yarn's linear density (tex) and
-    its fibers' packing fraction."""
+    ``stitch_chart``), wales and courses per cm, the yarn's linear density (tex), its
+    fibers' packing fraction where loops press them (the hard yarn the loop is relaxed
+    for) and where nothing does (``free_packing``: lower is bulkier, the yarn spreading
+    wider between its neighbours, ``knit_widths``)."""
 
     pattern: str = "stockinette"
     wales_per_cm: float = 5.0
     courses_per_cm: float = 7.0
     tex: float = 60.0
     packing: float = DEFAULT_PACKING
+    free_packing: float = FREE_PACKING
 
     def __post_init__(self) -> None:
         stitch_types(self.pattern, 1, 1)
@@ -170,6 +173,7 @@ class Knit:
         check_real("courses_per_cm", self.courses_per_cm, 0.5, 80.0)
         check_real("tex", self.tex, 0.1, 1000.0)
         check_real("packing", self.packing, 0.1, 0.91)
+        check_real("free_packing", self.free_packing, 0.1, 0.91)
 
     @property
     def wale_spacing_m(self) -> float:
@@ -434,7 +438,7 @@ def yarn_reaches(knit: Knit, shape: KnitGeometry) -> PeriodicReaches:
     narrowed on the side a neighbour presses (``knit_widths``), computed on one repeat
     of the stitch chart with enough stitches round it to hold every neighbour."""
     d = shape.diameter_m
-    free = free_half_width_m(d, knit.packing, FREE_PACKING)
+    free = free_half_width_m(d, knit.packing, knit.free_packing)
     chart = stitch_chart(knit.pattern)
     rows, stitches = chart.shape
     w, c = knit.wale_spacing_m, knit.course_spacing_m
