@@ -40,7 +40,7 @@ from .paths import arc_lengths, fabric_frames
 # 0.25 (woollen and lofty worsted knitting yarns; the hard yarn of the loop model packs
 # 0.6). It makes the free yarn 2.4 x as wide as it is thick at the default packing.
 FREE_PACKING = 0.25
-PAIR_BLOCK = 1 << 20  # point-segment pairs tested at once
+POINT_BLOCK = 4096  # points whose neighbouring segments are tested at once
 
 
 def free_half_width_m(thickness_m: float, packing: float, free_packing: float) -> float:
@@ -75,17 +75,17 @@ def room_reaches(
     # Only a neighbour within the widest reach and a height can bound a side.
     reach = 2.0 * free_half_m + thickness_m
     grid = BoxGrid(np.minimum(q0, q1) - reach, np.maximum(q0, q1) + reach, reach)
-    point, segment = grid.candidates(points)
     half_height = 0.5 * (1.0 - squeeze) * thickness_m
     room = np.full((len(points), 2), 2.0 * free_half_m)
-    for begin in range(0, len(point), PAIR_BLOCK):
-        p, k = point[begin : begin + PAIR_BLOCK], segment[begin : begin + PAIR_BLOCK]
+    for begin in range(0, len(points), POINT_BLOCK):
+        p, k = grid.candidates(points[begin : begin + POINT_BLOCK])
+        p = p + begin
         own = (path_of[starts[k]] == path_of[p]) & (np.abs(arc[starts[k]] - arc[p]) <= skip_arc_m)
         p, k = p[~own], k[~own]
         along = q1[k] - q0[k]
         t = np.einsum("ij,ij->i", points[p] - q0[k], along) / np.einsum("ij,ij->i", along, along)
         v = q0[k] + np.clip(t, 0.0, 1.0)[:, None] * along - points[p]
-        distance = np.linalg.norm(v, axis=1)
+        distance = np.maximum(np.linalg.norm(v, axis=1), 1e-15)
         x = np.einsum("ij,ij->i", v, across[p]) / distance
         z = np.einsum("ij,ij->i", v, up[p]) / distance
         sideways = np.abs(x) > 1e-9
