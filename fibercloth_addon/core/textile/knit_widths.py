@@ -94,11 +94,11 @@ def room_reaches(
         np.minimum.at(room, (p[sideways], (x[sideways] > 0).astype(np.int64)), bound)
     room = np.split(np.maximum(room, 0.5 * thickness_m), np.cumsum([len(p) for p in paths])[:-1])
     out = []
-    for own, path in zip(room, paths, strict=True):
-        own = lipschitz_below(own, arc_lengths(path), slope)
+    for sides, path in zip(room, paths, strict=True):
+        sides = lipschitz_below(sides, arc_lengths(path), slope)
         # Each side takes a_free and what the other side has no room for, within its room.
-        spare = np.maximum(free_half_m - own, 0.0)[:, ::-1]
-        out.append(np.minimum(own, free_half_m + spare))
+        unused = np.maximum(free_half_m - sides, 0.0)[:, ::-1]
+        out.append(np.minimum(sides, free_half_m + unused))
     return out
 
 
