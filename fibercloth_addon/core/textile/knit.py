@@ -44,11 +44,10 @@ head and sinker turns (``SQUARENESS``), D is the smallest depth at which every p
 of yarn points more than half a turn apart along the yarn is at least the diameter
 squeezed by ``CONTACT_SQUEEZE`` apart (a scan, then bisection below its first
 clearing depth: the clearance is not monotone in D), over a 4 x 4 patch with the
-pattern's own stitches, and of those loops the one of least yarn per stitch is kept
-(searched from the shortest flat loop up)
-(a knit's loop length is the yarn its stitches need: dry-relaxed jersey at Munden's
-densities, K = 1.2-1.6, comes within 8 % of his loop length;
-``scripts/bench_knit_density.py``). A density no depth clears is refused as jammed.
+pattern's own stitches, and of those loops the one of least yarn per stitch is kept,
+searched from the shortest flat loop up (a knit's loop length is the yarn its stitches
+need: dry-relaxed jersey at Munden's densities, K = 1.2-1.6, comes within 10 % of his
+loop length; ``scripts/bench_knit_density.py``). A density no depth clears is refused as jammed.
 """
 
 from __future__ import annotations
@@ -144,12 +143,16 @@ def stitch_chart(pattern: str) -> np.ndarray:
     return np.array([[STITCHES[c] for c in row] for row in rows], dtype=np.int64)
 
 
-def stitch_types(pattern: str, wales: int, courses: int) -> np.ndarray:
+def stitch_types(
+    pattern: str, wales: int, courses: int, first: tuple[int, int] = (0, 0)
+) -> np.ndarray:
     """+1 (knit) or -1 (purl) per stitch, (courses, wales), seen from the face: the
-    pattern's chart (``stitch_chart``) repeated from the first course and wale."""
+    pattern's chart (``stitch_chart``) repeated, its first stitch at course and wale
+    ``first`` (the first course and wale by default)."""
     chart = stitch_chart(pattern)
     rows, stitches = chart.shape
-    return np.tile(chart, (-(-courses // rows), -(-wales // stitches)))[:courses, :wales]
+    course, wale = np.arange(courses) - first[0], np.arange(wales) - first[1]
+    return chart[np.ix_(course % rows, wale % stitches)]
 
 
 @dataclass(frozen=True)
@@ -439,17 +442,14 @@ def yarn_reaches(knit: Knit, shape: KnitGeometry) -> PeriodicReaches:
     of the stitch chart with enough stitches round it to hold every neighbour."""
     d = shape.diameter_m
     free = free_half_width_m(d, knit.packing, knit.free_packing)
-    chart = stitch_chart(knit.pattern)
-    rows, stitches = chart.shape
+    rows, stitches = stitch_chart(knit.pattern).shape
     w, c = knit.wale_spacing_m, knit.course_spacing_m
     reach = 2.0 * free + d
     margin_w = math.ceil(reach / w) + 1
     margin_c = math.ceil((0.5 * shape.loop_height_m + reach) / c) + 1
     wales, courses = stitches + 2 * margin_w, rows + 2 * margin_c
     # Wale margin_w and course margin_c are the chart's first stitch, as in the knit.
-    types = chart[
-        np.ix_((np.arange(courses + 1) - margin_c) % rows, (np.arange(wales) - margin_w) % stitches)
-    ]
+    types = stitch_types(knit.pattern, wales, courses + 1, (margin_c, margin_w))
     loop_m = yarn_per_stitch(knit, shape, types[:2], 64)
     samples = min(4096, max(SAMPLES_PER_LOOP, math.ceil(loop_m / (WIDTH_SPACING * d))))
     paths = course_paths(knit, shape, types, samples)

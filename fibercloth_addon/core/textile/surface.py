@@ -67,7 +67,7 @@ def locate_cell(low: np.ndarray, high: np.ndarray, least: np.ndarray) -> np.ndar
         listed = np.prod(np.floor((high - low) / cell) + 2.0, axis=1).sum()
         if listed <= LOCATE_ENTRIES * len(low):
             break
-        cell = np.maximum(np.minimum(1.5 * cell, np.maximum(median, least)), least)
+        cell = np.minimum(1.5 * cell, np.maximum(median, least))  # never under least
     return cell
 
 
