@@ -116,7 +116,7 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     plus half the fabric's thickness and a hair's reach of the plane (the file holds
     occupied blocks only: its active voxels are its non-zero ones); a second build
     reuses every VDB ('hit') without generating a segment."""
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))  # the first build misses
+    folder = str(tmp_path / "volumes")  # the first build misses (tables, fits: the suite's)
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.1)
     plane = bpy.context.active_object
@@ -124,7 +124,7 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     # the fitted look: test_look_fit, test_cli; volumes in view: where a yarn spans 2 px
     # (the default's pixel is past this plane's far edge: test_lod.py checks it)
     table_look = LevelPolicy(yarn_px=2.0, fit_look=False)
-    objects = api.weave_onto_mesh(look(), plane, policy=table_look)
+    objects = api.weave_onto_mesh(look(), plane, policy=table_look, directory=folder)
     kinds = [o.type for o in objects]
     assert kinds.count("CURVES") == 2 and kinds.count("VOLUME") >= 2
     summary = json.loads(objects[0]["fibercloth_lod"])
@@ -154,15 +154,15 @@ def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, mo
     by_level = sorted(objects[2:], key=lambda o: o["fibercloth_voxel_size_m"])
     assert all(o.visible_camera for o in by_level[:-1])  # in view
     assert not by_level[-1].visible_camera  # the shadow, only off screen
-    again = api.weave_onto_mesh(look(), plane, policy=table_look)
+    again = api.weave_onto_mesh(look(), plane, policy=table_look, directory=folder)
     assert [o["fibercloth_cache"] for o in again if o.type == "VOLUME"] == ["hit"] * (
         kinds.count("VOLUME")
     )
     assert json.loads(again[0]["fibercloth_lod"])["volume_segments"] == {}
-    assert_each_level_shows_its_own_look(plane, LevelPolicy(yarn_px=2.0), monkeypatch)
+    assert_each_level_shows_its_own_look(plane, LevelPolicy(yarn_px=2.0), folder, monkeypatch)
 
 
-def assert_each_level_shows_its_own_look(plane, policy, monkeypatch) -> None:
+def assert_each_level_shows_its_own_look(plane, policy, folder: str, monkeypatch) -> None:
     """With the fitted look, each volume level shades with the look fitted at the level
     the plan gives it (``look_levels``, recorded in the summary: the finest in view,
     the shadow's too): the fits stubbed (a look per level, recorded), the VDBs read
@@ -178,7 +178,7 @@ def assert_each_level_shows_its_own_look(plane, policy, monkeypatch) -> None:
         return VolumeLook(rgb, 0.1 * level, rgb, 0.0, (rgb,), (rgb,), (0.0,), (0.0,), 1)
 
     monkeypatch.setattr(look_fit, "fitted_volume_look", fitted)
-    objects = api.weave_onto_mesh(look(), plane, policy=policy)
+    objects = api.weave_onto_mesh(look(), plane, policy=policy, directory=folder)
     level_of = {o: re.search(r"_L(\d+)", o.name) for o in objects if o.type == "VOLUME"}
     volumes = {int(found[1]): o for o, found in level_of.items()}
     assert all(o["fibercloth_cache"] == "hit" for o in volumes.values())
@@ -191,7 +191,7 @@ def assert_each_level_shows_its_own_look(plane, policy, monkeypatch) -> None:
         assert record["level"] == at and record["albedo"] == [0.05 * at, 0.5, 0.9]
 
 
-def test_a_shots_volumes_follow_the_mesh_frame_by_frame(blender, tmp_path, monkeypatch):
+def test_a_shots_volumes_follow_the_mesh_frame_by_frame(blender, tmp_path):
     """A 6 cm plane whose shape key lifts and bends it (z = 1 cm + 100 x^2, keyed 0 at
     frame 1 and 1 at frame 3), woven as volumes for frames 1-3: each level's Volume
     object reads a sequence of 3 VDBs; at each frame Blender loads that frame's file,
@@ -203,7 +203,7 @@ def test_a_shots_volumes_follow_the_mesh_frame_by_frame(blender, tmp_path, monke
     from fibercloth_addon.blender.volume import sequence_files, volume_file_problems
     from fibercloth_addon.core.volume.vdb_format import read_vdb_grid
 
-    monkeypatch.setenv("FIBERCLOTH_CACHE", str(tmp_path))
+    folder = str(tmp_path / "volumes")  # the first build misses (tables, fits: the suite's)
     bpy = blender
     bpy.ops.mesh.primitive_plane_add(size=0.06)
     plane = subdivided(bpy, bpy.context.active_object, 7)
@@ -218,7 +218,9 @@ def test_a_shots_volumes_follow_the_mesh_frame_by_frame(blender, tmp_path, monke
     scene.frame_set(1)
     add_camera(bpy, (0.0, -0.25, 0.15), (60.0, 0.0, 0.0), size=(160, 120))
     table_look = LevelPolicy(fit_look=False)
-    objects = api.weave_onto_mesh(look("volume"), plane, policy=table_look, frames=range(1, 4))
+    objects = api.weave_onto_mesh(
+        look("volume"), plane, policy=table_look, frames=range(1, 4), directory=folder
+    )
     volumes = [o for o in objects if o.type == "VOLUME"]
     assert volumes and len(volumes) == len(objects)
     assert json.loads(objects[0]["fibercloth_lod"])["shot"]["frames"] == [1, 3]
@@ -245,7 +247,9 @@ def test_a_shots_volumes_follow_the_mesh_frame_by_frame(blender, tmp_path, monke
     for rising in heights.values():
         assert rising[2] - rising[0] > 0.009
     scene.frame_set(1)  # woven where it was: the same layout, the same files
-    again = api.weave_onto_mesh(look("volume"), plane, policy=table_look, frames=range(1, 4))
+    again = api.weave_onto_mesh(
+        look("volume"), plane, policy=table_look, frames=range(1, 4), directory=folder
+    )
     assert {o["fibercloth_cache"] for o in again} == {"hit"}
     with pytest.raises(InputError, match="representation curves builds none"):
         api.weave_onto_mesh(look("curves"), plane, frames=range(1, 4))
