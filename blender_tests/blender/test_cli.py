@@ -137,21 +137,19 @@ def test_cli_builds_a_garment_at_the_cameras_detail(tmp_path):
         "cam = bpy.data.objects.new('Cam', bpy.data.cameras.new('Cam'));"
         "bpy.context.scene.collection.objects.link(cam); bpy.context.scene.camera = cam;"
         "cam.location = (0, -0.03, 0.01); cam.rotation_euler = (math.radians(72), 0, 0);"
-        "cam.data.clip_start = 1e-4; bpy.context.scene.render.resolution_x = 320"
+        "cam.data.clip_start = 1e-4; bpy.context.scene.render.resolution_x = 160"
     )
     out = build_on_saved_mesh(
         tmp_path, scene, "Scarf", "--preset", "wool_plain_undyed", "--representation", "auto"
     )
-    kinds = read_back(
-        out, "print(sorted(o.type for o in bpy.data.objects if o.name.startswith('FiberCloth')))"
-    )
-    assert "'CURVES'" in kinds and "'VOLUME'" in kinds, kinds
-    assert list((out.parent / "fibercloth_volumes").glob("FiberCloth-L*.vdb"))
-    fitted = read_back(
+    kinds, fitted = read_back(
         out,
         "import json; o = next(o for o in bpy.data.objects if o.type == 'VOLUME');"
-        "print(json.loads(o['fibercloth_lod'])['volume_look'])",
-    )
+        "print(sorted(o.type for o in bpy.data.objects if o.name.startswith('FiberCloth')),"
+        " '|', json.loads(o['fibercloth_lod'])['volume_look'])",
+    ).split("|")
+    assert "'CURVES'" in kinds and "'VOLUME'" in kinds, kinds
+    assert list((out.parent / "fibercloth_volumes").glob("FiberCloth-L*.vdb"))
     assert "'fitted': False" in fitted, fitted  # a shadow alone: the table's look
     assert_volume_files_checked_by_render(out)
 
