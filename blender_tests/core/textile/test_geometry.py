@@ -10,6 +10,7 @@ from fibercloth_addon.core.textile.paths import as_polyline, rotation_minimizing
 from fibercloth_addon.core.textile.weave import WEAVE_LABELS, WEAVE_PATTERNS, Weave
 from fibercloth_addon.core.textile.yarn import (
     YarnSpec,
+    _Loops,
     default_yarn,
     yarn_bundles,
     yarn_fibers,
@@ -261,6 +262,25 @@ def test_loop_flyaway_count_per_length_within_poisson_error():
     peak = np.hypot(b.points[..., 1], b.points[..., 2]).max()
     assert peak == pytest.approx(1.5 * ply_radius, rel=0.02)
     assert set(np.flatnonzero(beyond.any(axis=1))) <= set(np.flatnonzero(b.flyaway))
+
+
+def test_overlapping_loops_lift_a_fiber_as_applied_one_by_one():
+    """Three loops on one fiber, two of them overlapping, and one on a fiber not
+    chosen: the radii equal each loop's r + (reach - r) cos^2(pi x) applied in turn
+    (x the offset from its centre over the loop length, |x| < 1/2), within float
+    rounding; only fibers with a chosen loop are flagged."""
+    s = np.linspace(0.0, 10e-3, 401)
+    loops = _Loops(np.array([2, 2, 2, 0]), np.array([3e-3, 4e-3, 8e-3, 5e-3]), 2e-3, 1e-4, 4, s)
+    chosen = np.array([1, 2, 3])
+    r = np.full((3, len(s)), 3e-5)
+    expected = r.copy()
+    for centre in (3e-3, 4e-3, 8e-3):
+        x = (s - centre) / 2e-3
+        window = np.where(np.abs(x) < 0.5, np.cos(np.pi * x) ** 2, 0.0)
+        expected[1] += (1e-4 - expected[1]) * window
+    flags = loops.lift(r, chosen)
+    np.testing.assert_allclose(r, expected, rtol=1e-13, atol=0.0)
+    assert list(flags) == [0, 1, 0] and np.all(r[[0, 2]] == 3e-5)
 
 
 def test_yarn_along_a_closed_loop_meets_itself():

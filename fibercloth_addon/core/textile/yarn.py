@@ -494,18 +494,25 @@ class _Loops:
 
     def lift(self, r: np.ndarray, chosen: np.ndarray) -> np.ndarray:
         """Lift the chosen fibers' radii (r: (len(chosen), n_s), m) into their loops in
-        place; returns their flyaway flags (1 where a loop was lifted)."""
+        place; returns their flyaway flags (1 where a loop was lifted). A loop of window
+        w takes r to r + (reach - r) w, so loops that overlap on a fiber, in any order,
+        leave reach - (reach - r) prod(1 - w): all loops are applied at once."""
         flags = np.zeros(self.count, dtype=np.int32)
         row = np.full(self.count, -1)
         row[chosen] = np.arange(len(chosen))
         half = 0.5 * self.length_m
         lifted = row[self.fibers] >= 0
-        for fiber, centre in zip(self.fibers[lifted], self.centres[lifted], strict=True):
-            lo, hi = np.searchsorted(self.s, [centre - half, centre + half])  # s ascends
-            x = (self.s[lo:hi] - centre) / self.length_m
-            window = np.where(np.abs(x) < 0.5, np.cos(np.pi * x) ** 2, 0.0)
-            r[row[fiber], lo:hi] += (self.reach_m - r[row[fiber], lo:hi]) * window
-            flags[fiber] = 1
+        fibers, centres = self.fibers[lifted], self.centres[lifted]
+        lo = np.searchsorted(self.s, centres - half)  # s ascends
+        counts = np.searchsorted(self.s, centres + half) - lo
+        loop = np.repeat(np.arange(len(fibers)), counts)
+        column = np.arange(len(loop)) - np.repeat(np.cumsum(counts) - counts, counts) + lo[loop]
+        x = (self.s[column] - centres[loop]) / self.length_m
+        kept = np.ones(r.shape)
+        np.multiply.at(kept, (row[fibers][loop], column), 1.0 - np.cos(np.pi * x) ** 2)
+        touched = kept != 1.0
+        r[touched] = self.reach_m - (self.reach_m - r[touched]) * kept[touched]
+        flags[fibers] = 1
         return flags[chosen]
 
 
