@@ -45,6 +45,23 @@ def test_projected_width_and_fiber_volume_are_conserved():
     assert grid.occupied < np.prod(grid.shape)  # sparse: empty voxels are not stored
 
 
+def test_a_grid_voxelized_in_chunks_is_the_grid_voxelized_at_once(monkeypatch):
+    """A real yarn of three looks cut into pieces a few hundred at a time (sub-voxel
+    and voxel sums merged across chunks) gives the grid of one pass: the same voxels
+    and, to float32 rounding, the same statistics, orientation and shares."""
+    from fibercloth_addon.core.volume import voxelize as module
+
+    _, segs = yarn_segments(length=1e-3)
+    segs = Segments(segs.start, segs.end, segs.radius, (np.arange(segs.count) % 3).astype(np.int32))
+    whole = voxelize(segs, resolution=12, subvoxels=3, direction=(0.0, 0.6, 0.8))
+    monkeypatch.setattr(module, "CHUNK_PIECES", 500)
+    assert len(module._piece_chunks(np.full(segs.count, 4), 500)) > 10
+    chunked = voxelize(segs, resolution=12, subvoxels=3, direction=(0.0, 0.6, 0.8))
+    assert np.array_equal(whole.ijk, chunked.ijk)
+    for field in ("sigma_mean", "sigma_var", "volume_fraction", "orientation", "look_share"):
+        np.testing.assert_allclose(getattr(chunked, field), getattr(whole, field), rtol=1e-6)
+
+
 def test_statistics_of_one_segment_by_hand():
     """A segment along x inside sub-voxel (0, 0, 0) of a voxel split 2 x 2 x 2: the
     sub-voxel holds sigma = 2 r L / (h/2)^3, the other seven zero."""

@@ -45,6 +45,7 @@ from ..base.validation import check_int, check_real
 from ..textile.yarn import FiberBundle
 
 ORIENTATION_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
+ORIENTATION_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))  # axes of each component
 VOXELIZER_VERSION = 2  # part of cache keys: bump when the voxelization changes
 
 
@@ -158,6 +159,9 @@ class VoxelGrid:
 # of intermediate arrays).
 MAX_VOXELS = 2**44
 MAX_PIECES = 60_000_000
+# Pieces cut and keyed at once (their per-piece arrays, ~0.1 KB each, bound the peak);
+# the chunks' sub-voxel and voxel sums are then merged.
+CHUNK_PIECES = 2_000_000
 
 
 def subvoxels_for(voxel_size_m: float, fiber_diameter_m: float) -> int:
@@ -234,10 +238,6 @@ def voxelize(
     h_sub = h / k
     vec = segments.end - segments.start
     length = np.linalg.norm(vec, axis=1)
-    tangent = vec / length[:, None]
-    # Pieces no longer than a sub-voxel, so each lies in at most two; everything per
-    # piece is a per-segment constant repeated (sequential, cheaper than gathers) and
-    # positions are float32 in sub-voxel units.
     pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
     total = int(pieces.sum())
     if total > MAX_PIECES:
@@ -246,28 +246,14 @@ def voxelize(
             f"limit of {MAX_PIECES:.3g} (voxelize.MAX_PIECES); use larger voxels or "
             f"fewer fibers"
         )
-    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
-    frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
-        pieces.astype(np.float32), pieces
-    )
-    del first
-    start_q = ((segments.start - origin) / h_sub).astype(np.float32)
-    vec_q = (vec / h_sub).astype(np.float32)
+    looks = 0 if segments.look is None else int(segments.look.max()) + 1
     dims = np.array(shape, dtype=np.int64) * k
-    q = np.empty((total, 3), dtype=np.int64)
-    for axis in range(3):
-        coord = np.repeat(start_q[:, axis], pieces) + frac * np.repeat(vec_q[:, axis], pieces)
-        q[:, axis] = np.clip(np.floor(coord), 0, dims[axis] - 1)
-    del frac
-    piece_len = length / pieces  # m, per segment
-    width_seg = 2.0 * segments.radius * piece_len  # m^2 per piece
-    if w is not None:
-        width_seg = width_seg * np.linalg.norm(np.cross(tangent, w), axis=1)
-    sub_key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
-    del q  # the per-piece arrays held at once bound the peak: the key and unique's own
-    sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
-    del sub_key
-    sigma_sub = np.bincount(piece_sub, np.repeat(width_seg, pieces)) / h_sub**3  # 1/m
+    parts = [
+        _chunk_sums(segments.select(chunk), origin, h_sub, dims, k, shape, w, looks)
+        for chunk in _piece_chunks(pieces, CHUNK_PIECES)
+    ]
+    sub_ids, sub_of = np.unique(np.concatenate([p[0] for p in parts]), return_inverse=True)
+    sigma_sub = np.bincount(sub_of, np.concatenate([p[1] for p in parts])) / h_sub**3  # 1/m
     sub_q = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1)
     vox = sub_q // k
     vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
@@ -280,31 +266,14 @@ def voxelize(
     var = (
         np.bincount(sub_vox, (sigma_sub - mean[sub_vox]) ** 2) + (n_sub - occupied_subs) * mean**2
     ) / n_sub
-
-    piece_vox = sub_vox[piece_sub]
-    del piece_sub
-
-    def per_voxel(per_segment: np.ndarray) -> np.ndarray:
-        return np.bincount(piece_vox, np.repeat(per_segment, pieces), minlength=len(vox_ids))
-
-    volume = per_voxel(math.pi * segments.radius**2 * piece_len) / h**3
-    weight = per_voxel(piece_len)
-    pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-    orientation = np.stack(
-        [per_voxel(piece_len * tangent[:, a] * tangent[:, b]) for a, b in pairs], 1
-    )
-    orientation /= weight[:, None]
+    sums = np.zeros((len(vox_ids), 8 + looks + (looks > 0)))
+    for ids, values in ((p[2], p[3]) for p in parts):  # a chunk's voxels: occupied, each once
+        sums[np.searchsorted(vox_ids, ids)] += values
+    volume = sums[:, 0] / h**3
+    orientation = sums[:, 2:8] / sums[:, 1:2]
     share = None
-    if segments.look is not None:
-        width_perp = 2.0 * segments.radius * piece_len
-        total_width = per_voxel(width_perp)
-        share = np.stack(
-            [
-                per_voxel(np.where(segments.look == k, width_perp, 0.0)) / total_width
-                for k in range(int(segments.look.max()) + 1)
-            ],
-            1,
-        ).astype(np.float32)
+    if looks:
+        share = (sums[:, 8 : 8 + looks] / sums[:, 8 + looks :]).astype(np.float32)
     ijk = np.stack(np.unravel_index(vox_ids, shape), axis=1).astype(np.int32)
     return VoxelGrid(
         origin_m=origin,
@@ -319,6 +288,79 @@ def voxelize(
         direction=None if w is None else tuple(float(x) for x in w),
         look_share=share,
     )
+
+
+def _piece_chunks(pieces: np.ndarray, most: int) -> list[slice]:
+    """Consecutive runs of segments whose ``pieces`` sum to at most ``most`` (a segment
+    of more pieces alone)."""
+    ends = np.cumsum(pieces)
+    bounds, start = [], 0
+    while start < len(pieces):
+        stop = int(np.searchsorted(ends, ends[start] - pieces[start] + most, "right"))
+        bounds.append(slice(start, max(start + 1, stop)))
+        start = max(start + 1, stop)
+    return bounds
+
+
+def _chunk_sums(
+    segments: Segments,
+    origin: np.ndarray,
+    h_sub: float,
+    dims: np.ndarray,
+    k: int,
+    shape: tuple,
+    w: "np.ndarray | None",
+    looks: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One chunk of segments cut into pieces no longer than a sub-voxel (each in at most
+    two; per-piece values are per-segment constants repeated, positions float32 in
+    sub-voxel units): its occupied sub-voxel keys and their projected width sums (m^2,
+    along ``w`` where given), and its voxel keys with their per-voxel sums - fiber
+    volume (m^3), length (m), the six length-weighted tangent products (m) and, with
+    ``looks``, each look's projected width and all of it (m^2). Sums over chunks are
+    the sums over all segments."""
+    vec = segments.end - segments.start
+    length = np.linalg.norm(vec, axis=1)
+    tangent = vec / length[:, None]
+    pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
+    total = int(pieces.sum())
+    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
+        pieces.astype(np.float32), pieces
+    )
+    del first
+    start_q = ((segments.start - origin) / h_sub).astype(np.float32)
+    vec_q = (vec / h_sub).astype(np.float32)
+    sub_key = np.zeros(total, dtype=np.int64)
+    for axis in range(3):
+        coord = np.repeat(start_q[:, axis], pieces) + frac * np.repeat(vec_q[:, axis], pieces)
+        cell = np.clip(np.floor(coord), 0, dims[axis] - 1).astype(np.int64)
+        sub_key = sub_key * dims[axis] + cell
+    del frac, coord, cell
+    piece_len = length / pieces  # m, per segment
+    width_seg = 2.0 * segments.radius * piece_len  # m^2 per piece
+    if w is not None:
+        width_dir = width_seg * np.linalg.norm(np.cross(tangent, w), axis=1)
+    else:
+        width_dir = width_seg
+    sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
+    del sub_key
+    width_sub = np.bincount(piece_sub, np.repeat(width_dir, pieces))
+    vox = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1) // k
+    vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
+    vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
+    piece_vox = sub_vox[piece_sub]
+    del piece_sub
+    columns = [math.pi * segments.radius**2 * piece_len, piece_len]
+    columns += [piece_len * tangent[:, a] * tangent[:, b] for a, b in ORIENTATION_PAIRS]
+    if looks:
+        columns += [np.where(segments.look == j, width_seg, 0.0) for j in range(looks)]
+        columns.append(width_seg)
+    values = np.stack(
+        [np.bincount(piece_vox, np.repeat(c, pieces), minlength=len(vox_ids)) for c in columns],
+        axis=1,
+    )
+    return sub_ids, width_sub, vox_ids, values
 
 
 def unit_direction(direction: Sequence[float]) -> np.ndarray:
