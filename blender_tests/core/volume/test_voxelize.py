@@ -62,6 +62,21 @@ def test_a_grid_voxelized_in_chunks_is_the_grid_voxelized_at_once(monkeypatch):
         np.testing.assert_allclose(getattr(chunked, field), getattr(whole, field), rtol=1e-6)
 
 
+def test_float32_segments_of_float32_fibers_voxelize_as_float64_ones():
+    """A garment level's segments keep the bundles' float32 points as they are (half
+    the memory): the grid equals the float64 segments' grid to float32 rounding."""
+    spec = default_yarn("silk")
+    path = np.array([[0.3, 0.2, 0.1], [0.301, 0.2005, 0.1]])  # metres from the origin
+    bundles = yarn_bundles(path, spec, FIBERS["silk"].radius_m, seed=4)
+    grids = [
+        voxelize(fiber_segments(bundles, dtype), resolution=10, subvoxels=3)
+        for dtype in (np.float64, np.float32)
+    ]
+    assert np.array_equal(grids[0].ijk, grids[1].ijk)
+    for field in ("sigma_mean", "sigma_var", "volume_fraction", "orientation"):
+        np.testing.assert_allclose(getattr(grids[1], field), getattr(grids[0], field), rtol=1e-5)
+
+
 def test_statistics_of_one_segment_by_hand():
     """A segment along x inside sub-voxel (0, 0, 0) of a voxel split 2 x 2 x 2: the
     sub-voxel holds sigma = 2 r L / (h/2)^3, the other seven zero."""

@@ -211,7 +211,8 @@ def level_volume(proxies: list[FiberBundle], level: int, voxel_m: float, patch) 
     """Volume ``level`` of mapped ``proxies``: their segments, sub-voxels and the
     level's transmittance match on ``patch`` (a ``FlatPatch``)."""
     match = patch.match(level, voxel_m)
-    return LevelVolume(fiber_segments(proxies), voxel_m, proxy_subvoxels(proxies, voxel_m), match)
+    segments = fiber_segments(proxies, np.float32)  # the proxies' own points: float32
+    return LevelVolume(segments, voxel_m, proxy_subvoxels(proxies, voxel_m), match)
 
 
 def parts_summary(plan: TilePlan, fibers: list[FiberBundle], volumes: dict, widths: dict) -> dict:

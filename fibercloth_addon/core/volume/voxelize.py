@@ -51,7 +51,8 @@ VOXELIZER_VERSION = 2  # part of cache keys: bump when the voxelization changes
 
 @dataclass(frozen=True)
 class Segments:
-    """Straight fiber pieces: ``start``, ``end`` (n, 3) float64 in m, ``radius`` (n,) m
+    """Straight fiber pieces: ``start``, ``end`` (n, 3) float64 (or float32) in m,
+    ``radius`` (n,) m
     and, for a cloth of several looks, each piece's ``look`` (n,) int32."""
 
     start: np.ndarray
@@ -69,16 +70,17 @@ class Segments:
         return Segments(self.start[keep], self.end[keep], self.radius[keep], look)
 
 
-def fiber_segments(bundles: Sequence[FiberBundle]) -> Segments:
+def fiber_segments(bundles: Sequence[FiberBundle], dtype: type = np.float64) -> Segments:
     """All consecutive point pairs of every fiber of the bundles as segments (with their
-    looks where some fiber's look is not the first)."""
+    looks where some fiber's look is not the first), their ends and radii in ``dtype``
+    (float32 holds the bundles' own float32 points exactly, in half the memory)."""
     designed = any(bundle.look.any() for bundle in bundles)
     starts, ends, radii, looks = [], [], [], []
     for bundle in bundles:
-        pts = bundle.points.astype(np.float64)
+        pts = bundle.points.astype(dtype)
         starts.append(pts[:, :-1].reshape(-1, 3))
         ends.append(pts[:, 1:].reshape(-1, 3))
-        radii.append(np.repeat(bundle.radius_m.astype(np.float64), pts.shape[1] - 1))
+        radii.append(np.repeat(bundle.radius_m.astype(dtype), pts.shape[1] - 1))
         if designed:
             looks.append(np.repeat(bundle.look, pts.shape[1] - 1))
     if not starts:
@@ -207,8 +209,8 @@ def voxelize(
         segments = segments.select(keep)
     pad = check_int("padding_voxels", padding_voxels, 0, 64)
     r_max = float(segments.radius.max())
-    low = np.minimum(segments.start.min(0), segments.end.min(0)) - r_max
-    high = np.maximum(segments.start.max(0), segments.end.max(0)) + r_max
+    low = np.minimum(segments.start.min(0), segments.end.min(0)).astype(np.float64) - r_max
+    high = np.maximum(segments.start.max(0), segments.end.max(0)).astype(np.float64) + r_max
     if (voxel_size_m is None) == (resolution is None):
         raise InputError("give exactly one of voxel_size_m or resolution")
     if resolution is not None:
@@ -236,9 +238,7 @@ def voxelize(
     w = None if direction is None else unit_direction(direction)
 
     h_sub = h / k
-    vec = segments.end - segments.start
-    length = np.linalg.norm(vec, axis=1)
-    pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
+    pieces = _pieces(segments, h_sub)
     total = int(pieces.sum())
     if total > MAX_PIECES:
         raise InputError(
@@ -290,6 +290,18 @@ def voxelize(
     )
 
 
+def _pieces(segments: Segments, h_sub: float, block: int = 1_000_000) -> np.ndarray:
+    """Pieces per segment, each no longer than ``h_sub`` (m), at least one (int64): the
+    lengths found ``block`` segments at a time in float64 (the float32 difference of a
+    segment's close ends is exact)."""
+    pieces = np.empty(segments.count, dtype=np.int64)
+    for i in range(0, segments.count, block):
+        part = slice(i, i + block)
+        vec = (segments.end[part] - segments.start[part]).astype(np.float64)
+        pieces[part] = np.ceil(np.linalg.norm(vec, axis=1) / h_sub)
+    return np.maximum(pieces, 1)
+
+
 def _piece_chunks(pieces: np.ndarray, most: int) -> list[slice]:
     """Consecutive runs of segments whose ``pieces`` sum to at most ``most`` (a segment
     of more pieces alone)."""
@@ -319,17 +331,17 @@ def _chunk_sums(
     volume (m^3), length (m), the six length-weighted tangent products (m) and, with
     ``looks``, each look's projected width and all of it (m^2). Sums over chunks are
     the sums over all segments."""
-    vec = segments.end - segments.start
+    vec = (segments.end - segments.start).astype(np.float64)
     length = np.linalg.norm(vec, axis=1)
     tangent = vec / length[:, None]
-    pieces = np.maximum(1, np.ceil(length / h_sub)).astype(np.int64)
+    pieces = _pieces(segments, h_sub)
     total = int(pieces.sum())
     first = np.repeat(np.cumsum(pieces) - pieces, pieces)
     frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
         pieces.astype(np.float32), pieces
     )
     del first
-    start_q = ((segments.start - origin) / h_sub).astype(np.float32)
+    start_q = ((segments.start.astype(np.float64) - origin) / h_sub).astype(np.float32)
     vec_q = (vec / h_sub).astype(np.float32)
     sub_key = np.zeros(total, dtype=np.int64)
     for axis in range(3):
@@ -338,7 +350,8 @@ def _chunk_sums(
         sub_key = sub_key * dims[axis] + cell
     del frac, coord, cell
     piece_len = length / pieces  # m, per segment
-    width_seg = 2.0 * segments.radius * piece_len  # m^2 per piece
+    radius = segments.radius.astype(np.float64)
+    width_seg = 2.0 * radius * piece_len  # m^2 per piece
     if w is not None:
         width_dir = width_seg * np.linalg.norm(np.cross(tangent, w), axis=1)
     else:
@@ -351,7 +364,7 @@ def _chunk_sums(
     vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
     piece_vox = sub_vox[piece_sub]
     del piece_sub
-    columns = [math.pi * segments.radius**2 * piece_len, piece_len]
+    columns = [math.pi * radius**2 * piece_len, piece_len]
     columns += [piece_len * tangent[:, a] * tangent[:, b] for a, b in ORIENTATION_PAIRS]
     if looks:
         columns += [np.where(segments.look == j, width_seg, 0.0) for j in range(looks)]
