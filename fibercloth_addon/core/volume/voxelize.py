@@ -249,15 +249,12 @@ def voxelize(
     looks = 0 if segments.look is None else int(segments.look.max()) + 1
     dims = np.array(shape, dtype=np.int64) * k
     parts = [
-        _chunk_sums(segments.select(chunk), origin, h_sub, dims, k, shape, w, looks)
+        _chunk_sums(segments.select(chunk), pieces[chunk], origin, h_sub, dims, k, shape, w, looks)
         for chunk in _piece_chunks(pieces, CHUNK_PIECES)
     ]
     sub_ids, sub_of = np.unique(np.concatenate([p[0] for p in parts]), return_inverse=True)
     sigma_sub = np.bincount(sub_of, np.concatenate([p[1] for p in parts])) / h_sub**3  # 1/m
-    sub_q = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1)
-    vox = sub_q // k
-    vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
-    vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
+    vox_ids, sub_vox = np.unique(_voxel_keys(sub_ids, dims, k, shape), return_inverse=True)
     n_sub = float(k**3)
     mean = np.bincount(sub_vox, sigma_sub) / n_sub
     occupied_subs = np.bincount(sub_vox).astype(np.float64)
@@ -314,8 +311,16 @@ def _piece_chunks(pieces: np.ndarray, most: int) -> list[slice]:
     return bounds
 
 
+def _voxel_keys(sub_ids: np.ndarray, dims: np.ndarray, k: int, shape: tuple) -> np.ndarray:
+    """The flat key in ``shape`` of the voxel holding each flat sub-voxel key (sub-voxel
+    grid ``dims``, ``k`` sub-voxels per voxel axis)."""
+    vox = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1) // k
+    return (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
+
+
 def _chunk_sums(
     segments: Segments,
+    pieces: np.ndarray,
     origin: np.ndarray,
     h_sub: float,
     dims: np.ndarray,
@@ -324,17 +329,16 @@ def _chunk_sums(
     w: "np.ndarray | None",
     looks: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One chunk of segments cut into pieces no longer than a sub-voxel (each in at most
-    two; per-piece values are per-segment constants repeated, positions float32 in
-    sub-voxel units): its occupied sub-voxel keys and their projected width sums (m^2,
-    along ``w`` where given), and its voxel keys with their per-voxel sums - fiber
-    volume (m^3), length (m), the six length-weighted tangent products (m) and, with
-    ``looks``, each look's projected width and all of it (m^2). Sums over chunks are
-    the sums over all segments."""
+    """One chunk of segments cut into its ``pieces`` per segment, each no longer than
+    a sub-voxel (so in at most two; per-piece values are per-segment constants
+    repeated, positions float32 in sub-voxel units): its occupied sub-voxel keys and
+    their projected width sums (m^2, along ``w`` where given), and its voxel keys with
+    their per-voxel sums - fiber volume (m^3), length (m), the six length-weighted
+    tangent products (m) and, with ``looks``, each look's projected width and all of
+    it (m^2). Sums over chunks are the sums over all segments."""
     vec = (segments.end - segments.start).astype(np.float64)
     length = np.linalg.norm(vec, axis=1)
     tangent = vec / length[:, None]
-    pieces = _pieces(segments, h_sub)
     total = int(pieces.sum())
     first = np.repeat(np.cumsum(pieces) - pieces, pieces)
     frac = ((np.arange(total) - first).astype(np.float32) + np.float32(0.5)) / np.repeat(
@@ -359,9 +363,7 @@ def _chunk_sums(
     sub_ids, piece_sub = np.unique(sub_key, return_inverse=True)
     del sub_key
     width_sub = np.bincount(piece_sub, np.repeat(width_dir, pieces))
-    vox = np.stack(np.unravel_index(sub_ids, tuple(dims)), axis=1) // k
-    vox_key = (vox[:, 0] * shape[1] + vox[:, 1]) * shape[2] + vox[:, 2]
-    vox_ids, sub_vox = np.unique(vox_key, return_inverse=True)
+    vox_ids, sub_vox = np.unique(_voxel_keys(sub_ids, dims, k, shape), return_inverse=True)
     piece_vox = sub_vox[piece_sub]
     del piece_sub
     columns = [math.pi * radius**2 * piece_len, piece_len]
