@@ -4,19 +4,24 @@ design cost?
 * ``checks``: the gingham preset (8-end blue and white checks, 30 x 28 /cm) over a flat
   7 x 7 cm sheet, seen straight down from 1.1 and 1.5 times the distance where its
   yarns span the policy's ``yarn_px`` pixels - past it, level of detail builds volume
-  levels only. Every fiber, and level of detail ('auto'), rendered at each distance;
-  each check's mean colour (its pixels found from the camera and the layout, one yarn
-  trimmed at each edge) and CIEDE2000 between the two per check, by kind of check
-  (warp look x weft look), beside the noise floor (every fiber, another seed).
+  levels only. Every fiber, level of detail ('auto': the level of one look refined to
+  the voxels its checks need, ``LevelPolicy.refined_designs``) and level of detail
+  building the finer level itself (``refined_designs=False``), rendered at each
+  distance; each check's mean
+  colour (its pixels found from the camera and the layout, one yarn trimmed at each
+  edge) and CIEDE2000 from every fiber per check, by kind of check (warp look x weft
+  look), beside the noise floor (every fiber, another seed).
 * ``scarf``: the gingham woven onto a 20 x 60 cm scarf with level of detail from the
-  whole-scarf camera against the same cloth in its main look alone: build time and the
-  process's peak memory, each case in its own process, cold (an empty cache: tables,
-  closure fits, look fits made) and warm (those cached, the VDBs built again).
+  whole-scarf camera (refined, and the finer level) against the same cloth in its
+  main look alone: build time and the process's peak memory, each case in its own
+  process, cold (an empty cache: tables, closure fits, look fits made) and warm (those
+  cached, the VDBs built again).
 
     python scripts/bench_design.py [--cases checks,scarf] [--resolution 256] [--samples 16]
 
 Writes out/bench_design.json (or --output), and per distance out/design_checks_<d>.png
-(every fiber | level of detail) and out/design_checks_<d>.json (every check).
+(every fiber | level of detail | the finer level) and
+out/design_checks_<d>.json (every check).
 """
 
 from __future__ import annotations
@@ -62,14 +67,17 @@ def switch_distance_m(resolution: int) -> float:
     return spacing * pixel_per_m_at_1m / LevelPolicy().yarn_px
 
 
-def render_sheet(representation: str, height_m: float, resolution: int, samples: int, seeds):
+def render_sheet(
+    representation: str, height_m: float, resolution: int, samples: int, seeds, refined=True
+):
     """Linear pictures of the sheet from ``height_m`` (one per seed), the build time
-    and the level of detail's tiles."""
+    and the level of detail's tiles; ``refined``: ``LevelPolicy.refined_designs``."""
     import bpy
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
     from fibercloth_addon.blender.scene import light_scene, render_linear, set_cycles
+    from fibercloth_addon.core.lod.plan import LevelPolicy
     from fibercloth_dev.garment_scene import aim_camera, folded_scarf
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -78,7 +86,12 @@ def render_sheet(representation: str, height_m: float, resolution: int, samples:
     aim_camera((0.0, 0.0, height_m), (0.0, 0.0, 0.0), LENS_MM, resolution)
     light_scene(bpy.context.scene)
     start = time.perf_counter()
-    objects = api.weave_onto_mesh(gingham(representation), sheet, directory=str(OUT / "design_vdb"))
+    objects = api.weave_onto_mesh(
+        gingham(representation),
+        sheet,
+        directory=str(OUT / "design_vdb"),
+        policy=LevelPolicy(refined_designs=refined),
+    )
     build_s = time.perf_counter() - start
     sheet.hide_render = True
     set_cycles(bpy.context.scene, resolution, samples)
@@ -158,12 +171,16 @@ def checks_case(resolution: int, samples: int) -> dict:
         height = factor * switch
         (fibers, again), fibers_s, _ = render_sheet("curves", height, resolution, samples, (0, 1))
         (lod,), lod_s, tiles = render_sheet("auto", height, resolution, samples, (0,))
-        checks = check_colours(fibers, {"lod": lod, "noise_floor": again}, height)
+        (coarse,), coarse_s, coarse_tiles = render_sheet(
+            "auto", height, resolution, samples, (0,), refined=False
+        )
+        pictures = {"lod": lod, "lod_finer_level": coarse, "noise_floor": again}
+        checks = check_colours(fibers, pictures, height)
         write_png(
             OUT / f"design_checks_{factor:g}.png",
-            np.clip(np.concatenate([fibers, lod], axis=1), 0, 1) ** (1 / 2.2),
+            np.clip(np.concatenate([fibers, lod, coarse], axis=1), 0, 1) ** (1 / 2.2),
         )
-        summary = {key: by_kind(checks, key) for key in ("lod", "noise_floor")}
+        summary = {key: by_kind(checks, key) for key in pictures}
         rows.append(
             {
                 "distance_m": height,
@@ -171,8 +188,10 @@ def checks_case(resolution: int, samples: int) -> dict:
                 "checks": len(checks),
                 "de2000": summary,
                 "lod_tiles": tiles,
+                "lod_finer_level_tiles": coarse_tiles,
                 "fibers_build_s": fibers_s,
                 "lod_build_s": lod_s,
+                "lod_finer_level_build_s": coarse_s,
             }
         )
         write_json(OUT / f"design_checks_{factor:g}.json", checks)
@@ -180,15 +199,21 @@ def checks_case(resolution: int, samples: int) -> dict:
     return {"switch_distance_m": switch, "checks": rows}
 
 
-def scarf_child(design: bool) -> dict:
-    """One scarf build in this process: time and peak memory."""
+SCARF_CASES = {"gingham": (True, True), "gingham_finer_level": (True, False)}
+SCARF_CASES["one look"] = (False, True)  # (designed, refined_designs)
+
+
+def scarf_child(case: str) -> dict:
+    """One scarf build (``SCARF_CASES``) in this process: time and peak memory."""
     import bpy
 
     import fibercloth_addon
     from fibercloth_addon.blender import api
     from fibercloth_addon.blender.scene import light_scene
+    from fibercloth_addon.core.lod.plan import LevelPolicy
     from fibercloth_dev.garment_scene import aim_camera, folded_scarf
 
+    design, refined = SCARF_CASES[case]
     bpy.ops.wm.read_factory_settings(use_empty=True)
     fibercloth_addon.register()
     scarf = folded_scarf(0.2, 0.6)
@@ -196,9 +221,15 @@ def scarf_child(design: bool) -> dict:
     light_scene(bpy.context.scene)
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        objects = api.weave_onto_mesh(gingham("auto", design), scarf, directory=folder)
+        objects = api.weave_onto_mesh(
+            gingham("auto", design),
+            scarf,
+            directory=folder,
+            policy=LevelPolicy(refined_designs=refined),
+        )
         build_s = time.perf_counter() - start
     return {
+        "case": case,
         "design": design,
         "objects": len(objects),
         "build_s": build_s,
@@ -217,12 +248,12 @@ def peak_rss_gb() -> float:
 
 
 def scarf_case() -> dict:
-    """Gingham and one-look scarves, cold then warm, each build its own process."""
+    """Each scarf (``SCARF_CASES``), cold then warm, each build its own process."""
     rows = []
-    for design in (True, False):
+    for case in SCARF_CASES:
         with tempfile.TemporaryDirectory() as cache:
             for state in ("cold", "warm"):
-                command = [sys.executable, __file__, "--case", f"scarf:{int(design)}"]
+                command = [sys.executable, __file__, "--case", f"scarf:{case}"]
                 done = subprocess.run(
                     command,
                     capture_output=True,
@@ -235,15 +266,18 @@ def scarf_case() -> dict:
                 rows.append({"cache": state, **json.loads(lines[-1][5:])})
                 print(json.dumps(rows[-1]), flush=True)
 
-    def ratio(state: str, key: str) -> float:
-        pick = {r["design"]: r[key] for r in rows if r["cache"] == state}
-        return pick[True] / pick[False]
+    def ratio(case: str, state: str, key: str) -> float:
+        pick = {r["case"]: r[key] for r in rows if r["cache"] == state}
+        return pick[case] / pick["one look"]
 
     return {
         "scarf_builds": rows,
-        "scarf_gingham_over_one_look": {
-            state: {key: ratio(state, key) for key in ("build_s", "peak_rss_gb")}
-            for state in ("cold", "warm")
+        **{
+            f"scarf_{case}_over_one_look": {
+                state: {key: ratio(case, state, key) for key in ("build_s", "peak_rss_gb")}
+                for state in ("cold", "warm")
+            }
+            for case in ("gingham", "gingham_finer_level")
         },
     }
 
@@ -259,7 +293,7 @@ def main() -> dict:
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
-        print("CASE " + json.dumps(scarf_child(args.case.endswith(":1"))))
+        print("CASE " + json.dumps(scarf_child(args.case.split(":", 1)[1])))
         return None
     result = {"machine": cli.machine_facts(), "resolution": args.resolution}
     result["samples"] = args.samples

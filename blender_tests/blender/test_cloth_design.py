@@ -95,3 +95,49 @@ def bpy_path(obj):
     import bpy
 
     return bpy.path.abspath(obj.data.filepath)
+
+
+def test_a_checked_garment_far_away_keeps_its_checks_on_voxels_finer_than_its_level(
+    blender, tmp_path, capfd
+):
+    """The gingham on a 1 cm plane seen straight down with pixels of 0.9 mm: its
+    volume level's voxels span two pixels, its grid (``refine.refined_grid``) half
+    that - what the build records, the VDB's voxel and the material's alike - with
+    the look grids; it renders its cloth with no closure dropped."""
+    import json
+
+    from fibercloth_addon.blender.scene import light_scene, set_cycles
+    from fibercloth_addon.blender.volume import LOOK_GRIDS, grid_metadata
+    from fibercloth_addon.core.lod.plan import LevelPolicy
+    from fibercloth_dev.render_helpers import render_linear
+
+    from support.blender_scenes import add_camera
+
+    bpy = blender
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.mesh.primitive_plane_add(size=0.01)
+    plane = bpy.context.active_object
+    add_camera(bpy, (0.0, 0.0, 0.029), (0.0, 0.0, 0.0), size=(32, 32))
+    objects = api.weave_onto_mesh(
+        resolve_preset("cotton_gingham_blue"),
+        plane,
+        representation="auto",
+        policy=LevelPolicy(fit_look=False),
+        directory=str(tmp_path),
+    )
+    (volume,) = [obj for obj in objects if obj.type == "VOLUME"]
+    summary = json.loads(volume["fibercloth_lod"])
+    (level,) = [int(j) for j in summary["volume_voxel_m"]]
+    h = summary["finest_voxel_m"] * 2.0**level
+    assert summary["volume_voxel_m"][str(level)] == pytest.approx(h / 2)
+    grids = grid_metadata(bpy_path(volume))
+    assert set(LOOK_GRIDS) <= set(grids)
+    assert all(g["voxel_size_m"] == pytest.approx(h / 2) for g in grids.values())
+    assert volume["fibercloth_voxel_size_m"] == pytest.approx(h / 2)
+    assert volume.data.materials[0]["fibercloth_volume"]["voxel_size_m"] == pytest.approx(h / 2)
+    set_cycles(bpy.context.scene, 32, 4)
+    light_scene(bpy.context.scene)
+    capfd.readouterr()
+    pixels = render_linear()[..., :3]
+    assert "closures exceeded" not in capfd.readouterr().err
+    assert np.abs(pixels - pixels[0, 0]).max() > 0.05

@@ -172,7 +172,8 @@ def assert_each_level_shows_its_own_look(plane, policy, folder: str, monkeypatch
 
     asked = []
 
-    def fitted(preset, cloth, cache_dir=None, progress=None, level=0, patch=None):
+    def fitted(preset, cloth, cache_dir=None, progress=None, level=0, patch=None, refined=None):
+        assert refined is None  # one look: no level is refined
         asked.append(level)
         rgb = (0.05 * level, 0.5, 0.9)
         return VolumeLook(rgb, 0.1 * level, rgb, 0.0, (rgb,), (rgb,), (0.0,), (0.0,), 1)

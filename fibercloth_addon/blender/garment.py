@@ -81,10 +81,13 @@ def garment_on_mesh(
     found: dict[int, ClothLooks] = {}
 
     def looks_at(level: int) -> ClothLooks:
-        """The cloth's looks on volume ``level`` (fitted once per fitted level)."""
+        """The cloth's looks on volume ``level`` (fitted once per fitted level, on its
+        patch refined as a designed cloth's level is: ``TilePlan.design_level``)."""
         at = fitted_at[level] if fit else 0
         if at not in found:
-            found[at] = cloth_volume_looks(preset, cloth, fit, cache_dir, progress, at)
+            finer = plan.design_level(at) if designed and not knit else at
+            refined = finer if finer < at else None
+            found[at] = cloth_volume_looks(preset, cloth, fit, cache_dir, progress, at, refined)
         return found[at]
 
     def mixed_at(level: int) -> "tuple[list, list, float] | None":
@@ -114,6 +117,7 @@ def garment_on_mesh(
             "tiles": mask,
             "shape": list(plan.level.shape),
             "tile": plan.tile_m,
+            **({"design_level": plan.design_level(level)} if designed else {}),
         }
         design = {"design": [design_record(preset), mixed_at(level)]} if designed else {}
         keyed = {**record, **design}
@@ -184,7 +188,7 @@ def garment_on_mesh(
     else:
         objects = set_objects(preset, (parts.warp, parts.weft), designs, name, cache_dir)
     for level, files in written.items():
-        h = plan.voxel_size(level)
+        h = plan.voxel_size(plan.design_level(level) if designed else level)  # its grid's voxel
         paths = [path for path, _ in files]
         label = f"{name}_volume_L{level}"
         obj = (

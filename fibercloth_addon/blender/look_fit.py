@@ -82,9 +82,12 @@ _KINDS = (
 )  # what a fit makes and removes
 
 
-def fit_key(preset: Preset, cloth: "Fabric | Knit", level: int = 0) -> str:
+def fit_key(
+    preset: Preset, cloth: "Fabric | Knit", level: int = 0, refined_to: "int | None" = None
+) -> str:
     """Content key of a look's fit over ``cloth`` (a woven fabric or a knit) at volume
-    ``level``: everything its renders depend on."""
+    ``level`` (refined to level ``refined_to``'s voxels, ``refine.refined_grid``):
+    everything its renders depend on."""
     record = preset_to_dict(preset)
     look = {k: v for k, v in record.items() if k not in ("name", "cloth", "render")}
     # the swatch's size and the representation asked for do not change the fit's renders
@@ -97,7 +100,7 @@ def fit_key(preset: Preset, cloth: "Fabric | Knit", level: int = 0) -> str:
             "closure_fit": CLOSURE_FIT_VERSION,  # the fibers' closure the renders shade
             "lod": LOD_VERSION,
             "voxelizer": VOXELIZER_VERSION,
-            "level": level,
+            "level": level if refined_to is None else [level, refined_to],
             "views": FIT_VIEWS,
             "sun": FIT_SUN_IRRADIANCE,
             "sky": FIT_SKY,
@@ -122,15 +125,19 @@ def volume_look(
     progress=None,
     level: int = 0,
     patch: "SharedPatch | None" = None,
+    refined_to: "int | None" = None,
 ) -> tuple[tuple[float, float, float], Phase, dict]:
     """Albedo and phase of a volume of ``preset`` over ``cloth`` (a garment's volume
-    ``level``, a swatch at level 0), and what they came from: fitted to its fibers'
+    ``level``, refined to ``refined_to``'s voxels when given; a swatch at level 0), and
+    what they came from: fitted to its fibers'
     rendered look at that level (``fitted_volume_look``, cached by content; in
     ``patch``'s scene when given) when ``fit``, else the table's
     (``volume_scattering_for``, the same at every level)."""
     if fit:
-        fitted = fitted_volume_look(preset, cloth, cache_dir, progress, level, patch)
+        fitted = fitted_volume_look(preset, cloth, cache_dir, progress, level, patch, refined_to)
         record = {"fitted": True, "level": level, **fitted.as_dict()}
+        if refined_to is not None:
+            record["refined_to"] = refined_to
         return fitted.albedo, Phase("hg", fitted.g), record
     albedo, phase = volume_scattering_for(preset, cache_dir, progress)
     return albedo, phase, {"fitted": False, "albedo": albedo, "g": phase.mean_cosine()}
@@ -173,15 +180,20 @@ def cloth_volume_looks(
     cache_dir=None,
     progress=None,
     level: int = 0,
+    refined_to: "int | None" = None,
 ) -> ClothLooks:
-    """``volume_look`` of each look of the cloth (``sets.cloth_looks``) at ``level``;
+    """``volume_look`` of each look of the cloth (``sets.cloth_looks``) at ``level``
+    (refined to ``refined_to``'s voxels when given);
     with the fit, a woven cloth of several looks has their intimacy fitted too
     (``fitted_look_mixing`` on its two most different looks). The fits that are not
     cached render in one scene (``shared_patch``), opened only if one is needed."""
     _, looks = cloth_looks(preset, preset.designs())
     mixes = fit and len(looks) > 1 and isinstance(cloth, Fabric)
-    with shared_patch(looks, cloth, cache_dir, level, mixes) as patch:
-        found = [volume_look(look, cloth, fit, cache_dir, progress, level, patch) for look in looks]
+    with shared_patch(looks, cloth, cache_dir, level, mixes, refined_to) as patch:
+        found = [
+            volume_look(look, cloth, fit, cache_dir, progress, level, patch, refined_to)
+            for look in looks
+        ]
         albedos, phases, records = (tuple(part) for part in zip(*found, strict=True))
         mixing = None
         if mixes:
@@ -189,7 +201,7 @@ def cloth_volume_looks(
             apart = np.abs(spread[:, None, :] - spread[None, :, :]).sum(axis=2)
             a, b = np.unravel_index(int(np.argmax(apart)), apart.shape)
             pair = [(looks[k], albedos[k], phases[k].mean_cosine()) for k in (a, b)]
-            mixing = fitted_look_mixing(pair, cloth, cache_dir, progress, level, patch)
+            mixing = fitted_look_mixing(pair, cloth, cache_dir, progress, level, patch, refined_to)
     return ClothLooks(albedos, phases, records, mixing)
 
 
@@ -200,6 +212,7 @@ def fitted_look_mixing(
     progress: Progress = None,
     level: int = 0,
     patch: "SharedPatch | None" = None,
+    refined_to: "int | None" = None,
 ) -> LookMixing:
     """The intimacy of two looks' mixing in ``cloth``'s volume ``level`` (``pair``: each
     look with its fitted albedo and HG g; the first as the warp, the second as the
@@ -208,7 +221,7 @@ def fitted_look_mixing(
     and cached."""
     key = storage.content_key(
         {
-            "looks": [[fit_key(look, cloth, level), list(a), g] for look, a, g in pair],
+            "looks": [[fit_key(look, cloth, level, refined_to), list(a), g] for look, a, g in pair],
             "mixing": MIXING_VERSION,
             "shares": SHARES_VERSION,
         },
@@ -219,7 +232,7 @@ def fitted_look_mixing(
     def fit() -> LookMixing:
         albedos, anisotropies = [list(a) for _, a, _ in pair], [g for _, _, g in pair]
         looks = [look for look, _, _ in pair]
-        with _patch_for(patch, looks, cloth, cache_dir, level, True) as scene:
+        with _patch_for(patch, looks, cloth, cache_dir, level, True, refined_to) as scene:
             warp, weft = (scene.looks.index(look) for look in looks)
             reference = scene.fiber_rgb(looks=(warp, weft))
             return fit_intimacy(
@@ -236,26 +249,29 @@ def fitted_volume_look(
     progress: Progress = None,
     level: int = 0,
     patch: "SharedPatch | None" = None,
+    refined_to: "int | None" = None,
 ) -> VolumeLook:
     """The look's fitted volume albedo and phase over ``cloth`` at volume ``level``:
     read from the cache, or fitted (``core.volume.volume_look.fit_volume_look`` on
     this module's renders of that level's patch, in ``patch``'s scene when given) and
     cached. A corrupt cache entry is reported and refitted."""
-    key = fit_key(preset, cloth, level)
+    key = fit_key(preset, cloth, level, refined_to)
     path = storage.cache_dir(cache_dir) / "volume_looks" / f"{key}.json"
     return remembered_json(
         path,
-        lambda: _fitted_look(preset, cloth, cache_dir, progress, level, patch),
+        lambda: _fitted_look(preset, cloth, cache_dir, progress, level, patch, refined_to),
         VolumeLook.as_dict,
         VolumeLook.from_dict,
         "volume look",
     )
 
 
-def _fitted_look(preset: Preset, cloth, cache_dir, progress: Progress, level: int, patch):
+def _fitted_look(
+    preset: Preset, cloth, cache_dir, progress: Progress, level: int, patch, refined_to=None
+):
     """The volume look fitted on this module's renders of the look's patch at ``level``."""
     table_albedo, table_phase = volume_scattering_for(preset, cache_dir)
-    with _patch_for(patch, [preset], cloth, cache_dir, level, False) as scene:
+    with _patch_for(patch, [preset], cloth, cache_dir, level, False, refined_to) as scene:
         look = scene.looks.index(preset)
         reference = scene.fiber_rgb(looks=(look, look))
 
@@ -269,9 +285,11 @@ class SharedPatch:
     """One ``FitPatch`` scene for the fits of a cloth's looks at one level, opened when
     a fit first asks for it (``__call__``) and removed when ``shared_patch`` ends."""
 
-    def __init__(self, stack: ExitStack, looks, cloth, cache_dir, level: int, by_set: bool):
+    def __init__(
+        self, stack: ExitStack, looks, cloth, cache_dir, level: int, by_set: bool, refined_to
+    ):
         self._stack, self._made = stack, None
-        self._args = (list(looks), cloth, cache_dir, level, by_set)
+        self._args = (list(looks), cloth, cache_dir, level, by_set, refined_to)
 
     def __call__(self) -> "FitPatch":
         if self._made is None:
@@ -281,21 +299,27 @@ class SharedPatch:
 
 @contextmanager
 def shared_patch(
-    looks: "list[Preset]", cloth, cache_dir=None, level: int = 0, by_set: bool = False
+    looks: "list[Preset]",
+    cloth,
+    cache_dir=None,
+    level: int = 0,
+    by_set: bool = False,
+    refined_to: "int | None" = None,
 ) -> Iterator[SharedPatch]:
     """A ``SharedPatch`` of ``looks`` over ``cloth`` at ``level`` (its grid holding
-    the sets' shares with ``by_set``, for the looks' mixing)."""
+    the sets' shares with ``by_set``, for the looks' mixing; refined to
+    ``refined_to``'s voxels when given)."""
     with ExitStack() as stack:
-        yield SharedPatch(stack, looks, cloth, cache_dir, level, by_set)
+        yield SharedPatch(stack, looks, cloth, cache_dir, level, by_set, refined_to)
 
 
 @contextmanager
-def _patch_for(patch: "SharedPatch | None", looks, cloth, cache_dir, level, by_set):
+def _patch_for(patch: "SharedPatch | None", looks, cloth, cache_dir, level, by_set, refined_to):
     """``patch``'s scene, or a ``fit_patch`` of ``looks`` for this fit alone."""
     if patch is not None:
         yield patch()
     else:
-        with fit_patch(looks, cloth, cache_dir, level, by_set) as scene:
+        with fit_patch(looks, cloth, cache_dir, level, by_set, refined_to) as scene:
             yield scene
 
 
@@ -303,8 +327,10 @@ class FitPatch:
     """The flat patch of a cloth's ``looks`` in its own scene: its fibers
     (``FlatPatch.fibers``) as two curve objects, the warp's and the weft's
     (``patches.looks_by_set``), each given a look's material per render, and its
-    volume ``level`` (variance matched, as a garment's), rendered one at a time. With
-    ``by_set`` its grid holds the sets' shares, for the volume of two looks mixed."""
+    volume ``level`` (variance matched, as a garment's; refined to ``refined_to``'s
+    voxels where the patch's yarns lie when given, as a designed garment's level),
+    rendered one at a time. With ``by_set`` its grid holds the sets' shares, for the
+    volume of two looks mixed."""
 
     def __init__(
         self,
@@ -315,6 +341,7 @@ class FitPatch:
         folder,
         level: int = 0,
         by_set: bool = False,
+        refined_to: "int | None" = None,
     ):
         self.scene, self.looks, self.folder = scene, looks, Path(folder)
         self.cache_dir, self.by_set = cache_dir, by_set
@@ -332,6 +359,9 @@ class FitPatch:
                 self.fibers[slot] = curves
         self._materials: dict[int, bpy.types.Material] = {}
         self.level, self.voxel_m = level, self.patch.finest_voxel_m() * 2.0**level
+        self.grid_voxel_m = self.voxel_m  # the voxel of its grid, as refined
+        if refined_to is not None:
+            self.grid_voxel_m = self.patch.finest_voxel_m() * 2.0**refined_to
         self.names = volume.grids_read(main.volume_law, True)
         self._grid = None
         self.cloud = None  # the volume, written when first rendered
@@ -340,7 +370,10 @@ class FitPatch:
     def grid(self):
         """The level's matched grid over the patch (voxelized once)."""
         if self._grid is None:
-            self._grid = self.patch.matched_level(self.level, self.voxel_m, self.by_set)[0]
+            grid = self.patch.matched_level(self.level, self.voxel_m, self.by_set)[0]
+            if self.grid_voxel_m < self.voxel_m:
+                grid = self.patch.refined(grid, self.grid_voxel_m, self.by_set)
+            self._grid = grid
         return self._grid
 
     def _material(self, look: int) -> bpy.types.Material:
@@ -377,7 +410,7 @@ class FitPatch:
         self.mixed.data.materials.append(
             volume.volume_material(
                 "FC fit mixed volume",
-                self.voxel_m,
+                self.grid_voxel_m,
                 main.volume_law,
                 True,
                 shading=main.volume_shading,
@@ -398,7 +431,7 @@ class FitPatch:
             self.cloud.data.materials.append(None)
         self.cloud.data.materials[0] = volume.volume_material(
             "FC fit volume",
-            self.voxel_m,
+            self.grid_voxel_m,
             main.volume_law,
             True,
             tuple(float(a) for a in albedo),
@@ -436,6 +469,7 @@ def fit_patch(
     cache_dir=None,
     level: int = 0,
     by_set: bool = False,
+    refined_to: "int | None" = None,
 ) -> Iterator[FitPatch]:
     """The ``FitPatch`` of ``looks`` (one look, or a cloth's several: the first is the
     cloth's, whose fiber, yarn and volume law the patch has) at volume ``level`` in a
@@ -448,7 +482,7 @@ def fit_patch(
     try:
         with tempfile.TemporaryDirectory() as folder:
             _set_up(scene, looks)
-            yield FitPatch(scene, looks, cloth, cache_dir, folder, level, by_set)
+            yield FitPatch(scene, looks, cloth, cache_dir, folder, level, by_set, refined_to)
     finally:
         scene.render.use_persistent_data = False  # frees what Cycles kept
         bpy.data.scenes.remove(scene)

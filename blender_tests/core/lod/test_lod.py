@@ -139,7 +139,8 @@ def test_curves_reach_a_pixel_per_yarn_and_one_fiber_per_ply():
 def test_a_resolved_colour_run_gets_voxels_of_an_eighth_of_it_but_not_under_a_pixel():
     """Per tile's footprint (m per pixel), the largest voxel: ``voxel_px`` pixels; where
     a design's run spans more than a pixel, at most an eighth of the run, never under a
-    pixel; 0 (level 0) where unseen - and the plan's levels keep to it."""
+    pixel; 0 (level 0) where unseen - and the plan's look levels keep to it, its density
+    levels those of one look (``refined_designs``; without, the levels themselves keep to it)."""
     policy = LevelPolicy()
     run = 1e-3
     footprint = np.append(run / np.array([0.8, 1.5, 7.0, 12.0, 24.0]), np.inf)
@@ -153,12 +154,21 @@ def test_a_resolved_colour_run_gets_voxels_of_an_eighth_of_it_but_not_under_a_pi
     radius = get_fiber("cotton").radius_m
     args = (surface, np.zeros(2), (0.1, 0.1), 5e-4, camera, radius, 5e-5, policy)
     designed, one_look = (plan_tiles(*args, 3e-4, 1, r) for r in (2.6e-3, math.inf))
-    volume = (designed.level >= 0) & np.isfinite(designed.footprint_m)
-    assert volume.any() and np.all(designed.level <= one_look.level)
-    assert np.any(designed.level[volume] < one_look.level[volume])
-    voxel = designed.voxel_m * 2.0 ** designed.level[volume]
-    bound = design_voxel_m(designed.footprint_m[volume], 2.6e-3, policy)
-    assert np.all((voxel <= bound * (1 + 1e-12)) | (designed.level[volume] == 0))
+    np.testing.assert_array_equal(designed.level, one_look.level)
+    np.testing.assert_array_equal(one_look.design_levels, one_look.level)
+    args = args[:-1] + (LevelPolicy(refined_designs=False),)
+    coarse = plan_tiles(*args, 3e-4, 1, 2.6e-3)
+    np.testing.assert_array_equal(coarse.design_levels, coarse.level)
+    for levels, plan in ((designed.design_levels, designed), (coarse.level, coarse)):
+        volume = (plan.level >= 0) & np.isfinite(plan.footprint_m)
+        assert volume.any() and np.all(levels <= one_look.level)
+        assert np.any(levels[volume] < one_look.level[volume])
+        voxel = plan.voxel_m * 2.0 ** levels[volume]
+        bound = design_voxel_m(plan.footprint_m[volume], 2.6e-3, policy)
+        assert np.all((voxel <= bound * (1 + 1e-12)) | (levels[volume] == 0))
+    np.testing.assert_array_equal(designed.design_levels, coarse.level)
+    for j in np.unique(designed.level[designed.level >= 0]).tolist():
+        assert designed.design_level(j) == designed.design_levels[designed.level == j].min()
 
 
 def test_a_shots_plan_is_each_tiles_finest_over_its_frames():
@@ -561,6 +571,8 @@ def test_bad_policies_are_refused_by_name():
         LevelPolicy(offscreen="hide")
     with pytest.raises(InputError, match="fit_look"):
         LevelPolicy(fit_look="no")
+    with pytest.raises(InputError, match="refined_designs"):
+        LevelPolicy(refined_designs=1)
 
 
 def test_yarns_on_the_charts_edge_keep_every_fiber():

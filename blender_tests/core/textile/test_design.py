@@ -137,6 +137,39 @@ def test_a_blends_fibers_follow_its_mass_fractions_within_binomial_error():
     assert fibers[0].fiber_count == plies * round(expected)
 
 
+def test_a_blends_look_widths_are_its_fibers_projected_width_by_component():
+    """``yarn_look_widths`` (what a look grid's capsules carry): a blended yarn's
+    widths per component, sum 2 r over its fibers, against the built fibers' own: the
+    total within the rounding of the fiber count, the polyester share within 4
+    binomial standard deviations of its fiber count over 12 yarns; a plain look's yarn
+    one entry of its slot."""
+    from fibercloth_addon.core.lod.sampling import yarn_look_widths
+
+    preset = blended()
+    designs = preset.designs()
+    warp, _ = fabric_bundles(preset.fiber_type, preset.yarn, preset.fabric, 12, 1, designs=designs)
+    widths = yarn_look_widths(
+        preset.fabric, get_fiber(preset.fiber_type), preset.yarn, designs, 0, list(range(12))
+    )
+    slot = designs[0].names.index("poly")
+    fibers = [b for b in warp if not np.all(b.flyaway == 2)]
+    built = [{k: 2.0 * float(b.radius_m[b.look == k].sum()) for k in (0, 1)} for b in fibers]
+    want = {k: w for k, w in widths[0]}
+    assert set(want) == {0, 1} and all(dict(w) == want for w in widths)
+    total = sum(want.values())
+    assert np.mean([sum(b.values()) for b in built]) == pytest.approx(total, rel=0.02)
+    looks = np.concatenate([b.look for b in fibers])
+    n, p = len(looks), float(np.mean(looks == slot))
+    poly = get_fiber("polyester").radius_m
+    observed = sum(b[slot] for b in built) / len(built)
+    sigma = 4 * np.sqrt(n * p * (1 - p)) * 2 * poly / len(built)
+    assert abs(observed - want[slot]) < sigma
+    plain = yarn_look_widths(
+        preset.fabric, get_fiber(preset.fiber_type), preset.yarn, (None, None), 0, [0, 5]
+    )
+    assert [k for k, _ in plain[0]] == [0] and plain[0] == plain[1]
+
+
 def test_a_core_sheath_blend_puts_its_first_component_inside():
     preset = blended("core_sheath", (0.4, 0.6))
     warp, _ = fabric_bundles(

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from fibercloth_addon.core.base.errors import InputError
 from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.textile.yarn import default_yarn, yarn_bundles
 from fibercloth_addon.core.volume.transmittance import (
@@ -14,7 +15,13 @@ from fibercloth_addon.core.volume.transmittance import (
     grid_transmittance,
     void_origins,
 )
-from fibercloth_addon.core.volume.voxelize import Segments, fiber_segments, subvoxels_for, voxelize
+from fibercloth_addon.core.volume.voxelize import (
+    Segments,
+    fiber_segments,
+    finer_frame,
+    subvoxels_for,
+    voxelize,
+)
 
 
 def yarn_segments(fiber="silk", length=2e-3, seed=1):
@@ -75,6 +82,36 @@ def test_float32_segments_of_float32_fibers_voxelize_as_float64_ones():
     assert np.array_equal(grids[0].ijk, grids[1].ijk)
     for field in ("sigma_mean", "sigma_var", "volume_fraction", "orientation"):
         np.testing.assert_allclose(getattr(grids[1], field), getattr(grids[0], field), rtol=1e-5)
+
+
+def test_a_grid_twice_as_fine_over_a_grids_frame_subdivides_its_voxels():
+    """Voxelized in ``finer_frame`` of a grid, the same yarn's finer voxels lie in that
+    grid's voxels (voxel 2 i + (0, 1) in voxel i), their looks' extinction and fiber
+    volume summing to the coarse voxel's, and each look's share to its own extinction."""
+    _, segs = yarn_segments(length=1e-3)
+    segs = Segments(segs.start, segs.end, segs.radius, (np.arange(segs.count) % 2).astype(np.int32))
+    coarse = voxelize(segs, resolution=8, subvoxels=2)
+    fine = voxelize(
+        segs, voxel_size_m=coarse.voxel_size_m / 2, subvoxels=1, frame=finer_frame(coarse, 2)
+    )
+    assert fine.shape == tuple(2 * n for n in coarse.shape)
+    np.testing.assert_array_equal(fine.origin_m, coarse.origin_m)
+    parents = fine.ijk // 2
+    keys = np.ravel_multi_index(tuple(parents.T), coarse.shape)
+    coarse_keys = np.ravel_multi_index(tuple(coarse.ijk.T), coarse.shape)
+    assert np.isin(keys, coarse_keys).all()
+    for field, scale in (("sigma_mean", 1 / 8), ("volume_fraction", 1 / 8)):
+        summed = np.bincount(
+            np.searchsorted(coarse_keys, keys), getattr(fine, field).astype(np.float64) * scale
+        )
+        np.testing.assert_allclose(summed, getattr(coarse, field), rtol=1e-5)
+    width = fine.sigma_mean.astype(np.float64)[:, None] * fine.look_share
+    per_look = [np.bincount(np.searchsorted(coarse_keys, keys), width[:, k]) / 8 for k in (0, 1)]
+    np.testing.assert_allclose(
+        np.stack(per_look, 1) / coarse.sigma_mean[:, None], coarse.look_share, rtol=1e-4, atol=1e-6
+    )
+    with pytest.raises(InputError, match="frame needs voxel_size_m"):
+        voxelize(segs, resolution=8, frame=finer_frame(coarse, 2))
 
 
 def test_statistics_of_one_segment_by_hand():

@@ -21,6 +21,7 @@ the real fibers' transmittance on a flat patch of ``KNIT_PATCH_STITCHES`` stitch
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -111,7 +112,8 @@ def knit_plan(
 ) -> TilePlan:
     """The tile plan of ``knit`` over the surface's chart seen by ``camera`` (thinned
     curves while a stitch spans ``policy.yarn_px`` pixels; voxels resolving the
-    courses' colour runs, the weft's of ``designs``)."""
+    courses' colour runs, the weft's of ``designs``, in the volume's own voxels: a
+    knit's volume levels are not refined, ``LevelPolicy.refined_designs``)."""
     spec = get_fiber(fiber)
     shape = knit.geometry(spec)
     _, _, reach = knit_extent(surface, knit, shape)
@@ -124,7 +126,7 @@ def knit_plan(
         camera,
         spec.radius_m,
         finest_voxel_m(shape.diameter_m, spec.radius_m),
-        policy,
+        replace(policy, refined_designs=False),
         min(knit.wale_spacing_m, knit.course_spacing_m),
         max_stride(fibers_per_ply(knit, spec, yarn), policy.min_fibers_per_ply),
         design_run_m(designs[1:], (knit.course_spacing_m,)),

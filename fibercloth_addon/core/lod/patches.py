@@ -34,6 +34,7 @@ from ..volume.level_match import (
     matched_grid,
     ray_origins,
 )
+from ..volume.refine import refined_by
 from ..volume.voxelize import (
     VOXELIZER_VERSION,
     Segments,
@@ -48,9 +49,12 @@ from .sampling import (
     keeps_yarn,
     length_factor,
     level_bundles,
+    look_capsules,
+    look_run,
     run_points_per_voxel,
     thinned_set_bundles,
     volume_run,
+    yarn_look_widths,
     yarn_proxies_at,
     yarn_proxy_bundles,
     yarn_proxy_radii,
@@ -250,6 +254,18 @@ class FlatPatch:
             {"level": [level, voxel_m]}, measure, _as_dict, _restorer(LevelMatch)
         )
 
+    def capsules_over(self, side_m: float, voxel_m: float, by_set: bool) -> list[FiberBundle]:
+        """Every yarn's centreline capsules over a square of ``side_m`` for look grids of
+        ``voxel_m`` voxels (``sampling.look_capsules``; ``by_set``: the warp's of look
+        0, the weft's of look 1, else all of look 0)."""
+        raise NotImplementedError
+
+    def refined(self, grid: VoxelGrid, voxel_m: float, by_set: bool = False) -> VoxelGrid:
+        """A level's (matched) ``grid`` over the patch refined to ``voxel_m`` where the
+        patch's yarns lie (``refine.refined_by``), as a designed garment's level is."""
+        capsules = self.capsules_over(self.grid_side(grid.voxel_size_m), voxel_m, by_set)
+        return refined_by(grid, fiber_segments(capsules, np.float32), voxel_m)
+
     def matched_level(
         self, level: int, voxel_m: float, by_set: bool = False
     ) -> tuple[VoxelGrid, LevelMatch]:
@@ -297,6 +313,16 @@ class MatchPatch(FlatPatch):
             self.fabric, self.spec, self.yarn, layout.warp_paths, layout.weft_paths, every
         )
         return sum(sets, [])
+
+    def capsules_over(self, side_m: float, voxel_m: float, by_set: bool) -> list[FiberBundle]:
+        layout = self._layout(side_m)
+        capsules = []
+        for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
+            width = yarn_look_widths(self.fabric, self.spec, self.yarn, (None, None), k, [0])
+            slot = k if by_set else 0
+            runs = [(0, look_run(p, voxel_m)) for p in paths]
+            capsules += look_capsules(runs, [[(slot, width[0][0][1])]])
+        return capsules
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
         layout = self._layout(side_m)

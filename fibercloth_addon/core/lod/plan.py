@@ -42,7 +42,9 @@ class LevelPolicy:
     fitted to the fibers' rendered look (``fit_look``, ``core.volume.volume_look``; else the
     table's); the fewest fibers per ply a thinned curve level keeps; and the voxels a
     designed cloth's narrowest colour run holds where the run spans more than a pixel
-    (``run_voxels``, ``design_voxel_m``).
+    (``run_voxels``, ``design_voxel_m``): with ``refined_designs`` the level of one look
+    refined to those voxels where its yarns lie (``TilePlan.design_level``), else that
+    finer level built itself.
 
     Curves while a yarn spacing spans a pixel, the sparsest keeping one fiber per
     ply: at a grazing view the volume then begins only where a yarn is under a
@@ -61,6 +63,7 @@ class LevelPolicy:
     fit_look: bool = True
     min_fibers_per_ply: int = MIN_PROXIES_PER_PLY
     run_voxels: int = 8
+    refined_designs: bool = True
 
     def __post_init__(self) -> None:
         check_real("tile_m", self.tile_m, 1e-4, 1.0)
@@ -76,6 +79,8 @@ class LevelPolicy:
             raise InputError(f"fit_look must be True or False, got {self.fit_look!r}")
         check_int("min_fibers_per_ply", self.min_fibers_per_ply, 1, 64)
         check_int("run_voxels", self.run_voxels, 1, 64)
+        if not isinstance(self.refined_designs, bool):
+            raise InputError(f"refined_designs must be True or False, got {self.refined_designs!r}")
 
 
 @dataclass
@@ -83,13 +88,23 @@ class TilePlan:
     """Levels of a grid of flat tiles: ``level`` (nx, ny) int (``EVERY_FIBER``, a thinned
     curve level, a volume level >= 0, ``OFFSCREEN`` or ``OFF_MESH``), ``footprint_m``
     (nx, ny) metres per pixel at each tile's nearest point (inf where unseen),
-    ``tile_m`` and the finest voxel ``voxel_m``."""
+    ``tile_m`` and the finest voxel ``voxel_m``; ``design_levels`` (nx, ny): the level
+    whose voxels a designed cloth's colour runs need on each tile (None: the tile's
+    level), to which its volume level's grid is refined (``refine.refined_grid``)."""
 
     level: np.ndarray
     footprint_m: np.ndarray
     tile_m: float
     voxel_m: float
     policy: LevelPolicy = field(repr=False)
+    design_levels: "np.ndarray | None" = None
+
+    def design_level(self, level: int) -> int:
+        """The level whose voxels volume ``level``'s grid has on a designed cloth: the
+        finest any of its tiles needs, at most ``level``."""
+        if self.design_levels is None:
+            return level
+        return int(min(level, self.design_levels[self.level == level].min(initial=level)))
 
     def levels_at(self, flat: np.ndarray) -> np.ndarray:
         """Level of the tile holding each flat point (N, 2+) (x along U, y along V, m)."""
@@ -141,7 +156,12 @@ def shot_plan(plans: "list[TilePlan]") -> TilePlan:
         raise InputError("a shot's plans must tile one chart alike (the mesh's UVs changed)")
     footprint = np.min(np.stack([p.footprint_m for p in plans]), axis=0)
     level = finest_levels([p.level for p in plans])
-    return TilePlan(level, footprint, first.tile_m, first.voxel_m, first.policy)
+    designs = None
+    if any(p.design_levels is not None for p in plans):
+        designs = finest_levels(
+            [p.level if p.design_levels is None else p.design_levels for p in plans]
+        )
+    return TilePlan(level, footprint, first.tile_m, first.voxel_m, first.policy, designs)
 
 
 def finest_voxel_m(section_height_m: float, fiber_radius_m: float) -> float:
@@ -189,7 +209,11 @@ def plan_tiles(
     footprint = camera.footprint_m(flat_centre, flat_radius).reshape(nx, ny)
     footprint = np.where(seen, footprint, np.inf)
     fiber_px = 2.0 * fiber_radius_m / footprint
-    volume_level = _coarsest_levels(design_voxel_m(footprint, run_m, policy), voxel_m, policy)
+    design_level = _coarsest_levels(design_voxel_m(footprint, run_m, policy), voxel_m, policy)
+    volume_level = design_level
+    if policy.refined_designs:
+        one_look = design_voxel_m(footprint, math.inf, policy)
+        volume_level = _coarsest_levels(one_look, voxel_m, policy)
     with np.errstate(divide="ignore"):
         thin = np.ceil(np.log2(np.maximum(policy.fiber_px / fiber_px, 1.0)))
     curves = (thin <= math.log2(most_stride)) & (spacing_m >= policy.yarn_px * footprint)
@@ -200,7 +224,8 @@ def plan_tiles(
             flat_centre.reshape(nx, ny, 3), radius, seen, level, t, voxel_m, policy
         )[~seen]
     level[count == 0] = OFF_MESH
-    return TilePlan(level, footprint, t, voxel_m, policy)
+    designs = np.where((level >= 0) & seen, np.minimum(design_level, level), level)
+    return TilePlan(level, footprint, t, voxel_m, policy, designs)
 
 
 def design_voxel_m(footprint_m: np.ndarray, run_m: float, policy: LevelPolicy) -> np.ndarray:

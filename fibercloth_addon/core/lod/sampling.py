@@ -9,7 +9,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..textile.swatch import NO_DESIGN, fabric_set_bundles, fabric_yarn
+from ..textile.design.sets import BlendFibers
+from ..textile.swatch import NO_DESIGN, fabric_set_bundles, fabric_yarn, set_looks
 from ..textile.yarn import FiberBundle
 from ..volume.voxelize import subvoxels_for
 
@@ -22,6 +23,7 @@ YARN_PROXY_POINTS_PER_VOXEL = 2  # what a yarn proxy keeps: as fiber proxies sam
 # (``yarn_proxies_at``): a yarn's plies and fibers then lie within an eighth of a
 # sub-voxel of its axis, below what the level's variance resolves.
 YARN_PROXY_WIDTHS = 4.0
+LOOK_POINTS_PER_VOXEL = 2  # centreline points per voxel a refined level's yarn capsules keep
 YARN_CALIBRATION_M = 0.05  # straight yarn measuring a set's projected width per metre
 # A level's (designs, yarn indices of its warp and weft runs): ``fabric_set_bundles``'s
 # last two arguments; the runs of a garment are pieces of numbered yarns.
@@ -264,3 +266,60 @@ def yarn_proxy_bundles(runs_by_set, radii, plies: int) -> list[FiberBundle]:
         for run in runs
         if len(run) >= 2
     ]
+
+
+def look_run(run: np.ndarray, voxel_m: float) -> np.ndarray:
+    """A flat yarn run (N, 3) as a level refined to ``voxel_m`` voxels keeps it: about
+    ``LOOK_POINTS_PER_VOXEL`` of its points per voxel (by its mean step), its end
+    points among them."""
+    step = float(np.linalg.norm(np.diff(run, axis=0), axis=1).mean()) if len(run) > 1 else 0.0
+    every = max(1, int(voxel_m / LOOK_POINTS_PER_VOXEL / max(step, 1e-300)))
+    return run[np.r_[np.arange(0, len(run) - 1, every), len(run) - 1]]
+
+
+def yarn_look_widths(
+    fabric, spec, yarn, designs, which: int, indices: "list[int]"
+) -> "list[list[tuple[int, float]]]":
+    """Per yarn of set ``which`` at set ``indices``, its looks' slots and the projected
+    width (m^2 per m of yarn: sum 2 r over the fibers) each holds of it: its look's,
+    or a blend's components by their share of the fibers and radius (the yarns'
+    diameter spread, a few %, left out: a refined level takes shares of them)."""
+    tex = (fabric.warp_tex, fabric.weft_tex)[which]
+    looks = set_looks(
+        designs[which], indices, yarn, lambda own_spec, own: fabric_yarn(fabric, own_spec, own, tex)
+    )
+    if looks is None:
+        own = fabric_yarn(fabric, spec, yarn, tex)
+        return [[(0, 2.0 * spec.radius_m * own.plies * own.fibers_per_ply)]] * len(indices)
+    out = []
+    for own_spec, own, slot in looks:
+        fibers = own.plies * own.fibers_per_ply
+        if isinstance(slot, BlendFibers):
+            parts = zip(slot.slots, slot.counts, slot.radii, strict=True)
+            out.append([(k, 2.0 * r * c * fibers) for k, c, r in parts])
+        else:
+            out.append([(slot, 2.0 * own_spec.radius_m * fibers)])
+    return out
+
+
+def look_capsules(runs: "list[tuple[int, np.ndarray]]", widths: list) -> list[FiberBundle]:
+    """Per mapped run (the index of its yarn in ``widths``, (N, 3)) a bundle of one
+    capsule chain along it per look of its yarn (``yarn_look_widths``), of radius half
+    that look's width: where a refined level's extinction lies and which looks it is
+    (``refine.refined_by``)."""
+    bundles = []
+    for i, run in runs:
+        if len(run) < 2:
+            continue
+        slots, width = (np.array(a) for a in zip(*widths[i], strict=True))
+        bundles.append(
+            FiberBundle(
+                points=np.repeat(np.asarray(run, dtype=np.float32)[None], len(slots), axis=0),
+                radius_m=(0.5 * width).astype(np.float32),
+                ply=np.zeros(len(slots), dtype=np.int32),
+                random=np.zeros(len(slots), dtype=np.float32),
+                flyaway=np.zeros(len(slots), dtype=np.int32),
+                look=slots.astype(np.int32),
+            )
+        )
+    return bundles

@@ -466,13 +466,21 @@ def polylines_on_surface(
     """Flat polylines (each (N, 3)) mapped onto the surface point by point
     (``map_flat``), all in one batch; a polyline with points off the mesh is split
     there into its stretches of at least two points on it."""
+    return [piece for _, piece in numbered_polylines_on_surface(surface, polylines, origin)]
+
+
+def numbered_polylines_on_surface(
+    surface: UVSurface, polylines: list[np.ndarray], origin: np.ndarray
+) -> list[tuple[int, np.ndarray]]:
+    """``polylines_on_surface``, each stretch with the index of its flat polyline."""
     if not polylines:
         return []
     points, valid = surface.map_flat(np.concatenate(polylines).astype(np.float64), origin)
     cuts = np.cumsum([len(p) for p in polylines])[:-1]
     out = []
-    for mapped, on in zip(np.split(points, cuts), np.split(valid, cuts), strict=True):
-        out += [mapped] if on.all() else [mapped[a:b] for a, b in _stretches(on)]
+    pairs = zip(np.split(points, cuts), np.split(valid, cuts), strict=True)
+    for i, (mapped, on) in enumerate(pairs):
+        out += [(i, mapped)] if on.all() else [(i, mapped[a:b]) for a, b in _stretches(on)]
     return out
 
 

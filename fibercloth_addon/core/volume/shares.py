@@ -40,7 +40,7 @@ import numpy as np
 from ..base.errors import InputError
 from .voxelize import VoxelGrid
 
-SHARES_VERSION = 4  # part of a designed cloth's VDB keys: bump when the look grids change
+SHARES_VERSION = 5  # part of a designed cloth's VDB keys: bump when the look grids change
 # The six face neighbours: on a sheet of voxels, even one stepping through a fold, every
 # empty voxel a point inside an occupied one interpolates from faces some occupied voxel
 # (all 26 neighbours took four times as long and add only voxels beside the cloth's

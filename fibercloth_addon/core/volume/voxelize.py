@@ -180,6 +180,7 @@ def voxelize(
     subvoxels: Optional[int] = None,
     padding_voxels: int = 1,
     direction: Optional[Sequence[float]] = None,
+    frame: "tuple[np.ndarray, tuple[int, int, int]] | None" = None,
 ) -> VoxelGrid:
     """Voxelize fiber segments (see the module docstring).
 
@@ -189,7 +190,10 @@ def voxelize(
     ``padding_voxels`` empty voxels surround the fibers. Zero-length segments carry no
     extinction and are dropped. Work is bounded: at most ``MAX_VOXELS`` voxels in the
     bounds and
-    ``MAX_PIECES`` sub-voxel pieces. Vectorized over pieces.
+    ``MAX_PIECES`` sub-voxel pieces. Vectorized over pieces. ``frame`` (origin in m,
+    shape in voxels; with ``voxel_size_m``) fixes the grid in place of the fibers'
+    padded bounds - a grid aligned with another (``finer_frame``); a piece outside it
+    counts in the voxel of its edge nearest it.
     """
     if segments.count == 0:
         raise InputError("segments is empty: nothing to voxelize")
@@ -213,6 +217,8 @@ def voxelize(
     high = np.maximum(segments.start.max(0), segments.end.max(0)).astype(np.float64) + r_max
     if (voxel_size_m is None) == (resolution is None):
         raise InputError("give exactly one of voxel_size_m or resolution")
+    if frame is not None and voxel_size_m is None:
+        raise InputError("a frame needs voxel_size_m")
     if resolution is not None:
         check_int("resolution", resolution, 1, 4096)
         h = float(np.max(high - low)) / resolution
@@ -227,6 +233,8 @@ def voxelize(
         64,
     )
     cells = np.maximum(1.0, np.ceil((high - low) / h - 1e-9)) + 2 * pad
+    if frame is not None:
+        cells = np.array(frame[1], dtype=np.float64)
     if float(np.prod(cells)) > MAX_VOXELS:
         raise InputError(
             f"voxel_size_m = {h:.3g} m gives {int(cells[0])} x {int(cells[1])} x "
@@ -234,7 +242,7 @@ def voxelize(
             f"(voxelize.MAX_VOXELS); use larger voxels"
         )
     shape = tuple(int(n) for n in cells)
-    origin = low - pad * h
+    origin = low - pad * h if frame is None else np.asarray(frame[0], dtype=np.float64)
     w = None if direction is None else unit_direction(direction)
 
     h_sub = h / k
@@ -285,6 +293,13 @@ def voxelize(
         direction=None if w is None else tuple(float(x) for x in w),
         look_share=share,
     )
+
+
+def finer_frame(grid: VoxelGrid, factor: int) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """The ``frame`` of a grid ``factor`` times finer than ``grid`` over its bounds:
+    its voxel factor i + (0 .. factor - 1) per axis subdivides ``grid``'s voxel i."""
+    check_int("factor", factor, 1, 64)
+    return grid.origin_m.copy(), tuple(int(n) * factor for n in grid.shape)
 
 
 def _pieces(segments: Segments, h_sub: float, block: int = 1_000_000) -> np.ndarray:
