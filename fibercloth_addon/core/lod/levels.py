@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 EVERY_FIBER, OFFSCREEN, OFF_MESH = -1, -100, -101  # thinned curves: EVERY_FIBER - k (curve_level)
-LOD_VERSION = 8  # part of the level VDBs' content keys: bump when what a level holds changes
+LOD_VERSION = 9  # part of the level VDBs' content keys: bump when what a level holds changes
 OFFSCREEN_CHOICES = ("volume", "drop")
 VOLUME_RANK = 1000  # detail_rank of volume level 0: past every thinned curve level
 

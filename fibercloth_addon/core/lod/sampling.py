@@ -23,7 +23,7 @@ YARN_PROXY_POINTS_PER_VOXEL = 2  # what a yarn proxy keeps: as fiber proxies sam
 # (``yarn_proxies_at``): a yarn's plies and fibers then lie within an eighth of a
 # sub-voxel of its axis, below what the level's variance resolves.
 YARN_PROXY_WIDTHS = 4.0
-LOOK_POINTS_PER_VOXEL = 2  # centreline points per voxel a refined level's yarn capsules keep
+LOOK_POINTS_PER_VOXEL = 1  # centreline points per voxel a refined level's yarn capsules keep
 YARN_CALIBRATION_M = 0.05  # straight yarn measuring a set's projected width per metre
 # A level's (designs, yarn indices of its warp and weft runs): ``fabric_set_bundles``'s
 # last two arguments; the runs of a garment are pieces of numbered yarns.
