@@ -199,8 +199,12 @@ def checks_case(resolution: int, samples: int) -> dict:
     return {"switch_distance_m": switch, "checks": rows}
 
 
-SCARF_CASES = {"gingham": (True, True), "gingham_finer_level": (True, False)}
-SCARF_CASES["one look"] = (False, True)  # (designed, refined_designs)
+# Each scarf: (designed, LevelPolicy.refined_designs).
+SCARF_CASES = {
+    "gingham": (True, True),
+    "gingham_finer_level": (True, False),
+    "one look": (False, True),
+}
 
 
 def scarf_child(case: str) -> dict:

@@ -82,10 +82,11 @@ def garment_on_mesh(
 
     def looks_at(level: int) -> ClothLooks:
         """The cloth's looks on volume ``level`` (fitted once per fitted level, on its
-        patch refined as a designed cloth's level is: ``TilePlan.design_level``)."""
+        patch refined as a designed cloth's level is: ``TilePlan.design_level``, the
+        level itself for one look or a knit)."""
         at = fitted_at[level] if fit else 0
         if at not in found:
-            finer = plan.design_level(at) if designed and not knit else at
+            finer = plan.design_level(at)
             refined = finer if finer < at else None
             found[at] = cloth_volume_looks(preset, cloth, fit, cache_dir, progress, at, refined)
         return found[at]
@@ -188,7 +189,7 @@ def garment_on_mesh(
     else:
         objects = set_objects(preset, (parts.warp, parts.weft), designs, name, cache_dir)
     for level, files in written.items():
-        h = plan.voxel_size(plan.design_level(level) if designed else level)  # its grid's voxel
+        h = plan.voxel_size(plan.design_level(level))  # its grid's voxel, refined or not
         paths = [path for path, _ in files]
         label = f"{name}_volume_L{level}"
         obj = (

@@ -318,10 +318,12 @@ class MatchPatch(FlatPatch):
         layout = self._layout(side_m)
         capsules = []
         for k, paths in enumerate((layout.warp_paths, layout.weft_paths)):
-            width = yarn_look_widths(self.fabric, self.spec, self.yarn, (None, None), k, [0])
-            slot = k if by_set else 0
+            # the set's own yarn (no design), of look k by set, else 0
+            ((_, width),) = yarn_look_widths(
+                self.fabric, self.spec, self.yarn, (None, None), k, [0]
+            )[0]
             runs = [(0, look_run(p, voxel_m)) for p in paths]
-            capsules += look_capsules(runs, [[(slot, width[0][0][1])]])
+            capsules += look_capsules(runs, [[(k if by_set else 0, width)]])
         return capsules
 
     def proxies_over(self, level: int, voxel_m: float, side_m: float) -> list[FiberBundle]:
