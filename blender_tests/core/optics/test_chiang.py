@@ -13,9 +13,13 @@ from support.references import smooth_circle_reference
 N_PHI = 72
 
 
-def sphere_grid(theta_centre, n_theta=160, n_phi=720, half_width=0.25):
+def sphere_grid(theta_centre, n_theta=48, n_phi=720, half_width=0.25):
     """theta_o in a band around the specular cone (the lobes' support at low
-    roughness), phi_o over the circle; with the energy weight cos^2(theta_o) dtheta dphi."""
+    roughness), phi_o over the circle; with the energy weight cos^2(theta_o) dtheta dphi.
+    The longitudinal lobes are smooth, near-Gaussian of std >= 0.03 rad at b_m = 0.04:
+    about three of the band's 0.0106-rad steps, which the rectangle rule integrates
+    nearly exactly (the test below misses by the same fractions of its tolerance, to
+    three digits, on a grid of 160 steps, in 5x the time)."""
     theta = np.linspace(theta_centre - half_width, theta_centre + half_width, n_theta)
     phi = -math.pi + (np.arange(n_phi) + 0.5) * 2 * math.pi / n_phi
     t, p = np.meshgrid(theta, phi, indexing="ij")

@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import numpy as np
 
@@ -310,27 +311,29 @@ def trilobal_profile(segments: int = TRILOBAL_SEGMENTS) -> CrossSection:
     )
 
 
-@lru_cache(maxsize=1)
-def cross_sections() -> dict[str, CrossSection]:
-    """The profile library, built (and validated) on first use."""
-    lib: dict[str, CrossSection] = {}
-    lib["polyester_round"] = build_section(
+def _polyester_round() -> CrossSection:
+    return build_section(
         "polyester_round",
         _ellipse_segments(1.0, 1.0),
         rotation_order=0,
         mirror=True,
         source="[AL16] SEM: round melt-spun filament (exact circle)",
     )
-    lib["polyester_trilobal"] = trilobal_profile()
-    # Silk brins are rounded triangles, some flattened (the two [AL16] silk sections).
-    lib["silk_triangular"] = build_section(
+
+
+# Silk brins are rounded triangles, some flattened (the two [AL16] silk sections).
+def _silk_triangular() -> CrossSection:
+    return build_section(
         "silk_triangular",
         _bspline_segments(_polar_control(lambda t: 1.0 + 0.14 * np.cos(3.0 * t), 72, 0.85)),
         rotation_order=1,
         mirror=True,
         source="[AL16] SEM: rounded triangle",
     )
-    lib["silk_flat"] = build_section(
+
+
+def _silk_flat() -> CrossSection:
+    return build_section(
         "silk_flat",
         _bspline_segments(
             _polar_control(lambda t: 1.0 + 0.18 * np.cos(3.0 * t) + 0.06 * np.cos(t), 72, 0.6)
@@ -339,12 +342,15 @@ def cross_sections() -> dict[str, CrossSection]:
         mirror=True,
         source="[AL16] SEM: flattened rounded triangle",
     )
-    # Raw cotton: collapsed bean/kidney with a slit lumen; the dent faces +x
-    # ([AL16] cotton sections; [HM08] ch. 1 cotton morphology).
+
+
+def _cotton_bean() -> CrossSection:
+    """Raw cotton: collapsed bean/kidney with a slit lumen; the dent faces +x ([AL16]
+    cotton sections; [HM08] ch. 1 cotton morphology)."""
     t = 2.0 * np.pi * np.arange(96) / 96
     dent = 0.24 * np.exp(-((np.sin(t) / 0.45) ** 2)) * (0.5 * (1.0 + np.cos(t))) ** 2
     bean = np.stack([0.62 * np.cos(t) - dent, np.sin(t)], axis=1)
-    lib["cotton_bean"] = build_section(
+    return build_section(
         "cotton_bean",
         _bspline_segments(bean),
         holes=[_ellipse_segments(0.04, 0.45, center=(-0.08, 0.0))],
@@ -352,8 +358,11 @@ def cross_sections() -> dict[str, CrossSection]:
         mirror=True,
         source="[AL16] SEM: bean with collapsed lumen",
     )
-    # Mercerized cotton: swollen, rounder, small round lumen ([AL16] "cotton merc.").
-    lib["cotton_mercerized"] = build_section(
+
+
+def _cotton_mercerized() -> CrossSection:
+    """Mercerized cotton: swollen, rounder, small round lumen ([AL16] "cotton merc.")."""
+    return build_section(
         "cotton_mercerized",
         _bspline_segments(_polar_control(lambda t: 1.0 - 0.08 * np.cos(2.0 * t), 64)),
         holes=[_ellipse_segments(0.1, 0.1)],
@@ -361,9 +370,12 @@ def cross_sections() -> dict[str, CrossSection]:
         mirror=True,
         source="[AL16] SEM: mercerized cotton, near-round with small lumen",
     )
-    # Wool: low-eccentricity ellipse; cuticle scales tilt the surface ~3.5 degrees
-    # along the axis (scale angle of keratin fibers, cf. Marschner et al. 2003).
-    lib["wool"] = build_section(
+
+
+def _wool() -> CrossSection:
+    """Wool: low-eccentricity ellipse; cuticle scales tilt the surface ~3.5 degrees
+    along the axis (scale angle of keratin fibers, cf. Marschner et al. 2003)."""
+    return build_section(
         "wool",
         _ellipse_segments(1.0, 0.9),
         rotation_order=2,
@@ -371,7 +383,44 @@ def cross_sections() -> dict[str, CrossSection]:
         cuticle_tilt_deg=3.5,
         source="[AL16] SEM: wool, near-elliptic with scales",
     )
-    return lib
+
+
+class SectionLibrary(Mapping):
+    """The profile library by name: each profile built (and validated) when first
+    asked for, so listing the names (the panel's menu, a preset's check) builds none
+    (building all seven took 0.3 s of every Blender start that loads the add-on)."""
+
+    def __init__(self, builders: "dict[str, Callable[[], CrossSection]]") -> None:
+        self._builders, self._built = builders, {}
+
+    def __getitem__(self, name: str) -> CrossSection:
+        if name not in self._built:
+            self._built[name] = self._builders[name]()
+        return self._built[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._builders)
+
+    def __len__(self) -> int:
+        return len(self._builders)
+
+
+_LIBRARY = SectionLibrary(
+    {
+        "polyester_round": _polyester_round,
+        "polyester_trilobal": trilobal_profile,
+        "silk_triangular": _silk_triangular,
+        "silk_flat": _silk_flat,
+        "cotton_bean": _cotton_bean,
+        "cotton_mercerized": _cotton_mercerized,
+        "wool": _wool,
+    }
+)
+
+
+def cross_sections() -> SectionLibrary:
+    """The profile library (``SectionLibrary``: profiles built on first use)."""
+    return _LIBRARY
 
 
 def get_cross_section(section: "str | CrossSection") -> CrossSection:
