@@ -8,12 +8,15 @@ import numpy as np
 import pytest
 
 from fibercloth_addon.core.volume.transmittance import (
+    _frame_along,
+    _ray_segment_distance_x,
     beer_lambert,
     clearances,
     effective_extinction,
     explicit_transmittance,
     first_hits,
     gamma_transmittance,
+    segment_spheres,
 )
 from fibercloth_addon.core.volume.voxelize import Segments
 
@@ -141,6 +144,34 @@ def test_clearances_agree_with_the_capsule_hits_at_every_radius_scale():
         hit = np.isfinite(first_hits(scaled, origins, direction, 0.15))
         assert 0.05 < hit.mean() < 0.95
         np.testing.assert_array_equal(clear <= f, hit)
+
+
+def test_clearances_of_the_rays_filters_equal_every_pair():
+    """Short capsules and a few 10x longer (wider than the filter's cells), rays in
+    four directions from sparse origins: every clearance <= 1 (a hit) found through the
+    filters (bounding spheres shared by the directions, then boxes and columns) equals
+    the least over every ray-capsule pair, ray for ray, and no hit is missed."""
+    rng = np.random.default_rng(12)
+    n = 4000
+    length = np.where(rng.random(n) < 0.02, 0.3, 0.03)
+    centre = rng.uniform(0.0, 1.0, (n, 3))
+    t = rng.normal(size=(n, 3))
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    half = 0.5 * length[:, None] * t
+    segs = Segments(centre - half, centre + half, rng.uniform(0.002, 0.01, n))
+    spheres = segment_spheres(segs)
+    assert len(spheres.wide) > 0
+    for direction in ((0.0, 0.0, -1.0), (0.6, 0.0, -0.8), (0.2, 0.9, -0.4), (1.0, 1.0, 1.0)):
+        origins = rng.uniform(0.1, 0.9, (400, 3))
+        clear = clearances(segs, origins, direction, 0.3, spheres=spheres)
+        rot = _frame_along(np.asarray(direction) / np.linalg.norm(direction))
+        o, a, b = origins @ rot.T, segs.start @ rot.T, segs.end @ rot.T
+        ray, seg = (x.ravel() for x in np.meshgrid(np.arange(400), np.arange(n), indexing="ij"))
+        every = _ray_segment_distance_x(o[ray], a[seg], b[seg], 0.3) / segs.radius[seg]
+        least = every.reshape(400, n).min(axis=1)
+        assert 0.05 < np.mean(least <= 1.0) < 0.95
+        np.testing.assert_array_equal(clear <= 1.0, least <= 1.0)
+        np.testing.assert_allclose(clear[least <= 1.0], least[least <= 1.0], rtol=1e-12)
 
 
 def test_explicit_rays_through_random_fibers_follow_the_boolean_model():

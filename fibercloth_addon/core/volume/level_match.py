@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..base.threads import thread_count, thread_map
-from .transmittance import clearances, log1p_ratio
+from .transmittance import clearances, log1p_ratio, segment_spheres
 from .voxelize import Segments, VoxelGrid
 
 MATCH_RAYS = 2500  # rays per direction: binomial stderr <= 0.5 / sqrt(2500 x 8) = 0.0035
@@ -129,8 +129,9 @@ def fiber_clearances(
     with its share of ``CLEARANCE_PAIRS`` ray-capsule pairs at once (the memory of one)."""
     pairs = list(zip(origins, directions, strict=True))
     chunk = CLEARANCE_PAIRS // thread_count(len(pairs))
+    spheres = segment_spheres(segments)  # once for every direction
     return np.concatenate(
-        thread_map(lambda pair: clearances(segments, *pair, reach_m, chunk), pairs)
+        thread_map(lambda pair: clearances(segments, *pair, reach_m, chunk, spheres), pairs)
     )
 
 

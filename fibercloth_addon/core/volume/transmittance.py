@@ -17,6 +17,7 @@ rounding, and no input in [0, 1e12] yields NaN or inf.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -105,14 +106,85 @@ def _frame_along(direction: np.ndarray) -> np.ndarray:
     return np.stack([direction, u, np.cross(direction, u)])
 
 
+@dataclass(frozen=True)
+class SegmentSpheres:
+    """Each segment's bounding sphere (``segment_spheres``): ``centre`` (n, 3) and
+    ``radius`` (n,) float32, m, the radius padded past float32's rounding of the
+    centre; ``cell`` (m) the radii's 99th percentile and ``wide`` the segments whose
+    sphere is wider; made once for the rays of many directions."""
+
+    centre: np.ndarray
+    radius: np.ndarray
+    cell: float
+    wide: np.ndarray
+
+
+def segment_spheres(segments: Segments) -> SegmentSpheres:
+    """The spheres about each segment's midpoint holding its capsule: half its length
+    plus its radius, padded by 4 float32 ulps of the centre's largest coordinate."""
+    start = np.asarray(segments.start, dtype=np.float64)
+    end = np.asarray(segments.end, dtype=np.float64)
+    centre = 0.5 * (start + end)
+    reach = 0.5 * np.linalg.norm(end - start, axis=1) + segments.radius
+    pad = 4.0 * np.finfo(np.float32).eps * np.abs(centre).max(initial=0.0) + 1e-12
+    radius = (reach + pad).astype(np.float32)
+    k = int(0.99 * (len(radius) - 1))
+    cell = float(np.partition(radius, k)[k]) if len(radius) else 1.0
+    return SegmentSpheres(centre.astype(np.float32), radius, cell, np.flatnonzero(radius > cell))
+
+
+def _near_some_ray(
+    spheres: SegmentSpheres, rot: np.ndarray, o: np.ndarray, max_distance: float
+) -> np.ndarray:
+    """Indices of the segments whose sphere some ray (rotated origins ``o`` along +x,
+    ``max_distance`` long) may pass within: across the rays, the sphere's square
+    (half-side its radius) holding a ray's (y, z); along them, within their reach. The
+    rays are marked on cells of the spheres' ``cell``, dilated by one cell, and each
+    sphere reads its centre's cell (the ``wide`` ones are kept). A superset of what
+    ``_along_x`` and ``_column_pairs`` keep, at a float32 product per segment (a knit
+    patch's 1.9 M segments against 2500 rays a direction, 8 directions on 2 threads:
+    3.65 -> 1.85 s, 17 % of the segments left to them)."""
+    cell = spheres.cell
+    across = o[:, 1:]
+    base = across.min(0) - 2.0 * cell
+    cells = np.floor((across.max(0) - base) / cell).astype(np.int64) + 3
+    if cells.prod() > _FILTER_CELLS:  # rays spread far wider than the segments: no filter
+        candidates = np.arange(len(spheres.radius))
+    else:
+        occupied = np.zeros(cells, dtype=bool)
+        at = np.floor((across - base) / cell).astype(np.int64)
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                occupied[at[:, 0] + dy, at[:, 1] + dz] = True
+        g = (spheres.centre @ rot[1:].T.astype(np.float32) - base.astype(np.float32)) / np.float32(
+            cell
+        )
+        inside = np.flatnonzero(
+            (g[:, 0] >= 0) & (g[:, 0] < cells[0]) & (g[:, 1] >= 0) & (g[:, 1] < cells[1])
+        )
+        at_centre = g[inside].astype(np.int32)
+        near = inside[occupied[at_centre[:, 0], at_centre[:, 1]]]
+        candidates = np.union1d(near, spheres.wide)
+    x = spheres.centre[candidates] @ rot[0].astype(np.float32)
+    reach = spheres.radius[candidates]
+    along = (x + reach >= o[:, 0].min()) & (x - reach <= o[:, 0].max() + max_distance)
+    return candidates[along]
+
+
 def _along_x(
-    segments: Segments, origins: np.ndarray, direction: Sequence[float], max_distance: float
+    segments: Segments,
+    origins: np.ndarray,
+    direction: Sequence[float],
+    max_distance: float,
+    spheres: "SegmentSpheres | None" = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Origins and capsule ends rotated so that ``direction`` is +x, and the radii,
-    keeping only the segments some ray can reach within ``max_distance``."""
+    keeping only the segments some ray can reach within ``max_distance`` (first the
+    ones near a ray, ``_near_some_ray``, from ``spheres`` or the segments' own)."""
     rot = _frame_along(unit_direction(direction))
     o = np.asarray(origins, dtype=np.float64) @ rot.T
-    a, b, r = segments.start @ rot.T, segments.end @ rot.T, segments.radius
+    near = _near_some_ray(spheres or segment_spheres(segments), rot, o, max_distance)
+    a, b, r = segments.start[near] @ rot.T, segments.end[near] @ rot.T, segments.radius[near]
     lo_x, hi_x = np.minimum(a[:, 0], b[:, 0]) - r, np.maximum(a[:, 0], b[:, 0]) + r
     keep = (hi_x >= o[:, 0].min()) & (lo_x <= o[:, 0].max() + max_distance)
     return o, a[keep], b[keep], r[keep]
@@ -197,11 +269,13 @@ def _least_over_pairs(
     max_distance: float,
     chunk_pairs: int,
     value: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    spheres: "SegmentSpheres | None" = None,
 ) -> np.ndarray:
     """Per ray the least ``value(o, a, b, r)`` (rows of ray origins and capsules, in
     the frame where the rays run along +x) over its candidate capsules
-    (``_column_pairs``); inf for a ray with none."""
-    o, a, b, r = _along_x(segments, origins, direction, max_distance)
+    (``_column_pairs``); inf for a ray with none. ``spheres``: the segments' own
+    (``segment_spheres``), when made once for many calls."""
+    o, a, b, r = _along_x(segments, origins, direction, max_distance, spheres)
     least = np.full(len(o), np.inf)
     for rays, n_pairs, ray_of, seg in _column_pairs(o, a, b, r, chunk_pairs):
         values = value(o[ray_of], a[seg], b[seg], r[seg])
@@ -234,6 +308,7 @@ def clearances(
     direction: Sequence[float],
     max_distance: float,
     chunk_pairs: int = 4_000_000,
+    spheres: "SegmentSpheres | None" = None,
 ) -> np.ndarray:
     """Per ray (from each origin along ``direction``, ``max_distance`` long) the least
     over the capsules of (distance from the ray to the capsule's axis segment) /
@@ -248,6 +323,7 @@ def clearances(
         max_distance,
         chunk_pairs,
         lambda o, a, b, r: _ray_segment_distance_x(o, a, b, max_distance) / r,
+        spheres,
     )
 
 
