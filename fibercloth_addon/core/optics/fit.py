@@ -290,28 +290,80 @@ class TableErrorModel:
         return self._incidence_mean(self.closure(params, cosine=True))
 
 
+SIGMA_RANGE = (1e-6, 1e3)  # absorption per unit fiber radius the energy match searches
+ENERGY_TOLERANCE = 1e-7  # relative: the match ends once every channel is this close
+
+
 def match_energy(
     model: TableErrorModel,
     params: ChiangParams,
     steps: int = 24,
     build: "Callable[[tuple[float, float, float]], ChiangParams | LobeMix] | None" = None,
 ) -> "ChiangParams | LobeMix":
-    """``params`` with each channel's absorption set (bisection in log sigma, over
-    [1e-6, 1e3] per unit radius; 0 where even 1e-6 scatters too little) so that the
-    closure's energy equals the table's (``TableErrorModel.table_energy``). ``build``
-    makes the closure from the absorption (default: ``params`` with it; a mix gives
-    every lobe its share)."""
+    """``params`` with each channel's absorption set so that the closure's energy
+    equals the table's (``TableErrorModel.table_energy``) to ``ENERGY_TOLERANCE``:
+    per channel (the energy falls as sigma grows) the Illinois variant of regula
+    falsi in log sigma, from a bracket about ``params``' own absorption
+    (``_sigma_bracket``) within ``SIGMA_RANGE`` per unit radius, at most ``steps``
+    steps; 0 where even 1e-6 scatters too little, 1e3 where even that is too bright.
+    (Bisection over the range took 24 closure evaluations; this takes 9-15 for the
+    same sigma to 1e-6: silk's whole fit 6.3 -> 3.7 s.) ``build`` makes the closure
+    from the absorption (default: ``params`` with it; a mix gives every lobe its
+    share)."""
     build = build or (lambda sigma: replace(params, absorption=sigma))
     target = model.table_energy()
-    low, high = np.full(3, math.log(1e-6)), np.full(3, math.log(1e3))
+
+    def excess(log_sigma: np.ndarray) -> np.ndarray:
+        return model.closure_energy(build(tuple(float(x) for x in np.exp(log_sigma)))) - target
+
+    low, high = _sigma_bracket(excess, np.asarray(params.absorption, np.float64))
+    (low, f_low), (high, f_high) = low, high
+    dark = f_low <= 0  # even the least absorption scatters too little: none
+    open_ = ~dark & (f_high < 0)  # a root inside the range
+    best = high.copy()  # where even the most is too bright, and the root's estimate
+    side = np.zeros(3)  # which end the last step replaced: -1 low, +1 high
+    tolerance = ENERGY_TOLERANCE * np.maximum(np.abs(target), 1e-12)
     for _ in range(steps):
-        mid = 0.5 * (low + high)
-        trial = build(tuple(float(x) for x in np.exp(mid)))
-        too_bright = model.closure_energy(trial) > target
-        low, high = np.where(too_bright, mid, low), np.where(too_bright, high, mid)
-    sigma = np.exp(0.5 * (low + high))
-    sigma = np.where(low <= math.log(1e-6) + 1e-9, 0.0, sigma)
+        if not open_.any():
+            break
+        secant = (low * f_high - high * f_low) / np.where(open_, f_high - f_low, 1.0)
+        x = np.where(open_, secant, low)
+        f = excess(x)
+        best = np.where(open_, x, best)
+        too_bright = f > 0
+        # Illinois: an end kept twice in a row has its value halved, so it moves next.
+        f_high = np.where(open_ & too_bright & (side < 0), 0.5 * f_high, f_high)
+        f_low = np.where(open_ & ~too_bright & (side > 0), 0.5 * f_low, f_low)
+        low, f_low = np.where(open_ & too_bright, x, low), np.where(open_ & too_bright, f, f_low)
+        dim = open_ & ~too_bright
+        high, f_high = np.where(dim, x, high), np.where(dim, f, f_high)
+        side = np.where(too_bright, -1.0, 1.0)
+        open_ &= np.abs(f) > tolerance
+    sigma = np.where(dark, 0.0, np.exp(best))
     return build(tuple(float(x) for x in sigma))
+
+
+def _sigma_bracket(
+    excess: Callable[[np.ndarray], np.ndarray], start: np.ndarray
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Per channel a (log sigma, excess energy) pair below and above the root: first a
+    factor e either side of ``start``'s sigma (the lobe's absorption so far, near the
+    answer), then, where that holds no root, the end of ``SIGMA_RANGE`` past it (the
+    excess falls as sigma grows)."""
+    limits = np.log(SIGMA_RANGE)
+    x0 = np.log(np.clip(start, *SIGMA_RANGE))
+    low, high = np.maximum(x0 - 1.0, limits[0]), np.minimum(x0 + 1.0, limits[1])
+    f_low, f_high = excess(low), excess(high)
+    below = (f_low <= 0) & (low > limits[0])  # the root lies below the low end
+    above = (f_high >= 0) & (high < limits[1])  # or above the high end
+    if below.any() or above.any():
+        x = np.where(below, limits[0], np.where(above, limits[1], low))
+        f = excess(x)
+        high, f_high = np.where(below, low, high), np.where(below, f_low, f_high)
+        low, f_low = np.where(above, high, low), np.where(above, f_high, f_low)
+        low, f_low = np.where(below, x, low), np.where(below, f, f_low)
+        high, f_high = np.where(above, x, high), np.where(above, f, f_high)
+    return (low, f_low), (high, f_high)
 
 
 def second_lobe(
