@@ -100,11 +100,10 @@ def test_a_cloth_simulated_drape_is_followed(blender):
         spacing.append(0.5 * np.median(np.linalg.norm(a[:n] - b[:n], axis=1)))
     assert np.median(spacing) == pytest.approx(0.01 / FABRIC.ends_per_cm, rel=0.02)
     grid_step = 0.3 / 24
-    for path in warps:
-        nearest = np.min(
-            np.linalg.norm(path[:, None, :] - surface.positions[None, :, :], axis=2), axis=1
-        )
-        assert nearest.max() <= grid_step
+    vertices = surface.positions
+    for path in warps:  # squared distances by one product (float64: ~1e-9 m off)
+        squared = (path**2).sum(1)[:, None] + (vertices**2).sum(1)[None] - 2.0 * path @ vertices.T
+        assert np.sqrt(np.maximum(squared.min(axis=1), 0.0)).max() <= grid_step
 
 
 def test_garment_builds_fibers_near_and_sparse_volumes_far(blender, tmp_path, monkeypatch):
