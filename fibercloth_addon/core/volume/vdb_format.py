@@ -100,10 +100,15 @@ def _offsets(local: np.ndarray, log2: int) -> np.ndarray:
     return (local[:, 0] << (2 * log2)) | (local[:, 1] << log2) | local[:, 2]
 
 
+# zlib's fastest level: a designed scarf's 12 grids (21 MB) wrote in 2.30 s at the
+# default level 6, in 1.62 s at 1 for 9 % more bytes (float data compresses little more).
+ZLIB_LEVEL = 1
+
+
 def _values(values: np.ndarray) -> bytes:
     """A node's value array: its flag byte, then zlib's bytes (or the raw ones)."""
     raw = np.ascontiguousarray(values, dtype="<f4").tobytes()
-    zipped = zlib.compress(raw)
+    zipped = zlib.compress(raw, ZLIB_LEVEL)
     if len(zipped) < len(raw):
         return bytes([NO_MASK_AND_ALL_VALS]) + struct.pack("<q", len(zipped)) + zipped
     return bytes([NO_MASK_AND_ALL_VALS]) + struct.pack("<q", -len(raw)) + raw
