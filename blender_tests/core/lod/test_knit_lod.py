@@ -64,8 +64,8 @@ def test_knit_levels_pass_the_knits_light_in_unmatched_directions():
     fibers, stderr = patch.fiber_transmittance(held_out, 2048, seed=7)
     for level in (0, 2):
         h = patch.finest_voxel_m() * 2**level
-        match = patch.match(level, h)
-        grid, side = patch.level_grid(level, h)
+        grid, side = made = patch.level_grid(level, h)
+        match = patch.match(level, h, made)  # matched on the grid made here
         origins = patch.rays(side, h, held_out, 2048, seed=7)[0]
         passed = level_transmittance(grid, origins, held_out, match.offset)
         assert abs(passed - fibers) <= 3.0 * stderr + 0.03, (level, passed, fibers, match)

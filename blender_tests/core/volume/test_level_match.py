@@ -51,9 +51,9 @@ def test_matched_levels_pass_the_fibers_light_on_unseen_directions(scarf_patch, 
     patch = scarf_patch
     h0 = finest_voxel_m(min(s.height_m for s in patch.sections), patch.spec.radius_m)
     h = h0 * 2**level
-    match = patch.match(level, h)
+    grid, side = made = patch.level_grid(level, h)
+    match = patch.match(level, h, made)  # matched on the grid made here
     assert match.after == pytest.approx(match.fibers, abs=1e-4)
-    grid, side = patch.level_grid(level, h)
     for w, got, fibers, stderr, origins in held_out(patch, grid, side, h, match.offset):
         assert abs(got - fibers) <= 3.0 * stderr + MODEL_TOLERANCE, (level, w, got, fibers)
         if level == 1:
