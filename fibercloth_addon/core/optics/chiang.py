@@ -228,6 +228,10 @@ def far_field(
         a = [fresnel, (1 - fresnel) ** 2 * transmit]
         a.append(a[1] * transmit * fresnel)
         a.append(a[2] * fresnel * transmit / np.maximum(1.0 - transmit * fresnel, 1e-12))
-        total = sum(shape * a[p] for p, shape in shapes.items())
-        out[..., channel] = np.sum(total * wh, axis=-1)
+        # sum over lobes and offsets of shape x A_p x weight, contracted over h by einsum
+        # (no temporary of the full grid per lobe)
+        out[..., channel] = sum(
+            np.einsum("...h,...h->...", *np.broadcast_arrays(shape, a[p] * wh))
+            for p, shape in shapes.items()
+        )
     return out / np.maximum(np.cos(theta_i), 1e-12)[..., None]
