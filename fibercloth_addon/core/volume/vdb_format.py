@@ -41,8 +41,13 @@ MAGIC = 0x56444220
 FILE_VERSION = 224
 LIBRARY_VERSION = (11, 0)
 GRID_TYPE = "Tree_float_5_4_3"
+NO_MASK_OR_INACTIVE_VALS = 0  # a node's inactive values are all the background (0)
 NO_MASK_AND_ALL_VALS = 6
 COMPRESS_ZIP = 1
+# Leaves store only their active values (OpenVDB's mask compression): an inactive
+# voxel is the background 0, as every voxel this writer leaves out is.
+COMPRESS_ACTIVE_MASK = 2
+COMPRESSION = COMPRESS_ZIP | COMPRESS_ACTIVE_MASK
 LOG2 = (5, 4, 3)  # root children (4096^3), internal (128^3), leaves (8^3)
 SHIFTS = (12, 7, 3)  # log2 of each level's node width in voxels
 
@@ -105,13 +110,15 @@ def _offsets(local: np.ndarray, log2: int) -> np.ndarray:
 ZLIB_LEVEL = 1
 
 
-def _values(values: np.ndarray) -> bytes:
-    """A node's value array: its flag byte, then zlib's bytes (or the raw ones)."""
+def _values(values: np.ndarray, flag: int = NO_MASK_AND_ALL_VALS) -> bytes:
+    """A node's value array: its ``flag`` byte (every value, or with
+    ``NO_MASK_OR_INACTIVE_VALS`` the active ones only), then zlib's bytes (or the raw
+    ones)."""
     raw = np.ascontiguousarray(values, dtype="<f4").tobytes()
     zipped = zlib.compress(raw, ZLIB_LEVEL)
     if len(zipped) < len(raw):
-        return bytes([NO_MASK_AND_ALL_VALS]) + struct.pack("<q", len(zipped)) + zipped
-    return bytes([NO_MASK_AND_ALL_VALS]) + struct.pack("<q", -len(raw)) + raw
+        return bytes([flag]) + struct.pack("<q", len(zipped)) + zipped
+    return bytes([flag]) + struct.pack("<q", -len(raw)) + raw
 
 
 def _mask(bits: np.ndarray, size: int) -> bytes:
@@ -142,18 +149,19 @@ def _zero_values(size: int) -> bytes:
 
 
 def _leaves(ijk: np.ndarray, values: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, list]:
-    """Value masks (L, 64) uint8 and value buffers of the 8^3 leaves beginning at rows
-    ``starts`` of the sorted voxels, all at once."""
+    """Value masks (L, 64) uint8 and value buffers (the active values alone, in voxel
+    order: ``_depth_first`` sorts a leaf's voxels by their offset in it) of the 8^3
+    leaves beginning at rows ``starts`` of the sorted voxels."""
     first = np.zeros(len(ijk), dtype=bool)
     first[starts] = True
     leaf = np.cumsum(first) - 1
-    bits = _offsets(ijk & 7, 3)
-    dense = np.zeros((len(starts), 512), np.float32)
-    dense[leaf, bits] = values
     active = np.zeros((len(starts), 512), bool)
-    active[leaf, bits] = True
+    active[leaf, _offsets(ijk & 7, 3)] = True
     masks = np.packbits(active.reshape(-1, 64, 8), axis=2, bitorder="little").reshape(-1, 64)
-    return masks, [_values(row) for row in dense]
+    ends = np.r_[starts[1:], len(ijk)][: len(starts)]  # none for a grid of no voxels
+    return masks, [
+        _values(values[a:b], NO_MASK_OR_INACTIVE_VALS) for a, b in zip(starts, ends, strict=True)
+    ]
 
 
 def _depth_first(ijk: np.ndarray) -> np.ndarray:
@@ -237,7 +245,7 @@ def write_vdb_file(path: "str | os.PathLike", grids: Sequence[FloatGrid]) -> Pat
                 handle.write(struct.pack("<3q", 0, 0, 0))
                 grid_pos = handle.tell()
                 meta = {"class": "fog volume", "name": grid.name, **grid.metadata}
-                handle.write(struct.pack("<I", COMPRESS_ZIP) + _meta_map(meta) + _unit_transform())
+                handle.write(struct.pack("<I", COMPRESSION) + _meta_map(meta) + _unit_transform())
                 handle.write(topology)
                 block_pos = handle.tell()
                 handle.write(buffers)
@@ -281,14 +289,25 @@ class _Reader:
             raise InputError(f"{self.name}: truncated VDB file")
         return out
 
-    def values(self, count: int) -> np.ndarray:
-        """A zipped value array (flag byte, int64 size, bytes) of ``count`` floats."""
-        self.bytes(1)
+    def values(self, count: int, active: "np.ndarray | None" = None) -> np.ndarray:
+        """A zipped value array (flag byte, int64 size, bytes) of ``count`` floats; a
+        leaf's (``active``: its active offsets) written with those values alone (flag
+        ``NO_MASK_OR_INACTIVE_VALS``) comes back whole, its inactive voxels 0."""
+        flag = self.take("<B")
+        masked = flag == NO_MASK_OR_INACTIVE_VALS and active is not None
+        if flag != NO_MASK_AND_ALL_VALS and not masked:
+            raise InputError(f"{self.name}: a value array of flag {flag} is not supported")
+        stored = len(active) if masked else count
         size = self.take("<q")
         raw = self.bytes(-size) if size < 0 else zlib.decompress(self.bytes(size))
-        if len(raw) != 4 * count:
+        if len(raw) != 4 * stored:
             raise InputError(f"{self.name}: a value array holds {len(raw)} bytes")
-        return np.frombuffer(raw, dtype="<f4")
+        values = np.frombuffer(raw, dtype="<f4")
+        if not masked:
+            return values
+        dense = np.zeros(count, np.float32)
+        dense[active] = values
+        return dense
 
     def string(self) -> str:
         return self.bytes(self.take("<I")).decode("utf-8")
@@ -343,7 +362,8 @@ def read_vdb_metadata(path: "str | os.PathLike") -> dict[str, dict]:
 
 def read_vdb_grid(path: "str | os.PathLike", name: str) -> FloatGrid:
     """The voxels of the float grid ``name`` written by ``write_vdb_file``
-    (zipped ``Tree_float_5_4_3``, no tiles)."""
+    (zipped ``Tree_float_5_4_3``, no tiles; its leaves' values all, or the active
+    ones alone, as this writer's earlier versions and this one write them)."""
     with open(path, "rb") as handle:
         return _read_grid(_Reader(handle, Path(path).name), name)
 
@@ -355,7 +375,7 @@ def _read_grid(reader: _Reader, name: str) -> FloatGrid:
         raise InputError(f"{reader.name}: no grid named {name!r}")
     _, grid_type, grid_pos, block_pos, _ = found[0]
     reader.seek(grid_pos)
-    if grid_type != GRID_TYPE or reader.take("<I") != COMPRESS_ZIP:
+    if grid_type != GRID_TYPE or reader.take("<I") not in (COMPRESS_ZIP, COMPRESSION):
         raise InputError(f"{reader.name}: grid {name!r} is not a zipped float grid")
     metadata = reader.meta_map()
     reader.string()
@@ -383,7 +403,7 @@ def _read_grid(reader: _Reader, name: str) -> FloatGrid:
     ijk, values = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.float32)]
     for origin in leaf_origins:
         bits = _bits(reader.bytes(64))
-        dense = reader.values(512)
+        dense = reader.values(512, bits)
         ijk.append(origin + _unpack(bits, 3))
         values.append(dense[bits])
     return FloatGrid(name, np.concatenate(ijk).astype(np.int64), np.concatenate(values), metadata)
