@@ -2,6 +2,8 @@
 reader - Blender's bundled OpenVDB module where the build has one - and by Blender's
 volume loader; and by its own reader, exactly."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -56,6 +58,20 @@ def test_own_reader_reads_back_every_voxel_and_value(tmp_path):
     (tmp_path / "short.vdb").write_bytes(path.read_bytes()[:200])
     with pytest.raises(InputError, match="truncated"):
         read_vdb_metadata(tmp_path / "short.vdb")
+
+
+def test_own_reader_reads_the_dense_leaves_of_earlier_files():
+    """support/dense_leaves.vdb, written by this writer before leaves kept only their
+    active values (every leaf's 512 values zipped, grid compression ZIP alone; 200
+    voxels of seed 0 in [0, 40)^3): a VDB cached by that version reads back exactly."""
+    rng = np.random.default_rng(0)
+    ijk = np.unique(rng.integers(0, 40, (200, 3)), axis=0)
+    values = rng.uniform(0.1, 5.0, len(ijk)).astype(np.float32)
+    back = read_vdb_grid(Path(__file__).parents[1] / "support" / "dense_leaves.vdb", "sigma_mean")
+    for got, want in zip(
+        sorted_voxels(back.ijk, back.values), sorted_voxels(ijk, values), strict=True
+    ):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_blenders_openvdb_reads_the_same_voxels(blender, tmp_path):
