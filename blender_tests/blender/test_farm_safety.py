@@ -49,8 +49,11 @@ def outputs(folder) -> list[str]:
 
 
 def start_cli(*args, cwd):
+    """The CLI started at a lower priority (``nice``, which execs it: the PID is the
+    CLI's), so on a loaded machine the test's polling still sees each short-lived stage
+    it signals in (a build's temporary .blend lives ~0.5 s)."""
     return subprocess.Popen(
-        [sys.executable, str(CLI), "--json", *map(str, args)],
+        ["nice", "-n", "10", sys.executable, str(CLI), "--json", *map(str, args)],
         cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -64,7 +67,7 @@ def wait_for(process, condition, seconds: float = 120.0) -> None:
     while not condition():
         assert process.poll() is None, process.communicate()[1][-1500:]
         assert time.monotonic() < end, "the process never reached the point to signal"
-        time.sleep(0.05)
+        time.sleep(0.01)
 
 
 def test_ctrl_c_ends_a_render_that_cycles_holds(shot):
