@@ -316,8 +316,7 @@ def match_energy(
     def excess(log_sigma: np.ndarray) -> np.ndarray:
         return model.closure_energy(build(tuple(float(x) for x in np.exp(log_sigma)))) - target
 
-    low, high = _sigma_bracket(excess, np.asarray(params.absorption, np.float64))
-    (low, f_low), (high, f_high) = low, high
+    (low, f_low), (high, f_high) = _sigma_bracket(excess, np.asarray(params.absorption, np.float64))
     dark = f_low <= 0  # even the least absorption scatters too little: none
     open_ = ~dark & (f_high < 0)  # a root inside the range
     best = high.copy()  # where even the most is too bright, and the root's estimate

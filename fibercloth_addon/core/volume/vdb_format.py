@@ -289,25 +289,33 @@ class _Reader:
             raise InputError(f"{self.name}: truncated VDB file")
         return out
 
-    def values(self, count: int, active: "np.ndarray | None" = None) -> np.ndarray:
-        """A zipped value array (flag byte, int64 size, bytes) of ``count`` floats; a
-        leaf's (``active``: its active offsets) written with those values alone (flag
-        ``NO_MASK_OR_INACTIVE_VALS``) comes back whole, its inactive voxels 0."""
+    def values(self, count: int) -> np.ndarray:
+        """A zipped value array (flag byte, int64 size, bytes) of all ``count`` floats."""
+        self._flag(NO_MASK_AND_ALL_VALS)
+        return self._stored(count)
+
+    def active_values(self, active: np.ndarray) -> np.ndarray:
+        """A leaf's values at its ``active`` offsets: stored alone (flag
+        ``NO_MASK_OR_INACTIVE_VALS``, this writer's) or among all 512 (earlier files')."""
+        if self._flag(NO_MASK_OR_INACTIVE_VALS, NO_MASK_AND_ALL_VALS) == NO_MASK_OR_INACTIVE_VALS:
+            return self._stored(len(active))
+        return self._stored(512)[active]
+
+    def _flag(self, *known: int) -> int:
+        """A value array's flag byte, refused unless one of ``known``."""
         flag = self.take("<B")
-        masked = flag == NO_MASK_OR_INACTIVE_VALS and active is not None
-        if flag != NO_MASK_AND_ALL_VALS and not masked:
+        if flag not in known:
             raise InputError(f"{self.name}: a value array of flag {flag} is not supported")
-        stored = len(active) if masked else count
+        return flag
+
+    def _stored(self, count: int) -> np.ndarray:
+        """The ``count`` floats after a value array's flag (int64 size, zlib's or raw
+        bytes)."""
         size = self.take("<q")
         raw = self.bytes(-size) if size < 0 else zlib.decompress(self.bytes(size))
-        if len(raw) != 4 * stored:
+        if len(raw) != 4 * count:
             raise InputError(f"{self.name}: a value array holds {len(raw)} bytes")
-        values = np.frombuffer(raw, dtype="<f4")
-        if not masked:
-            return values
-        dense = np.zeros(count, np.float32)
-        dense[active] = values
-        return dense
+        return np.frombuffer(raw, dtype="<f4")
 
     def string(self) -> str:
         return self.bytes(self.take("<I")).decode("utf-8")
@@ -403,9 +411,8 @@ def _read_grid(reader: _Reader, name: str) -> FloatGrid:
     ijk, values = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.float32)]
     for origin in leaf_origins:
         bits = _bits(reader.bytes(64))
-        dense = reader.values(512, bits)
+        values.append(reader.active_values(bits))
         ijk.append(origin + _unpack(bits, 3))
-        values.append(dense[bits])
     return FloatGrid(name, np.concatenate(ijk).astype(np.int64), np.concatenate(values), metadata)
 
 
