@@ -21,7 +21,7 @@ from fibercloth_dev.reference.scene import (
     catmull_rom_polylines,
     render_in_subprocess,
 )
-from fibercloth_dev.reference.table_bcsdf import TableBCSDF
+from fibercloth_dev.reference.table_bcsdf import UNIFORM_FRACTION, TableBCSDF
 
 WOOL_LIKE = ChiangParams(0.25, 0.45, 0.06, 1.55, (0.2, 0.6, 1.5))  # tilted: not z-symmetric
 
@@ -174,6 +174,32 @@ def test_exit_sampling_is_a_normalised_density_its_samples_follow(make, trilobal
         expected = n * density * (2.0 / n_t) * (2.0 * math.pi / n_p)
         sigma = np.sqrt(expected * (1.0 - expected / n)) + 1.0
         assert np.all(np.abs(counts - expected) <= 5.0 * sigma)
+
+
+def test_a_sampled_bounce_weighs_at_most_its_incidence_albedo(trilobal_table):
+    """On the reciprocal table, the weight a path takes on at a bounce, S(w -> v)
+    cos(theta_w) / pdf(w | v), is the known direction's incidence node's albedo
+    (RGB mean) over the table's share of the draws, up to the drawn direction's cosine
+    over its exit bin's centre cosine: sampling draws exactly what is evaluated, so no
+    bounce can carry a firefly (interpolating S between incidence nodes gave weights
+    up to 23 on the polyester bench table). Checked on 100 000 draws at random known
+    directions, each against its own bound."""
+    bcsdf = TableBCSDF.from_table(trilobal_table)
+    n_t, n_p = bcsdf.exit_shape
+    rng = np.random.default_rng(7)
+    n = 100_000
+    sin_v = rng.uniform(-1.0, 1.0, n)
+    sin_w, phi_w, pdf = bcsdf.sample(sin_v, rng)
+    weight = bcsdf.eval(sin_w, sin_v, phi_w).mean(axis=1) * np.sqrt(1.0 - sin_w**2) / pdf
+    centres = sin_theta_centres(n_t)
+    cos_c = np.sqrt(1.0 - centres**2)
+    solid_angle = (2.0 / n_t) * (2.0 * math.pi / n_p)
+    albedo = (bcsdf.values.mean(axis=-1) * cos_c[None, :, None]).sum(axis=(1, 2)) * solid_angle
+    node = np.abs(sin_v[:, None] - bcsdf.sin_theta_i[None, :]).argmin(axis=1)
+    bin_of_w = np.clip(((sin_w + 1.0) * 0.5 * n_t).astype(int), 0, n_t - 1)
+    bound = albedo[node] / (1.0 - UNIFORM_FRACTION) * np.sqrt(1.0 - sin_w**2) / cos_c[bin_of_w]
+    assert np.all(weight <= bound * (1.0 + 1e-9)), float(np.max(weight / bound))
+    assert 0.0 < albedo.max() <= 1.0 + 1e-6
 
 
 def test_fiber_frame_angles_round_trip():

@@ -1,5 +1,16 @@
 """The baked table as the reference renderer's BCSDF: rotation-averaged, evaluated and
-sampled on the bake's own grid (or a closure's values on it)."""
+sampled on the bake's own grid (or a closure's values on it), constant over each
+incidence bin as over each exit bin.
+
+Constant, not interpolated between incidence nodes: a path samples its next direction
+w from the exit distribution of the known direction v's node, and weights it by S(w ->
+v), evaluated at w's node. On the reciprocal grid (``TableBCSDF.reciprocal``) the two
+are the same value, so a sample's weight S cos / pdf is the node's albedo up to the
+bin's colour and cosine spread (at most 1.8 per bounce on the bench's tables). Linear
+interpolation over incidence made S(w -> v) and S(v -> w) differ wherever a sharp
+lobe changes between neighbouring nodes: weights up to 23 per bounce, and in the
+polyester swatch's reference (96^2, 64 spp) one pixel of 117 that moved the frame's
+mean red by 10 % (CIEDE2000 of its fitted closure 1.51 against 0.41 without it)."""
 
 from __future__ import annotations
 
@@ -16,7 +27,7 @@ from fibercloth_addon.core.optics.quality import (
     phi_centres,
     sin_theta_centres,
 )
-from fibercloth_addon.core.optics.tables import Table, bracket
+from fibercloth_addon.core.optics.tables import Table
 
 UNIFORM_FRACTION = 0.1  # share of exit directions drawn uniformly over the sphere
 
@@ -101,9 +112,18 @@ class TableBCSDF:
     def eval(self, sin_i: np.ndarray, sin_o: np.ndarray, phi: np.ndarray) -> np.ndarray:
         """S (N, 3) in 1/sr for light at sin(theta_i), exit sin(theta_o), azimuth phi."""
         sin_i, sin_o = self._fold(sin_i, sin_o)
-        i0, i1, f = bracket(self.sin_theta_i, sin_i)
         to, po = exit_bins(sin_o, phi, *self.exit_shape)
-        return (1.0 - f)[:, None] * self.values[i0, to, po] + f[:, None] * self.values[i1, to, po]
+        return self.values[self._node(sin_i), to, po]
+
+    def _node(self, sin_i: np.ndarray) -> np.ndarray:
+        """The incidence node nearest each (folded) sin(theta_i): on a bake's grid, the
+        one at the centre of its bin."""
+        nodes = self.sin_theta_i
+        if len(nodes) == 1:
+            return np.zeros(np.shape(sin_i), np.int64)
+        upper = np.clip(np.searchsorted(nodes, sin_i), 1, len(nodes) - 1)
+        nearer_upper = np.abs(nodes[upper] - sin_i) < np.abs(sin_i - nodes[upper - 1])
+        return np.where(nearer_upper, upper, upper - 1)
 
     @cached_property
     def _exit_cdf(self) -> np.ndarray:
@@ -127,27 +147,22 @@ class TableBCSDF:
         the known direction's sin(theta); phi_w measured from the known direction."""
         n_t, n_p = self.exit_shape
         sin_k, sin_w = self._fold(sin_known, sin_w)
-        i0, i1, f = bracket(self.sin_theta_i, sin_k)
+        node = self._node(sin_k)
         to, po = exit_bins(sin_w, phi_w, n_t, n_p)
-        flat = to * n_p + po
-        table = (1.0 - f) * self._bin_probability(i0, flat) + f * self._bin_probability(i1, flat)
+        table = self._bin_probability(node, to * n_p + po)
         solid_angle = exit_bin_solid_angle(n_t, n_p)
-        usable = self._usable(i0, i1, f)
+        usable = np.isfinite(self._exit_cdf[node, -1])
         table_share = np.where(usable, 1.0 - UNIFORM_FRACTION, 0.0)
         return table_share * table / solid_angle + (1.0 - table_share) / (4.0 * math.pi)
 
-    def _usable(self, i0: np.ndarray, i1: np.ndarray, f: np.ndarray) -> np.ndarray:
-        ok = np.isfinite(self._exit_cdf[:, -1])
-        return np.where(f > 0.0, ok[i1], True) & np.where(f < 1.0, ok[i0], True)
-
     def sample(self, sin_known: np.ndarray, rng: np.random.Generator) -> tuple:
         """Draw exit directions (sin_w, phi_w from the known direction's azimuth) from
-        the exit distribution of the known direction's incidence, with 10 % uniform."""
+        the exit distribution of the known direction's incidence node, with 10 %
+        uniform."""
         n = len(sin_known)
         n_t, n_p = self.exit_shape
         flip = (sin_known < 0.0) & self.z_symmetric
-        i0, i1, f = bracket(self.sin_theta_i, np.where(flip, -sin_known, sin_known))
-        node = np.where(rng.random(n) < f, i1, i0)
+        node = self._node(np.where(flip, -sin_known, sin_known))
         cdf = self._exit_cdf
         u = rng.random(n)
         flat = np.zeros(n, np.int64)
@@ -159,7 +174,7 @@ class TableBCSDF:
         sin_w = -1.0 + (to + rng.random(n)) * 2.0 / n_t
         phi_w = -math.pi + (po + rng.random(n)) * 2.0 * math.pi / n_p
         sin_w = np.where(flip, -sin_w, sin_w)
-        uniform = (rng.random(n) < UNIFORM_FRACTION) | ~self._usable(i0, i1, f)
+        uniform = (rng.random(n) < UNIFORM_FRACTION) | ~np.isfinite(cdf[node, -1])
         sin_w = np.where(uniform, rng.uniform(-1.0, 1.0, n), sin_w)
         phi_w = np.where(uniform, rng.uniform(-math.pi, math.pi, n), phi_w)
         return sin_w, phi_w, self.pdf(sin_known, sin_w, phi_w)
