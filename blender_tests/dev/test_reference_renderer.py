@@ -148,10 +148,12 @@ def test_reciprocal_table_is_symmetric_and_the_mean_of_both_orderings(trilobal_t
 
 @pytest.mark.parametrize("make", ["closure", "table"])
 def test_exit_sampling_is_a_normalised_density_its_samples_follow(make, trilobal_table):
-    """The sampler's density integrates to 1 over the sphere (a sum over the exit bins,
-    on which it is constant: exact), and 200 000 drawn directions fill the bins in
-    proportion to it: every bin's count within 5 standard deviations of the binomial
-    expectation."""
+    """The sampler's density integrates to 1 over the sphere (linear in sin(theta)
+    between the bin centres and held beyond the outer ones, so the sum of its values at
+    the centres times the bins' areas is exact), and 200 000 drawn directions fill the
+    bins in proportion to it: every bin's count within 5 standard deviations of the
+    binomial expectation (each bin's mass exact from its two halves' midpoints, on
+    each of which the density is linear)."""
     bcsdf = (
         TableBCSDF.from_closure(WOOL_LIKE, 16, 32)
         if make == "closure"
@@ -171,35 +173,50 @@ def test_exit_sampling_is_a_normalised_density_its_samples_follow(make, trilobal
         to = np.clip(((sin_w + 1.0) * 0.5 * n_t).astype(int), 0, n_t - 1)
         po = np.clip(((phi_w + math.pi) / (2 * math.pi) * n_p).astype(int), 0, n_p - 1)
         counts = np.bincount(to * n_p + po, minlength=n_t * n_p)
-        expected = n * density * (2.0 / n_t) * (2.0 * math.pi / n_p)
+        quarter = 0.5 / n_t  # half a half-bin, in sin(theta)
+        halves = [bcsdf.pdf(np.full(s.size, sin_known), s + d, p) for d in (-quarter, quarter)]
+        expected = n * 0.5 * (halves[0] + halves[1]) * (2.0 / n_t) * (2.0 * math.pi / n_p)
         sigma = np.sqrt(expected * (1.0 - expected / n)) + 1.0
         assert np.all(np.abs(counts - expected) <= 5.0 * sigma)
 
 
-def test_a_sampled_bounce_weighs_at_most_its_incidence_albedo(trilobal_table):
-    """On the reciprocal table, the weight a path takes on at a bounce, S(w -> v)
-    cos(theta_w) / pdf(w | v), is the known direction's incidence node's albedo
-    (RGB mean) over the table's share of the draws, up to the drawn direction's cosine
-    over its exit bin's centre cosine: sampling draws exactly what is evaluated, so no
-    bounce can carry a firefly (interpolating S between incidence nodes gave weights
-    up to 23 on the polyester bench table). Checked on 100 000 draws at random known
-    directions, each against its own bound."""
-    bcsdf = TableBCSDF.from_table(trilobal_table)
+@pytest.mark.parametrize("make", ["table", "folded", "closure"])
+def test_a_sampled_bounce_weighs_the_integral_of_what_it_evaluates(make, trilobal_table):
+    """A bounce draws the direction light arrives from, w, in proportion to the S(w ->
+    v) it then evaluates, so its weight S cos(theta_w) / pdf (RGB mean) is at most that
+    integral over w times cos(theta_w) over the table's share of the draws: checked on
+    100 000 draws at random known directions, each against its own bound, the integral
+    by an exact quadrature (the density's two half-bin midpoints per exit bin), for the
+    reciprocal table, the z-folded raw one and a closure. Drawing from the exit row of
+    v's incidence instead weighed bounces up to 23 on the polyester bench table."""
+    bcsdf = {
+        "closure": TableBCSDF.from_closure(WOOL_LIKE, 16, 32),
+        "table": TableBCSDF.from_table(trilobal_table),
+        "folded": TableBCSDF.from_table(trilobal_table, reciprocal=False),
+    }[make]
     n_t, n_p = bcsdf.exit_shape
     rng = np.random.default_rng(7)
     n = 100_000
     sin_v = rng.uniform(-1.0, 1.0, n)
     sin_w, phi_w, pdf = bcsdf.sample(sin_v, rng)
     weight = bcsdf.eval(sin_w, sin_v, phi_w).mean(axis=1) * np.sqrt(1.0 - sin_w**2) / pdf
+    quarters = -1.0 + (np.arange(2 * n_t) + 0.5) / n_t
+    phis = -math.pi + (np.arange(n_p) + 0.5) * 2.0 * math.pi / n_p
+    q, ph = (a.ravel() for a in np.meshgrid(quarters, phis, indexing="ij"))
     centres = sin_theta_centres(n_t)
-    cos_c = np.sqrt(1.0 - centres**2)
-    solid_angle = (2.0 / n_t) * (2.0 * math.pi / n_p)
-    albedo = (bcsdf.values.mean(axis=-1) * cos_c[None, :, None]).sum(axis=(1, 2)) * solid_angle
-    node = np.abs(sin_v[:, None] - bcsdf.sin_theta_i[None, :]).argmin(axis=1)
-    bin_of_w = np.clip(((sin_w + 1.0) * 0.5 * n_t).astype(int), 0, n_t - 1)
-    bound = albedo[node] / (1.0 - UNIFORM_FRACTION) * np.sqrt(1.0 - sin_w**2) / cos_c[bin_of_w]
+    integral = np.array(
+        [
+            bcsdf.eval(q, np.full(q.size, c), ph).mean(axis=1).sum()
+            * (1.0 / n_t)
+            * (2 * math.pi / n_p)
+            for c in centres
+        ]
+    )
+    exit_bin = np.clip(((sin_v + 1.0) * 0.5 * n_t).astype(int), 0, n_t - 1)
+    np.testing.assert_allclose(bcsdf.column_integral(centres), integral, rtol=1e-9)
+    bound = integral[exit_bin] * np.sqrt(1.0 - sin_w**2) / (1.0 - UNIFORM_FRACTION)
     assert np.all(weight <= bound * (1.0 + 1e-9)), float(np.max(weight / bound))
-    assert 0.0 < albedo.max() <= 1.0 + 1e-6
+    assert weight.max() < 3.0, float(weight.max())
 
 
 def test_fiber_frame_angles_round_trip():

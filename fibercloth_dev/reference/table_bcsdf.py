@@ -1,16 +1,17 @@
 """The baked table as the reference renderer's BCSDF: rotation-averaged, evaluated and
-sampled on the bake's own grid (or a closure's values on it), constant over each
-incidence bin as over each exit bin.
+sampled on the bake's own grid (or a closure's values on it).
 
-Constant, not interpolated between incidence nodes: a path samples its next direction
-w from the exit distribution of the known direction v's node, and weights it by S(w ->
-v), evaluated at w's node. On the reciprocal grid (``TableBCSDF.reciprocal``) the two
-are the same value, so a sample's weight S cos / pdf is the node's albedo up to the
-bin's colour and cosine spread (at most 1.8 per bounce on the bench's tables). Linear
-interpolation over incidence made S(w -> v) and S(v -> w) differ wherever a sharp
-lobe changes between neighbouring nodes: weights up to 23 per bounce, and in the
-polyester swatch's reference (96^2, 64 spp) one pixel of 117 that moved the frame's
-mean red by 10 % (CIEDE2000 of its fitted closure 1.51 against 0.41 without it)."""
+A path at a fiber knows the direction it leaves towards (v, the view) and draws the
+one light arrives from (w), weighted by S(w -> v) cos / pdf. S(w -> v) is linear in
+sin(theta_w) between the incidence nodes and constant over v's exit bin and the
+azimuth's, so ``sample`` draws w from exactly that: the column of the table at v's
+exit bin, piecewise linear in sin(theta_w), constant in each azimuth bin (with 10 %
+uniform directions). A bounce then weighs the column's integral times cos(theta_w), up
+to the colour's spread. Drawing w from the row of v's incidence instead (the exit
+distribution of light arriving from v, S(v -> w), which only reciprocity makes the
+same) weighed a bounce up to 23 on the polyester bench table, where a sharp lobe
+changes between neighbouring nodes, and put one pixel of 117 in the polyester
+swatch's reference (96^2, 64 spp) that moved the frame's mean red by 10 %."""
 
 from __future__ import annotations
 
@@ -21,13 +22,8 @@ from functools import cached_property
 import numpy as np
 
 from fibercloth_addon.core.base.errors import InputError
-from fibercloth_addon.core.optics.quality import (
-    exit_bin_solid_angle,
-    exit_bins,
-    phi_centres,
-    sin_theta_centres,
-)
-from fibercloth_addon.core.optics.tables import Table
+from fibercloth_addon.core.optics.quality import exit_bins, phi_centres, sin_theta_centres
+from fibercloth_addon.core.optics.tables import Table, bracket
 
 UNIFORM_FRACTION = 0.1  # share of exit directions drawn uniformly over the sphere
 
@@ -112,69 +108,90 @@ class TableBCSDF:
     def eval(self, sin_i: np.ndarray, sin_o: np.ndarray, phi: np.ndarray) -> np.ndarray:
         """S (N, 3) in 1/sr for light at sin(theta_i), exit sin(theta_o), azimuth phi."""
         sin_i, sin_o = self._fold(sin_i, sin_o)
+        i0, i1, f = bracket(self.sin_theta_i, sin_i)
         to, po = exit_bins(sin_o, phi, *self.exit_shape)
-        return self.values[self._node(sin_i), to, po]
-
-    def _node(self, sin_i: np.ndarray) -> np.ndarray:
-        """The incidence node nearest each (folded) sin(theta_i): on a bake's grid, the
-        one at the centre of its bin."""
-        nodes = self.sin_theta_i
-        if len(nodes) == 1:
-            return np.zeros(np.shape(sin_i), np.int64)
-        upper = np.clip(np.searchsorted(nodes, sin_i), 1, len(nodes) - 1)
-        nearer_upper = np.abs(nodes[upper] - sin_i) < np.abs(sin_i - nodes[upper - 1])
-        return np.where(nearer_upper, upper, upper - 1)
+        return (1.0 - f)[:, None] * self.values[i0, to, po] + f[:, None] * self.values[i1, to, po]
 
     @cached_property
-    def _exit_cdf(self) -> np.ndarray:
-        """Per incidence node, the CDF over flattened exit bins of S cos(theta_o) (NaN
-        for a node that scatters nothing)."""
-        n_t, _ = self.exit_shape
-        cos_o = np.sqrt(1.0 - sin_theta_centres(n_t) ** 2)
-        energy = self.values.mean(axis=-1) * cos_o[None, :, None]
-        cdf = np.cumsum(np.maximum(energy.reshape(len(self.sin_theta_i), -1), 0.0), axis=1)
+    def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """S(w -> v) as a function of w, per exit bin of v: breakpoints x (K + 1,) in
+        sin(theta_w) over [-1, 1], the RGB-mean value at each piece's two ends, a and
+        b (n_t, K, n_p: linear between them, a == b where ``eval`` holds a node's value
+        - beyond the end nodes, and about 0 for a z-symmetric table), and the CDF over
+        the pieces' masses (n_t, K n_p; NaN where a column is all zero)."""
+        nodes, values = self.sin_theta_i, self.values.mean(axis=-1)  # (n_i, n_t, n_p)
+        if self.z_symmetric:  # S(-s -> o) = S(s -> -o)
+            nodes = np.concatenate([-nodes[::-1], nodes])
+            values = np.concatenate([values[::-1, ::-1], values])
+        columns = values.transpose(1, 0, 2)  # (n_t, nodes, n_p)
+        x, a, b = [-1.0], [columns[:, 0]], [columns[:, 0]]  # held below the first node
+        for k in range(len(nodes)):
+            x.append(nodes[k])
+            if k + 1 == len(nodes):
+                a.append(columns[:, k])
+                b.append(columns[:, k])  # held above the last node
+            elif self.z_symmetric and nodes[k] < 0.0 < nodes[k + 1]:  # held each side of 0
+                x.append(0.0)
+                a += [columns[:, k], columns[:, k + 1]]
+                b += [columns[:, k], columns[:, k + 1]]
+            else:
+                a.append(columns[:, k])
+                b.append(columns[:, k + 1])
+        x.append(1.0)
+        x, a, b = np.array(x), np.stack(a, axis=1), np.stack(b, axis=1)
+        mass = 0.5 * (a + b) * np.diff(x)[None, :, None]  # per unit azimuth
+        cdf = np.cumsum(np.maximum(mass, 0.0).reshape(len(columns), -1), axis=1)
         totals = cdf[:, -1:]
-        return np.where(totals > 0, cdf / np.where(totals > 0, totals, 1.0), np.nan)
+        cdf = np.where(totals > 0, cdf / np.where(totals > 0, totals, 1.0), np.nan)
+        return x, a, b, cdf
 
-    def _bin_probability(self, node: np.ndarray, flat_bin: np.ndarray) -> np.ndarray:
-        cdf = self._exit_cdf
-        upper = cdf[node, flat_bin]
-        lower = np.where(flat_bin > 0, cdf[node, np.maximum(flat_bin - 1, 0)], 0.0)
-        return np.nan_to_num(upper - lower, nan=0.0)
+    def column_integral(self, sin_v: np.ndarray) -> np.ndarray:
+        """The RGB mean of S(w -> v) integrated over every w (sr), per v."""
+        x, a, b, _ = self._columns
+        n_t, n_p = self.exit_shape
+        to = exit_bins(sin_v, np.zeros_like(sin_v), n_t, n_p)[0]
+        mass = (0.5 * (a + b) * np.diff(x)[None, :, None]).sum(axis=(1, 2))
+        return mass[to] * (2.0 * math.pi / n_p)
 
     def pdf(self, sin_known: np.ndarray, sin_w: np.ndarray, phi_w: np.ndarray) -> np.ndarray:
         """Solid-angle density (1/sr) with which ``sample`` draws (sin_w, phi_w) given
         the known direction's sin(theta); phi_w measured from the known direction."""
+        x, a, b, cdf = self._columns
         n_t, n_p = self.exit_shape
-        sin_k, sin_w = self._fold(sin_known, sin_w)
-        node = self._node(sin_k)
-        to, po = exit_bins(sin_w, phi_w, n_t, n_p)
-        table = self._bin_probability(node, to * n_p + po)
-        solid_angle = exit_bin_solid_angle(n_t, n_p)
-        usable = np.isfinite(self._exit_cdf[node, -1])
+        to = exit_bins(sin_known, np.zeros_like(sin_known), n_t, n_p)[0]
+        po = exit_bins(np.zeros_like(phi_w), phi_w, n_t, n_p)[1]
+        k = np.clip(np.searchsorted(x, sin_w, side="right") - 1, 0, len(x) - 2)
+        f = np.clip((sin_w - x[k]) / (x[k + 1] - x[k]), 0.0, 1.0)
+        value = (1.0 - f) * a[to, k, po] + f * b[to, k, po]
+        total = self.column_integral(sin_known)
+        usable = np.isfinite(cdf[to, -1])
         table_share = np.where(usable, 1.0 - UNIFORM_FRACTION, 0.0)
-        return table_share * table / solid_angle + (1.0 - table_share) / (4.0 * math.pi)
+        table = np.where(usable, value / np.where(usable, total, 1.0), 0.0)
+        return table_share * table + (1.0 - table_share) / (4.0 * math.pi)
 
     def sample(self, sin_known: np.ndarray, rng: np.random.Generator) -> tuple:
-        """Draw exit directions (sin_w, phi_w from the known direction's azimuth) from
-        the exit distribution of the known direction's incidence node, with 10 %
+        """Draw the directions light arrives from (sin_w, phi_w from the known
+        direction's azimuth) in proportion to S(w -> known) (``_columns``), with 10 %
         uniform."""
         n = len(sin_known)
         n_t, n_p = self.exit_shape
-        flip = (sin_known < 0.0) & self.z_symmetric
-        node = self._node(np.where(flip, -sin_known, sin_known))
-        cdf = self._exit_cdf
+        x, a, b, cdf = self._columns
+        to = exit_bins(sin_known, np.zeros_like(sin_known), n_t, n_p)[0]
         u = rng.random(n)
         flat = np.zeros(n, np.int64)
-        for k in np.unique(node):
-            chosen = node == k
-            flat[chosen] = np.searchsorted(np.nan_to_num(cdf[k], nan=1.0), u[chosen], "right")
-        flat = np.minimum(flat, n_t * n_p - 1)
-        to, po = np.divmod(flat, n_p)
-        sin_w = -1.0 + (to + rng.random(n)) * 2.0 / n_t
+        for t in np.unique(to):
+            chosen = to == t
+            flat[chosen] = np.searchsorted(np.nan_to_num(cdf[t], nan=1.0), u[chosen], "right")
+        k, po = np.divmod(np.minimum(flat, cdf.shape[1] - 1), n_p)
+        ends_a, ends_b = a[to, k, po], b[to, k, po]
+        v = rng.random(n)  # within the piece: density a (1 - f) + b f over f in [0, 1]
+        slope = ends_b - ends_a
+        flat_piece = np.abs(slope) <= 1e-12 * np.maximum(ends_a + ends_b, 1e-300)
+        root = np.sqrt(np.maximum(ends_a**2 + v * (ends_b**2 - ends_a**2), 0.0))
+        f = np.where(flat_piece, v, (root - ends_a) / np.where(flat_piece, 1.0, slope))
+        sin_w = x[k] + np.clip(f, 0.0, 1.0) * (x[k + 1] - x[k])
         phi_w = -math.pi + (po + rng.random(n)) * 2.0 * math.pi / n_p
-        sin_w = np.where(flip, -sin_w, sin_w)
-        uniform = (rng.random(n) < UNIFORM_FRACTION) | ~np.isfinite(cdf[node, -1])
+        uniform = (rng.random(n) < UNIFORM_FRACTION) | ~np.isfinite(cdf[to, -1])
         sin_w = np.where(uniform, rng.uniform(-1.0, 1.0, n), sin_w)
         phi_w = np.where(uniform, rng.uniform(-math.pi, math.pi, n), phi_w)
         return sin_w, phi_w, self.pdf(sin_known, sin_w, phi_w)
