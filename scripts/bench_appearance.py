@@ -40,7 +40,7 @@ from fibercloth_addon.blender.materials import preset_table
 from fibercloth_addon.core.base.options import MAX_RESOLUTION
 from fibercloth_addon.core.base.storage import write_json
 from fibercloth_addon.core.fiber import colour
-from fibercloth_addon.core.fiber.fibers import FIBERS, get_fiber
+from fibercloth_addon.core.fiber.fibers import FIBERS
 from fibercloth_addon.core.optics import fit
 from fibercloth_addon.core.optics.lobes import LobeMix
 from fibercloth_addon.core.presets.schema import default_preset
@@ -94,12 +94,7 @@ def _spp(row: dict) -> int:
 
 def old_closure(preset) -> LobeMix:
     """The preset's fit without its reflection lobe (cached beside the fit)."""
-    inputs = preset.bake_inputs()
-    table, result = fit.fit_fiber(inputs)
-    bounds = fit.ior_bounds(get_fiber(preset.fiber_type))
-    return fit.fit_table(
-        table, result.default, inputs.cache_dir, ior_range=bounds, reflection=False
-    ).closure
+    return fit.fit_fiber(preset.bake_inputs(), reflection=False)[1].closure
 
 
 def fresh_build(preset, zoom: float, resolution: int, samples: int, bounces, closure=None):

@@ -153,7 +153,9 @@ def test_cycles_chiang_matches_the_numpy_evaluator(
 @pytest.mark.usefixtures("blender")
 def test_fitted_swatch_material_and_dye_saturation(tmp_path):
     """A swatch built with closure='fitted' gets the fitted Chiang material (bake and
-    fit cached: a second build hits both); deeper shades absorb more blue."""
+    fit cached: a second build hits both); deeper shades absorb more blue (the closure's
+    absorption averaged over its lobes by weight: a deep shade's mix may spread it over
+    two lobes, the energy match scaling both alike)."""
     from fibercloth_addon.core.optics.quality import Quality
 
     quality = Quality(8, 16, 1, 4000)
@@ -167,7 +169,11 @@ def test_fitted_swatch_material_and_dye_saturation(tmp_path):
         hair = material.node_tree.nodes["Principled Hair BSDF"]
         assert hair.model == "CHIANG"
         assert material["fibercloth_fit_error"] <= material["fibercloth_default_error"]
-    pale, deep = (np.array(m["fibercloth_fit"]["absorption"]) for m in materials)
+    mixes = [LobeMix.from_dict(m["fibercloth_lobes"].to_dict()) for m in materials]
+    pale, deep = (
+        sum(w * np.array(lobe.absorption) for lobe, w in zip(mix.lobes, mix.weights, strict=True))
+        for mix in mixes
+    )
     assert deep[2] > 10 * pale[2] and deep[2] > deep[0]
     again = api.fiber_material(
         BakeInputs("polyester", "disperse_orange_3", 0.04, quality=quality), "fitted"

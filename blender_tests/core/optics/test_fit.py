@@ -5,9 +5,12 @@ import pytest
 
 from fibercloth_addon.core.base.optimize import nelder_mead
 from fibercloth_addon.core.fiber.fibers import FIBERS
+from fibercloth_addon.core.optics.baking import BakeInputs
 from fibercloth_addon.core.optics.chiang import ChiangParams, longitudinal_variance
 from fibercloth_addon.core.optics.fit import (
+    FIBER_LOBES,
     TableErrorModel,
+    fit_fiber,
     fit_table,
     ior_bounds,
     physical_default,
@@ -15,6 +18,7 @@ from fibercloth_addon.core.optics.fit import (
     psi_weights,
     roughness_for_lobe_width,
 )
+from fibercloth_addon.core.optics.quality import Quality
 from fibercloth_addon.core.optics.tables import Table
 
 
@@ -171,3 +175,20 @@ def test_fitted_closure_scatters_the_tables_energy(tmp_path):
     print(f"table {target} fitted {fitted} physical {physical}")
     np.testing.assert_allclose(fitted, target, rtol=0.01)
     assert np.max(np.abs(physical / target - 1.0)) > 0.01
+
+
+def test_a_fiber_is_fitted_with_its_own_number_of_chiang_lobes(tmp_path):
+    """``fit_fiber`` fits wool with the one Chiang lobe ``FIBER_LOBES`` gives it (its
+    fit is the cached one-lobe fit of its table) and keeps a reflection lobe out when
+    asked (``reflection=False``: the bench's old closure)."""
+    inputs = BakeInputs(
+        "wool", "reactive_blue_19", 0.01, quality=Quality(8, 16, 3, 3000), cache_dir=tmp_path
+    )
+    assert FIBER_LOBES["wool"] == 1
+    table, result = fit_fiber(inputs)
+    assert len(result.closure.lobes) == 1
+    default = physical_default("wool", "reactive_blue_19", 0.01)
+    again = fit_table(table, default, tmp_path, ior_range=ior_bounds(FIBERS["wool"]), max_lobes=1)
+    assert again.cache == "hit" and again.closure == result.closure
+    plain = fit_fiber(inputs, reflection=False)[1]
+    assert plain.closure.reflection is None and plain.closure.lobes == result.closure.lobes[:1]

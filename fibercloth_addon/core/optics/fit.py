@@ -30,11 +30,13 @@ shape fixed, Nelder-Mead on a finer model than the first's search (24 offsets, 8
 incidences: a sharp lobe needs them) fits a second Chiang lobe (its own roughnesses,
 tilt, coat and IOR - a fitting basis for light the first cannot place, so its IOR may
 reach ``SECOND_IOR_HIGH``), its weight (at most ``SECOND_WEIGHT_HIGH``) and its
-absorption as a factor of the first's; the mix's energy is then matched as above,
-every lobe's absorption scaled alike. The mix is kept only when it lowers the full
-model's error by ``LOBE_GAIN`` of the one lobe's; silk's draft table: 0.387 -> 0.368
-(6 s for the whole fit on this machine), its back-scattered sheen at the specular cone
-about doubled (``lobes``).
+absorption as a factor of the first's, from two starts (``second_lobes``); each mix's
+energy is then matched as above, every lobe's absorption scaled alike. The better mix
+is kept only when it lowers the full model's error by ``LOBE_GAIN`` of the one lobe's;
+silk's draft table: 0.387 -> 0.368 (6 s for the whole fit on this machine), its
+back-scattered sheen at the specular cone about doubled (``lobes``). A fiber whose
+picture the second lobe makes worse, though its table error falls, keeps one
+(``FIBER_LOBES``).
 
 Last a reflection lobe (``hair_reflection``: Cycles' Hair BSDF Reflection) beside the
 Chiang lobes, for the narrow coloured sheen they cannot place: Nelder-Mead on the full
@@ -71,7 +73,7 @@ from .lobes import MAX_LOBES, LobeMix, closure_far_field
 from .quality import sin_theta_centres
 from .tables import Table
 
-FIT_VERSION = 11  # part of the cache key: bump when the fit changes
+FIT_VERSION = 12  # part of the cache key: bump when the fit changes
 # (name, low, high) of the free parameters.
 BOUNDS = (
     ("roughness", 0.02, 0.9),
@@ -97,6 +99,11 @@ SECOND_EVALUATIONS = 120
 # this one fitted best: 0.358 against 0.368 and 0.371).
 SECOND_START = {"roughness": 0.2, "radial_roughness": 0.2, "ior": 2.2, "tilt_rad": 0.05}
 LOBE_GAIN = 0.02  # relative error drop that earns the second lobe (or the reflection)
+# Chiang lobes per fiber where the table's error and the picture disagree: wool's table
+# takes a second lobe (error 0.301 -> 0.263) that renders the bench's swatch further from
+# the table's (CIEDE2000 of the mean colour against the exact-table reference, close-up
+# / demo framing: one lobe 0.98 / 0.79, two 1.55 / 0.90; scripts/bench_appearance.py).
+FIBER_LOBES = {"wool": 1}
 # The reflection lobe's free parameters: its weight, the depth (in units of the first
 # lobe's absorption) its colour crossed, its roughnesses (Cycles' RoughnessU and V) and
 # offset; its search budget (each evaluation is cheap: the Chiang part is fixed).
@@ -365,26 +372,51 @@ def _sigma_bracket(
     return (low, f_low), (high, f_high)
 
 
-def second_lobe(
+def second_lobes(
     model: TableErrorModel, first: ChiangParams, max_evaluations: int = SECOND_EVALUATIONS
-) -> tuple[ChiangParams, float, float]:
-    """The second lobe's shape, its weight and its absorption factor (of ``first``'s)
-    that minimise ``model``'s error of the mix with ``first`` (its shape and
-    absorption fixed, its closure computed once)."""
+) -> list[tuple[ChiangParams, float, float]]:
+    """Candidates for the second lobe - its shape, its weight and its absorption
+    factor (of ``first``'s) - beside ``first`` (its shape and absorption fixed, its
+    closure computed once), from two searches of ``model``'s error of the mix:
+
+    * from ``SECOND_START`` (a rough high-index lobe), the mix as it is;
+    * from ``first``'s own shape at half its radial roughness, the mix scaled per
+      channel to the table's energy (as the energy match after it will scale it), so
+      that a lobe is not judged by the energy it takes from the first.
+
+    The second finds the narrow back-scattered peak a smooth round fiber's table has
+    about phi = 0 (polyester's: 0.22 /sr at theta_i 18 deg on the cone, where one lobe
+    gives 0.14), which the first, losing energy with every step of weight, never
+    reaches: polyester's full error 0.152 with one lobe, 0.148 with it (weight 0.63,
+    radial roughness 0.16), its close-up against the table 2.73 -> 1.78 CIEDE2000 (the
+    reference renderer). The first keeps its own: silk 0.310 against 0.321 from the
+    second start, cotton 0.226 against 0.270 (scripts/bench_appearance.py's tables)."""
     fixed = model.closure(first)
+    target = model.table_energy()
 
     def unpack(x: np.ndarray) -> tuple[ChiangParams, float, float]:
         factor = math.exp(float(np.clip(x[6], -SECOND_LOG_FACTOR, SECOND_LOG_FACTOR)))
         lobe = _to_params(x[:5], tuple(a * factor for a in first.absorption), SECOND_BOUNDS)
         return lobe, SECOND_WEIGHT_HIGH / (1.0 + math.exp(-float(x[5]))), factor
 
-    def mix_error(x: np.ndarray) -> float:
+    def mixed(x: np.ndarray) -> np.ndarray:
         lobe, weight, _ = unpack(x)
-        return model.error_of((1.0 - weight) * fixed + weight * model.closure(lobe))
+        return (1.0 - weight) * fixed + weight * model.closure(lobe)
 
-    start = np.concatenate([_to_x(replace(first, **SECOND_START), SECOND_BOUNDS), [-1.0, 0.0]])
-    x, _, _ = nelder_mead(mix_error, start, max_evaluations=max_evaluations)
-    return unpack(x)
+    def at_table_energy(x: np.ndarray) -> float:
+        mix = mixed(x)
+        energy = model._incidence_mean(mix * model.exit_cosine)
+        return model.error_of(mix * (target / np.maximum(energy, 1e-300)))
+
+    starts = (
+        (replace(first, **SECOND_START), lambda x: model.error_of(mixed(x))),
+        (replace(first, radial_roughness=0.5 * first.radial_roughness), at_table_energy),
+    )
+    found = []
+    for start, error in starts:
+        x0 = np.concatenate([_to_x(start, SECOND_BOUNDS), [-1.0, 0.0]])
+        found.append(unpack(nelder_mead(error, x0, max_evaluations=max_evaluations)[0]))
+    return found
 
 
 def reflection_lobe(
@@ -456,14 +488,27 @@ def roughness_for_lobe_width(std_rad: float) -> float:
     return 0.5 * (low + high)
 
 
-def fit_fiber(inputs: BakeInputs, progress=None) -> tuple[Table, FitResult]:
+def fit_fiber(
+    inputs: BakeInputs, progress=None, reflection: bool = True
+) -> tuple[Table, FitResult]:
     """Bake (or load) the fiber's table and fit the closure to it from the physical
-    default; both are cached by their inputs (the fit in ``inputs.cache_dir`` too)."""
+    default, with the fiber's ``FIBER_LOBES`` (and a reflection lobe where it earns its
+    place, unless ``reflection`` is False); both are cached by their inputs (the fit in
+    ``inputs.cache_dir`` too)."""
     spec = get_fiber(inputs.fiber)
     section = inputs.cross_section or own_cross_section(spec)
     table = bake(replace(inputs, cross_section=section), progress=progress)
     default = physical_default(spec, inputs.dye, inputs.depth_of_shade, section)
-    return table, fit_table(table, default, inputs.cache_dir, ior_range=ior_bounds(spec))
+    lobes = FIBER_LOBES.get(spec.name, MAX_LOBES)
+    fitted = fit_table(
+        table,
+        default,
+        inputs.cache_dir,
+        ior_range=ior_bounds(spec),
+        max_lobes=lobes,
+        reflection=reflection,
+    )
+    return table, fitted
 
 
 def ior_bounds(fiber: FiberSpec) -> tuple[float, float]:
@@ -562,29 +607,25 @@ def _fitted(
     def build(sigma) -> LobeMix:  # the closure so far with the first lobe's absorption
         return LobeMix.single(replace(first, absorption=sigma))
 
+    # Each closure the fit may keep, as (closure, first lobe, error, builder): one lobe,
+    # then each second-lobe mix that earns its place; each then with a reflection lobe
+    # where that earns its place, and the least error is kept (the mix that is best
+    # alone is not always the best beside a reflection lobe).
+    chains = [(closure, params, error, build)]
     if max_lobes > 1:  # a sharp second lobe needs more offsets than the first's search
-        lobe, weight, factor = second_lobe(TableErrorModel(table, 24, 2, 8), params)
+        for lobe, weight, factor in second_lobes(TableErrorModel(table, 24, 2, 8), params):
 
-        def build_mix(sigma) -> LobeMix:
-            second = replace(lobe, absorption=tuple(factor * a for a in sigma))
-            return LobeMix((replace(first, absorption=sigma), second), (1.0 - weight, weight))
+            def build_mix(sigma, lobe=lobe, weight=weight, factor=factor) -> LobeMix:
+                second = replace(lobe, absorption=tuple(factor * a for a in sigma))
+                return LobeMix((replace(first, absorption=sigma), second), (1.0 - weight, weight))
 
-        mix = match_energy(model, params, build=build_mix)
-        mix_error = model.error(mix)
-        if mix_error <= (1.0 - LOBE_GAIN) * one_lobe_error:
-            closure, params, error, build = mix, mix.lobes[0], mix_error, build_mix
+            mix = match_energy(model, params, build=build_mix)
+            mix_error = model.error(mix)
+            if mix_error <= (1.0 - LOBE_GAIN) * one_lobe_error:
+                chains.append((mix, mix.lobes[0], mix_error, build_mix))
     if reflection:
-        sheen, depth = reflection_lobe(model, closure)
-        chiang_build = build
-
-        def build_sheen(sigma) -> LobeMix:
-            colour = tuple(math.exp(-depth * a) for a in sigma)
-            return replace(chiang_build(sigma), reflection=replace(sheen, colour=colour))
-
-        with_sheen = match_energy(model, params, build=build_sheen)
-        sheen_error = model.error(with_sheen)
-        if sheen_error <= (1.0 - LOBE_GAIN) * error:
-            closure, params, error = with_sheen, with_sheen.lobes[0], sheen_error
+        chains = [_with_reflection(model, *chain) for chain in chains]
+    closure, params, error, _ = min(chains, key=lambda chain: chain[2])
     seconds = time.perf_counter() - start
     floor = model.floor()
     result = FitResult(
@@ -603,6 +644,24 @@ def _fitted(
     if not (math.isfinite(error) and math.isfinite(default_error)):
         raise WorkError("the fit produced a non-finite error (is the table finite?)")
     return result
+
+
+def _with_reflection(model: TableErrorModel, closure: LobeMix, params, error: float, build):
+    """A fit's chain (closure, first lobe, error, builder of the closure from the first
+    lobe's absorption) with a reflection lobe beside its Chiang lobes
+    (``reflection_lobe``, energy matched), where that lowers the error by
+    ``LOBE_GAIN``; else the chain as it was."""
+    sheen, depth = reflection_lobe(model, closure)
+
+    def build_sheen(sigma) -> LobeMix:
+        colour = tuple(math.exp(-depth * a) for a in sigma)
+        return replace(build(sigma), reflection=replace(sheen, colour=colour))
+
+    with_sheen = match_energy(model, params, build=build_sheen)
+    sheen_error = model.error(with_sheen)
+    if sheen_error <= (1.0 - LOBE_GAIN) * error:
+        return with_sheen, with_sheen.lobes[0], sheen_error, build_sheen
+    return closure, params, error, build
 
 
 def _fit_record(result: FitResult, key: str, table_key) -> dict:
