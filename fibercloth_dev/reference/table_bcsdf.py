@@ -113,12 +113,13 @@ class TableBCSDF:
         return (1.0 - f)[:, None] * self.values[i0, to, po] + f[:, None] * self.values[i1, to, po]
 
     @cached_property
-    def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """S(w -> v) as a function of w, per exit bin of v: breakpoints x (K + 1,) in
         sin(theta_w) over [-1, 1], the RGB-mean value at each piece's two ends, a and
         b (n_t, K, n_p: linear between them, a == b where ``eval`` holds a node's value
-        - beyond the end nodes, and about 0 for a z-symmetric table), and the CDF over
-        the pieces' masses (n_t, K n_p; NaN where a column is all zero)."""
+        - beyond the end nodes, and on each side of 0 for a z-symmetric table), the CDF
+        over the pieces' masses (n_t, K n_p; NaN where a column is all zero) and each
+        column's integral over w (n_t,, sr)."""
         nodes, values = self.sin_theta_i, self.values.mean(axis=-1)  # (n_i, n_t, n_p)
         if self.z_symmetric:  # S(-s -> o) = S(s -> -o)
             nodes = np.concatenate([-nodes[::-1], nodes])
@@ -142,28 +143,28 @@ class TableBCSDF:
         mass = 0.5 * (a + b) * np.diff(x)[None, :, None]  # per unit azimuth
         cdf = np.cumsum(np.maximum(mass, 0.0).reshape(len(columns), -1), axis=1)
         totals = cdf[:, -1:]
+        integral = totals[:, 0] * (2.0 * math.pi / self.exit_shape[1])
         cdf = np.where(totals > 0, cdf / np.where(totals > 0, totals, 1.0), np.nan)
-        return x, a, b, cdf
+        return x, a, b, cdf, integral
+
+    def _exit_bin(self, sin_v: np.ndarray) -> np.ndarray:
+        """The exit theta bin of each sin(theta_v)."""
+        return exit_bins(sin_v, np.zeros_like(sin_v), *self.exit_shape)[0]
 
     def column_integral(self, sin_v: np.ndarray) -> np.ndarray:
         """The RGB mean of S(w -> v) integrated over every w (sr), per v."""
-        x, a, b, _ = self._columns
-        n_t, n_p = self.exit_shape
-        to = exit_bins(sin_v, np.zeros_like(sin_v), n_t, n_p)[0]
-        mass = (0.5 * (a + b) * np.diff(x)[None, :, None]).sum(axis=(1, 2))
-        return mass[to] * (2.0 * math.pi / n_p)
+        return self._columns[4][self._exit_bin(sin_v)]
 
     def pdf(self, sin_known: np.ndarray, sin_w: np.ndarray, phi_w: np.ndarray) -> np.ndarray:
         """Solid-angle density (1/sr) with which ``sample`` draws (sin_w, phi_w) given
         the known direction's sin(theta); phi_w measured from the known direction."""
-        x, a, b, cdf = self._columns
-        n_t, n_p = self.exit_shape
-        to = exit_bins(sin_known, np.zeros_like(sin_known), n_t, n_p)[0]
-        po = exit_bins(np.zeros_like(phi_w), phi_w, n_t, n_p)[1]
+        x, a, b, cdf, integral = self._columns
+        to = self._exit_bin(sin_known)
+        po = exit_bins(np.zeros_like(phi_w), phi_w, *self.exit_shape)[1]
         k = np.clip(np.searchsorted(x, sin_w, side="right") - 1, 0, len(x) - 2)
         f = np.clip((sin_w - x[k]) / (x[k + 1] - x[k]), 0.0, 1.0)
         value = (1.0 - f) * a[to, k, po] + f * b[to, k, po]
-        total = self.column_integral(sin_known)
+        total = integral[to]
         usable = np.isfinite(cdf[to, -1])
         table_share = np.where(usable, 1.0 - UNIFORM_FRACTION, 0.0)
         table = np.where(usable, value / np.where(usable, total, 1.0), 0.0)
@@ -174,9 +175,9 @@ class TableBCSDF:
         direction's azimuth) in proportion to S(w -> known) (``_columns``), with 10 %
         uniform."""
         n = len(sin_known)
-        n_t, n_p = self.exit_shape
-        x, a, b, cdf = self._columns
-        to = exit_bins(sin_known, np.zeros_like(sin_known), n_t, n_p)[0]
+        n_p = self.exit_shape[1]
+        x, a, b, cdf, _ = self._columns
+        to = self._exit_bin(sin_known)
         u = rng.random(n)
         flat = np.zeros(n, np.int64)
         for t in np.unique(to):

@@ -102,7 +102,8 @@ LOBE_GAIN = 0.02  # relative error drop that earns the second lobe (or the refle
 # Chiang lobes per fiber where the table's error and the picture disagree: wool's table
 # takes a second lobe (error 0.301 -> 0.263) that renders the bench's swatch further from
 # the table's (CIEDE2000 of the mean colour against the exact-table reference, close-up
-# / demo framing: one lobe 0.98 / 0.79, two 1.55 / 0.90; scripts/bench_appearance.py).
+# / demo framing: one lobe 0.98 / 0.79, two 1.55 / 0.90; scripts/bench_appearance.py's
+# swatch, measured with the reference holding each incidence bin's value, stop 48).
 FIBER_LOBES = {"wool": 1}
 # The reflection lobe's free parameters: its weight, the depth (in units of the first
 # lobe's absorption) its colour crossed, its roughnesses (Cycles' RoughnessU and V) and
@@ -387,10 +388,10 @@ def second_lobes(
     The second finds the narrow back-scattered peak a smooth round fiber's table has
     about phi = 0 (polyester's: 0.22 /sr at theta_i 18 deg on the cone, where one lobe
     gives 0.14), which the first, losing energy with every step of weight, never
-    reaches: polyester's full error 0.152 with one lobe, 0.148 with it (weight 0.63,
-    radial roughness 0.16), its close-up against the table 2.73 -> 1.78 CIEDE2000 (the
-    reference renderer). The first keeps its own: silk 0.310 against 0.321 from the
-    second start, cotton 0.226 against 0.270 (scripts/bench_appearance.py's tables)."""
+    reaches: polyester's full error 0.152 with one lobe, 0.147 with it (weight 0.63,
+    radial roughness 0.16), its close-up 1.27 CIEDE2000 from the table's (the reference
+    renderer). The first keeps its own: silk 0.310 against 0.321 from the second start,
+    cotton 0.226 against 0.270 (scripts/bench_appearance.py's tables)."""
     fixed = model.closure(first)
     target = model.table_energy()
 
