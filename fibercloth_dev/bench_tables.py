@@ -200,9 +200,10 @@ BENCHMARKS = (
         "Plain wool jersey at three gauges (a 6 x 6 stitch patch, rays on its central 2 x 2 "
         "stitches, stratified): the fraction of normal-incidence rays that pass every fiber "
         "(explicit ray-capsule tests, as the level match traces them) beside the cover the "
-        "yarns give (rays within half a yarn diameter of a centreline in projection) and "
-        "the light that passes through the yarns themselves (their fibers at the knit's "
-        "packing).",
+        "yarns give (rays within a yarn's section in projection: bulky where free, narrowed "
+        "where pressed), the light that passes through the yarns themselves, and what the "
+        "same sections would pass were their fibers laid at random (Poisson: the fibers' "
+        "projected widths over the section's, by its chord).",
     ),
     Benchmark(
         "bench_renderer_split",

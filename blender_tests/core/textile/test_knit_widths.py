@@ -20,7 +20,7 @@ from fibercloth_addon.core.textile.knit import (
 )
 from fibercloth_addon.core.textile.knit_widths import free_half_width_m, room_reaches
 from fibercloth_addon.core.textile.paths import fabric_frames
-from fibercloth_addon.core.textile.yarn import YarnSpec
+from fibercloth_addon.core.textile.yarn import YarnSpec, yarn_fibers
 from fibercloth_addon.core.textile.yarn_sets import yarn_set_bundles
 
 D, FREE = 0.3e-3, 0.36e-3  # hard thickness and free half-width (m)
@@ -164,3 +164,37 @@ def test_a_widened_yarns_fibers_reach_no_deeper_into_another_than_a_contact_lets
         spread[name] = float(np.mean(offsets))
     assert min(depths.values()) >= (1.0 - 2.0 * CONTACT_SQUEEZE) ** 2, depths
     assert spread["wide"] > spread["round"], spread
+
+
+@pytest.mark.parametrize("plies", [1, 2, 3])
+def test_a_knitted_yarns_fibers_fill_its_width_evenly_at_every_turn_of_the_plies(plies):
+    """A straight yarn in a section reaching (l, r) = (0.3, 0.5) mm, 0.3 mm high, its
+    fibers placed exactly as the fill's model of the plies (no migration, loops or
+    hairs): at axis samples a quarter and a half ply turn apart (the plies side by
+    side, then one over the other), the fiber centres' places across the section
+    follow an ellipse's share of area (Kolmogorov-Smirnov distance within the 1 %
+    critical value 1.63 / sqrt(n) of n independent fibers), and every centre lies
+    inside the half-ellipses less a fiber radius."""
+    reach, height, radius = np.array([0.3e-3, 0.5e-3]), 0.3e-3, 16e-6
+    spec = YarnSpec(
+        plies=plies,
+        fibers_per_ply=1200 // plies,
+        migration_rho_min=1.0,
+        loop_density_per_m=0.0,
+        hair_density_per_m=0.0,
+    )
+    path = straight(0.0, n=2)
+    bundle = yarn_fibers(path, spec, radius, 3, (lambda p: np.tile(reach, (len(p), 1)), height))
+    points = bundle.points.astype(np.float64)  # (n, n_s, 3): along x, up z, across -y
+    semi_u, semi_v = 0.5 * reach.sum() - radius, 0.5 * height - radius
+    middle = 0.5 * (reach[1] - reach[0])
+    place = (-points[..., 1] - middle) / semi_u
+    assert np.all(place**2 + (points[..., 2] / semi_v) ** 2 <= 1.0 + 1e-5)
+    per_turn = spec.samples_per_pitch * spec.ply_pitch_m / min(spec.ply_pitch_m, spec.fiber_pitch_m)
+    n = len(points)
+    for sample in (0, int(per_turn / 4), int(per_turn / 2)):
+        xi = np.sort(place[:, sample])
+        share = 0.5 + (xi * np.sqrt(1.0 - xi**2) + np.arcsin(xi)) / math.pi
+        steps = np.arange(1, n + 1) / n
+        distance = max(np.max(np.abs(steps - share)), np.max(np.abs(steps - 1.0 / n - share)))
+        assert distance <= 1.63 / math.sqrt(n), (sample, distance)

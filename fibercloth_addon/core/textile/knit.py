@@ -90,7 +90,8 @@ OVERLAPS = tuple(np.arange(0.5, 3.01, 0.25))
 # How square the head and sinker turn (their outline's end slopes over a round arc's):
 # a tight knit's yarn wraps its neighbours closer than a circle (``Knit._relax``).
 SQUARENESS = (1.0, 1.5, 1.75, 2.0, 2.25, 2.5)
-LOOP_VERSION = 3  # part of knits' cache keys (``cloth_record``): bump when the loop changes
+# Part of knits' cache keys (``cloth_record``): bump when the loop or its fibers change.
+LOOP_VERSION = 4
 # A yarn pressed by a neighbouring loop may flatten to this fraction less than its free
 # diameter at the contact (woven yarns flatten far more: width / height 1.2-2, Kemp 1958).
 CONTACT_SQUEEZE = 0.1

@@ -23,6 +23,7 @@ s_i 1.1-1.9, rho_min 0.85-0.95, rho_max 1); the silk thread of [AL16] has 3 x 90
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields, replace
 from typing import Optional
@@ -276,7 +277,8 @@ def yarn_fibers(
     it), scaling each fiber's offset from the axis (``flatten_offsets``); in place of
     the width, a function of the axis points (n_s, 3) may give each point's reaches (l,
     r) (n_s, 2) along -X and +X (``paths.fabric_frames``): a section l + r wide, off the
-    axis by (r - l) / 2 (a knitted yarn's, ``knit_widths``).
+    axis by (r - l) / 2, which the fibers fill at every turn of the plies (a knitted
+    yarn's, ``knit_widths``; ``fill_section``).
     """
     radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
     yarn = _yarn_axis(path, spec)
@@ -321,15 +323,11 @@ def yarn_fibers(
         spec.compression_tangential * r * np.sin(theta),
         spec.ply_offset_m(radius),
     )
-    if section is not None:
+    if section is not None and callable(section[0]):  # reaches (l, r): a knitted yarn's
+        points = fill_section(points, yarn, radius, section[0](yarn.points), section[1])
+    elif section is not None:
         envelope = 2.0 * spec.yarn_radius_m(radius)
-        width, shift = section[0], 0.0
-        if callable(width):  # reaches (l, r) to either side: a section off the axis
-            reaches = width(yarn.points)
-            width, shift = reaches.sum(axis=1), 0.5 * (reaches[:, 1] - reaches[:, 0])
-        points = flatten_offsets(
-            points, yarn.points, width / envelope, section[1] / envelope, shift
-        )
+        points = flatten_offsets(points, yarn.points, section[0] / envelope, section[1] / envelope)
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(len(chosen), radius * n / len(chosen), dtype=np.float32),
@@ -341,25 +339,110 @@ def yarn_fibers(
 
 
 def flatten_offsets(
-    points: np.ndarray,
-    axis: np.ndarray,
-    width_scale: "float | np.ndarray",
-    height_scale: float,
-    shift_m: "float | np.ndarray" = 0.0,
+    points: np.ndarray, axis: np.ndarray, width_scale: float, height_scale: float
 ) -> np.ndarray:
     """Fiber points (n, n_s, 3) with their offsets from the ``axis`` samples (n_s, 3)
     scaled by ``height_scale`` along the fabric normal (+z made perpendicular to the
-    axis) and by ``width_scale`` (one, or one per axis sample) across the yarn in the
-    fabric plane, then moved ``shift_m`` (m, likewise) across it; along the axis
+    axis) and by ``width_scale`` across the yarn in the fabric plane; along the axis
     unchanged."""
     tangent, up, across = fabric_frames(axis)
     offset = points - axis[None]
-    along = np.einsum("fsk,sk->fs", offset, tangent)[..., None] * tangent[None]
-    height = np.einsum("fsk,sk->fs", offset, up)[..., None] * up[None]
-    width = np.einsum("fsk,sk->fs", offset, across)[..., None] * across[None]
-    width_scale = np.asarray(width_scale)[..., None]  # one per axis sample, or one for all
-    shift = np.asarray(shift_m)[..., None] * across
-    return axis[None] + along + height_scale * height + width_scale * width + shift[None]
+    along, height, width = (np.einsum("fsk,sk->fs", offset, e) for e in (tangent, up, across))
+    return axis[None] + (
+        along[..., None] * tangent[None]
+        + height_scale * height[..., None] * up[None]
+        + width_scale * width[..., None] * across[None]
+    )
+
+
+def ply_centres(
+    yarn: "_YarnAxis", fiber_radius_m: float, across: np.ndarray, up: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The ply axes' offsets from the yarn axis (m, each (plies, n_s)) along ``across``
+    and ``up`` (unit, (n_s, 3): the yarn's ``fabric_frames``) at each axis sample, and
+    the farthest a fiber centre sits from its ply's axis (m). They turn with the plies:
+    two plies side by side at one sample stand one over the other a quarter turn on."""
+    spec = yarn.spec
+    phi = _ply_angle(spec, np.arange(spec.plies)[:, None], yarn.s[None])  # (plies, n_s)
+    offset = spec.ply_offset_m(fiber_radius_m)
+    inner = max(spec.ply_radius_m(fiber_radius_m) - fiber_radius_m, 0.0) * max(
+        spec.compression_radial, spec.compression_tangential
+    )
+    offsets = []
+    for e in (across, up):
+        cos_e = np.einsum("sk,sk->s", yarn.normal, e)
+        sin_e = np.einsum("sk,sk->s", yarn.binormal, e)
+        offsets.append(offset * (np.cos(phi) * cos_e + np.sin(phi) * sin_e))
+    return offsets[0], offsets[1], max(inner, fiber_radius_m)
+
+
+_NODES = np.linspace(-1.0, 1.0, 513)
+
+
+@functools.lru_cache(maxsize=16)
+def _disc_projection_cdf(epsilon: float, beta: float) -> np.ndarray:
+    """At ``_NODES`` x in [-1, 1]: the share of a ply's fiber centres (areal density
+    p(R) of [ZLB16] in the unit disc, ``YarnSpec.radial_density`` with ``epsilon`` and
+    ``beta``) at most x across."""
+    x, y = np.meshgrid(_NODES, _NODES, indexing="ij")
+    r = np.hypot(x, y)
+    density = YarnSpec(density_epsilon=epsilon, density_beta=beta).radial_density
+    column = np.where(r <= 1.0, density(np.minimum(r, 1.0)), 0.0).sum(axis=1)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (column[1:] + column[:-1]))])
+    return cdf / cdf[-1]
+
+
+# At _NODES x: the share of an ellipse's area at most x semi-axes across it.
+_ELLIPSE_CDF = 0.5 + (_NODES * np.sqrt(1.0 - _NODES**2) + np.arcsin(_NODES)) / np.pi
+
+
+def fill_section(
+    points: np.ndarray,
+    yarn: "_YarnAxis",
+    fiber_radius_m: float,
+    reaches: np.ndarray,
+    height_m: float,
+) -> np.ndarray:
+    """Fiber points (n, n_s, 3) of the round yarn moved into a section of ``height_m``
+    across the fabric that reaches (l, r) (m, (n_s, 2)) along -X and +X (a knitted
+    yarn's: half-ellipses of half-height h / 2, ``knit_widths``), filling its width
+    evenly at every turn of the plies, as a bulky yarn's fibers fill the room a loop
+    leaves them.
+
+    Across the yarn, each fiber keeps its rank: at each axis sample the share F(u) of
+    the plies' fiber centres at most u across (each ply a disc of [ZLB16]'s density
+    about its turning axis, ``ply_centres``) goes to the place the same share of an
+    ellipse of semi-axes (l + r) / 2 and h / 2 (less a fiber radius) lies at (the map
+    is monotone, so no fiber jumps past another), then (r - l) / 2 across; up, the
+    fiber keeps its place within the plies' height, scaled to the ellipse's chord
+    there. An affine scaling of the round envelope instead leaves the section half
+    empty where the plies stand one over the other (the preset's relaxed jersey then
+    passed 34 % of the light, filled 22 %: ``bench_knit_cover``). A loop flyaway's lift
+    beyond the plies keeps the envelope's affine scaling."""
+    tangent, up, across = fabric_frames(yarn.points)
+    centre_u, centre_v, inner = ply_centres(yarn, fiber_radius_m, across, up)
+    width = reaches.sum(axis=1)
+    semi_u = np.maximum(0.5 * width - fiber_radius_m, 0.5 * fiber_radius_m)
+    semi_v = max(0.5 * height_m - fiber_radius_m, 0.5 * fiber_radius_m)
+    envelope = 2.0 * yarn.spec.yarn_radius_m(fiber_radius_m)
+    offset = points - yarn.points[None]
+    along, u, v = (np.einsum("fsk,sk->fs", offset, e) for e in (tangent, across, up))
+    disc = _disc_projection_cdf(yarn.spec.density_epsilon, yarn.spec.density_beta)
+    share = np.mean([np.interp((u - c) / inner, _NODES, disc) for c in centre_u], axis=0)
+    place = np.interp(share, _ELLIPSE_CDF, _NODES)  # in semi-axes, monotone in u
+    low_u, high_u = centre_u.min(axis=0) - inner, centre_u.max(axis=0) + inner
+    low_v, high_v = centre_v.min(axis=0) - inner, centre_v.max(axis=0) + inner
+    within_v = np.clip(v, low_v, high_v)
+    height = (2.0 * within_v - (low_v + high_v)) / (high_v - low_v)  # in [-1, 1]
+    mapped_u = semi_u * place + (u - np.clip(u, low_u, high_u)) * width / envelope
+    mapped_v = semi_v * np.sqrt(np.maximum(1.0 - place**2, 0.0)) * height
+    mapped_v = mapped_v + (v - within_v) * height_m / envelope
+    mapped_u = mapped_u + 0.5 * (reaches[:, 1] - reaches[:, 0])
+    return yarn.points[None] + (
+        along[..., None] * tangent[None]
+        + mapped_u[..., None] * across[None]
+        + mapped_v[..., None] * up[None]
+    )
 
 
 def yarn_hairs(
