@@ -25,7 +25,7 @@ from ..base.errors import InputError
 from ..base.memory import check_memory
 from .fabric import set_paths
 from .swatch import NO_DESIGN, Designs, fabric_set_bundles, fabric_yarn
-from .yarn import FiberBundle, estimated_points
+from .yarn import estimated_points
 from .yarn_sets import MAX_BUILD_POINTS
 
 PATH_SAMPLES = 16  # centreline samples per crossing (fabric_paths' default)
@@ -39,6 +39,7 @@ PATH_POINT_BYTES = 24
 SMALLER = "weave a smaller mesh or a lower density"  # the advice a refused size gets
 LOCATE_BATCH = 2_000_000  # points located at once when cutting yarns at the chart's edges
 LOCATE_CHUNK = 131_072  # points whose candidate triangles ``locate`` tests at once (~60 MB)
+MAP_BATCH_POINTS = 1 << 20  # flat points ``bundles_on_surface`` maps in one batch (~100 MB)
 LOCATE_CELL = 0.25  # the locate grid's cell over the median triangle's UV box (``locate_cell``)
 LOCATE_ENTRIES = 16  # the most cells a triangle is listed in on average (an upper bound)
 MIN_AREA_RATIO = 1e-12  # a triangle this much smaller than the mesh's mean is degenerate
@@ -283,8 +284,25 @@ class UVSurface:
         last fraction of a yarn width) are mapped about the nearest sample on it.
         Returns the points and whether each sample is mapped."""
         centre = points.mean(axis=0).astype(np.float64)
-        uv = self.uv_of_flat(centre[:, :2], origin)
-        found, weights = self.locate(uv)
+        return self._map_about(points, centre, *self.locate(self.uv_of_flat(centre[:, :2], origin)))
+
+    def map_yarns(self, yarns: "list[np.ndarray]", origin: np.ndarray) -> Iterator:
+        """``map_yarn`` of each of ``yarns`` (each (F, S, 3)) in turn, their centroids
+        located in one batch."""
+        if not yarns:
+            return
+        centres = [points.mean(axis=0).astype(np.float64) for points in yarns]
+        found, weights = self.locate(self.uv_of_flat(np.concatenate(centres)[:, :2], origin))
+        cuts = np.cumsum([len(c) for c in centres])[:-1]
+        parts = zip(yarns, centres, np.split(found, cuts), np.split(weights, cuts), strict=True)
+        for part in parts:  # one at a time: a yarn's float64 map is freed before the next
+            yield self._map_about(*part)
+
+    def _map_about(
+        self, points: np.ndarray, centre: np.ndarray, found: np.ndarray, weights: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``map_yarn``'s first-order map of ``points`` about their samples' centroids
+        ``centre`` (S, 3), located in triangles ``found`` at barycentrics ``weights``."""
         valid = found >= 0
         inside = np.flatnonzero(valid)
         if len(inside) and np.all(valid[inside[0] : inside[-1] + 1]):
@@ -448,10 +466,59 @@ def fabric_on_surface(
 def bundles_on_surface(
     surface: UVSurface, bundles: list, origin: np.ndarray, bind: bool = True
 ) -> list:
-    """Flat bundles mapped onto the surface (``_on_surface``), the emptied ones dropped;
-    with ``bind`` (fibers built as curves; not a volume's proxies) each point's UV and
-    height kept as ``surface_uvh``."""
-    return [m for m in (_on_surface(surface, b, origin, bind) for b in bundles) if m is not None]
+    """Flat bundles mapped onto the surface, the emptied ones dropped: a yarn's fibers by
+    ``UVSurface.map_yarn`` while all its axis samples are on the mesh (every yarn's
+    samples located in one batch, ``map_yarns``), hairs and yarns at the chart's edge
+    point by point (``map_flat``, in batches), less the fibers with a point off the
+    mesh; with ``bind`` (fibers built as curves; not a volume's proxies) each point's UV
+    and height kept as ``surface_uvh``."""
+    yarn = [b.points.shape[0] > 1 and not np.all(b.flyaway == 2) for b in bundles]
+    yarn_maps = surface.map_yarns(
+        [b.points for b, y in zip(bundles, yarn, strict=True) if y], origin
+    )
+    mapped: list = [None] * len(bundles)
+    pending = []  # bundles mapped point by point
+    for k, (bundle, is_yarn) in enumerate(zip(bundles, yarn, strict=True)):
+        if is_yarn:
+            points, on_mesh = next(yarn_maps)
+            if on_mesh.all():
+                uvh = _bound_uvh(surface, bundle, origin) if bind else None
+                mapped[k] = replace(bundle, points=points.astype(np.float32), surface_uvh=uvh)
+                continue
+        pending.append(k)
+    pointwise = _points_on_surface(surface, [bundles[k] for k in pending], origin)
+    for k, (points, keep) in zip(pending, pointwise, strict=True):
+        if keep.any():
+            uvh = _bound_uvh(surface, bundles[k], origin)[keep] if bind else None
+            mapped[k] = replace(
+                bundles[k].select(keep), points=points[keep].astype(np.float32), surface_uvh=uvh
+            )
+    return [m for m in mapped if m is not None]
+
+
+def _bound_uvh(surface: UVSurface, bundle, origin: np.ndarray) -> np.ndarray:
+    """Each of the flat bundle's points' bound UV and height (F, S, 3) float32."""
+    uv = surface.bound_uv(surface.uv_of_flat(bundle.points[..., :2], origin))
+    return np.concatenate([uv, bundle.points[..., 2:]], axis=-1).astype(np.float32)
+
+
+def _points_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) -> Iterator:
+    """Per bundle, its points mapped one by one (``map_flat``; bundles in batches of up
+    to ``MAP_BATCH_POINTS`` points) (F, S, 3) and which of its fibers lie wholly on the
+    mesh (F,)."""
+    batch: list = []
+    sizes: list[int] = []
+    for k, bundle in enumerate(bundles):
+        batch.append(bundle)
+        sizes.append(bundle.points.shape[0] * bundle.points.shape[1])
+        if sum(sizes) < MAP_BATCH_POINTS and k < len(bundles) - 1:
+            continue
+        flat = np.concatenate([b.points.reshape(-1, 3) for b in batch]).astype(np.float64)
+        points, valid = surface.map_flat(flat, origin)
+        cuts = np.cumsum(sizes)[:-1]
+        for b, mapped, on in zip(batch, np.split(points, cuts), np.split(valid, cuts), strict=True):
+            yield mapped.reshape(b.points.shape), on.reshape(b.points.shape[:2]).all(axis=1)
+        batch, sizes = [], []
 
 
 def _stretches(valid: np.ndarray) -> list[tuple[int, int]]:
@@ -482,31 +549,6 @@ def numbered_polylines_on_surface(
     for i, (mapped, on) in enumerate(pairs):
         out += [(i, mapped)] if on.all() else [(i, mapped[a:b]) for a, b in _stretches(on)]
     return out
-
-
-def _on_surface(surface: UVSurface, bundle: FiberBundle, origin: np.ndarray, bind: bool):
-    """A flat bundle mapped onto the surface, less the fibers with a point off the mesh
-    (None when none is left): a yarn's fibers by ``UVSurface.map_yarn`` while all
-    its axis samples are on the mesh, hairs and yarns at the chart's edge point by
-    point (``map_flat``); with ``bind`` each point's UV and height kept as
-    ``surface_uvh``."""
-    shape = bundle.points.shape
-    uvh = None
-    if bind:
-        uv = surface.bound_uv(surface.uv_of_flat(bundle.points[..., :2], origin))
-        uvh = np.concatenate([uv, bundle.points[..., 2:]], axis=-1).astype(np.float32)
-    if shape[0] > 1 and not np.all(bundle.flyaway == 2):
-        points, on_mesh = surface.map_yarn(bundle.points, origin)
-        if on_mesh.all():
-            return replace(bundle, points=points.astype(np.float32), surface_uvh=uvh)
-    points, valid = surface.map_flat(bundle.points.reshape(-1, 3).astype(np.float64), origin)
-    keep = valid.reshape(shape[:2]).all(axis=1)
-    if not keep.any():
-        return None
-    mapped = points.reshape(shape)[keep].astype(np.float32)
-    return replace(
-        bundle.select(keep), points=mapped, surface_uvh=None if uvh is None else uvh[keep]
-    )
 
 
 def _check_size(fabric, fiber, yarn, layout: SurfaceLayout):
