@@ -100,7 +100,7 @@ def table_location(inputs: BakeInputs) -> TableLocation:
 
 def bake(inputs: BakeInputs, workers: Optional[int] = None, progress=None) -> Table:
     """Bake (or load from the content-hash cache) the BCSDF table of a dyed fiber on
-    ``workers`` processes (``table_trace.default_workers``), calling ``progress`` with the
+    ``workers`` processes (``base.processes.default_workers``), calling ``progress`` with the
     fraction done. A second call with the same inputs reads the cached file;
     ``table.meta["cache"]`` says which."""
     where = table_location(inputs)

@@ -4,15 +4,13 @@ and normalized into a ``tables.Table``."""
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
-import sys
 import time
 from dataclasses import asdict, dataclass
 from typing import Optional
 
 import numpy as np
 
+from ..base.processes import fork_map
 from ..fiber.crosssection import CrossSection
 from .quality import Quality, exit_bins, incidence_nodes, sin_theta_centres
 from .tables import Table
@@ -56,30 +54,6 @@ def _run_job(job: _Job) -> tuple[np.ndarray, np.ndarray, TraceStats]:
     return hist.reshape(ORDERS, nt, npo, 3), squares.reshape(nt, npo, 3), stats
 
 
-def default_workers() -> int:
-    """Processes for a bake: both cores where fork is available (Linux), else one."""
-    if sys.platform.startswith("linux"):
-        return max(1, min(os.cpu_count() or 1, 2))
-    return 1
-
-
-def _map_jobs(jobs: list[_Job], workers: int, progress) -> list:
-    if workers <= 1 or len(jobs) == 1:
-        results = []
-        for k, job in enumerate(jobs):
-            results.append(_run_job(job))
-            if progress:
-                progress((k + 1) / len(jobs))
-        return results
-    with multiprocessing.get_context("fork").Pool(workers) as pool:
-        results = []
-        for k, result in enumerate(pool.imap(_run_job, jobs)):
-            results.append(result)
-            if progress:
-                progress((k + 1) / len(jobs))
-        return results
-
-
 def trace_table(
     section: CrossSection,
     optics: Optics,
@@ -109,7 +83,7 @@ def trace_incidences(
     theta, psi = np.asarray(theta, dtype=np.float64), np.asarray(psi, dtype=np.float64)
     jobs = _incidence_jobs(section, optics, quality, theta, psi, seed)
     start = time.perf_counter()
-    results = _map_jobs(jobs, workers or default_workers(), progress)
+    results = fork_map(_run_job, jobs, progress, workers)
     return assemble_table(
         section, optics, quality, theta, psi, results, time.perf_counter() - start, seed, meta
     )

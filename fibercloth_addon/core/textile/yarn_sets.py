@@ -10,6 +10,7 @@ from typing import Optional
 import numpy as np
 
 from ..base.errors import InputError
+from ..base.processes import fork_map
 from ..base.progress import Progress
 from ..base.spread import log_uniform_factor
 from ..fiber.fibers import FiberSpec
@@ -19,6 +20,10 @@ from .yarn import FiberBundle, YarnSpec, estimated_points, yarn_bundles
 
 # Points one build may create: 5e7 is ~0.8 GB in Blender (position and radius).
 MAX_BUILD_POINTS = 50_000_000
+# A set of at least this many yarns or points is made on forked workers
+# (``base.processes``; a yarn is ~3 ms whatever its points): below both, starting them
+# costs more than it saves.
+FORK_YARNS, FORK_POINTS = 200, 2_000_000
 
 
 def yarn_set_bundles(
@@ -57,22 +62,23 @@ def yarn_set_bundles(
             f"{total:.3g} points, over the limit of {MAX_BUILD_POINTS:.3g} "
             f"(yarn_sets.MAX_BUILD_POINTS, ~16 bytes each in Blender); use fewer yarns or fibers"
         )
-    bundles = []
-    for i, (polyline, (spec, own, slot)) in enumerate(zip(polylines, looks, strict=True)):
+
+    def made(i: int) -> list[FiberBundle]:
+        polyline, (spec, own, slot) = polylines[i], looks[i]
         own_section = section
         if own.diameter_spread and uniforms is not None:
             g = float(diameter_factor(uniforms[i], own.diameter_spread))
             own = replace(own, fibers_per_ply=max(1, round(own.fibers_per_ply * g * g)))
             own_section = None if section is None else scaled_section(section, g)
-        made = yarn_bundles(polyline, own, spec.radius_m, seed + i, own_section, every)
+        yarn_made = yarn_bundles(polyline, own, spec.radius_m, seed + i, own_section, every)
         if isinstance(slot, BlendFibers):
-            made = [slot.apply(b, seed + i) for b in made]
-        elif slot:
-            made = [b.with_look(slot) for b in made]
-        bundles.extend(made)
-        if progress:
-            progress((i + 1) / len(polylines))
-    return bundles
+            return [slot.apply(b, seed + i) for b in yarn_made]
+        return [b.with_look(slot) for b in yarn_made] if slot else yarn_made
+
+    # Each yarn is a few ms of small-array work: many of them go to forked workers.
+    workers = None if len(polylines) >= FORK_YARNS or total >= FORK_POINTS else 1
+    per_yarn = fork_map(made, range(len(polylines)), progress, workers)
+    return [bundle for bundles in per_yarn for bundle in bundles]
 
 
 def scaled_section(section: tuple, factor: float) -> tuple:
