@@ -205,6 +205,10 @@ def end_on_signals(json_fd: Optional[int]) -> None:
         document["error"] = name
         if json_fd is not None:
             os.write(json_fd, (json.dumps(document) + "\n").encode())
+        # The main thread runs on meanwhile: a writer (Blender's .blend, "<name>@" then
+        # renamed) may have finished a temporary since the first removal (seen under
+        # load: a .scene-XXXX.blend left). Remove again, the last thing before exiting.
+        remove_live_temporaries()
         os._exit(code)
 
     threading.Thread(target=watch, name="fibercloth-signals", daemon=True).start()

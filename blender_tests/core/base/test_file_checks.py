@@ -122,9 +122,12 @@ def test_a_write_that_does_not_read_back_leaves_the_old_file_byte_identical(tmp_
     assert [p.name for p in tmp_path.iterdir()] == ["frame.png"]
 
 
-def test_temporaries_being_written_are_listed_and_can_be_removed(tmp_path):
+def test_temporaries_being_written_are_listed_and_can_be_removed(tmp_path, monkeypatch):
     """What a signal handler sees while a write is under way, and what it leaves: none
-    of it, nor the writer's own temporary beside it (Blender's ``<name>@``)."""
+    of it, nor the writer's own temporary beside it (Blender's ``<name>@``) - and a
+    writer that finishes after the handler removed its file (Blender renaming
+    ``<name>@`` onto it) does not get it moved into place."""
+    monkeypatch.setattr(storage, "_ENDING", False)  # restored after: the process goes on
     seen = []
 
     def write(tmp):
@@ -132,8 +135,9 @@ def test_temporaries_being_written_are_listed_and_can_be_removed(tmp_path):
         tmp.with_name(tmp.name + "@").write_bytes(b"Blender's half-written file")
         seen.extend(storage.live_temporaries())
         storage.remove_live_temporaries()  # as the handler would, the process ending
+        tmp.write_bytes(b"the writer's rename, after the handler")
 
-    with pytest.raises(WorkError):
+    with pytest.raises(WorkError, match="ending"):
         storage.atomic_write_path(tmp_path / "scene.blend", write)
     assert len(seen) == 1 and seen[0].parent == tmp_path and seen[0].name.startswith(".scene-")
     assert storage.live_temporaries() == [] and list(tmp_path.iterdir()) == []

@@ -304,3 +304,39 @@ def test_a_moved_surface_keeps_the_weave_at_its_uvs_and_reports_the_stretch():
         rest.moved(pos[:-1])
     with pytest.raises(InputError, match="NaN"):
         rest.moved(np.where(pos == pos.max(), np.nan, pos))
+
+
+def test_bundles_mapped_in_one_batch_equal_each_mapped_alone():
+    """A cotton plain weave's bundles laid a little off a cylinder's chart (a quarter
+    turn, 3 mm tall), so the chart cuts some yarns: mapped together (every yarn's
+    centroids located in one batch, the cut yarns and the hairs point by point in
+    batches) they are, bit for bit, each bundle mapped on its own - the batch changes
+    no point's triangle - and some fibers are dropped off the chart."""
+    from fibercloth_addon.core.textile.fabric import Fabric
+    from fibercloth_addon.core.textile.surface import bundles_on_surface, surface_layout
+    from fibercloth_addon.core.textile.swatch import fabric_set_bundles
+    from fibercloth_addon.core.textile.yarn import default_yarn
+
+    def place(s, t):
+        a = 0.5 * math.pi * s
+        return 0.003 * np.cos(a), 0.003 * np.sin(a), 0.003 * t
+
+    surface = UVSurface(*grid_mesh(64, 8, place, lambda s, t: (s, t)))
+    fabric = Fabric("plain", 36.0, 30.0, 14.0, 14.0)
+    layout = surface_layout(surface, fabric, "cotton")
+    flat = [list(layout.set_paths(k)) for k in (0, 1)]
+    warp, weft = fabric_set_bundles(fabric, "cotton", default_yarn("cotton"), *flat)
+    bundles = warp + weft
+    origin = layout.origin - 0.1  # a tenth of the chart off it, on both sides
+    for bind in (True, False):
+        together = bundles_on_surface(surface, bundles, origin, bind)
+        alone = [m for b in bundles for m in bundles_on_surface(surface, [b], origin, bind)]
+        assert len(together) == len(alone) > 0
+        kept = sum(b.fiber_count for b in together)
+        assert 0 < kept < sum(b.fiber_count for b in bundles)
+        assert any(b.flyaway.max() == 2 for b in together)  # hairs mapped point by point
+        for a, b in zip(together, alone, strict=True):
+            assert np.array_equal(a.points, b.points) and np.array_equal(a.flyaway, b.flyaway)
+            assert (a.surface_uvh is None) == (not bind)
+            if bind:
+                assert np.array_equal(a.surface_uvh, b.surface_uvh)

@@ -25,6 +25,7 @@ CHECKSUM_SUFFIX = ".sha256"  # a checksum file beside the file it describes
 HASH_BLOCK = 1 << 20  # bytes read at a time when hashing a file
 
 _LIVE_TEMPORARIES: set[Path] = set()
+_ENDING = False  # the process ends on a signal: no temporary replaces its file any more
 
 
 def content_key(payload: object, length: int = 32) -> str:
@@ -90,6 +91,8 @@ def atomic_write_path(
                 ) from None
         os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 would lock out a farm
         digest = file_sha256(tmp) if checksum else None
+        if _ENDING:  # a signal's watcher is removing the temporaries: keep the old file
+            raise WorkError(f"not writing {path}: the process is ending")
         os.replace(tmp, path)
     except OSError as error:
         raise WorkError(f"cannot write {path}: {error.strerror or error}") from None
@@ -118,7 +121,10 @@ def live_temporaries() -> list[Path]:
 
 
 def remove_live_temporaries() -> None:
-    """Remove every temporary file still being written (the process is about to end)."""
+    """Remove every temporary file still being written (the process is about to end),
+    and move none into place from now on."""
+    global _ENDING
+    _ENDING = True
     for tmp in live_temporaries():
         _remove_with_writer_temporaries(tmp)
 
