@@ -283,8 +283,7 @@ class UVSurface:
         Samples whose centroid lies off the chart only at the yarn's ends (a cut yarn's
         last fraction of a yarn width) are mapped about the nearest sample on it.
         Returns the points and whether each sample is mapped."""
-        centre = points.mean(axis=0).astype(np.float64)
-        return self._map_about(points, centre, *self.locate(self.uv_of_flat(centre[:, :2], origin)))
+        return next(self.map_yarns([points], origin))
 
     def map_yarns(self, yarns: "list[np.ndarray]", origin: np.ndarray) -> Iterator:
         """``map_yarn`` of each of ``yarns`` (each (F, S, 3)) in turn, their centroids
@@ -508,17 +507,19 @@ def _points_on_surface(surface: UVSurface, bundles: list, origin: np.ndarray) ->
     mesh (F,)."""
     batch: list = []
     sizes: list[int] = []
+    total = 0  # points in the batch
     for k, bundle in enumerate(bundles):
         batch.append(bundle)
         sizes.append(bundle.points.shape[0] * bundle.points.shape[1])
-        if sum(sizes) < MAP_BATCH_POINTS and k < len(bundles) - 1:
+        total += sizes[-1]
+        if total < MAP_BATCH_POINTS and k < len(bundles) - 1:
             continue
         flat = np.concatenate([b.points.reshape(-1, 3) for b in batch]).astype(np.float64)
         points, valid = surface.map_flat(flat, origin)
         cuts = np.cumsum(sizes)[:-1]
         for b, mapped, on in zip(batch, np.split(points, cuts), np.split(valid, cuts), strict=True):
             yield mapped.reshape(b.points.shape), on.reshape(b.points.shape[:2]).all(axis=1)
-        batch, sizes = [], []
+        batch, sizes, total = [], [], 0
 
 
 def _stretches(valid: np.ndarray) -> list[tuple[int, int]]:
