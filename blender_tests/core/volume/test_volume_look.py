@@ -103,6 +103,17 @@ def test_a_look_brighter_than_any_volume_keeps_the_albedo_physical():
     assert np.allclose(look.delta_e, expected)
 
 
+def test_a_white_look_at_its_bound_is_not_rendered_again():
+    """A white table (albedo 1) whose fibers are brighter than any volume: the albedo
+    stage cannot move a channel, so after its first render at the fitted phase it
+    renders nothing more (the table's, the phase search's three, that one)."""
+    render = slab(1.0, 0.3)
+    reference = 1.3 * render(np.ones(3), 0.3)
+    look = fit_volume_look(reference, render, np.ones(3), 0.9)
+    assert look.albedo == (1.0, 1.0, 1.0) and look.g == pytest.approx(0.3)
+    assert look.renders == 1 + 3 + 1
+
+
 def test_bad_renders_are_refused_by_name():
     def broken(albedo, g):
         return np.full((2, 3), math.nan)

@@ -24,7 +24,9 @@ of it renders, in a few views, the colour the same patch renders as fibers
    secant steps in s = sqrt(1 - albedo), in which a thick slab's diffuse reflectance,
    about (1 - s) / (1 + s), is nearly linear (the first step uses that model), the
    albedo kept in [0, 1]; channels are independent in an RGB renderer. The steps stop
-   once every channel is within ``ALBEDO_TOLERANCE`` of the fibers'.
+   once every channel is within ``ALBEDO_TOLERANCE`` of the fibers', or when no channel
+   would move (a white look already at albedo 1 and still darker than its fibers: the
+   same render again would change nothing).
 
 Every HG candidate is kept; the one with the smallest colour error (CIEDE2000, summed
 squares over views) wins.
@@ -217,8 +219,8 @@ def fit_volume_look(
     scale = sums[0] * (1.0 + s[0]) / np.maximum(1.0 - s[0], DARK)
     s.append(np.where(s[0] < 1.0, _model_s(target, scale), s[0]))
     for step in range(ALBEDO_STEPS):
-        if _matched(sums[-1], target):
-            break
+        if _matched(sums[-1], target) or np.array_equal(s[-1], s[-2]):
+            break  # matched, or no channel can move (each at a bound or flat): a repeat
         sums.append(shade(1.0 - s[-1] ** 2, g).sum(axis=0))
         if step < ALBEDO_STEPS - 1:
             s.append(_secant(s[-2:], sums[-2:], target))
