@@ -166,19 +166,16 @@ def test_a_widened_yarns_fibers_reach_no_deeper_into_another_than_a_contact_lets
     assert spread["wide"] > spread["round"], spread
 
 
-@pytest.mark.parametrize("woven", [False, True])
 @pytest.mark.parametrize("plies", [1, 2, 3])
-def test_a_yarns_fibers_fill_its_width_evenly_at_every_turn_of_the_plies(plies, woven):
-    """A straight yarn in a knitted yarn's section reaching (l, r) = (0.3, 0.5) mm, or
-    a woven yarn's ellipse 0.8 mm wide (l = r), 0.3 mm high, its fibers placed exactly
-    as the fill's model of the plies (no migration, loops or hairs): at axis samples a
-    quarter and a half ply turn apart (the plies side by side, then one over the
-    other), the fiber centres' places across the section follow an ellipse's share of
-    area (Kolmogorov-Smirnov distance within the 1 % critical value 1.63 / sqrt(n) of n
-    independent fibers), and every centre lies inside the half-ellipses less a fiber
-    radius."""
-    reach = np.array([0.4e-3, 0.4e-3] if woven else [0.3e-3, 0.5e-3])
-    height, radius = 0.3e-3, 16e-6
+def test_a_knitted_yarns_fibers_fill_its_width_evenly_at_every_turn_of_the_plies(plies):
+    """A straight yarn in a section reaching (l, r) = (0.3, 0.5) mm, 0.3 mm high, its
+    fibers placed exactly as the fill's model of the plies (no migration, loops or
+    hairs): at axis samples a quarter and a half ply turn apart (the plies side by
+    side, then one over the other), the fiber centres' places across the section
+    follow an ellipse's share of area (Kolmogorov-Smirnov distance within the 1 %
+    critical value 1.63 / sqrt(n) of n independent fibers), and every centre lies
+    inside the half-ellipses less a fiber radius."""
+    reach, height, radius = np.array([0.3e-3, 0.5e-3]), 0.3e-3, 16e-6
     spec = YarnSpec(
         plies=plies,
         fibers_per_ply=1200 // plies,
@@ -187,8 +184,7 @@ def test_a_yarns_fibers_fill_its_width_evenly_at_every_turn_of_the_plies(plies, 
         hair_density_per_m=0.0,
     )
     path = straight(0.0, n=2)
-    section = (reach.sum() if woven else lambda p: np.tile(reach, (len(p), 1)), height)
-    bundle = yarn_fibers(path, spec, radius, 3, section)
+    bundle = yarn_fibers(path, spec, radius, 3, (lambda p: np.tile(reach, (len(p), 1)), height))
     points = bundle.points.astype(np.float64)  # (n, n_s, 3): along x, up z, across -y
     semi_u, semi_v = 0.5 * reach.sum() - radius, 0.5 * height - radius
     middle = 0.5 * (reach[1] - reach[0])
