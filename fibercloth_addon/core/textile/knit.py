@@ -68,7 +68,7 @@ from .fabric import DEFAULT_PACKING, fibers_in_yarn, yarn_diameter_m
 from .knit_widths import FREE_PACKING, PeriodicReaches, free_half_width_m, room_reaches
 from .paths import arc_lengths, resample
 from .swatch import set_looks
-from .yarn import SECTION_VERSION, FiberBundle, YarnSpec
+from .yarn import FiberBundle, YarnSpec
 from .yarn_sets import yarn_set_bundles
 
 KNIT_PATTERNS = ("stockinette", "rib_1x1", "garter")
@@ -267,13 +267,10 @@ class Knit:
 
 
 def cloth_record(cloth) -> dict:
-    """A cloth's fields as cache keys hold them: a ``Knit``'s with ``LOOP_VERSION`` (its
-    loops are computed from them: a new loop model is new content), a ``Fabric``'s with
-    ``yarn.SECTION_VERSION`` (how its flattened yarns' fibers fill their sections)."""
+    """A cloth's fields as cache keys hold them: a ``Fabric``'s, or a ``Knit``'s with
+    ``LOOP_VERSION`` (its loops are computed from them: a new loop model is new content)."""
     record = dict(cloth.__dict__)
-    if isinstance(cloth, Knit):
-        return {**record, "loop": LOOP_VERSION}
-    return {**record, "sections": SECTION_VERSION}
+    return {**record, "loop": LOOP_VERSION} if isinstance(cloth, Knit) else record
 
 
 # A knit's numeric fields (besides its pattern), in declaration order.

@@ -15,7 +15,7 @@ from ..fiber.fibers import FiberSpec, get_fiber
 from .design.sets import BlendFibers, SetDesign
 from .fabric import Fabric, FabricSwatch, fabric_paths, fibers_in_yarn
 from .weave import Weave
-from .yarn import SECTION_VERSION, FiberBundle, YarnSpec
+from .yarn import FiberBundle, YarnSpec
 from .yarn_sets import yarn_set_bundles
 
 # Seeds of the first warp and weft yarn (yarn i gets seed + i).
@@ -187,8 +187,7 @@ def preset_weave(preset) -> "Weave | FabricSwatch":
 def weave_record(weave: "Weave | FabricSwatch") -> list:
     """The layout's defining values, for content keys."""
     if isinstance(weave, FabricSwatch):
-        fabric = {**asdict(weave.fabric), "sections": SECTION_VERSION}
-        return ["fabric", fabric, weave.fiber, weave.warps, weave.wefts]
+        return ["fabric", asdict(weave.fabric), weave.fiber, weave.warps, weave.wefts]
     return [
         weave.pattern,
         weave.warps,

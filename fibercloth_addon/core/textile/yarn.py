@@ -272,12 +272,13 @@ def yarn_fibers(
     Ply j turns by phi_j(s) about the yarn axis; fiber i by theta_i(s) = theta_i0 +
     h * 2 pi s / fiber_pitch about its ply axis, at the migrating radius r_i(theta) of
     [ZLB16]; h = +1 for S twist, -1 for Z, s arc length. Deterministic for a ``seed``.
-    ``section`` = (width, height) in m is the ellipse the fibers fill at every turn of
-    the plies (a woven yarn's: height along +z made perpendicular to the yarn, width
-    across it; ``fill_section``); in place of the width, a function of the axis points
-    (n_s, 3) may give each point's reaches (l, r) (n_s, 2) along -X and +X
-    (``paths.fabric_frames``): a section l + r wide, off the axis by (r - l) / 2 (a
-    knitted yarn's, ``knit_widths``).
+    ``section`` = (width, height) in m squeezes the round envelope into that ellipse
+    (a yarn in a fabric: height along +z made perpendicular to the yarn, width across
+    it), scaling each fiber's offset from the axis (``flatten_offsets``); in place of
+    the width, a function of the axis points (n_s, 3) may give each point's reaches (l,
+    r) (n_s, 2) along -X and +X (``paths.fabric_frames``): a section l + r wide, off the
+    axis by (r - l) / 2, which the fibers fill at every turn of the plies (a knitted
+    yarn's, ``knit_widths``; ``fill_section``).
     """
     radius = check_real("fiber_radius_m", fiber_radius_m, 0.0, 1e-3, low_open=True)
     yarn = _yarn_axis(path, spec)
@@ -322,13 +323,11 @@ def yarn_fibers(
         spec.compression_tangential * r * np.sin(theta),
         spec.ply_offset_m(radius),
     )
-    if section is not None:  # reaches (l, r) from the axis: a knitted yarn's, or a width
-        reaches = (
-            section[0](yarn.points)
-            if callable(section[0])
-            else np.full((len(yarn.points), 2), 0.5 * section[0])
-        )
-        points = fill_section(points, yarn, radius, reaches, section[1])
+    if section is not None and callable(section[0]):  # reaches (l, r): a knitted yarn's
+        points = fill_section(points, yarn, radius, section[0](yarn.points), section[1])
+    elif section is not None:
+        envelope = 2.0 * spec.yarn_radius_m(radius)
+        points = flatten_offsets(points, yarn.points, section[0] / envelope, section[1] / envelope)
     return FiberBundle(
         points=points.astype(np.float32),
         radius_m=np.full(len(chosen), radius * n / len(chosen), dtype=np.float32),
@@ -336,6 +335,23 @@ def yarn_fibers(
         random=rng.random(n)[chosen].astype(np.float32),
         flyaway=flyaway,
         look=np.zeros(len(chosen), dtype=np.int32),
+    )
+
+
+def flatten_offsets(
+    points: np.ndarray, axis: np.ndarray, width_scale: float, height_scale: float
+) -> np.ndarray:
+    """Fiber points (n, n_s, 3) with their offsets from the ``axis`` samples (n_s, 3)
+    scaled by ``height_scale`` along the fabric normal (+z made perpendicular to the
+    axis) and by ``width_scale`` across the yarn in the fabric plane; along the axis
+    unchanged."""
+    tangent, up, across = fabric_frames(axis)
+    offset = points - axis[None]
+    along, height, width = (np.einsum("fsk,sk->fs", offset, e) for e in (tangent, up, across))
+    return axis[None] + (
+        along[..., None] * tangent[None]
+        + height_scale * height[..., None] * up[None]
+        + width_scale * width[..., None] * across[None]
     )
 
 
@@ -359,11 +375,6 @@ def ply_centres(
         offsets.append(offset * (np.cos(phi) * cos_e + np.sin(phi) * sin_e))
     return offsets[0], offsets[1], max(inner, fiber_radius_m)
 
-
-# Part of a flattened yarn's cache keys (``knit.cloth_record``, ``swatch.weave_record``):
-# bump when how the fibers fill its section changes (2: a woven yarn's fill its
-# ellipse by rank, ``fill_section``, as a knitted yarn's do; 1 scaled them affinely).
-SECTION_VERSION = 2
 
 _NODES = np.linspace(-1.0, 1.0, 513)
 
@@ -393,10 +404,10 @@ def fill_section(
     height_m: float,
 ) -> np.ndarray:
     """Fiber points (n, n_s, 3) of the round yarn moved into a section of ``height_m``
-    across the fabric that reaches (l, r) (m, (n_s, 2)) along -X and +X (half-ellipses
-    of half-height h / 2: a knitted yarn's, ``knit_widths``, or a woven yarn's ellipse,
-    l = r), filling its width evenly at every turn of the plies, as a flattened yarn's
-    fibers fill the room its neighbours leave them.
+    across the fabric that reaches (l, r) (m, (n_s, 2)) along -X and +X (a knitted
+    yarn's: half-ellipses of half-height h / 2, ``knit_widths``), filling its width
+    evenly at every turn of the plies, as a bulky yarn's fibers fill the room a loop
+    leaves them.
 
     Across the yarn, each fiber keeps its rank: at each axis sample the share F(u) of
     the plies' fiber centres at most u across (each ply a disc of [ZLB16]'s density
@@ -406,17 +417,16 @@ def fill_section(
     fiber keeps its place within the plies' height, scaled to the ellipse's chord
     there. An affine scaling of the round envelope instead leaves the section half
     empty where the plies stand one over the other (the preset's relaxed jersey then
-    passed 34 % of the light, filled 22 %: ``bench_knit_cover``; the cotton twill
-    preset 20 %, filled 15 %, against its yarns' 10 % open). A loop flyaway's lift
+    passed 34 % of the light, filled 22 %: ``bench_knit_cover``). A loop flyaway's lift
     beyond the plies keeps the envelope's affine scaling."""
-    _, up, across = fabric_frames(yarn.points)
+    tangent, up, across = fabric_frames(yarn.points)
     centre_u, centre_v, inner = ply_centres(yarn, fiber_radius_m, across, up)
     width = reaches.sum(axis=1)
     semi_u = np.maximum(0.5 * width - fiber_radius_m, 0.5 * fiber_radius_m)
     semi_v = max(0.5 * height_m - fiber_radius_m, 0.5 * fiber_radius_m)
     envelope = 2.0 * yarn.spec.yarn_radius_m(fiber_radius_m)
     offset = points - yarn.points[None]
-    u, v = (np.einsum("fsk,sk->fs", offset, e) for e in (across, up))
+    along, u, v = (np.einsum("fsk,sk->fs", offset, e) for e in (tangent, across, up))
     disc = _disc_projection_cdf(yarn.spec.density_epsilon, yarn.spec.density_beta)
     share = np.mean([np.interp((u - c) / inner, _NODES, disc) for c in centre_u], axis=0)
     place = np.interp(share, _ELLIPSE_CDF, _NODES)  # in semi-axes, monotone in u
@@ -428,8 +438,11 @@ def fill_section(
     mapped_v = semi_v * np.sqrt(np.maximum(1.0 - place**2, 0.0)) * height
     mapped_v = mapped_v + (v - within_v) * height_m / envelope
     mapped_u = mapped_u + 0.5 * (reaches[:, 1] - reaches[:, 0])
-    # Along the yarn nothing moves: each point moves across and up (orthonormal frames).
-    return points + (mapped_u - u)[..., None] * across[None] + (mapped_v - v)[..., None] * up[None]
+    return yarn.points[None] + (
+        along[..., None] * tangent[None]
+        + mapped_u[..., None] * across[None]
+        + mapped_v[..., None] * up[None]
+    )
 
 
 def yarn_hairs(
