@@ -328,7 +328,8 @@ def test_thinned_curves_pass_the_fibers_light(monkeypatch, stride):
     (1/m, 1)) it passes the fibers' light in three directions the match did not use
     (normal, 60 and 75 deg) within 3 binomial standard errors of 2048 rays plus 0.01
     (the thinned set is a sample of the same fibers: its own noise), and unmatched
-    it does not (normal incidence)."""
+    it does not: at normal incidence it passes less than the fibers by more than the
+    matched set misses them, plus 3 standard errors."""
     monkeypatch.setattr(MatchPatch, "spacings", 8)
     fabric = Fabric("twill_2_2", 30.0, 30.0, 30.0, 30.0)
     patch = MatchPatch(fabric, "wool", default_yarn("wool"))
@@ -343,13 +344,14 @@ def test_thinned_curves_pass_the_fibers_light(monkeypatch, stride):
         w = np.array([[math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), -math.cos(t)]])
         origins, reach = patch.rays(side, 0.0, w, 2048, seed=7)
         fibers, stderr = fibers_transmittance(real, origins, w, reach)
-        for factor, close in ((match.factor, True), (1.0, False)):
-            segments = fiber_segments(scaled_radii(thinned, factor))
-            passed = fibers_transmittance(segments, origins, w, reach)[0]
-            if close:
-                assert abs(passed - fibers) <= 3 * stderr + 0.01, (theta, passed, fibers)
-            elif k == 0:
-                assert fibers - passed > 3 * stderr + 0.01, (theta, passed, fibers)
+        matched, unmatched = (
+            fibers_transmittance(fiber_segments(scaled_radii(thinned, f)), origins, w, reach)[0]
+            for f in (match.factor, 1.0)
+        )
+        assert abs(matched - fibers) <= 3 * stderr + 0.01, (theta, matched, fibers)
+        if k == 0:
+            miss = abs(matched - fibers) + 3 * stderr
+            assert fibers - unmatched > miss, (theta, unmatched, matched, fibers)
 
 
 def test_yarn_runs_partition_the_yarn():
