@@ -419,14 +419,14 @@ def fill_section(
     empty where the plies stand one over the other (the preset's relaxed jersey then
     passed 34 % of the light, filled 22 %: ``bench_knit_cover``). A loop flyaway's lift
     beyond the plies keeps the envelope's affine scaling."""
-    tangent, up, across = fabric_frames(yarn.points)
+    _, up, across = fabric_frames(yarn.points)
     centre_u, centre_v, inner = ply_centres(yarn, fiber_radius_m, across, up)
     width = reaches.sum(axis=1)
     semi_u = np.maximum(0.5 * width - fiber_radius_m, 0.5 * fiber_radius_m)
     semi_v = max(0.5 * height_m - fiber_radius_m, 0.5 * fiber_radius_m)
     envelope = 2.0 * yarn.spec.yarn_radius_m(fiber_radius_m)
     offset = points - yarn.points[None]
-    along, u, v = (np.einsum("fsk,sk->fs", offset, e) for e in (tangent, across, up))
+    u, v = (np.einsum("fsk,sk->fs", offset, e) for e in (across, up))
     disc = _disc_projection_cdf(yarn.spec.density_epsilon, yarn.spec.density_beta)
     share = np.mean([np.interp((u - c) / inner, _NODES, disc) for c in centre_u], axis=0)
     place = np.interp(share, _ELLIPSE_CDF, _NODES)  # in semi-axes, monotone in u
@@ -438,11 +438,8 @@ def fill_section(
     mapped_v = semi_v * np.sqrt(np.maximum(1.0 - place**2, 0.0)) * height
     mapped_v = mapped_v + (v - within_v) * height_m / envelope
     mapped_u = mapped_u + 0.5 * (reaches[:, 1] - reaches[:, 0])
-    return yarn.points[None] + (
-        along[..., None] * tangent[None]
-        + mapped_u[..., None] * across[None]
-        + mapped_v[..., None] * up[None]
-    )
+    # Along the yarn nothing moves (orthonormal frames): each point moves across and up.
+    return points + (mapped_u - u)[..., None] * across[None] + (mapped_v - v)[..., None] * up[None]
 
 
 def yarn_hairs(
